@@ -1,0 +1,16 @@
+//! # bdem: a verification-first bonded discrete-element engine
+//!
+//! bdem simulates the uniaxial compression of porous granular materials represented as
+//! bonded spherical particles moving in a plane, as specified in `docs/model.md` (the
+//! project's restatement of Chepelenkova & Lisitsa 2024). See ARCHITECTURE.md for the
+//! modules and the data flow of one step.
+
+pub mod bond;
+pub mod damping;
+pub mod integrate;
+pub mod law;
+pub mod math;
+pub mod neighbor;
+pub mod particles;
+pub mod system;
+pub mod timestep;

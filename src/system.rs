@@ -1,0 +1,354 @@
+//! The simulated system and one time step (MODEL.md §2-§5 put together).
+//!
+//! Data flow of [`System::step`]:
+//! 1. half kick and drift of every dynamic particle, drift of prescribed ones (eq. 2);
+//! 2. rebuild the Verlet list if some particle moved more than skin/2 (history carried);
+//! 3. evaluate the law on every listed pair in parallel, each pair writing only its own
+//!    force slot and history ([`crate::law::evaluate_pair`], half-step velocities);
+//! 4. record bond breaks in pair order (serial, only in steps where some bond broke);
+//! 5. gather the pair forces per particle in a fixed order, add gravity and damping,
+//!    new acceleration, final kick.
+//!
+//! No floating-point atomics and no order that depends on the thread count: the same
+//! input gives the same bytes with 1 thread or 16.
+
+use crate::bond::BondList;
+use crate::damping::Damping;
+use crate::law::{evaluate_pair, BreakMode, ContactParams};
+use crate::math::{Real, Tensor2, Vec2};
+use crate::neighbor::grid::GridError;
+use crate::neighbor::{NeighborList, PairClass, NO_BOND};
+use crate::particles::{Group, Motion, Particles};
+use crate::integrate::{final_kick, half_kick_drift, prescribed_drift};
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+/// Parameters of the dynamics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimParams {
+    /// Law between two material particles.
+    pub material: ContactParams,
+    /// Law between a material particle and a wall particle (never bonded).
+    pub wall: ContactParams,
+    /// Gravity g (m/s^2), along -y in the paper.
+    pub gravity: Vec2,
+    /// Time step tau (s).
+    pub dt: Real,
+    /// Verlet skin (m).
+    pub skin: Real,
+}
+
+/// Errors of the engine during a run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EngineError {
+    /// The neighbour grid could not be built (non-finite or exploded positions).
+    #[error(transparent)]
+    Grid(#[from] GridError),
+}
+
+/// Time spent in the phases of the step (for the benchmark; never in outputs).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PhaseTimes {
+    /// Neighbour-list rebuilds.
+    pub rebuild: Duration,
+    /// Everything else in `step`.
+    pub other: Duration,
+}
+
+/// The whole state of a simulation.
+#[derive(Clone, Debug)]
+pub struct System {
+    /// Particle arrays.
+    pub particles: Particles,
+    /// Verlet list with the pair history.
+    pub neighbors: NeighborList,
+    /// Bonds and their breaks.
+    pub bonds: BondList,
+    /// Dynamics parameters.
+    pub params: SimParams,
+    /// Force on i from j of each listed pair in the last evaluation (N).
+    pub pair_force: Vec<Vec2>,
+    events: Vec<u8>,
+    /// Steps taken.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time: Real,
+    /// The strain written into break records (set by the protocol while compressing).
+    pub current_strain: Real,
+    /// Time spent per phase.
+    pub times: PhaseTimes,
+}
+
+impl System {
+    /// Builds a system, its neighbour list, and the initial accelerations f(r^0, v^0).
+    pub fn new(particles: Particles, params: SimParams) -> Result<System, EngineError> {
+        let reach = params.material.d_crit.max(params.wall.d_crit);
+        let mut s = System {
+            neighbors: NeighborList::new(params.skin, reach),
+            bonds: BondList::from_pairs(particles.len(), &[]),
+            particles,
+            params,
+            pair_force: Vec::new(),
+            events: Vec::new(),
+            step: 0,
+            time: 0.0,
+            current_strain: 0.0,
+            times: PhaseTimes::default(),
+        };
+        s.rebuild()?;
+        s.refresh_forces();
+        Ok(s)
+    }
+
+    /// Sets the damping coefficient c_i of every dynamic particle.
+    pub fn set_damping(&mut self, d: &Damping) {
+        let p = &mut self.particles;
+        for i in 0..p.len() {
+            p.damping[i] =
+                if p.motion[i] == Motion::Dynamic { d.coefficient(p.mass[i], p.radius[i], self.params.material.k_r) } else { 0.0 };
+        }
+    }
+
+    /// Rebuilds the neighbour list now (history carried).
+    pub fn rebuild(&mut self) -> Result<(), EngineError> {
+        let t0 = Instant::now();
+        let bonds = &self.bonds;
+        self.neighbors.rebuild(&self.particles, |i, j| bonds.find_intact(i, j).unwrap_or(NO_BOND))?;
+        let np = self.neighbors.pairs.len();
+        self.pair_force.clear();
+        self.pair_force.resize(np, Vec2::ZERO);
+        self.events.clear();
+        self.events.resize(np, 0);
+        self.times.rebuild += t0.elapsed();
+        Ok(())
+    }
+
+    /// Recomputes forces and accelerations at the current positions and velocities
+    /// without advancing any history (used after a change made from outside: bonding,
+    /// removing walls, moving the top wall).
+    pub fn refresh_forces(&mut self) {
+        self.evaluate(0.0, false);
+    }
+
+    /// One velocity-Verlet step of eq. (2).
+    pub fn step(&mut self) -> Result<(), EngineError> {
+        let t0 = Instant::now();
+        let tau = self.params.dt;
+        {
+            let p = &mut self.particles;
+            let (motion, active, acc) = (&p.motion, &p.active, &p.acc);
+            p.pos
+                .par_iter_mut()
+                .zip(p.vel.par_iter_mut())
+                .enumerate()
+                .with_min_len(1024)
+                .for_each(|(k, (r, v))| {
+                    if !active[k] {
+                        return;
+                    }
+                    match motion[k] {
+                        Motion::Dynamic => half_kick_drift(r, v, acc[k], tau),
+                        Motion::Prescribed => prescribed_drift(r, *v, tau),
+                    }
+                });
+        }
+        let before = self.times.rebuild;
+        if self.neighbors.needs_rebuild(&self.particles) {
+            self.rebuild()?;
+        }
+        self.step += 1;
+        self.time += tau;
+        self.evaluate(tau, true);
+        self.times.other += t0.elapsed() - (self.times.rebuild - before);
+        Ok(())
+    }
+
+    /// Runs `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<(), EngineError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Force evaluation: pair law, break records, gather, accelerations, and (with
+    /// `commit`) the history update and the final kick.
+    fn evaluate(&mut self, tau: Real, commit: bool) {
+        let p = &self.particles;
+        let prm = &self.params;
+        let broke: u32 = self
+            .neighbors
+            .pairs
+            .par_iter_mut()
+            .zip(self.pair_force.par_iter_mut())
+            .zip(self.events.par_iter_mut())
+            .with_min_len(512)
+            .map(|((pr, f), ev)| {
+                let (i, j) = (pr.i as usize, pr.j as usize);
+                let cp = if pr.class == PairClass::Material as u32 { &prm.material } else { &prm.wall };
+                let mut st = pr.state;
+                let o = evaluate_pair(cp, p.pos[i] - p.pos[j], p.radius[i] + p.radius[j], p.vel[i] - p.vel[j], tau, &mut st);
+                *f = o.force;
+                if commit {
+                    pr.state = st;
+                }
+                *ev = match o.broke {
+                    None => 0,
+                    Some(BreakMode::Tension) => 1,
+                    Some(BreakMode::Shear) => 2,
+                };
+                u32::from(o.broke.is_some())
+            })
+            .sum();
+        if commit && broke > 0 {
+            for (k, ev) in self.events.iter().enumerate() {
+                if *ev == 0 {
+                    continue;
+                }
+                let pr = &self.neighbors.pairs[k];
+                if pr.bond == NO_BOND {
+                    continue;
+                }
+                let mode = if *ev == 1 { BreakMode::Tension } else { BreakMode::Shear };
+                let mid = (p.pos[pr.i as usize] + p.pos[pr.j as usize]) * 0.5;
+                self.bonds.record_break(pr.bond, mode, self.step, self.time, mid, self.current_strain);
+            }
+        }
+        let nl = &self.neighbors;
+        let pf = &self.pair_force;
+        let g = prm.gravity;
+        let p = &mut self.particles;
+        let (motion, active, mass, inv_mass, damping) = (&p.motion, &p.active, &p.mass, &p.inv_mass, &p.damping);
+        let kick = if commit { tau } else { 0.0 };
+        p.acc
+            .par_iter_mut()
+            .zip(p.vel.par_iter_mut())
+            .zip(p.contact_force.par_iter_mut())
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(k, ((a, v), cf))| {
+                let mut f = Vec2::ZERO;
+                for q in nl.i_start[k]..nl.i_start[k + 1] {
+                    f += pf[q as usize];
+                }
+                for &q in &nl.j_pairs[nl.j_start[k] as usize..nl.j_start[k + 1] as usize] {
+                    f -= pf[q as usize];
+                }
+                *cf = f;
+                if motion[k] == Motion::Dynamic && active[k] {
+                    let total = f + g * mass[k] - *v * damping[k];
+                    *a = total * inv_mass[k];
+                    final_kick(v, *a, kick);
+                } else {
+                    *a = Vec2::ZERO;
+                }
+            });
+    }
+
+    /// Forms the bonds of MODEL.md §3 once: every listed pair of two bondable particles
+    /// with delta > -d_crit gets a bond with xi = 0. Returns the number formed.
+    ///
+    /// Panics if bonds were already formed (they are formed once, never again).
+    pub fn form_bonds(&mut self) -> Result<usize, EngineError> {
+        assert!(self.bonds.is_empty(), "bonds are formed once");
+        self.rebuild()?;
+        let d_crit = self.params.material.d_crit;
+        let p = &self.particles;
+        let mut list = Vec::new();
+        for (k, pr) in self.neighbors.pairs.iter().enumerate() {
+            let (i, j) = (pr.i as usize, pr.j as usize);
+            if pr.class != PairClass::Material as u32 || !p.bondable[i] || !p.bondable[j] {
+                continue;
+            }
+            let delta = p.radius[i] + p.radius[j] - (p.pos[i] - p.pos[j]).norm();
+            if delta > -d_crit {
+                list.push((k, (pr.i, pr.j)));
+            }
+        }
+        let ij: Vec<(u32, u32)> = list.iter().map(|x| x.1).collect();
+        self.bonds = BondList::from_pairs(p.len(), &ij);
+        for (id, (k, _)) in list.iter().enumerate() {
+            let pr = &mut self.neighbors.pairs[*k];
+            pr.bond = id as u32;
+            pr.state.bonded = 1;
+            pr.state.xi = Vec2::ZERO;
+        }
+        self.refresh_forces();
+        Ok(list.len())
+    }
+
+    /// Removes particles from the simulation (they take part in nothing afterwards).
+    pub fn deactivate(&mut self, idx: &[usize]) -> Result<(), EngineError> {
+        for &i in idx {
+            self.particles.active[i] = false;
+        }
+        self.rebuild()?;
+        self.refresh_forces();
+        Ok(())
+    }
+
+    /// Sum of the contact and bond forces on the active particles of a group (N).
+    pub fn group_force(&self, g: Group) -> Vec2 {
+        let p = &self.particles;
+        let mut s = Vec2::ZERO;
+        for i in 0..p.len() {
+            if p.group[i] == g && p.active[i] {
+                s += p.contact_force[i];
+            }
+        }
+        s
+    }
+
+    /// The Potyondy & Cundall sum S = -sum_p sum_c sym[(x^c - x^p) (x) f^c] over the
+    /// particles p selected by `include` (MODEL.md §7), in N m; the average stress is
+    /// S / V. Compression is positive. The contact point x^c is the middle of the overlap
+    /// (or gap) on the line of centres: x^c = r_i - (R_i - delta/2) n_ij.
+    pub fn pc_stress_sum(&self, include: impl Fn(usize) -> bool) -> Tensor2 {
+        let p = &self.particles;
+        let mut s = Tensor2::default();
+        for (k, pr) in self.neighbors.pairs.iter().enumerate() {
+            let f = self.pair_force[k];
+            if f == Vec2::ZERO {
+                continue;
+            }
+            let (i, j) = (pr.i as usize, pr.j as usize);
+            let (ii, ij) = (include(i), include(j));
+            if !ii && !ij {
+                continue;
+            }
+            let d = p.pos[i] - p.pos[j];
+            let dist = d.norm();
+            let n = d / dist;
+            let delta = p.radius[i] + p.radius[j] - dist;
+            let mut branch = Vec2::ZERO; // sum over included ends of -(x^c - x^p), paired with f on i
+            if ii {
+                branch += n * (p.radius[i] - 0.5 * delta);
+            }
+            if ij {
+                branch += n * (p.radius[j] - 0.5 * delta);
+            }
+            s = s.add(Tensor2::outer(branch, f));
+        }
+        s.sym()
+    }
+
+    /// The P&C average stress (Pa) of the active material particles for a volume V (m^3).
+    pub fn material_stress(&self, volume: Real) -> Tensor2 {
+        let p = &self.particles;
+        self.pc_stress_sum(|i| p.group[i] == Group::Material && p.active[i]).scale(1.0 / volume)
+    }
+
+    /// The raw virial sum_pairs f_ij (x) (r_i - r_j) over every listed pair, walls
+    /// included (N m): what YADE's `getStress(1.0)` returns, with the opposite sign.
+    pub fn pair_virial(&self) -> Tensor2 {
+        let p = &self.particles;
+        let mut s = Tensor2::default();
+        for (k, pr) in self.neighbors.pairs.iter().enumerate() {
+            let f = self.pair_force[k];
+            if f != Vec2::ZERO {
+                s = s.add(Tensor2::outer(f, p.pos[pr.i as usize] - p.pos[pr.j as usize]));
+            }
+        }
+        s
+    }
+}

@@ -5,12 +5,18 @@
 //! project's restatement of Chepelenkova & Lisitsa 2024). See ARCHITECTURE.md for the
 //! modules and the data flow of one step.
 
+pub mod bench;
 pub mod bond;
+pub mod boundary;
 pub mod damping;
+pub mod deck;
 pub mod integrate;
 pub mod law;
 pub mod math;
+pub mod measure;
 pub mod neighbor;
+pub mod output;
 pub mod particles;
+pub mod protocol;
 pub mod system;
 pub mod timestep;

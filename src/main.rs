@@ -1,1 +1,291 @@
-fn main(){}
+//! The `bdem` command. Thin: it parses arguments, reads decks and hands the work to the
+//! library.
+
+use anyhow::{bail, Context, Result};
+use bdem::bench::{engine_bytes_per_particle, peak_rss_bytes, prepared_system, time_steps};
+use bdem::deck::presets::{preset, PRESETS};
+use bdem::deck::Deck;
+use bdem::output::run_dir::write_run;
+use bdem::protocol::uniaxial::{run, Observer, RunOptions};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// bdem: bonded discrete-element simulation of uniaxial compression.
+#[derive(Parser)]
+#[command(name = "bdem", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the uniaxial compression test of a deck (default: the embedded `paper` preset).
+    Run(RunArgs),
+    /// List the embedded presets, or print one.
+    Presets {
+        /// Preset to print (omit to list them all).
+        name: Option<String>,
+    },
+    /// Validate a deck and print the resolved deck, the time-step bound and the step estimate.
+    Check {
+        /// Deck file, or `preset:NAME`.
+        deck: String,
+        /// Override a key: --set contact.mu=0.3 (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Time the compression step: particle-steps/s with 1 thread and with all threads.
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+struct DeckArgs {
+    /// Deck file (TOML, version = 1). Without it the `--preset` is used.
+    #[arg(long, value_name = "FILE")]
+    deck: Option<PathBuf>,
+    /// Embedded preset to start from when no --deck is given.
+    #[arg(long, default_value = "paper")]
+    preset: String,
+    /// Override a key: --set contact.mu=0.3 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Seed of radii and positions (overrides sample.seed).
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    #[command(flatten)]
+    deck: DeckArgs,
+    /// Output folder (created; files in it are replaced atomically).
+    #[arg(long, default_value = "out/run")]
+    out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Run even with a time step above the stability bound.
+    #[arg(long)]
+    allow_unstable_dt: bool,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    #[command(flatten)]
+    deck: DeckArgs,
+    /// Steps timed per thread count.
+    #[arg(long, default_value_t = 20000)]
+    steps: u64,
+    /// Thread counts to time (default: 1 and all cores).
+    #[arg(long, value_delimiter = ',')]
+    threads: Vec<usize>,
+    /// Print the table as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn load_deck(a: &DeckArgs) -> Result<Deck> {
+    let (text, origin) = match &a.deck {
+        Some(p) => (std::fs::read_to_string(p).with_context(|| format!("cannot read deck {}", p.display()))?, p.display().to_string()),
+        None => match preset(&a.preset) {
+            Some(t) => (t.to_string(), format!("preset:{}", a.preset)),
+            None => bail!("unknown preset `{}`; known: {}", a.preset, PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")),
+        },
+    };
+    let mut set = a.set.clone();
+    if let Some(s) = a.seed {
+        set.push(format!("sample.seed={s}"));
+    }
+    Deck::from_toml_with_overrides(&text, &set).with_context(|| format!("deck {origin} refused"))
+}
+
+/// Progress: a bar with ETA on a terminal, plain lines every 10 % otherwise.
+struct Progress {
+    quiet: bool,
+    tty: bool,
+    bar: Option<ProgressBar>,
+    total: u64,
+    next_line: u64,
+    name: String,
+    t0: Instant,
+}
+
+impl Progress {
+    fn new(quiet: bool) -> Self {
+        Progress { quiet, tty: std::io::stderr().is_terminal(), bar: None, total: 0, next_line: 0, name: String::new(), t0: Instant::now() }
+    }
+}
+
+impl Observer for Progress {
+    fn phase_start(&mut self, name: &str, total: u64) {
+        self.name = name.to_string();
+        self.total = total.max(1);
+        self.next_line = self.total / 10;
+        self.t0 = Instant::now();
+        if self.quiet {
+            return;
+        }
+        if self.tty {
+            let b = ProgressBar::new(self.total);
+            b.set_style(
+                ProgressStyle::with_template("{prefix:>12} [{bar:40}] {percent:>3}% ETA {eta:>4} {msg}")
+                    .expect("template")
+                    .progress_chars("=> "),
+            );
+            b.set_prefix(name.to_string());
+            self.bar = Some(b);
+        }
+    }
+    fn progress(&mut self, done: u64, message: &str) {
+        if self.quiet {
+            return;
+        }
+        if let Some(b) = &self.bar {
+            b.set_position(done.min(self.total));
+            b.set_message(message.to_string());
+        } else if done >= self.next_line {
+            eprintln!("[{}] {}% ({done}/{} steps, {:.0} s) {message}", self.name, 100 * done / self.total, self.total, self.t0.elapsed().as_secs_f64());
+            self.next_line = done + self.total / 10;
+        }
+    }
+    fn phase_end(&mut self, name: &str, steps: u64) {
+        if let Some(b) = self.bar.take() {
+            b.finish_and_clear();
+        }
+        if !self.quiet {
+            eprintln!("[{name}] done: {steps} steps in {:.1} s", self.t0.elapsed().as_secs_f64());
+        }
+    }
+}
+
+fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        if n == 0 {
+            bail!("--threads 0 is out of range: allowed 1 or more");
+        }
+        b = b.num_threads(n);
+    }
+    Ok(b.build()?)
+}
+
+fn cmd_run(a: RunArgs) -> Result<()> {
+    let deck = load_deck(&a.deck)?;
+    let opts = RunOptions { allow_unstable_dt: a.allow_unstable_dt };
+    deck.check_time_step(opts.allow_unstable_dt)?;
+    let pool = pool(a.threads)?;
+    let t0 = Instant::now();
+    let mut obs = Progress::new(a.quiet);
+    let result = pool.install(|| run(&deck, &opts, &mut obs))?;
+    write_run(&a.out, &result)?;
+    let s = &result.summary;
+    let e = s.youngs_modulus_pa.map(|e| format!("{:.4} GPa", e / 1e9)).unwrap_or_else(|| "n/a".into());
+    println!(
+        "bdem run: sigma_c = {:.4} MPa at eps = {:.4}, E = {e}, bonds {} formed, {} broken (tension {}, shear {}), \
+         v = {} m/s, dt = {:.4e} s ({:.2} of bound), {:.1} s wall -> {}",
+        s.sigma_c_pa / 1e6,
+        s.eps_at_peak,
+        s.n_bonds_formed,
+        s.broken_tension + s.broken_shear,
+        s.broken_tension,
+        s.broken_shear,
+        s.wall_speed_m_per_s,
+        s.dt_s,
+        s.dt_fraction_of_bound,
+        t0.elapsed().as_secs_f64(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn cmd_check(deck: String, set: Vec<String>) -> Result<()> {
+    let a = match deck.strip_prefix("preset:") {
+        Some(name) => DeckArgs { deck: None, preset: name.to_string(), set, seed: None },
+        None => DeckArgs { deck: Some(PathBuf::from(deck)), preset: "paper".into(), set, seed: None },
+    };
+    let d = load_deck(&a)?;
+    let b = d.time_step_bound();
+    let dt = d.time_step();
+    print!("{}", d.to_toml());
+    println!("\n# time step: {dt:.4e} s = {:.3} of the bound", dt / b.tau_max_s);
+    println!("# bound: {}", b.explain());
+    let s = &d.sample;
+    let (r0, r1) = (s.r_min_m, s.r_max_m);
+    let area = s.n_particles as f64 * std::f64::consts::PI * (r0 * r0 + r0 * r1 + r1 * r1) / 3.0;
+    let h_est = area / (0.8 * s.box_width_m);
+    let comp = (d.loading.eps_max * h_est / (d.loading.wall_speed_m_per_s * dt)).ceil() as u64;
+    println!(
+        "# estimated steps: settle <= {}, relax <= {}, compression ~ {comp} (h0 ~ {h_est:.4e} m at packing fraction 0.8); \
+         ~ {:.3e} particle-steps",
+        d.packing.settle_max_steps,
+        d.packing.post_bond_max_steps,
+        (comp + d.packing.settle_max_steps + d.packing.post_bond_max_steps) as f64 * s.n_particles as f64
+    );
+    if dt > b.tau_max_s {
+        bail!("time step {dt:.4e} s is above the bound {:.4e} s: `bdem run` refuses it without --allow-unstable-dt", b.tau_max_s);
+    }
+    Ok(())
+}
+
+fn cmd_bench(a: BenchArgs) -> Result<()> {
+    let deck = load_deck(&a.deck)?;
+    let all = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let threads = if a.threads.is_empty() { if all > 1 { vec![1, all] } else { vec![1] } } else { a.threads.clone() };
+    let mut obs = Progress::new(a.json);
+    let base = pool(None)?.install(|| prepared_system(&deck, &mut obs))?;
+    let mut rows = Vec::new();
+    for &t in &threads {
+        rows.push(time_steps(&base, a.steps, t)?);
+    }
+    let bpp = engine_bytes_per_particle(&base);
+    let rss = peak_rss_bytes();
+    if a.json {
+        println!("{}", serde_json::json!({"rows": rows, "engine_bytes_per_particle": bpp, "peak_rss_bytes": rss}));
+        return Ok(());
+    }
+    println!("bdem bench: deck hash {}, {} steps per row", &deck.hash()[..12], a.steps);
+    println!("{:>7} {:>10} {:>9} {:>14} {:>16} {:>9} {:>8} {:>7}", "threads", "particles", "seconds", "p-steps/s", "p-steps/s/thread", "rebuild%", "rebuilds", "pairs");
+    for r in &rows {
+        println!(
+            "{:>7} {:>10} {:>9.3} {:>14.4e} {:>16.4e} {:>8.2}% {:>8} {:>7}",
+            r.threads, r.particles, r.seconds, r.particle_steps_per_s, r.particle_steps_per_s_per_thread, 100.0 * r.rebuild_share, r.rebuilds, r.pairs
+        );
+    }
+    println!("engine arrays: {bpp:.0} bytes per particle; peak RSS {}", rss.map(|b| format!("{:.1} MiB", b as f64 / 1048576.0)).unwrap_or("n/a".into()));
+    Ok(())
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let r = match cli.command {
+        Command::Run(a) => cmd_run(a),
+        Command::Presets { name } => match name {
+            None => {
+                for (n, d, _) in PRESETS {
+                    println!("{n:<8} {d}");
+                }
+                Ok(())
+            }
+            Some(n) => match preset(&n) {
+                Some(t) => {
+                    print!("{t}");
+                    Ok(())
+                }
+                None => Err(anyhow::anyhow!("unknown preset `{n}`; known: {}", PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", "))),
+            },
+        },
+        Command::Check { deck, set } => cmd_check(deck, set),
+        Command::Bench(a) => cmd_bench(a),
+    };
+    if let Err(e) = r {
+        eprintln!("error: {e:#}");
+        std::process::exit(2);
+    }
+}

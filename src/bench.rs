@@ -1,0 +1,108 @@
+//! `bdem bench`: particle-steps per second of the compression step on a prepared sample.
+//!
+//! The sample is prepared once (deposition, settling, bonding, relaxation, top wall at
+//! the packing, moving at the deck's speed); then the same state is stepped `steps` times
+//! with each requested thread count. Reported: material particle-steps/s, the share of
+//! the time spent in neighbour rebuilds, and memory (the engine's arrays per particle and
+//! the process's peak resident set).
+
+use crate::deck::Deck;
+use crate::particles::Group;
+use crate::protocol::uniaxial::{prepare, Observer, RunError, RunOptions};
+use crate::system::System;
+use crate::math::Vec2;
+use serde::Serialize;
+use std::time::Instant;
+
+/// One benchmark measurement.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRow {
+    /// Threads of the rayon pool.
+    pub threads: usize,
+    /// Steps timed.
+    pub steps: u64,
+    /// Wall time (s).
+    pub seconds: f64,
+    /// Material particles.
+    pub particles: usize,
+    /// All particles including walls.
+    pub particles_with_walls: usize,
+    /// Material particle-steps per second.
+    pub particle_steps_per_s: f64,
+    /// Material particle-steps per second per thread.
+    pub particle_steps_per_s_per_thread: f64,
+    /// Fraction of the time spent in neighbour rebuilds.
+    pub rebuild_share: f64,
+    /// Neighbour rebuilds during the timed steps.
+    pub rebuilds: u64,
+    /// Listed pairs at the end.
+    pub pairs: usize,
+    /// Intact bonds at the end.
+    pub bonds_intact: usize,
+}
+
+/// Bytes held by the engine's arrays for this system, per particle (particles, pair list
+/// with history, pair forces, bonds).
+pub fn engine_bytes_per_particle(s: &System) -> f64 {
+    let n = s.particles.len();
+    let per_particle = 4 * std::mem::size_of::<Vec2>() + 4 * 8 + 4 + 8 * 2 + 16; // pos vel acc cf, r m 1/m c, flags, ref_pos, offsets
+    let pairs = s.neighbors.pairs.len() * (std::mem::size_of::<crate::neighbor::Pair>() + std::mem::size_of::<Vec2>() + 1 + 4);
+    let bonds = s.bonds.len() * (std::mem::size_of::<crate::bond::Bond>() + 8);
+    (n * per_particle + pairs + bonds) as f64 / n as f64
+}
+
+/// Peak resident set size of this process (bytes), from /proc/self/status (Linux).
+pub fn peak_rss_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Prepares the deck's sample with the top wall on the packing and moving.
+pub fn prepared_system(deck: &Deck, obs: &mut dyn Observer) -> Result<System, RunError> {
+    let prep = prepare(deck, &RunOptions::default(), obs)?;
+    let mut sys = prep.system;
+    let rw = prep.walls.radius;
+    let p = &sys.particles;
+    let y_top = (0..p.len())
+        .filter(|&i| p.group[i] == Group::Material && p.active[i])
+        .map(|i| p.pos[i].y + p.radius[i])
+        .fold(f64::NEG_INFINITY, f64::max);
+    for k in sys.particles.group_indices(Group::Top) {
+        sys.particles.pos[k].y = y_top + rw;
+        sys.particles.vel[k] = Vec2::new(0.0, -deck.loading.wall_speed_m_per_s);
+    }
+    sys.rebuild()?;
+    sys.refresh_forces();
+    Ok(sys)
+}
+
+/// Times `steps` steps of `base` (cloned) on a pool of `threads` threads.
+pub fn time_steps(base: &System, steps: u64, threads: usize) -> Result<BenchRow, RunError> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
+    pool.install(|| {
+        let mut s = base.clone();
+        s.run(steps.min(200))?; // warm-up
+        let b0 = s.neighbors.builds;
+        let r0 = s.times.rebuild;
+        let t0 = Instant::now();
+        s.run(steps)?;
+        let secs = t0.elapsed().as_secs_f64();
+        let n = (0..s.particles.len()).filter(|&i| s.particles.group[i] == Group::Material).count();
+        let pss = n as f64 * steps as f64 / secs;
+        Ok(BenchRow {
+            threads,
+            steps,
+            seconds: secs,
+            particles: n,
+            particles_with_walls: s.particles.len(),
+            particle_steps_per_s: pss,
+            particle_steps_per_s_per_thread: pss / threads as f64,
+            rebuild_share: (s.times.rebuild - r0).as_secs_f64() / secs,
+            rebuilds: s.neighbors.builds - b0,
+            pairs: s.neighbors.pairs.len(),
+            bonds_intact: s.bonds.intact(),
+        })
+    })
+}

@@ -1,0 +1,479 @@
+//! Decks: the TOML description of a run (`version = 1`), presets, `--set` overrides and
+//! validation.
+//!
+//! Every key carries its unit in its name (`r_min_m`, `k_r_n_per_m`, ...) or is a
+//! dimensionless ratio named as such (`k_t_over_k_r`). Unknown keys are refused
+//! (`deny_unknown_fields`); every section and key has a default, the paper preset's value,
+//! so a deck only needs the keys it changes. [`Deck::validate`] refuses bad values before
+//! any work, naming the key, the value and the allowed range.
+
+pub mod presets;
+pub mod validate;
+
+use crate::damping::{Damping, DampingModel};
+use crate::law::{ContactParams, RotationRule};
+use crate::math::Real;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::fmt;
+
+pub use validate::DeckError;
+
+/// The deck format version this build reads.
+pub const DECK_VERSION: u32 = 1;
+
+/// A whole run description.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Deck {
+    /// Format version; must be 1.
+    pub version: u32,
+    /// Particles and box.
+    #[serde(default)]
+    pub sample: Sample,
+    /// Contact and bond law.
+    #[serde(default)]
+    pub contact: Contact,
+    /// Global viscous damping.
+    #[serde(default)]
+    pub damping: DampingSection,
+    /// Gravity.
+    #[serde(default)]
+    pub gravity: Gravity,
+    /// Time step.
+    #[serde(default)]
+    pub time: Time,
+    /// Neighbour search.
+    #[serde(default)]
+    pub neighbor: Neighbor,
+    /// Wall particles.
+    #[serde(default)]
+    pub walls: Walls,
+    /// Packing protocol.
+    #[serde(default)]
+    pub packing: Packing,
+    /// Compression.
+    #[serde(default)]
+    pub loading: Loading,
+    /// Derived values.
+    #[serde(default)]
+    pub measure: Measure,
+}
+
+impl Default for Deck {
+    fn default() -> Self {
+        Deck {
+            version: DECK_VERSION,
+            sample: Sample::default(),
+            contact: Contact::default(),
+            damping: DampingSection::default(),
+            gravity: Gravity::default(),
+            time: Time::default(),
+            neighbor: Neighbor::default(),
+            walls: Walls::default(),
+            packing: Packing::default(),
+            loading: Loading::default(),
+            measure: Measure::default(),
+        }
+    }
+}
+
+/// `[sample]`: particles and box (MODEL.md §2, §8, Table 1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Sample {
+    /// Number of material particles N (default 4000).
+    pub n_particles: usize,
+    /// Smallest radius R_min (m, default 10e-6).
+    pub r_min_m: Real,
+    /// Largest radius R_max (m, default 15e-6); radii are uniform in [R_min, R_max].
+    pub r_max_m: Real,
+    /// Particle density rho (kg/m^3, default 2630).
+    pub density_kg_per_m3: Real,
+    /// Box width w between the side walls' inner surfaces (m, default 1260e-6).
+    pub box_width_m: Real,
+    /// Box height h above the bottom wall's inner surface (m, default 2520e-6).
+    pub box_height_m: Real,
+    /// Out-of-plane thickness t for stresses (m); default the mean diameter R_min + R_max.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub thickness_m: Option<Real>,
+    /// Random seed of radii and positions (default 1).
+    pub seed: u64,
+}
+
+impl Default for Sample {
+    fn default() -> Self {
+        Sample {
+            n_particles: 4000,
+            r_min_m: 10.0e-6,
+            r_max_m: 15.0e-6,
+            density_kg_per_m3: 2630.0,
+            box_width_m: 1260.0e-6,
+            box_height_m: 2520.0e-6,
+            thickness_m: None,
+            seed: 1,
+        }
+    }
+}
+
+impl Sample {
+    /// The thickness t (m): the configured value or the mean diameter R_min + R_max.
+    pub fn thickness(&self) -> Real {
+        self.thickness_m.unwrap_or(self.r_min_m + self.r_max_m)
+    }
+}
+
+/// `[contact]`: the law of MODEL.md §3.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Contact {
+    /// Normal stiffness in compression k_r (N/m, default 1.28e6).
+    pub k_r_n_per_m: Real,
+    /// Normal stiffness of a bond in tension k_a (N/m, default 1.28e6).
+    pub k_a_n_per_m: Real,
+    /// Tangential stiffness as a fraction of k_r (-, default 1.0).
+    pub k_t_over_k_r: Real,
+    /// Bond length d_crit as a fraction of R_max (-, default 0.05).
+    pub d_crit_over_r_max: Real,
+    /// Friction coefficient mu between material particles (-, default 0.1).
+    pub mu: Real,
+    /// Friction coefficient with wall particles (-); default: the same as `mu`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mu_wall: Option<Real>,
+    /// Rotation of the tangential spring: "keep-norm" (default, the paper) or "project"
+    /// (LIGGGHTS).
+    pub tangential_rotation: RotationRule,
+}
+
+impl Default for Contact {
+    fn default() -> Self {
+        Contact {
+            k_r_n_per_m: 1.28e6,
+            k_a_n_per_m: 1.28e6,
+            k_t_over_k_r: 1.0,
+            d_crit_over_r_max: 0.05,
+            mu: 0.1,
+            mu_wall: None,
+            tangential_rotation: RotationRule::KeepNorm,
+        }
+    }
+}
+
+/// `[damping]`: the -c_i v_i term of eq. (1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DampingSection {
+    /// "dimensionless" (default: c_i = gamma sqrt(k_r m_i)), "constant" (c), "radius-proportional" (c_per_radius R_i) or "none".
+    pub model: DampingModel,
+    /// gamma (-, default 0.7), used by "dimensionless".
+    pub gamma: Real,
+    /// c (kg/s, default 0), used by "constant".
+    pub c_kg_per_s: Real,
+    /// c_per_radius (kg/(s m), default 0), used by "radius-proportional".
+    pub c_per_radius_kg_per_s_m: Real,
+}
+
+impl Default for DampingSection {
+    fn default() -> Self {
+        DampingSection { model: DampingModel::Dimensionless, gamma: 0.7, c_kg_per_s: 0.0, c_per_radius_kg_per_s_m: 0.0 }
+    }
+}
+
+/// `[gravity]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Gravity {
+    /// Gravitational acceleration along -y (m/s^2, default 9.81).
+    pub g_m_per_s2: Real,
+}
+
+impl Default for Gravity {
+    fn default() -> Self {
+        Gravity { g_m_per_s2: 9.81 }
+    }
+}
+
+/// `[time]`: the time step (MODEL.md §4).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Time {
+    /// Time step tau (s); default `fraction_of_bound` times the bound.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dt_s: Option<Real>,
+    /// Fraction of the bound used when `dt_s` is absent (-, default 0.8).
+    pub fraction_of_bound: Real,
+}
+
+impl Default for Time {
+    fn default() -> Self {
+        Time { dt_s: None, fraction_of_bound: crate::timestep::DEFAULT_FRACTION_OF_BOUND }
+    }
+}
+
+/// `[neighbor]`: the Verlet list (MODEL.md §6).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Neighbor {
+    /// Verlet skin as a fraction of R_min (-, default 0.2).
+    pub skin_over_r_min: Real,
+}
+
+impl Default for Neighbor {
+    fn default() -> Self {
+        Neighbor { skin_over_r_min: 0.2 }
+    }
+}
+
+/// `[walls]`: the wall particles (MODEL.md §5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Walls {
+    /// Wall particle radius (m); default R_min.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radius_m: Option<Real>,
+    /// Centre spacing of wall particles in diameters (-, default 1.0: touching).
+    pub spacing_over_diameter: Real,
+    /// In the unconfined test, how far the bottom and top rows extend beyond each side
+    /// of the box, as a fraction of the box width (-, default 0.25).
+    pub unconfined_margin_over_width: Real,
+}
+
+impl Default for Walls {
+    fn default() -> Self {
+        Walls { radius_m: None, spacing_over_diameter: 1.0, unconfined_margin_over_width: 0.25 }
+    }
+}
+
+/// Packing method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PackingMethod {
+    /// Sequential drop-and-roll deposition (geometric), then dynamic settling.
+    Deposition,
+}
+
+/// `[packing]`: protocol steps (1)-(3) of MODEL.md §8.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Packing {
+    /// Method (default "deposition").
+    pub method: PackingMethod,
+    /// Most steps of dynamic settling before bonding (default 20000).
+    pub settle_max_steps: u64,
+    /// Most steps of relaxation after bonding, before compression (default 40000).
+    pub post_bond_max_steps: u64,
+    /// Settling and relaxation stop once the rms speed of the material particles is below
+    /// this (m/s, default 1e-3).
+    pub settle_rms_speed_m_per_s: Real,
+}
+
+impl Default for Packing {
+    fn default() -> Self {
+        Packing {
+            method: PackingMethod::Deposition,
+            settle_max_steps: 20000,
+            post_bond_max_steps: 40000,
+            settle_rms_speed_m_per_s: 1.0e-3,
+        }
+    }
+}
+
+/// Confinement of the compression test (MODEL.md §5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Confinement {
+    /// Side walls stay (default; the paper keeps all boundaries but the top fixed).
+    Confined,
+    /// Side walls are removed after bonding.
+    Unconfined,
+}
+
+/// `[loading]`: compression, protocol steps (4)-(5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Loading {
+    /// "confined" (default) or "unconfined".
+    pub confinement: Confinement,
+    /// Top-wall speed |v_top| (m/s, default 0.1; see docs/rate-study.md).
+    pub wall_speed_m_per_s: Real,
+    /// Compression stops at this strain eps_yy (-, default 0.1).
+    pub eps_max: Real,
+    /// If > 0, compression also stops once, after the peak, the stress falls below this
+    /// fraction of the peak (-, default 0: run to eps_max).
+    pub stop_below_peak_fraction: Real,
+    /// A row of stress_strain.csv every this much strain (-, default 1e-4).
+    pub record_every_strain: Real,
+}
+
+impl Default for Loading {
+    fn default() -> Self {
+        Loading {
+            confinement: Confinement::Confined,
+            wall_speed_m_per_s: 0.1,
+            eps_max: 0.1,
+            stop_below_peak_fraction: 0.0,
+            record_every_strain: 1.0e-4,
+        }
+    }
+}
+
+/// Which stress the derived values (sigma_c, E) use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StressSource {
+    /// The P&C average stress from contacts (default, MODEL.md §7).
+    Contacts,
+    /// The top wall's reaction over w t.
+    Wall,
+}
+
+/// `[measure]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Measure {
+    /// Stress used for sigma_c and E: "contacts" (default) or "wall".
+    pub stress_source: StressSource,
+}
+
+impl Default for Measure {
+    fn default() -> Self {
+        Measure { stress_source: StressSource::Contacts }
+    }
+}
+
+impl Deck {
+    /// Parses a deck from TOML text, applies `--set key=value` overrides, and validates.
+    pub fn from_toml_with_overrides(text: &str, overrides: &[String]) -> Result<Deck, DeckError> {
+        let mut value: toml::Value = toml::from_str(text).map_err(|e| DeckError::Syntax(e.to_string()))?;
+        for o in overrides {
+            apply_override(&mut value, o)?;
+        }
+        let deck: Deck = serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            DeckError::Schema { key: path, message: e.into_inner().to_string() }
+        })?;
+        deck.validate()?;
+        Ok(deck)
+    }
+
+    /// Parses and validates a deck without overrides.
+    pub fn from_toml(text: &str) -> Result<Deck, DeckError> {
+        Self::from_toml_with_overrides(text, &[])
+    }
+
+    /// The resolved deck as TOML (every key, defaults filled in).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a deck always serialises")
+    }
+
+    /// sha256 of the resolved deck's TOML, hex.
+    pub fn hash(&self) -> String {
+        let d = Sha256::digest(self.to_toml().as_bytes());
+        d.iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    /// Wall particle radius (m): configured or R_min.
+    pub fn wall_radius(&self) -> Real {
+        self.walls.radius_m.unwrap_or(self.sample.r_min_m)
+    }
+
+    /// d_crit (m).
+    pub fn d_crit(&self) -> Real {
+        self.contact.d_crit_over_r_max * self.sample.r_max_m
+    }
+
+    /// k_t (N/m).
+    pub fn k_t(&self) -> Real {
+        self.contact.k_t_over_k_r * self.contact.k_r_n_per_m
+    }
+
+    /// The law between material particles.
+    pub fn material_law(&self) -> ContactParams {
+        ContactParams {
+            k_r: self.contact.k_r_n_per_m,
+            k_a: self.contact.k_a_n_per_m,
+            k_t: self.k_t(),
+            d_crit: self.d_crit(),
+            mu: self.contact.mu,
+            rotation: self.contact.tangential_rotation as u32,
+            _pad: 0,
+        }
+    }
+
+    /// The law between material and wall particles (never bonded: d_crit = 0).
+    pub fn wall_law(&self) -> ContactParams {
+        ContactParams { d_crit: 0.0, mu: self.contact.mu_wall.unwrap_or(self.contact.mu), ..self.material_law() }
+    }
+
+    /// The damping of the deck.
+    pub fn damping(&self) -> Damping {
+        Damping {
+            model: self.damping.model,
+            gamma: self.damping.gamma,
+            c_kg_per_s: self.damping.c_kg_per_s,
+            c_per_radius: self.damping.c_per_radius_kg_per_s_m,
+        }
+    }
+
+    /// The time-step bound for this deck (smallest radius over particles and walls,
+    /// largest of k_r, k_a, k_t).
+    pub fn time_step_bound(&self) -> crate::timestep::TimeStepBound {
+        let r_min = self.sample.r_min_m.min(self.wall_radius());
+        let k_max = self.contact.k_r_n_per_m.max(self.contact.k_a_n_per_m).max(self.k_t());
+        crate::timestep::TimeStepBound::new(r_min, self.sample.density_kg_per_m3, k_max)
+    }
+
+    /// The time step to use (s): `dt_s`, or `fraction_of_bound` x the bound.
+    pub fn time_step(&self) -> Real {
+        self.time.dt_s.unwrap_or(self.time.fraction_of_bound * self.time_step_bound().tau_max_s)
+    }
+
+    /// Refuses a time step above the bound unless `allow_unstable` is set.
+    pub fn check_time_step(&self, allow_unstable: bool) -> Result<Real, DeckError> {
+        let dt = self.time_step();
+        let b = self.time_step_bound();
+        if dt > b.tau_max_s && !allow_unstable {
+            let key = if self.time.dt_s.is_some() { "time.dt_s" } else { "time.fraction_of_bound" };
+            return Err(DeckError::UnstableTimeStep { key: key.to_string(), dt, bound: b.tau_max_s, explain: b.explain() });
+        }
+        Ok(dt)
+    }
+}
+
+impl fmt::Display for Deck {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.to_toml())
+    }
+}
+
+/// Applies one `key=value` override to a parsed TOML tree. The value is read as a TOML
+/// value (number, boolean, string in quotes, array); a bare word that is not valid TOML
+/// is taken as a string (`--set loading.confinement=unconfined`).
+pub fn apply_override(root: &mut toml::Value, spec: &str) -> Result<(), DeckError> {
+    let (key, raw) = spec
+        .split_once('=')
+        .ok_or_else(|| DeckError::Override { spec: spec.to_string(), message: "expected key=value".into() })?;
+    let key = key.trim();
+    let raw = raw.trim();
+    if key.is_empty() || key.split('.').any(|p| p.is_empty()) {
+        return Err(DeckError::Override { spec: spec.to_string(), message: "empty key".into() });
+    }
+    let value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.to_string())),
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut node = root;
+    for (k, part) in parts.iter().enumerate() {
+        let table = node.as_table_mut().ok_or_else(|| DeckError::Override {
+            spec: spec.to_string(),
+            message: format!("`{}` is not a section", parts[..k].join(".")),
+        })?;
+        if k + 1 == parts.len() {
+            table.insert(part.to_string(), value);
+            return Ok(());
+        }
+        node = table.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    }
+    Ok(())
+}

@@ -1,0 +1,184 @@
+//! Deck validation: every refusal names the key, the value and the allowed range.
+
+use super::Deck;
+use crate::math::Real;
+use std::f64::consts::PI;
+
+/// Densest packing fraction assumed when checking that N particles fit in the box
+/// (hexagonal packing of equal discs is 0.907; a random polydisperse packing is lower).
+pub const MAX_PACKING_FRACTION: Real = 0.9;
+
+/// Why a deck was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DeckError {
+    /// Not valid TOML.
+    #[error("deck is not valid TOML: {0}")]
+    Syntax(String),
+    /// Valid TOML with an unknown key or a value of the wrong type.
+    #[error("deck key `{key}`: {message}")]
+    Schema {
+        /// Dotted path of the offending key (may be the enclosing section for an unknown key).
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A value out of its range.
+    #[error("deck key `{key}` = {value} is out of range: allowed {allowed}")]
+    Range {
+        /// Dotted key.
+        key: String,
+        /// The value as given.
+        value: String,
+        /// The allowed range.
+        allowed: String,
+    },
+    /// A malformed `--set`.
+    #[error("--set {spec}: {message}")]
+    Override {
+        /// The override as given.
+        spec: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The configured time step exceeds the bound of MODEL.md §4.
+    #[error(
+        "deck key `{key}` gives a time step tau = {dt:.4e} s above the stability bound {bound:.4e} s; {explain}. \
+         Lower it, or pass --allow-unstable-dt to run anyway"
+    )]
+    UnstableTimeStep {
+        /// `time.dt_s` or `time.fraction_of_bound`.
+        key: String,
+        /// The time step (s).
+        dt: Real,
+        /// The bound (s).
+        bound: Real,
+        /// How the bound was computed.
+        explain: String,
+    },
+    /// Several problems at once.
+    #[error("{}", .0.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("\n"))]
+    Many(Vec<DeckError>),
+}
+
+struct Checker {
+    errors: Vec<DeckError>,
+}
+
+impl Checker {
+    fn range(&mut self, key: &str, value: Real, ok: bool, allowed: &str) {
+        if !value.is_finite() || !ok {
+            self.errors.push(DeckError::Range { key: key.into(), value: format!("{value}"), allowed: allowed.into() });
+        }
+    }
+    fn positive(&mut self, key: &str, v: Real) {
+        self.range(key, v, v > 0.0, "a finite number > 0");
+    }
+    fn non_negative(&mut self, key: &str, v: Real) {
+        self.range(key, v, v >= 0.0, "a finite number >= 0");
+    }
+}
+
+impl Deck {
+    /// Checks every value; returns all problems found, each naming its key.
+    pub fn validate(&self) -> Result<(), DeckError> {
+        let mut c = Checker { errors: Vec::new() };
+        if self.version != super::DECK_VERSION {
+            c.errors.push(DeckError::Range {
+                key: "version".into(),
+                value: self.version.to_string(),
+                allowed: format!("{} (the deck format this bdem reads)", super::DECK_VERSION),
+            });
+        }
+        let s = &self.sample;
+        if s.n_particles == 0 || s.n_particles > 50_000_000 {
+            c.errors.push(DeckError::Range {
+                key: "sample.n_particles".into(),
+                value: s.n_particles.to_string(),
+                allowed: "1 ..= 50000000".into(),
+            });
+        }
+        c.positive("sample.r_min_m", s.r_min_m);
+        c.range("sample.r_max_m", s.r_max_m, s.r_max_m >= s.r_min_m && s.r_max_m > 0.0, &format!(">= sample.r_min_m ({})", s.r_min_m));
+        c.positive("sample.density_kg_per_m3", s.density_kg_per_m3);
+        c.positive("sample.box_width_m", s.box_width_m);
+        c.positive("sample.box_height_m", s.box_height_m);
+        if let Some(t) = s.thickness_m {
+            c.positive("sample.thickness_m", t);
+        }
+        let k = &self.contact;
+        c.positive("contact.k_r_n_per_m", k.k_r_n_per_m);
+        c.non_negative("contact.k_a_n_per_m", k.k_a_n_per_m);
+        c.non_negative("contact.k_t_over_k_r", k.k_t_over_k_r);
+        c.non_negative("contact.d_crit_over_r_max", k.d_crit_over_r_max);
+        c.non_negative("contact.mu", k.mu);
+        if let Some(m) = k.mu_wall {
+            c.non_negative("contact.mu_wall", m);
+        }
+        let d = &self.damping;
+        c.non_negative("damping.gamma", d.gamma);
+        c.non_negative("damping.c_kg_per_s", d.c_kg_per_s);
+        c.non_negative("damping.c_per_radius_kg_per_s_m", d.c_per_radius_kg_per_s_m);
+        c.range("gravity.g_m_per_s2", self.gravity.g_m_per_s2, true, "a finite number");
+        if let Some(dt) = self.time.dt_s {
+            c.positive("time.dt_s", dt);
+        }
+        c.positive("time.fraction_of_bound", self.time.fraction_of_bound);
+        let sk = self.neighbor.skin_over_r_min;
+        c.range("neighbor.skin_over_r_min", sk, sk > 0.0 && sk <= 2.0, "0 < skin_over_r_min <= 2");
+        if let Some(r) = self.walls.radius_m {
+            c.positive("walls.radius_m", r);
+        }
+        let sp = self.walls.spacing_over_diameter;
+        c.range("walls.spacing_over_diameter", sp, sp > 0.0 && sp <= 1.0, "0 < spacing_over_diameter <= 1 (wider spacing lets particles through)");
+        let mg = self.walls.unconfined_margin_over_width;
+        c.range("walls.unconfined_margin_over_width", mg, (0.0..=2.0).contains(&mg), "0 ..= 2");
+        let p = &self.packing;
+        c.non_negative("packing.settle_rms_speed_m_per_s", p.settle_rms_speed_m_per_s);
+        let l = &self.loading;
+        c.positive("loading.wall_speed_m_per_s", l.wall_speed_m_per_s);
+        c.range("loading.eps_max", l.eps_max, l.eps_max > 0.0 && l.eps_max <= 0.5, "0 < eps_max <= 0.5");
+        c.range(
+            "loading.stop_below_peak_fraction",
+            l.stop_below_peak_fraction,
+            (0.0..1.0).contains(&l.stop_below_peak_fraction),
+            "0 <= fraction < 1 (0 disables the early stop)",
+        );
+        c.range(
+            "loading.record_every_strain",
+            l.record_every_strain,
+            l.record_every_strain > 0.0 && l.record_every_strain < l.eps_max,
+            &format!("0 < record_every_strain < loading.eps_max ({})", l.eps_max),
+        );
+
+        // Geometry: only once the numbers themselves are sane.
+        if c.errors.is_empty() {
+            if s.box_width_m < 4.0 * s.r_max_m {
+                c.errors.push(DeckError::Range {
+                    key: "sample.box_width_m".into(),
+                    value: format!("{}", s.box_width_m),
+                    allowed: format!(">= 4 R_max = {:e} m", 4.0 * s.r_max_m),
+                });
+            }
+            // Mean disc area pi E[R^2] for R uniform in [a, b]: pi (a^2 + ab + b^2)/3.
+            let (a, b) = (s.r_min_m, s.r_max_m);
+            let area = s.n_particles as Real * PI * (a * a + a * b + b * b) / 3.0;
+            let need_h = area / (MAX_PACKING_FRACTION * s.box_width_m);
+            if need_h > s.box_height_m {
+                c.errors.push(DeckError::Range {
+                    key: "sample.box_height_m".into(),
+                    value: format!("{}", s.box_height_m),
+                    allowed: format!(
+                        ">= {need_h:.4e} m: the box is too small for {} particles (their area {area:.4e} m^2 needs that height \
+                         at packing fraction {MAX_PACKING_FRACTION} in a box {} m wide)",
+                        s.n_particles, s.box_width_m
+                    ),
+                });
+            }
+        }
+        match c.errors.len() {
+            0 => Ok(()),
+            1 => Err(c.errors.pop().unwrap()),
+            _ => Err(DeckError::Many(c.errors)),
+        }
+    }
+}

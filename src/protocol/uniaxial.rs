@@ -1,0 +1,418 @@
+//! The uniaxial compression test of MODEL.md §8, from a deck to a stress-strain curve.
+
+use super::deposition::{deposit, DepositionBox, DepositionError, Disc};
+use super::generate::{draw_radii, sample_rng};
+use crate::bond::BreakRecord;
+use crate::boundary::WallLayout;
+use crate::deck::{Confinement, Deck, DeckError, StressSource};
+use crate::math::{Real, Vec2};
+use crate::measure::{curve_properties, CurveProperties};
+use crate::particles::{Group, Motion, ParticleSpec, Particles};
+use crate::system::{EngineError, SimParams, System};
+use crate::timestep::TimeStepBound;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// Receives progress from long phases (the CLI draws a progress bar with it).
+pub trait Observer {
+    /// A phase starts; `total` is its step budget (an upper bound).
+    fn phase_start(&mut self, _name: &str, _total: u64) {}
+    /// `done` steps of the phase are done; `message` is a short status.
+    fn progress(&mut self, _done: u64, _message: &str) {}
+    /// The phase ended.
+    fn phase_end(&mut self, _name: &str, _steps: u64) {}
+}
+
+/// An observer that ignores everything.
+pub struct Quiet;
+impl Observer for Quiet {}
+
+/// Options of a run that are not part of the deck.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RunOptions {
+    /// Run even with a time step above the bound (`--allow-unstable-dt`).
+    pub allow_unstable_dt: bool,
+}
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The deck was refused.
+    #[error(transparent)]
+    Deck(#[from] DeckError),
+    /// The particles could not be placed.
+    #[error("packing failed: {0}")]
+    Deposition(#[from] DepositionError),
+    /// The dynamics failed.
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+}
+
+/// One row of `stress_strain.csv`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Record {
+    /// eps_yy = (h0 - h)/h0 (-).
+    pub eps_yy: Real,
+    /// sigma_yy from contacts, P&C average over the sample (Pa, compression > 0).
+    pub sigma_yy_contacts_pa: Real,
+    /// sigma_yy from the top wall's reaction, F_y / (w t) (Pa).
+    pub sigma_yy_wall_pa: Real,
+    /// sigma_xx from contacts (Pa).
+    pub sigma_xx_contacts_pa: Real,
+    /// sigma_xy from contacts (Pa), symmetrised.
+    pub sigma_xy_contacts_pa: Real,
+    /// Bonds intact.
+    pub bonds_intact: usize,
+    /// Bonds broken in tension so far (since bonding).
+    pub broken_tension: usize,
+    /// Bonds broken in shear so far.
+    pub broken_shear: usize,
+    /// Kinetic energy of the material particles (J).
+    pub kinetic_energy_j: Real,
+    /// Step number.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time_s: Real,
+}
+
+/// Steps spent in each phase.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct PhaseSteps {
+    /// Dynamic settling of the deposited packing.
+    pub settle: u64,
+    /// Relaxation after bonding.
+    pub post_bond: u64,
+    /// Compression.
+    pub compression: u64,
+}
+
+/// The contents of `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// bdem version (crate version).
+    pub bdem_version: String,
+    /// git commit the binary was built from, if known.
+    pub git_commit: Option<String>,
+    /// sha256 of the resolved deck's TOML.
+    pub deck_hash: String,
+    /// Seed of radii and positions.
+    pub seed: u64,
+    /// Young's modulus E (Pa), None when the band had too few points.
+    pub youngs_modulus_pa: Option<Real>,
+    /// Compressive strength sigma_c (Pa).
+    pub sigma_c_pa: Real,
+    /// Strain at the peak (-).
+    pub eps_at_peak: Real,
+    /// Which stress sigma_c and E come from ("contacts" or "wall").
+    pub stress_source: StressSource,
+    /// Points in the E fit band.
+    pub e_fit_points: usize,
+    /// Intercept of the E line (Pa).
+    pub e_fit_intercept_pa: Option<Real>,
+    /// The same from the other stress measure, as a cross-check.
+    pub cross_check: CurveProperties,
+    /// Time step used (s).
+    pub dt_s: Real,
+    /// The time-step bound and how it was computed.
+    pub dt_bound: TimeStepBound,
+    /// dt / bound.
+    pub dt_fraction_of_bound: Real,
+    /// Top-wall speed (m/s).
+    pub wall_speed_m_per_s: Real,
+    /// Out-of-plane thickness t (m).
+    pub thickness_m: Real,
+    /// Inner width w used for stresses (m).
+    pub width_m: Real,
+    /// h0, the inner height at eps = 0 (m).
+    pub h0_m: Real,
+    /// 2D packing fraction at eps = 0: sum pi R^2 / (w h0).
+    pub packing_fraction: Real,
+    /// Material particles.
+    pub n_particles: usize,
+    /// Wall particles (active at the start of compression).
+    pub n_wall_particles: usize,
+    /// Bonds formed.
+    pub n_bonds_formed: usize,
+    /// Bonds broken in tension / shear before compression started (relaxation).
+    pub broken_before_loading_tension: usize,
+    /// See above.
+    pub broken_before_loading_shear: usize,
+    /// Bonds broken in tension, in total.
+    pub broken_tension: usize,
+    /// Bonds broken in shear, in total.
+    pub broken_shear: usize,
+    /// Bonds intact at the end.
+    pub bonds_intact_final: usize,
+    /// Strain at the end of the run.
+    pub final_eps_yy: Real,
+    /// Steps per phase.
+    pub steps: PhaseSteps,
+    /// Neighbour-list builds.
+    pub neighbor_builds: u64,
+    /// Intact bonds found missing from the neighbour list at a rebuild (must be 0).
+    pub lost_bonds: u64,
+    /// The full resolved deck.
+    pub deck: Deck,
+}
+
+/// Everything a finished run produced.
+pub struct RunResult {
+    /// Rows of `stress_strain.csv`.
+    pub records: Vec<Record>,
+    /// Rows of `breaks.csv`.
+    pub breaks: Vec<BreakRecord>,
+    /// `summary.json`.
+    pub summary: Summary,
+    /// The final state.
+    pub system: System,
+}
+
+/// A packed, bonded sample ready for compression.
+pub struct Prepared {
+    /// The system, top wall not yet placed.
+    pub system: System,
+    /// Wall layout.
+    pub walls: WallLayout,
+    /// Steps of settling and relaxation.
+    pub steps: PhaseSteps,
+    /// Bonds formed.
+    pub n_bonds: usize,
+}
+
+/// Root-mean-square speed of the active material particles (m/s).
+pub fn rms_speed(p: &Particles) -> Real {
+    let (mut s, mut n) = (0.0, 0usize);
+    for i in 0..p.len() {
+        if p.active[i] && p.motion[i] == Motion::Dynamic {
+            s += p.vel[i].norm2();
+            n += 1;
+        }
+    }
+    if n == 0 {
+        0.0
+    } else {
+        (s / n as Real).sqrt()
+    }
+}
+
+/// Runs dynamics in chunks until the rms speed is below `target` (checked every 500
+/// steps, at least one chunk) or `max_steps` are done. Returns the steps taken.
+pub fn relax(sys: &mut System, max_steps: u64, target: Real, name: &str, obs: &mut dyn Observer) -> Result<u64, EngineError> {
+    const CHUNK: u64 = 500;
+    obs.phase_start(name, max_steps);
+    let mut done = 0;
+    while done < max_steps {
+        let n = CHUNK.min(max_steps - done);
+        sys.run(n)?;
+        done += n;
+        let v = rms_speed(&sys.particles);
+        obs.progress(done, &format!("rms speed {v:.3e} m/s"));
+        if v < target {
+            break;
+        }
+    }
+    obs.phase_end(name, done);
+    Ok(done)
+}
+
+/// The dynamics parameters of a deck (time step checked against the bound).
+pub fn sim_params(deck: &Deck, opts: &RunOptions) -> Result<SimParams, DeckError> {
+    let dt = deck.check_time_step(opts.allow_unstable_dt)?;
+    Ok(SimParams {
+        material: deck.material_law(),
+        wall: deck.wall_law(),
+        gravity: Vec2::new(0.0, -deck.gravity.g_m_per_s2),
+        dt,
+        skin: deck.neighbor.skin_over_r_min * deck.sample.r_min_m,
+    })
+}
+
+/// Protocol steps (1)-(3) and the unconfined wall removal: generate, pack, settle, bond,
+/// relax.
+pub fn prepare(deck: &Deck, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Prepared, RunError> {
+    deck.validate()?;
+    let params = sim_params(deck, opts)?;
+    let s = &deck.sample;
+    let rw = deck.wall_radius();
+    let margin = match deck.loading.confinement {
+        Confinement::Confined => 0.0,
+        Confinement::Unconfined => deck.walls.unconfined_margin_over_width * s.box_width_m,
+    };
+    let walls = WallLayout {
+        width: s.box_width_m,
+        height: s.box_height_m,
+        radius: rw,
+        spacing: deck.walls.spacing_over_diameter * 2.0 * rw,
+        margin,
+    };
+    let wall_specs = walls.particles(s.density_kg_per_m3);
+
+    let mut rng = sample_rng(s.seed);
+    let radii = draw_radii(&mut rng, s.n_particles, s.r_min_m, s.r_max_m);
+    let obstacles: Vec<Disc> =
+        wall_specs.iter().filter(|w| w.group != Group::Top).map(|w| Disc { centre: w.pos, radius: w.radius }).collect();
+    let bx = DepositionBox { x_min: 0.0, x_max: s.box_width_m, y_floor: -rw, y_ceiling: s.box_height_m };
+    obs.phase_start("deposition", s.n_particles as u64);
+    let centres = deposit(&radii, &obstacles, &bx, &mut rng)?;
+    obs.phase_end("deposition", s.n_particles as u64);
+
+    let mut specs: Vec<ParticleSpec> =
+        centres.iter().zip(&radii).map(|(&c, &r)| ParticleSpec::material(c, r, s.density_kg_per_m3)).collect();
+    specs.extend(wall_specs);
+    let mut sys = System::new(Particles::from_specs(&specs), params)?;
+    sys.set_damping(&deck.damping());
+
+    let rms = deck.packing.settle_rms_speed_m_per_s;
+    let settle = relax(&mut sys, deck.packing.settle_max_steps, rms, "settle", obs)?;
+    let n_bonds = sys.form_bonds()?;
+    if deck.loading.confinement == Confinement::Unconfined {
+        let mut side = sys.particles.group_indices(Group::Left);
+        side.extend(sys.particles.group_indices(Group::Right));
+        sys.deactivate(&side)?;
+    }
+    let post_bond = relax(&mut sys, deck.packing.post_bond_max_steps, rms, "relax", obs)?;
+    Ok(Prepared { system: sys, walls, steps: PhaseSteps { settle, post_bond, compression: 0 }, n_bonds })
+}
+
+/// Inner height between the bottom and top walls (m).
+fn inner_height(sys: &System, top: usize, bottom: usize, rw: Real) -> Real {
+    (sys.particles.pos[top].y - rw) - (sys.particles.pos[bottom].y + rw)
+}
+
+/// Protocol steps (4)-(5): top wall to the packing, compression at constant speed.
+pub fn compress(prep: Prepared, deck: &Deck, obs: &mut dyn Observer) -> Result<RunResult, RunError> {
+    let Prepared { system: mut sys, walls, mut steps, n_bonds } = prep;
+    let rw = walls.radius;
+    let pre_t = sys.bonds.broken_tension;
+    let pre_s = sys.bonds.broken_shear;
+    let p = &sys.particles;
+    let mut y_top = Real::NEG_INFINITY;
+    let mut area = 0.0;
+    for i in 0..p.len() {
+        if p.group[i] == Group::Material && p.active[i] {
+            y_top = y_top.max(p.pos[i].y + p.radius[i]);
+            area += PI * p.radius[i] * p.radius[i];
+        }
+    }
+    let top = p.group_indices(Group::Top);
+    let bottom = p.group_indices(Group::Bottom);
+    let speed = deck.loading.wall_speed_m_per_s;
+    for &k in &top {
+        sys.particles.pos[k].y = y_top + rw;
+        sys.particles.vel[k] = Vec2::new(0.0, -speed);
+    }
+    sys.rebuild()?;
+    sys.refresh_forces();
+    let h0 = inner_height(&sys, top[0], bottom[0], rw);
+    let w = walls.width;
+    let t = deck.sample.thickness();
+    let dt = sys.params.dt;
+    let interval = ((deck.loading.record_every_strain * h0 / (speed * dt)).round() as u64).max(1);
+    let total_est = (deck.loading.eps_max * h0 / (speed * dt)).ceil() as u64;
+    let use_wall = deck.measure.stress_source == StressSource::Wall;
+
+    let record = |sys: &System| -> Record {
+        let h = inner_height(sys, top[0], bottom[0], rw);
+        let st = sys.material_stress(w * h * t);
+        Record {
+            eps_yy: (h0 - h) / h0,
+            sigma_yy_contacts_pa: st.yy,
+            sigma_yy_wall_pa: sys.group_force(Group::Top).y / (w * t),
+            sigma_xx_contacts_pa: st.xx,
+            sigma_xy_contacts_pa: st.xy,
+            bonds_intact: sys.bonds.intact(),
+            broken_tension: sys.bonds.broken_tension,
+            broken_shear: sys.bonds.broken_shear,
+            kinetic_energy_j: kinetic_material(sys),
+            step: sys.step,
+            time_s: sys.time,
+        }
+    };
+    let stress_of = |r: &Record| if use_wall { r.sigma_yy_wall_pa } else { r.sigma_yy_contacts_pa };
+
+    obs.phase_start("compression", total_est);
+    let mut records = vec![record(&sys)];
+    let mut peak = stress_of(&records[0]);
+    let mut n = 0u64;
+    loop {
+        let last = *records.last().unwrap();
+        let s_now = stress_of(&last);
+        peak = peak.max(s_now);
+        if last.eps_yy >= deck.loading.eps_max {
+            break;
+        }
+        let f = deck.loading.stop_below_peak_fraction;
+        if f > 0.0 && peak > 0.0 && s_now < f * peak {
+            break;
+        }
+        for _ in 0..interval {
+            sys.current_strain = (h0 - inner_height(&sys, top[0], bottom[0], rw)) / h0;
+            sys.step()?;
+        }
+        n += interval;
+        let r = record(&sys);
+        obs.progress(n, &format!("eps {:.4} sigma_yy {:.3e} Pa", r.eps_yy, stress_of(&r)));
+        records.push(r);
+    }
+    obs.phase_end("compression", n);
+    steps.compression = n;
+
+    let eps: Vec<Real> = records.iter().map(|r| r.eps_yy).collect();
+    let s_c: Vec<Real> = records.iter().map(|r| r.sigma_yy_contacts_pa).collect();
+    let s_w: Vec<Real> = records.iter().map(|r| r.sigma_yy_wall_pa).collect();
+    let (main, other) = if use_wall { (&s_w, &s_c) } else { (&s_c, &s_w) };
+    let props = curve_properties(&eps, main).expect("at least one record");
+    let cross = curve_properties(&eps, other).expect("at least one record");
+    let bound = deck.time_step_bound();
+    let n_walls = (0..sys.particles.len()).filter(|&i| sys.particles.group[i] != Group::Material && sys.particles.active[i]).count();
+    let summary = Summary {
+        bdem_version: env!("CARGO_PKG_VERSION").to_string(),
+        git_commit: option_env!("BDEM_GIT_COMMIT").map(str::to_string).filter(|s| !s.is_empty()),
+        deck_hash: deck.hash(),
+        seed: deck.sample.seed,
+        youngs_modulus_pa: props.youngs_modulus_pa,
+        sigma_c_pa: props.sigma_c_pa,
+        eps_at_peak: props.eps_at_peak,
+        stress_source: deck.measure.stress_source,
+        e_fit_points: props.fit_points,
+        e_fit_intercept_pa: props.fit_intercept_pa,
+        cross_check: cross,
+        dt_s: dt,
+        dt_bound: bound,
+        dt_fraction_of_bound: dt / bound.tau_max_s,
+        wall_speed_m_per_s: speed,
+        thickness_m: t,
+        width_m: w,
+        h0_m: h0,
+        packing_fraction: area / (w * h0),
+        n_particles: deck.sample.n_particles,
+        n_wall_particles: n_walls,
+        n_bonds_formed: n_bonds,
+        broken_before_loading_tension: pre_t,
+        broken_before_loading_shear: pre_s,
+        broken_tension: sys.bonds.broken_tension,
+        broken_shear: sys.bonds.broken_shear,
+        bonds_intact_final: sys.bonds.intact(),
+        final_eps_yy: records.last().map(|r| r.eps_yy).unwrap_or(0.0),
+        steps,
+        neighbor_builds: sys.neighbors.builds,
+        lost_bonds: sys.neighbors.lost_bonds,
+        deck: deck.clone(),
+    };
+    Ok(RunResult { records, breaks: sys.bonds.breaks.clone(), summary, system: sys })
+}
+
+/// Kinetic energy of the active material particles (J).
+fn kinetic_material(sys: &System) -> Real {
+    let p = &sys.particles;
+    (0..p.len())
+        .filter(|&i| p.group[i] == Group::Material && p.active[i])
+        .map(|i| 0.5 * p.mass[i] * p.vel[i].norm2())
+        .sum()
+}
+
+/// The whole test: [`prepare`] then [`compress`].
+pub fn run(deck: &Deck, opts: &RunOptions, obs: &mut dyn Observer) -> Result<RunResult, RunError> {
+    let prep = prepare(deck, opts, obs)?;
+    compress(prep, deck, obs)
+}

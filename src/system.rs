@@ -134,26 +134,37 @@ impl System {
     pub fn step(&mut self) -> Result<(), EngineError> {
         let t0 = Instant::now();
         let tau = self.params.dt;
-        {
+        // Drift, fused with the rebuild criterion: the largest squared displacement since
+        // the last build (max is exact and order-free, so the result is deterministic).
+        let max_disp2 = {
             let p = &mut self.particles;
             let (motion, active, acc) = (&p.motion, &p.active, &p.acc);
+            let refp = &self.neighbors.ref_pos;
+            let have_ref = refp.len() == p.pos.len();
             p.pos
                 .par_iter_mut()
                 .zip(p.vel.par_iter_mut())
                 .enumerate()
                 .with_min_len(1024)
-                .for_each(|(k, (r, v))| {
+                .map(|(k, (r, v))| {
                     if !active[k] {
-                        return;
+                        return 0.0;
                     }
                     match motion[k] {
                         Motion::Dynamic => half_kick_drift(r, v, acc[k], tau),
                         Motion::Prescribed => prescribed_drift(r, *v, tau),
                     }
-                });
-        }
+                    if have_ref {
+                        (*r - refp[k]).norm2()
+                    } else {
+                        Real::INFINITY
+                    }
+                })
+                .reduce(|| 0.0, Real::max)
+        };
         let before = self.times.rebuild;
-        if self.neighbors.needs_rebuild(&self.particles) {
+        let half_skin = 0.5 * self.neighbors.skin;
+        if self.neighbors.builds == 0 || max_disp2 > half_skin * half_skin {
             self.rebuild()?;
         }
         self.step += 1;

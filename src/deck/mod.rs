@@ -298,9 +298,14 @@ pub struct Loading {
     pub wall_speed_m_per_s: Real,
     /// Compression stops at this strain eps_yy (-, default 0.1).
     pub eps_max: Real,
-    /// If > 0, compression also stops once, after the peak, the stress falls below this
-    /// fraction of the peak (-, default 0: run to eps_max).
+    /// If > 0, compression also stops once the stress has fallen below this fraction of
+    /// the highest stress so far: "until the stress has dropped well past the peak"
+    /// (MODEL.md §8, step 5). 0 runs to eps_max (-, default 0.6).
     pub stop_below_peak_fraction: Real,
+    /// Strain over which the stress must stay below `stop_below_peak_fraction` x peak
+    /// before compression stops, so a transient dip (a snap after a few bonds break) does
+    /// not end the test (-, default 0.002).
+    pub stop_window_strain: Real,
     /// A row of stress_strain.csv every this much strain (-, default 1e-4).
     pub record_every_strain: Real,
 }
@@ -311,7 +316,8 @@ impl Default for Loading {
             confinement: Confinement::Confined,
             wall_speed_m_per_s: 0.1,
             eps_max: 0.1,
-            stop_below_peak_fraction: 0.0,
+            stop_below_peak_fraction: 0.6,
+            stop_window_strain: 0.002,
             record_every_strain: 1.0e-4,
         }
     }
@@ -350,7 +356,11 @@ impl Deck {
         }
         let deck: Deck = serde_path_to_error::deserialize(value).map_err(|e| {
             let path = e.path().to_string();
-            DeckError::Schema { key: path, message: e.into_inner().to_string() }
+            let key = if path == "." { "(top level)".to_string() } else { path };
+            // toml appends "in `section`" on a new line; the key already says where.
+            let message = e.into_inner().to_string();
+            let message = message.split("\nin `").next().unwrap_or_default().trim().to_string();
+            DeckError::Schema { key, message }
         })?;
         deck.validate()?;
         Ok(deck)

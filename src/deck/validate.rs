@@ -143,6 +143,7 @@ impl Deck {
             (0.0..1.0).contains(&l.stop_below_peak_fraction),
             "0 <= fraction < 1 (0 disables the early stop)",
         );
+        c.non_negative("loading.stop_window_strain", l.stop_window_strain);
         c.range(
             "loading.record_every_strain",
             l.record_every_strain,

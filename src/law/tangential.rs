@@ -16,23 +16,26 @@ use crate::math::{Real, Vec2};
 
 /// Turns the spring `xi` into the plane normal to the unit vector `n`.
 ///
-/// `keep_norm = true` is the paper's rule (project, then rescale to the old length);
-/// `false` is plain projection, LIGGGHTS' `tangential history` rule, which shortens the
-/// spring by about theta^2/2 per step (theta: turn of the normal in that step). A spring
-/// that projects to zero length is returned as zero.
+/// `keep_norm = true` is the paper's rule: project onto the new plane, then rescale to
+/// the old length, xi' = xi - n (n . xi), xi <- xi' |xi| / |xi'|. In 2D the plane is the
+/// line of t = n.perp(), so this is exactly xi <- sign(xi . t) |xi| t, which is how it is
+/// computed (one square root, no division). `false` is plain projection,
+/// xi <- (xi . t) t, LIGGGHTS' `tangential history` rule, which shortens the spring by
+/// about theta^2/2 per step (theta: turn of the normal in that step). A spring that
+/// projects to zero length (xi . t = 0) is returned as zero by both rules.
 #[inline(always)]
 pub fn rotate_spring(xi: Vec2, n: Vec2, keep_norm: bool) -> Vec2 {
-    let projected = xi - n * n.dot(xi);
+    let t = n.perp();
+    let s = xi.dot(t);
     if !keep_norm {
-        return projected;
+        return t * s;
     }
-    let old2 = xi.norm2();
-    let new2 = projected.norm2();
-    if new2 > 0.0 {
-        projected * (old2 / new2).sqrt()
-    } else {
-        Vec2::ZERO
+    if s == 0.0 {
+        return Vec2::ZERO;
     }
+    // copysign, not a branch on the sign: the sign is random across pairs and a branch
+    // on it is mispredicted half the time.
+    t * xi.norm().copysign(s)
 }
 
 /// Result of the Coulomb check of an unbonded contact.

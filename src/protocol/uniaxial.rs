@@ -334,6 +334,7 @@ pub fn compress(prep: Prepared, deck: &Deck, obs: &mut dyn Observer) -> Result<R
     let mut records = vec![record(&sys)];
     let mut peak = stress_of(&records[0]);
     let mut n = 0u64;
+    let mut below_since: Option<Real> = None;
     loop {
         let last = *records.last().unwrap();
         let s_now = stress_of(&last);
@@ -343,7 +344,12 @@ pub fn compress(prep: Prepared, deck: &Deck, obs: &mut dyn Observer) -> Result<R
         }
         let f = deck.loading.stop_below_peak_fraction;
         if f > 0.0 && peak > 0.0 && s_now < f * peak {
-            break;
+            let since = *below_since.get_or_insert(last.eps_yy);
+            if last.eps_yy - since >= deck.loading.stop_window_strain {
+                break;
+            }
+        } else {
+            below_since = None;
         }
         for _ in 0..interval {
             sys.current_strain = (h0 - inner_height(&sys, top[0], bottom[0], rw)) / h0;

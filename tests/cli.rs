@@ -1,0 +1,98 @@
+//! The `bdem` command end to end: exit codes, messages, output files.
+
+use std::path::Path;
+use std::process::Command;
+
+fn bdem(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_bdem")).args(args).output().expect("bdem runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn presets_are_listed_and_printed() {
+    let o = bdem(&["presets"]);
+    assert!(o.status.success());
+    let s = text(&o.stdout);
+    assert!(s.contains("paper") && s.contains("small"), "{s}");
+    let o = bdem(&["presets", "paper"]);
+    assert!(text(&o.stdout).contains("n_particles = 4000"));
+    let o = bdem(&["presets", "nope"]);
+    assert!(!o.status.success());
+    assert!(text(&o.stderr).contains("unknown preset `nope`"));
+}
+
+#[test]
+fn check_prints_the_resolved_deck_and_the_bound() {
+    let o = bdem(&["check", "preset:small", "--set", "contact.mu=0.3"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let s = text(&o.stdout);
+    assert!(s.contains("mu = 0.3"), "{s}");
+    assert!(s.contains("tau_max = 0.2 D_min / V_p = 8.1086e-10 s"), "{s}");
+    assert!(s.contains("estimated steps"), "{s}");
+}
+
+#[test]
+fn bad_deck_exits_non_zero_naming_the_key() {
+    let deck = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/decks/bad/negative_mu.toml");
+    let o = bdem(&["check", deck.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("deck key `contact.mu` = -0.1 is out of range"), "{}", text(&o.stderr));
+}
+
+#[test]
+fn time_step_above_the_bound_is_refused_unless_forced() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run");
+    let o = bdem(&["run", "--preset", "small", "--set", "time.dt_s=1e-8", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = text(&o.stderr);
+    assert!(e.contains("above the stability bound 8.1086e-10 s") && e.contains("--allow-unstable-dt"), "{e}");
+    assert!(!out.exists(), "nothing may be written for a refused deck");
+    let o = bdem(&[
+        "run", "--preset", "small", "--quiet", "--allow-unstable-dt", "--set", "time.dt_s=9e-10", "--set", "loading.eps_max=0.002",
+        "--out", out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+}
+
+#[test]
+fn run_writes_every_output_and_no_temp_file() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run");
+    let o = bdem(&[
+        "run", "--preset", "small", "--quiet", "--threads", "2", "--seed", "3", "--set", "loading.eps_max=0.004", "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(text(&o.stdout).starts_with("bdem run: sigma_c = "));
+    for f in ["stress_strain.csv", "breaks.csv", "summary.json", "stress_strain.png", "deck.toml"] {
+        assert!(out.join(f).metadata().unwrap().len() > 0, "{f}");
+    }
+    for e in std::fs::read_dir(&out).unwrap() {
+        let n = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!n.starts_with('.'), "temporary file left: {n}");
+    }
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["seed"], 3);
+    assert_eq!(s["n_particles"], 300);
+    for k in ["sigma_c_pa", "eps_at_peak", "dt_s", "wall_speed_m_per_s", "thickness_m", "n_bonds_formed", "deck_hash", "bdem_version"] {
+        assert!(!s[k].is_null(), "summary.json lacks {k}");
+    }
+    assert_eq!(s["dt_bound"]["tau_max_s"].as_f64().unwrap().to_string().len() > 3, true);
+    let csv = std::fs::read_to_string(out.join("stress_strain.csv")).unwrap();
+    assert!(csv.starts_with("eps_yy,sigma_yy_contacts_pa,sigma_yy_wall_pa,sigma_xx_contacts_pa,sigma_xy_contacts_pa,bonds_intact"));
+    assert!(csv.lines().count() > 10);
+    // The written deck runs again as is.
+    let o = bdem(&["check", out.join("deck.toml").to_str().unwrap()]);
+    assert!(o.status.success());
+}
+
+#[test]
+fn zero_threads_is_refused() {
+    let o = bdem(&["run", "--preset", "small", "--threads", "0", "--out", "/nonexistent/x"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("--threads 0 is out of range"));
+}

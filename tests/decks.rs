@@ -1,0 +1,64 @@
+//! Good and bad decks (tests/decks/): every good deck is accepted; every bad deck is
+//! refused before any work with the text given in its `# expect:` lines (the key, the
+//! value and the allowed range). Adding a case adds a file, not a test.
+
+use bdem::deck::Deck;
+use std::path::Path;
+
+fn decks(kind: &str) -> Vec<(String, String)> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/decks").join(kind);
+    let mut v: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read_to_string(&p).unwrap()))
+        .collect();
+    v.sort();
+    assert!(!v.is_empty(), "no decks in {}", dir.display());
+    v
+}
+
+/// Each good deck parses, validates and passes the time-step check.
+#[test]
+fn good_decks_are_accepted() {
+    for (name, text) in decks("good") {
+        let d = Deck::from_toml(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        d.check_time_step(false).unwrap_or_else(|e| panic!("{name}: {e}"));
+        // The resolved deck reads back to itself.
+        assert_eq!(Deck::from_toml(&d.to_toml()).unwrap(), d, "{name}");
+    }
+}
+
+/// Each bad deck is refused with every expected message.
+#[test]
+fn bad_decks_are_refused_with_the_key_value_and_range() {
+    for (name, text) in decks("bad") {
+        let expects: Vec<&str> = text.lines().filter_map(|l| l.strip_prefix("# expect: ")).collect();
+        assert!(!expects.is_empty(), "{name} has no `# expect:` line");
+        let err = match Deck::from_toml(&text) {
+            Err(e) => e.to_string(),
+            Ok(d) => match d.check_time_step(false) {
+                Err(e) => e.to_string(),
+                Ok(_) => panic!("{name} was accepted"),
+            },
+        };
+        for e in expects {
+            assert!(err.contains(e), "{name}: error\n  {err}\ndoes not contain\n  {e}");
+        }
+    }
+}
+
+/// `--set` overrides any key, creates missing sections and is refused for unknown keys.
+#[test]
+fn overrides_set_keys_and_refuse_unknown_ones() {
+    let base = "version = 1\n";
+    let d = Deck::from_toml_with_overrides(base, &["contact.mu=0.3".into(), "loading.confinement=unconfined".into()]).unwrap();
+    assert_eq!(d.contact.mu, 0.3);
+    assert_eq!(d.loading.confinement, bdem::deck::Confinement::Unconfined);
+    let e = Deck::from_toml_with_overrides(base, &["contact.muu=0.3".into()]).unwrap_err().to_string();
+    assert!(e.contains("unknown field `muu`"), "{e}");
+    let e = Deck::from_toml_with_overrides(base, &["contact.mu".into()]).unwrap_err().to_string();
+    assert!(e.contains("--set contact.mu: expected key=value"), "{e}");
+    let e = Deck::from_toml_with_overrides(base, &["version.x=1".into()]).unwrap_err().to_string();
+    assert!(e.contains("`version` is not a section"), "{e}");
+}

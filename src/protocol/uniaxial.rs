@@ -271,7 +271,46 @@ pub fn prepare(deck: &Deck, opts: &RunOptions, obs: &mut dyn Observer) -> Result
         sys.deactivate(&side)?;
     }
     let post_bond = relax(&mut sys, deck.packing.post_bond_max_steps, rms, "relax", obs)?;
+    seat_on_bottom(&mut sys)?;
     Ok(Prepared { system: sys, walls, steps: PhaseSteps { settle, post_bond, compression: 0 }, n_bonds })
+}
+
+/// Protocol step (3b): the bonded sample, which the bonds have contracted a little away
+/// from the walls, is translated rigidly down until its lowest contact with the bottom row
+/// closes (gap 0), then its velocities are zeroed and forces refreshed. Gravity would do
+/// this given time, but through the viscous damping a fall of 0.1 um takes ~1e7 steps;
+/// without it the top wall would first push the whole floating body through the damping,
+/// which shows up as a spurious drag stress c_total v / (w t). Returns the distance moved
+/// (m).
+pub fn seat_on_bottom(sys: &mut System) -> Result<Real, EngineError> {
+    let p = &sys.particles;
+    let bottom = p.group_indices(Group::Bottom);
+    let mut gap = Real::INFINITY;
+    for i in 0..p.len() {
+        if p.group[i] != Group::Material || !p.active[i] {
+            continue;
+        }
+        for &j in &bottom {
+            let dx = p.pos[i].x - p.pos[j].x;
+            let rs = p.radius[i] + p.radius[j];
+            if dx.abs() < rs && p.pos[i].y > p.pos[j].y {
+                gap = gap.min(p.pos[i].y - p.pos[j].y - (rs * rs - dx * dx).sqrt());
+            }
+        }
+    }
+    if !(gap.is_finite() && gap > 0.0) {
+        return Ok(0.0);
+    }
+    let p = &mut sys.particles;
+    for i in 0..p.len() {
+        if p.group[i] == Group::Material && p.active[i] {
+            p.pos[i].y -= gap;
+            p.vel[i] = Vec2::ZERO;
+        }
+    }
+    sys.rebuild()?;
+    sys.refresh_forces();
+    Ok(gap)
 }
 
 /// Inner height between the bottom and top walls (m).

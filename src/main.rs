@@ -202,6 +202,12 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         t0.elapsed().as_secs_f64(),
         a.out.display()
     );
+    if s.peak_at_end_of_curve {
+        println!(
+            "note: the stress was still rising at eps = {:.4} (the end of the run): sigma_c is a lower bound, not a peak",
+            s.final_eps_yy
+        );
+    }
     Ok(())
 }
 

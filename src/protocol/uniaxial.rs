@@ -103,6 +103,10 @@ pub struct Summary {
     pub sigma_c_pa: Real,
     /// Strain at the peak (-).
     pub eps_at_peak: Real,
+    /// True when the maximum is the last point of the curve: the stress was still rising
+    /// when compression stopped, so sigma_c is a lower bound on the strength, not a peak
+    /// (the confined test of the paper preset does this up to eps = 0.1).
+    pub peak_at_end_of_curve: bool,
     /// Which stress sigma_c and E come from ("contacts" or "wall").
     pub stress_source: StressSource,
     /// Points in the E fit band.
@@ -418,6 +422,7 @@ pub fn compress(prep: Prepared, deck: &Deck, obs: &mut dyn Observer) -> Result<R
         youngs_modulus_pa: props.youngs_modulus_pa,
         sigma_c_pa: props.sigma_c_pa,
         eps_at_peak: props.eps_at_peak,
+        peak_at_end_of_curve: props.peak_index + 1 == records.len(),
         stress_source: deck.measure.stress_source,
         e_fit_points: props.fit_points,
         e_fit_intercept_pa: props.fit_intercept_pa,

@@ -15,8 +15,13 @@
 // Units are SI throughout (m, m/s, s, N, N/m), as in the Rust code.
 #pragma once
 
-// offsetof without <cstddef> (NVRTC ships no standard headers by default).
-#define BDEM_OFFSETOF(T, f) __builtin_offsetof(T, f)
+// offsetof: NVRTC has neither <cstddef> nor a usable offsetof builtin, so the offset
+// asserts below are compiled by nvcc (and host compilers) only; NVRTC checks the sizes and
+// alignments, and tests/kernel_layout.rs recomputes every offset from the declarations.
+#if !defined(__CUDACC_RTC__)
+#include <cstddef>
+#define BDEM_OFFSETOF(T, f) offsetof(T, f)
+#endif
 
 // A 2-vector (x, y). Not double2: double2 is 16-byte aligned, Vec2 is 8-byte aligned.
 struct vec2 {
@@ -67,9 +72,18 @@ struct PairOutcome {
 
 // Layout contract, checked against the Rust structs by tests/kernel_layout.rs.
 static_assert(sizeof(vec2) == 16, "vec2 layout");
+static_assert(alignof(vec2) == 8, "vec2 layout");
+static_assert(sizeof(ContactParams) == 48, "ContactParams layout");
+static_assert(alignof(ContactParams) == 8, "ContactParams layout");
+static_assert(sizeof(PairState) == 24, "PairState layout");
+static_assert(alignof(PairState) == 8, "PairState layout");
+static_assert(sizeof(PairInput) == 56, "PairInput layout");
+static_assert(alignof(PairInput) == 8, "PairInput layout");
+static_assert(sizeof(PairOutcome) == 56, "PairOutcome layout");
+static_assert(alignof(PairOutcome) == 8, "PairOutcome layout");
+#ifdef BDEM_OFFSETOF
 static_assert(BDEM_OFFSETOF(vec2, x) == 0, "vec2 layout");
 static_assert(BDEM_OFFSETOF(vec2, y) == 8, "vec2 layout");
-static_assert(sizeof(ContactParams) == 48, "ContactParams layout");
 static_assert(BDEM_OFFSETOF(ContactParams, k_r) == 0, "ContactParams layout");
 static_assert(BDEM_OFFSETOF(ContactParams, k_a) == 8, "ContactParams layout");
 static_assert(BDEM_OFFSETOF(ContactParams, k_t) == 16, "ContactParams layout");
@@ -77,24 +91,22 @@ static_assert(BDEM_OFFSETOF(ContactParams, d_crit) == 24, "ContactParams layout"
 static_assert(BDEM_OFFSETOF(ContactParams, mu) == 32, "ContactParams layout");
 static_assert(BDEM_OFFSETOF(ContactParams, rotation) == 40, "ContactParams layout");
 static_assert(BDEM_OFFSETOF(ContactParams, _pad) == 44, "ContactParams layout");
-static_assert(sizeof(PairState) == 24, "PairState layout");
 static_assert(BDEM_OFFSETOF(PairState, xi) == 0, "PairState layout");
 static_assert(BDEM_OFFSETOF(PairState, bonded) == 16, "PairState layout");
 static_assert(BDEM_OFFSETOF(PairState, _pad) == 20, "PairState layout");
-static_assert(sizeof(PairInput) == 56, "PairInput layout");
 static_assert(BDEM_OFFSETOF(PairInput, d) == 0, "PairInput layout");
 static_assert(BDEM_OFFSETOF(PairInput, v_rel) == 16, "PairInput layout");
 static_assert(BDEM_OFFSETOF(PairInput, radius_sum) == 32, "PairInput layout");
 static_assert(BDEM_OFFSETOF(PairInput, tau) == 40, "PairInput layout");
 static_assert(BDEM_OFFSETOF(PairInput, param) == 48, "PairInput layout");
 static_assert(BDEM_OFFSETOF(PairInput, _pad) == 52, "PairInput layout");
-static_assert(sizeof(PairOutcome) == 56, "PairOutcome layout");
 static_assert(BDEM_OFFSETOF(PairOutcome, force) == 0, "PairOutcome layout");
 static_assert(BDEM_OFFSETOF(PairOutcome, f_n) == 16, "PairOutcome layout");
 static_assert(BDEM_OFFSETOF(PairOutcome, delta) == 24, "PairOutcome layout");
 static_assert(BDEM_OFFSETOF(PairOutcome, normal) == 32, "PairOutcome layout");
 static_assert(BDEM_OFFSETOF(PairOutcome, broke) == 48, "PairOutcome layout");
 static_assert(BDEM_OFFSETOF(PairOutcome, _pad) == 52, "PairOutcome layout");
+#endif
 
 // ---- vector helpers: the operators of src/math.rs, component by component ----
 

@@ -7,10 +7,10 @@
 //! the process's peak resident set).
 
 use crate::deck::Deck;
+use crate::math::Vec2;
 use crate::particles::Group;
 use crate::protocol::uniaxial::{prepare, Observer, RunError, RunOptions};
 use crate::system::System;
-use crate::math::Vec2;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -41,14 +41,11 @@ pub struct BenchRow {
     pub bonds_intact: usize,
 }
 
-/// Bytes held by the engine's arrays for this system, per particle (particles, pair list
-/// with history, pair forces, bonds).
+/// Bytes held by the engine's arrays per material particle ([`System::memory_bytes`]
+/// over the material count; walls are included in the numerator).
 pub fn engine_bytes_per_particle(s: &System) -> f64 {
-    let n = s.particles.len();
-    let per_particle = 4 * std::mem::size_of::<Vec2>() + 4 * 8 + 4 + 8 * 2 + 16; // pos vel acc cf, r m 1/m c, flags, ref_pos, offsets
-    let pairs = s.neighbors.pairs.len() * (std::mem::size_of::<crate::neighbor::Pair>() + std::mem::size_of::<Vec2>() + 1 + 4);
-    let bonds = s.bonds.len() * (std::mem::size_of::<crate::bond::Bond>() + 8);
-    (n * per_particle + pairs + bonds) as f64 / n as f64
+    let n = (0..s.particles.len()).filter(|&i| s.particles.group[i] == Group::Material).count().max(1);
+    s.memory_bytes() as f64 / n as f64
 }
 
 /// Peak resident set size of this process (bytes), from /proc/self/status (Linux).

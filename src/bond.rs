@@ -108,6 +108,14 @@ impl BondList {
         self.bonds.is_empty()
     }
 
+    /// Bytes held by the bonds, their per-particle index and the break records.
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.bonds.len() * size_of::<Bond>()
+            + (self.adj_start.len() + self.adj.len()) * size_of::<u32>()
+            + self.breaks.len() * size_of::<BreakRecord>()
+    }
+
     /// Number of intact bonds.
     pub fn intact(&self) -> usize {
         self.bonds.len() - self.broken_tension - self.broken_shear

@@ -77,7 +77,10 @@ mod tests {
         let bottom = w.iter().filter(|p| p.group == Group::Bottom).count();
         assert_eq!(bottom, 63);
         for p in &w {
-            let inside = p.pos.x - p.radius > -1e-12 && p.pos.x + p.radius < 1260e-6 + 1e-12 && p.pos.y - p.radius > -1e-12 && p.pos.y < 2520e-6;
+            let inside = p.pos.x - p.radius > -1e-12
+                && p.pos.x + p.radius < 1260e-6 + 1e-12
+                && p.pos.y - p.radius > -1e-12
+                && p.pos.y < 2520e-6;
             assert!(!inside, "wall particle inside the box at {:?}", p.pos);
         }
         let top_left = w.iter().filter(|p| p.group == Group::Left).map(|p| p.pos.y).fold(0.0, Real::max);

@@ -5,6 +5,7 @@
 //! project's restatement of Chepelenkova & Lisitsa 2024). See ARCHITECTURE.md for the
 //! modules and the data flow of one step.
 
+pub mod backend;
 pub mod bench;
 pub mod bond;
 pub mod boundary;
@@ -20,3 +21,4 @@ pub mod particles;
 pub mod protocol;
 pub mod system;
 pub mod timestep;
+pub mod validate;

@@ -40,6 +40,43 @@ enum Command {
     },
     /// Time the compression step: particle-steps/s with 1 thread and with all threads.
     Bench(BenchArgs),
+    /// Compare bdem with peer codes on the validation cases; without a peer, every peer
+    /// (for now LIGGGHTS). Prints the table, writes the report, exits 1 if a check fails.
+    Validate(ValidateArgs),
+}
+
+#[derive(Args)]
+struct ValidateArgs {
+    #[command(subcommand)]
+    peer: Option<PeerCommand>,
+    /// Report folder (each peer writes into DIR/<peer>/).
+    #[arg(long, global = true, value_name = "DIR", default_value = "out/validate")]
+    report: PathBuf,
+}
+
+#[derive(Subcommand)]
+enum PeerCommand {
+    /// LIGGGHTS-PUBLIC 3.8.0 (Debian `liggghts`): the cases of validation/cases/liggghts/.
+    Liggghts(LiggghtsArgs),
+}
+
+#[derive(Args, Default)]
+struct LiggghtsArgs {
+    /// Cases to run: names in the cases folder or paths to .toml files (default: all).
+    cases: Vec<String>,
+    /// Folder of the case files.
+    #[arg(long, value_name = "DIR", default_value = bdem::validate::DEFAULT_CASES_DIR)]
+    cases_dir: PathBuf,
+    /// The LIGGGHTS binary (default: env BDEM_LIGGGHTS, else `liggghts` on PATH).
+    #[arg(long, value_name = "PATH")]
+    liggghts: Option<PathBuf>,
+    /// After the run, store each case's deck, data file, dump and log in DIR with
+    /// PROVENANCE.md (what scripts/regenerate-references.sh does).
+    #[arg(long, value_name = "DIR")]
+    write_references: Option<PathBuf>,
+    /// Compare against the stored outputs in DIR instead of running LIGGGHTS.
+    #[arg(long, value_name = "DIR", conflicts_with = "write_references")]
+    references: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -93,10 +130,17 @@ struct BenchArgs {
 
 fn load_deck(a: &DeckArgs) -> Result<Deck> {
     let (text, origin) = match &a.deck {
-        Some(p) => (std::fs::read_to_string(p).with_context(|| format!("cannot read deck {}", p.display()))?, p.display().to_string()),
+        Some(p) => (
+            std::fs::read_to_string(p).with_context(|| format!("cannot read deck {}", p.display()))?,
+            p.display().to_string(),
+        ),
         None => match preset(&a.preset) {
             Some(t) => (t.to_string(), format!("preset:{}", a.preset)),
-            None => bail!("unknown preset `{}`; known: {}", a.preset, PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")),
+            None => bail!(
+                "unknown preset `{}`; known: {}",
+                a.preset,
+                PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+            ),
         },
     };
     let mut set = a.set.clone();
@@ -119,7 +163,15 @@ struct Progress {
 
 impl Progress {
     fn new(quiet: bool) -> Self {
-        Progress { quiet, tty: std::io::stderr().is_terminal(), bar: None, total: 0, next_line: 0, name: String::new(), t0: Instant::now() }
+        Progress {
+            quiet,
+            tty: std::io::stderr().is_terminal(),
+            bar: None,
+            total: 0,
+            next_line: 0,
+            name: String::new(),
+            t0: Instant::now(),
+        }
     }
 }
 
@@ -151,7 +203,13 @@ impl Observer for Progress {
             b.set_position(done.min(self.total));
             b.set_message(message.to_string());
         } else if done >= self.next_line {
-            eprintln!("[{}] {}% ({done}/{} steps, {:.0} s) {message}", self.name, 100 * done / self.total, self.total, self.t0.elapsed().as_secs_f64());
+            eprintln!(
+                "[{}] {}% ({done}/{} steps, {:.0} s) {message}",
+                self.name,
+                100 * done / self.total,
+                self.total,
+                self.t0.elapsed().as_secs_f64()
+            );
             self.next_line = done + self.total / 10;
         }
     }
@@ -235,7 +293,10 @@ fn cmd_check(deck: String, set: Vec<String>) -> Result<()> {
         (comp + d.packing.settle_max_steps + d.packing.post_bond_max_steps) as f64 * s.n_particles as f64
     );
     if dt > b.tau_max_s {
-        bail!("time step {dt:.4e} s is above the bound {:.4e} s: `bdem run` refuses it without --allow-unstable-dt", b.tau_max_s);
+        bail!(
+            "time step {dt:.4e} s is above the bound {:.4e} s: `bdem run` refuses it without --allow-unstable-dt",
+            b.tau_max_s
+        );
     }
     Ok(())
 }
@@ -243,7 +304,15 @@ fn cmd_check(deck: String, set: Vec<String>) -> Result<()> {
 fn cmd_bench(a: BenchArgs) -> Result<()> {
     let deck = load_deck(&a.deck)?;
     let all = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    let threads = if a.threads.is_empty() { if all > 1 { vec![1, all] } else { vec![1] } } else { a.threads.clone() };
+    let threads = if a.threads.is_empty() {
+        if all > 1 {
+            vec![1, all]
+        } else {
+            vec![1]
+        }
+    } else {
+        a.threads.clone()
+    };
     let mut obs = Progress::new(a.json);
     let base = pool(None)?.install(|| prepared_system(&deck, &mut obs))?;
     let mut rows = Vec::new();
@@ -257,14 +326,77 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
         return Ok(());
     }
     println!("bdem bench: deck hash {}, {} steps per row", &deck.hash()[..12], a.steps);
-    println!("{:>7} {:>10} {:>9} {:>14} {:>16} {:>9} {:>8} {:>7}", "threads", "particles", "seconds", "p-steps/s", "p-steps/s/thread", "rebuild%", "rebuilds", "pairs");
+    println!(
+        "{:>7} {:>10} {:>9} {:>14} {:>16} {:>9} {:>8} {:>7}",
+        "threads", "particles", "seconds", "p-steps/s", "p-steps/s/thread", "rebuild%", "rebuilds", "pairs"
+    );
     for r in &rows {
         println!(
             "{:>7} {:>10} {:>9.3} {:>14.4e} {:>16.4e} {:>8.2}% {:>8} {:>7}",
-            r.threads, r.particles, r.seconds, r.particle_steps_per_s, r.particle_steps_per_s_per_thread, 100.0 * r.rebuild_share, r.rebuilds, r.pairs
+            r.threads,
+            r.particles,
+            r.seconds,
+            r.particle_steps_per_s,
+            r.particle_steps_per_s_per_thread,
+            100.0 * r.rebuild_share,
+            r.rebuilds,
+            r.pairs
         );
     }
-    println!("engine arrays: {bpp:.0} bytes per particle; peak RSS {}", rss.map(|b| format!("{:.1} MiB", b as f64 / 1048576.0)).unwrap_or("n/a".into()));
+    println!(
+        "engine arrays: {bpp:.0} bytes per particle; peak RSS {}",
+        rss.map(|b| format!("{:.1} MiB", b as f64 / 1048576.0)).unwrap_or("n/a".into())
+    );
+    Ok(())
+}
+
+/// `bdem validate liggghts`: Ok(true) when every check passed.
+fn cmd_validate_liggghts(a: &LiggghtsArgs, report: &std::path::Path) -> Result<bool> {
+    use bdem::validate::{self as v, liggghts::Liggghts};
+    let cases = v::load_cases(&a.cases_dir, &a.cases)?;
+    let dir = report.join("liggghts");
+    let (results, peer_line) = match &a.references {
+        Some(refs) => {
+            let n = v::verify_provenance(refs)?;
+            let results = v::compare_with_references(&cases, refs, Some(&dir))?;
+            (results, format!("stored LIGGGHTS outputs in {} ({n} files, sha256 checked)", refs.display()))
+        }
+        None => {
+            let lig = Liggghts::find(a.liggghts.as_deref()).map_err(|e| {
+                let ci = std::env::var_os("CI").is_some();
+                anyhow::anyhow!(
+                    "{e}{}",
+                    if ci { " (CI is set: a missing peer is a failure, never a skip)" } else { "" }
+                )
+            })?;
+            let banner = lig.banner()?;
+            let results = v::validate_liggghts(&cases, &lig, &dir)?;
+            if let Some(refs) = &a.write_references {
+                let package = v::liggghts::debian_package_version();
+                let info = v::PeerInfo { banner: banner.clone(), package, binary: lig.binary.clone() };
+                v::write_references(&results, &dir, refs, &a.cases_dir, &info)?;
+                eprintln!("references written to {}", refs.display());
+            }
+            (results, format!("{banner} ({})", lig.binary.display()))
+        }
+    };
+    let text = v::report::write_summary(&dir, &results, v::LIGGGHTS, &v::report_header(&peer_line))?;
+    print!("{text}");
+    Ok(results.iter().all(|r| r.passed()))
+}
+
+fn cmd_validate(a: ValidateArgs) -> Result<()> {
+    let ok = match &a.peer {
+        Some(PeerCommand::Liggghts(l)) => cmd_validate_liggghts(l, &a.report)?,
+        // Every peer bdem knows; for now LIGGGHTS, with all its cases.
+        None => {
+            let all = LiggghtsArgs { cases_dir: bdem::validate::DEFAULT_CASES_DIR.into(), ..Default::default() };
+            cmd_validate_liggghts(&all, &a.report)?
+        }
+    };
+    if !ok {
+        std::process::exit(1);
+    }
     Ok(())
 }
 
@@ -284,11 +416,15 @@ fn main() {
                     print!("{t}");
                     Ok(())
                 }
-                None => Err(anyhow::anyhow!("unknown preset `{n}`; known: {}", PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", "))),
+                None => Err(anyhow::anyhow!(
+                    "unknown preset `{n}`; known: {}",
+                    PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+                )),
             },
         },
         Command::Check { deck, set } => cmd_check(deck, set),
         Command::Bench(a) => cmd_bench(a),
+        Command::Validate(a) => cmd_validate(a),
     };
     if let Err(e) = r {
         eprintln!("error: {e:#}");

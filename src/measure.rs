@@ -89,7 +89,10 @@ mod tests {
     #[test]
     fn modulus_of_a_piecewise_linear_curve() {
         let eps: Vec<Real> = (0..200).map(|k| k as Real * 1e-4).collect();
-        let sigma: Vec<Real> = eps.iter().map(|&e| if e <= 0.01 { 5e10 * e + 1e6 } else { 5e10 * 0.01 + 1e6 - 3e10 * (e - 0.01) }).collect();
+        let sigma: Vec<Real> = eps
+            .iter()
+            .map(|&e| if e <= 0.01 { 5e10 * e + 1e6 } else { 5e10 * 0.01 + 1e6 - 3e10 * (e - 0.01) })
+            .collect();
         let p = curve_properties(&eps, &sigma).unwrap();
         assert!((p.youngs_modulus_pa.unwrap() - 5e10).abs() < 1e-9 * 5e10);
         assert!((p.fit_intercept_pa.unwrap() - 1e6).abs() < 1e-3 * 1e6);

@@ -171,6 +171,17 @@ impl Particles {
         s
     }
 
+    /// Bytes held by the particle arrays (lengths, not capacities).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let n = self.len();
+        n * (4 * size_of::<Vec2>()
+            + 4 * size_of::<Real>()
+            + size_of::<Motion>()
+            + 2 * size_of::<bool>()
+            + size_of::<Group>())
+    }
+
     /// Largest radius over active particles (m), 0 when none.
     pub fn max_radius(&self) -> Real {
         (0..self.len()).filter(|&i| self.active[i]).map(|i| self.radius[i]).fold(0.0, Real::max)

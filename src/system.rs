@@ -14,12 +14,12 @@
 
 use crate::bond::BondList;
 use crate::damping::Damping;
+use crate::integrate::{final_kick, half_kick_drift, prescribed_drift};
 use crate::law::{evaluate_pair, BreakMode, ContactParams};
 use crate::math::{Real, Tensor2, Vec2};
 use crate::neighbor::grid::GridError;
 use crate::neighbor::{NeighborList, PairClass, NO_BOND};
 use crate::particles::{Group, Motion, Particles};
-use crate::integrate::{final_kick, half_kick_drift, prescribed_drift};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
@@ -100,12 +100,25 @@ impl System {
         Ok(s)
     }
 
+    /// Bytes held by the engine's arrays: particles, pair list with history, pair forces
+    /// and events, bonds.
+    pub fn memory_bytes(&self) -> usize {
+        self.particles.memory_bytes()
+            + self.neighbors.memory_bytes()
+            + self.pair_force.len() * std::mem::size_of::<Vec2>()
+            + self.events.len()
+            + self.bonds.memory_bytes()
+    }
+
     /// Sets the damping coefficient c_i of every dynamic particle.
     pub fn set_damping(&mut self, d: &Damping) {
         let p = &mut self.particles;
         for i in 0..p.len() {
-            p.damping[i] =
-                if p.motion[i] == Motion::Dynamic { d.coefficient(p.mass[i], p.radius[i], self.params.material.k_r) } else { 0.0 };
+            p.damping[i] = if p.motion[i] == Motion::Dynamic {
+                d.coefficient(p.mass[i], p.radius[i], self.params.material.k_r)
+            } else {
+                0.0
+            };
         }
     }
 
@@ -198,7 +211,14 @@ impl System {
                 let (i, j) = (pr.i as usize, pr.j as usize);
                 let cp = if pr.class == PairClass::Material as u32 { &prm.material } else { &prm.wall };
                 let mut st = pr.state;
-                let o = evaluate_pair(cp, p.pos[i] - p.pos[j], p.radius[i] + p.radius[j], p.vel[i] - p.vel[j], tau, &mut st);
+                let o = evaluate_pair(
+                    cp,
+                    p.pos[i] - p.pos[j],
+                    p.radius[i] + p.radius[j],
+                    p.vel[i] - p.vel[j],
+                    tau,
+                    &mut st,
+                );
                 *f = o.force;
                 if commit {
                     pr.state = st;

@@ -58,7 +58,12 @@ impl TimeStepBound {
         format!(
             "tau_max = 0.2 D_min / V_p = {:.4e} s, with D_min = 2 R_min = {:.4e} m, V_p = sqrt(E/rho) = {:.4e} m/s, \
              E = k_max / D_min = {:.4e} Pa (k_max = {:.4e} N/m), rho = {} kg/m^3 (MODEL.md §4, eq. 3)",
-            self.tau_max_s, self.d_min_m, self.p_wave_speed_m_per_s, self.modulus_pa, self.k_max_n_per_m, self.density_kg_per_m3
+            self.tau_max_s,
+            self.d_min_m,
+            self.p_wave_speed_m_per_s,
+            self.modulus_pa,
+            self.k_max_n_per_m,
+            self.density_kg_per_m3
         )
     }
 }

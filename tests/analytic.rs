@@ -113,7 +113,8 @@ fn bond_breaks_at_d_crit_in_tension() {
     let (r, d_crit, dt, v) = (12.5e-6, 0.5e-6, 1e-10, 1.0);
     let mut l = law(0.5 * K, d_crit, 0.5);
     l.k_a = 0.5 * K;
-    let specs = [driven(Vec2::new(0.0, 0.0), r, Vec2::ZERO), driven(Vec2::new(2.0 * r - 0.2e-6, 0.0), r, Vec2::new(v, 0.0))];
+    let specs =
+        [driven(Vec2::new(0.0, 0.0), r, Vec2::ZERO), driven(Vec2::new(2.0 * r - 0.2e-6, 0.0), r, Vec2::new(v, 0.0))];
     let mut s = system(&specs, params(l, dt));
     assert_eq!(s.form_bonds().unwrap(), 1);
     let tol = 1e-9 * l.k_a * d_crit;
@@ -181,7 +182,12 @@ fn bond_breaks_at_d_crit_in_shear_then_slides() {
         } else {
             let fn_expect = K * delta01(&s);
             assert!(rel(f.dot(n), fn_expect) < 1e-9);
-            assert!(rel(ft.abs(), mu * fn_expect) < 1e-9, "step {k}: sliding |f_t| {:e} vs mu f_n {:e}", ft.abs(), mu * fn_expect);
+            assert!(
+                rel(ft.abs(), mu * fn_expect) < 1e-9,
+                "step {k}: sliding |f_t| {:e} vs mu f_n {:e}",
+                ft.abs(),
+                mu * fn_expect
+            );
             assert!(ft < 0.0, "friction opposes the motion");
         }
     }

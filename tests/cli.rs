@@ -52,8 +52,17 @@ fn time_step_above_the_bound_is_refused_unless_forced() {
     assert!(e.contains("above the stability bound 8.1086e-10 s") && e.contains("--allow-unstable-dt"), "{e}");
     assert!(!out.exists(), "nothing may be written for a refused deck");
     let o = bdem(&[
-        "run", "--preset", "small", "--quiet", "--allow-unstable-dt", "--set", "time.dt_s=9e-10", "--set", "loading.eps_max=0.002",
-        "--out", out.to_str().unwrap(),
+        "run",
+        "--preset",
+        "small",
+        "--quiet",
+        "--allow-unstable-dt",
+        "--set",
+        "time.dt_s=9e-10",
+        "--set",
+        "loading.eps_max=0.002",
+        "--out",
+        out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o.stderr));
 }
@@ -63,7 +72,17 @@ fn run_writes_every_output_and_no_temp_file() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("run");
     let o = bdem(&[
-        "run", "--preset", "small", "--quiet", "--threads", "2", "--seed", "3", "--set", "loading.eps_max=0.004", "--out",
+        "run",
+        "--preset",
+        "small",
+        "--quiet",
+        "--threads",
+        "2",
+        "--seed",
+        "3",
+        "--set",
+        "loading.eps_max=0.004",
+        "--out",
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o.stderr));
@@ -75,15 +94,27 @@ fn run_writes_every_output_and_no_temp_file() {
         let n = e.unwrap().file_name().to_string_lossy().into_owned();
         assert!(!n.starts_with('.'), "temporary file left: {n}");
     }
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["seed"], 3);
     assert_eq!(s["n_particles"], 300);
-    for k in ["sigma_c_pa", "eps_at_peak", "dt_s", "wall_speed_m_per_s", "thickness_m", "n_bonds_formed", "deck_hash", "bdem_version"] {
+    for k in [
+        "sigma_c_pa",
+        "eps_at_peak",
+        "dt_s",
+        "wall_speed_m_per_s",
+        "thickness_m",
+        "n_bonds_formed",
+        "deck_hash",
+        "bdem_version",
+    ] {
         assert!(!s[k].is_null(), "summary.json lacks {k}");
     }
     assert_eq!(s["dt_bound"]["tau_max_s"].as_f64().unwrap().to_string().len() > 3, true);
     let csv = std::fs::read_to_string(out.join("stress_strain.csv")).unwrap();
-    assert!(csv.starts_with("eps_yy,sigma_yy_contacts_pa,sigma_yy_wall_pa,sigma_xx_contacts_pa,sigma_xy_contacts_pa,bonds_intact"));
+    assert!(csv.starts_with(
+        "eps_yy,sigma_yy_contacts_pa,sigma_yy_wall_pa,sigma_xx_contacts_pa,sigma_xy_contacts_pa,bonds_intact"
+    ));
     assert!(csv.lines().count() > 10);
     // The written deck runs again as is.
     let o = bdem(&["check", out.join("deck.toml").to_str().unwrap()]);

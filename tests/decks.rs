@@ -52,7 +52,8 @@ fn bad_decks_are_refused_with_the_key_value_and_range() {
 #[test]
 fn overrides_set_keys_and_refuse_unknown_ones() {
     let base = "version = 1\n";
-    let d = Deck::from_toml_with_overrides(base, &["contact.mu=0.3".into(), "loading.confinement=unconfined".into()]).unwrap();
+    let d = Deck::from_toml_with_overrides(base, &["contact.mu=0.3".into(), "loading.confinement=unconfined".into()])
+        .unwrap();
     assert_eq!(d.contact.mu, 0.3);
     assert_eq!(d.loading.confinement, bdem::deck::Confinement::Unconfined);
     let e = Deck::from_toml_with_overrides(base, &["contact.muu=0.3".into()]).unwrap_err().to_string();

@@ -8,7 +8,11 @@ use bdem::protocol::uniaxial::{run, Quiet, RunOptions};
 fn run_with_threads(threads: usize, dir: &std::path::Path) {
     let deck = Deck::from_toml_with_overrides(
         preset("small").unwrap(),
-        &["loading.eps_max=0.022".into(), "loading.wall_speed_m_per_s=0.4".into(), "loading.stop_below_peak_fraction=0".into()],
+        &[
+            "loading.eps_max=0.022".into(),
+            "loading.wall_speed_m_per_s=0.4".into(),
+            "loading.stop_below_peak_fraction=0".into(),
+        ],
     )
     .unwrap();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();

@@ -30,9 +30,15 @@ use common::*;
 fn hexagonal_lattice_modulus_and_poisson_ratio() {
     for kt_ratio in [0.5, 1.0] {
         let (e, nu, e_cf, nu_cf) = lattice_constants(kt_ratio);
-        eprintln!("k_t/k_n = {kt_ratio}: E = {e:e} (closed form {e_cf:e}, rel. error {:e}), nu = {nu} (closed form {nu_cf})", rel(e, e_cf));
+        eprintln!(
+            "k_t/k_n = {kt_ratio}: E = {e:e} (closed form {e_cf:e}, rel. error {:e}), nu = {nu} (closed form {nu_cf})",
+            rel(e, e_cf)
+        );
         assert!(rel(e, e_cf) < 0.01, "k_t/k_n = {kt_ratio}: E = {e:e}, closed form {e_cf:e}");
-        assert!((nu - nu_cf).abs() < 0.01 * nu_cf.abs().max(0.05), "k_t/k_n = {kt_ratio}: nu = {nu}, closed form {nu_cf}");
+        assert!(
+            (nu - nu_cf).abs() < 0.01 * nu_cf.abs().max(0.05),
+            "k_t/k_n = {kt_ratio}: nu = {nu}, closed form {nu_cf}"
+        );
     }
 }
 

@@ -115,28 +115,32 @@ pub mod layout {
         pub name: &'static str,
         /// `sizeof` (bytes).
         pub size: usize,
+        /// `alignof` (bytes).
+        pub align: usize,
         /// Every field as (name, offset in bytes), in declaration order.
         pub fields: &'static [(&'static str, usize)],
     }
 
     /// `vec2` / [`crate::math::Vec2`].
-    pub const VEC2: StructLayout = StructLayout { name: "vec2", size: 16, fields: &[("x", 0), ("y", 8)] };
+    pub const VEC2: StructLayout = StructLayout { name: "vec2", size: 16, align: 8, fields: &[("x", 0), ("y", 8)] };
 
     /// `ContactParams` / [`crate::law::ContactParams`].
     pub const CONTACT_PARAMS: StructLayout = StructLayout {
         name: "ContactParams",
         size: 48,
+        align: 8,
         fields: &[("k_r", 0), ("k_a", 8), ("k_t", 16), ("d_crit", 24), ("mu", 32), ("rotation", 40), ("_pad", 44)],
     };
 
     /// `PairState` / [`crate::law::PairState`].
     pub const PAIR_STATE: StructLayout =
-        StructLayout { name: "PairState", size: 24, fields: &[("xi", 0), ("bonded", 16), ("_pad", 20)] };
+        StructLayout { name: "PairState", size: 24, align: 8, fields: &[("xi", 0), ("bonded", 16), ("_pad", 20)] };
 
     /// `PairInput` / [`super::PairInput`].
     pub const PAIR_INPUT: StructLayout = StructLayout {
         name: "PairInput",
         size: 56,
+        align: 8,
         fields: &[("d", 0), ("v_rel", 16), ("radius_sum", 32), ("tau", 40), ("param", 48), ("_pad", 52)],
     };
 
@@ -144,6 +148,7 @@ pub mod layout {
     pub const PAIR_OUTCOME: StructLayout = StructLayout {
         name: "PairOutcome",
         size: 56,
+        align: 8,
         fields: &[("force", 0), ("f_n", 16), ("delta", 24), ("normal", 32), ("broke", 48), ("_pad", 52)],
     };
 

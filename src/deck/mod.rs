@@ -294,7 +294,8 @@ pub enum Confinement {
 pub struct Loading {
     /// "confined" (default) or "unconfined".
     pub confinement: Confinement,
-    /// Top-wall speed |v_top| (m/s, default 0.1; see docs/rate-study.md).
+    /// Top-wall speed |v_top| (m/s, default 0.2: halving it changes sigma_c and E of the
+    /// paper preset by about 1 %, docs/rate-study.md).
     pub wall_speed_m_per_s: Real,
     /// Compression stops at this strain eps_yy (-, default 0.1).
     pub eps_max: Real,
@@ -314,7 +315,7 @@ impl Default for Loading {
     fn default() -> Self {
         Loading {
             confinement: Confinement::Confined,
-            wall_speed_m_per_s: 0.1,
+            wall_speed_m_per_s: 0.2,
             eps_max: 0.1,
             stop_below_peak_fraction: 0.6,
             stop_window_strain: 0.002,
@@ -444,7 +445,12 @@ impl Deck {
         let b = self.time_step_bound();
         if dt > b.tau_max_s && !allow_unstable {
             let key = if self.time.dt_s.is_some() { "time.dt_s" } else { "time.fraction_of_bound" };
-            return Err(DeckError::UnstableTimeStep { key: key.to_string(), dt, bound: b.tau_max_s, explain: b.explain() });
+            return Err(DeckError::UnstableTimeStep {
+                key: key.to_string(),
+                dt,
+                bound: b.tau_max_s,
+                explain: b.explain(),
+            });
         }
         Ok(dt)
     }

@@ -98,7 +98,12 @@ impl Deck {
             });
         }
         c.positive("sample.r_min_m", s.r_min_m);
-        c.range("sample.r_max_m", s.r_max_m, s.r_max_m >= s.r_min_m && s.r_max_m > 0.0, &format!(">= sample.r_min_m ({})", s.r_min_m));
+        c.range(
+            "sample.r_max_m",
+            s.r_max_m,
+            s.r_max_m >= s.r_min_m && s.r_max_m > 0.0,
+            &format!(">= sample.r_min_m ({})", s.r_min_m),
+        );
         c.positive("sample.density_kg_per_m3", s.density_kg_per_m3);
         c.positive("sample.box_width_m", s.box_width_m);
         c.positive("sample.box_height_m", s.box_height_m);
@@ -129,7 +134,12 @@ impl Deck {
             c.positive("walls.radius_m", r);
         }
         let sp = self.walls.spacing_over_diameter;
-        c.range("walls.spacing_over_diameter", sp, sp > 0.0 && sp <= 1.0, "0 < spacing_over_diameter <= 1 (wider spacing lets particles through)");
+        c.range(
+            "walls.spacing_over_diameter",
+            sp,
+            sp > 0.0 && sp <= 1.0,
+            "0 < spacing_over_diameter <= 1 (wider spacing lets particles through)",
+        );
         let mg = self.walls.unconfined_margin_over_width;
         c.range("walls.unconfined_margin_over_width", mg, (0.0..=2.0).contains(&mg), "0 ..= 2");
         let p = &self.packing;

@@ -47,15 +47,10 @@ impl CellGrid {
         if let Some(bad) = pos.par_iter().position_first(|p| !p.is_finite()) {
             return Err(GridError::NonFinite(bad));
         }
-        let (lo, hi) = pos
-            .par_iter()
-            .zip(active.par_iter())
-            .filter(|(_, &a)| a)
-            .map(|(p, _)| (*p, *p))
-            .reduce(
-                || (Vec2::new(Real::INFINITY, Real::INFINITY), Vec2::new(-Real::INFINITY, -Real::INFINITY)),
-                |a, b| (Vec2::new(a.0.x.min(b.0.x), a.0.y.min(b.0.y)), Vec2::new(a.1.x.max(b.1.x), a.1.y.max(b.1.y))),
-            );
+        let (lo, hi) = pos.par_iter().zip(active.par_iter()).filter(|(_, &a)| a).map(|(p, _)| (*p, *p)).reduce(
+            || (Vec2::new(Real::INFINITY, Real::INFINITY), Vec2::new(-Real::INFINITY, -Real::INFINITY)),
+            |a, b| (Vec2::new(a.0.x.min(b.0.x), a.0.y.min(b.0.y)), Vec2::new(a.1.x.max(b.1.x), a.1.y.max(b.1.y))),
+        );
         if !lo.x.is_finite() {
             // No active particle.
             return Ok(CellGrid { origin: Vec2::ZERO, cell, nx: 1, ny: 1, sorted: vec![], cell_start: vec![0, 0] });
@@ -79,10 +74,8 @@ impl CellGrid {
             .collect();
         keys.par_sort_unstable();
         let ncell = nx * ny;
-        let cell_start: Vec<u32> = (0..=ncell)
-            .into_par_iter()
-            .map(|c| keys.partition_point(|k| (k >> 32) < c as u64) as u32)
-            .collect();
+        let cell_start: Vec<u32> =
+            (0..=ncell).into_par_iter().map(|c| keys.partition_point(|k| (k >> 32) < c as u64) as u32).collect();
         let sorted = keys.par_iter().map(|k| (*k & 0xffff_ffff) as u32).collect();
         Ok(CellGrid { origin, cell, nx, ny, sorted, cell_start })
     }
@@ -110,7 +103,8 @@ mod tests {
     /// Every active particle is in exactly one cell, the one holding its centre.
     #[test]
     fn every_active_particle_is_binned_once() {
-        let pos: Vec<Vec2> = (0..500).map(|k| Vec2::new((k * 37 % 101) as Real * 0.1, (k * 53 % 97) as Real * 0.1)).collect();
+        let pos: Vec<Vec2> =
+            (0..500).map(|k| Vec2::new((k * 37 % 101) as Real * 0.1, (k * 53 % 97) as Real * 0.1)).collect();
         let mut active = vec![true; pos.len()];
         active[3] = false;
         let g = CellGrid::build(&pos, &active, 0.7).unwrap();

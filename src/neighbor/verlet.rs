@@ -97,6 +97,14 @@ impl NeighborList {
         self.builds == 0 || self.max_displacement2(p) > 0.25 * self.skin * self.skin
     }
 
+    /// Bytes held by the list (pairs with history, gather indices, build positions).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.pairs.len() * size_of::<Pair>()
+            + (self.i_start.len() + self.j_start.len() + self.j_pairs.len()) * size_of::<u32>()
+            + self.ref_pos.len() * size_of::<Vec2>()
+    }
+
     /// Cell side used by the grid: 2 R_max + reach + skin (m).
     pub fn cell_side(&self, p: &Particles) -> Real {
         2.0 * p.max_radius() + self.reach + self.skin

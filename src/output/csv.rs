@@ -9,7 +9,8 @@ use crate::protocol::uniaxial::Record;
 use std::fmt::Write;
 
 /// Header of `stress_strain.csv` (units in the names).
-pub const STRESS_STRAIN_HEADER: &str = "eps_yy,sigma_yy_contacts_pa,sigma_yy_wall_pa,sigma_xx_contacts_pa,sigma_xy_contacts_pa,\
+pub const STRESS_STRAIN_HEADER: &str =
+    "eps_yy,sigma_yy_contacts_pa,sigma_yy_wall_pa,sigma_xx_contacts_pa,sigma_xy_contacts_pa,\
 bonds_intact,broken_tension,broken_shear,kinetic_energy_j,step,time_s";
 
 /// Header of `breaks.csv`.
@@ -50,7 +51,8 @@ pub fn breaks_csv(breaks: &[BreakRecord]) -> String {
             BreakMode::Tension => "tension",
             BreakMode::Shear => "shear",
         };
-        let _ = writeln!(s, "{},{:e},{:e},{},{},{},{:e},{:e}", b.step, b.time_s, b.eps_yy, b.i, b.j, mode, b.x_m, b.y_m);
+        let _ =
+            writeln!(s, "{},{:e},{:e},{},{},{},{:e},{:e}", b.step, b.time_s, b.eps_yy, b.i, b.j, mode, b.x_m, b.y_m);
     }
     s
 }

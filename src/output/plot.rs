@@ -221,10 +221,9 @@ impl fmt::Display for PlotError {
             PlotError::Io(e) => write!(f, "plot output i/o error: {e}"),
             PlotError::Backend(msg) => write!(f, "plotting failed: {msg}"),
             PlotError::Font(msg) => write!(f, "font registration failed: {msg}"),
-            PlotError::UnsupportedFormat(ext) => write!(
-                f,
-                "unsupported plot file format {ext:?} (use a .png or .svg extension)"
-            ),
+            PlotError::UnsupportedFormat(ext) => {
+                write!(f, "unsupported plot file format {ext:?} (use a .png or .svg extension)")
+            }
             PlotError::InvalidSize { width, height } => write!(
                 f,
                 "invalid plot size {width}x{height} px (each side must be {MIN_SIDE}..={MAX_SIDE} px, \
@@ -329,10 +328,7 @@ enum Format {
 
 impl Format {
     fn from_path(path: &Path) -> Result<Self, PlotError> {
-        let ext = path
-            .extension()
-            .map(|e| e.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
         match ext.to_ascii_lowercase().as_str() {
             "png" => Ok(Format::Png),
             "svg" => Ok(Format::Svg),
@@ -362,15 +358,12 @@ fn check_size(width: u32, height: u32) -> Result<(), PlotError> {
 /// Registers the embedded font under [`FONT_FAMILY`] once per process.
 fn ensure_font() -> Result<(), PlotError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT_FAMILY, FontStyle::Normal, DEJAVU_SANS).is_ok()
-    });
+    let ok =
+        *REGISTERED.get_or_init(|| plotters::style::register_font(FONT_FAMILY, FontStyle::Normal, DEJAVU_SANS).is_ok());
     if ok {
         Ok(())
     } else {
-        Err(PlotError::Font(
-            "the embedded DejaVu Sans font could not be parsed".to_string(),
-        ))
+        Err(PlotError::Font("the embedded DejaVu Sans font could not be parsed".to_string()))
     }
 }
 
@@ -405,23 +398,14 @@ fn temp_path(path: &Path, format: Format) -> Result<PathBuf, PlotError> {
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     let mut name = OsString::from(".");
     name.push(stem);
-    name.push(format!(
-        ".{}-{}.tmp.{}",
-        std::process::id(),
-        n,
-        format.extension()
-    ));
+    name.push(format!(".{}-{}.tmp.{}", std::process::id(), n, format.extension()));
     Ok(parent.join(name))
 }
 
 /// Something that can draw itself on any plotters backend.
 trait Painter {
     /// Draws on `root`, whose size is the output size times `ss`.
-    fn paint<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        ss: u32,
-    ) -> Result<(), PlotError>;
+    fn paint<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, ss: u32) -> Result<(), PlotError>;
 }
 
 /// Supersampling factor to use for an output image of `size` pixels.
@@ -558,12 +542,7 @@ struct Rect {
 
 impl Rect {
     fn new(x: (f64, f64), y: (f64, f64)) -> Self {
-        Rect {
-            x0: x.0,
-            x1: x.1,
-            y0: y.0,
-            y1: y.1,
-        }
+        Rect { x0: x.0, x1: x.1, y0: y.0, y1: y.1 }
     }
 
     fn contains(&self, p: Pt) -> bool {
@@ -578,12 +557,7 @@ fn clip_segment(a: Pt, b: Pt, r: &Rect) -> Option<(Pt, Pt, bool, bool)> {
     let dy = b.1 - a.1;
     let mut t0 = 0.0f64;
     let mut t1 = 1.0f64;
-    for (p, q) in [
-        (-dx, a.0 - r.x0),
-        (dx, r.x1 - a.0),
-        (-dy, a.1 - r.y0),
-        (dy, r.y1 - a.1),
-    ] {
+    for (p, q) in [(-dx, a.0 - r.x0), (dx, r.x1 - a.0), (-dy, a.1 - r.y0), (dy, r.y1 - a.1)] {
         if p == 0.0 {
             if q < 0.0 {
                 return None;
@@ -610,16 +584,8 @@ fn clip_segment(a: Pt, b: Pt, r: &Rect) -> Option<(Pt, Pt, bool, bool)> {
             }
         }
     }
-    let pa = if t0 > 0.0 {
-        (a.0 + t0 * dx, a.1 + t0 * dy)
-    } else {
-        a
-    };
-    let pb = if t1 < 1.0 {
-        (a.0 + t1 * dx, a.1 + t1 * dy)
-    } else {
-        b
-    };
+    let pa = if t0 > 0.0 { (a.0 + t0 * dx, a.1 + t0 * dy) } else { a };
+    let pb = if t1 < 1.0 { (a.0 + t1 * dx, a.1 + t1 * dy) } else { b };
     Some((pa, pb, t0 > 0.0, t1 < 1.0))
 }
 
@@ -697,10 +663,7 @@ struct Bounds {
 
 impl Bounds {
     fn new() -> Self {
-        Bounds {
-            lo: f64::INFINITY,
-            hi: f64::NEG_INFINITY,
-        }
+        Bounds { lo: f64::INFINITY, hi: f64::NEG_INFINITY }
     }
 
     fn add(&mut self, v: f64) {
@@ -782,10 +745,7 @@ fn figure_ranges(fig: &Figure) -> ((f64, f64), (f64, f64)) {
             add(p);
         }
     }
-    (
-        fx.unwrap_or_else(|| auto_range(bx.get())),
-        fy.unwrap_or_else(|| auto_range(by.get())),
-    )
+    (fx.unwrap_or_else(|| auto_range(bx.get())), fy.unwrap_or_else(|| auto_range(by.get())))
 }
 
 // ---------------------------------------------------------------------------
@@ -808,11 +768,7 @@ impl TickFormat {
         let coord: RangedCoordf64 = (range.0..range.1).into();
         let ticks = coord.key_points(n);
         let span = (range.1 - range.0).abs();
-        let mut step = if ticks.len() >= 2 {
-            (ticks[1] - ticks[0]).abs()
-        } else {
-            span / n.max(1) as f64
-        };
+        let mut step = if ticks.len() >= 2 { (ticks[1] - ticks[0]).abs() } else { span / n.max(1) as f64 };
         if !(step.is_finite() && step > 0.0) {
             step = 1.0;
         }
@@ -835,11 +791,7 @@ impl TickFormat {
             let s = format!("{v:.digits$e}");
             match s.split_once('e') {
                 Some((mant, e)) => {
-                    let mant = if mant.contains('.') {
-                        mant.trim_end_matches('0').trim_end_matches('.')
-                    } else {
-                        mant
-                    };
+                    let mant = if mant.contains('.') { mant.trim_end_matches('0').trim_end_matches('.') } else { mant };
                     format!("{mant}e{e}")
                 }
                 None => s,
@@ -851,11 +803,7 @@ impl TickFormat {
     }
 
     /// Width and height in pixels of the widest and tallest tick label.
-    fn max_label_size<DB: DrawingBackend>(
-        &self,
-        area: &DrawingArea<DB, Shift>,
-        style: &TextStyle,
-    ) -> (u32, u32) {
+    fn max_label_size<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, style: &TextStyle) -> (u32, u32) {
         self.ticks
             .iter()
             .filter_map(|&t| area.estimate_text_size(&self.format(t), style).ok())
@@ -864,17 +812,11 @@ impl TickFormat {
 }
 
 /// Text height in pixels of `text` in `style` (0 for empty text).
-fn text_height<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    text: &str,
-    style: &TextStyle,
-) -> u32 {
+fn text_height<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, text: &str, style: &TextStyle) -> u32 {
     if text.trim().is_empty() {
         return 0;
     }
-    area.estimate_text_size(text, style)
-        .map(|(_, h)| h)
-        .unwrap_or(0)
+    area.estimate_text_size(text, style).map(|(_, h)| h).unwrap_or(0)
 }
 
 /// Font sizes and spacings derived from the image size, in drawing pixels
@@ -965,12 +907,7 @@ impl ChartLayout {
         let y_area = y_area.min(width * 3 / 10);
         let margin = m.margin.min(width / 10).min(height / 10);
         let margin_right = margin.max(xw / 2 + gap).min(width / 10);
-        ChartLayout {
-            margin,
-            margin_right,
-            x_area,
-            y_area,
-        }
+        ChartLayout { margin, margin_right, x_area, y_area }
     }
 }
 
@@ -983,31 +920,17 @@ struct FigurePainter<'f, 'a> {
 }
 
 impl Painter for FigurePainter<'_, '_> {
-    fn paint<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        ss: u32,
-    ) -> Result<(), PlotError> {
+    fn paint<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, ss: u32) -> Result<(), PlotError> {
         draw_figure(root, self.fig, ss)
     }
 }
 
 /// Adds a legend entry showing a short solid line.
-fn line_legend<DB: DrawingBackend>(
-    anno: &mut SeriesAnno<'_, DB>,
-    label: &str,
-    style: ShapeStyle,
-    len: i32,
-) {
-    anno.label(label)
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + len, y)], style));
+fn line_legend<DB: DrawingBackend>(anno: &mut SeriesAnno<'_, DB>, label: &str, style: ShapeStyle, len: i32) {
+    anno.label(label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + len, y)], style));
 }
 
-fn draw_figure<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    fig: &Figure,
-    ss: u32,
-) -> Result<(), PlotError> {
+fn draw_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure, ss: u32) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(backend_err)?;
     let (w, h) = root.dim_in_pixel();
     let m = Metrics::new(w, h, ss);
@@ -1025,9 +948,7 @@ fn draw_figure<DB: DrawingBackend>(
     if !fig.title.trim().is_empty() {
         builder.caption(&fig.title, font(m.title));
     }
-    let mut chart = builder
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-        .map_err(backend_err)?;
+    let mut chart = builder.build_cartesian_2d(xr.0..xr.1, yr.0..yr.1).map_err(backend_err)?;
 
     let x_fmt = |v: &f64| xf.format(*v);
     let y_fmt = |v: &f64| yf.format(*v);
@@ -1065,13 +986,9 @@ fn draw_figure<DB: DrawingBackend>(
         let mut pending = !s.label.trim().is_empty();
         for run in &runs {
             let anno = if run.len() == 1 {
-                chart
-                    .draw_series(std::iter::once(Circle::new(run[0], dot, style.filled())))
-                    .map_err(backend_err)?
+                chart.draw_series(std::iter::once(Circle::new(run[0], dot, style.filled()))).map_err(backend_err)?
             } else {
-                chart
-                    .draw_series(std::iter::once(PathElement::new(run.clone(), style)))
-                    .map_err(backend_err)?
+                chart.draw_series(std::iter::once(PathElement::new(run.clone(), style))).map_err(backend_err)?
             };
             if pending {
                 pending = false;
@@ -1081,9 +998,7 @@ fn draw_figure<DB: DrawingBackend>(
         }
         if pending {
             // Nothing visible, but keep the legend entry.
-            let anno = chart
-                .draw_series(std::iter::empty::<PathElement<Pt>>())
-                .map_err(backend_err)?;
+            let anno = chart.draw_series(std::iter::empty::<PathElement<Pt>>()).map_err(backend_err)?;
             any_label = true;
             line_legend(anno, &s.label, style, legend_len);
         }
@@ -1096,18 +1011,15 @@ fn draw_figure<DB: DrawingBackend>(
         let style = rgb(l.color).stroke_width(m.px(2.0));
         let seg = line_ends(l).and_then(|(a, b)| clip_segment(a, b, &clip));
         let anno = match seg {
-            Some((a, b, _, _)) => chart
-                .draw_series(DashedLineSeries::new(vec![a, b], dash, gap, style))
-                .map_err(backend_err)?,
-            None => chart
-                .draw_series(std::iter::empty::<PathElement<Pt>>())
-                .map_err(backend_err)?,
+            Some((a, b, _, _)) => {
+                chart.draw_series(DashedLineSeries::new(vec![a, b], dash, gap, style)).map_err(backend_err)?
+            }
+            None => chart.draw_series(std::iter::empty::<PathElement<Pt>>()).map_err(backend_err)?,
         };
         if !l.label.trim().is_empty() {
             any_label = true;
-            anno.label(l.label.as_str()).legend(move |(x, y)| {
-                DashedPathElement::new(vec![(x, y), (x + legend_len, y)], dash, gap, style)
-            });
+            anno.label(l.label.as_str())
+                .legend(move |(x, y)| DashedPathElement::new(vec![(x, y), (x + legend_len, y)], dash, gap, style));
         }
     }
 
@@ -1118,16 +1030,11 @@ fn draw_figure<DB: DrawingBackend>(
         let outline = BLACK.stroke_width(m.ss);
         let p = (mk.x, mk.y);
         let anno = if usable_pt(p) && clip.contains(p) {
-            let element = EmptyElement::at(p)
-                + Circle::new((0, 0), radius, fill)
-                + Circle::new((0, 0), radius, outline);
-            chart
-                .draw_series(std::iter::once(element))
-                .map_err(backend_err)?
+            let element =
+                EmptyElement::at(p) + Circle::new((0, 0), radius, fill) + Circle::new((0, 0), radius, outline);
+            chart.draw_series(std::iter::once(element)).map_err(backend_err)?
         } else {
-            chart
-                .draw_series(std::iter::empty::<PathElement<Pt>>())
-                .map_err(backend_err)?
+            chart.draw_series(std::iter::empty::<PathElement<Pt>>()).map_err(backend_err)?
         };
         if !mk.label.trim().is_empty() {
             any_label = true;
@@ -1232,33 +1139,19 @@ impl<'d> DiscPainter<'d> {
         let metrics = Metrics::new(width, width, ss);
         let tick_style = font(metrics.tick);
         let desc_style = font(metrics.desc);
-        let title_h = if title.trim().is_empty() {
-            0
-        } else {
-            measure(title, &font(metrics.title)).1 + 2 * metrics.px(8.0)
-        };
+        let title_h =
+            if title.trim().is_empty() { 0 } else { measure(title, &font(metrics.title)).1 + 2 * metrics.px(8.0) };
         let layout = disc_layout(&metrics, xr, yr, width, &tick_style, &desc_style);
 
         // Plotting area width, then the height that keeps 1:1 aspect.
-        let pw = width
-            .saturating_sub(layout.margin + layout.margin_right + layout.y_area)
-            .max(2);
+        let pw = width.saturating_sub(layout.margin + layout.margin_right + layout.y_area).max(2);
         let ratio = (yr.1 - yr.0) / (xr.1 - xr.0);
         let fixed_h = title_h + 2 * layout.margin + layout.x_area;
-        let max_ph = (4 * width)
-            .min(MAX_SIDE * ss)
-            .saturating_sub(fixed_h)
-            .max(2);
-        let min_ph = (MIN_SIDE * ss)
-            .saturating_sub(fixed_h)
-            .max(32 * ss)
-            .min(max_ph);
+        let max_ph = (4 * width).min(MAX_SIDE * ss).saturating_sub(fixed_h).max(2);
+        let min_ph = (MIN_SIDE * ss).saturating_sub(fixed_h).max(32 * ss).min(max_ph);
         let ideal = (f64::from(pw - 1) * ratio).round() + 1.0;
-        let mut ph = if ideal.is_finite() {
-            (ideal.clamp(f64::from(min_ph), f64::from(max_ph))) as u32
-        } else {
-            max_ph
-        };
+        let mut ph =
+            if ideal.is_finite() { (ideal.clamp(f64::from(min_ph), f64::from(max_ph))) as u32 } else { max_ph };
         // The drawing height must be a whole number of output pixels.
         ph -= (fixed_h + ph) % ss;
         // Widen one range so that both axes have the same scale exactly.
@@ -1273,18 +1166,7 @@ impl<'d> DiscPainter<'d> {
         }
         let px_per_unit = f64::from(pw - 1) / (xr.1 - xr.0);
         let height = fixed_h + ph;
-        Ok(DiscPainter {
-            title,
-            discs,
-            segments,
-            height,
-            title_h,
-            metrics,
-            layout,
-            xr,
-            yr,
-            px_per_unit,
-        })
+        Ok(DiscPainter { title, discs, segments, height, title_h, metrics, layout, xr, yr, px_per_unit })
     }
 }
 
@@ -1330,11 +1212,7 @@ fn disc_layout(
 }
 
 impl Painter for DiscPainter<'_> {
-    fn paint<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        _ss: u32,
-    ) -> Result<(), PlotError> {
+    fn paint<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, _ss: u32) -> Result<(), PlotError> {
         // The layout (and its supersampling factor) was fixed in `new`.
         root.fill(&WHITE).map_err(backend_err)?;
         let m = &self.metrics;
@@ -1342,12 +1220,7 @@ impl Painter for DiscPainter<'_> {
         let (top, rest) = root.split_vertically(self.title_h);
         if self.title_h > 0 {
             let style = font(m.title).pos(Pos::new(HPos::Center, VPos::Center));
-            top.draw_text(
-                self.title,
-                &style,
-                ((w / 2) as i32, (self.title_h / 2) as i32),
-            )
-            .map_err(backend_err)?;
+            top.draw_text(self.title, &style, ((w / 2) as i32, (self.title_h / 2) as i32)).map_err(backend_err)?;
         }
         let l = &self.layout;
         let mut chart = ChartBuilder::on(&rest)
@@ -1401,16 +1274,10 @@ impl Painter for DiscPainter<'_> {
             .map_err(backend_err)?;
         let clip = Rect::new(self.xr, self.yr);
         chart
-            .draw_series(
-                self.segments
-                    .iter()
-                    .filter(|s| segment_usable(s))
-                    .filter_map(|s| {
-                        clip_segment((s.x0, s.y0), (s.x1, s.y1), &clip).map(|(a, b, _, _)| {
-                            PathElement::new(vec![a, b], rgb(s.color).stroke_width(m.out(s.width)))
-                        })
-                    }),
-            )
+            .draw_series(self.segments.iter().filter(|s| segment_usable(s)).filter_map(|s| {
+                clip_segment((s.x0, s.y0), (s.x1, s.y1), &clip)
+                    .map(|(a, b, _, _)| PathElement::new(vec![a, b], rgb(s.color).stroke_width(m.out(s.width))))
+            }))
             .map_err(backend_err)?;
         Ok(())
     }
@@ -1437,10 +1304,8 @@ mod tests {
 
     /// Names of all entries of a folder, sorted.
     fn entries(dir: &Path) -> Vec<String> {
-        let mut v: Vec<String> = fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
+        let mut v: Vec<String> =
+            fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
         v.sort();
         v
     }
@@ -1462,28 +1327,13 @@ mod tests {
     }
 
     fn sample_figure<'a>(x: &'a [f64], y: &'a [f64]) -> Figure<'a> {
-        let (ip, yp) =
-            y.iter().enumerate().fold(
-                (0, f64::MIN),
-                |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc },
-            );
+        let (ip, yp) = y.iter().enumerate().fold((0, f64::MIN), |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc });
         Figure {
             title: "Uniaxial compression: stress-strain".to_string(),
             x_label: "axial strain (-)".to_string(),
             y_label: "axial stress (Pa)".to_string(),
-            series: vec![Series {
-                label: "simulation".to_string(),
-                x,
-                y,
-                width: 2,
-                color: (31, 119, 180),
-            }],
-            markers: vec![Marker {
-                label: format!("peak {yp:.3e} Pa"),
-                x: x[ip],
-                y: yp,
-                color: (214, 39, 40),
-            }],
+            series: vec![Series { label: "simulation".to_string(), x, y, width: 2, color: (31, 119, 180) }],
+            markers: vec![Marker { label: format!("peak {yp:.3e} Pa"), x: x[ip], y: yp, color: (214, 39, 40) }],
             lines: vec![Line {
                 label: "E fit = 30 GPa".to_string(),
                 slope: 30e9,
@@ -1544,31 +1394,13 @@ mod tests {
                     x: f64::from(i) * 1e-3 + if j % 2 == 0 { 0.0 } else { 0.5e-3 },
                     y: f64::from(j) * 0.87e-3,
                     r,
-                    fill: if (i + j) % 7 == 0 {
-                        (230, 160, 60)
-                    } else {
-                        (170, 190, 215)
-                    },
+                    fill: if (i + j) % 7 == 0 { (230, 160, 60) } else { (170, 190, 215) },
                 });
             }
         }
         let segments = vec![
-            Segment {
-                x0: 2e-3,
-                y0: 3e-3,
-                x1: 3e-3,
-                y1: 3e-3,
-                color: (200, 0, 0),
-                width: 3,
-            },
-            Segment {
-                x0: 10e-3,
-                y0: 15e-3,
-                x1: 10.5e-3,
-                y1: 15.87e-3,
-                color: (200, 0, 0),
-                width: 3,
-            },
+            Segment { x0: 2e-3, y0: 3e-3, x1: 3e-3, y1: 3e-3, color: (200, 0, 0), width: 3 },
+            Segment { x0: 10e-3, y0: 15e-3, x1: 10.5e-3, y1: 15.87e-3, color: (200, 0, 0), width: 3 },
         ];
         let png = dir.path().join("packing.png");
         render_discs("Packing, broken bonds in red", &discs, &segments, &png, 500).unwrap();
@@ -1579,40 +1411,19 @@ mod tests {
         let svg = dir.path().join("packing.svg");
         render_discs("Packing", &discs, &segments, &svg, 500).unwrap();
         assert!(fs::read_to_string(&svg).unwrap().contains("<svg"));
-        assert_eq!(
-            entries(dir.path()),
-            vec!["packing.png".to_string(), "packing.svg".to_string()]
-        );
+        assert_eq!(entries(dir.path()), vec!["packing.png".to_string(), "packing.svg".to_string()]);
         if let Ok(keep) = std::env::var("PLOT_TEST_KEEP") {
             fs::create_dir_all(&keep).unwrap();
-            render_discs(
-                "Packing, broken bonds in red",
-                &discs,
-                &segments,
-                &Path::new(&keep).join("discs.png"),
-                600,
-            )
-            .unwrap();
+            render_discs("Packing, broken bonds in red", &discs, &segments, &Path::new(&keep).join("discs.png"), 600)
+                .unwrap();
         }
     }
 
     #[test]
     fn disc_aspect_is_equal() {
         ensure_font().unwrap();
-        let discs = [
-            Disc {
-                x: 0.0,
-                y: 0.0,
-                r: 1.0,
-                fill: (0, 0, 0),
-            },
-            Disc {
-                x: 9.0,
-                y: 3.0,
-                r: 1.0,
-                fill: (0, 0, 0),
-            },
-        ];
+        let discs =
+            [Disc { x: 0.0, y: 0.0, r: 1.0, fill: (0, 0, 0) }, Disc { x: 9.0, y: 3.0, r: 1.0, fill: (0, 0, 0) }];
         for ss in [1, 2, 3] {
             let p = DiscPainter::new("t", &discs, &[], 800, ss).unwrap();
             assert_eq!(p.height % ss, 0);
@@ -1649,48 +1460,13 @@ mod tests {
             x_label: String::new(),
             y_label: "y".to_string(),
             series: vec![
-                Series {
-                    label: "empty".to_string(),
-                    x: &[],
-                    y: &[],
-                    width: 0,
-                    color: (0, 0, 0),
-                },
-                Series {
-                    label: "nan".to_string(),
-                    x: &nan,
-                    y: &nan,
-                    width: 1,
-                    color: (255, 0, 0),
-                },
-                Series {
-                    label: String::new(),
-                    x: &xs,
-                    y: &ys,
-                    width: 1000,
-                    color: (0, 255, 0),
-                },
-                Series {
-                    label: "constant".to_string(),
-                    x: &cx,
-                    y: &cy,
-                    width: 2,
-                    color: (0, 0, 255),
-                },
-                Series {
-                    label: "single".to_string(),
-                    x: &one,
-                    y: &one,
-                    width: 2,
-                    color: (0, 128, 255),
-                },
+                Series { label: "empty".to_string(), x: &[], y: &[], width: 0, color: (0, 0, 0) },
+                Series { label: "nan".to_string(), x: &nan, y: &nan, width: 1, color: (255, 0, 0) },
+                Series { label: String::new(), x: &xs, y: &ys, width: 1000, color: (0, 255, 0) },
+                Series { label: "constant".to_string(), x: &cx, y: &cy, width: 2, color: (0, 0, 255) },
+                Series { label: "single".to_string(), x: &one, y: &one, width: 2, color: (0, 128, 255) },
             ],
-            markers: vec![Marker {
-                label: "nan marker".to_string(),
-                x: f64::NAN,
-                y: 1.0,
-                color: (1, 2, 3),
-            }],
+            markers: vec![Marker { label: "nan marker".to_string(), x: f64::NAN, y: 1.0, color: (1, 2, 3) }],
             lines: vec![Line {
                 label: "bad line".to_string(),
                 slope: f64::INFINITY,
@@ -1707,13 +1483,7 @@ mod tests {
 
         // Only NaN data: still axes 0..1.
         let only_nan = Figure {
-            series: vec![Series {
-                label: String::new(),
-                x: &nan,
-                y: &nan,
-                width: 1,
-                color: (0, 0, 0),
-            }],
+            series: vec![Series { label: String::new(), x: &nan, y: &nan, width: 1, color: (0, 0, 0) }],
             ..Figure::default()
         };
         assert_eq!(figure_ranges(&only_nan), ((0.0, 1.0), (0.0, 1.0)));
@@ -1726,11 +1496,7 @@ mod tests {
             (Some((1e9, 1e9 + 1e-7)), Some((-1e300, 1e300))),
             (Some((1e-30, 2e-30)), Some((0.5, 0.5000001))),
         ] {
-            let f = Figure {
-                x_range: xr,
-                y_range: yr,
-                ..fig.clone()
-            };
+            let f = Figure { x_range: xr, y_range: yr, ..fig.clone() };
             render(&f, &dir.path().join("ranges.png"), 320, 240).unwrap();
         }
 
@@ -1738,59 +1504,18 @@ mod tests {
         let d = dir.path().join("d.png");
         render_discs("", &[], &[], &d, 300).unwrap();
         let odd = [
-            Disc {
-                x: f64::NAN,
-                y: 0.0,
-                r: 1.0,
-                fill: (0, 0, 0),
-            },
-            Disc {
-                x: 1.0,
-                y: 1.0,
-                r: 0.0,
-                fill: (0, 0, 0),
-            },
-            Disc {
-                x: 2.0,
-                y: 1.0,
-                r: -0.5,
-                fill: (0, 0, 0),
-            },
+            Disc { x: f64::NAN, y: 0.0, r: 1.0, fill: (0, 0, 0) },
+            Disc { x: 1.0, y: 1.0, r: 0.0, fill: (0, 0, 0) },
+            Disc { x: 2.0, y: 1.0, r: -0.5, fill: (0, 0, 0) },
         ];
-        let segs = [Segment {
-            x0: 0.0,
-            y0: f64::INFINITY,
-            x1: 1.0,
-            y1: 1.0,
-            color: (0, 0, 0),
-            width: 0,
-        }];
+        let segs = [Segment { x0: 0.0, y0: f64::INFINITY, x1: 1.0, y1: 1.0, color: (0, 0, 0), width: 0 }];
         render_discs("odd", &odd, &segs, &d, 300).unwrap();
         render_discs("one", &odd[1..2], &[], &d, 300).unwrap();
         // A very flat and a very tall sample.
-        let flat = [
-            Disc {
-                x: 0.0,
-                y: 0.0,
-                r: 0.01,
-                fill: (0, 0, 0),
-            },
-            Disc {
-                x: 100.0,
-                y: 0.0,
-                r: 0.01,
-                fill: (0, 0, 0),
-            },
-        ];
+        let flat =
+            [Disc { x: 0.0, y: 0.0, r: 0.01, fill: (0, 0, 0) }, Disc { x: 100.0, y: 0.0, r: 0.01, fill: (0, 0, 0) }];
         render_discs("flat", &flat, &[], &d, 400).unwrap();
-        let tall: Vec<Disc> = flat
-            .iter()
-            .map(|d| Disc {
-                x: d.y,
-                y: d.x,
-                ..*d
-            })
-            .collect();
+        let tall: Vec<Disc> = flat.iter().map(|d| Disc { x: d.y, y: d.x, ..*d }).collect();
         render_discs("tall", &tall, &[], &d, 400).unwrap();
         let (w, h) = png_size(&fs::read(&d).unwrap());
         assert_eq!((w, h), (400, 1600));
@@ -1800,22 +1525,10 @@ mod tests {
     fn bad_requests_are_errors() {
         let dir = tempfile::tempdir().unwrap();
         let fig = Figure::default();
-        assert!(matches!(
-            render(&fig, &dir.path().join("a.jpg"), 300, 200),
-            Err(PlotError::UnsupportedFormat(_))
-        ));
-        assert!(matches!(
-            render(&fig, &dir.path().join("noext"), 300, 200),
-            Err(PlotError::UnsupportedFormat(_))
-        ));
-        assert!(matches!(
-            render(&fig, &dir.path().join("a.png"), 0, 200),
-            Err(PlotError::InvalidSize { .. })
-        ));
-        assert!(matches!(
-            render(&fig, &dir.path().join("missing/a.png"), 300, 200),
-            Err(PlotError::Io(_))
-        ));
+        assert!(matches!(render(&fig, &dir.path().join("a.jpg"), 300, 200), Err(PlotError::UnsupportedFormat(_))));
+        assert!(matches!(render(&fig, &dir.path().join("noext"), 300, 200), Err(PlotError::UnsupportedFormat(_))));
+        assert!(matches!(render(&fig, &dir.path().join("a.png"), 0, 200), Err(PlotError::InvalidSize { .. })));
+        assert!(matches!(render(&fig, &dir.path().join("missing/a.png"), 300, 200), Err(PlotError::Io(_))));
         assert!(matches!(
             render_discs("", &[], &[], &dir.path().join("a.png"), 10),
             Err(PlotError::InvalidSize { .. })
@@ -1865,17 +1578,7 @@ mod tests {
     #[test]
     fn clipping() {
         let r = Rect::new((0.0, 1.0), (0.0, 1.0));
-        let runs = clip_polyline(
-            [
-                (-1.0, 0.5),
-                (0.5, 0.5),
-                (2.0, 0.5),
-                (0.5, 0.25),
-                (0.5, 0.75),
-            ]
-            .into_iter(),
-            &r,
-        );
+        let runs = clip_polyline([(-1.0, 0.5), (0.5, 0.5), (2.0, 0.5), (0.5, 0.25), (0.5, 0.75)].into_iter(), &r);
         assert_eq!(runs.len(), 2);
         let expect = [(0.0, 0.5), (0.5, 0.5), (1.0, 0.5)];
         assert_eq!(runs[0].len(), 3);

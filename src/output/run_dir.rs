@@ -83,7 +83,11 @@ pub fn plot_run(path: &Path, r: &RunResult) -> Result<(), super::plot::PlotError
     let fig = Figure {
         title: format!(
             "d_crit = {} R_max, k_t/k_r = {}, mu = {}, seed {}, v = {} m/s",
-            s.deck.contact.d_crit_over_r_max, s.deck.contact.k_t_over_k_r, s.deck.contact.mu, s.seed, s.wall_speed_m_per_s
+            s.deck.contact.d_crit_over_r_max,
+            s.deck.contact.k_t_over_k_r,
+            s.deck.contact.mu,
+            s.seed,
+            s.wall_speed_m_per_s
         ),
         x_label: "eps_yy".into(),
         y_label: "sigma_yy (MPa)".into(),

@@ -73,19 +73,14 @@ impl std::fmt::Display for DepositionError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             DepositionError::InvalidInput(msg) => write!(f, "invalid deposition input: {msg}"),
-            DepositionError::AboveCeiling {
-                particle,
-                y_top,
-                ceiling,
-            } => write!(
+            DepositionError::AboveCeiling { particle, y_top, ceiling } => write!(
                 f,
                 "deposited disc {particle} rests with its top at y = {y_top:e} m, above the \
                  ceiling y = {ceiling:e} m (box too small)"
             ),
-            DepositionError::NoStableRest { particle, steps } => write!(
-                f,
-                "deposited disc {particle} found no stable rest after {steps} fall/roll steps"
-            ),
+            DepositionError::NoStableRest { particle, steps } => {
+                write!(f, "deposited disc {particle} found no stable rest after {steps} fall/roll steps")
+            }
         }
     }
 }
@@ -174,18 +169,9 @@ impl<R: Rng> DropSource for RngSource<'_, R> {
 }
 
 /// Checks the inputs, returns the largest radius over discs and obstacles.
-fn validate(
-    radii: &[Real],
-    obstacles: &[Disc],
-    bx: &DepositionBox,
-) -> Result<Real, DepositionError> {
+fn validate(radii: &[Real], obstacles: &[Disc], bx: &DepositionBox) -> Result<Real, DepositionError> {
     let bad = |m: String| Err(DepositionError::InvalidInput(m));
-    let fields = [
-        ("x_min", bx.x_min),
-        ("x_max", bx.x_max),
-        ("y_floor", bx.y_floor),
-        ("y_ceiling", bx.y_ceiling),
-    ];
+    let fields = [("x_min", bx.x_min), ("x_max", bx.x_max), ("y_floor", bx.y_floor), ("y_ceiling", bx.y_ceiling)];
     for (name, v) in fields {
         if !v.is_finite() {
             return bad(format!("box {name} = {v} is not finite"));
@@ -193,22 +179,14 @@ fn validate(
     }
     let width = bx.x_max - bx.x_min;
     if !(width.is_finite() && width > 0.0) {
-        return bad(format!(
-            "box width x_max - x_min = {width} must be finite and > 0"
-        ));
+        return bad(format!("box width x_max - x_min = {width} must be finite and > 0"));
     }
     let height = bx.y_ceiling - bx.y_floor;
     if !(height.is_finite() && height > 0.0) {
-        return bad(format!(
-            "box height y_ceiling - y_floor = {height} must be finite and > 0"
-        ));
+        return bad(format!("box height y_ceiling - y_floor = {height} must be finite and > 0"));
     }
     if radii.len() + obstacles.len() > u32::MAX as usize {
-        return bad(format!(
-            "too many discs ({} + {} obstacles)",
-            radii.len(),
-            obstacles.len()
-        ));
+        return bad(format!("too many discs ({} + {} obstacles)", radii.len(), obstacles.len()));
     }
     let mut rmax_free: Real = 0.0;
     for (i, &r) in radii.iter().enumerate() {
@@ -220,10 +198,7 @@ fn validate(
     let mut rmax = rmax_free;
     for (i, o) in obstacles.iter().enumerate() {
         if !(o.radius.is_finite() && o.radius > 0.0) {
-            return bad(format!(
-                "obstacle {i} radius = {} must be finite and > 0",
-                o.radius
-            ));
+            return bad(format!("obstacle {i} radius = {} must be finite and > 0", o.radius));
         }
         if !o.centre.is_finite() {
             return bad(format!("obstacle {i} centre {:?} is not finite", o.centre));
@@ -231,10 +206,7 @@ fn validate(
         rmax = rmax.max(o.radius);
     }
     if width <= 2.0 * rmax_free {
-        return bad(format!(
-            "box width {width:e} m must exceed the largest diameter {:e} m",
-            2.0 * rmax_free
-        ));
+        return bad(format!("box width {width:e} m must exceed the largest diameter {:e} m", 2.0 * rmax_free));
     }
     Ok(rmax)
 }
@@ -256,11 +228,7 @@ fn run(
         let x = src.drop_x(bx.x_min + r, bx.x_max - r);
         let p = packer.place(i, r, x, src)?;
         if p.y + r > bx.y_ceiling {
-            return Err(DepositionError::AboveCeiling {
-                particle: i,
-                y_top: p.y + r,
-                ceiling: bx.y_ceiling,
-            });
+            return Err(DepositionError::AboveCeiling { particle: i, y_top: p.y + r, ceiling: bx.y_ceiling });
         }
         packer.add(p, r);
         out.push(p);
@@ -311,16 +279,7 @@ impl Grid {
             (nx, ny) = count(h);
         }
         let (nx, ny) = (nx as usize, ny as usize);
-        Grid {
-            x0,
-            y0,
-            h,
-            inv_h: 1.0 / h,
-            nx,
-            ny,
-            cells: vec![Vec::new(); nx * ny],
-            col_top: vec![0; nx],
-        }
+        Grid { x0, y0, h, inv_h: 1.0 / h, nx, ny, cells: vec![Vec::new(); nx * ny], col_top: vec![0; nx] }
     }
 
     fn col(&self, x: Real) -> usize {
@@ -376,10 +335,7 @@ impl<'a> Packer<'a> {
         let h = 2.0 * rmax;
         // The highest a deposited centre can get: on top of the highest obstacle or the
         // floor, plus every diameter; no need to go above the ceiling.
-        let base = obstacles
-            .iter()
-            .map(|o| o.centre.y + o.radius)
-            .fold(bx.y_floor, Real::max);
+        let base = obstacles.iter().map(|o| o.centre.y + o.radius).fold(bx.y_floor, Real::max);
         let pile: Real = radii.iter().map(|r| 2.0 * r).sum();
         let top = (base + pile).min(bx.y_ceiling);
         let top = if top.is_finite() { top } else { bx.y_ceiling };
@@ -392,13 +348,7 @@ impl<'a> Packer<'a> {
             radii.len() + obstacles.len(),
         );
         let n = radii.len() + obstacles.len();
-        let mut packer = Packer {
-            bx,
-            pos: Vec::with_capacity(n),
-            rad: Vec::with_capacity(n),
-            rmax,
-            grid,
-        };
+        let mut packer = Packer { bx, pos: Vec::with_capacity(n), rad: Vec::with_capacity(n), rmax, grid };
         for o in obstacles {
             packer.add(o.centre, o.radius);
         }
@@ -413,13 +363,7 @@ impl<'a> Packer<'a> {
     }
 
     /// Drops disc `particle` of radius `r` at x = `x_drop` and lets it fall and roll to rest.
-    fn place(
-        &self,
-        particle: usize,
-        r: Real,
-        x_drop: Real,
-        src: &mut dyn DropSource,
-    ) -> Result<Vec2, DepositionError> {
+    fn place(&self, particle: usize, r: Real, x_drop: Real, src: &mut dyn DropSource) -> Result<Vec2, DepositionError> {
         let tol = Y_TOL * r;
         let mut p = Vec2::new(x_drop, Real::INFINITY);
         let mut exclude: Option<usize> = None;
@@ -478,13 +422,7 @@ impl<'a> Packer<'a> {
 
     /// Falls vertically at `x` from centre height `y_from` (may be +inf). Returns the
     /// landing centre height and the disc landed on (None: the floor).
-    fn fall(
-        &self,
-        x: Real,
-        y_from: Real,
-        r: Real,
-        exclude: Option<usize>,
-    ) -> (Real, Option<usize>) {
+    fn fall(&self, x: Real, y_from: Real, r: Real, exclude: Option<usize>) -> (Real, Option<usize>) {
         let floor_y = self.bx.y_floor + r;
         let reach = r + self.rmax;
         let g = &self.grid;
@@ -503,11 +441,7 @@ impl<'a> Packer<'a> {
         for row in (0..=start).rev() {
             // Upper bound of the centres in this row (the top row also holds anything
             // clamped into it), with a margin for the rounding of the cell map.
-            let row_top = if row + 1 >= g.ny {
-                Real::INFINITY
-            } else {
-                g.y0 + (row as Real + 1.0 + 1e-6) * g.h
-            };
+            let row_top = if row + 1 >= g.ny { Real::INFINITY } else { g.y0 + (row as Real + 1.0 + 1e-6) * g.h };
             if row_top + reach < best_y.max(floor_y) {
                 break;
             }
@@ -598,11 +532,7 @@ impl<'a> Packer<'a> {
 
         // Planes: the side plane ahead and the floor. They win ties (they are stable).
         let mut plane: Option<(Real, Vec2)> = None;
-        let wall_x = if dir > 0.0 {
-            self.bx.x_max - r
-        } else {
-            self.bx.x_min + r
-        };
+        let wall_x = if dir > 0.0 { self.bx.x_max - r } else { self.bx.x_min + r };
         let s = dir * (wall_x - c.x) / l;
         if s <= 1.0 {
             let (th, q) = if s <= sin0 {
@@ -669,10 +599,7 @@ impl<'a> Packer<'a> {
         let reach = r + self.rmax;
         for _ in 0..4 {
             let mut moved = false;
-            let (lo, hi) = (
-                Vec2::new(p.x - reach, p.y - reach),
-                Vec2::new(p.x + reach, p.y + reach),
-            );
+            let (lo, hi) = (Vec2::new(p.x - reach, p.y - reach), Vec2::new(p.x + reach, p.y + reach));
             self.grid.visit(lo, hi, |k| {
                 let q = self.pos[k];
                 let m = r + self.rad[k];
@@ -733,11 +660,7 @@ mod tests {
         obstacles: &[Disc],
         bx: &DepositionBox,
     ) -> Result<Vec<Vec2>, DepositionError> {
-        let mut src = Fixed {
-            xs: xs.to_vec(),
-            next: 0,
-            coin: true,
-        };
+        let mut src = Fixed { xs: xs.to_vec(), next: 0, coin: true };
         run(radii, obstacles, bx, &mut src)
     }
 
@@ -750,12 +673,7 @@ mod tests {
     /// floor touching it: |x2 - x1| = 2 sqrt(R1 R2), y2 = y_floor + R2 (within 1e-12 R).
     #[test]
     fn disc_on_floor_and_roll_off_a_floor_disc() {
-        let bx = DepositionBox {
-            x_min: -10.0,
-            x_max: 10.0,
-            y_floor: 0.5,
-            y_ceiling: 20.0,
-        };
+        let bx = DepositionBox { x_min: -10.0, x_max: 10.0, y_floor: 0.5, y_ceiling: 20.0 };
         let p = drop_at(&[1.0], &[0.3], &[], &bx).unwrap();
         assert!(close(p[0].y, 1.5, 1e-15) && p[0].x == 0.3, "{:?}", p[0]);
 
@@ -767,10 +685,7 @@ mod tests {
                 let p = drop_at(&[r1, r2], &[2.0, x2], &[], &bx).unwrap();
                 assert!(close(p[0].y, 0.5 + r1, 1e-15 * r1));
                 let off = (p[1].x - p[0].x).abs();
-                assert!(
-                    close(off, expect, 1e-12 * r2),
-                    "r1 {r1} r2 {r2} off {off} expect {expect}"
-                );
+                assert!(close(off, expect, 1e-12 * r2), "r1 {r1} r2 {r2} off {off} expect {expect}");
                 assert!(close(p[1].y, 0.5 + r2, 1e-12 * r2), "{:?}", p[1]);
                 let dist = (p[1] - p[0]).norm();
                 assert!(close(dist, r1 + r2, 1e-12 * r2));
@@ -780,25 +695,13 @@ mod tests {
         // Through the public API: a floor obstacle of radius 1 and a radius-2 disc. The drop
         // x is replayed from the same seed: drops with |x| < 2 sqrt(2) land on the obstacle
         // and must end at x = +-2 sqrt(2) (the side of the drop), others fall to the floor.
-        let bx = DepositionBox {
-            x_min: -4.9,
-            x_max: 4.9,
-            y_floor: 0.0,
-            y_ceiling: 10.0,
-        };
-        let obst = [Disc {
-            centre: Vec2::new(0.0, 1.0),
-            radius: 1.0,
-        }];
+        let bx = DepositionBox { x_min: -4.9, x_max: 4.9, y_floor: 0.0, y_ceiling: 10.0 };
+        let obst = [Disc { centre: Vec2::new(0.0, 1.0), radius: 1.0 }];
         for seed in 0..20 {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             let p = deposit(&[2.0], &obst, &bx, &mut rng).unwrap();
             let x_drop: Real = ChaCha8Rng::seed_from_u64(seed).gen_range(-2.9..=2.9);
-            let expect = if x_drop.abs() < 8.0_f64.sqrt() {
-                8.0_f64.sqrt().copysign(x_drop)
-            } else {
-                x_drop
-            };
+            let expect = if x_drop.abs() < 8.0_f64.sqrt() { 8.0_f64.sqrt().copysign(x_drop) } else { x_drop };
             assert!(close(p[0].x, expect, 1e-12), "{:?} drop {x_drop}", p[0]);
             assert!(close(p[0].y, 2.0, 1e-12), "{:?}", p[0]);
         }
@@ -809,45 +712,21 @@ mod tests {
     /// horizontal distance R1 + R2 from it (within 1e-12 R).
     #[test]
     fn small_disc_falls_from_the_equator() {
-        let bx = DepositionBox {
-            x_min: -10.0,
-            x_max: 10.0,
-            y_floor: 0.0,
-            y_ceiling: 20.0,
-        };
-        let obst = [Disc {
-            centre: Vec2::new(0.0, 2.0),
-            radius: 2.0,
-        }];
+        let bx = DepositionBox { x_min: -10.0, x_max: 10.0, y_floor: 0.0, y_ceiling: 20.0 };
+        let obst = [Disc { centre: Vec2::new(0.0, 2.0), radius: 2.0 }];
         let p = drop_at(&[1.0], &[0.5], &obst, &bx).unwrap();
-        assert!(
-            close(p[0].x, 3.0, 1e-12) && close(p[0].y, 1.0, 1e-12),
-            "{:?}",
-            p[0]
-        );
+        assert!(close(p[0].x, 3.0, 1e-12) && close(p[0].y, 1.0, 1e-12), "{:?}", p[0]);
     }
 
     /// A disc landing on a disc next to a side plane rolls towards the plane and rests
     /// against it: x = x_max - R and distance R + R_j to the disc (within 1e-12 R).
     #[test]
     fn disc_rests_against_side_plane() {
-        let bx = DepositionBox {
-            x_min: -10.0,
-            x_max: 1.5,
-            y_floor: 0.0,
-            y_ceiling: 20.0,
-        };
-        let obst = [Disc {
-            centre: Vec2::new(0.0, 1.0),
-            radius: 1.0,
-        }];
+        let bx = DepositionBox { x_min: -10.0, x_max: 1.5, y_floor: 0.0, y_ceiling: 20.0 };
+        let obst = [Disc { centre: Vec2::new(0.0, 1.0), radius: 1.0 }];
         let p = drop_at(&[1.0], &[0.2], &obst, &bx).unwrap();
         assert!(close(p[0].x, 0.5, 1e-12), "{:?}", p[0]);
-        assert!(
-            close((p[0] - obst[0].centre).norm(), 2.0, 1e-12),
-            "{:?}",
-            p[0]
-        );
+        assert!(close((p[0] - obst[0].centre).norm(), 2.0, 1e-12), "{:?}", p[0]);
         assert!(close(p[0].y, 1.0 + 3.75_f64.sqrt(), 1e-12));
     }
 
@@ -856,29 +735,10 @@ mod tests {
     /// y = R + sqrt((R + R3)^2 - a^2) (within 1e-12 R), whatever the drop x.
     #[test]
     fn third_disc_rests_between_two_floor_discs() {
-        let cases: [(Real, Real, Real); 4] = [
-            (1.0, 1.6, 1.0),
-            (1.0, 1.9, 1.0),
-            (1.0, 1.2, 0.6),
-            (0.5, 0.9, 0.7),
-        ];
+        let cases: [(Real, Real, Real); 4] = [(1.0, 1.6, 1.0), (1.0, 1.9, 1.0), (1.0, 1.2, 0.6), (0.5, 0.9, 0.7)];
         for &(r, a, r3) in &cases {
-            let bx = DepositionBox {
-                x_min: -a - r,
-                x_max: a + r,
-                y_floor: 0.0,
-                y_ceiling: 10.0,
-            };
-            let obst = [
-                Disc {
-                    centre: Vec2::new(-a, r),
-                    radius: r,
-                },
-                Disc {
-                    centre: Vec2::new(a, r),
-                    radius: r,
-                },
-            ];
+            let bx = DepositionBox { x_min: -a - r, x_max: a + r, y_floor: 0.0, y_ceiling: 10.0 };
+            let obst = [Disc { centre: Vec2::new(-a, r), radius: r }, Disc { centre: Vec2::new(a, r), radius: r }];
             let y_expect = r + ((r + r3) * (r + r3) - a * a).sqrt();
             for seed in 0..20 {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -906,26 +766,15 @@ mod tests {
         let radii: Vec<Real> = (0..4000).map(|_| rng.gen_range(10e-6..=15e-6)).collect();
         let mut obst = Vec::new();
         for i in 0..=63 {
-            obst.push(Disc {
-                centre: Vec2::new(i as Real * 20e-6, -10e-6),
-                radius: 10e-6,
-            });
+            obst.push(Disc { centre: Vec2::new(i as Real * 20e-6, -10e-6), radius: 10e-6 });
         }
         for j in 0..126 {
             let y = 10e-6 + j as Real * 20e-6;
             for x in [-10e-6, 1270e-6] {
-                obst.push(Disc {
-                    centre: Vec2::new(x, y),
-                    radius: 10e-6,
-                });
+                obst.push(Disc { centre: Vec2::new(x, y), radius: 10e-6 });
             }
         }
-        let bx = DepositionBox {
-            x_min: 0.0,
-            x_max: 1260e-6,
-            y_floor: 0.0,
-            y_ceiling: 2520e-6,
-        };
+        let bx = DepositionBox { x_min: 0.0, x_max: 1260e-6, y_floor: 0.0, y_ceiling: 2520e-6 };
         (radii, obst, bx)
     }
 
@@ -973,11 +822,7 @@ mod tests {
                 let dist = (p - q).norm();
                 let gap = dist - (r + rq);
                 worst_overlap = worst_overlap.max(-gap / r);
-                assert!(
-                    gap >= -tol,
-                    "disc {i} overlaps body {j} by {:e} R",
-                    -gap / r
-                );
+                assert!(gap >= -tol, "disc {i} overlaps body {j} by {:e} R", -gap / r);
                 if gap <= tol && (j < n_obst || j - n_obst < i) {
                     normals.push((p - q) / dist);
                 }
@@ -1027,11 +872,7 @@ mod tests {
         let surf_min = tops.iter().copied().fold(Real::INFINITY, Real::min);
         let surf_mean = tops.iter().sum::<Real>() / nb as Real;
         let band = surf_min - 4.0 * rmax;
-        let inside: Real = pos
-            .iter()
-            .zip(&radii)
-            .map(|(p, &r)| area_below(p.y, r, band))
-            .sum();
+        let inside: Real = pos.iter().zip(&radii).map(|(p, &r)| area_below(p.y, r, band)).sum();
         let phi_bulk = inside / (width * (band - bx.y_floor));
         let total: Real = radii.iter().map(|r| PI * r * r).sum();
         let phi_mean_surface = total / (width * (surf_mean - bx.y_floor));
@@ -1071,11 +912,7 @@ mod tests {
         bx.y_ceiling = 1000e-6;
         let err = deposit(&radii, &obst, &bx, &mut ChaCha8Rng::seed_from_u64(1)).unwrap_err();
         match err {
-            DepositionError::AboveCeiling {
-                particle,
-                y_top,
-                ceiling,
-            } => {
+            DepositionError::AboveCeiling { particle, y_top, ceiling } => {
                 assert!(particle > 0 && particle < radii.len());
                 assert!(y_top > ceiling && ceiling == 1000e-6);
             }
@@ -1083,72 +920,31 @@ mod tests {
         }
         assert!(!err.to_string().is_empty());
 
-        let small = DepositionBox {
-            x_min: 0.0,
-            x_max: 10.0,
-            y_floor: 0.0,
-            y_ceiling: 1.5,
-        };
+        let small = DepositionBox { x_min: 0.0, x_max: 10.0, y_floor: 0.0, y_ceiling: 1.5 };
         let e = deposit(&[1.0], &[], &small, &mut ChaCha8Rng::seed_from_u64(1)).unwrap_err();
-        assert!(
-            matches!(e, DepositionError::AboveCeiling { particle: 0, .. }),
-            "{e:?}"
-        );
+        assert!(matches!(e, DepositionError::AboveCeiling { particle: 0, .. }), "{e:?}");
 
-        let good = DepositionBox {
-            x_min: 0.0,
-            x_max: 10.0,
-            y_floor: 0.0,
-            y_ceiling: 10.0,
-        };
+        let good = DepositionBox { x_min: 0.0, x_max: 10.0, y_floor: 0.0, y_ceiling: 10.0 };
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         for bad in [0.0, -1.0, Real::NAN, Real::INFINITY, 5.0, 6.0] {
             let e = deposit(&[1.0, bad], &[], &good, &mut rng).unwrap_err();
-            assert!(
-                matches!(e, DepositionError::InvalidInput(_)),
-                "{bad}: {e:?}"
-            );
+            assert!(matches!(e, DepositionError::InvalidInput(_)), "{bad}: {e:?}");
         }
-        let bad_obst = [Disc {
-            centre: Vec2::new(1.0, Real::NAN),
-            radius: 1.0,
-        }];
+        let bad_obst = [Disc { centre: Vec2::new(1.0, Real::NAN), radius: 1.0 }];
         let e = deposit(&[1.0], &bad_obst, &good, &mut rng).unwrap_err();
         assert!(matches!(e, DepositionError::InvalidInput(_)));
-        let zero_obst = [Disc {
-            centre: Vec2::new(1.0, 1.0),
-            radius: 0.0,
-        }];
+        let zero_obst = [Disc { centre: Vec2::new(1.0, 1.0), radius: 0.0 }];
         let e = deposit(&[1.0], &zero_obst, &good, &mut rng).unwrap_err();
         assert!(matches!(e, DepositionError::InvalidInput(_)));
         for b in [
-            DepositionBox {
-                x_max: -1.0,
-                ..good
-            },
-            DepositionBox {
-                y_ceiling: -1.0,
-                ..good
-            },
-            DepositionBox {
-                x_min: Real::NAN,
-                ..good
-            },
-            DepositionBox {
-                y_floor: Real::NEG_INFINITY,
-                ..good
-            },
-            DepositionBox {
-                x_min: -Real::MAX,
-                x_max: Real::MAX,
-                ..good
-            },
+            DepositionBox { x_max: -1.0, ..good },
+            DepositionBox { y_ceiling: -1.0, ..good },
+            DepositionBox { x_min: Real::NAN, ..good },
+            DepositionBox { y_floor: Real::NEG_INFINITY, ..good },
+            DepositionBox { x_min: -Real::MAX, x_max: Real::MAX, ..good },
         ] {
             let e = deposit(&[1.0], &[], &b, &mut rng).unwrap_err();
-            assert!(
-                matches!(e, DepositionError::InvalidInput(_)),
-                "{b:?}: {e:?}"
-            );
+            assert!(matches!(e, DepositionError::InvalidInput(_)), "{b:?}: {e:?}");
             assert!(e.to_string().contains("invalid"));
         }
         assert_eq!(deposit(&[], &[], &good, &mut rng), Ok(Vec::new()));

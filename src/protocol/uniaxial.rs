@@ -201,7 +201,13 @@ pub fn rms_speed(p: &Particles) -> Real {
 
 /// Runs dynamics in chunks until the rms speed is below `target` (checked every 500
 /// steps, at least one chunk) or `max_steps` are done. Returns the steps taken.
-pub fn relax(sys: &mut System, max_steps: u64, target: Real, name: &str, obs: &mut dyn Observer) -> Result<u64, EngineError> {
+pub fn relax(
+    sys: &mut System,
+    max_steps: u64,
+    target: Real,
+    name: &str,
+    obs: &mut dyn Observer,
+) -> Result<u64, EngineError> {
     const CHUNK: u64 = 500;
     obs.phase_start(name, max_steps);
     let mut done = 0;
@@ -413,7 +419,9 @@ pub fn compress(prep: Prepared, deck: &Deck, obs: &mut dyn Observer) -> Result<R
     let props = curve_properties(&eps, main).expect("at least one record");
     let cross = curve_properties(&eps, other).expect("at least one record");
     let bound = deck.time_step_bound();
-    let n_walls = (0..sys.particles.len()).filter(|&i| sys.particles.group[i] != Group::Material && sys.particles.active[i]).count();
+    let n_walls = (0..sys.particles.len())
+        .filter(|&i| sys.particles.group[i] != Group::Material && sys.particles.active[i])
+        .count();
     let summary = Summary {
         bdem_version: env!("CARGO_PKG_VERSION").to_string(),
         git_commit: option_env!("BDEM_GIT_COMMIT").map(str::to_string).filter(|s| !s.is_empty()),

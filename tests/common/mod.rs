@@ -27,7 +27,15 @@ pub fn free(pos: Vec2, r: Real) -> ParticleSpec {
 
 /// A bondable particle that moves with a prescribed velocity (a test actuator).
 pub fn driven(pos: Vec2, r: Real, vel: Vec2) -> ParticleSpec {
-    ParticleSpec { pos, vel, radius: r, mass: sphere_mass(r, RHO), motion: Motion::Prescribed, bondable: true, group: Group::Material }
+    ParticleSpec {
+        pos,
+        vel,
+        radius: r,
+        mass: sphere_mass(r, RHO),
+        motion: Motion::Prescribed,
+        bondable: true,
+        group: Group::Material,
+    }
 }
 
 /// A system from specs (no damping unless set later).

@@ -1,0 +1,156 @@
+#!/usr/bin/env bash
+# GPU check of the CUDA backend, for a machine with an NVIDIA GPU, the CUDA driver and
+# NVRTC (a CUDA toolkit), but no Rust and no network: it runs test executables built
+# elsewhere, with BDEM_REQUIRE_GPU=1 so that a missing device or NVRTC is a failure, not
+# a skip, and prints a table at the end.
+#
+# Build them on the Rust machine (from the repository root); strip the debug info (with
+# it the three are ~70 MB, without ~4 MB):
+#   cargo test --release --no-run
+#   D="${CARGO_TARGET_DIR:-target}/release/deps"; mkdir -p target/gpu-bin
+#   for t in gpu_parity kernels_compile kernel_layout; do
+#     strip --strip-debug -o target/gpu-bin/$t "$(ls -t "$D/$t"-* | grep -v '\.d$' | head -1)"
+#   done
+# then, on the GPU machine, from the repository root (kernels/ must be there):
+#   bash scripts/gpu-check.sh                      # finds target/gpu-bin/* or target/release/deps/*
+#   bash scripts/gpu-check.sh PATH...              # or name the executables (or folders of them)
+#
+# The libraries are found by bdem itself (/usr/local/cuda*/lib64, targets/*/lib, pip's
+# nvidia/*/lib, ...): LD_LIBRARY_PATH is not needed. If nvcc is there, kernels/law_eval.cu
+# is also compiled with it (that checks the offsetof asserts of law.cuh, which NVRTC cannot
+# evaluate). Logs go to $OUT/gpu-check when OUT is set, else to a temporary folder.
+# Exit status: 0 when every row passed.
+set -uo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT" || exit 2
+TESTS=(kernel_layout kernels_compile gpu_parity)
+
+if [[ -n "${OUT:-}" ]]; then
+    LOGDIR="$OUT/gpu-check"
+else
+    LOGDIR="$(mktemp -d /tmp/bdem-gpu-check.XXXXXX)"
+fi
+mkdir -p "$LOGDIR"
+BINDIR="$(mktemp -d /tmp/bdem-gpu-bin.XXXXXX)"
+trap 'rm -rf "$BINDIR"' EXIT
+
+is_test_binary() { # a regular executable-looking file, not a dep-info .d file
+    [[ -f "$1" && "$1" != *.d && "$1" != *.rlib && "$1" != *.rmeta && "$1" != *.so ]]
+}
+
+# Test name of an executable: gpu_parity-0123abcd... -> gpu_parity.
+test_name() {
+    local b
+    b="$(basename "$1")"
+    sed -E 's/-[0-9a-f]{16}$//' <<<"$b"
+}
+
+declare -a BINS=()
+add_from_dir() { # newest executable of each known test in folder $1
+    local dir="$1" t f
+    for t in "${TESTS[@]}"; do
+        f="$(ls -t "$dir/$t" "$dir/$t"-* 2>/dev/null | grep -v -E '\.(d|rlib|rmeta)$' | head -1 || true)"
+        [[ -n "$f" ]] && BINS+=("$f")
+    done
+}
+if [[ $# -gt 0 ]]; then
+    for a in "$@"; do
+        if [[ -d "$a" ]]; then
+            add_from_dir "$a"
+        elif is_test_binary "$a"; then
+            BINS+=("$a")
+        else
+            echo "gpu-check: ignoring $a (not a test executable)" >&2
+        fi
+    done
+else
+    for d in target/gpu-bin target/release/deps; do
+        [[ -d "$d" ]] && add_from_dir "$d"
+        [[ ${#BINS[@]} -gt 0 ]] && break
+    done
+fi
+if [[ ${#BINS[@]} -eq 0 ]]; then
+    echo "gpu-check: no test executables found; pass their paths (see the top of $0)" >&2
+    exit 2
+fi
+
+echo "== machine"
+if command -v nvidia-smi >/dev/null; then
+    nvidia-smi --query-gpu=index,name,driver_version,compute_cap,memory.total --format=csv,noheader 2>&1 | sed 's/^/   /'
+else
+    echo "   nvidia-smi not found"
+fi
+ls -1 /usr/local/cuda*/lib64/libnvrtc.so* /usr/local/cuda*/targets/*/lib/libnvrtc.so* 2>/dev/null | sed 's/^/   nvrtc: /' | head -4
+echo "   logs: $LOGDIR"
+
+declare -a ROWS=()
+FAILED=0
+row() { ROWS+=("$(printf '%-18s %-5s %8s  %s' "$1" "$2" "$3" "$4")"); }
+
+NVCC="$(command -v nvcc || true)"
+[[ -z "$NVCC" && -x /usr/local/cuda/bin/nvcc ]] && NVCC=/usr/local/cuda/bin/nvcc
+HOSTCXX="$(command -v g++ || command -v c++ || command -v clang++ || true)"
+if [[ -n "$NVCC" && -z "$HOSTCXX" ]]; then
+    row "nvcc law_eval.cu" SKIP "-" "nvcc found, but no host C++ compiler for it"
+elif [[ -n "$NVCC" ]]; then
+    echo "== nvcc: kernels/law_eval.cu"
+    log="$LOGDIR/nvcc.log"
+    t0=$(date +%s.%N)
+    {
+        "$NVCC" --version | tail -2
+        "$NVCC" -std=c++14 --fmad=false -Werror all-warnings -arch=sm_90 -I kernels -c kernels/law_eval.cu -o "$BINDIR/law_eval.o" &&
+            "$NVCC" -std=c++14 --fmad=false -arch=compute_90 -I kernels -ptx kernels/law_eval.cu -o "$BINDIR/law_eval.ptx"
+    } >"$log" 2>&1
+    rc=$?
+    t1=$(date +%s.%N)
+    secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
+    fma=0
+    [[ -f "$BINDIR/law_eval.ptx" ]] && fma=$(grep -c -E '^\s*fma\.' "$BINDIR/law_eval.ptx" || true)
+    if [[ $rc -eq 0 && "$fma" -eq 0 ]]; then
+        row "nvcc law_eval.cu" PASS "$secs" "offsetof asserts hold; $fma fma in PTX"
+    else
+        row "nvcc law_eval.cu" FAIL "$secs" "rc=$rc, $fma fma (see $log)"
+        FAILED=1
+        tail -20 "$log"
+    fi
+else
+    row "nvcc law_eval.cu" SKIP "-" "nvcc not found"
+fi
+
+for bin in "${BINS[@]}"; do
+    name="$(test_name "$bin")"
+    exe="$BINDIR/$name"
+    cp "$bin" "$exe" && chmod +x "$exe"
+    log="$LOGDIR/$name.log"
+    echo "== $name ($bin)"
+    t0=$(date +%s.%N)
+    BDEM_REQUIRE_GPU=1 BDEM_KERNELS_DIR="$ROOT/kernels" "$exe" --test-threads=1 --nocapture >"$log" 2>&1
+    rc=$?
+    t1=$(date +%s.%N)
+    secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
+    grep -E '^(test |test result|device 0|NVRTC|bitwise identical|result:|accepted:|GPU evaluation|skipped)' "$log" | sed 's/^/   /'
+    note="$(grep -E '^test result' "$log" | tail -1 | sed -E 's/^test result: //; s/; [0-9]+ measured.*//')"
+    bits="$(grep -E '^bitwise identical' "$log" | sed -E 's/^bitwise identical: ([0-9]+\/[0-9]+) pairs.*max relative difference: (.*)$/\1 bitwise, max rel \2/' | paste -sd ' ' -)"
+    [[ -n "$bits" ]] && note="$note; $bits"
+    if [[ $rc -ne 0 ]]; then
+        row "$name" FAIL "$secs" "rc=$rc; $note (see $log)"
+        FAILED=1
+        grep -E -A12 '^---- .* stdout ----|panicked at' "$log" | head -60
+    elif grep -q '^skipped' "$log"; then
+        row "$name" SKIP "$secs" "$note"
+        FAILED=1
+    else
+        row "$name" PASS "$secs" "$note"
+    fi
+done
+
+echo
+echo "== summary"
+printf '%-18s %-5s %8s  %s\n' "check" "state" "seconds" "notes"
+printf '%s\n' "${ROWS[@]}"
+if [[ $FAILED -ne 0 ]]; then
+    echo "gpu-check: FAILED"
+    exit 1
+fi
+echo "gpu-check: all passed"

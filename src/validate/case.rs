@@ -1,0 +1,546 @@
+//! A validation case: one TOML file under `validation/cases/<peer>/`, the single source
+//! from which bdem builds its own run and writes the peer's input deck.
+//!
+//! A case gives the particles (radius, position, velocity, driven or free), the law
+//! (hooke/stiffness with tangential history, optionally harmonic bonds), the time step,
+//! the number of steps and the output interval, and the comparisons with their
+//! tolerances, each with the reason for its size (`why`). Unknown keys are refused
+//! (`deny_unknown_fields`), and every number is checked before anything runs.
+//!
+//! ```toml
+//! description = "..."
+//! dt_s = 5e-10                # or dt_over_bound = 1.0 (bdem's TimeStepBound)
+//! steps = 40
+//! output_every = 1
+//! density_kg_per_m3 = 2630.0
+//!
+//! [law]
+//! k_n_n_per_m = 1.28e6        # k_r = k_a (LIGGGHTS kn; harmonic bond K = k_n/2)
+//! k_t_n_per_m = 1.28e6
+//! mu = 0.5
+//! tangential_rotation = "project"
+//!
+//! [[particle]]
+//! radius_m = 10e-6
+//! position_m = [0.0, 0.0]
+//! velocity_m_per_s = [1.0, 0.0]
+//!
+//! [[compare]]
+//! quantity = "force"
+//! tolerance = 1e-9
+//! why = "..."
+//! ```
+
+use crate::law::{ContactParams, RotationRule};
+use crate::math::{Real, Vec2};
+use crate::particles::sphere_mass;
+use crate::timestep::TimeStepBound;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// A case as read from its TOML file (see the module documentation for the layout).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Case name: the file stem (not a key of the file).
+    #[serde(skip)]
+    pub name: String,
+    /// What the case checks and why it is built as it is (free text, several lines).
+    pub description: String,
+    /// Time step tau (s). Exactly one of `dt_s` and `dt_over_bound` is given.
+    #[serde(default)]
+    pub dt_s: Option<Real>,
+    /// Time step as a multiple of bdem's stability bound
+    /// ([`TimeStepBound`] of the smallest radius, the density and max(k_n, k_t)).
+    #[serde(default)]
+    pub dt_over_bound: Option<Real>,
+    /// Number of steps run.
+    pub steps: u64,
+    /// Both codes write their state every `output_every` steps, and at step 0 (default 1).
+    #[serde(default = "one")]
+    pub output_every: u64,
+    /// Particle density rho (kg/m^3); masses are the 3D m = 4/3 pi R^3 rho.
+    pub density_kg_per_m3: Real,
+    /// The contact (and bond) law.
+    pub law: LawDef,
+    /// The particles, in order (LIGGGHTS atom id = index + 1).
+    #[serde(rename = "particle")]
+    pub particles: Vec<ParticleDef>,
+    /// The comparisons between the two codes.
+    #[serde(rename = "compare", default)]
+    pub compares: Vec<CompareDef>,
+    /// The energy check of the time-step cases (optional).
+    #[serde(default)]
+    pub stability: Option<StabilityDef>,
+}
+
+fn one() -> u64 {
+    1
+}
+
+/// The law of a case: LIGGGHTS `hooke/stiffness` + `tangential history`, no damping, and
+/// for bonded cases harmonic bonds.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LawDef {
+    /// Normal stiffness k_n (N/m): bdem k_r = k_a = k_n, LIGGGHTS `kn`, harmonic K = k_n/2.
+    pub k_n_n_per_m: Real,
+    /// Tangential stiffness k_t (N/m): bdem k_t, LIGGGHTS `kt`.
+    pub k_t_n_per_m: Real,
+    /// Friction coefficient mu (-): bdem mu, LIGGGHTS `coefficientFriction`.
+    pub mu: Real,
+    /// bdem's rotation rule; LIGGGHTS only has `project`, which every case must name.
+    pub tangential_rotation: RotationRule,
+    /// Bonds: bdem forms them with `System::form_bonds` (every pair with
+    /// delta > -d_crit) and the same list is written as LIGGGHTS harmonic bonds
+    /// (default false).
+    #[serde(default)]
+    pub bonded: bool,
+    /// Bond length d_crit (m) of bonded cases (default 0: no bonds).
+    #[serde(default)]
+    pub d_crit_m: Real,
+}
+
+/// One particle of a case.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleDef {
+    /// Radius R (m).
+    pub radius_m: Real,
+    /// Initial centre (m).
+    pub position_m: [Real; 2],
+    /// Initial velocity (m/s); for a driven particle without `orbit`, its constant
+    /// prescribed velocity (default 0).
+    #[serde(default)]
+    pub velocity_m_per_s: [Real; 2],
+    /// Driven: the motion is prescribed (bdem `Motion::Prescribed`; LIGGGHTS no
+    /// integrator when at rest, `fix move linear` when moving, `fix move variable` on an
+    /// orbit). Free particles are integrated (bdem velocity Verlet, LIGGGHTS `fix nve`).
+    /// Default false.
+    #[serde(default)]
+    pub driven: bool,
+    /// A driven particle moving on a circle (optional).
+    #[serde(default)]
+    pub orbit: Option<OrbitDef>,
+}
+
+/// Circular prescribed motion: the centre of the particle at step k is
+/// c + r (cos(phi0 + k theta), sin(phi0 + k theta)), with r and phi0 from the initial
+/// position; its velocity during step k is the chord (x_k - x_{k-1}) / tau, which is what
+/// bdem's r += tau v of a prescribed particle needs to land on the circle.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OrbitDef {
+    /// Centre c of the circle (m).
+    pub center_m: [Real; 2],
+    /// Turn theta per step (rad).
+    pub rad_per_step: Real,
+}
+
+/// A quantity compared between the codes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Quantity {
+    /// Net contact/bond force on every particle (vector), every output step.
+    Force,
+    /// Velocity of every free particle (vector), every output step.
+    Velocity,
+    /// Displacement r - r0 of every free particle (vector), every output step.
+    Displacement,
+    /// Overlap delta = R_0 + R_1 - |r_0 - r_1| of the pair (two-particle cases).
+    Overlap,
+    /// Normal force on particle 0, f . n_01 (two-particle cases).
+    NormalForce,
+    /// Tangential force on particle 0, f . t with t = n_01 turned by +90 degrees.
+    TangentialForce,
+    /// |f_t| / (mu f_n) of the pair while in contact: < 1 sticking, 1 sliding.
+    FrictionRatio,
+    /// Final velocity of every free particle (vector), pointwise relative.
+    ExitVelocity,
+    /// Energy E = kinetic + bond/contact potential, relative to its start.
+    Energy,
+    /// bdem with the other rotation rule (keep-norm) against the peer on an orbit: the
+    /// difference is reported, and the ratio of the tangential forces at the last step
+    /// is checked against the closed form N (1 - cos theta) / (1 - cos^N theta).
+    RotationRuleDifference,
+}
+
+impl Quantity {
+    /// The name used in case files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::Force => "force",
+            Quantity::Velocity => "velocity",
+            Quantity::Displacement => "displacement",
+            Quantity::Overlap => "overlap",
+            Quantity::NormalForce => "normal_force",
+            Quantity::TangentialForce => "tangential_force",
+            Quantity::FrictionRatio => "friction_ratio",
+            Quantity::ExitVelocity => "exit_velocity",
+            Quantity::Energy => "energy",
+            Quantity::RotationRuleDifference => "rotation_rule_difference",
+        }
+    }
+
+    /// True for quantities defined on the pair of a two-particle case.
+    pub fn is_pair_quantity(self) -> bool {
+        matches!(
+            self,
+            Quantity::Overlap
+                | Quantity::NormalForce
+                | Quantity::TangentialForce
+                | Quantity::FrictionRatio
+                | Quantity::RotationRuleDifference
+        )
+    }
+}
+
+/// One comparison of a case and its tolerance.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompareDef {
+    /// What is compared.
+    pub quantity: Quantity,
+    /// Largest accepted error (relative; see [`crate::validate::compare`] for the norm).
+    pub tolerance: Real,
+    /// Why this tolerance: where the remaining difference comes from and its size.
+    pub why: String,
+}
+
+/// What the time-step cases expect of the energy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Expect {
+    /// E_k / E_0 stays below 1 / (1 - (omega_max tau / 2)^2) (times 1 + `bound_slack`).
+    Bounded,
+    /// E_k / E_0 exceeds `diverge_ratio` within the run.
+    Diverges,
+}
+
+/// The energy check of a time-step case.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct StabilityDef {
+    /// Bounded or diverging.
+    pub expect: Expect,
+    /// Relative slack on the linear bound for `bounded` (geometric non-linearity),
+    /// default 0.
+    #[serde(default)]
+    pub bound_slack: Real,
+    /// Energy ratio that counts as divergence for `diverges` (default 1e6).
+    #[serde(default = "default_diverge_ratio")]
+    pub diverge_ratio: Real,
+    /// Why the bound and the expectation hold.
+    pub why: String,
+}
+
+fn default_diverge_ratio() -> Real {
+    1e6
+}
+
+/// Errors of reading or checking a case, with the file and the key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("case {file}: {message}")]
+pub struct CaseError {
+    /// The case file.
+    pub file: String,
+    /// What is wrong (names the key).
+    pub message: String,
+}
+
+impl Case {
+    /// Reads and checks a case file; the name is the file stem.
+    pub fn load(path: &Path) -> Result<Case, CaseError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CaseError { file: file.clone(), message: format!("cannot read: {e}") })?;
+        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        Case::from_toml(&name, &text).map_err(|message| CaseError { file, message })
+    }
+
+    /// Parses and checks a case from TOML text.
+    pub fn from_toml(name: &str, text: &str) -> Result<Case, String> {
+        let value: toml::Value = toml::from_str(text).map_err(|e| format!("TOML syntax: {e}"))?;
+        let mut case: Case = serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            let message = e.into_inner().to_string();
+            let message = message.split("\nin `").next().unwrap_or_default().trim().to_string();
+            format!("key `{path}`: {message}")
+        })?;
+        case.name = name.to_string();
+        case.check()?;
+        Ok(case)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        let pos = |key: &str, v: Real| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("`{key}` = {v} must be finite and > 0"))
+            }
+        };
+        let nonneg = |key: &str, v: Real| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(format!("`{key}` = {v} must be finite and >= 0"))
+            }
+        };
+        if !valid_name(&self.name) {
+            return Err(format!("case name `{}` must be letters, digits, `_` or `-`", self.name));
+        }
+        match (self.dt_s, self.dt_over_bound) {
+            (Some(dt), None) => pos("dt_s", dt)?,
+            (None, Some(f)) => pos("dt_over_bound", f)?,
+            _ => return Err("give exactly one of `dt_s` and `dt_over_bound`".into()),
+        }
+        if self.steps == 0 || self.output_every == 0 || self.steps % self.output_every != 0 {
+            return Err(format!(
+                "`steps` = {} must be > 0 and a multiple of `output_every` = {}",
+                self.steps, self.output_every
+            ));
+        }
+        pos("density_kg_per_m3", self.density_kg_per_m3)?;
+        let l = &self.law;
+        pos("law.k_n_n_per_m", l.k_n_n_per_m)?;
+        nonneg("law.k_t_n_per_m", l.k_t_n_per_m)?;
+        nonneg("law.mu", l.mu)?;
+        nonneg("law.d_crit_m", l.d_crit_m)?;
+        if l.tangential_rotation != RotationRule::Project {
+            return Err("`law.tangential_rotation` must be \"project\": it is the only rule LIGGGHTS has \
+                 (compare the keep-norm rule with quantity = \"rotation_rule_difference\")"
+                .into());
+        }
+        if l.bonded {
+            pos("law.d_crit_m", l.d_crit_m)?;
+            if l.k_t_n_per_m != 0.0 {
+                return Err(
+                    "a bonded case needs `law.k_t_n_per_m` = 0: LIGGGHTS' harmonic bond has no tangential stiffness"
+                        .into(),
+                );
+            }
+        } else if l.d_crit_m != 0.0 {
+            return Err("`law.d_crit_m` is only for bonded cases (`law.bonded = true`)".into());
+        }
+        if self.particles.len() < 2 {
+            return Err("a case needs at least two `[[particle]]`".into());
+        }
+        for (k, p) in self.particles.iter().enumerate() {
+            pos(&format!("particle[{k}].radius_m"), p.radius_m)?;
+            for (c, v) in p.position_m.iter().chain(p.velocity_m_per_s.iter()).enumerate() {
+                if !v.is_finite() {
+                    return Err(format!("particle[{k}]: component {c} of position/velocity is not finite"));
+                }
+            }
+            if let Some(o) = &p.orbit {
+                if !p.driven {
+                    return Err(format!("particle[{k}].orbit needs `driven = true`"));
+                }
+                if !(o.rad_per_step.is_finite() && o.rad_per_step != 0.0 && o.center_m.iter().all(|v| v.is_finite())) {
+                    return Err(format!(
+                        "particle[{k}].orbit: centre and rad_per_step must be finite, rad_per_step != 0"
+                    ));
+                }
+                if p.velocity_m_per_s != [0.0, 0.0] {
+                    return Err(format!("particle[{k}]: an orbiting particle starts with `velocity_m_per_s` = [0, 0]"));
+                }
+                if self.orbit_radius_phase(k).0 <= 0.0 {
+                    return Err(format!("particle[{k}].orbit: the particle sits on the centre"));
+                }
+            }
+        }
+        if self.particles.iter().all(|p| p.driven)
+            && self
+                .compares
+                .iter()
+                .any(|c| matches!(c.quantity, Quantity::Velocity | Quantity::Displacement | Quantity::ExitVelocity))
+        {
+            return Err("velocity/displacement comparisons need a free particle".into());
+        }
+        if self.compares.is_empty() && self.stability.is_none() {
+            return Err("a case needs at least one `[[compare]]` or a `[stability]`".into());
+        }
+        for (k, c) in self.compares.iter().enumerate() {
+            pos(&format!("compare[{k}].tolerance"), c.tolerance)?;
+            if c.why.trim().is_empty() {
+                return Err(format!("compare[{k}].why must say why the tolerance is what it is"));
+            }
+            if c.quantity.is_pair_quantity() && self.particles.len() != 2 {
+                return Err(format!("compare[{k}]: `{}` is defined for two-particle cases only", c.quantity.name()));
+            }
+            if c.quantity == Quantity::FrictionRatio && l.mu == 0.0 {
+                return Err(format!("compare[{k}]: `friction_ratio` needs mu > 0"));
+            }
+            if c.quantity == Quantity::RotationRuleDifference {
+                let ok = self.particles[0].driven
+                    && self.particles[0].velocity_m_per_s == [0.0, 0.0]
+                    && self.particles[0].orbit.is_none()
+                    && self.particles[1].orbit.as_ref().is_some_and(|o| o.center_m == self.particles[0].position_m);
+                if !ok || l.bonded {
+                    return Err(format!(
+                        "compare[{k}]: `rotation_rule_difference` needs an unbonded pair where particle 1 orbits the fixed particle 0"
+                    ));
+                }
+            }
+            if c.quantity == Quantity::Energy && self.stability.is_none() {
+                return Err(format!("compare[{k}]: `energy` needs a `[stability]` section"));
+            }
+        }
+        if let Some(s) = &self.stability {
+            if l.k_t_n_per_m != 0.0 && l.mu != 0.0 {
+                return Err("`[stability]` needs k_t = 0 or mu = 0: the energy has no tangential part".into());
+            }
+            nonneg("stability.bound_slack", s.bound_slack)?;
+            if !(s.diverge_ratio.is_finite() && s.diverge_ratio > 1.0) {
+                return Err("`stability.diverge_ratio` must be finite and > 1".into());
+            }
+            if s.why.trim().is_empty() {
+                return Err("`stability.why` must say why the bound holds".into());
+            }
+            if self.particles.iter().all(|p| p.driven) {
+                return Err("`[stability]` needs a free particle".into());
+            }
+        }
+        Ok(())
+    }
+
+    /// Masses m = 4/3 pi R^3 rho (kg), in particle order.
+    pub fn masses(&self) -> Vec<Real> {
+        self.particles.iter().map(|p| sphere_mass(p.radius_m, self.density_kg_per_m3)).collect()
+    }
+
+    /// bdem's time-step bound for this case: smallest radius, the density and
+    /// k_max = max(k_n, k_t) (k_a = k_r = k_n).
+    pub fn bound(&self) -> TimeStepBound {
+        let r_min = self.particles.iter().map(|p| p.radius_m).fold(Real::INFINITY, Real::min);
+        TimeStepBound::new(r_min, self.density_kg_per_m3, self.law.k_n_n_per_m.max(self.law.k_t_n_per_m))
+    }
+
+    /// The time step tau (s).
+    pub fn dt(&self) -> Real {
+        match (self.dt_s, self.dt_over_bound) {
+            (Some(dt), _) => dt,
+            (None, Some(f)) => f * self.bound().tau_max_s,
+            (None, None) => unreachable!("checked at load"),
+        }
+    }
+
+    /// bdem's law for the case: k_r = k_a = k_n, k_t, d_crit, mu and the given rule.
+    pub fn contact_params(&self, rule: RotationRule) -> ContactParams {
+        let l = &self.law;
+        ContactParams {
+            k_r: l.k_n_n_per_m,
+            k_a: l.k_n_n_per_m,
+            k_t: l.k_t_n_per_m,
+            d_crit: l.d_crit_m,
+            mu: l.mu,
+            rotation: rule as u32,
+            _pad: 0,
+        }
+    }
+
+    /// Radius r and initial phase phi0 (rad) of particle `k`'s orbit.
+    pub fn orbit_radius_phase(&self, k: usize) -> (Real, Real) {
+        let p = &self.particles[k];
+        let o = p.orbit.as_ref().expect("an orbiting particle");
+        let d = Vec2::new(p.position_m[0] - o.center_m[0], p.position_m[1] - o.center_m[1]);
+        (d.norm(), d.y.atan2(d.x))
+    }
+
+    /// Centre of orbiting particle `k` at step `step` (m):
+    /// c + r (cos(phi0 + step theta), sin(phi0 + step theta)).
+    pub fn orbit_position(&self, k: usize, step: u64) -> Vec2 {
+        let o = self.particles[k].orbit.as_ref().expect("an orbiting particle");
+        let (r, phi0) = self.orbit_radius_phase(k);
+        let phi = phi0 + o.rad_per_step * step as Real;
+        Vec2::new(o.center_m[0] + r * phi.cos(), o.center_m[1] + r * phi.sin())
+    }
+
+    /// Indices of the free (integrated) particles.
+    pub fn free_particles(&self) -> Vec<usize> {
+        (0..self.particles.len()).filter(|&k| !self.particles[k].driven).collect()
+    }
+}
+
+/// Case names are used as folder names: letters, digits, `_` and `-` only.
+pub fn valid_name(s: &str) -> bool {
+    !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+description = "two spheres"
+dt_s = 5e-10
+steps = 4
+density_kg_per_m3 = 2630.0
+[law]
+k_n_n_per_m = 1.28e6
+k_t_n_per_m = 1.28e6
+mu = 0.5
+tangential_rotation = "project"
+[[particle]]
+radius_m = 1e-5
+position_m = [0.0, 0.0]
+velocity_m_per_s = [1.0, 0.0]
+[[particle]]
+radius_m = 1.2e-5
+position_m = [2.201e-5, 0.0]
+[[compare]]
+quantity = "force"
+tolerance = 1e-9
+why = "rounding"
+"#;
+
+    /// A good case loads, with the defaults filled in.
+    #[test]
+    fn good_case_loads_with_defaults() {
+        let c = Case::from_toml("t", GOOD).unwrap();
+        assert_eq!(c.output_every, 1);
+        assert_eq!(c.dt(), 5e-10);
+        assert!(!c.particles[1].driven);
+        assert_eq!(c.free_particles(), vec![0, 1]);
+    }
+
+    /// An unknown key is refused with its path.
+    #[test]
+    fn unknown_key_is_refused() {
+        let e = Case::from_toml("t", &GOOD.replace("mu = 0.5", "mu = 0.5\nmuu = 1")).unwrap_err();
+        assert!(e.contains("key `law.muu`") && e.contains("unknown field `muu`"), "{e}");
+    }
+
+    /// The keep-norm rule is refused (LIGGGHTS cannot compute it), and so is a bonded
+    /// case with a tangential stiffness.
+    #[test]
+    fn cases_liggghts_cannot_express_are_refused() {
+        let e = Case::from_toml("t", &GOOD.replace("\"project\"", "\"keep-norm\"")).unwrap_err();
+        assert!(e.contains("must be \"project\""), "{e}");
+        let e =
+            Case::from_toml("t", &GOOD.replace("mu = 0.5", "mu = 0.5\nbonded = true\nd_crit_m = 1e-6")).unwrap_err();
+        assert!(e.contains("k_t_n_per_m` = 0"), "{e}");
+    }
+
+    /// Both time-step keys, or none, are refused.
+    #[test]
+    fn exactly_one_time_step_key() {
+        let e = Case::from_toml("t", &GOOD.replace("dt_s = 5e-10", "dt_s = 5e-10\ndt_over_bound = 1.0")).unwrap_err();
+        assert!(e.contains("exactly one"), "{e}");
+        let e = Case::from_toml("t", &GOOD.replace("dt_s = 5e-10", "")).unwrap_err();
+        assert!(e.contains("exactly one"), "{e}");
+    }
+
+    /// The orbit position at step 0 is the initial position (to rounding).
+    #[test]
+    fn orbit_starts_at_the_initial_position() {
+        let t = GOOD.replace(
+            "position_m = [2.201e-5, 0.0]",
+            "position_m = [2.201e-5, 0.0]\ndriven = true\norbit = { center_m = [0.0, 0.0], rad_per_step = 0.01 }",
+        );
+        let c = Case::from_toml("t", &t).unwrap();
+        let p = c.orbit_position(1, 0);
+        assert!((p.x - 2.201e-5).abs() < 1e-20 && p.y.abs() < 1e-20);
+    }
+}

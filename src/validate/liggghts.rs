@@ -1,0 +1,463 @@
+//! LIGGGHTS as a peer: the input deck and data file written from a case by our own
+//! code (nothing is copied from LIGGGHTS' examples), the run of the `liggghts` binary in
+//! a work folder, and the parser of its dump at full precision.
+//!
+//! How the deck makes LIGGGHTS-PUBLIC 3.8.0 compute bdem's law (measured, see the
+//! project notes `liggghts.md`):
+//!
+//! * `pair_style gran model hooke/stiffness tangential history tangential_damping off`
+//!   with `kn`, `kt` absolute (N/m), `gamman = gammat = 0` (no damping) and
+//!   `coefficientFriction` = mu. Its tangential spring is turned by plain projection
+//!   (bdem's `tangential_rotation = "project"`) and reset to -F_t/k_t when sliding.
+//! * 2D (`dimension 2`, `fix enforce2d`, z periodic); masses set atom by atom with
+//!   `set atom ID mass m` to bdem's 4/3 pi R^3 rho (the data file's density alone would
+//!   give pi R^2 rho in 2D).
+//! * Free particles: `fix nve` (not `nve/sphere`: no rotation, omega stays 0). Driven
+//!   particles at rest: in no integrator. Moving: `fix move linear vx vy NULL`
+//!   (x = x0 + v t). Orbiting: `fix move variable` with the circle as displacement and
+//!   the chord velocity, as bdem is driven.
+//! * Bonded cases: `atom_style hybrid granular molecular`, every atom in molecule 1,
+//!   `neigh_modify exclude molecule all` (no granular pair inside the molecule) and
+//!   `bond_style harmonic` with K = k_n/2 (LAMMPS' E = K (r - r0)^2) and
+//!   r0 = R_i + R_j, one bond type per distinct r0.
+//! * Output: `dump custom` of id x y vx vy fx fy every `output_every` steps with
+//!   `%.17g` (round-trip exact), sorted by id. The forces of a dump are the pair and bond
+//!   forces of that step (the dump comes after the final integration).
+
+use super::case::Case;
+use super::engine::SKIN_M;
+use super::{Frame, Trajectory, ValidateError};
+use crate::math::{Real, Vec2};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// File name of the generated input deck.
+pub const DECK_FILE: &str = "in.liggghts";
+/// File name of the generated data file.
+pub const DATA_FILE: &str = "data.liggghts";
+/// File name of LIGGGHTS' dump.
+pub const DUMP_FILE: &str = "dump.liggghts";
+/// File name of LIGGGHTS' log.
+pub const LOG_FILE: &str = "log.liggghts";
+/// The arguments bdem gives the binary (in the work folder). Its screen output is
+/// captured, line-buffered through `stdbuf -oL` where coreutils has it: an error that
+/// ends in MPI_Abort (`ERROR on proc 0: ...`) never reaches the fully buffered log, only
+/// the screen.
+pub const ARGS: [&str; 6] = ["-in", DECK_FILE, "-log", LOG_FILE, "-echo", "none"];
+/// The Debian package that provides the binary.
+pub const DEBIAN_PACKAGE: &str = "liggghts";
+
+/// Shortest round-trip text of a number (Rust's `{:e}`), which LIGGGHTS reads back to
+/// the same double.
+fn num(v: Real) -> String {
+    format!("{v:e}")
+}
+
+/// Distinct bond rest lengths r0 = R_i + R_j (m) of the bonds, in order of first
+/// appearance; bond type t (1-based) has r0 = `types[t - 1]`.
+pub fn bond_types(case: &Case, bonds: &[(usize, usize)]) -> Vec<Real> {
+    let mut types: Vec<Real> = Vec::new();
+    for &(i, j) in bonds {
+        let r0 = case.particles[i].radius_m + case.particles[j].radius_m;
+        if !types.contains(&r0) {
+            types.push(r0);
+        }
+    }
+    types
+}
+
+/// The simulation box: the bounding box of the particles over every prescribed position
+/// (start, end of linear motion, orbit circle) plus 50 R_max on each side; z is
+/// [-2 R_max, 2 R_max] (periodic, 2D: no images in z).
+pub fn box_bounds(case: &Case) -> ([Real; 2], [Real; 2], [Real; 2]) {
+    let r_max = case.particles.iter().map(|p| p.radius_m).fold(0.0, Real::max);
+    let (mut lo, mut hi) = ([Real::INFINITY; 2], [Real::NEG_INFINITY; 2]);
+    let mut add = |x: Real, y: Real, r: Real| {
+        lo[0] = lo[0].min(x - r);
+        lo[1] = lo[1].min(y - r);
+        hi[0] = hi[0].max(x + r);
+        hi[1] = hi[1].max(y + r);
+    };
+    let t_end = case.dt() * case.steps as Real;
+    for (k, p) in case.particles.iter().enumerate() {
+        let [x, y] = p.position_m;
+        add(x, y, p.radius_m);
+        if p.driven {
+            if let Some(o) = &p.orbit {
+                let (r, _) = case.orbit_radius_phase(k);
+                add(o.center_m[0], o.center_m[1], r + p.radius_m);
+            } else {
+                add(x + p.velocity_m_per_s[0] * t_end, y + p.velocity_m_per_s[1] * t_end, p.radius_m);
+            }
+        }
+    }
+    let m = 50.0 * r_max;
+    ([lo[0] - m, hi[0] + m], [lo[1] - m, hi[1] + m], [-2.0 * r_max, 2.0 * r_max])
+}
+
+/// The LIGGGHTS data file of a case: atoms (diameter, density, position), velocities
+/// and, for bonded cases, the bonds that bdem formed.
+pub fn data_file(case: &Case, bonds: &[(usize, usize)]) -> String {
+    let (bx, by, bz) = box_bounds(case);
+    let types = bond_types(case, bonds);
+    let mut s = String::new();
+    let _ = writeln!(s, "LIGGGHTS data file written by bdem validate for case {}\n", case.name);
+    let _ = writeln!(s, "{} atoms", case.particles.len());
+    let _ = writeln!(s, "1 atom types");
+    if case.law.bonded {
+        let _ = writeln!(s, "{} bonds", bonds.len());
+        let _ = writeln!(s, "{} bond types", types.len().max(1));
+    }
+    let _ = writeln!(
+        s,
+        "\n{} {} xlo xhi\n{} {} ylo yhi\n{} {} zlo zhi",
+        num(bx[0]),
+        num(bx[1]),
+        num(by[0]),
+        num(by[1]),
+        num(bz[0]),
+        num(bz[1])
+    );
+    let _ = writeln!(s, "\nAtoms\n");
+    let rho = num(case.density_kg_per_m3);
+    for (k, p) in case.particles.iter().enumerate() {
+        let (d, x, y) = (num(2.0 * p.radius_m), num(p.position_m[0]), num(p.position_m[1]));
+        if case.law.bonded {
+            // hybrid granular molecular: id type x y z diameter density molecule
+            let _ = writeln!(s, "{} 1 {x} {y} 0 {d} {rho} 1", k + 1);
+        } else {
+            // granular: id type diameter density x y z
+            let _ = writeln!(s, "{} 1 {d} {rho} {x} {y} 0", k + 1);
+        }
+    }
+    let _ = writeln!(s, "\nVelocities\n");
+    for (k, p) in case.particles.iter().enumerate() {
+        let _ = writeln!(s, "{} {} {} 0 0 0 0", k + 1, num(p.velocity_m_per_s[0]), num(p.velocity_m_per_s[1]));
+    }
+    if case.law.bonded && !bonds.is_empty() {
+        let _ = writeln!(s, "\nBonds\n");
+        for (b, &(i, j)) in bonds.iter().enumerate() {
+            let r0 = case.particles[i].radius_m + case.particles[j].radius_m;
+            let t = types.iter().position(|&v| v == r0).expect("listed") + 1;
+            let _ = writeln!(s, "{} {t} {} {}", b + 1, i + 1, j + 1);
+        }
+    }
+    s
+}
+
+/// The LIGGGHTS input deck of a case (see the module documentation for each block).
+pub fn deck(case: &Case, bonds: &[(usize, usize)]) -> String {
+    let l = &case.law;
+    let dt = case.dt();
+    let masses = case.masses();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# Generated by `bdem validate liggghts` from validation/cases/liggghts/{}.toml; do not edit.",
+        case.name
+    );
+    for line in case.description.lines().filter(|l| !l.trim().is_empty()).take(1) {
+        let _ = writeln!(s, "# {}", line.trim());
+    }
+    let _ = writeln!(s, "units si");
+    let _ = writeln!(s, "atom_style {}", if l.bonded { "hybrid granular molecular" } else { "granular" });
+    let _ = writeln!(s, "atom_modify map array");
+    let _ = writeln!(s, "dimension 2");
+    let _ = writeln!(s, "boundary f f p");
+    let _ = writeln!(s, "newton off");
+    let _ = writeln!(s, "communicate single vel yes");
+    let _ = writeln!(s, "read_data {DATA_FILE}");
+    let _ = writeln!(s, "# 3D sphere masses 4/3 pi R^3 rho, exactly bdem's");
+    for (k, m) in masses.iter().enumerate() {
+        let _ = writeln!(s, "set atom {} mass {}", k + 1, num(*m));
+    }
+    let _ = writeln!(s, "neighbor {} bin", num(SKIN_M));
+    let _ = writeln!(s, "neigh_modify delay 0{}", if l.bonded { " exclude molecule all" } else { "" });
+    let _ = writeln!(s, "fix m1 all property/global kn peratomtypepair 1 {}", num(l.k_n_n_per_m));
+    let _ = writeln!(s, "fix m2 all property/global kt peratomtypepair 1 {}", num(l.k_t_n_per_m));
+    let _ = writeln!(s, "fix m3 all property/global gamman peratomtypepair 1 0");
+    let _ = writeln!(s, "fix m4 all property/global gammat peratomtypepair 1 0");
+    let _ = writeln!(s, "fix m5 all property/global coefficientFriction peratomtypepair 1 {}", num(l.mu));
+    let _ = writeln!(s, "pair_style gran model hooke/stiffness tangential history tangential_damping off");
+    let _ = writeln!(s, "pair_coeff * *");
+    if l.bonded {
+        let _ = writeln!(s, "# harmonic E = K (r - r0)^2: K = k_n / 2, r0 = R_i + R_j");
+        let _ = writeln!(s, "bond_style harmonic");
+        let types = bond_types(case, bonds);
+        if types.is_empty() {
+            let _ = writeln!(s, "bond_coeff 1 {} 1", num(0.5 * l.k_n_n_per_m));
+        }
+        for (t, r0) in types.iter().enumerate() {
+            let _ = writeln!(s, "bond_coeff {} {} {}", t + 1, num(0.5 * l.k_n_n_per_m), num(*r0));
+        }
+    }
+    let _ = writeln!(s, "timestep {}", num(dt));
+    let _ = writeln!(s, "fix e2d all enforce2d");
+    let free: Vec<String> = case.free_particles().iter().map(|k| (k + 1).to_string()).collect();
+    if !free.is_empty() {
+        let _ = writeln!(s, "group free id {}", free.join(" "));
+        let _ = writeln!(s, "fix integ free nve");
+    }
+    for (k, p) in case.particles.iter().enumerate() {
+        if !p.driven {
+            continue;
+        }
+        let id = k + 1;
+        if let Some(o) = &p.orbit {
+            let (r, phi0) = case.orbit_radius_phase(k);
+            // Every number in parentheses: the variable parser then never sees `--`.
+            let pn = |v: Real| format!("({})", num(v));
+            let (cx, cy, th) = (pn(o.center_m[0]), pn(o.center_m[1]), pn(o.rad_per_step));
+            let (x0, y0, r, phi0) = (pn(p.position_m[0]), pn(p.position_m[1]), pn(r), pn(phi0));
+            let _ = writeln!(
+                s,
+                "# atom {id} (case particle {k}): circle c + r (cos(phi0 + theta step), sin(...)), chord velocity"
+            );
+            let _ = writeln!(s, "group d{id} id {id}");
+            let _ = writeln!(s, "variable dx{id} equal ({cx}+{r}*cos({phi0}+{th}*step))-{x0}");
+            let _ = writeln!(s, "variable dy{id} equal ({cy}+{r}*sin({phi0}+{th}*step))-{y0}");
+            let dtn = pn(dt);
+            let _ =
+                writeln!(s, "variable vx{id} equal ({r}*cos({phi0}+{th}*step)-{r}*cos({phi0}+{th}*(step-1)))/{dtn}");
+            let _ =
+                writeln!(s, "variable vy{id} equal ({r}*sin({phi0}+{th}*step)-{r}*sin({phi0}+{th}*(step-1)))/{dtn}");
+            let _ = writeln!(s, "fix mv{id} d{id} move variable v_dx{id} v_dy{id} NULL v_vx{id} v_vy{id} NULL");
+        } else if p.velocity_m_per_s != [0.0, 0.0] {
+            let _ = writeln!(s, "group d{id} id {id}");
+            let _ = writeln!(
+                s,
+                "fix mv{id} d{id} move linear {} {} NULL",
+                num(p.velocity_m_per_s[0]),
+                num(p.velocity_m_per_s[1])
+            );
+        } else {
+            let _ = writeln!(s, "# atom {id} (case particle {k}): fixed (in no integrator)");
+        }
+    }
+    let _ = writeln!(s, "dump d all custom {} {DUMP_FILE} id x y vx vy fx fy", case.output_every);
+    let _ = writeln!(s, "dump_modify d sort id format \"%d %.17g %.17g %.17g %.17g %.17g %.17g\"");
+    let _ = writeln!(s, "thermo {}", case.steps);
+    let _ = writeln!(s, "run {}", case.steps);
+    s
+}
+
+/// Parses a LIGGGHTS `dump custom` (frames of `ITEM: TIMESTEP`, `ITEM: NUMBER OF
+/// ATOMS`, `ITEM: BOX BOUNDS`, `ITEM: ATOMS id x y vx vy fx fy`) into frames indexed by
+/// particle (id - 1). Columns are found by name; every atom 1..=n must appear once.
+pub fn parse_dump(text: &str, n: usize) -> Result<Trajectory, String> {
+    let mut frames = Vec::new();
+    let mut lines = text.lines().enumerate().peekable();
+    while let Some((ln, line)) = lines.next() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        if line.trim() != "ITEM: TIMESTEP" {
+            return Err(format!("line {}: expected `ITEM: TIMESTEP`, found `{line}`", ln + 1));
+        }
+        let mut next = |what: &str| {
+            lines
+                .next()
+                .map(|(k, l)| (k, l.to_string()))
+                .ok_or_else(|| format!("dump ends inside a frame (expected {what})"))
+        };
+        let (k, t) = next("the step")?;
+        let step: u64 = t.trim().parse().map_err(|_| format!("line {}: bad step `{t}`", k + 1))?;
+        let (k, h) = next("ITEM: NUMBER OF ATOMS")?;
+        if h.trim() != "ITEM: NUMBER OF ATOMS" {
+            return Err(format!("line {}: expected `ITEM: NUMBER OF ATOMS`", k + 1));
+        }
+        let (k, c) = next("the atom count")?;
+        let count: usize = c.trim().parse().map_err(|_| format!("line {}: bad atom count `{c}`", k + 1))?;
+        if count != n {
+            return Err(format!("line {}: {count} atoms, the case has {n}", k + 1));
+        }
+        let (k, b) = next("ITEM: BOX BOUNDS")?;
+        if !b.starts_with("ITEM: BOX BOUNDS") {
+            return Err(format!("line {}: expected `ITEM: BOX BOUNDS`", k + 1));
+        }
+        for _ in 0..3 {
+            next("box bounds")?;
+        }
+        let (k, a) = next("ITEM: ATOMS")?;
+        let cols: Vec<&str> = a
+            .strip_prefix("ITEM: ATOMS")
+            .ok_or_else(|| format!("line {}: expected `ITEM: ATOMS`", k + 1))?
+            .split_whitespace()
+            .collect();
+        let col =
+            |name: &str| cols.iter().position(|c| *c == name).ok_or_else(|| format!("dump has no column `{name}`"));
+        let ci = [col("id")?, col("x")?, col("y")?, col("vx")?, col("vy")?, col("fx")?, col("fy")?];
+        let mut f = Frame { step, pos: vec![Vec2::ZERO; n], vel: vec![Vec2::ZERO; n], force: vec![Vec2::ZERO; n] };
+        let mut seen = vec![false; n];
+        for _ in 0..count {
+            let (k, row) = next("an atom row")?;
+            let v: Vec<&str> = row.split_whitespace().collect();
+            let get = |c: usize| -> Result<Real, String> {
+                v.get(c)
+                    .ok_or_else(|| format!("line {}: short row", k + 1))?
+                    .parse::<Real>()
+                    .map_err(|_| format!("line {}: bad number in `{row}`", k + 1))
+            };
+            let id = get(ci[0])? as usize;
+            if id == 0 || id > n || seen[id - 1] {
+                return Err(format!("line {}: atom id {id} out of range or repeated", k + 1));
+            }
+            seen[id - 1] = true;
+            let a = id - 1;
+            f.pos[a] = Vec2::new(get(ci[1])?, get(ci[2])?);
+            f.vel[a] = Vec2::new(get(ci[3])?, get(ci[4])?);
+            f.force[a] = Vec2::new(get(ci[5])?, get(ci[6])?);
+        }
+        frames.push(f);
+    }
+    Ok(Trajectory { frames, stopped: None })
+}
+
+/// The `liggghts` binary to run.
+#[derive(Clone, Debug)]
+pub struct Liggghts {
+    /// Path of the executable.
+    pub binary: PathBuf,
+}
+
+/// How one LIGGGHTS run went.
+#[derive(Clone, Debug)]
+pub struct PeerRun {
+    /// The frames of its dump (possibly fewer than asked if it stopped early).
+    pub trajectory: Trajectory,
+    /// Exit status success.
+    pub success: bool,
+    /// Wall time of the run (s).
+    pub seconds: f64,
+}
+
+impl Liggghts {
+    /// Finds the binary: `explicit` (a path or a name), else env `BDEM_LIGGGHTS`, else
+    /// `liggghts` on PATH. A missing binary is [`ValidateError::PeerMissing`] with the
+    /// install hint.
+    pub fn find(explicit: Option<&Path>) -> Result<Liggghts, ValidateError> {
+        let wanted: PathBuf = match explicit {
+            Some(p) => p.to_path_buf(),
+            None => std::env::var_os("BDEM_LIGGGHTS").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("liggghts")),
+        };
+        find_on_path(&wanted).map(|binary| Liggghts { binary }).ok_or_else(|| ValidateError::PeerMissing {
+            peer: "LIGGGHTS".into(),
+            binary: wanted.display().to_string(),
+            hint: "install it with `apt-get install liggghts` (Debian/Ubuntu, LIGGGHTS-PUBLIC 3.8.0), \
+                   or give its path with --liggghts PATH or env BDEM_LIGGGHTS"
+                .into(),
+        })
+    }
+
+    /// The version banner, the first line LIGGGHTS prints, e.g.
+    /// `LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0, compiled ... )`, from `liggghts -log none
+    /// -h` (which writes no log file).
+    pub fn banner(&self) -> Result<String, ValidateError> {
+        let o = Command::new(&self.binary)
+            .args(["-log", "none", "-h"])
+            .stdin(std::process::Stdio::null())
+            .output()
+            .map_err(|e| ValidateError::Io { path: self.binary.display().to_string(), message: e.to_string() })?;
+        let text = String::from_utf8_lossy(&o.stdout);
+        text.lines().find(|l| l.starts_with("LIGGGHTS")).map(|l| l.trim().to_string()).ok_or_else(|| {
+            ValidateError::PeerFailed {
+                case: "-".into(),
+                message: format!("`{} -h` printed no LIGGGHTS banner", self.binary.display()),
+            }
+        })
+    }
+
+    /// Writes the deck and data file of `case` into `dir`, runs LIGGGHTS there and
+    /// parses its dump. A run that fails is an error unless the case expects its energy
+    /// to diverge (then the frames it wrote are returned with `success = false`).
+    pub fn run_case(&self, case: &Case, bonds: &[(usize, usize)], dir: &Path) -> Result<PeerRun, ValidateError> {
+        let io =
+            |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        for f in [DUMP_FILE, LOG_FILE] {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
+        std::fs::write(dir.join(DECK_FILE), deck(case, bonds)).map_err(|e| io(&dir.join(DECK_FILE), e))?;
+        std::fs::write(dir.join(DATA_FILE), data_file(case, bonds)).map_err(|e| io(&dir.join(DATA_FILE), e))?;
+        let t0 = std::time::Instant::now();
+        let stdbuf = find_on_path(Path::new("stdbuf"));
+        let mut cmd = match &stdbuf {
+            Some(sb) => {
+                let mut c = Command::new(sb);
+                c.arg("-oL").arg("-eL").arg(&self.binary);
+                c
+            }
+            None => Command::new(&self.binary),
+        };
+        let out = cmd
+            .args(ARGS)
+            .current_dir(dir)
+            .stdin(std::process::Stdio::null())
+            .output()
+            .map_err(|e| io(&self.binary, e))?;
+        let seconds = t0.elapsed().as_secs_f64();
+        let log = std::fs::read_to_string(dir.join(LOG_FILE)).unwrap_or_default();
+        let dump = std::fs::read_to_string(dir.join(DUMP_FILE)).unwrap_or_default();
+        let (stdout, stderr) =
+            (String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned());
+        let mut errors: Vec<&str> =
+            log.lines().chain(stdout.lines()).chain(stderr.lines()).filter(|l| l.contains("ERROR")).collect();
+        errors.dedup();
+        let diverging = case.stability.as_ref().is_some_and(|s| s.expect == super::case::Expect::Diverges);
+        let failed = !out.status.success() || !errors.is_empty();
+        if failed && !diverging {
+            return Err(ValidateError::PeerFailed {
+                case: case.name.clone(),
+                message: format!("liggghts exited with {} in {}: {}", out.status, dir.display(), errors.join(" | ")),
+            });
+        }
+        let mut trajectory = parse_dump(&dump, case.particles.len())
+            .map_err(|message| ValidateError::Parse { path: dir.join(DUMP_FILE).display().to_string(), message })?;
+        if failed {
+            trajectory.stopped = Some(format!("LIGGGHTS stopped: {}", errors.join(" | ")));
+        }
+        Ok(PeerRun { trajectory, success: !failed, seconds })
+    }
+}
+
+/// `name` itself when it is a path to a file, else the first `PATH` entry holding it.
+pub fn find_on_path(name: &Path) -> Option<PathBuf> {
+    if name.components().count() > 1 {
+        return name.is_file().then(|| name.to_path_buf());
+    }
+    std::env::var_os("PATH").and_then(|path| std::env::split_paths(&path).map(|d| d.join(name)).find(|p| p.is_file()))
+}
+
+/// The installed Debian package version of `liggghts` (`dpkg-query`), if any.
+pub fn debian_package_version() -> Option<String> {
+    let o = Command::new("dpkg-query").args(["-W", "-f=${Version}", DEBIAN_PACKAGE]).output().ok()?;
+    let v = String::from_utf8_lossy(&o.stdout).trim().to_string();
+    (o.status.success() && !v.is_empty()).then_some(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The dump parser reads the columns by name and every digit of %.17g.
+    #[test]
+    fn dump_is_parsed_at_full_precision() {
+        let text = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff pp\n-1 1\n-1 1\n-1 1\n\
+ITEM: ATOMS id x y vx vy fx fy \n2 2.2010000000000001e-05 0 -1 0 0.0064000000000010229 0 \n1 0 0 1 0 -0.0064000000000010229 0 \n";
+        let t = parse_dump(text, 2).unwrap();
+        assert_eq!(t.frames.len(), 1);
+        assert_eq!(t.frames[0].pos[1].x, 2.201e-5);
+        assert_eq!(t.frames[0].force[0].x, -0.0064000000000010229);
+        assert_eq!(t.frames[0].vel[0].x, 1.0);
+        assert!(parse_dump(&text.replace("\n2 2.2", "\n1 2.2"), 2).is_err());
+    }
+
+    /// Numbers are written in the shortest form that reads back to the same double.
+    #[test]
+    fn numbers_round_trip() {
+        for v in [1.1016518238588209e-11, 2.2e-5, 0.1 + 0.2, 0.0, -1.0] {
+            assert_eq!(num(v).parse::<Real>().unwrap(), v);
+        }
+    }
+}

@@ -1,0 +1,66 @@
+//! bdem against a live LIGGGHTS run: every case of `validation/cases/liggghts/` is written
+//! as a LIGGGHTS deck and data file, run with the installed `liggghts` (Debian's
+//! LIGGGHTS-PUBLIC 3.8.0) and compared with bdem, each check with its case's tolerance.
+//!
+//! Without the binary: with env CI set the test fails (CI installs it, `.ci/run`); locally
+//! it prints why it did not run and passes. All cases together take about 10 s.
+
+use bdem::validate::liggghts::{parse_dump, Liggghts, DATA_FILE, DECK_FILE, DUMP_FILE};
+use bdem::validate::{load_cases, report, validate_liggghts, DEFAULT_CASES_DIR, DEFAULT_REFERENCES_DIR, LIGGGHTS};
+use std::path::PathBuf;
+
+/// Every case passes against LIGGGHTS run now; the generated decks equal the stored
+/// references, and the live dumps equal the stored ones to 1e-12 of each series' peak
+/// (the same binary gives the same bytes; a different build of LIGGGHTS 3.8.0 may round
+/// differently, but not by more than that).
+#[test]
+fn bdem_matches_liggghts_run_now() {
+    let lig = match Liggghts::find(None) {
+        Ok(l) => l,
+        Err(e) if std::env::var_os("CI").is_some() => {
+            panic!("{e} (CI is set: a missing LIGGGHTS is a failure, never a skip)")
+        }
+        Err(e) => {
+            eprintln!("SKIPPED bdem_matches_liggghts_run_now: {e}");
+            return;
+        }
+    };
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let cases = load_cases(&root.join(DEFAULT_CASES_DIR), &[]).expect("cases");
+    let work = tempfile::tempdir().unwrap();
+    let t0 = std::time::Instant::now();
+    let results = validate_liggghts(&cases, &lig, work.path()).expect("validation runs");
+    eprintln!("{} cases in bdem and LIGGGHTS in {:.1} s", results.len(), t0.elapsed().as_secs_f64());
+    let checks: Vec<_> = results.iter().flat_map(|r| r.comparison.checks.iter().cloned()).collect();
+    let failed: Vec<_> = checks.iter().filter(|c| !c.pass).cloned().collect();
+    assert!(failed.is_empty(), "failed checks:\n{}", report::table(&failed, LIGGGHTS));
+
+    let refs = root.join(DEFAULT_REFERENCES_DIR);
+    for case in &cases {
+        let (live, stored) = (work.path().join(&case.name), refs.join(&case.name));
+        for f in [DECK_FILE, DATA_FILE] {
+            assert_eq!(
+                std::fs::read(live.join(f)).unwrap(),
+                std::fs::read(stored.join(f)).unwrap(),
+                "{}/{f} is stale",
+                case.name
+            );
+        }
+        let n = case.particles.len();
+        let a = parse_dump(&std::fs::read_to_string(live.join(DUMP_FILE)).unwrap(), n).unwrap();
+        let b = parse_dump(&std::fs::read_to_string(stored.join(DUMP_FILE)).unwrap(), n).unwrap();
+        assert_eq!(a.frames.len(), b.frames.len(), "{}: frame count", case.name);
+        for p in 0..n {
+            for (name, get) in [("x", 0), ("v", 1), ("f", 2)] {
+                let pick = |f: &bdem::validate::Frame| [f.pos[p], f.vel[p], f.force[p]][get];
+                let peak = b.frames.iter().map(|f| pick(f).norm()).fold(0.0, f64::max);
+                let worst = a.frames.iter().zip(&b.frames).map(|(x, y)| (pick(x) - pick(y)).norm()).fold(0.0, f64::max);
+                assert!(
+                    worst <= 1e-12 * peak,
+                    "{}: live {name} of particle {p} differs from the stored one by {worst:e} (peak {peak:e})",
+                    case.name
+                );
+            }
+        }
+    }
+}

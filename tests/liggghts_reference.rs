@@ -1,0 +1,173 @@
+//! bdem against the stored LIGGGHTS-PUBLIC 3.8.0 outputs in `reference_inputs/liggghts/`,
+//! with no LIGGGHTS installed: the regression guard of the cross-code validation that runs
+//! everywhere.
+//!
+//! Every case of `validation/cases/liggghts/` is run through the library and compared with
+//! LIGGGHTS' stored dump by the same comparison code as `bdem validate liggghts`, each
+//! check with the tolerance its case file states and justifies (1e-9 relative on forces
+//! and velocities for the contact and bond cases). The deck and data file bdem generates
+//! now must equal the stored ones byte for byte (else the references are stale), and
+//! every stored file must match its sha256 in `PROVENANCE.md`.
+
+use bdem::validate::{
+    compare_with_references, load_cases, report, verify_provenance, DEFAULT_CASES_DIR, DEFAULT_REFERENCES_DIR,
+    LIGGGHTS, REFERENCE_FILES,
+};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// PROVENANCE.md lists every stored file with its sha256, and every case has its four
+/// files (deck, data, dump, log).
+#[test]
+fn references_are_complete_and_match_their_sha256() {
+    let refs = root().join(DEFAULT_REFERENCES_DIR);
+    let n = verify_provenance(&refs).expect("provenance");
+    let cases = load_cases(&root().join(DEFAULT_CASES_DIR), &[]).expect("cases");
+    assert_eq!(n, cases.len() * REFERENCE_FILES.len(), "every case has its {} files", REFERENCE_FILES.len());
+    let prov = std::fs::read_to_string(refs.join("PROVENANCE.md")).unwrap();
+    assert!(prov.contains("LIGGGHTS-PUBLIC 3.8.0"), "the provenance names the LIGGGHTS version");
+    assert!(prov.contains("Debian package: `liggghts 3.8.0"), "and the Debian package version");
+}
+
+/// Every check of every case passes against the stored LIGGGHTS outputs.
+#[test]
+fn bdem_matches_the_stored_liggghts_outputs() {
+    let cases = load_cases(&root().join(DEFAULT_CASES_DIR), &[]).expect("cases");
+    let results = compare_with_references(&cases, &root().join(DEFAULT_REFERENCES_DIR), None).expect("references");
+    let checks: Vec<_> = results.iter().flat_map(|r| r.comparison.checks.iter().cloned()).collect();
+    let failed: Vec<_> = checks.iter().filter(|c| !c.pass).cloned().collect();
+    assert!(failed.is_empty(), "failed checks:\n{}", report::table(&failed, LIGGGHTS));
+    for r in &results {
+        let asserted =
+            r.comparison.checks.iter().filter(|c| c.criterion != bdem::validate::compare::Criterion::Info).count();
+        assert!(asserted > 0, "case {} asserts nothing", r.case.name);
+    }
+}
+
+/// The statements, read from the comparison: the orbit with the projection rule
+/// matches LIGGGHTS to 1e-9 while keep-norm differs by the closed-form amount (0.37 % at
+/// step 150); the pair at 5x the bound stays bounded, the cluster at 5x diverges, both
+/// in both codes.
+#[test]
+fn rotation_rules_and_time_step_statements_hold() {
+    let names: Vec<String> = ["orbit", "pair_dt_5x", "cluster_dt_5x"].iter().map(|s| s.to_string()).collect();
+    let cases = load_cases(&root().join(DEFAULT_CASES_DIR), &names).unwrap();
+    let results = compare_with_references(&cases, &root().join(DEFAULT_REFERENCES_DIR), None).unwrap();
+    let find = |case: &str, q: &str| {
+        results
+            .iter()
+            .find(|r| r.case.name == case)
+            .and_then(|r| r.comparison.checks.iter().find(|c| c.quantity.starts_with(q)))
+            .unwrap_or_else(|| panic!("{case}: no check `{q}`"))
+            .clone()
+    };
+    let ft = find("orbit", "tangential force");
+    assert!(ft.pass && ft.error <= 1e-9, "{}", ft.line());
+    let keep = find("orbit", "f_t keep-norm vs");
+    assert!(keep.error > 3e-3 && keep.error < 4e-3, "keep-norm differs by ~0.37 %: {}", keep.line());
+    let pair = find("pair_dt_5x", "max E/E0");
+    assert!(pair.pass && pair.bdem < 23.0 && pair.peer < 23.0, "{}", pair.line());
+    let cluster = find("cluster_dt_5x", "max E/E0");
+    assert!(cluster.pass && cluster.bdem >= 1e6 && cluster.peer >= 1e6, "{}", cluster.line());
+}
+
+fn bdem(args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_bdem"));
+    c.args(args).current_dir(root());
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().expect("bdem runs")
+}
+
+/// `bdem validate liggghts --references DIR` runs without LIGGGHTS: it prints the table,
+/// writes the report folder (both outputs, the decks, the plots) and exits 0.
+#[test]
+fn cli_compares_against_the_references_and_writes_the_report() {
+    let d = tempfile::tempdir().unwrap();
+    let rep = d.path().join("rep");
+    let o = bdem(
+        &[
+            "validate",
+            "liggghts",
+            "head_on",
+            "orbit",
+            "--references",
+            DEFAULT_REFERENCES_DIR,
+            "--report",
+            rep.to_str().unwrap(),
+        ],
+        &[],
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}\n{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("case") && out.contains("tolerance") && out.contains("pass"), "{out}");
+    assert!(out.contains("head_on") && out.contains("orbit") && out.contains("0 failed"), "{out}");
+    let dir = rep.join("liggghts");
+    for f in ["report.txt", "results.csv"] {
+        assert!(dir.join(f).metadata().unwrap().len() > 0, "{f}");
+    }
+    let case = dir.join("head_on");
+    for f in [
+        "in.liggghts",
+        "data.liggghts",
+        "dump.liggghts",
+        "bdem.csv",
+        "liggghts.csv",
+        "checks.txt",
+        "normal_force_vs_overlap.png",
+    ] {
+        assert!(case.join(f).metadata().unwrap().len() > 0, "head_on/{f}");
+    }
+    assert!(dir.join("orbit/tangential_force_rules.png").is_file());
+}
+
+/// A missing LIGGGHTS binary is a clear error (exit 2, the install hint), never a skip;
+/// with CI set the message says it is a failure there.
+#[test]
+fn missing_liggghts_binary_is_an_error() {
+    let d = tempfile::tempdir().unwrap();
+    let rep = d.path().join("rep");
+    let args =
+        ["validate", "liggghts", "head_on", "--liggghts", "/nonexistent/liggghts", "--report", rep.to_str().unwrap()];
+    let o = bdem(&args, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("LIGGGHTS binary `/nonexistent/liggghts` not found") && e.contains("apt-get install liggghts"),
+        "{e}"
+    );
+    let o = bdem(&args, &[("CI", "true")]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("CI is set: a missing peer is a failure"));
+    assert!(!Path::new(&rep).join("liggghts/head_on/dump.liggghts").exists());
+}
+
+/// A case file with an unknown key is refused before anything runs, naming the key.
+#[test]
+fn bad_case_file_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let src = std::fs::read_to_string(root().join(DEFAULT_CASES_DIR).join("head_on.toml")).unwrap();
+    let bad = d.path().join("bad.toml");
+    std::fs::write(&bad, src.replace("steps = 40", "steps = 40\nstep_count = 3")).unwrap();
+    let rep = d.path().join("rep");
+    let o = bdem(
+        &[
+            "validate",
+            "liggghts",
+            bad.to_str().unwrap(),
+            "--references",
+            DEFAULT_REFERENCES_DIR,
+            "--report",
+            rep.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("unknown field `step_count`"), "{e}");
+}

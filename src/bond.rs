@@ -98,6 +98,18 @@ impl BondList {
         BondList { bonds, breaks: Vec::new(), adj_start, adj, broken_tension: 0, broken_shear: 0 }
     }
 
+    /// Rebuilds a list from its bonds (with their states) and break records, as saved in a
+    /// checkpoint: the per-particle index and the counts are derived again.
+    pub fn restore(n: usize, bonds: Vec<Bond>, breaks: Vec<BreakRecord>) -> Self {
+        let pairs: Vec<(u32, u32)> = bonds.iter().map(|b| (b.i, b.j)).collect();
+        let mut list = BondList::from_pairs(n, &pairs);
+        list.broken_tension = bonds.iter().filter(|b| b.state == BondState::Tension).count();
+        list.broken_shear = bonds.iter().filter(|b| b.state == BondState::Shear).count();
+        list.bonds = bonds;
+        list.breaks = breaks;
+        list
+    }
+
     /// Number of bonds ever formed.
     pub fn len(&self) -> usize {
         self.bonds.len()

@@ -9,6 +9,7 @@ pub mod backend;
 pub mod bench;
 pub mod bond;
 pub mod boundary;
+pub mod checkpoint;
 pub mod damping;
 pub mod deck;
 pub mod integrate;

@@ -6,7 +6,7 @@ use bdem::bench::{engine_bytes_per_particle, peak_rss_bytes, prepared_system, ti
 use bdem::deck::presets::{preset, PRESETS};
 use bdem::deck::Deck;
 use bdem::output::run_dir::write_run;
-use bdem::protocol::uniaxial::{run, Observer, RunOptions};
+use bdem::protocol::uniaxial::{Observer, RunOptions};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -111,6 +111,14 @@ struct RunArgs {
     /// No progress output.
     #[arg(long)]
     quiet: bool,
+    /// Write OUT/checkpoint.bin (atomically) at least every N compression steps, so a
+    /// killed run can be resumed with --resume; it is removed once the run has finished.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    checkpoint_every: u64,
+    /// Resume the run whose checkpoint is DIR/checkpoint.bin (its deck is in it; --deck,
+    /// --preset, --set and --seed are ignored) and write its outputs into DIR.
+    #[arg(long, value_name = "DIR")]
+    resume: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -235,14 +243,59 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 }
 
 fn cmd_run(a: RunArgs) -> Result<()> {
-    let deck = load_deck(&a.deck)?;
+    use bdem::checkpoint;
+    use bdem::protocol::uniaxial::{prepare, Compression, RunError};
     let opts = RunOptions { allow_unstable_dt: a.allow_unstable_dt };
-    deck.check_time_step(opts.allow_unstable_dt)?;
     let pool = pool(a.threads)?;
     let t0 = Instant::now();
     let mut obs = Progress::new(a.quiet);
-    let result = pool.install(|| run(&deck, &opts, &mut obs))?;
-    write_run(&a.out, &result)?;
+    let (deck, mut comp, out) = match &a.resume {
+        Some(dir) => {
+            let (deck, c) = checkpoint::read(&dir.join(checkpoint::FILE_NAME))?;
+            if !a.quiet {
+                eprintln!(
+                    "resuming {} at step {} (eps {:.4})",
+                    dir.display(),
+                    c.system.step,
+                    c.records.last().map(|r| r.eps_yy).unwrap_or(0.0)
+                );
+            }
+            (deck, c, dir.clone())
+        }
+        None => {
+            let deck = load_deck(&a.deck)?;
+            deck.check_time_step(opts.allow_unstable_dt)?;
+            let c = pool.install(|| -> Result<Compression, RunError> {
+                let prep = prepare(&deck, &opts, &mut obs)?;
+                Compression::start(prep, &deck)
+            })?;
+            (deck, c, a.out.clone())
+        }
+    };
+    let ck_path = out.join(checkpoint::FILE_NAME);
+    let every = a.checkpoint_every;
+    if every > 0 {
+        std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+        checkpoint::write(&ck_path, &deck, &comp).with_context(|| format!("cannot write {}", ck_path.display()))?;
+    }
+    let mut last = comp.steps.compression;
+    if !comp.done {
+        pool.install(|| {
+            comp.run(&deck, &mut obs, &mut |c| {
+                if every > 0 && c.steps.compression - last >= every {
+                    checkpoint::write(&ck_path, &deck, c)
+                        .map_err(|source| RunError::Checkpoint { path: ck_path.display().to_string(), source })?;
+                    last = c.steps.compression;
+                }
+                Ok(true)
+            })
+        })?;
+    }
+    let result = comp.finish(&deck);
+    write_run(&out, &result)?;
+    if every > 0 || a.resume.is_some() {
+        let _ = std::fs::remove_file(&ck_path);
+    }
     let s = &result.summary;
     let e = s.youngs_modulus_pa.map(|e| format!("{:.4} GPa", e / 1e9)).unwrap_or_else(|| "n/a".into());
     println!(
@@ -258,7 +311,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         s.dt_s,
         s.dt_fraction_of_bound,
         t0.elapsed().as_secs_f64(),
-        a.out.display()
+        out.display()
     );
     if s.peak_at_end_of_curve {
         println!(

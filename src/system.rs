@@ -68,7 +68,8 @@ pub struct System {
     pub params: SimParams,
     /// Force on i from j of each listed pair in the last evaluation (N).
     pub pair_force: Vec<Vec2>,
-    events: Vec<u8>,
+    /// Break event of each pair in the last evaluation (0 none, 1 tension, 2 shear).
+    pub(crate) events: Vec<u8>,
     /// Steps taken.
     pub step: u64,
     /// Simulated time (s).

@@ -46,6 +46,14 @@ pub enum RunError {
     /// The dynamics failed.
     #[error(transparent)]
     Engine(#[from] EngineError),
+    /// A checkpoint could not be written.
+    #[error("cannot write checkpoint {path}: {source}")]
+    Checkpoint {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
 }
 
 /// One row of `stress_strain.csv`.
@@ -328,43 +336,109 @@ fn inner_height(sys: &System, top: usize, bottom: usize, rw: Real) -> Real {
     (sys.particles.pos[top].y - rw) - (sys.particles.pos[bottom].y + rw)
 }
 
-/// Protocol steps (4)-(5): top wall to the packing, compression at constant speed.
-pub fn compress(prep: Prepared, deck: &Deck, obs: &mut dyn Observer) -> Result<RunResult, RunError> {
-    let Prepared { system: mut sys, walls, mut steps, n_bonds } = prep;
-    let rw = walls.radius;
-    let pre_t = sys.bonds.broken_tension;
-    let pre_s = sys.bonds.broken_shear;
-    let p = &sys.particles;
-    let mut y_top = Real::NEG_INFINITY;
-    let mut area = 0.0;
-    for i in 0..p.len() {
-        if p.group[i] == Group::Material && p.active[i] {
-            y_top = y_top.max(p.pos[i].y + p.radius[i]);
-            area += PI * p.radius[i] * p.radius[i];
+/// The compression phase in progress: the system and every piece of bookkeeping the loop
+/// needs, so that it can be checkpointed and resumed exactly ([`crate::checkpoint`]).
+#[derive(Clone, Debug)]
+pub struct Compression {
+    /// The system.
+    pub system: System,
+    /// Wall layout.
+    pub walls: WallLayout,
+    /// Steps per phase (compression counts up as it runs).
+    pub steps: PhaseSteps,
+    /// Bonds formed.
+    pub n_bonds: usize,
+    /// Bonds broken in tension / shear before compression.
+    pub broken_before: (usize, usize),
+    /// Sum of pi R^2 over the material particles (m^2).
+    pub area: Real,
+    /// Inner height at eps = 0 (m).
+    pub h0: Real,
+    /// Steps between records.
+    pub interval: u64,
+    /// One top-wall particle and one bottom-wall particle (their y gives h).
+    pub top: usize,
+    /// See `top`.
+    pub bottom: usize,
+    /// Rows of stress_strain.csv so far.
+    pub records: Vec<Record>,
+    /// Highest stress so far (Pa).
+    pub peak: Real,
+    /// Strain since which the stress is below the stop fraction, if it is.
+    pub below_since: Option<Real>,
+    /// Set once the loop has ended.
+    pub done: bool,
+}
+
+/// Inner height of the box at the system's current state (m).
+fn height_of(c: &Compression) -> Real {
+    inner_height(&c.system, c.top, c.bottom, c.walls.radius)
+}
+
+impl Compression {
+    /// Protocol step (4): the top row is placed touching the highest particle (eps = 0)
+    /// and set moving at the deck's speed; the first record is taken.
+    pub fn start(prep: Prepared, deck: &Deck) -> Result<Compression, RunError> {
+        let Prepared { system: mut sys, walls, steps, n_bonds } = prep;
+        let rw = walls.radius;
+        let broken_before = (sys.bonds.broken_tension, sys.bonds.broken_shear);
+        let p = &sys.particles;
+        let mut y_top = Real::NEG_INFINITY;
+        let mut area = 0.0;
+        for i in 0..p.len() {
+            if p.group[i] == Group::Material && p.active[i] {
+                y_top = y_top.max(p.pos[i].y + p.radius[i]);
+                area += PI * p.radius[i] * p.radius[i];
+            }
+        }
+        let top = p.group_indices(Group::Top);
+        let bottom = p.group_indices(Group::Bottom)[0];
+        let speed = deck.loading.wall_speed_m_per_s;
+        for &k in &top {
+            sys.particles.pos[k].y = y_top + rw;
+            sys.particles.vel[k] = Vec2::new(0.0, -speed);
+        }
+        sys.rebuild()?;
+        sys.refresh_forces();
+        let h0 = inner_height(&sys, top[0], bottom, rw);
+        let interval = ((deck.loading.record_every_strain * h0 / (speed * sys.params.dt)).round() as u64).max(1);
+        let mut c = Compression {
+            system: sys,
+            walls,
+            steps,
+            n_bonds,
+            broken_before,
+            area,
+            h0,
+            interval,
+            top: top[0],
+            bottom,
+            records: Vec::new(),
+            peak: Real::NEG_INFINITY,
+            below_since: None,
+            done: false,
+        };
+        let r = c.record(deck);
+        c.peak = c.stress_of(&r, deck);
+        c.records.push(r);
+        Ok(c)
+    }
+
+    fn stress_of(&self, r: &Record, deck: &Deck) -> Real {
+        match deck.measure.stress_source {
+            StressSource::Wall => r.sigma_yy_wall_pa,
+            StressSource::Contacts => r.sigma_yy_contacts_pa,
         }
     }
-    let top = p.group_indices(Group::Top);
-    let bottom = p.group_indices(Group::Bottom);
-    let speed = deck.loading.wall_speed_m_per_s;
-    for &k in &top {
-        sys.particles.pos[k].y = y_top + rw;
-        sys.particles.vel[k] = Vec2::new(0.0, -speed);
-    }
-    sys.rebuild()?;
-    sys.refresh_forces();
-    let h0 = inner_height(&sys, top[0], bottom[0], rw);
-    let w = walls.width;
-    let t = deck.sample.thickness();
-    let dt = sys.params.dt;
-    let interval = ((deck.loading.record_every_strain * h0 / (speed * dt)).round() as u64).max(1);
-    let total_est = (deck.loading.eps_max * h0 / (speed * dt)).ceil() as u64;
-    let use_wall = deck.measure.stress_source == StressSource::Wall;
 
-    let record = |sys: &System| -> Record {
-        let h = inner_height(sys, top[0], bottom[0], rw);
+    /// The current row of stress_strain.csv.
+    pub fn record(&self, deck: &Deck) -> Record {
+        let sys = &self.system;
+        let (w, t) = (self.walls.width, deck.sample.thickness());
+        let h = height_of(self);
         let st = sys.material_stress(w * h * t);
         Record {
-            eps_yy: (h0 - h) / h0,
+            eps_yy: (self.h0 - h) / self.h0,
             sigma_yy_contacts_pa: st.yy,
             sigma_yy_wall_pa: sys.group_force(Group::Top).y / (w * t),
             sigma_xx_contacts_pa: st.xx,
@@ -376,88 +450,121 @@ pub fn compress(prep: Prepared, deck: &Deck, obs: &mut dyn Observer) -> Result<R
             step: sys.step,
             time_s: sys.time,
         }
-    };
-    let stress_of = |r: &Record| if use_wall { r.sigma_yy_wall_pa } else { r.sigma_yy_contacts_pa };
+    }
 
-    obs.phase_start("compression", total_est);
-    let mut records = vec![record(&sys)];
-    let mut peak = stress_of(&records[0]);
-    let mut n = 0u64;
-    let mut below_since: Option<Real> = None;
-    loop {
-        let last = *records.last().unwrap();
-        let s_now = stress_of(&last);
-        peak = peak.max(s_now);
-        if last.eps_yy >= deck.loading.eps_max {
-            break;
-        }
-        let f = deck.loading.stop_below_peak_fraction;
-        if f > 0.0 && peak > 0.0 && s_now < f * peak {
-            let since = *below_since.get_or_insert(last.eps_yy);
-            if last.eps_yy - since >= deck.loading.stop_window_strain {
+    /// Step count budget of the phase (an estimate for progress bars).
+    pub fn total_estimate(&self, deck: &Deck) -> u64 {
+        (deck.loading.eps_max * self.h0 / (deck.loading.wall_speed_m_per_s * self.system.params.dt)).ceil() as u64
+    }
+
+    /// Protocol step (5): compresses until eps_max or the early stop, taking a record
+    /// every `interval` steps. After each record, `after_record` is called (it writes
+    /// checkpoints); if it returns false the loop pauses there (as a killed run would),
+    /// leaving `done` unset, and can be resumed by calling `run` again.
+    pub fn run(
+        &mut self,
+        deck: &Deck,
+        obs: &mut dyn Observer,
+        after_record: &mut dyn FnMut(&Compression) -> Result<bool, RunError>,
+    ) -> Result<(), RunError> {
+        obs.phase_start("compression", self.total_estimate(deck));
+        loop {
+            let last = *self.records.last().expect("start takes the first record");
+            let s_now = self.stress_of(&last, deck);
+            self.peak = self.peak.max(s_now);
+            if last.eps_yy >= deck.loading.eps_max {
                 break;
             }
-        } else {
-            below_since = None;
+            let f = deck.loading.stop_below_peak_fraction;
+            if f > 0.0 && self.peak > 0.0 && s_now < f * self.peak {
+                let since = *self.below_since.get_or_insert(last.eps_yy);
+                if last.eps_yy - since >= deck.loading.stop_window_strain {
+                    break;
+                }
+            } else {
+                self.below_since = None;
+            }
+            for _ in 0..self.interval {
+                self.system.current_strain = (self.h0 - height_of(self)) / self.h0;
+                self.system.step()?;
+            }
+            self.steps.compression += self.interval;
+            let r = self.record(deck);
+            obs.progress(
+                self.steps.compression,
+                &format!("eps {:.4} sigma_yy {:.3e} Pa", r.eps_yy, self.stress_of(&r, deck)),
+            );
+            self.records.push(r);
+            if !after_record(self)? {
+                obs.phase_end("compression (paused)", self.steps.compression);
+                return Ok(());
+            }
         }
-        for _ in 0..interval {
-            sys.current_strain = (h0 - inner_height(&sys, top[0], bottom[0], rw)) / h0;
-            sys.step()?;
-        }
-        n += interval;
-        let r = record(&sys);
-        obs.progress(n, &format!("eps {:.4} sigma_yy {:.3e} Pa", r.eps_yy, stress_of(&r)));
-        records.push(r);
+        self.done = true;
+        obs.phase_end("compression", self.steps.compression);
+        Ok(())
     }
-    obs.phase_end("compression", n);
-    steps.compression = n;
 
-    let eps: Vec<Real> = records.iter().map(|r| r.eps_yy).collect();
-    let s_c: Vec<Real> = records.iter().map(|r| r.sigma_yy_contacts_pa).collect();
-    let s_w: Vec<Real> = records.iter().map(|r| r.sigma_yy_wall_pa).collect();
-    let (main, other) = if use_wall { (&s_w, &s_c) } else { (&s_c, &s_w) };
-    let props = curve_properties(&eps, main).expect("at least one record");
-    let cross = curve_properties(&eps, other).expect("at least one record");
-    let bound = deck.time_step_bound();
-    let n_walls = (0..sys.particles.len())
-        .filter(|&i| sys.particles.group[i] != Group::Material && sys.particles.active[i])
-        .count();
-    let summary = Summary {
-        bdem_version: env!("CARGO_PKG_VERSION").to_string(),
-        git_commit: option_env!("BDEM_GIT_COMMIT").map(str::to_string).filter(|s| !s.is_empty()),
-        deck_hash: deck.hash(),
-        seed: deck.sample.seed,
-        youngs_modulus_pa: props.youngs_modulus_pa,
-        sigma_c_pa: props.sigma_c_pa,
-        eps_at_peak: props.eps_at_peak,
-        peak_at_end_of_curve: props.peak_index + 1 == records.len(),
-        stress_source: deck.measure.stress_source,
-        e_fit_points: props.fit_points,
-        e_fit_intercept_pa: props.fit_intercept_pa,
-        cross_check: cross,
-        dt_s: dt,
-        dt_bound: bound,
-        dt_fraction_of_bound: dt / bound.tau_max_s,
-        wall_speed_m_per_s: speed,
-        thickness_m: t,
-        width_m: w,
-        h0_m: h0,
-        packing_fraction: area / (w * h0),
-        n_particles: deck.sample.n_particles,
-        n_wall_particles: n_walls,
-        n_bonds_formed: n_bonds,
-        broken_before_loading_tension: pre_t,
-        broken_before_loading_shear: pre_s,
-        broken_tension: sys.bonds.broken_tension,
-        broken_shear: sys.bonds.broken_shear,
-        bonds_intact_final: sys.bonds.intact(),
-        final_eps_yy: records.last().map(|r| r.eps_yy).unwrap_or(0.0),
-        steps,
-        neighbor_builds: sys.neighbors.builds,
-        lost_bonds: sys.neighbors.lost_bonds,
-        deck: deck.clone(),
-    };
-    Ok(RunResult { records, breaks: sys.bonds.breaks.clone(), summary, system: sys })
+    /// The outputs of the finished test.
+    pub fn finish(self, deck: &Deck) -> RunResult {
+        let Compression { system: sys, walls, steps, n_bonds, broken_before, area, h0, records, .. } = self;
+        let use_wall = deck.measure.stress_source == StressSource::Wall;
+        let eps: Vec<Real> = records.iter().map(|r| r.eps_yy).collect();
+        let s_c: Vec<Real> = records.iter().map(|r| r.sigma_yy_contacts_pa).collect();
+        let s_w: Vec<Real> = records.iter().map(|r| r.sigma_yy_wall_pa).collect();
+        let (main, other) = if use_wall { (&s_w, &s_c) } else { (&s_c, &s_w) };
+        let props = curve_properties(&eps, main).expect("at least one record");
+        let cross = curve_properties(&eps, other).expect("at least one record");
+        let bound = deck.time_step_bound();
+        let dt = sys.params.dt;
+        let w = walls.width;
+        let n_walls = (0..sys.particles.len())
+            .filter(|&i| sys.particles.group[i] != Group::Material && sys.particles.active[i])
+            .count();
+        let summary = Summary {
+            bdem_version: env!("CARGO_PKG_VERSION").to_string(),
+            git_commit: option_env!("BDEM_GIT_COMMIT").map(str::to_string).filter(|s| !s.is_empty()),
+            deck_hash: deck.hash(),
+            seed: deck.sample.seed,
+            youngs_modulus_pa: props.youngs_modulus_pa,
+            sigma_c_pa: props.sigma_c_pa,
+            eps_at_peak: props.eps_at_peak,
+            peak_at_end_of_curve: props.peak_index + 1 == records.len(),
+            stress_source: deck.measure.stress_source,
+            e_fit_points: props.fit_points,
+            e_fit_intercept_pa: props.fit_intercept_pa,
+            cross_check: cross,
+            dt_s: dt,
+            dt_bound: bound,
+            dt_fraction_of_bound: dt / bound.tau_max_s,
+            wall_speed_m_per_s: deck.loading.wall_speed_m_per_s,
+            thickness_m: deck.sample.thickness(),
+            width_m: w,
+            h0_m: h0,
+            packing_fraction: area / (w * h0),
+            n_particles: deck.sample.n_particles,
+            n_wall_particles: n_walls,
+            n_bonds_formed: n_bonds,
+            broken_before_loading_tension: broken_before.0,
+            broken_before_loading_shear: broken_before.1,
+            broken_tension: sys.bonds.broken_tension,
+            broken_shear: sys.bonds.broken_shear,
+            bonds_intact_final: sys.bonds.intact(),
+            final_eps_yy: records.last().map(|r| r.eps_yy).unwrap_or(0.0),
+            steps,
+            neighbor_builds: sys.neighbors.builds,
+            lost_bonds: sys.neighbors.lost_bonds,
+            deck: deck.clone(),
+        };
+        RunResult { records, breaks: sys.bonds.breaks.clone(), summary, system: sys }
+    }
+}
+
+/// Protocol steps (4)-(5): top wall to the packing, compression at constant speed.
+pub fn compress(prep: Prepared, deck: &Deck, obs: &mut dyn Observer) -> Result<RunResult, RunError> {
+    let mut c = Compression::start(prep, deck)?;
+    c.run(deck, obs, &mut |_| Ok(true))?;
+    Ok(c.finish(deck))
 }
 
 /// Kinetic energy of the active material particles (J).

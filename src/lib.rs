@@ -23,3 +23,4 @@ pub mod protocol;
 pub mod system;
 pub mod timestep;
 pub mod validate;
+pub mod watchdog;

@@ -41,7 +41,7 @@ enum Command {
     /// Time the compression step: particle-steps/s with 1 thread and with all threads.
     Bench(BenchArgs),
     /// Compare bdem with peer codes on the validation cases; without a peer, every peer
-    /// (for now LIGGGHTS). Prints the table, writes the report, exits 1 if a check fails.
+    /// (LIGGGHTS and YADE). Prints the table, writes the report, exits 1 if a check fails.
     Validate(ValidateArgs),
 }
 
@@ -58,6 +58,39 @@ struct ValidateArgs {
 enum PeerCommand {
     /// LIGGGHTS-PUBLIC 3.8.0 (Debian `liggghts`): the cases of validation/cases/liggghts/.
     Liggghts(LiggghtsArgs),
+    /// YADE 2023.02a (Debian `yade`): the cases of validation/cases/yade/.
+    Yade(YadeArgs),
+}
+
+#[derive(Args)]
+struct YadeArgs {
+    /// Cases to run: names in the cases folder or paths to .toml files (default: all).
+    cases: Vec<String>,
+    /// Folder of the case files.
+    #[arg(long, value_name = "DIR", default_value = bdem::validate::yade::YADE_CASES_DIR)]
+    cases_dir: PathBuf,
+    /// The YADE binary (default: env BDEM_YADE, else `yade` on PATH).
+    #[arg(long, value_name = "PATH")]
+    yade: Option<PathBuf>,
+    /// After the run, store each case's script, output and log in DIR with
+    /// PROVENANCE.md (what scripts/regenerate-references.sh does).
+    #[arg(long, value_name = "DIR")]
+    write_references: Option<PathBuf>,
+    /// Compare against the stored outputs in DIR instead of running YADE.
+    #[arg(long, value_name = "DIR", conflicts_with = "write_references")]
+    references: Option<PathBuf>,
+}
+
+impl Default for YadeArgs {
+    fn default() -> Self {
+        YadeArgs {
+            cases: Vec::new(),
+            cases_dir: bdem::validate::yade::YADE_CASES_DIR.into(),
+            yade: None,
+            write_references: None,
+            references: None,
+        }
+    }
 }
 
 #[derive(Args, Default)]
@@ -280,7 +313,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     }
     let mut last = comp.steps.compression;
     if !comp.done {
-        pool.install(|| {
+        let r = pool.install(|| {
             comp.run(&deck, &mut obs, &mut |c| {
                 if every > 0 && c.steps.compression - last >= every {
                     checkpoint::write(&ck_path, &deck, c)
@@ -289,7 +322,24 @@ fn cmd_run(a: RunArgs) -> Result<()> {
                 }
                 Ok(true)
             })
-        })?;
+        });
+        if let Err(RunError::Unstable { what, last_good }) = r {
+            let mut msg = format!("{what}");
+            if let Some(good) = last_good {
+                std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+                let p = out.join("last_good_checkpoint.bin");
+                checkpoint::write(&p, &deck, &good).with_context(|| format!("cannot write {}", p.display()))?;
+                msg.push_str(&format!(
+                    "\nthe last good state (step {}, eps {:.4}) is saved in {} (inspect it, or copy it to checkpoint.bin and --resume)",
+                    good.system.step,
+                    good.records.last().map(|r| r.eps_yy).unwrap_or(0.0),
+                    p.display()
+                ));
+            }
+            eprintln!("error: {msg}");
+            std::process::exit(3);
+        }
+        r?;
     }
     let result = comp.finish(&deck);
     write_run(&out, &result)?;
@@ -438,13 +488,52 @@ fn cmd_validate_liggghts(a: &LiggghtsArgs, report: &std::path::Path) -> Result<b
     Ok(results.iter().all(|r| r.passed()))
 }
 
+/// `bdem validate yade`: Ok(true) when every check passed.
+fn cmd_validate_yade(a: &YadeArgs, report: &std::path::Path) -> Result<bool> {
+    use bdem::validate::{self as v, yade as y};
+    let cases = v::load_cases(&a.cases_dir, &a.cases)?;
+    let dir = report.join("yade");
+    let (results, peer_line) = match &a.references {
+        Some(refs) => {
+            let n = v::verify_provenance(refs)?;
+            let results = y::compare_with_yade_references(&cases, refs, Some(&dir))?;
+            (results, format!("stored YADE outputs in {} ({n} files, sha256 checked)", refs.display()))
+        }
+        None => {
+            let yade = y::Yade::find(a.yade.as_deref()).map_err(|e| {
+                let ci = std::env::var_os("CI").is_some();
+                anyhow::anyhow!(
+                    "{e}{}",
+                    if ci { " (CI is set: a missing peer is a failure, never a skip)" } else { "" }
+                )
+            })?;
+            let banner = yade.version()?;
+            let results = y::validate_yade(&cases, &yade, &dir)?;
+            if let Some(refs) = &a.write_references {
+                std::fs::create_dir_all(refs)?;
+                let package = y::debian_package_version();
+                let info = v::PeerInfo { banner: banner.clone(), package, binary: yade.binary.clone() };
+                y::write_yade_references(&results, &dir, refs, &a.cases_dir, &info)?;
+                eprintln!("references written to {}", refs.display());
+            }
+            (results, format!("{banner} ({})", yade.binary.display()))
+        }
+    };
+    let text = v::report::write_summary(&dir, &results, y::YADE, &v::report_header(&peer_line))?;
+    print!("{text}");
+    Ok(results.iter().all(|r| r.passed()))
+}
+
 fn cmd_validate(a: ValidateArgs) -> Result<()> {
     let ok = match &a.peer {
         Some(PeerCommand::Liggghts(l)) => cmd_validate_liggghts(l, &a.report)?,
-        // Every peer bdem knows; for now LIGGGHTS, with all its cases.
+        Some(PeerCommand::Yade(y)) => cmd_validate_yade(y, &a.report)?,
+        // Every peer bdem knows (LIGGGHTS, then YADE), each with all its cases.
         None => {
             let all = LiggghtsArgs { cases_dir: bdem::validate::DEFAULT_CASES_DIR.into(), ..Default::default() };
-            cmd_validate_liggghts(&all, &a.report)?
+            let lig = cmd_validate_liggghts(&all, &a.report)?;
+            let yade = cmd_validate_yade(&YadeArgs::default(), &a.report)?;
+            lig && yade
         }
     };
     if !ok {
@@ -481,6 +570,13 @@ fn main() {
     };
     if let Err(e) = r {
         eprintln!("error: {e:#}");
-        std::process::exit(2);
+        // 3: the run became unstable (watchdog); 2: anything else (bad input, I/O).
+        let unstable = e.chain().any(|c| {
+            matches!(
+                c.downcast_ref::<bdem::protocol::uniaxial::RunError>(),
+                Some(bdem::protocol::uniaxial::RunError::Unstable { .. })
+            )
+        });
+        std::process::exit(if unstable { 3 } else { 2 });
     }
 }

@@ -111,7 +111,9 @@ impl System {
             + self.bonds.memory_bytes()
     }
 
-    /// Sets the damping coefficient c_i of every dynamic particle.
+    /// Sets the damping coefficient c_i of every dynamic particle, and recomputes the
+    /// accelerations so that the next half kick already sees the damping force of the
+    /// current velocities.
     pub fn set_damping(&mut self, d: &Damping) {
         let p = &mut self.particles;
         for i in 0..p.len() {
@@ -121,6 +123,7 @@ impl System {
                 0.0
             };
         }
+        self.refresh_forces();
     }
 
     /// Rebuilds the neighbour list now (history carried).

@@ -58,6 +58,9 @@ pub struct Deck {
     /// Derived values.
     #[serde(default)]
     pub measure: Measure,
+    /// Instability detection.
+    #[serde(default)]
+    pub watchdog: WatchdogSection,
 }
 
 impl Default for Deck {
@@ -74,6 +77,7 @@ impl Default for Deck {
             packing: Packing::default(),
             loading: Loading::default(),
             measure: Measure::default(),
+            watchdog: WatchdogSection::default(),
         }
     }
 }
@@ -348,7 +352,40 @@ impl Default for Measure {
     }
 }
 
+/// `[watchdog]`: instability detection (`crate::watchdog`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WatchdogSection {
+    /// Steps between checks; 0 disables the checks (default 100).
+    pub check_every_steps: u64,
+    /// Largest allowed overlap as a fraction of R_min (-, default 0.5).
+    pub max_overlap_over_r_min: Real,
+    /// Largest allowed rms speed of the material as a fraction of the P-wave speed of
+    /// MODEL.md §4 (-, default 0.05).
+    pub max_rms_speed_over_p_wave: Real,
+}
+
+impl Default for WatchdogSection {
+    fn default() -> Self {
+        WatchdogSection { check_every_steps: 100, max_overlap_over_r_min: 0.5, max_rms_speed_over_p_wave: 0.05 }
+    }
+}
+
 impl Deck {
+    /// The instability watchdog of this deck.
+    pub fn watchdog(&self) -> crate::watchdog::Watchdog {
+        let w = &self.watchdog;
+        crate::watchdog::Watchdog::new(
+            crate::watchdog::WatchdogParams {
+                check_every: w.check_every_steps,
+                max_overlap_over_r_min: w.max_overlap_over_r_min,
+                max_rms_speed_over_p_wave: w.max_rms_speed_over_p_wave,
+            },
+            self.sample.r_min_m.min(self.wall_radius()),
+            self.time_step_bound(),
+        )
+    }
+
     /// Parses a deck from TOML text, applies `--set key=value` overrides, and validates.
     pub fn from_toml_with_overrides(text: &str, overrides: &[String]) -> Result<Deck, DeckError> {
         let mut value: toml::Value = toml::from_str(text).map_err(|e| DeckError::Syntax(e.to_string()))?;

@@ -161,6 +161,10 @@ impl Deck {
             &format!("0 < record_every_strain < loading.eps_max ({})", l.eps_max),
         );
 
+        let w = &self.watchdog;
+        c.positive("watchdog.max_overlap_over_r_min", w.max_overlap_over_r_min);
+        c.positive("watchdog.max_rms_speed_over_p_wave", w.max_rms_speed_over_p_wave);
+
         // Geometry: only once the numbers themselves are sane.
         if c.errors.is_empty() {
             if s.box_width_m < 4.0 * s.r_max_m {

@@ -10,6 +10,7 @@ use crate::measure::{curve_properties, CurveProperties};
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
 use crate::system::{EngineError, SimParams, System};
 use crate::timestep::TimeStepBound;
+use crate::watchdog::Watchdog;
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -46,6 +47,15 @@ pub enum RunError {
     /// The dynamics failed.
     #[error(transparent)]
     Engine(#[from] EngineError),
+    /// The run became unstable; `last_good` is the state at the last record that passed
+    /// the checks (compression phase only), saved by the caller.
+    #[error("{what}")]
+    Unstable {
+        /// What was detected and the likely cause.
+        what: crate::watchdog::Instability,
+        /// The last good state of the compression, if the instability happened there.
+        last_good: Option<Box<Compression>>,
+    },
     /// A checkpoint could not be written.
     #[error("cannot write checkpoint {path}: {source}")]
     Checkpoint {
@@ -216,13 +226,35 @@ pub fn relax(
     name: &str,
     obs: &mut dyn Observer,
 ) -> Result<u64, EngineError> {
+    relax_watched(sys, max_steps, target, name, obs, None).map_err(|e| match e {
+        RunError::Engine(e) => e,
+        other => unreachable!("no watchdog, so no other error: {other}"),
+    })
+}
+
+/// [`relax`] with the instability watchdog checking every few steps.
+pub fn relax_watched(
+    sys: &mut System,
+    max_steps: u64,
+    target: Real,
+    name: &str,
+    obs: &mut dyn Observer,
+    mut dog: Option<&mut Watchdog>,
+) -> Result<u64, RunError> {
     const CHUNK: u64 = 500;
     obs.phase_start(name, max_steps);
     let mut done = 0;
     while done < max_steps {
         let n = CHUNK.min(max_steps - done);
-        sys.run(n)?;
-        done += n;
+        for _ in 0..n {
+            sys.step()?;
+            done += 1;
+            if let Some(d) = dog.as_deref_mut() {
+                if d.due(done) {
+                    d.check(sys).map_err(|what| RunError::Unstable { what, last_good: None })?;
+                }
+            }
+        }
         let v = rms_speed(&sys.particles);
         obs.progress(done, &format!("rms speed {v:.3e} m/s"));
         if v < target {
@@ -281,14 +313,16 @@ pub fn prepare(deck: &Deck, opts: &RunOptions, obs: &mut dyn Observer) -> Result
     sys.set_damping(&deck.damping());
 
     let rms = deck.packing.settle_rms_speed_m_per_s;
-    let settle = relax(&mut sys, deck.packing.settle_max_steps, rms, "settle", obs)?;
+    let mut dog = deck.watchdog();
+    dog.check(&sys).map_err(|what| RunError::Unstable { what, last_good: None })?;
+    let settle = relax_watched(&mut sys, deck.packing.settle_max_steps, rms, "settle", obs, Some(&mut dog))?;
     let n_bonds = sys.form_bonds()?;
     if deck.loading.confinement == Confinement::Unconfined {
         let mut side = sys.particles.group_indices(Group::Left);
         side.extend(sys.particles.group_indices(Group::Right));
         sys.deactivate(&side)?;
     }
-    let post_bond = relax(&mut sys, deck.packing.post_bond_max_steps, rms, "relax", obs)?;
+    let post_bond = relax_watched(&mut sys, deck.packing.post_bond_max_steps, rms, "relax", obs, Some(&mut dog))?;
     seat_on_bottom(&mut sys)?;
     Ok(Prepared { system: sys, walls, steps: PhaseSteps { settle, post_bond, compression: 0 }, n_bonds })
 }
@@ -468,6 +502,8 @@ impl Compression {
         after_record: &mut dyn FnMut(&Compression) -> Result<bool, RunError>,
     ) -> Result<(), RunError> {
         obs.phase_start("compression", self.total_estimate(deck));
+        let mut dog = deck.watchdog();
+        let mut last_good = Box::new(self.clone());
         loop {
             let last = *self.records.last().expect("start takes the first record");
             let s_now = self.stress_of(&last, deck);
@@ -484,9 +520,14 @@ impl Compression {
             } else {
                 self.below_since = None;
             }
-            for _ in 0..self.interval {
+            for k in 1..=self.interval {
                 self.system.current_strain = (self.h0 - height_of(self)) / self.h0;
                 self.system.step()?;
+                if dog.due(self.steps.compression + k) {
+                    if let Err(what) = dog.check(&self.system) {
+                        return Err(RunError::Unstable { what, last_good: Some(last_good) });
+                    }
+                }
             }
             self.steps.compression += self.interval;
             let r = self.record(deck);
@@ -495,6 +536,9 @@ impl Compression {
                 &format!("eps {:.4} sigma_yy {:.3e} Pa", r.eps_yy, self.stress_of(&r, deck)),
             );
             self.records.push(r);
+            if dog.params.check_every > 0 {
+                *last_good = self.clone();
+            }
             if !after_record(self)? {
                 obs.phase_end("compression (paused)", self.steps.compression);
                 return Ok(());

@@ -1,0 +1,61 @@
+//! Instability detection: a blown-up run is stopped within 100 steps with a non-zero exit
+//! code and a message naming the likely cause; in the compression phase the last good
+//! state is kept (and saved by the command line).
+
+use bdem::deck::{presets::preset, Deck};
+use bdem::protocol::uniaxial::{prepare, Compression, Quiet, RunError, RunOptions};
+use bdem::watchdog::Symptom;
+use std::process::Command;
+
+/// 8 x the bound (bonded pairs diverge above 5.1 x): the command stops at the first
+/// check (step 100 of settling), exit code 3, naming the time step; no output is written.
+#[test]
+fn command_stops_a_diverging_run_naming_the_time_step() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run");
+    let o = Command::new(env!("CARGO_BIN_EXE_bdem"))
+        .args([
+            "run",
+            "--preset",
+            "small",
+            "--quiet",
+            "--allow-unstable-dt",
+            "--set",
+            "time.fraction_of_bound=8",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(3));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("unstable at step 100:"), "{e}");
+    assert!(e.contains("likely cause: time step above the bound"), "{e}");
+    assert!(!out.join("summary.json").exists());
+}
+
+/// An instability during compression (time step raised to 10 x the bound after a good
+/// preparation) is caught at the first check and returns the last good state: the state
+/// of the last record, all finite, before the blow-up.
+#[test]
+fn compression_instability_keeps_the_last_good_state() {
+    let deck = Deck::from_toml(preset("small").unwrap()).unwrap();
+    let mut c = Compression::start(prepare(&deck, &RunOptions::default(), &mut Quiet).unwrap(), &deck).unwrap();
+    let good_step = c.system.step;
+    c.system.params.dt *= 10.0;
+    let err = c.run(&deck, &mut Quiet, &mut |_| Ok(true)).unwrap_err();
+    match err {
+        RunError::Unstable { what, last_good } => {
+            assert!(what.step <= good_step + 100, "caught at step {} (started at {good_step})", what.step);
+            assert!(matches!(
+                what.symptom,
+                Symptom::Overlap { .. } | Symptom::Runaway { .. } | Symptom::NonFinite { .. }
+            ));
+            assert!(what.cause.contains("time step above the bound"), "{what}");
+            let g = last_good.expect("compression keeps the last good state");
+            assert_eq!(g.system.step, good_step);
+            assert!(g.system.particles.pos.iter().all(|p| p.is_finite()));
+        }
+        other => panic!("expected an instability, got {other}"),
+    }
+}

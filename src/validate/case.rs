@@ -31,9 +31,10 @@
 //! why = "..."
 //! ```
 
+use super::sample::SampleDef;
 use crate::law::{ContactParams, RotationRule};
 use crate::math::{Real, Vec2};
-use crate::particles::sphere_mass;
+use crate::particles::{sphere_mass, Group};
 use crate::timestep::TimeStepBound;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -63,15 +64,69 @@ pub struct Case {
     pub density_kg_per_m3: Real,
     /// The contact (and bond) law.
     pub law: LawDef,
-    /// The particles, in order (LIGGGHTS atom id = index + 1).
-    #[serde(rename = "particle")]
+    /// The particles, in order (LIGGGHTS atom id = index + 1). A sample case gives none:
+    /// they are generated from `[sample]`.
+    #[serde(rename = "particle", default)]
     pub particles: Vec<ParticleDef>,
+    /// A granular sample built by bdem (replaces `[[particle]]`, see
+    /// [`crate::validate::sample`]).
+    #[serde(default)]
+    pub sample: Option<SampleDef>,
+    /// The group of each particle: all [`Group::Material`] except the walls of a sample.
+    #[serde(skip)]
+    pub groups: Vec<Group>,
     /// The comparisons between the two codes.
     #[serde(rename = "compare", default)]
     pub compares: Vec<CompareDef>,
     /// The energy check of the time-step cases (optional).
     #[serde(default)]
     pub stability: Option<StabilityDef>,
+    /// The peer the case is written for (default `liggghts`); `yade` cases live under
+    /// `validation/cases/yade/` and may use what only YADE computes (bond breaking,
+    /// bonded k_t, viscous damping, keep-norm rule).
+    #[serde(default)]
+    pub peer: Peer,
+    /// Viscous damping -c_i v_i of the free particles (YADE cases only; default none).
+    #[serde(default)]
+    pub damping: Option<DampingDef>,
+}
+
+/// The peer code a case is written for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Peer {
+    /// LIGGGHTS-PUBLIC 3.8.0 (`src/validate/liggghts.rs`).
+    #[default]
+    Liggghts,
+    /// YADE 2023.02a (`src/validate/yade.rs`).
+    Yade,
+}
+
+/// Viscous damping of a YADE case: bdem's `constant` (YADE: `PyRunner` adding -c v) or
+/// `radius-proportional` (YADE: `LinearDragEngine`, nu = c_per_radius / (6 pi)) model.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DampingDef {
+    /// `constant` or `radius-proportional` (bdem `damping.model`).
+    pub model: crate::damping::DampingModel,
+    /// c (kg/s) of `constant`.
+    #[serde(default)]
+    pub c_kg_per_s: Real,
+    /// c_per_radius (kg/(s m)) of `radius-proportional`: c_i = c_per_radius R_i.
+    #[serde(default)]
+    pub c_per_radius_kg_per_s_m: Real,
+}
+
+impl DampingDef {
+    /// bdem's damping of the case.
+    pub fn damping(&self) -> crate::damping::Damping {
+        crate::damping::Damping {
+            model: self.model,
+            gamma: 0.0,
+            c_kg_per_s: self.c_kg_per_s,
+            c_per_radius: self.c_per_radius_kg_per_s_m,
+        }
+    }
 }
 
 fn one() -> u64 {
@@ -163,6 +218,18 @@ pub enum Quantity {
     /// difference is reported, and the ratio of the tangential forces at the last step
     /// is checked against the closed form N (1 - cos theta) / (1 - cos^N theta).
     RotationRuleDifference,
+    /// Sample cases: contact force sums of the top, bottom, left and right wall rows
+    /// (vectors), every output step.
+    WallForces,
+    /// Sample cases: the contact virial (xx, yy, xy) summed over pairs, every output step.
+    Virial,
+    /// Sample cases: sigma_yy = F_top,y / (w t) against eps_yy = v t / h0.
+    StressStrain,
+    /// Sample cases: the largest sigma_yy of the run, pointwise relative.
+    PeakStress,
+    /// YADE cases: the step at which each bond breaks, and how (tension or shear); the
+    /// error is the difference in steps (tolerance 0.5: the same step).
+    BreakStep,
 }
 
 impl Quantity {
@@ -179,7 +246,17 @@ impl Quantity {
             Quantity::ExitVelocity => "exit_velocity",
             Quantity::Energy => "energy",
             Quantity::RotationRuleDifference => "rotation_rule_difference",
+            Quantity::WallForces => "wall_forces",
+            Quantity::Virial => "virial",
+            Quantity::StressStrain => "stress_strain",
+            Quantity::PeakStress => "peak_stress",
+            Quantity::BreakStep => "break_step",
         }
+    }
+
+    /// True for the quantities of sample cases.
+    pub fn is_sample_quantity(self) -> bool {
+        matches!(self, Quantity::WallForces | Quantity::Virial | Quantity::StressStrain | Quantity::PeakStress)
     }
 
     /// True for quantities defined on the pair of a two-particle case.
@@ -268,6 +345,20 @@ impl Case {
             format!("key `{path}`: {message}")
         })?;
         case.name = name.to_string();
+        if let Some(def) = &case.sample {
+            if !case.particles.is_empty() {
+                return Err("a case with `[sample]` gives no `[[particle]]`: they are generated".into());
+            }
+            def.check()?;
+            if case.law.bonded {
+                return Err("a `[sample]` case is unbonded (d_crit = 0)".into());
+            }
+            let st = def.build(case.density_kg_per_m3, &case.contact_params(RotationRule::Project))?;
+            case.particles = st.particles;
+            case.groups = st.groups;
+        } else {
+            case.groups = vec![Group::Material; case.particles.len()];
+        }
         case.check()?;
         Ok(case)
     }
@@ -307,14 +398,20 @@ impl Case {
         nonneg("law.k_t_n_per_m", l.k_t_n_per_m)?;
         nonneg("law.mu", l.mu)?;
         nonneg("law.d_crit_m", l.d_crit_m)?;
-        if l.tangential_rotation != RotationRule::Project {
+        let yade = self.peer == Peer::Yade;
+        if yade {
+            self.check_yade()?;
+        } else if self.damping.is_some() {
+            return Err("`[damping]` is only for YADE cases (`peer = \"yade\"`)".into());
+        }
+        if !yade && l.tangential_rotation != RotationRule::Project {
             return Err("`law.tangential_rotation` must be \"project\": it is the only rule LIGGGHTS has \
                  (compare the keep-norm rule with quantity = \"rotation_rule_difference\")"
                 .into());
         }
         if l.bonded {
             pos("law.d_crit_m", l.d_crit_m)?;
-            if l.k_t_n_per_m != 0.0 {
+            if !yade && l.k_t_n_per_m != 0.0 {
                 return Err(
                     "a bonded case needs `law.k_t_n_per_m` = 0: LIGGGHTS' harmonic bond has no tangential stiffness"
                         .into(),
@@ -366,6 +463,13 @@ impl Case {
             if c.why.trim().is_empty() {
                 return Err(format!("compare[{k}].why must say why the tolerance is what it is"));
             }
+            if c.quantity.is_sample_quantity() != self.sample.is_some() {
+                return Err(format!(
+                    "compare[{k}]: `{}` is {} sample cases",
+                    c.quantity.name(),
+                    if self.sample.is_some() { "not for" } else { "only for" }
+                ));
+            }
             if c.quantity.is_pair_quantity() && self.particles.len() != 2 {
                 return Err(format!("compare[{k}]: `{}` is defined for two-particle cases only", c.quantity.name()));
             }
@@ -383,12 +487,18 @@ impl Case {
                     ));
                 }
             }
+            if c.quantity == Quantity::BreakStep && !yade {
+                return Err(format!("compare[{k}]: `break_step` is for YADE cases"));
+            }
             if c.quantity == Quantity::Energy && self.stability.is_none() {
                 return Err(format!("compare[{k}]: `energy` needs a `[stability]` section"));
             }
         }
         if let Some(s) = &self.stability {
-            if l.k_t_n_per_m != 0.0 && l.mu != 0.0 {
+            if self.sample.is_some() && self.output_every != 1 {
+                return Err("`[stability]` of a sample case needs `output_every` = 1 (the work of the top row is summed step by step)".into());
+            }
+            if self.sample.is_none() && l.k_t_n_per_m != 0.0 && l.mu != 0.0 {
                 return Err("`[stability]` needs k_t = 0 or mu = 0: the energy has no tangential part".into());
             }
             nonneg("stability.bound_slack", s.bound_slack)?;
@@ -400,6 +510,44 @@ impl Case {
             }
             if self.particles.iter().all(|p| p.driven) {
                 return Err("`[stability]` needs a free particle".into());
+            }
+        }
+        Ok(())
+    }
+
+    /// The restrictions of a YADE case (`peer = "yade"`): the keep-norm rule (closest to
+    /// YADE's first-order rotation), no orbit, no sample, no `[stability]`, damping
+    /// `constant` or `radius-proportional` with a coefficient > 0, `break_step` only
+    /// when bonded.
+    fn check_yade(&self) -> Result<(), String> {
+        use crate::damping::DampingModel;
+        if self.law.tangential_rotation != RotationRule::KeepNorm {
+            return Err("a YADE case uses `law.tangential_rotation` = \"keep-norm\": YADE's first-order rotation \
+                 of the shear force keeps its norm to O(theta^2) per step, the projection does not"
+                .into());
+        }
+        if self.sample.is_some() || self.stability.is_some() {
+            return Err("`[sample]` and `[stability]` are not supported in YADE cases yet".into());
+        }
+        if self.particles.iter().any(|p| p.orbit.is_some()) {
+            return Err("`orbit` is not supported in YADE cases".into());
+        }
+        if let Some(d) = &self.damping {
+            let c = match d.model {
+                DampingModel::Constant => d.c_kg_per_s,
+                DampingModel::RadiusProportional => d.c_per_radius_kg_per_s_m,
+                _ => return Err("`damping.model` must be \"constant\" or \"radius-proportional\"".into()),
+            };
+            if !(c.is_finite() && c > 0.0) {
+                return Err("the coefficient of `damping.model` must be given, finite and > 0".into());
+            }
+        }
+        for c in &self.compares {
+            if matches!(c.quantity, Quantity::Energy | Quantity::RotationRuleDifference) {
+                return Err(format!("`{}` is not supported in YADE cases", c.quantity.name()));
+            }
+            if c.quantity == Quantity::BreakStep && !self.law.bonded {
+                return Err("`break_step` needs `law.bonded = true`".into());
             }
         }
         Ok(())

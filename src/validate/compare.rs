@@ -331,6 +331,9 @@ pub fn compare_case(
     peer: &str,
     other_rule: Option<&BdemRun>,
 ) -> CaseComparison {
+    if case.sample.is_some() {
+        return super::sample::compare_sample(case, bdem, peer_traj, peer);
+    }
     let name = case.name.as_str();
     let mut out = CaseComparison::default();
     let a_all = &bdem.trajectory.frames;
@@ -523,6 +526,12 @@ pub fn compare_case(
                 if let Some((ra, rb)) = &energies {
                     out.checks.push(scalar_series_check(name, "E/E0", &steps, &ra[..common], &rb[..common], tol));
                 }
+            }
+            // Checked by the YADE module from both codes' break records (`yade::break_checks`).
+            Quantity::BreakStep => {}
+            Quantity::WallForces | Quantity::Virial | Quantity::StressStrain | Quantity::PeakStress => {
+                // Refused at load for particle cases.
+                out.checks.push(Check::failed(name, format!("`{}` is for sample cases", c.quantity.name())));
             }
             Quantity::RotationRuleDifference => {
                 let Some(alt) = other_rule else {

@@ -63,7 +63,7 @@ pub fn build_system(case: &Case, rule: RotationRule) -> Result<(System, Vec<(usi
 
 fn frame(s: &System) -> Frame {
     let p = &s.particles;
-    Frame { step: s.step, pos: p.pos.clone(), vel: p.vel.clone(), force: p.contact_force.clone() }
+    Frame { step: s.step, pos: p.pos.clone(), vel: p.vel.clone(), force: p.contact_force.clone(), series: Vec::new() }
 }
 
 /// Runs a case in bdem with the given rotation rule.

@@ -99,6 +99,9 @@ pub fn box_bounds(case: &Case) -> ([Real; 2], [Real; 2], [Real; 2]) {
 /// The LIGGGHTS data file of a case: atoms (diameter, density, position), velocities
 /// and, for bonded cases, the bonds that bdem formed.
 pub fn data_file(case: &Case, bonds: &[(usize, usize)]) -> String {
+    if case.sample.is_some() {
+        return super::sample::sample_data_file(case, num);
+    }
     let (bx, by, bz) = box_bounds(case);
     let types = bond_types(case, bonds);
     let mut s = String::new();
@@ -148,6 +151,9 @@ pub fn data_file(case: &Case, bonds: &[(usize, usize)]) -> String {
 
 /// The LIGGGHTS input deck of a case (see the module documentation for each block).
 pub fn deck(case: &Case, bonds: &[(usize, usize)]) -> String {
+    if case.sample.is_some() {
+        return super::sample::sample_deck(case, num);
+    }
     let l = &case.law;
     let dt = case.dt();
     let masses = case.masses();
@@ -288,7 +294,13 @@ pub fn parse_dump(text: &str, n: usize) -> Result<Trajectory, String> {
         let col =
             |name: &str| cols.iter().position(|c| *c == name).ok_or_else(|| format!("dump has no column `{name}`"));
         let ci = [col("id")?, col("x")?, col("y")?, col("vx")?, col("vy")?, col("fx")?, col("fy")?];
-        let mut f = Frame { step, pos: vec![Vec2::ZERO; n], vel: vec![Vec2::ZERO; n], force: vec![Vec2::ZERO; n] };
+        let mut f = Frame {
+            step,
+            pos: vec![Vec2::ZERO; n],
+            vel: vec![Vec2::ZERO; n],
+            force: vec![Vec2::ZERO; n],
+            series: Vec::new(),
+        };
         let mut seen = vec![false; n];
         for _ in 0..count {
             let (k, row) = next("an atom row")?;
@@ -312,6 +324,19 @@ pub fn parse_dump(text: &str, n: usize) -> Result<Trajectory, String> {
         frames.push(f);
     }
     Ok(Trajectory { frames, stopped: None })
+}
+
+/// The frames of a case from LIGGGHTS' dump and, for a sample case, its log (the
+/// thermo series, [`super::sample::parse_sample_outputs`]).
+pub fn parse_outputs(case: &Case, dump: &str, log: &str) -> Result<Trajectory, String> {
+    let atoms = parse_dump(dump, case.particles.len());
+    if case.sample.is_some() {
+        // A diverging run may stop before its last dump: keep what the log has.
+        let atoms = atoms.unwrap_or_default();
+        super::sample::parse_sample_outputs(log, &atoms)
+    } else {
+        atoms
+    }
 }
 
 /// The `liggghts` binary to run.
@@ -412,8 +437,10 @@ impl Liggghts {
                 message: format!("liggghts exited with {} in {}: {}", out.status, dir.display(), errors.join(" | ")),
             });
         }
-        let mut trajectory = parse_dump(&dump, case.particles.len())
-            .map_err(|message| ValidateError::Parse { path: dir.join(DUMP_FILE).display().to_string(), message })?;
+        let mut trajectory = parse_outputs(case, &dump, &log).map_err(|message| ValidateError::Parse {
+            path: dir.join(if case.sample.is_some() { LOG_FILE } else { DUMP_FILE }).display().to_string(),
+            message,
+        })?;
         if failed {
             trajectory.stopped = Some(format!("LIGGGHTS stopped: {}", errors.join(" | ")));
         }

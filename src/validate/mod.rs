@@ -19,9 +19,11 @@ pub mod compare;
 pub mod engine;
 pub mod liggghts;
 pub mod report;
+pub mod sample;
+pub mod yade;
 
 use crate::law::RotationRule;
-use crate::math::Vec2;
+use crate::math::{Real, Vec2};
 use case::{Case, CaseError, Quantity};
 use compare::{compare_case, CaseComparison, Check};
 use engine::{run_bdem, BdemRun};
@@ -52,6 +54,10 @@ pub struct Frame {
     pub vel: Vec<Vec2>,
     /// Net contact and bond force of the step (N).
     pub force: Vec<Vec2>,
+    /// Scalar outputs of the step of a sample case, named by [`sample::SERIES`] (wall
+    /// force sums, contact virial, kinetic energy); empty for particle cases. In a sample
+    /// case `pos`, `vel` and `force` are filled at the first and last step only.
+    pub series: Vec<Real>,
 }
 
 /// The frames of one code for one case.
@@ -187,6 +193,10 @@ pub fn load_cases(dir: &Path, names: &[String]) -> Result<Vec<Case>, ValidateErr
 /// the other rule (keep-norm). Returns them and the wall time.
 pub fn run_bdem_side(case: &Case) -> Result<(BdemRun, Option<BdemRun>, f64), ValidateError> {
     let t0 = std::time::Instant::now();
+    if case.sample.is_some() {
+        let run = sample::run_bdem_sample(case)?;
+        return Ok((run, None, t0.elapsed().as_secs_f64()));
+    }
     let main = run_bdem(case, case.law.tangential_rotation)?;
     let other = if case.compares.iter().any(|c| c.quantity == Quantity::RotationRuleDifference) {
         let rule = match case.law.tangential_rotation {
@@ -298,9 +308,9 @@ pub fn compare_with_references(
         }
         let dump_path = dir.join(DUMP_FILE);
         let dump = read(DUMP_FILE)?;
-        let mut peer = liggghts::parse_dump(&dump, case.particles.len())
-            .map_err(|message| ValidateError::Parse { path: dump_path.display().to_string(), message })?;
         let log = read(LOG_FILE).unwrap_or_default();
+        let mut peer = liggghts::parse_outputs(case, &dump, &log)
+            .map_err(|message| ValidateError::Parse { path: dump_path.display().to_string(), message })?;
         if let Some(l) = log.lines().find(|l| l.contains("ERROR")) {
             peer.stopped = Some(format!("LIGGGHTS stopped: {l}"));
         }

@@ -1,0 +1,856 @@
+//! The granular sample cases: a few hundred unbonded frictional particles in bdem's box of
+//! wall particles (fixed bottom row and side columns, a top row moving down at constant
+//! speed), with gravity and constant viscous damping, run in both codes from the same
+//! initial state.
+//!
+//! The state is built by bdem's own protocol pieces, never read from a peer: radii drawn
+//! with [`draw_radii`], the walls of [`WallLayout`] (touching wall particles of radius
+//! R_min), the geometric "drop and roll" [`deposit`] (a mechanically stable packing with
+//! every contact at delta = 0 to rounding, so no settling is needed) and the top row put
+//! on the highest particle, as `protocol::uniaxial::compress` does. The positions and radii
+//! are written to the LIGGGHTS data file with the shortest round-trip decimal, so both codes
+//! start from the same doubles.
+//!
+//! Outputs per output step (both codes, [`SERIES`]): the contact force sums of the four
+//! wall rows, the contact virial W = -sum_pairs (r_i - r_j) (x) f_ij (LIGGGHTS: the sum of
+//! `compute stress/atom virial` over every atom), the kinetic energy and the centre of
+//! mass height of the sample particles. LIGGGHTS writes them with `thermo` at `%.17g`;
+//! its dump holds every atom at the first and last step only.
+//!
+//! Why the comparisons are built as they are. A granular packing is chaotic: a difference
+//! of one ulp in a position grows at each contact that opens, closes or starts to slide,
+//! so after enough steps the two codes follow different (equally valid) trajectories and
+//! only statistical quantities can agree. Early on the codes agree to rounding: positions
+//! stay bit-identical as long as the per-step increments round the same way, and the
+//! only systematic difference is the top row, which LIGGGHTS places at y0 - v n tau while
+//! bdem adds -v tau each step (a random walk of ~sqrt(n)/2 ulp). So the wall forces and
+//! the virial are compared to rounding over the first 100 steps, and the stress-strain
+//! curve sigma_yy = F_top,y / (w t) within 2 % up to eps = 0.02 and its peak within 5 %.
+
+use super::case::{Case, ParticleDef};
+use super::compare::{relative_error, CaseComparison, Check, Curve, PlotData};
+use super::engine::{BdemRun, SKIN_M};
+use super::{Frame, Trajectory, ValidateError};
+use crate::boundary::WallLayout;
+use crate::damping::{Damping, DampingModel};
+use crate::law::{ContactParams, RotationRule};
+use crate::math::{Real, Vec2};
+use crate::particles::{Group, Motion, ParticleSpec, Particles};
+use crate::protocol::deposition::{deposit, DepositionBox, Disc};
+use crate::protocol::generate::{draw_radii, sample_rng};
+use crate::system::{SimParams, System};
+use crate::timestep::{TimeStepBound, DEFAULT_FRACTION_OF_BOUND};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+
+/// `[sample]` of a case file: the sample built by bdem (its particles replace the
+/// `[[particle]]` list) and the loading shared by both codes.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SampleDef {
+    /// Number of sample particles.
+    pub n_particles: usize,
+    /// Smallest radius R_min (m); also the wall particle radius.
+    pub r_min_m: Real,
+    /// Largest radius R_max (m); radii uniform in [R_min, R_max].
+    pub r_max_m: Real,
+    /// Inner width w of the box (m).
+    pub box_width_m: Real,
+    /// Inner height of the box for the deposition (m); the top row is then put on the
+    /// highest particle.
+    pub box_height_m: Real,
+    /// Seed of radii and deposition.
+    pub seed: u64,
+    /// Speed of the top row, downwards (m/s).
+    pub wall_speed_m_per_s: Real,
+    /// Gravity g along -y (m/s^2), on the sample particles.
+    pub gravity_m_per_s2: Real,
+    /// Constant viscous damping c (kg/s): bdem `damping.model = "constant"`, LIGGGHTS
+    /// `fix viscous`; both with the half-step velocity.
+    pub damping_c_kg_per_s: Real,
+    /// Out-of-plane thickness t for sigma_yy = F / (w t) (m); default R_min + R_max.
+    #[serde(default)]
+    pub thickness_m: Option<Real>,
+    /// Steps of settling in bdem before the case starts (gravity, damping, the case's
+    /// law, 0.8 x the time-step bound, top row away): the deposited contacts sit at
+    /// delta = 0 to rounding, where the two codes' contact tests (bdem R_i + R_j - r > 0,
+    /// LIGGGHTS r^2 < (R_i + R_j)^2) may disagree; gravity loads them to finite overlaps.
+    pub settle_steps: u64,
+    /// The live test (`tests/liggghts_live.rs`) runs only this many steps of the case
+    /// (the fast test compares all of them against the stored outputs); default all.
+    #[serde(default)]
+    pub live_steps: Option<u64>,
+}
+
+/// The generated sample: particles in bdem's order (sample, then bottom, top, left,
+/// right walls) and their groups.
+#[derive(Clone, Debug)]
+pub struct SampleState {
+    /// The particles (walls are driven; the top row moves at `-wall_speed` in y).
+    pub particles: Vec<ParticleDef>,
+    /// The group of each particle.
+    pub groups: Vec<Group>,
+    /// Initial inner height h0 between the bottom and top rows' surfaces (m).
+    pub h0_m: Real,
+}
+
+impl SampleDef {
+    /// The thickness t (m).
+    pub fn thickness(&self) -> Real {
+        self.thickness_m.unwrap_or(self.r_min_m + self.r_max_m)
+    }
+
+    /// Builds the sample (see the module documentation): deposition, `settle_steps` of
+    /// bdem dynamics with `law`, then the top row lowered onto the sample (its first
+    /// contact at gap 0, as `seat_on_bottom` does for the bottom).
+    pub fn build(&self, density: Real, law: &ContactParams) -> Result<SampleState, String> {
+        let rw = self.r_min_m;
+        let walls = WallLayout {
+            width: self.box_width_m,
+            height: self.box_height_m,
+            radius: rw,
+            spacing: 2.0 * rw,
+            margin: 0.0,
+        };
+        let wall_specs = walls.particles(density);
+        let mut rng = sample_rng(self.seed);
+        let radii = draw_radii(&mut rng, self.n_particles, self.r_min_m, self.r_max_m);
+        let obstacles: Vec<Disc> = wall_specs
+            .iter()
+            .filter(|w| w.group != Group::Top)
+            .map(|w| Disc { centre: w.pos, radius: w.radius })
+            .collect();
+        let bx = DepositionBox { x_min: 0.0, x_max: self.box_width_m, y_floor: -rw, y_ceiling: self.box_height_m };
+        let centres = deposit(&radii, &obstacles, &bx, &mut rng).map_err(|e| format!("sample deposition: {e:?}"))?;
+        // Settle without the top row (bdem's own walls and dynamics).
+        let mut specs: Vec<ParticleSpec> =
+            centres.iter().zip(&radii).map(|(&c, &r)| ParticleSpec::material(c, r, density)).collect();
+        specs.extend(wall_specs.iter().filter(|w| w.group != Group::Top).copied());
+        let dt = DEFAULT_FRACTION_OF_BOUND * TimeStepBound::new(self.r_min_m, density, law.k_r.max(law.k_t)).tau_max_s;
+        let params =
+            SimParams { material: *law, wall: *law, gravity: Vec2::new(0.0, -self.gravity_m_per_s2), dt, skin: SKIN_M };
+        let mut sys = System::new(Particles::from_specs(&specs), params).map_err(|e| format!("settling: {e}"))?;
+        sys.set_damping(&self.damping());
+        sys.run(self.settle_steps).map_err(|e| format!("settling: {e}"))?;
+        let n = self.n_particles;
+        let (pos, vel) = (&sys.particles.pos[..n], &sys.particles.vel[..n]);
+        // The top row comes down from above: it first touches where a sample particle's
+        // contact height under a top-row particle is highest.
+        let tops: Vec<Real> = wall_specs.iter().filter(|w| w.group == Group::Top).map(|w| w.pos.x).collect();
+        let mut y_row = Real::NEG_INFINITY;
+        for i in 0..n {
+            for &x in &tops {
+                let (dx, rs) = (pos[i].x - x, radii[i] + rw);
+                if dx.abs() < rs {
+                    y_row = y_row.max(pos[i].y + (rs * rs - dx * dx).sqrt());
+                }
+            }
+        }
+        if !y_row.is_finite() {
+            return Err("sample: no particle under the top row".into());
+        }
+        let y_top = y_row - rw;
+        let mut particles: Vec<ParticleDef> = (0..n)
+            .map(|i| ParticleDef {
+                radius_m: radii[i],
+                position_m: [pos[i].x, pos[i].y],
+                velocity_m_per_s: [vel[i].x, vel[i].y],
+                driven: false,
+                orbit: None,
+            })
+            .collect();
+        let mut groups = vec![Group::Material; particles.len()];
+        for w in &wall_specs {
+            let top = w.group == Group::Top;
+            particles.push(ParticleDef {
+                radius_m: w.radius,
+                position_m: [w.pos.x, if top { y_top + rw } else { w.pos.y }],
+                velocity_m_per_s: [0.0, if top { -self.wall_speed_m_per_s } else { 0.0 }],
+                driven: true,
+                orbit: None,
+            });
+            groups.push(w.group);
+        }
+        // Bottom row centres at -R_w: the inner height is (y_top + R_w - R_w) - 0.
+        Ok(SampleState { particles, groups, h0_m: y_top })
+    }
+
+    /// The damping of both codes: constant c (kg/s).
+    pub fn damping(&self) -> Damping {
+        Damping { model: DampingModel::Constant, gamma: 0.0, c_kg_per_s: self.damping_c_kg_per_s, c_per_radius: 0.0 }
+    }
+
+    /// Checks the numbers.
+    pub fn check(&self) -> Result<(), String> {
+        for (k, v) in [
+            ("r_min_m", self.r_min_m),
+            ("r_max_m", self.r_max_m),
+            ("box_width_m", self.box_width_m),
+            ("box_height_m", self.box_height_m),
+            ("wall_speed_m_per_s", self.wall_speed_m_per_s),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("`sample.{k}` = {v} must be finite and > 0"));
+            }
+        }
+        for (k, v) in [("gravity_m_per_s2", self.gravity_m_per_s2), ("damping_c_kg_per_s", self.damping_c_kg_per_s)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("`sample.{k}` = {v} must be finite and >= 0"));
+            }
+        }
+        if self.r_max_m < self.r_min_m || self.n_particles < 2 {
+            return Err("`sample`: needs r_max_m >= r_min_m and n_particles >= 2".into());
+        }
+        Ok(())
+    }
+}
+
+/// Names of the per-step outputs of a sample case, in [`Frame::series`] order.
+pub const SERIES: [&str; 13] = [
+    "top_fx",
+    "top_fy",
+    "bottom_fx",
+    "bottom_fy",
+    "left_fx",
+    "left_fy",
+    "right_fx",
+    "right_fy",
+    "w_xx",
+    "w_yy",
+    "w_xy",
+    "ke",
+    "y_cm",
+];
+/// Index of the virial xx in [`SERIES`] (then yy, xy).
+const W0: usize = 8;
+/// Index of the kinetic energy in [`SERIES`].
+const KE: usize = 11;
+/// Index of the centre-of-mass height in [`SERIES`].
+const YCM: usize = 12;
+/// The wall rows in [`SERIES`] order.
+const ROWS: [(Group, &str); 4] =
+    [(Group::Top, "top"), (Group::Bottom, "bottom"), (Group::Left, "left"), (Group::Right, "right")];
+
+fn sample_of(case: &Case) -> &SampleDef {
+    case.sample.as_ref().expect("a sample case")
+}
+
+/// The system of a sample case: sample particles dynamic, walls prescribed (never
+/// bonded, so wall-wall pairs are not listed), gravity, constant damping, the case's law
+/// (project rule) for both pair classes.
+pub fn build_sample_system(case: &Case) -> Result<System, ValidateError> {
+    let def = sample_of(case);
+    let masses = case.masses();
+    let specs: Vec<ParticleSpec> = case
+        .particles
+        .iter()
+        .zip(&masses)
+        .zip(&case.groups)
+        .map(|((p, &m), &g)| ParticleSpec {
+            pos: Vec2::new(p.position_m[0], p.position_m[1]),
+            vel: Vec2::new(p.velocity_m_per_s[0], p.velocity_m_per_s[1]),
+            radius: p.radius_m,
+            mass: m,
+            motion: if p.driven { Motion::Prescribed } else { Motion::Dynamic },
+            bondable: g == Group::Material,
+            group: g,
+        })
+        .collect();
+    let law = case.contact_params(RotationRule::Project);
+    let params = SimParams {
+        material: law,
+        wall: law,
+        gravity: Vec2::new(0.0, -def.gravity_m_per_s2),
+        dt: case.dt(),
+        skin: SKIN_M,
+    };
+    let mut s = System::new(Particles::from_specs(&specs), params)
+        .map_err(|e| ValidateError::Engine { case: case.name.clone(), message: e.to_string() })?;
+    s.set_damping(&def.damping());
+    // System::new evaluated the initial accelerations before the damping was set: with
+    // v0 != 0 the first half kick would miss -c v0 (LIGGGHTS' fix viscous acts at setup).
+    s.refresh_forces();
+    Ok(s)
+}
+
+fn series(s: &System) -> Vec<Real> {
+    let mut out = Vec::with_capacity(SERIES.len());
+    for (g, _) in ROWS {
+        let f = s.group_force(g);
+        out.extend([f.x, f.y]);
+    }
+    // LIGGGHTS' stress/atom virial summed over all atoms: -sum (r_i - r_j)_a f_b, with
+    // xy = -sum dx f_y. bdem's pair_virial is sum f (x) d (xy = f_x d_y).
+    let w = s.pair_virial();
+    out.extend([-w.xx, -w.yy, -w.yx]);
+    let p = &s.particles;
+    let (mut ke, mut my, mut m) = (0.0, 0.0, 0.0);
+    for i in 0..p.len() {
+        if p.group[i] == Group::Material {
+            ke += 0.5 * p.mass[i] * p.vel[i].norm2();
+            my += p.mass[i] * p.pos[i].y;
+            m += p.mass[i];
+        }
+    }
+    out.extend([ke, my / m]);
+    out
+}
+
+fn full_frame(s: &System) -> Frame {
+    let p = &s.particles;
+    Frame { step: s.step, pos: p.pos.clone(), vel: p.vel.clone(), force: p.contact_force.clone(), series: series(s) }
+}
+
+/// Runs a sample case in bdem: the series every `output_every` steps, every particle
+/// at the first and last step. Stops early (keeping the frames) if the engine refuses
+/// to go on (an exploding run).
+pub fn run_bdem_sample(case: &Case) -> Result<BdemRun, ValidateError> {
+    let mut s = build_sample_system(case)?;
+    let def = sample_of(case);
+    let top: Vec<usize> = (0..case.groups.len()).filter(|&k| case.groups[k] == Group::Top).collect();
+    let (tau, v) = (case.dt(), -def.wall_speed_m_per_s);
+    let y0: Vec<Real> = top.iter().map(|&k| case.particles[k].position_m[1]).collect();
+    let mut traj = Trajectory { frames: vec![full_frame(&s)], stopped: None };
+    for k in 1..=case.steps {
+        for (q, &i) in top.iter().enumerate() {
+            s.particles.pos[i].y = start_for(y0[q] + v * (k as Real * tau), v * tau);
+        }
+        if let Err(e) = s.step() {
+            traj.stopped = Some(format!("bdem stopped at step {k}: {e}"));
+            break;
+        }
+        if k == case.steps {
+            traj.frames.push(full_frame(&s));
+        } else if k % case.output_every == 0 {
+            traj.frames.push(Frame { step: k, pos: vec![], vel: vec![], force: vec![], series: series(&s) });
+        }
+    }
+    Ok(BdemRun { trajectory: traj, bonds: Vec::new(), rule: RotationRule::Project, models_part_at: None })
+}
+
+/// The position p from which bdem's drift of a prescribed particle, p + (v tau), lands
+/// exactly on `target`: LIGGGHTS' `fix move linear` puts the top row at
+/// y0 + v (n tau) each step, bdem adds v tau to the previous position, and the two differ
+/// by a drift of up to n/2 ulp (18 ulp, 2e-18 m, at step 100 here). Putting bdem's top
+/// row before each step where its own drift lands on LIGGGHTS' position removes that
+/// difference; the velocity (v, in the tangential increment) is untouched.
+pub fn start_for(target: Real, step: Real) -> Real {
+    let mut p = target - step;
+    for _ in 0..8 {
+        let got = p + step;
+        if got == target {
+            return p;
+        }
+        p = if got < target { p.next_up() } else { p.next_down() };
+    }
+    target - step
+}
+
+/// LIGGGHTS atom type of a group: 1 sample, 2 fixed walls, 3 the moving top row.
+pub fn atom_type(g: Group) -> u32 {
+    match g {
+        Group::Material => 1,
+        Group::Top => 3,
+        _ => 2,
+    }
+}
+
+/// `id a:b` ranges (1-based) of the particles of a group (they are contiguous).
+fn id_range(case: &Case, g: Group) -> String {
+    let ids: Vec<usize> = (0..case.groups.len()).filter(|&k| case.groups[k] == g).map(|k| k + 1).collect();
+    format!("{}:{}", ids[0], ids[ids.len() - 1])
+}
+
+/// The LIGGGHTS data file of a sample case (3 atom types, positions, radii, velocities).
+pub fn sample_data_file(case: &Case, num: impl Fn(Real) -> String) -> String {
+    let (bx, by, bz) = super::liggghts::box_bounds(case);
+    let mut s = String::new();
+    let _ = writeln!(s, "LIGGGHTS data file written by bdem validate for case {}\n", case.name);
+    let _ = writeln!(s, "{} atoms", case.particles.len());
+    let _ = writeln!(s, "3 atom types");
+    let _ = writeln!(
+        s,
+        "\n{} {} xlo xhi\n{} {} ylo yhi\n{} {} zlo zhi",
+        num(bx[0]),
+        num(bx[1]),
+        num(by[0]),
+        num(by[1]),
+        num(bz[0]),
+        num(bz[1])
+    );
+    let _ = writeln!(s, "\nAtoms\n");
+    let rho = num(case.density_kg_per_m3);
+    for (k, p) in case.particles.iter().enumerate() {
+        let (d, x, y) = (num(2.0 * p.radius_m), num(p.position_m[0]), num(p.position_m[1]));
+        // granular: id type diameter density x y z
+        let _ = writeln!(s, "{} {} {d} {rho} {x} {y} 0", k + 1, atom_type(case.groups[k]));
+    }
+    let _ = writeln!(s, "\nVelocities\n");
+    for (k, p) in case.particles.iter().enumerate() {
+        let _ = writeln!(s, "{} {} {} 0 0 0 0", k + 1, num(p.velocity_m_per_s[0]), num(p.velocity_m_per_s[1]));
+    }
+    s
+}
+
+/// The LIGGGHTS deck of a sample case.
+pub fn sample_deck(case: &Case, num: impl Fn(Real) -> String) -> String {
+    use super::liggghts::{DATA_FILE, DUMP_FILE};
+    let def = sample_of(case);
+    let l = &case.law;
+    let masses = case.masses();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# Generated by `bdem validate liggghts` from validation/cases/liggghts/{}.toml; do not edit.",
+        case.name
+    );
+    for line in case.description.lines().filter(|l| !l.trim().is_empty()).take(1) {
+        let _ = writeln!(s, "# {}", line.trim());
+    }
+    let _ = writeln!(s, "units si");
+    let _ = writeln!(s, "atom_style granular");
+    let _ = writeln!(s, "atom_modify map array");
+    let _ = writeln!(s, "dimension 2");
+    let _ = writeln!(s, "boundary f f p");
+    let _ = writeln!(s, "newton off");
+    let _ = writeln!(s, "communicate single vel yes");
+    let _ = writeln!(s, "read_data {DATA_FILE}");
+    let _ = writeln!(s, "# 3D sphere masses 4/3 pi R^3 rho, exactly bdem's");
+    for (k, m) in masses.iter().enumerate() {
+        let _ = writeln!(s, "set atom {} mass {}", k + 1, num(*m));
+    }
+    let _ = writeln!(s, "neighbor {} bin", num(SKIN_M));
+    let _ = writeln!(s, "# type 1 sample, 2 fixed walls, 3 top row; no wall-wall pairs (bdem lists none)");
+    let _ = writeln!(s, "neigh_modify delay 0 exclude type 2 2 exclude type 2 3 exclude type 3 3");
+    let nine = |v: Real| vec![num(v); 9].join(" ");
+    let _ = writeln!(s, "fix m1 all property/global kn peratomtypepair 3 {}", nine(l.k_n_n_per_m));
+    let _ = writeln!(s, "fix m2 all property/global kt peratomtypepair 3 {}", nine(l.k_t_n_per_m));
+    let _ = writeln!(s, "fix m3 all property/global gamman peratomtypepair 3 {}", nine(0.0));
+    let _ = writeln!(s, "fix m4 all property/global gammat peratomtypepair 3 {}", nine(0.0));
+    let _ = writeln!(s, "fix m5 all property/global coefficientFriction peratomtypepair 3 {}", nine(l.mu));
+    let _ = writeln!(s, "pair_style gran model hooke/stiffness tangential history tangential_damping off");
+    let _ = writeln!(s, "pair_coeff * *");
+    let _ = writeln!(s, "timestep {}", num(case.dt()));
+    let _ = writeln!(s, "fix e2d all enforce2d");
+    let _ = writeln!(s, "group free type 1");
+    for (g, name) in ROWS {
+        let _ = writeln!(s, "group {name} id {}", id_range(case, g));
+    }
+    let _ = writeln!(s, "# gravity then viscous: f = f_contact + m g - c v(n+1/2), bdem's order");
+    let _ = writeln!(s, "fix grav free gravity {} vector 0 -1 0", num(def.gravity_m_per_s2));
+    if def.damping_c_kg_per_s > 0.0 {
+        let _ = writeln!(s, "fix visc free viscous {}", num(def.damping_c_kg_per_s));
+    }
+    let _ = writeln!(s, "fix integ free nve");
+    let _ = writeln!(s, "fix mvtop top move linear 0 {} NULL", num(-def.wall_speed_m_per_s));
+    let mut cols = vec!["step".to_string()];
+    for (_, name) in ROWS {
+        let _ = writeln!(s, "compute f{name} {name} reduce sum fx fy");
+        cols.push(format!("c_f{name}[1] c_f{name}[2]"));
+    }
+    let _ = writeln!(s, "compute sa all stress/atom virial");
+    let _ = writeln!(s, "compute vir all reduce sum c_sa[1] c_sa[2] c_sa[4]");
+    let _ = writeln!(s, "compute ke free ke");
+    let _ = writeln!(s, "compute com free com");
+    cols.push("c_vir[1] c_vir[2] c_vir[3] c_ke c_com[2]".into());
+    let _ = writeln!(s, "thermo_style custom {}", cols.join(" "));
+    let _ = writeln!(s, "thermo_modify norm no format float %.17g");
+    let _ = writeln!(s, "thermo {}", case.output_every);
+    let _ = writeln!(s, "dump d all custom {} {DUMP_FILE} id x y vx vy fx fy", case.steps);
+    let _ = writeln!(s, "dump_modify d sort id format \"%d %.17g %.17g %.17g %.17g %.17g %.17g\"");
+    let _ = writeln!(s, "run {}", case.steps);
+    s
+}
+
+/// Parses the thermo block of a LIGGGHTS log (header `Step c_ftop[1] ...`, rows until
+/// `Loop time`) into frames with [`Frame::series`], and puts the dump's atoms into the
+/// frames of the same step.
+pub fn parse_sample_outputs(log: &str, dump: &Trajectory) -> Result<Trajectory, String> {
+    let mut frames: Vec<Frame> = Vec::new();
+    let mut in_block = false;
+    for (ln, line) in log.lines().enumerate() {
+        let t = line.trim();
+        if t.starts_with("Step ") && t.contains("ftop[") {
+            in_block = true;
+            continue;
+        }
+        if !in_block {
+            continue;
+        }
+        if t.starts_with("Loop time") || t.is_empty() || t.starts_with("ERROR") || t.starts_with("WARNING") {
+            if t.starts_with("Loop time") || t.starts_with("ERROR") {
+                break;
+            }
+            continue;
+        }
+        let v: Vec<&str> = t.split_whitespace().collect();
+        if v.len() != SERIES.len() + 1 {
+            return Err(format!("log line {}: {} columns, expected {}: `{t}`", ln + 1, v.len(), SERIES.len() + 1));
+        }
+        let step: u64 = v[0].parse().map_err(|_| format!("log line {}: bad step `{}`", ln + 1, v[0]))?;
+        let mut vals = Vec::with_capacity(SERIES.len());
+        for x in &v[1..] {
+            // LIGGGHTS prints an overflowed value as nan/inf.
+            vals.push(x.parse::<Real>().map_err(|_| format!("log line {}: bad number `{x}`", ln + 1))?);
+        }
+        frames.push(Frame { step, pos: vec![], vel: vec![], force: vec![], series: vals });
+    }
+    if frames.is_empty() {
+        return Err("no thermo rows in the log".into());
+    }
+    for d in &dump.frames {
+        if let Some(f) = frames.iter_mut().find(|f| f.step == d.step) {
+            f.pos = d.pos.clone();
+            f.vel = d.vel.clone();
+            f.force = d.force.clone();
+        }
+    }
+    Ok(Trajectory { frames, stopped: None })
+}
+
+/// Largest angular frequency omega_max (rad/s) of the sample's contact network at its
+/// initial positions: springs k_n n n^T on every pair closer than touching + 1e-9 m (the
+/// deposited contacts, at delta = 0 to rounding), walls fixed, sample masses; power
+/// iteration on M^-1/2 K M^-1/2 (sparse). Velocity Verlet is stable for omega_max tau < 2.
+pub fn sample_max_angular_frequency(case: &Case) -> Real {
+    let n = case.particles.len();
+    let m = case.masses();
+    let free: Vec<bool> = case.particles.iter().map(|p| !p.driven).collect();
+    let pos: Vec<Vec2> = case.particles.iter().map(|p| Vec2::new(p.position_m[0], p.position_m[1])).collect();
+    let k = case.law.k_n_n_per_m;
+    let mut springs: Vec<(usize, usize, [Real; 3])> = Vec::new();
+    // Cell grid on 2 R_max.
+    let r_max = case.particles.iter().map(|p| p.radius_m).fold(0.0, Real::max);
+    let cell = 2.0 * r_max + 1e-9;
+    let mut map: std::collections::HashMap<(i64, i64), Vec<usize>> = std::collections::HashMap::new();
+    for (i, p) in pos.iter().enumerate() {
+        map.entry(((p.x / cell).floor() as i64, (p.y / cell).floor() as i64)).or_default().push(i);
+    }
+    for (i, p) in pos.iter().enumerate() {
+        let (cx, cy) = ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for &j in map.get(&(cx + dx, cy + dy)).map(|v| v.as_slice()).unwrap_or(&[]) {
+                    if j <= i || (!free[i] && !free[j]) {
+                        continue;
+                    }
+                    let d = pos[i] - pos[j];
+                    let gap = d.norm() - case.particles[i].radius_m - case.particles[j].radius_m;
+                    if gap < 1e-9 {
+                        let u = d / d.norm();
+                        springs.push((i, j, [u.x * u.x, u.x * u.y, u.y * u.y]));
+                    }
+                }
+            }
+        }
+    }
+    // y = M^-1/2 K M^-1/2 x on all 2n dof; driven dof are held at zero.
+    let apply = |x: &[Real]| -> Vec<Real> {
+        let mut y = vec![0.0; 2 * n];
+        let s: Vec<Real> = (0..n).map(|i| if free[i] { 1.0 / m[i].sqrt() } else { 0.0 }).collect();
+        for &(i, j, b) in &springs {
+            let (xi, xj) = ([x[2 * i] * s[i], x[2 * i + 1] * s[i]], [x[2 * j] * s[j], x[2 * j + 1] * s[j]]);
+            let d = [xi[0] - xj[0], xi[1] - xj[1]];
+            let f = [k * (b[0] * d[0] + b[1] * d[1]), k * (b[1] * d[0] + b[2] * d[1])];
+            y[2 * i] += f[0] * s[i];
+            y[2 * i + 1] += f[1] * s[i];
+            y[2 * j] -= f[0] * s[j];
+            y[2 * j + 1] -= f[1] * s[j];
+        }
+        y
+    };
+    let mut x: Vec<Real> =
+        (0..2 * n).map(|q| if free[q / 2] { 1.0 + 0.37 * ((q * 7919) % 13) as Real } else { 0.0 }).collect();
+    let mut lambda = 0.0;
+    for _ in 0..2000 {
+        let norm = x.iter().map(|v| v * v).sum::<Real>().sqrt();
+        if norm == 0.0 {
+            return 0.0;
+        }
+        x.iter_mut().for_each(|v| *v /= norm);
+        let y = apply(&x);
+        let l: Real = x.iter().zip(&y).map(|(a, b)| a * b).sum();
+        let done = (l - lambda).abs() <= 1e-10 * l.abs();
+        lambda = l;
+        x = y;
+        if done {
+            break;
+        }
+    }
+    lambda.max(0.0).sqrt()
+}
+
+fn plot(
+    file: &str,
+    title: String,
+    x_label: &str,
+    y_label: &str,
+    x: &[Real],
+    a: Vec<Real>,
+    b: Vec<Real>,
+    peer: &str,
+) -> PlotData {
+    PlotData {
+        file: file.into(),
+        title,
+        x_label: x_label.into(),
+        y_label: y_label.into(),
+        curves: vec![
+            Curve { label: "bdem".into(), x: x.to_vec(), y: a, color: (120, 170, 230), width: 5 },
+            Curve { label: peer.into(), x: x.to_vec(), y: b, color: (20, 40, 140), width: 2 },
+        ],
+    }
+}
+
+/// Max over k of |a_k - b_k| (vectors of components) relative to the peak norm of b:
+/// (error, worst index).
+fn max_norm_error(a: &[Vec<Real>], b: &[Vec<Real>]) -> (Real, usize) {
+    let norm = |v: &[Real]| v.iter().map(|x| x * x).sum::<Real>().sqrt();
+    let scale = b.iter().map(|v| norm(v)).fold(0.0, Real::max);
+    let mut worst = (0.0, 0);
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        let d: Vec<Real> = x.iter().zip(y).map(|(p, q)| p - q).collect();
+        let e = relative_error(0.0, norm(&d), scale);
+        let e = if x.iter().chain(y).all(|v| v.is_finite()) { e } else { Real::INFINITY };
+        if e > worst.0 || e.is_nan() {
+            worst = (e, k);
+        }
+    }
+    worst
+}
+
+/// Kinetic energy over the energy put in, E_k / (E_k(0) + W_top + W_g), per frame (0
+/// where nothing was put in yet). W_top = sum over steps of tau v F_top,y (trapezoid; the
+/// frames must be every step), W_g = M g (y_cm(0) - y_cm).
+fn energy_ratio(case: &Case, fr: &[Frame]) -> Vec<Real> {
+    let def = sample_of(case);
+    let mass: Real =
+        case.masses().iter().zip(&case.groups).filter(|(_, g)| **g == Group::Material).map(|(m, _)| m).sum();
+    let tau = case.dt();
+    let mut w = 0.0;
+    let mut out = Vec::with_capacity(fr.len());
+    for (k, f) in fr.iter().enumerate() {
+        if k > 0 {
+            let steps = (f.step - fr[k - 1].step) as Real;
+            w += steps * tau * def.wall_speed_m_per_s * 0.5 * (f.series[1] + fr[k - 1].series[1]);
+        }
+        let wg = mass * def.gravity_m_per_s2 * (fr[0].series[YCM] - f.series[YCM]);
+        let input = fr[0].series[KE] + w + wg;
+        out.push(if input > 0.0 {
+            f.series[KE] / input
+        } else if f.series[KE] == 0.0 {
+            0.0
+        } else {
+            Real::INFINITY
+        });
+    }
+    out
+}
+
+/// Compares bdem's run of a sample case with the peer's.
+pub fn compare_sample(case: &Case, bdem: &BdemRun, peer_traj: &Trajectory, peer: &str) -> CaseComparison {
+    use super::case::{Expect, Quantity};
+    let name = case.name.as_str();
+    let def = sample_of(case);
+    let mut out = CaseComparison::default();
+    for s in [&bdem.trajectory.stopped, &peer_traj.stopped].into_iter().flatten() {
+        out.notes.push(s.clone());
+    }
+    let (a_all, b_all) = (&bdem.trajectory.frames, &peer_traj.frames);
+    let diverging = case.stability.as_ref().is_some_and(|s| s.expect == Expect::Diverges);
+    let expected = (case.steps / case.output_every + 1) as usize;
+    if !diverging && (a_all.len() != expected || b_all.len() != expected) {
+        out.checks.push(Check::failed(
+            name,
+            format!("frames: bdem {} and {peer} {}, expected {expected}", a_all.len(), b_all.len()),
+        ));
+        return out;
+    }
+    let common = a_all.len().min(b_all.len());
+    if let Some(k) = (0..common).find(|&k| a_all[k].step != b_all[k].step) {
+        out.checks.push(Check::failed(
+            name,
+            format!("frame {k}: bdem step {} but {peer} step {}", a_all[k].step, b_all[k].step),
+        ));
+        return out;
+    }
+    let (a, b) = (&a_all[..common], &b_all[..common]);
+    let steps: Vec<Real> = a.iter().map(|f| f.step as Real).collect();
+    let sel = |fr: &[Frame], r: std::ops::Range<usize>| -> Vec<Vec<Real>> {
+        fr.iter().map(|f| f.series[r.clone()].to_vec()).collect()
+    };
+    let w_t = def.box_width_m * def.thickness();
+    let eps: Vec<Real> = a.iter().map(|f| def.wall_speed_m_per_s * case.dt() * f.step as Real / h0(case)).collect();
+    let sigma = |fr: &[Frame]| -> Vec<Real> { fr.iter().map(|f| f.series[1] / w_t).collect() };
+    for c in &case.compares {
+        let tol = c.tolerance;
+        match c.quantity {
+            Quantity::WallForces => {
+                for (r, (_, row)) in ROWS.iter().enumerate() {
+                    let (va, vb) = (sel(a, 2 * r..2 * r + 2), sel(b, 2 * r..2 * r + 2));
+                    let (e, k) = max_norm_error(&va, &vb);
+                    let nrm = |v: &[Real]| (v[0] * v[0] + v[1] * v[1]).sqrt();
+                    out.checks.push(Check::from_error(
+                        name,
+                        format!("{row} row force |.| (worst step {})", steps[k]),
+                        nrm(&va[k]),
+                        nrm(&vb[k]),
+                        e,
+                        tol,
+                    ));
+                    out.plots.push(plot(
+                        &format!("{row}_force_y.png"),
+                        format!("{name}: {row} row force, y"),
+                        "step",
+                        "F_y (N)",
+                        &steps,
+                        va.iter().map(|v| v[1]).collect(),
+                        vb.iter().map(|v| v[1]).collect(),
+                        peer,
+                    ));
+                }
+            }
+            Quantity::Virial => {
+                let (va, vb) = (sel(a, W0..W0 + 3), sel(b, W0..W0 + 3));
+                let (e, k) = max_norm_error(&va, &vb);
+                let nrm = |v: &[Real]| v.iter().map(|x| x * x).sum::<Real>().sqrt();
+                out.checks.push(Check::from_error(
+                    name,
+                    format!("contact virial (xx,yy,xy) |.| (worst step {})", steps[k]),
+                    nrm(&va[k]),
+                    nrm(&vb[k]),
+                    e,
+                    tol,
+                ));
+                for (q, comp) in ["xx", "yy", "xy"].iter().enumerate() {
+                    let (ca, cb): (Vec<Vec<Real>>, Vec<Vec<Real>>) =
+                        (va.iter().map(|v| vec![v[q]]).collect(), vb.iter().map(|v| vec![v[q]]).collect());
+                    let (e, k) = max_norm_error(&ca, &cb);
+                    out.checks.push(Check::info(
+                        name,
+                        format!("virial {comp} vs its own peak (worst step {})", steps[k]),
+                        ca[k][0],
+                        cb[k][0],
+                        e,
+                    ));
+                }
+                out.plots.push(plot(
+                    "virial_yy.png",
+                    format!("{name}: contact virial W_yy"),
+                    "step",
+                    "W_yy (N m)",
+                    &steps,
+                    va.iter().map(|v| v[1]).collect(),
+                    vb.iter().map(|v| v[1]).collect(),
+                    peer,
+                ));
+            }
+            Quantity::StressStrain => {
+                let (sa, sb) = (sigma(a), sigma(b));
+                let wrap = |v: &[Real]| -> Vec<Vec<Real>> { v.iter().map(|x| vec![*x]).collect() };
+                let (e, k) = max_norm_error(&wrap(&sa), &wrap(&sb));
+                out.checks.push(Check::from_error(
+                    name,
+                    format!("sigma_yy(eps) up to eps {:.4} (worst eps {:.5})", eps[eps.len() - 1], eps[k]),
+                    sa[k],
+                    sb[k],
+                    e,
+                    tol,
+                ));
+                out.plots.push(plot(
+                    "stress_strain.png",
+                    format!("{name}: sigma_yy = F_top / (w t)"),
+                    "eps_yy",
+                    "sigma_yy (Pa)",
+                    &eps,
+                    sa,
+                    sb,
+                    peer,
+                ));
+            }
+            Quantity::PeakStress => {
+                let (sa, sb) = (sigma(a), sigma(b));
+                let peak = |v: &[Real]| {
+                    v.iter().enumerate().fold((Real::NEG_INFINITY, 0), |m, (k, &x)| if x > m.0 { (x, k) } else { m })
+                };
+                let ((pa, ka), (pb, kb)) = (peak(&sa), peak(&sb));
+                out.checks.push(Check::relative(
+                    name,
+                    format!("peak sigma_yy (at eps {:.5} / {:.5})", eps[ka], eps[kb]),
+                    pa,
+                    pb,
+                    pb.abs(),
+                    tol,
+                ));
+            }
+            _ => {
+                out.checks.push(Check::failed(name, format!("`{}` is not defined for sample cases", c.quantity.name())))
+            }
+        }
+    }
+    // Positions of every particle at the last common full frame: how far the trajectories
+    // have parted (reported).
+    if let Some(k) = (0..common).rev().find(|&k| !a[k].pos.is_empty() && !b[k].pos.is_empty()) {
+        let d = a[k].pos.iter().zip(&b[k].pos).map(|(x, y)| (*x - *y).norm()).fold(0.0, Real::max);
+        let same = a[k].pos.iter().zip(&b[k].pos).filter(|(x, y)| x == y).count();
+        out.checks.push(Check::info(
+            name,
+            format!("max |r_bdem - r_peer| / R_min at step {} ({same} of {} bit-equal)", a[k].step, a[k].pos.len()),
+            d,
+            0.0,
+            d / def.r_min_m,
+        ));
+    }
+    if let Some(st) = &case.stability {
+        let (ra, rb) = (energy_ratio(case, a), energy_ratio(case, b));
+        let omega = sample_max_angular_frequency(case);
+        let wt = omega * case.dt();
+        let crit = 2.0 / (omega * case.bound().tau_max_s);
+        out.notes.push(format!(
+            "contact network at the start: omega_max = {omega:.4e} rad/s, omega_max tau = {wt:.4}, critical multiple of the bound 2/(omega_max tau_max) = {crit:.3}"
+        ));
+        let max = |v: &[Real]| v.iter().fold(0.0, |m: Real, &x| if x.is_nan() { Real::INFINITY } else { m.max(x) });
+        match st.expect {
+            Expect::Bounded => {
+                let bound = if wt < 2.0 { (1.0 + st.bound_slack) / (1.0 - (0.5 * wt).powi(2)) } else { Real::NAN };
+                out.checks.push(Check::at_most(
+                    name,
+                    format!("max E_k / (E_k0 + W_top + W_g) over {} steps", case.steps),
+                    max(&ra),
+                    max(&rb),
+                    bound,
+                ));
+            }
+            Expect::Diverges => {
+                let stopped = |t: &Trajectory| t.stopped.is_some();
+                let big = |r: &[Real], t: &Trajectory| if stopped(t) { Real::INFINITY } else { max(r) };
+                out.checks.push(Check::at_least(
+                    name,
+                    "max E_k / (E_k0 + W_top + W_g), or the run stopped (inf)".into(),
+                    big(&ra, &bdem.trajectory),
+                    big(&rb, peer_traj),
+                    st.diverge_ratio,
+                ));
+            }
+        }
+        out.plots.push(plot(
+            "energy_ratio.png",
+            format!("{name}: E_k / energy put in"),
+            "step",
+            "E_k / (E_k0 + W)",
+            &steps,
+            ra,
+            rb,
+            peer,
+        ));
+    }
+    out
+}
+
+/// Initial inner height h0 (m) of a sample case: the top row's lower surface over the
+/// bottom row's upper surface.
+pub fn h0(case: &Case) -> Real {
+    let rw = sample_of(case).r_min_m;
+    let y = |g: Group| case.groups.iter().position(|&x| x == g).map(|k| case.particles[k].position_m[1]).unwrap_or(0.0);
+    (y(Group::Top) - rw) - (y(Group::Bottom) + rw)
+}

@@ -1,0 +1,852 @@
+//! YADE as a peer: a Python script written from a case by our own code (nothing is copied
+//! from YADE's examples or sources), run with `yade -j1 -n -x script.py` in a work folder,
+//! and the parser of the output file it writes at full precision (Python `repr`).
+//!
+//! How the script makes YADE 2023.02a (Debian `yade`) compute bdem's bonded law
+//! (measured, see the project notes `yade.md`):
+//!
+//! * One `CohFrictMat` per particle with `young = k_n / R` and `poisson = k_t / k_n`:
+//!   `Ip2_CohFrictMat_CohFrictMat_CohFrictPhys` then gives every contact kn = k_n and
+//!   ks = k_t (harmonic means of E R and E R nu). `frictionAngle = atan(mu)`. YADE has
+//!   one kn in compression and tension, so bdem's k_a = k_r = k_n.
+//! * `Ig2_Sphere_Sphere_ScGeom6D(avoidGranularRatcheting=False)` (the default scales the
+//!   relative velocity by (R1+R2)/|r1-r2|) and `Law2_ScGeom6D_CohFrictPhys_CohesionMoment`:
+//!   f_n = kn (penetrationDepth - unp) with unp = 0, so the rest length is the touching
+//!   distance, as in bdem.
+//! * Bonds: one evaluation with `newton.dead = True`, `setCohesionNow = True` and
+//!   detection factors 1 + 1.01 d_crit / (2 R_min) creates the interactions; then, per
+//!   interaction, the pairs of bdem's bond list get `normalAdhesion = k_n d_crit`,
+//!   `shearAdhesion = k_t d_crit`, `fragile`, `cohesionDisablesFriction = True` (the
+//!   bond carries no friction while intact); the others `cohesionBroken`, adhesions 0.
+//!   `O.forces.f(0, sync=True)` after that step: without it the forces of the bonding
+//!   step are added to the next one (ForceResetter zeroes only the synced array).
+//! * Breaking: YADE breaks in tension when -f_n > k_n d_crit and in shear when
+//!   |f_s| > k_t d_crit (strict), bdem at delta <= -d_crit and |xi| >= d_crit
+//!   (non-strict). The cases put the crossing in the middle of a step, so both give the
+//!   same step (`break_step`). After a shear break both slide at mu f_n in the same step.
+//! * 2D: `blockedDOFs = 'zXYZ'` for free particles (no rotation, angVel = 0); driven
+//!   particles are `fixed` (`'xyzXYZ'`) with `state.vel`: NewtonIntegrator moves them as
+//!   pos += dt vel, exactly bdem's prescribed drift. Masses are set to bdem's 4/3 pi R^3 rho.
+//! * `NewtonIntegrator(damping=0)` (its default 0.2 is Cundall's non-viscous damping).
+//!   Viscous damping: `LinearDragEngine` with nu = c_per_radius / (6 pi) (F = -6 pi nu R v)
+//!   for bdem's `radius-proportional`, a `PyRunner` adding -c v for `constant`. Both use
+//!   `state.vel` = v^{n-1/2} at force time, bdem's level (it damps with v^{n+1/2} of the
+//!   previous step's half kick, the same number).
+//! * Integration: YADE's leapfrog v_{n+1/2} = v_{n-1/2} + dt F(x_n, v_{n-1/2}) / m,
+//!   x_{n+1} = x_n + dt v_{n+1/2}, is bdem's velocity Verlet step for step. Its shear
+//!   increment at the step that evaluates x_n is vel dt = x_n - x_{n-1}; if the first live
+//!   step evaluated x_0 it would add a spurious x_0 - x_{-1} that bdem (xi = 0 at step 0)
+//!   does not have. So the bonding evaluation runs at x_0 with every velocity 0 (it gives
+//!   F_0, bdem's frame 0, with zero shear), and the script then does the first half step
+//!   itself, v_{1/2} = v_0 + dt/2 (F_0 - c v_0)/m, x_1 = x_0 + dt v_{1/2} (the usual
+//!   leapfrog start v_{-1/2} = v_0 - a_0 dt/2 advanced by one step); every later step is
+//!   YADE's. The full-step velocity written for step n is (v_{n-1/2} + v_{n+1/2}) / 2,
+//!   bdem's v^n.
+//! * Rotation of the shear force: YADE turns it by F -= F x (n_old x n_new), a first-order
+//!   rotation that grows |F| by a factor sqrt(1 + sin^2 theta) <= 1 + theta^2/2 per step
+//!   (theta the turn of the normal in the step); bdem's keep-norm rule keeps the norm, so
+//!   while the spring sticks |f_t| of YADE exceeds bdem's by at most sum theta_k^2 / 2.
+//!   The report prints that bound for every case with k_t > 0 and asserts it is below the
+//!   tolerance of the force checks.
+//! * Output: for every output step, one line per particle `step id x y vx vy fx fy` with
+//!   `repr` (round-trip exact), the force being the sum of the interaction forces
+//!   (normalForce + shearForce) on the body, i.e. the contact and bond force without the
+//!   damping, as bdem's `contact_force`; one line `break step i j mode` per broken bond.
+
+use super::case::{Case, Peer, Quantity};
+use super::compare::{compare_case, CaseComparison, Check};
+use super::engine::{build_system, BdemRun};
+use super::liggghts::find_on_path;
+use super::{report, sha256_hex, utc_now, CaseResult, Frame, PeerInfo, Trajectory, ValidateError, PROVENANCE_FILE};
+use crate::damping::DampingModel;
+use crate::law::BreakMode;
+use crate::math::{Real, Vec2};
+use crate::system::System;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Where the YADE cases live, relative to the repository root.
+pub const YADE_CASES_DIR: &str = "validation/cases/yade";
+/// Where the YADE reference outputs live, relative to the repository root.
+pub const YADE_REFERENCES_DIR: &str = "reference_inputs/yade";
+/// File name of the generated script.
+pub const SCRIPT_FILE: &str = "script.py";
+/// File name of the output the script writes.
+pub const OUTPUT_FILE: &str = "yade_out.txt";
+/// File name of YADE's captured screen output.
+pub const LOG_FILE: &str = "log.yade";
+/// The files stored per case in a reference folder.
+pub const REFERENCE_FILES: [&str; 3] = [SCRIPT_FILE, OUTPUT_FILE, LOG_FILE];
+/// The arguments bdem gives the binary (in the work folder): one thread, no GUI, exit
+/// after the script.
+pub const ARGS: [&str; 4] = ["-j1", "-n", "-x", SCRIPT_FILE];
+/// The Debian package that provides the binary.
+pub const DEBIAN_PACKAGE: &str = "yade";
+/// Name of the peer in tables and file names.
+pub const YADE: &str = "YADE";
+
+/// A bond break: step, pair (i < j) and mode.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BreakEvent {
+    /// Step at which the bond broke (its force is already that of the broken pair).
+    pub step: u64,
+    /// First particle.
+    pub i: usize,
+    /// Second particle.
+    pub j: usize,
+    /// Tension or shear.
+    pub mode: BreakMode,
+}
+
+/// Shortest round-trip text of a number (Rust's `{:e}`), a valid Python float literal.
+fn num(v: Real) -> String {
+    format!("{v:e}")
+}
+
+/// c_i (kg/s) of every particle in bdem (0 for driven ones and without damping).
+fn damping_coefficients(case: &Case) -> Vec<Real> {
+    let masses = case.masses();
+    let d = case.damping.as_ref().map(|d| d.damping());
+    case.particles
+        .iter()
+        .zip(&masses)
+        .map(|(p, &m)| match (&d, p.driven) {
+            (Some(d), false) => d.coefficient(m, p.radius_m, case.law.k_n_n_per_m),
+            _ => 0.0,
+        })
+        .collect()
+}
+
+/// The YADE script of a case (see the module documentation for each block); `bonds` is
+/// bdem's bond list.
+pub fn script(case: &Case, bonds: &[(usize, usize)]) -> String {
+    let l = &case.law;
+    let masses = case.masses();
+    let cs = damping_coefficients(case);
+    let r_min = case.particles.iter().map(|p| p.radius_m).fold(Real::INFINITY, Real::min);
+    let mut s = String::new();
+    let _ =
+        writeln!(s, "# Generated by `bdem validate yade` from validation/cases/yade/{}.toml; do not edit.", case.name);
+    for line in case.description.lines().filter(|l| !l.trim().is_empty()).take(1) {
+        let _ = writeln!(s, "# {}", line.trim());
+    }
+    let _ = writeln!(s, "# Run: yade {}   (writes {OUTPUT_FILE})", ARGS.join(" "));
+    let _ = writeln!(s, "import math");
+    let _ = writeln!(s, "from yade import *");
+    let _ = writeln!(s, "from yade import utils\n");
+    let _ = writeln!(s, "DT = {}", num(case.dt()));
+    let _ = writeln!(s, "STEPS = {}", case.steps);
+    let _ = writeln!(s, "EVERY = {}", case.output_every);
+    let _ = writeln!(s, "KN = {}", num(l.k_n_n_per_m));
+    let _ = writeln!(s, "KT = {}", num(l.k_t_n_per_m));
+    let _ = writeln!(s, "MU = {}", num(l.mu));
+    let _ = writeln!(s, "DCRIT = {}", num(l.d_crit_m));
+    let _ = writeln!(s, "RHO = {}", num(case.density_kg_per_m3));
+    let _ = writeln!(s, "BONDED = {}", if l.bonded { "True" } else { "False" });
+    let _ = writeln!(s, "# x (m), y (m), R (m), mass 4/3 pi R^3 rho (kg), vx, vy (m/s), driven, c_i (kg/s)");
+    let _ = writeln!(s, "P = [");
+    for (k, p) in case.particles.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "    ({}, {}, {}, {}, {}, {}, {}, {}),",
+            num(p.position_m[0]),
+            num(p.position_m[1]),
+            num(p.radius_m),
+            num(masses[k]),
+            num(p.velocity_m_per_s[0]),
+            num(p.velocity_m_per_s[1]),
+            if p.driven { "True" } else { "False" },
+            num(cs[k])
+        );
+    }
+    let _ = writeln!(s, "]");
+    let list: Vec<String> = bonds.iter().map(|(i, j)| format!("({i}, {j})")).collect();
+    let _ = writeln!(s, "# bdem's bond list (pairs with delta > -d_crit at step 0)");
+    let _ = writeln!(s, "BONDS = [{}]", list.join(", "));
+    let (drag, nu) = match case.damping.as_ref().map(|d| (d.model, d.c_per_radius_kg_per_s_m)) {
+        Some((DampingModel::RadiusProportional, cr)) => ("linear-drag", cr / (6.0 * std::f64::consts::PI)),
+        Some((DampingModel::Constant, _)) => ("pyrunner", 0.0),
+        _ => ("none", 0.0),
+    };
+    let _ = writeln!(s, "DAMPING = '{drag}'");
+    let _ = writeln!(s, "NU = {}  # LinearDragEngine: F = -6 pi nu R v, nu = c_per_radius / (6 pi)", num(nu));
+    let _ =
+        writeln!(s, "FDET = {}  # detection factor of the bonding step", num(1.0 + 1.01 * l.d_crit_m / (2.0 * r_min)));
+    s.push_str(SCRIPT_BODY);
+    s
+}
+
+/// The case-independent part of the script.
+const SCRIPT_BODY: &str = r#"
+O.dt = DT
+ids = []
+for (x, y, R, m, vx, vy, driven, c) in P:
+    mat = O.materials.append(CohFrictMat(young=KN / R, poisson=KT / KN, density=RHO,
+        frictionAngle=math.atan(MU), isCohesive=BONDED, fragile=True, normalCohesion=1e30,
+        shearCohesion=1e30, momentRotationLaw=False))
+    b = utils.sphere((x, y, 0.0), R, material=mat, fixed=driven)
+    b.state.blockedDOFs = 'xyzXYZ' if driven else 'zXYZ'
+    b.state.mass = m
+    ids.append(O.bodies.append(b))
+FREE = [k for k in ids if not P[k][6]]
+
+def damp():
+    for k in FREE:
+        O.forces.addF(k, -P[k][7] * O.bodies[k].state.vel)
+
+engines = [ForceResetter(),
+    InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=FDET, label='bo1')], label='coll'),
+    InteractionLoop([Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=FDET, avoidGranularRatcheting=False, label='ig2')],
+        [Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=BONDED, setCohesionOnNewContacts=False, label='ip2')],
+        [Law2_ScGeom6D_CohFrictPhys_CohesionMoment(label='law2')])]
+if DAMPING == 'linear-drag':
+    engines.append(LinearDragEngine(ids=FREE, nu=NU))
+elif DAMPING == 'pyrunner':
+    engines.append(PyRunner(command='damp()', iterPeriod=1, initRun=True))
+engines.append(NewtonIntegrator(damping=0.0, gravity=(0, 0, 0), label='newton'))
+O.engines = engines
+
+def contact_forces():
+    f = [Vector3(0, 0, 0) for k in ids]
+    for i in O.interactions:
+        if not i.isReal:
+            continue
+        g = i.phys.normalForce + i.phys.shearForce
+        f[i.id1] = f[i.id1] - g
+        f[i.id2] = f[i.id2] + g
+    return f
+
+# Bonding evaluation at x_0 with every velocity 0 (no shear increment): F_0.
+for b in O.bodies:
+    b.state.vel = Vector3(0, 0, 0)
+newton.dead = True
+O.step()
+O.forces.f(0, sync=True)
+bonds = set(BONDS)
+found = set()
+for i in O.interactions:
+    if not i.isReal:
+        continue
+    key = (min(i.id1, i.id2), max(i.id1, i.id2))
+    p = i.phys
+    p.kn = KN
+    p.ks = KT
+    p.shearForce = Vector3(0, 0, 0)
+    if key in bonds:
+        p.cohesionBroken = False
+        p.fragile = True
+        p.cohesionDisablesFriction = True
+        p.unp = 0
+        p.normalAdhesion = KN * DCRIT
+        p.shearAdhesion = KT * DCRIT
+        found.add(key)
+    else:
+        p.cohesionBroken = True
+        p.normalAdhesion = 0
+        p.shearAdhesion = 0
+if found != bonds:
+    raise RuntimeError('bonds not detected by YADE: %r' % sorted(bonds - found))
+F0 = contact_forces()
+ip2.setCohesionNow = False
+bo1.aabbEnlargeFactor = 1.0
+ig2.interactionDetectionFactor = 1.0
+newton.dead = False
+
+out = open('yade_out.txt', 'w')
+def frame(n, xs, vs, fs):
+    for k in ids:
+        out.write('%d %d %r %r %r %r %r %r\n' % (n, k, xs[k][0], xs[k][1], vs[k][0], vs[k][1], fs[k][0], fs[k][1]))
+
+x0 = [Vector3(b.state.pos) for b in O.bodies]
+v0 = [Vector3(P[k][4], P[k][5], 0) for k in ids]
+frame(0, x0, v0, F0)
+# First half step by the script: v_1/2 = v_0 + dt/2 (F_0 - c v_0)/m, x_1 = x_0 + dt v_1/2.
+for k in ids:
+    b = O.bodies[k]
+    if P[k][6]:
+        v = v0[k]
+    else:
+        v = v0[k] + (F0[k] - P[k][7] * v0[k]) * (1.0 / P[k][3]) * (0.5 * DT)
+    b.state.vel = v
+    b.state.pos = x0[k] + v * DT
+
+broken = set()
+for n in range(1, STEPS + 1):
+    xb = [Vector3(b.state.pos) for b in O.bodies]
+    vb = [Vector3(b.state.vel) for b in O.bodies]
+    O.step()
+    fs = contact_forces()
+    for key in sorted(bonds - broken):
+        i = O.interactions[key[0], key[1]] if O.interactions.has(key[0], key[1]) else None
+        if i is None or not i.isReal:
+            out.write('break %d %d %d tension\n' % (n, key[0], key[1]))
+            broken.add(key)
+        elif i.phys.cohesionBroken:
+            out.write('break %d %d %d shear\n' % (n, key[0], key[1]))
+            broken.add(key)
+    if n % EVERY == 0:
+        vs = [vb[k] if P[k][6] else (vb[k] + O.bodies[k].state.vel) * 0.5 for k in ids]
+        frame(n, xb, vs, fs)
+out.write('end\n')
+out.close()
+"#;
+
+/// What YADE's output file holds.
+#[derive(Clone, Debug, Default)]
+pub struct YadeOutput {
+    /// The frames (step 0 and every `output_every` steps).
+    pub trajectory: Trajectory,
+    /// The bond breaks in step order.
+    pub breaks: Vec<BreakEvent>,
+}
+
+/// Parses the output file of the script: `step id x y vx vy fx fy` rows, `break step i j
+/// mode` rows and a final `end` (a file without it is an unfinished run).
+pub fn parse_output(text: &str, n: usize) -> Result<YadeOutput, String> {
+    let mut out = YadeOutput::default();
+    let mut ended = false;
+    for (ln, line) in text.lines().enumerate() {
+        let v: Vec<&str> = line.split_whitespace().collect();
+        let bad = || format!("line {}: cannot read `{line}`", ln + 1);
+        match v.first().copied() {
+            None => continue,
+            Some("end") => {
+                ended = true;
+                continue;
+            }
+            Some("break") => {
+                if v.len() != 5 {
+                    return Err(bad());
+                }
+                let mode = match v[4] {
+                    "tension" => BreakMode::Tension,
+                    "shear" => BreakMode::Shear,
+                    _ => return Err(bad()),
+                };
+                let int = |s: &str| s.parse::<usize>().map_err(|_| bad());
+                out.breaks.push(BreakEvent { step: int(v[1])? as u64, i: int(v[2])?, j: int(v[3])?, mode });
+                continue;
+            }
+            Some(_) => {}
+        }
+        if v.len() != 8 {
+            return Err(bad());
+        }
+        let step: u64 = v[0].parse().map_err(|_| bad())?;
+        let id: usize = v[1].parse().map_err(|_| bad())?;
+        let x: Vec<Real> = v[2..].iter().map(|t| t.parse::<Real>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+        let frames = &mut out.trajectory.frames;
+        if id == 0 {
+            frames.push(Frame {
+                step,
+                pos: vec![Vec2::ZERO; n],
+                vel: vec![Vec2::ZERO; n],
+                force: vec![Vec2::ZERO; n],
+                series: Vec::new(),
+            });
+        }
+        let f = frames.last_mut().filter(|f| f.step == step && id < n).ok_or_else(bad)?;
+        f.pos[id] = Vec2::new(x[0], x[1]);
+        f.vel[id] = Vec2::new(x[2], x[3]);
+        f.force[id] = Vec2::new(x[4], x[5]);
+    }
+    if !ended {
+        return Err("no `end` line: the script did not finish".into());
+    }
+    Ok(out)
+}
+
+/// bdem's run of a YADE case: the system of [`build_system`] with the case's damping,
+/// breaks allowed (recorded with their step and mode).
+pub fn run_bdem_yade(case: &Case) -> Result<(BdemRun, Vec<BreakEvent>), ValidateError> {
+    let rule = case.law.tangential_rotation;
+    let (mut s, bonds) = build_system(case, rule)?;
+    if let Some(d) = &case.damping {
+        s.set_damping(&d.damping());
+        s.refresh_forces();
+    }
+    let frame = |s: &System| Frame {
+        step: s.step,
+        pos: s.particles.pos.clone(),
+        vel: s.particles.vel.clone(),
+        force: s.particles.contact_force.clone(),
+        series: Vec::new(),
+    };
+    let mut traj = Trajectory { frames: vec![frame(&s)], stopped: None };
+    for k in 1..=case.steps {
+        s.step().map_err(|e| ValidateError::Engine { case: case.name.clone(), message: e.to_string() })?;
+        if k % case.output_every == 0 {
+            traj.frames.push(frame(&s));
+        }
+    }
+    let breaks = s
+        .bonds
+        .breaks
+        .iter()
+        .map(|b| BreakEvent { step: b.step, i: b.i.min(b.j) as usize, j: b.i.max(b.j) as usize, mode: b.mode })
+        .collect();
+    Ok((BdemRun { trajectory: traj, bonds, rule, models_part_at: None }, breaks))
+}
+
+/// Sum of theta_k^2 / 2, theta_k the turn of the pair's normal in step k, over the steps
+/// where the tangential spring is elastic in bdem (the bond intact, or a contact with
+/// 0 < |f_t| < mu f_n): the bound on the relative excess of YADE's first-order rotated
+/// shear force over bdem's keep-norm one (each step multiplies it by
+/// sqrt(1 + sin^2 theta) <= 1 + theta^2/2; a sliding step rescales both to mu f_n).
+/// From bdem's frames, so `None` unless a two-particle case with `output_every = 1`.
+pub fn rotation_bound(case: &Case, bdem: &BdemRun, breaks: &[BreakEvent]) -> Option<Real> {
+    if case.particles.len() != 2 || case.output_every != 1 {
+        return None;
+    }
+    let broke_at = breaks.first().map_or(u64::MAX, |b| b.step);
+    let f = &bdem.trajectory.frames;
+    let mut sum = 0.0;
+    for w in f.windows(2) {
+        let (a, b) = (w[0].pos[0] - w[0].pos[1], w[1].pos[0] - w[1].pos[1]);
+        let (_, fn_, ft) = super::compare::pair_forces(case, &w[1]);
+        let bonded = case.law.bonded && w[1].step < broke_at;
+        let sticking = fn_ > 0.0 && ft != 0.0 && ft.abs() < case.law.mu * fn_ * (1.0 - 1e-6);
+        if bonded || sticking {
+            let theta = a.cross(b).atan2(a.dot(b));
+            sum += 0.5 * theta * theta;
+        }
+    }
+    Some(sum)
+}
+
+/// The break checks of a case: for every bond broken in either code, the break step
+/// (error = |difference| in steps) and the mode (error 0 when the same).
+pub fn break_checks(case: &Case, tol: Real, bdem: &[BreakEvent], yade: &[BreakEvent]) -> Vec<Check> {
+    let mut pairs: Vec<(usize, usize)> = bdem.iter().chain(yade).map(|b| (b.i, b.j)).collect();
+    pairs.sort();
+    pairs.dedup();
+    let mut out = Vec::new();
+    if pairs.is_empty() {
+        out.push(Check::info(&case.name, "bond breaks (none in either code)".into(), 0.0, 0.0, 0.0));
+    }
+    let mode = |m: BreakMode| if m == BreakMode::Tension { 1.0 } else { 2.0 };
+    for (i, j) in pairs {
+        let a = bdem.iter().find(|b| (b.i, b.j) == (i, j));
+        let b = yade.iter().find(|b| (b.i, b.j) == (i, j));
+        let (sa, sb) = (a.map_or(Real::NAN, |e| e.step as Real), b.map_or(Real::NAN, |e| e.step as Real));
+        out.push(Check::relative(&case.name, format!("break step p{i}-p{j} (error in steps)"), sa, sb, 1.0, tol));
+        let (ma, mb) = (a.map_or(Real::NAN, |e| mode(e.mode)), b.map_or(Real::NAN, |e| mode(e.mode)));
+        out.push(Check::relative(&case.name, format!("break mode p{i}-p{j} (1 tension, 2 shear)"), ma, mb, 1.0, 0.0));
+    }
+    out
+}
+
+/// Compares bdem with YADE on a case: the shared comparison ([`compare_case`]), the
+/// break checks and, for a pair with k_t > 0, the rotation bound against the force
+/// tolerances.
+pub fn compare_yade_case(case: &Case, bdem: &BdemRun, bdem_breaks: &[BreakEvent], peer: &YadeOutput) -> CaseComparison {
+    let mut out = compare_case(case, bdem, &peer.trajectory, YADE, None);
+    for c in &case.compares {
+        if c.quantity == Quantity::BreakStep {
+            out.checks.extend(break_checks(case, c.tolerance, bdem_breaks, &peer.breaks));
+        }
+    }
+    if case.law.k_t_n_per_m > 0.0 {
+        if let Some(b) = rotation_bound(case, bdem, bdem_breaks) {
+            let tol = case
+                .compares
+                .iter()
+                .filter(|c| matches!(c.quantity, Quantity::Force | Quantity::TangentialForce))
+                .map(|c| c.tolerance)
+                .fold(Real::INFINITY, Real::min);
+            if tol.is_finite() {
+                out.checks.push(Check::at_most(
+                    &case.name,
+                    format!("YADE rotation bound sum theta^2/2 = {b:.2e}, over force tol {tol:.0e}"),
+                    b / tol,
+                    b / tol,
+                    1.0,
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// The `yade` binary to run.
+#[derive(Clone, Debug)]
+pub struct Yade {
+    /// Path of the executable.
+    pub binary: PathBuf,
+}
+
+impl Yade {
+    /// Finds the binary: `explicit` (a path or a name), else env `BDEM_YADE`, else `yade`
+    /// on PATH. A missing binary is [`ValidateError::PeerMissing`] with the install hint.
+    pub fn find(explicit: Option<&Path>) -> Result<Yade, ValidateError> {
+        let wanted: PathBuf = match explicit {
+            Some(p) => p.to_path_buf(),
+            None => std::env::var_os("BDEM_YADE").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("yade")),
+        };
+        find_on_path(&wanted).map(|binary| Yade { binary }).ok_or_else(|| ValidateError::PeerMissing {
+            peer: YADE.into(),
+            binary: wanted.display().to_string(),
+            hint: "install it with `apt-get install --no-install-recommends yade` (Debian/Ubuntu, YADE 2023.02a), \
+                   or give its path with --yade PATH or env BDEM_YADE"
+                .into(),
+        })
+    }
+
+    /// The version line, e.g. `Yade version: 2023.02a`, from `yade --version`.
+    pub fn version(&self) -> Result<String, ValidateError> {
+        let o = Command::new(&self.binary)
+            .arg("--version")
+            .stdin(std::process::Stdio::null())
+            .output()
+            .map_err(|e| ValidateError::Io { path: self.binary.display().to_string(), message: e.to_string() })?;
+        let text = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+        text.lines().find(|l| l.contains("Yade version")).map(|l| l.trim().to_string()).ok_or_else(|| {
+            ValidateError::PeerFailed {
+                case: "-".into(),
+                message: format!("`{} --version` printed no version", self.binary.display()),
+            }
+        })
+    }
+
+    /// Writes the script of `case` into `dir`, runs YADE there and parses its output.
+    /// Returns the output and the wall time (s).
+    pub fn run_case(
+        &self,
+        case: &Case,
+        bonds: &[(usize, usize)],
+        dir: &Path,
+    ) -> Result<(YadeOutput, f64), ValidateError> {
+        let io =
+            |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        for f in [OUTPUT_FILE, LOG_FILE] {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
+        std::fs::write(dir.join(SCRIPT_FILE), script(case, bonds)).map_err(|e| io(&dir.join(SCRIPT_FILE), e))?;
+        let t0 = std::time::Instant::now();
+        let o = Command::new(&self.binary)
+            .args(ARGS)
+            .current_dir(dir)
+            .stdin(std::process::Stdio::null())
+            .output()
+            .map_err(|e| io(&self.binary, e))?;
+        let seconds = t0.elapsed().as_secs_f64();
+        let log = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+        std::fs::write(dir.join(LOG_FILE), &log).map_err(|e| io(&dir.join(LOG_FILE), e))?;
+        let text = std::fs::read_to_string(dir.join(OUTPUT_FILE)).unwrap_or_default();
+        if !o.status.success() || !text.contains("\nend\n") {
+            let tail: Vec<&str> = log.lines().rev().take(8).collect();
+            return Err(ValidateError::PeerFailed {
+                case: case.name.clone(),
+                message: format!(
+                    "yade exited with {} in {} without finishing: {}",
+                    o.status,
+                    dir.display(),
+                    tail.into_iter().rev().collect::<Vec<_>>().join(" | ")
+                ),
+            });
+        }
+        let out = parse_output(&text, case.particles.len())
+            .map_err(|message| ValidateError::Parse { path: dir.join(OUTPUT_FILE).display().to_string(), message })?;
+        Ok((out, seconds))
+    }
+}
+
+/// The installed Debian package version of `yade` (`dpkg-query`), if any.
+pub fn debian_package_version() -> Option<String> {
+    let o = Command::new("dpkg-query").args(["-W", "-f=${Version}", DEBIAN_PACKAGE]).output().ok()?;
+    let v = String::from_utf8_lossy(&o.stdout).trim().to_string();
+    (o.status.success() && !v.is_empty()).then_some(v)
+}
+
+fn check_peer(case: &Case) -> Result<(), ValidateError> {
+    if case.peer != Peer::Yade {
+        return Err(ValidateError::Case(super::case::CaseError {
+            file: case.name.clone(),
+            message: "a case run against YADE needs `peer = \"yade\"`".into(),
+        }));
+    }
+    Ok(())
+}
+
+fn failed(case: &Case, bdem: Option<BdemRun>, secs: f64, message: String) -> CaseResult {
+    let mut comparison = CaseComparison::default();
+    comparison.checks.push(Check::failed(&case.name, format!("run failed: {message}")));
+    let bdem = bdem.unwrap_or(BdemRun {
+        trajectory: Trajectory::default(),
+        bonds: Vec::new(),
+        rule: case.law.tangential_rotation,
+        models_part_at: None,
+    });
+    CaseResult {
+        case: case.clone(),
+        bdem,
+        peer: Trajectory::default(),
+        comparison,
+        bdem_seconds: secs,
+        peer_seconds: None,
+    }
+}
+
+/// Runs every case in bdem and in YADE (work folder `report_dir/<case>`), compares them
+/// and writes each case's report files. A case whose bdem side or YADE run fails gets a
+/// failed check; the others still run.
+pub fn validate_yade(cases: &[Case], yade: &Yade, report_dir: &Path) -> Result<Vec<CaseResult>, ValidateError> {
+    let mut results = Vec::new();
+    for case in cases {
+        check_peer(case)?;
+        let t0 = std::time::Instant::now();
+        let (bdem, breaks) = match run_bdem_yade(case) {
+            Ok(r) => r,
+            Err(e @ ValidateError::Engine { .. }) => {
+                results.push(failed(case, None, 0.0, e.to_string()));
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        let secs = t0.elapsed().as_secs_f64();
+        let dir = report_dir.join(&case.name);
+        let r = match yade.run_case(case, &bdem.bonds, &dir) {
+            Ok((out, peer_s)) => {
+                let comparison = compare_yade_case(case, &bdem, &breaks, &out);
+                CaseResult {
+                    case: case.clone(),
+                    bdem,
+                    peer: out.trajectory,
+                    comparison,
+                    bdem_seconds: secs,
+                    peer_seconds: Some(peer_s),
+                }
+            }
+            Err(e @ (ValidateError::PeerFailed { .. } | ValidateError::Parse { .. })) => {
+                failed(case, Some(bdem), secs, e.to_string())
+            }
+            Err(e) => return Err(e),
+        };
+        report::write_case(&dir, &r, YADE)?;
+        results.push(r);
+    }
+    Ok(results)
+}
+
+/// Compares bdem against stored YADE outputs (no YADE needed). The script bdem generates
+/// now must equal the stored one byte for byte (otherwise the references are stale:
+/// regenerate them); the stored output is then compared. With a report folder, the report
+/// is written there (the stored files copied in).
+pub fn compare_with_yade_references(
+    cases: &[Case],
+    ref_dir: &Path,
+    report_dir: Option<&Path>,
+) -> Result<Vec<CaseResult>, ValidateError> {
+    let io = |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
+    let mut results = Vec::new();
+    for case in cases {
+        check_peer(case)?;
+        let t0 = std::time::Instant::now();
+        let (bdem, breaks) = run_bdem_yade(case)?;
+        let secs = t0.elapsed().as_secs_f64();
+        let dir = ref_dir.join(&case.name);
+        let stored = std::fs::read_to_string(dir.join(SCRIPT_FILE)).map_err(|e| io(&dir.join(SCRIPT_FILE), e))?;
+        if stored != script(case, &bdem.bonds) {
+            return Err(ValidateError::Reference(format!(
+                "{} differs from what bdem generates for case {} now: the references are stale \
+                 (run scripts/regenerate-references.sh with YADE installed)",
+                dir.join(SCRIPT_FILE).display(),
+                case.name
+            )));
+        }
+        let text = std::fs::read_to_string(dir.join(OUTPUT_FILE)).map_err(|e| io(&dir.join(OUTPUT_FILE), e))?;
+        let out = parse_output(&text, case.particles.len())
+            .map_err(|message| ValidateError::Parse { path: dir.join(OUTPUT_FILE).display().to_string(), message })?;
+        let comparison = compare_yade_case(case, &bdem, &breaks, &out);
+        let r = CaseResult {
+            case: case.clone(),
+            bdem,
+            peer: out.trajectory,
+            comparison,
+            bdem_seconds: secs,
+            peer_seconds: None,
+        };
+        if let Some(rd) = report_dir {
+            let o = rd.join(&case.name);
+            std::fs::create_dir_all(&o).map_err(|e| io(&o, e))?;
+            for f in REFERENCE_FILES {
+                if dir.join(f).is_file() {
+                    std::fs::copy(dir.join(f), o.join(f)).map_err(|e| io(&o.join(f), e))?;
+                }
+            }
+            report::write_case(&o, &r, YADE)?;
+        }
+        results.push(r);
+    }
+    Ok(results)
+}
+
+/// Copies each case's script, output and log from `run_dir/<case>` into `ref_dir/<case>`
+/// and writes `ref_dir/PROVENANCE.md` (YADE version, Debian package version, command,
+/// date, sha256 of every file). Cases not run are kept, and listed again.
+pub fn write_yade_references(
+    results: &[CaseResult],
+    run_dir: &Path,
+    ref_dir: &Path,
+    cases_dir: &Path,
+    info: &PeerInfo,
+) -> Result<(), ValidateError> {
+    let io = |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
+    for r in results {
+        let (src, dst) = (run_dir.join(&r.case.name), ref_dir.join(&r.case.name));
+        std::fs::create_dir_all(&dst).map_err(|e| io(&dst, e))?;
+        for f in REFERENCE_FILES {
+            std::fs::copy(src.join(f), dst.join(f)).map_err(|e| io(&src.join(f), e))?;
+        }
+    }
+    let mut case_dirs: Vec<String> = std::fs::read_dir(ref_dir)
+        .map_err(|e| io(ref_dir, e))?
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().is_dir())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    case_dirs.sort();
+    let mut s = String::new();
+    let _ = writeln!(s, "# Provenance of the YADE reference outputs\n");
+    let _ = writeln!(
+        s,
+        "Written by `bdem validate yade --write-references` (`scripts/regenerate-references.sh`); do not edit by hand."
+    );
+    let _ = writeln!(
+        s,
+        "Each folder holds, for one case of `validation/cases/yade/`, the Python script generated by bdem \
+         (`{SCRIPT_FILE}`),"
+    );
+    let _ = writeln!(s, "the output it made YADE write (`{OUTPUT_FILE}`) and YADE's screen output (`{LOG_FILE}`).");
+    let _ = writeln!(s, "`tests/yade_reference.rs` compares bdem against them and checks every sha256 below.\n");
+    let _ = writeln!(s, "- YADE version: `{}`", info.banner);
+    let _ = writeln!(
+        s,
+        "- Debian package: `{DEBIAN_PACKAGE} {}`",
+        info.package.as_deref().unwrap_or("(not installed from a Debian package)")
+    );
+    let _ = writeln!(s, "- Binary: `{}`", info.binary.display());
+    let _ = writeln!(
+        s,
+        "- Command, in each case folder: `yade {}` (stdout and stderr captured as `{LOG_FILE}`)",
+        ARGS.join(" ")
+    );
+    let _ = writeln!(s, "- Date (UTC): {}", utc_now());
+    let run: Vec<&str> = results.iter().map(|r| r.case.name.as_str()).collect();
+    let _ = writeln!(
+        s,
+        "- Cases run at that date: {} (a partial run keeps the other folders as they were)",
+        run.join(", ")
+    );
+    let commit = option_env!("BDEM_GIT_COMMIT").filter(|c| !c.is_empty()).unwrap_or("unknown");
+    let _ = writeln!(
+        s,
+        "- bdem: version {}, git commit {commit} (the working tree may have had changes)",
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(s, "\n## Case files (informative: the script is what the test compares)\n");
+    let _ = writeln!(s, "| case file | sha256 |\n|---|---|");
+    for c in &case_dirs {
+        if let Ok(b) = std::fs::read(cases_dir.join(format!("{c}.toml"))) {
+            let _ = writeln!(s, "| `validation/cases/yade/{c}.toml` | `{}` |", sha256_hex(&b));
+        }
+    }
+    let _ = writeln!(s, "\n## Files\n");
+    let _ = writeln!(s, "| file | sha256 |\n|---|---|");
+    for c in &case_dirs {
+        for f in REFERENCE_FILES {
+            let p = ref_dir.join(c).join(f);
+            let b = std::fs::read(&p).map_err(|e| io(&p, e))?;
+            let _ = writeln!(s, "| `{c}/{f}` | `{}` |", sha256_hex(&b));
+        }
+    }
+    std::fs::write(ref_dir.join(PROVENANCE_FILE), s).map_err(|e| io(&ref_dir.join(PROVENANCE_FILE), e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PAIR: &str = r#"
+description = "pair"
+peer = "yade"
+dt_s = 1e-10
+steps = 2
+density_kg_per_m3 = 2630.0
+[law]
+k_n_n_per_m = 1.28e6
+k_t_n_per_m = 0.64e6
+mu = 0.1
+tangential_rotation = "keep-norm"
+bonded = true
+d_crit_m = 1e-7
+[[particle]]
+radius_m = 1.25e-5
+position_m = [0.0, 0.0]
+driven = true
+[[particle]]
+radius_m = 1.25e-5
+position_m = [2.48e-5, 0.0]
+driven = true
+[[compare]]
+quantity = "break_step"
+tolerance = 0.5
+why = "test"
+"#;
+
+    /// The script names every case value and bdem's bond list.
+    #[test]
+    fn script_carries_the_case() {
+        let c = Case::from_toml("t", PAIR).unwrap();
+        let s = script(&c, &[(0, 1)]);
+        assert!(s.contains("KN = 1.28e6") && s.contains("BONDS = [(0, 1)]") && s.contains("DT = 1e-10"), "{s}");
+        assert!(s.contains("avoidGranularRatcheting=False") && s.contains("O.forces.f(0, sync=True)"));
+    }
+
+    /// YADE cases must use the keep-norm rule; `[damping]` and `break_step` are refused
+    /// in LIGGGHTS cases; a bonded YADE case may have k_t > 0.
+    #[test]
+    fn yade_case_rules() {
+        assert!(Case::from_toml("t", PAIR).is_ok());
+        let e = Case::from_toml("t", &PAIR.replace("\"keep-norm\"", "\"project\"")).unwrap_err();
+        assert!(e.contains("keep-norm"), "{e}");
+        let lig = PAIR.replace("peer = \"yade\"\n", "").replace("\"keep-norm\"", "\"project\"");
+        let e = Case::from_toml("t", &lig).unwrap_err();
+        assert!(e.contains("k_t_n_per_m` = 0"), "{e}");
+        let lig = lig.replace("k_t_n_per_m = 0.64e6", "k_t_n_per_m = 0.0");
+        let e = Case::from_toml("t", &lig).unwrap_err();
+        assert!(e.contains("`break_step` is for YADE cases"), "{e}");
+        let damped = format!("{PAIR}\n[damping]\nmodel = \"dimensionless\"\n");
+        let e = Case::from_toml("t", &damped).unwrap_err();
+        assert!(e.contains("\"constant\" or \"radius-proportional\""), "{e}");
+    }
+
+    /// The output parser reads every digit of repr, the break rows, and refuses an
+    /// unfinished file.
+    #[test]
+    fn output_is_parsed_at_full_precision() {
+        let text = "0 0 0.0 0.0 0.0 0.0 -0.12800000000000003 0.0\n0 1 2.48e-05 0.0 5.0 0.0 0.12800000000000003 0.0\n\
+break 1 0 1 tension\n1 0 0.0 0.0 0.0 0.0 0.0 0.0\n1 1 2.48005e-05 0.0 5.0 0.0 0.0 0.0\nend\n";
+        let o = parse_output(text, 2).unwrap();
+        assert_eq!(o.trajectory.frames.len(), 2);
+        assert_eq!(o.trajectory.frames[0].force[0].x, -0.12800000000000003);
+        assert_eq!(o.trajectory.frames[1].pos[1].x, 2.48005e-05);
+        assert_eq!(o.breaks, vec![BreakEvent { step: 1, i: 0, j: 1, mode: BreakMode::Tension }]);
+        assert!(parse_output(&text.replace("end\n", ""), 2).unwrap_err().contains("did not finish"));
+        assert!(parse_output(&text.replace("\n1 1 ", "\n1 2 "), 2).is_err());
+    }
+
+    /// The break checks: the same step and mode pass; one step apart fails with
+    /// tolerance 0.5; a break in only one code fails.
+    #[test]
+    fn break_checks_compare_step_and_mode() {
+        let c = Case::from_toml("t", PAIR).unwrap();
+        let a = [BreakEvent { step: 10, i: 0, j: 1, mode: BreakMode::Shear }];
+        let b = [BreakEvent { step: 11, ..a[0] }];
+        assert!(break_checks(&c, 0.5, &a, &a).iter().all(|k| k.pass));
+        assert!(!break_checks(&c, 0.5, &a, &b)[0].pass);
+        assert!(!break_checks(&c, 0.5, &a, &[])[0].pass);
+    }
+}

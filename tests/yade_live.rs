@@ -1,0 +1,69 @@
+//! bdem against a live YADE run: every case of `validation/cases/yade/` is written as a
+//! YADE script, run with the installed `yade` (Debian's 2023.02a, `yade -j1 -n -x`) and
+//! compared with bdem, each check with its case's tolerance.
+//!
+//! Without the binary: with env CI set the test fails (CI installs it, `.ci/run`); locally
+//! it prints why it did not run and passes. All six cases take about 10 s (YADE's start-up
+//! is about 1.5 s of each).
+
+use bdem::validate::yade::{
+    parse_output, validate_yade, Yade, OUTPUT_FILE, SCRIPT_FILE, YADE, YADE_CASES_DIR, YADE_REFERENCES_DIR,
+};
+use bdem::validate::{load_cases, report};
+use std::path::PathBuf;
+
+/// Every case passes against YADE run now; the generated scripts equal the stored
+/// references, and the live outputs equal the stored ones to 1e-12 of each series' peak
+/// (the same binary gives the same digits; another build of 2023.02a may round
+/// differently, but not by more than that).
+#[test]
+fn bdem_matches_yade_run_now() {
+    let yade = match Yade::find(None) {
+        Ok(y) => y,
+        Err(e) if std::env::var_os("CI").is_some() => {
+            panic!("{e} (CI is set: a missing YADE is a failure, never a skip)")
+        }
+        Err(e) => {
+            eprintln!("SKIPPED bdem_matches_yade_run_now: {e}");
+            return;
+        }
+    };
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let cases = load_cases(&root.join(YADE_CASES_DIR), &[]).expect("cases");
+    let work = tempfile::tempdir().unwrap();
+    let t0 = std::time::Instant::now();
+    let results = validate_yade(&cases, &yade, work.path()).expect("validation runs");
+    eprintln!("{} cases in bdem and YADE in {:.1} s", results.len(), t0.elapsed().as_secs_f64());
+    let checks: Vec<_> = results.iter().flat_map(|r| r.comparison.checks.iter().cloned()).collect();
+    let failed: Vec<_> = checks.iter().filter(|c| !c.pass).cloned().collect();
+    assert!(failed.is_empty(), "failed checks:\n{}", report::table(&failed, YADE));
+
+    let refs = root.join(YADE_REFERENCES_DIR);
+    for case in &cases {
+        let (live, stored) = (work.path().join(&case.name), refs.join(&case.name));
+        assert_eq!(
+            std::fs::read(live.join(SCRIPT_FILE)).unwrap(),
+            std::fs::read(stored.join(SCRIPT_FILE)).unwrap(),
+            "{}/{SCRIPT_FILE} is stale",
+            case.name
+        );
+        let n = case.particles.len();
+        let a = parse_output(&std::fs::read_to_string(live.join(OUTPUT_FILE)).unwrap(), n).unwrap();
+        let b = parse_output(&std::fs::read_to_string(stored.join(OUTPUT_FILE)).unwrap(), n).unwrap();
+        assert_eq!(a.breaks, b.breaks, "{}: breaks", case.name);
+        let (a, b) = (a.trajectory, b.trajectory);
+        assert_eq!(a.frames.len(), b.frames.len(), "{}: frame count", case.name);
+        for p in 0..n {
+            for (name, get) in [("x", 0), ("v", 1), ("f", 2)] {
+                let pick = |f: &bdem::validate::Frame| [f.pos[p], f.vel[p], f.force[p]][get];
+                let peak = b.frames.iter().map(|f| pick(f).norm()).fold(0.0, f64::max);
+                let worst = a.frames.iter().zip(&b.frames).map(|(x, y)| (pick(x) - pick(y)).norm()).fold(0.0, f64::max);
+                assert!(
+                    worst <= 1e-12 * peak,
+                    "{}: live {name} of particle {p} differs from the stored one by {worst:e} (peak {peak:e})",
+                    case.name
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,124 @@
+//! bdem against the stored YADE 2023.02a outputs in `reference_inputs/yade/`, with no YADE
+//! installed: the regression guard of the YADE half of the cross-code validation, which
+//! runs everywhere.
+//!
+//! Every case of `validation/cases/yade/` is run through the library and compared with
+//! YADE's stored output by the same comparison code as `bdem validate yade`, each check
+//! with the tolerance its case file states and justifies. The script bdem generates now
+//! must equal the stored one byte for byte (else the references are stale), and every
+//! stored file must match its sha256 in `PROVENANCE.md`.
+
+use bdem::validate::compare::Criterion;
+use bdem::validate::yade::{compare_with_yade_references, REFERENCE_FILES, YADE, YADE_CASES_DIR, YADE_REFERENCES_DIR};
+use bdem::validate::{load_cases, report, verify_provenance};
+use std::path::PathBuf;
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// PROVENANCE.md lists every stored file with its sha256, names the YADE and Debian
+/// package versions, and every case has its three files (script, output, log).
+#[test]
+fn yade_references_are_complete_and_match_their_sha256() {
+    let refs = root().join(YADE_REFERENCES_DIR);
+    let n = verify_provenance(&refs).expect("provenance");
+    let cases = load_cases(&root().join(YADE_CASES_DIR), &[]).expect("cases");
+    assert_eq!(n, cases.len() * REFERENCE_FILES.len(), "every case has its {} files", REFERENCE_FILES.len());
+    let prov = std::fs::read_to_string(refs.join("PROVENANCE.md")).unwrap();
+    assert!(prov.contains("Yade version: 2023.02a"), "the provenance names the YADE version");
+    assert!(prov.contains("Debian package: `yade 2023.02a"), "and the Debian package version");
+}
+
+/// Every check of every case passes against the stored YADE outputs, and every case
+/// asserts something.
+#[test]
+fn bdem_matches_the_stored_yade_outputs() {
+    let cases = load_cases(&root().join(YADE_CASES_DIR), &[]).expect("cases");
+    let results = compare_with_yade_references(&cases, &root().join(YADE_REFERENCES_DIR), None).expect("references");
+    let checks: Vec<_> = results.iter().flat_map(|r| r.comparison.checks.iter().cloned()).collect();
+    let failed: Vec<_> = checks.iter().filter(|c| !c.pass).cloned().collect();
+    assert!(failed.is_empty(), "failed checks:\n{}", report::table(&failed, YADE));
+    for r in &results {
+        let asserted = r.comparison.checks.iter().filter(|c| c.criterion != Criterion::Info).count();
+        assert!(asserted > 0, "case {} asserts nothing", r.case.name);
+    }
+}
+
+/// The statements, read from the comparison: the tension cases break on the same
+/// step (401 from the overlap, 101 from the gap) with forces within 1e-9; the shear case
+/// breaks in shear on step 1001 in both codes, its force differs by less than the
+/// first-order rotation bound (8.1e-9 <= 1e-8), and it slides afterwards.
+#[test]
+fn break_steps_and_rotation_bound_hold() {
+    let names: Vec<String> =
+        ["bond_tension_overlap", "bond_tension_gap", "bond_shear"].iter().map(|s| s.to_string()).collect();
+    let cases = load_cases(&root().join(YADE_CASES_DIR), &names).unwrap();
+    let results = compare_with_yade_references(&cases, &root().join(YADE_REFERENCES_DIR), None).unwrap();
+    let find = |case: &str, q: &str| {
+        results
+            .iter()
+            .find(|r| r.case.name == case)
+            .and_then(|r| r.comparison.checks.iter().find(|c| c.quantity.starts_with(q)))
+            .unwrap_or_else(|| panic!("{case}: no check `{q}`"))
+            .clone()
+    };
+    for (case, step) in [("bond_tension_overlap", 401.0), ("bond_tension_gap", 101.0), ("bond_shear", 1001.0)] {
+        let b = find(case, "break step");
+        assert!(b.pass && b.bdem == step && b.peer == step, "{}", b.line());
+        let f = find(case, "force p1");
+        assert!(f.pass && f.error <= 1e-8, "{}", f.line());
+    }
+    let mode = find("bond_shear", "break mode");
+    assert!(mode.bdem == 2.0 && mode.peer == 2.0, "shear break: {}", mode.line());
+    let ft = find("bond_shear", "tangential force");
+    let bound = find("bond_shear", "YADE rotation bound");
+    // bound.bdem = sum theta^2/2 over the tolerance 1e-8.
+    assert!(bound.pass && ft.error <= bound.bdem * 1e-8, "{} / {}", ft.line(), bound.line());
+    let tension = find("bond_tension_overlap", "normal force");
+    assert!(tension.error <= 1e-9, "{}", tension.line());
+}
+
+/// `bdem validate yade --references DIR` runs without YADE: it prints the table, writes
+/// the report folder (both outputs, the scripts, the plots) and exits 0.
+#[test]
+fn cli_compares_against_the_yade_references_and_writes_the_report() {
+    let d = tempfile::tempdir().unwrap();
+    let rep = d.path().join("rep");
+    let o = Command::new(env!("CARGO_BIN_EXE_bdem"))
+        .args([
+            "validate",
+            "yade",
+            "bond_tension_gap",
+            "--references",
+            YADE_REFERENCES_DIR,
+            "--report",
+            rep.to_str().unwrap(),
+        ])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}\n{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("bond_tension_gap") && out.contains("0 failed") && out.contains("YADE"), "{out}");
+    let case = rep.join("yade/bond_tension_gap");
+    for f in ["script.py", "yade_out.txt", "bdem.csv", "yade.csv", "checks.txt", "normal_force_vs_overlap.png"] {
+        assert!(case.join(f).metadata().unwrap().len() > 0, "bond_tension_gap/{f}");
+    }
+    assert!(rep.join("yade/report.txt").is_file());
+}
+
+/// A missing YADE binary is a clear error (exit 2, the install hint), never a skip.
+#[test]
+fn missing_yade_binary_is_an_error() {
+    let d = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_bdem"))
+        .args(["validate", "yade", "oblique", "--yade", "/nonexistent/yade", "--report", d.path().to_str().unwrap()])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("YADE binary `/nonexistent/yade` not found") && e.contains("apt-get install"), "{e}");
+}

@@ -211,7 +211,8 @@ pub fn run_bdem_side(case: &Case) -> Result<(BdemRun, Option<BdemRun>, f64), Val
 }
 
 /// A bdem run with no frames, for a case whose bdem side could not run.
-fn empty_run(case: &Case) -> BdemRun {
+/// A bdem run with no frames, for a case whose bdem side could not run.
+pub(crate) fn empty_run(case: &Case) -> BdemRun {
     BdemRun {
         trajectory: Trajectory::default(),
         bonds: Vec::new(),
@@ -220,7 +221,8 @@ fn empty_run(case: &Case) -> BdemRun {
     }
 }
 
-fn failed_result(case: &Case, bdem: BdemRun, secs: f64, message: String) -> CaseResult {
+/// The result of a case that could not be compared: one failed check with the message.
+pub(crate) fn failed_result(case: &Case, bdem: BdemRun, secs: f64, message: String) -> CaseResult {
     let mut comparison = CaseComparison::default();
     comparison.checks.push(Check::failed(&case.name, format!("run failed: {message}")));
     CaseResult {

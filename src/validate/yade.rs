@@ -571,22 +571,8 @@ fn check_peer(case: &Case) -> Result<(), ValidateError> {
 }
 
 fn failed(case: &Case, bdem: Option<BdemRun>, secs: f64, message: String) -> CaseResult {
-    let mut comparison = CaseComparison::default();
-    comparison.checks.push(Check::failed(&case.name, format!("run failed: {message}")));
-    let bdem = bdem.unwrap_or(BdemRun {
-        trajectory: Trajectory::default(),
-        bonds: Vec::new(),
-        rule: case.law.tangential_rotation,
-        models_part_at: None,
-    });
-    CaseResult {
-        case: case.clone(),
-        bdem,
-        peer: Trajectory::default(),
-        comparison,
-        bdem_seconds: secs,
-        peer_seconds: None,
-    }
+    let bdem = bdem.unwrap_or_else(|| super::empty_run(case));
+    super::failed_result(case, bdem, secs, message)
 }
 
 /// Runs every case in bdem and in YADE (work folder `report_dir/<case>`), compares them

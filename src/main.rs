@@ -148,6 +148,10 @@ struct RunArgs {
     /// killed run can be resumed with --resume; it is removed once the run has finished.
     #[arg(long, value_name = "N", default_value_t = 0)]
     checkpoint_every: u64,
+    /// Write a ParaView frame (OUT/vtk/frame_STEP.vtu, listed in OUT/vtk/series.pvd) at
+    /// the start of compression, then at least every N compression steps, and at the end.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    vtk_every: u64,
     /// Resume the run whose checkpoint is DIR/checkpoint.bin (its deck is in it; --deck,
     /// --preset, --set and --seed are ignored) and write its outputs into DIR.
     #[arg(long, value_name = "DIR")]
@@ -312,9 +316,20 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         checkpoint::write(&ck_path, &deck, &comp).with_context(|| format!("cannot write {}", ck_path.display()))?;
     }
     let mut last = comp.steps.compression;
+    let vtk_dir = out.join("vtk");
+    let mut vtk = bdem::output::vtk::VtkSeries::existing(&vtk_dir);
+    let mut last_vtk = comp.steps.compression;
+    if a.vtk_every > 0 && a.resume.is_none() {
+        vtk.write_frame(&vtk_dir, &comp.system).with_context(|| format!("cannot write {}", vtk_dir.display()))?;
+    }
     if !comp.done {
         let r = pool.install(|| {
             comp.run(&deck, &mut obs, &mut |c| {
+                if a.vtk_every > 0 && c.steps.compression - last_vtk >= a.vtk_every {
+                    vtk.write_frame(&vtk_dir, &c.system)
+                        .map_err(|source| RunError::Checkpoint { path: vtk_dir.display().to_string(), source })?;
+                    last_vtk = c.steps.compression;
+                }
                 if every > 0 && c.steps.compression - last >= every {
                     checkpoint::write(&ck_path, &deck, c)
                         .map_err(|source| RunError::Checkpoint { path: ck_path.display().to_string(), source })?;
@@ -340,6 +355,9 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             std::process::exit(3);
         }
         r?;
+    }
+    if a.vtk_every > 0 && last_vtk != comp.steps.compression {
+        vtk.write_frame(&vtk_dir, &comp.system).with_context(|| format!("cannot write {}", vtk_dir.display()))?;
     }
     let result = comp.finish(&deck);
     write_run(&out, &result)?;

@@ -5,6 +5,7 @@
 pub mod csv;
 pub mod plot;
 pub mod run_dir;
+pub mod vtk;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

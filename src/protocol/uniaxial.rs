@@ -56,8 +56,8 @@ pub enum RunError {
         /// The last good state of the compression, if the instability happened there.
         last_good: Option<Box<Compression>>,
     },
-    /// A checkpoint could not be written.
-    #[error("cannot write checkpoint {path}: {source}")]
+    /// A checkpoint (or another output written during the run) could not be written.
+    #[error("cannot write {path}: {source}")]
     Checkpoint {
         /// The file.
         path: String,

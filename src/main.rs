@@ -148,6 +148,9 @@ struct RunArgs {
     /// killed run can be resumed with --resume; it is removed once the run has finished.
     #[arg(long, value_name = "N", default_value_t = 0)]
     checkpoint_every: u64,
+    /// Print the summary as JSON on stdout instead of the one-line result (for scripts).
+    #[arg(long)]
+    json: bool,
     /// Write a ParaView frame (OUT/vtk/frame_STEP.vtu, listed in OUT/vtk/series.pvd) at
     /// the start of compression, then at least every N compression steps, and at the end.
     #[arg(long, value_name = "N", default_value_t = 0)]
@@ -365,6 +368,10 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         let _ = std::fs::remove_file(&ck_path);
     }
     let s = &result.summary;
+    if a.json {
+        println!("{}", serde_json::to_string(s).expect("summary serialises"));
+        return Ok(());
+    }
     let e = s.youngs_modulus_pa.map(|e| format!("{:.4} GPa", e / 1e9)).unwrap_or_else(|| "n/a".into());
     println!(
         "bdem run: sigma_c = {:.4} MPa at eps = {:.4}, E = {e}, bonds {} formed, {} broken (tension {}, shear {}), \

@@ -127,3 +127,23 @@ fn zero_threads_is_refused() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("--threads 0 is out of range"));
 }
+
+#[test]
+fn json_prints_the_summary() {
+    let d = tempfile::tempdir().unwrap();
+    let o = bdem(&[
+        "run",
+        "--preset",
+        "small",
+        "--quiet",
+        "--json",
+        "--set",
+        "loading.eps_max=0.003",
+        "--out",
+        d.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(text(&o.stdout).trim()).expect("stdout is one JSON document");
+    assert_eq!(v["n_particles"], 300);
+    assert!(v["sigma_c_pa"].as_f64().unwrap() > 0.0);
+}

@@ -40,6 +40,18 @@ enum Command {
     },
     /// Time the compression step: particle-steps/s with 1 thread and with all threads.
     Bench(BenchArgs),
+    /// Draw a run's sample at a strain as circles with the broken bonds marked (PNG and
+    /// SVG in the run folder; needs frames recorded with `bdem run --vtk-every N`).
+    Render {
+        /// The run folder.
+        run: PathBuf,
+        /// Strain eps_yy of the frame to draw (the closest recorded frame is used).
+        #[arg(long, default_value_t = 0.0)]
+        strain: f64,
+        /// Picture width in pixels.
+        #[arg(long, default_value_t = 900)]
+        width: u32,
+    },
     /// Compare bdem with peer codes on the validation cases; without a peer, every peer
     /// (LIGGGHTS and YADE). Prints the table, writes the report, exits 1 if a check fails.
     Validate(ValidateArgs),
@@ -591,6 +603,9 @@ fn main() {
         },
         Command::Check { deck, set } => cmd_check(deck, set),
         Command::Bench(a) => cmd_bench(a),
+        Command::Render { run, strain, width } => bdem::output::render::render_at_strain(&run, strain, width)
+            .map(|(png, svg, eps)| println!("frame at eps = {eps:.4} -> {} and {}", png.display(), svg.display()))
+            .map_err(anyhow::Error::msg),
         Command::Validate(a) => cmd_validate(a),
     };
     if let Err(e) = r {

@@ -72,3 +72,37 @@ fn frames_parse_back_with_the_right_counts() {
     assert_eq!(doc.descendants().filter(|n| n.has_tag_name("DataSet")).count(), 2);
     assert_eq!(VtkSeries::existing(dir.path()).len(), 2);
 }
+
+/// `bdem render` draws the frame closest to the requested strain (PNG and SVG), and says
+/// how to get frames when a run has none.
+#[test]
+fn render_draws_the_closest_frame_and_explains_missing_frames() {
+    let bin = env!("CARGO_BIN_EXE_bdem");
+    let d = tempfile::tempdir().unwrap();
+    let run = d.path().join("run");
+    let st = std::process::Command::new(bin)
+        .args(["run", "--preset", "small", "--quiet", "--set", "loading.eps_max=0.004", "--vtk-every", "2000", "--out"])
+        .arg(&run)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let o = std::process::Command::new(bin)
+        .args(["render"])
+        .arg(&run)
+        .args(["--strain", "0.002", "--width", "400"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let eps: f64 = out.split("eps = ").nth(1).unwrap().split_whitespace().next().unwrap().parse().unwrap();
+    assert!((eps - 0.002).abs() < 0.001, "frame at eps {eps}");
+    let png = std::fs::read(run.join("render_eps_0.0020.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 400);
+    assert!(std::fs::read_to_string(run.join("render_eps_0.0020.svg")).unwrap().contains("<svg"));
+    let empty = d.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = std::process::Command::new(bin).args(["render"]).arg(&empty).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("run with --vtk-every N"));
+}

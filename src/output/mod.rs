@@ -4,6 +4,7 @@
 
 pub mod csv;
 pub mod plot;
+pub mod render;
 pub mod run_dir;
 pub mod vtk;
 

@@ -159,6 +159,11 @@ impl VtkSeries {
         VtkSeries { frames }
     }
 
+    /// The frames: (simulated time in s, file name in the series folder).
+    pub fn frames(&self) -> &[(f64, String)] {
+        &self.frames
+    }
+
     /// Number of frames written.
     pub fn len(&self) -> usize {
         self.frames.len()
@@ -184,5 +189,51 @@ impl VtkSeries {
         }
         pvd.push_str("</Collection>\n</VTKFile>\n");
         write_atomic(&dir.join("series.pvd"), pvd.as_bytes())
+    }
+}
+
+/// A frame read back from a `.vtu` written by [`frame_vtu`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Frame {
+    /// Particle centres (m).
+    pub points: Vec<(f64, f64)>,
+    /// Radii (m).
+    pub radius: Vec<f64>,
+    /// 1 for wall particles.
+    pub wall: Vec<u8>,
+    /// Bonds: point indices and kind ([`KIND_BOND_INTACT`], [`KIND_BOND_TENSION`], [`KIND_BOND_SHEAR`]).
+    pub bonds: Vec<(usize, usize, u8)>,
+}
+
+fn data_array<'a>(text: &'a str, open: &str) -> Result<&'a str, String> {
+    let start = text.find(open).ok_or_else(|| format!("no {open}"))?;
+    let body = start + text[start..].find('>').ok_or("unterminated tag")? + 1;
+    let end = body + text[body..].find("</DataArray>").ok_or("unterminated DataArray")?;
+    Ok(&text[body..end])
+}
+
+fn numbers<T: std::str::FromStr>(s: &str, what: &str) -> Result<Vec<T>, String> {
+    s.split_whitespace().map(|t| t.parse::<T>().map_err(|_| format!("bad number `{t}` in {what}"))).collect()
+}
+
+impl Frame {
+    /// Parses a frame written by [`frame_vtu`].
+    pub fn parse(text: &str) -> Result<Frame, String> {
+        let pts_at = text.find("<Points>").ok_or("no <Points>")?;
+        let coords: Vec<f64> = numbers(data_array(&text[pts_at..], "<DataArray")?, "Points")?;
+        let points: Vec<(f64, f64)> = coords.chunks_exact(3).map(|c| (c[0], c[1])).collect();
+        let radius: Vec<f64> = numbers(data_array(text, "Name=\"radius\"")?, "radius")?;
+        let wall: Vec<u8> = numbers(data_array(text, "Name=\"wall\"")?, "wall")?;
+        let conn: Vec<usize> = numbers(data_array(text, "Name=\"connectivity\"")?, "connectivity")?;
+        let kind: Vec<u8> = numbers(data_array(text, "Name=\"kind\"")?, "kind")?;
+        let np = points.len();
+        if radius.len() != np || wall.len() != np || kind.len() < np || conn.len() != np + 2 * (kind.len() - np) {
+            return Err("array sizes do not agree".into());
+        }
+        let bonds = (0..kind.len() - np)
+            .map(|k| (conn[np + 2 * k], conn[np + 2 * k + 1], kind[np + k]))
+            .filter(|b| b.0 < np && b.1 < np)
+            .collect();
+        Ok(Frame { points, radius, wall, bonds })
     }
 }

@@ -7,9 +7,8 @@
 //! the process's peak resident set).
 
 use crate::deck::Deck;
-use crate::math::Vec2;
 use crate::particles::Group;
-use crate::protocol::uniaxial::{prepare, Observer, RunError, RunOptions};
+use crate::protocol::uniaxial::{prepare, Compression, Observer, RunError, RunOptions};
 use crate::system::System;
 use serde::Serialize;
 use std::time::Instant;
@@ -59,20 +58,7 @@ pub fn peak_rss_bytes() -> Option<u64> {
 /// Prepares the deck's sample with the top wall on the packing and moving.
 pub fn prepared_system(deck: &Deck, obs: &mut dyn Observer) -> Result<System, RunError> {
     let prep = prepare(deck, &RunOptions::default(), obs)?;
-    let mut sys = prep.system;
-    let rw = prep.walls.radius;
-    let p = &sys.particles;
-    let y_top = (0..p.len())
-        .filter(|&i| p.group[i] == Group::Material && p.active[i])
-        .map(|i| p.pos[i].y + p.radius[i])
-        .fold(f64::NEG_INFINITY, f64::max);
-    for k in sys.particles.group_indices(Group::Top) {
-        sys.particles.pos[k].y = y_top + rw;
-        sys.particles.vel[k] = Vec2::new(0.0, -deck.loading.wall_speed_m_per_s);
-    }
-    sys.rebuild()?;
-    sys.refresh_forces();
-    Ok(sys)
+    Ok(Compression::start(prep, deck)?.system)
 }
 
 /// Times `steps` steps of `base` (cloned) on a pool of `threads` threads.

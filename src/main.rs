@@ -186,6 +186,16 @@ struct BenchArgs {
     /// Print the table as JSON.
     #[arg(long)]
     json: bool,
+    /// Also write the timed sample as a LIGGGHTS deck (DIR/liggghts/) and a YADE script
+    /// (DIR/yade/) that time the same step (scripts/bench-vs-peers.sh runs them).
+    #[arg(long, value_name = "DIR")]
+    peer_inputs: Option<PathBuf>,
+    /// Steps the LIGGGHTS deck times (with --peer-inputs).
+    #[arg(long, value_name = "N", default_value_t = 20000)]
+    liggghts_steps: u64,
+    /// Steps the YADE script times (with --peer-inputs).
+    #[arg(long, value_name = "N", default_value_t = 3000)]
+    yade_steps: u64,
 }
 
 fn load_deck(a: &DeckArgs) -> Result<Deck> {
@@ -455,6 +465,10 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
     };
     let mut obs = Progress::new(a.json);
     let base = pool(None)?.install(|| prepared_system(&deck, &mut obs))?;
+    if let Some(dir) = &a.peer_inputs {
+        let files = bdem::validate::peer_bench::write_peer_inputs(&base, &deck, dir, a.liggghts_steps, a.yade_steps)?;
+        eprintln!("peer inputs: {}", files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "));
+    }
     let mut rows = Vec::new();
     for &t in &threads {
         rows.push(time_steps(&base, a.steps, t)?);

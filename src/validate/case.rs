@@ -32,12 +32,14 @@
 //! ```
 
 use super::sample::SampleDef;
+use super::yade_sample::{BondedSampleDef, BondedState};
 use crate::law::{ContactParams, RotationRule};
 use crate::math::{Real, Vec2};
 use crate::particles::{sphere_mass, Group};
 use crate::timestep::TimeStepBound;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::sync::Arc;
 
 /// A case as read from its TOML file (see the module documentation for the layout).
 #[derive(Clone, Debug, Deserialize)]
@@ -89,6 +91,17 @@ pub struct Case {
     /// Viscous damping -c_i v_i of the free particles (YADE cases only; default none).
     #[serde(default)]
     pub damping: Option<DampingDef>,
+    /// A bonded sample prepared by bdem's protocol (YADE cases; replaces `[[particle]]`,
+    /// see [`crate::validate::yade_sample`]).
+    #[serde(default)]
+    pub bonded_sample: Option<BondedSampleDef>,
+    /// The prepared state of `bonded_sample` (positions, radii, walls, bonds).
+    #[serde(skip)]
+    pub bonded_state: Option<Arc<BondedState>>,
+    /// A long case: `tests/yade_live.rs` runs it only with `--ignored`; `bdem validate`
+    /// and the stored-reference test run it always (default false).
+    #[serde(default)]
+    pub slow: bool,
 }
 
 /// The peer code a case is written for.
@@ -230,6 +243,12 @@ pub enum Quantity {
     /// YADE cases: the step at which each bond breaks, and how (tension or shear); the
     /// error is the difference in steps (tolerance 0.5: the same step).
     BreakStep,
+    /// Bonded-sample cases: Young's modulus E of the sigma_yy(eps) curve
+    /// ([`crate::measure::curve_properties`]), pointwise relative.
+    YoungsModulus,
+    /// Bonded-sample cases: the number of broken bonds at the peer's peak and at the end,
+    /// pointwise relative.
+    BrokenBonds,
 }
 
 impl Quantity {
@@ -251,12 +270,22 @@ impl Quantity {
             Quantity::StressStrain => "stress_strain",
             Quantity::PeakStress => "peak_stress",
             Quantity::BreakStep => "break_step",
+            Quantity::YoungsModulus => "youngs_modulus",
+            Quantity::BrokenBonds => "broken_bonds",
         }
     }
 
     /// True for the quantities of sample cases.
     pub fn is_sample_quantity(self) -> bool {
-        matches!(self, Quantity::WallForces | Quantity::Virial | Quantity::StressStrain | Quantity::PeakStress)
+        matches!(
+            self,
+            Quantity::WallForces
+                | Quantity::Virial
+                | Quantity::StressStrain
+                | Quantity::PeakStress
+                | Quantity::YoungsModulus
+                | Quantity::BrokenBonds
+        )
     }
 
     /// True for quantities defined on the pair of a two-particle case.
@@ -356,6 +385,26 @@ impl Case {
             let st = def.build(case.density_kg_per_m3, &case.contact_params(RotationRule::Project))?;
             case.particles = st.particles;
             case.groups = st.groups;
+        } else if let Some(def) = case.bonded_sample.clone() {
+            if !case.particles.is_empty() {
+                return Err("a case with `[bonded_sample]` gives no `[[particle]]`: they are generated".into());
+            }
+            if case.peer != Peer::Yade || !case.law.bonded {
+                return Err("`[bonded_sample]` is for YADE cases with `law.bonded = true`".into());
+            }
+            def.check()?;
+            let st = def.build(&case)?;
+            case.particles = (0..st.len())
+                .map(|k| ParticleDef {
+                    radius_m: st.radius[k],
+                    position_m: [st.pos[k].x, st.pos[k].y],
+                    velocity_m_per_s: [st.vel[k].x, st.vel[k].y],
+                    driven: st.group[k] != Group::Material,
+                    orbit: None,
+                })
+                .collect();
+            case.groups = st.group.clone();
+            case.bonded_state = Some(st);
         } else {
             case.groups = vec![Group::Material; case.particles.len()];
         }
@@ -463,11 +512,12 @@ impl Case {
             if c.why.trim().is_empty() {
                 return Err(format!("compare[{k}].why must say why the tolerance is what it is"));
             }
-            if c.quantity.is_sample_quantity() != self.sample.is_some() {
+            let sampled = self.sample.is_some() || self.bonded_sample.is_some();
+            if c.quantity.is_sample_quantity() != sampled {
                 return Err(format!(
                     "compare[{k}]: `{}` is {} sample cases",
                     c.quantity.name(),
-                    if self.sample.is_some() { "not for" } else { "only for" }
+                    if sampled { "not for" } else { "only for" }
                 ));
             }
             if c.quantity.is_pair_quantity() && self.particles.len() != 2 {
@@ -495,10 +545,10 @@ impl Case {
             }
         }
         if let Some(s) = &self.stability {
-            if self.sample.is_some() && self.output_every != 1 {
+            if (self.sample.is_some() || self.bonded_sample.is_some()) && self.output_every != 1 {
                 return Err("`[stability]` of a sample case needs `output_every` = 1 (the work of the top row is summed step by step)".into());
             }
-            if self.sample.is_none() && l.k_t_n_per_m != 0.0 && l.mu != 0.0 {
+            if self.sample.is_none() && self.bonded_sample.is_none() && l.k_t_n_per_m != 0.0 && l.mu != 0.0 {
                 return Err("`[stability]` needs k_t = 0 or mu = 0: the energy has no tangential part".into());
             }
             nonneg("stability.bound_slack", s.bound_slack)?;
@@ -526,8 +576,10 @@ impl Case {
                  of the shear force keeps its norm to O(theta^2) per step, the projection does not"
                 .into());
         }
-        if self.sample.is_some() || self.stability.is_some() {
-            return Err("`[sample]` and `[stability]` are not supported in YADE cases yet".into());
+        if self.sample.is_some() || (self.stability.is_some() && self.bonded_sample.is_none()) {
+            return Err(
+                "`[sample]`, and `[stability]` without `[bonded_sample]`, are not supported in YADE cases".into()
+            );
         }
         if self.particles.iter().any(|p| p.orbit.is_some()) {
             return Err("`orbit` is not supported in YADE cases".into());

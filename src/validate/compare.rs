@@ -529,7 +529,12 @@ pub fn compare_case(
             }
             // Checked by the YADE module from both codes' break records (`yade::break_checks`).
             Quantity::BreakStep => {}
-            Quantity::WallForces | Quantity::Virial | Quantity::StressStrain | Quantity::PeakStress => {
+            Quantity::WallForces
+            | Quantity::Virial
+            | Quantity::StressStrain
+            | Quantity::PeakStress
+            | Quantity::YoungsModulus
+            | Quantity::BrokenBonds => {
                 // Refused at load for particle cases.
                 out.checks.push(Check::failed(name, format!("`{}` is for sample cases", c.quantity.name())));
             }

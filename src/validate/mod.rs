@@ -18,9 +18,11 @@ pub mod case;
 pub mod compare;
 pub mod engine;
 pub mod liggghts;
+pub mod peer_bench;
 pub mod report;
 pub mod sample;
 pub mod yade;
+pub mod yade_sample;
 
 use crate::law::RotationRule;
 use crate::math::{Real, Vec2};

@@ -582,6 +582,13 @@ pub fn validate_yade(cases: &[Case], yade: &Yade, report_dir: &Path) -> Result<V
     let mut results = Vec::new();
     for case in cases {
         check_peer(case)?;
+        if case.bonded_sample.is_some() {
+            let dir = report_dir.join(&case.name);
+            let r = super::yade_sample::validate_live(case, yade, &dir)?;
+            report::write_case(&dir, &r, YADE)?;
+            results.push(r);
+            continue;
+        }
         let t0 = std::time::Instant::now();
         let (bdem, breaks) = match run_bdem_yade(case) {
             Ok(r) => r,
@@ -629,10 +636,25 @@ pub fn compare_with_yade_references(
     let mut results = Vec::new();
     for case in cases {
         check_peer(case)?;
+        let dir = ref_dir.join(&case.name);
+        if case.bonded_sample.is_some() {
+            let r = super::yade_sample::compare_stored(case, &dir)?;
+            if let Some(rd) = report_dir {
+                let o = rd.join(&case.name);
+                std::fs::create_dir_all(&o).map_err(|e| io(&o, e))?;
+                for f in REFERENCE_FILES {
+                    if dir.join(f).is_file() {
+                        std::fs::copy(dir.join(f), o.join(f)).map_err(|e| io(&o.join(f), e))?;
+                    }
+                }
+                report::write_case(&o, &r, YADE)?;
+            }
+            results.push(r);
+            continue;
+        }
         let t0 = std::time::Instant::now();
         let (bdem, breaks) = run_bdem_yade(case)?;
         let secs = t0.elapsed().as_secs_f64();
-        let dir = ref_dir.join(&case.name);
         let stored = std::fs::read_to_string(dir.join(SCRIPT_FILE)).map_err(|e| io(&dir.join(SCRIPT_FILE), e))?;
         if stored != script(case, &bdem.bonds) {
             return Err(ValidateError::Reference(format!(

@@ -1,0 +1,1216 @@
+//! Bonded samples in YADE: a sample prepared by bdem's own protocol (deposition, settling,
+//! bonding, relaxation, seating, top row placed and moving), exported with its positions,
+//! radii, walls and bond list into a YADE script written by our code, and run in both codes
+//! from the same state.
+//!
+//! The state ([`BondedState`]) is taken from bdem's [`Compression::start`] system; both
+//! codes then start from it with every tangential spring at zero (bdem: a fresh
+//! [`System`] with the bond list set, [`BondedState::to_system`]; YADE: the bonding
+//! evaluation of `yade.rs` with the bond list) and with the sample at rest, the top row
+//! moving down at the wall speed.
+//!
+//! How YADE computes the sample (on top of the two-particle recipe of [`super::yade`]):
+//!
+//! * walls are `fixed` spheres (`'xyzXYZ'`, the top row with `state.vel`), sample spheres
+//!   `'zXYZ'`; `groupMask` 3 for walls and 1 for the sample with the collider's
+//!   `avoidSelfInteractionMask = 2`, so that wall-wall pairs never interact (bdem lists
+//!   none);
+//! * the bonding evaluation detects every pair closer than the largest bond gap
+//!   (detection factor 1 + 1.01 g_max / (2 R_min)); the pairs of bdem's list get the
+//!   adhesions k_n d_crit and k_t d_crit, every other detected pair is made unbonded and,
+//!   if it has a gap, its (tensile) bonding-step force is zeroed: it is erased at the next
+//!   step, and bdem has no force on an unbonded gap;
+//! * damping: `LinearDragEngine` (F = -6 pi nu R v), bdem's `radius-proportional` model
+//!   with c_per_radius = 6 pi nu; gravity by `NewtonIntegrator(gravity=...)`;
+//! * per output step the script writes the contact force sums of the four wall rows
+//!   (`O.forces.f` of the wall bodies: walls get no drag and gravity is not a force in
+//!   YADE), `utils.getStress(1.0)` (sum over real interactions of
+//!   (F_n + F_s) (x) (x_1 - x_2), F on body 2, the negative of bdem's
+//!   [`System::pair_virial`]: the parser negates it), the kinetic energy and the centre of
+//!   mass height of the sample at the full step (velocities (v_{n-1/2} + v_{n+1/2}) / 2),
+//!   and the number of intact bonds (real interactions with `cohesionBroken == False`).
+//!
+//! The same generator writes the benchmark script of `scripts/bench-vs-peers.sh`
+//! ([`Mode::Bench`]): the prepared paper sample, timed over a number of steps.
+
+use super::case::{Case, Expect, Quantity};
+use super::compare::{relative_error, CaseComparison, Check, Curve, PlotData};
+use super::yade::{Yade, ARGS, LOG_FILE, OUTPUT_FILE, SCRIPT_FILE, YADE};
+use super::{BdemRun, CaseResult, Frame, Trajectory, ValidateError};
+use crate::bond::{BondList, BondState};
+use crate::damping::DampingModel;
+use crate::deck::{Confinement, Deck};
+use crate::law::{ContactParams, RotationRule};
+use crate::math::{Real, Vec2};
+use crate::measure::curve_properties;
+use crate::neighbor::NeighborList;
+use crate::particles::{Group, Motion, ParticleSpec, Particles};
+use crate::protocol::uniaxial::{prepare, Compression, Quiet, RunOptions};
+use crate::system::{SimParams, System};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// A bonded sample as both codes start from it: particles (sample first, then walls),
+/// the intact bonds, the laws and the loading.
+#[derive(Clone, Debug)]
+pub struct BondedState {
+    /// Centres (m).
+    pub pos: Vec<Vec2>,
+    /// Velocities (m/s): 0 for the sample and the fixed walls, (0, -v) for the top row.
+    pub vel: Vec<Vec2>,
+    /// Radii (m).
+    pub radius: Vec<Real>,
+    /// Masses 4/3 pi R^3 rho (kg).
+    pub mass: Vec<Real>,
+    /// Group of each particle (walls are driven).
+    pub group: Vec<Group>,
+    /// Viscous damping coefficient c_i (kg/s) of each particle (0 for walls).
+    pub damping: Vec<Real>,
+    /// Intact bonds (i < j) in bdem's order.
+    pub bonds: Vec<(usize, usize)>,
+    /// Law between sample particles (d_crit: the bonding distance of the preparation).
+    pub material: ContactParams,
+    /// Law between sample and wall particles (never bonded).
+    pub wall: ContactParams,
+    /// Gravity g along -y (m/s^2).
+    pub gravity: Real,
+    /// Time step of the preparation (s).
+    pub dt: Real,
+    /// Verlet skin (m).
+    pub skin: Real,
+    /// Inner width w of the box (m), for sigma_yy = F_top,y / (w t).
+    pub width: Real,
+    /// Out-of-plane thickness t (m).
+    pub thickness: Real,
+    /// Inner height h0 at the start (m).
+    pub h0: Real,
+    /// Speed of the top row, downwards (m/s).
+    pub wall_speed: Real,
+    /// Density (kg/m^3).
+    pub density: Real,
+}
+
+impl BondedState {
+    /// The state of a compression that has just started: the active particles of its
+    /// system (renumbered in order), the intact bonds, the sample at rest and the top row
+    /// moving; the tangential springs are not carried (both codes start them at 0).
+    pub fn from_compression(c: &Compression, deck: &Deck) -> BondedState {
+        BondedState::from_system(&c.system, deck)
+    }
+
+    /// [`BondedState::from_compression`] from the system alone (h0 from the top and
+    /// bottom rows).
+    pub fn from_system(s: &System, deck: &Deck) -> BondedState {
+        let p = &s.particles;
+        let keep: Vec<usize> = (0..p.len()).filter(|&i| p.active[i]).collect();
+        let mut new_index = vec![usize::MAX; p.len()];
+        for (k, &i) in keep.iter().enumerate() {
+            new_index[i] = k;
+        }
+        let bonds: Vec<(usize, usize)> = s
+            .bonds
+            .bonds
+            .iter()
+            .filter(|b| b.state == BondState::Intact)
+            .map(|b| {
+                let (i, j) = (new_index[b.i as usize], new_index[b.j as usize]);
+                (i.min(j), i.max(j))
+            })
+            .collect();
+        let speed = deck.loading.wall_speed_m_per_s;
+        BondedState {
+            pos: keep.iter().map(|&i| p.pos[i]).collect(),
+            vel: keep
+                .iter()
+                .map(|&i| if p.group[i] == Group::Top { Vec2::new(0.0, -speed) } else { Vec2::ZERO })
+                .collect(),
+            radius: keep.iter().map(|&i| p.radius[i]).collect(),
+            mass: keep.iter().map(|&i| p.mass[i]).collect(),
+            group: keep.iter().map(|&i| p.group[i]).collect(),
+            damping: keep.iter().map(|&i| p.damping[i]).collect(),
+            bonds,
+            material: s.params.material,
+            wall: s.params.wall,
+            gravity: -s.params.gravity.y,
+            dt: s.params.dt,
+            skin: s.params.skin,
+            width: deck.sample.box_width_m,
+            thickness: deck.sample.thickness(),
+            h0: {
+                let y = |g: Group| (0..p.len()).find(|&i| p.group[i] == g).map(|i| (p.pos[i].y, p.radius[i]));
+                match (y(Group::Top), y(Group::Bottom)) {
+                    (Some((yt, rt)), Some((yb, rb))) => (yt - rt) - (yb + rb),
+                    _ => Real::NAN,
+                }
+            },
+            wall_speed: speed,
+            density: deck.sample.density_kg_per_m3,
+        }
+    }
+
+    /// Number of particles (sample and walls).
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// True when there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Number of sample (material) particles.
+    pub fn n_material(&self) -> usize {
+        self.group.iter().filter(|g| **g == Group::Material).count()
+    }
+
+    /// Largest gap R_i + R_j - |r_i - r_j| < 0 of a bond, as a positive distance (m; 0 if
+    /// every bond overlaps).
+    pub fn max_bond_gap(&self) -> Real {
+        self.bonds
+            .iter()
+            .map(|&(i, j)| (self.pos[i] - self.pos[j]).norm() - self.radius[i] - self.radius[j])
+            .fold(0.0, Real::max)
+    }
+
+    /// bdem's system of this state with the given laws and time step: the sample dynamic,
+    /// walls prescribed, the damping coefficients of the state, the bond list set (every
+    /// spring at 0) and the forces of step 0 evaluated.
+    pub fn to_system(&self, material: ContactParams, wall: ContactParams, dt: Real) -> Result<System, String> {
+        let specs: Vec<ParticleSpec> = (0..self.len())
+            .map(|k| ParticleSpec {
+                pos: self.pos[k],
+                vel: self.vel[k],
+                radius: self.radius[k],
+                mass: self.mass[k],
+                motion: if self.group[k] == Group::Material { Motion::Dynamic } else { Motion::Prescribed },
+                bondable: self.group[k] == Group::Material,
+                group: self.group[k],
+            })
+            .collect();
+        let params = SimParams { material, wall, gravity: Vec2::new(0.0, -self.gravity), dt, skin: self.skin };
+        let mut s = System::new(Particles::from_specs(&specs), params).map_err(|e| e.to_string())?;
+        s.particles.damping.clone_from(&self.damping);
+        let ij: Vec<(u32, u32)> = self.bonds.iter().map(|&(i, j)| (i as u32, j as u32)).collect();
+        s.bonds = BondList::from_pairs(self.len(), &ij);
+        // A fresh list: every pair is new, so the rebuild looks its bond up (bonded, xi = 0).
+        s.neighbors = NeighborList::new(params.skin, material.d_crit.max(wall.d_crit));
+        s.rebuild().map_err(|e| e.to_string())?;
+        s.refresh_forces();
+        let listed = s.neighbors.pairs.iter().filter(|p| p.state.bonded == 1).count();
+        if listed != self.bonds.len() {
+            return Err(format!("{} of {} bonds are within the neighbour list's reach", listed, self.bonds.len()));
+        }
+        Ok(s)
+    }
+}
+
+/// `[bonded_sample]` of a YADE case: the sample bdem prepares (the paper preset's protocol
+/// with these values) and the loading of both codes.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BondedSampleDef {
+    /// Number of sample particles.
+    pub n_particles: usize,
+    /// Smallest radius R_min (m); also the wall particle radius.
+    pub r_min_m: Real,
+    /// Largest radius R_max (m).
+    pub r_max_m: Real,
+    /// Inner width of the box (m).
+    pub box_width_m: Real,
+    /// Inner height of the box for the deposition (m).
+    pub box_height_m: Real,
+    /// Seed of radii and deposition.
+    pub seed: u64,
+    /// `confined` (side walls kept) or `unconfined` (removed after bonding).
+    pub confinement: Confinement,
+    /// Speed of the top row, downwards (m/s).
+    pub wall_speed_m_per_s: Real,
+    /// Gravity g along -y (m/s^2).
+    pub gravity_m_per_s2: Real,
+    /// Damping c_i = c_per_radius R_i (kg/(s m)) in the preparation and in both codes
+    /// (bdem `radius-proportional`, YADE `LinearDragEngine` nu = c_per_radius / (6 pi)).
+    pub damping_c_per_radius_kg_per_s_m: Real,
+    /// Bond length d_crit of the preparation (m): the bonds are the pairs with
+    /// delta > -d_crit at bonding; default `law.d_crit_m`. The case's `law.d_crit_m` is
+    /// the break threshold of the run (a large value: no breakage).
+    #[serde(default)]
+    pub bonding_d_crit_m: Option<Real>,
+}
+
+impl BondedSampleDef {
+    /// Checks the numbers.
+    pub fn check(&self) -> Result<(), String> {
+        for (k, v) in [
+            ("r_min_m", self.r_min_m),
+            ("r_max_m", self.r_max_m),
+            ("box_width_m", self.box_width_m),
+            ("box_height_m", self.box_height_m),
+            ("wall_speed_m_per_s", self.wall_speed_m_per_s),
+            ("damping_c_per_radius_kg_per_s_m", self.damping_c_per_radius_kg_per_s_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("`bonded_sample.{k}` = {v} must be finite and > 0"));
+            }
+        }
+        if !(self.gravity_m_per_s2.is_finite() && self.gravity_m_per_s2 >= 0.0) {
+            return Err("`bonded_sample.gravity_m_per_s2` must be finite and >= 0".into());
+        }
+        if let Some(d) = self.bonding_d_crit_m {
+            if !(d.is_finite() && d > 0.0) {
+                return Err("`bonded_sample.bonding_d_crit_m` must be finite and > 0".into());
+            }
+        }
+        if self.r_max_m < self.r_min_m || self.n_particles < 2 {
+            return Err("`bonded_sample`: needs r_max_m >= r_min_m and n_particles >= 2".into());
+        }
+        Ok(())
+    }
+
+    /// The deck of the preparation: the paper preset with this sample, the case's law
+    /// (k_r = k_a = k_n, k_t, mu, the bonding d_crit, keep-norm) and damping.
+    pub fn deck(&self, case: &Case) -> Result<Deck, String> {
+        let text = crate::deck::presets::preset("paper").expect("the paper preset");
+        let mut d = Deck::from_toml(text).map_err(|e| e.to_string())?;
+        let l = &case.law;
+        d.sample.n_particles = self.n_particles;
+        d.sample.r_min_m = self.r_min_m;
+        d.sample.r_max_m = self.r_max_m;
+        d.sample.box_width_m = self.box_width_m;
+        d.sample.box_height_m = self.box_height_m;
+        d.sample.seed = self.seed;
+        d.sample.density_kg_per_m3 = case.density_kg_per_m3;
+        d.contact.k_r_n_per_m = l.k_n_n_per_m;
+        d.contact.k_a_n_per_m = l.k_n_n_per_m;
+        d.contact.k_t_over_k_r = l.k_t_n_per_m / l.k_n_n_per_m;
+        d.contact.d_crit_over_r_max = self.bonding_d_crit_m.unwrap_or(l.d_crit_m) / self.r_max_m;
+        d.contact.mu = l.mu;
+        d.contact.mu_wall = None;
+        d.contact.tangential_rotation = RotationRule::KeepNorm;
+        d.damping.model = DampingModel::RadiusProportional;
+        d.damping.c_per_radius_kg_per_s_m = self.damping_c_per_radius_kg_per_s_m;
+        d.gravity.g_m_per_s2 = self.gravity_m_per_s2;
+        d.loading.confinement = self.confinement;
+        d.loading.wall_speed_m_per_s = self.wall_speed_m_per_s;
+        d.validate().map_err(|e| format!("bonded_sample: {e}"))?;
+        Ok(d)
+    }
+
+    /// Prepares the sample (cached per definition and law: every case of a sample shares
+    /// one preparation within a process).
+    pub fn build(&self, case: &Case) -> Result<Arc<BondedState>, String> {
+        static CACHE: OnceLock<Mutex<HashMap<String, Arc<BondedState>>>> = OnceLock::new();
+        let deck = self.deck(case)?;
+        let key = deck.hash();
+        let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+        if let Some(s) = cache.lock().expect("cache").get(&key) {
+            return Ok(s.clone());
+        }
+        let prep = prepare(&deck, &RunOptions::default(), &mut Quiet).map_err(|e| format!("bonded_sample: {e}"))?;
+        let c = Compression::start(prep, &deck).map_err(|e| format!("bonded_sample: {e}"))?;
+        let st = Arc::new(BondedState::from_compression(&c, &deck));
+        cache.lock().expect("cache").insert(key, st.clone());
+        Ok(st)
+    }
+}
+
+/// Names of the per-step outputs of a bonded-sample case, in [`Frame::series`] order.
+/// The virial is bdem's [`System::pair_virial`] (YADE: minus `getStress(1.0)`).
+pub const SERIES: [&str; 16] = [
+    "top_fx",
+    "top_fy",
+    "bottom_fx",
+    "bottom_fy",
+    "left_fx",
+    "left_fy",
+    "right_fx",
+    "right_fy",
+    "w_xx",
+    "w_xy",
+    "w_yx",
+    "w_yy",
+    "ke",
+    "y_cm",
+    "bonds_intact",
+    "step_seconds",
+];
+const W0: usize = 8;
+const KE: usize = 12;
+const YCM: usize = 13;
+const INTACT: usize = 14;
+/// The wall rows in [`SERIES`] order, with the group code of the script.
+const ROWS: [(Group, &str, u8); 4] =
+    [(Group::Top, "top", 2), (Group::Bottom, "bottom", 1), (Group::Left, "left", 3), (Group::Right, "right", 4)];
+
+fn group_code(g: Group) -> u8 {
+    ROWS.iter().find(|r| r.0 == g).map_or(0, |r| r.2)
+}
+
+fn state_of(case: &Case) -> &BondedState {
+    case.bonded_state.as_deref().expect("a bonded-sample case")
+}
+
+/// The laws of a bonded-sample case: k_r = k_a = k_n, k_t, mu, the case's d_crit (the
+/// break threshold), keep-norm; walls the same, unbonded.
+pub fn case_laws(case: &Case) -> (ContactParams, ContactParams) {
+    let m = case.contact_params(RotationRule::KeepNorm);
+    (m, ContactParams { d_crit: 0.0, ..m })
+}
+
+/// Elastic energy at step 0 (J): 1/2 k_n delta^2 over the bonds and the overlapping
+/// unbonded pairs (every spring xi is 0 at the start).
+pub fn initial_elastic_energy(s: &System) -> Real {
+    let p = &s.particles;
+    let mut e = 0.0;
+    for pr in &s.neighbors.pairs {
+        let (i, j) = (pr.i as usize, pr.j as usize);
+        let d = p.radius[i] + p.radius[j] - (p.pos[i] - p.pos[j]).norm();
+        let k = if pr.class == 0 { s.params.material.k_r } else { s.params.wall.k_r };
+        if pr.state.bonded == 1 || d > 0.0 {
+            e += 0.5 * k * d * d;
+        }
+    }
+    e
+}
+
+fn series(s: &System) -> Vec<Real> {
+    let mut out = Vec::with_capacity(SERIES.len());
+    for (g, _, _) in ROWS {
+        let f = s.group_force(g);
+        out.extend([f.x, f.y]);
+    }
+    let w = s.pair_virial();
+    out.extend([w.xx, w.xy, w.yx, w.yy]);
+    let p = &s.particles;
+    let (mut ke, mut my, mut m) = (0.0, 0.0, 0.0);
+    for i in 0..p.len() {
+        if p.group[i] == Group::Material {
+            ke += 0.5 * p.mass[i] * p.vel[i].norm2();
+            my += p.mass[i] * p.pos[i].y;
+            m += p.mass[i];
+        }
+    }
+    out.extend([ke, my / m, s.bonds.intact() as Real, 0.0]);
+    out
+}
+
+/// E_k / (E_k0 + U_0 + W_top + W_g) of each frame (see [`energy_ratio`]), computed on the
+/// fly by both codes to stop a diverging run.
+struct EnergyInput {
+    e0: Real,
+    mass: Real,
+    w_top: Real,
+    last_fy: Option<Real>,
+    y0: Option<Real>,
+}
+
+impl EnergyInput {
+    fn ratio(&mut self, fr: &[Real], steps: Real, tau: Real, v: Real, g: Real) -> Real {
+        if let Some(f) = self.last_fy {
+            self.w_top += steps * tau * v * 0.5 * (f + fr[1]);
+        }
+        self.last_fy = Some(fr[1]);
+        let y0 = *self.y0.get_or_insert(fr[YCM]);
+        let input = self.e0 + self.w_top + self.mass * g * (y0 - fr[YCM]);
+        if input > 0.0 {
+            fr[KE] / input
+        } else if fr[KE] == 0.0 {
+            0.0
+        } else {
+            Real::INFINITY
+        }
+    }
+}
+
+/// The energy put in and its ratio: E_k / (E_k0 + U_0 + W_top + W_g) per frame, W_top the
+/// work of the top row (trapezoid over the frames, which must be every step), W_g the
+/// work of gravity, U_0 the elastic energy at step 0 (from bdem: both codes start from
+/// the same state).
+pub fn energy_ratio(case: &Case, e0: Real, frames: &[Frame]) -> Vec<Real> {
+    let st = state_of(case);
+    let mass: Real = (0..st.len()).filter(|&k| st.group[k] == Group::Material).map(|k| st.mass[k]).sum();
+    let mut acc = EnergyInput { e0, mass, w_top: 0.0, last_fy: None, y0: None };
+    let mut prev = 0;
+    frames
+        .iter()
+        .map(|f| {
+            let r =
+                acc.ratio(&f.series, (f.step - prev) as Real, case.dt(), st.wall_speed, def_of(case).gravity_m_per_s2);
+            prev = f.step;
+            r
+        })
+        .collect()
+}
+
+fn def_of(case: &Case) -> &BondedSampleDef {
+    case.bonded_sample.as_ref().expect("a bonded-sample case")
+}
+
+/// The energy ratio above which a diverging case stops (both codes): 10 x its
+/// `diverge_ratio` (the check needs `diverge_ratio`), `None` for other cases.
+fn stop_ratio(case: &Case) -> Option<Real> {
+    case.stability.as_ref().filter(|s| s.expect == Expect::Diverges).map(|s| 10.0 * s.diverge_ratio)
+}
+
+/// Runs a bonded-sample case in bdem: the series every `output_every` steps. A diverging
+/// case stops once its energy ratio passes the stop ratio (or the engine refuses to go
+/// on). Returns the run and U_0.
+pub fn run_bdem_bonded(case: &Case) -> Result<(BdemRun, Real), ValidateError> {
+    let st = state_of(case);
+    let (m, w) = case_laws(case);
+    let mut s =
+        st.to_system(m, w, case.dt()).map_err(|message| ValidateError::Engine { case: case.name.clone(), message })?;
+    let e0 = initial_elastic_energy(&s);
+    let bonds = st.bonds.clone();
+    let mut traj = Trajectory {
+        frames: vec![Frame { step: 0, pos: vec![], vel: vec![], force: vec![], series: series(&s) }],
+        stopped: None,
+    };
+    let mass: Real = (0..st.len()).filter(|&k| st.group[k] == Group::Material).map(|k| st.mass[k]).sum();
+    let mut acc = EnergyInput { e0, mass, w_top: 0.0, last_fy: None, y0: None };
+    let (tau, v, g) = (case.dt(), st.wall_speed, def_of(case).gravity_m_per_s2);
+    acc.ratio(&traj.frames[0].series, 0.0, tau, v, g);
+    let stop = stop_ratio(case);
+    for k in 1..=case.steps {
+        if let Err(e) = s.step() {
+            traj.stopped = Some(format!("bdem stopped at step {k}: {e}"));
+            break;
+        }
+        if k % case.output_every == 0 {
+            let fr = series(&s);
+            let r = acc.ratio(&fr, case.output_every as Real, tau, v, g);
+            traj.frames.push(Frame { step: k, pos: vec![], vel: vec![], force: vec![], series: fr });
+            if let Some(limit) = stop {
+                if !(r < limit) {
+                    traj.stopped =
+                        Some(format!("bdem stopped at step {k}: E_k / energy put in = {r:.3e} >= {limit:.1e}"));
+                    break;
+                }
+            }
+        }
+    }
+    Ok((BdemRun { trajectory: traj, bonds, rule: RotationRule::KeepNorm, models_part_at: None }, e0))
+}
+
+/// Shortest round-trip text of a number, a valid Python float literal.
+fn num(v: Real) -> String {
+    format!("{v:e}")
+}
+
+/// What a generated script does after the bonding evaluation.
+#[derive(Clone, Copy, Debug)]
+pub enum Mode {
+    /// A validation case: `steps` steps, the series every `output_every` steps, stopping
+    /// once E_k / (E_0 + W) >= `stop_ratio` (diverging cases).
+    Case {
+        /// Steps run.
+        steps: u64,
+        /// Output interval.
+        output_every: u64,
+        /// Energy ratio at which the run stops (none: never).
+        stop_ratio: Option<Real>,
+        /// U_0 + E_k0 (J), the energy at step 0.
+        e0: Real,
+    },
+    /// The benchmark: `warmup` steps, then `steps` timed steps; prints one `BENCH` line.
+    Bench {
+        /// Untimed steps first.
+        warmup: u64,
+        /// Timed steps.
+        steps: u64,
+    },
+}
+
+/// The YADE script of a bonded state run with `material` / `wall` laws and time step
+/// `dt` (see the module documentation); `title` is the first comment line.
+pub fn script(
+    st: &BondedState,
+    material: &ContactParams,
+    wall: &ContactParams,
+    dt: Real,
+    mode: Mode,
+    title: &str,
+) -> String {
+    let r_min = st.radius.iter().copied().fold(Real::INFINITY, Real::min);
+    let gap = st.max_bond_gap().max(1e-3 * r_min);
+    let c_over_r: Vec<Real> =
+        (0..st.len()).filter(|&k| st.group[k] == Group::Material).map(|k| st.damping[k] / st.radius[k]).collect();
+    let c_mean = c_over_r.iter().sum::<Real>() / c_over_r.len().max(1) as Real;
+    let exact = c_over_r.iter().all(|&c| (c - c_mean).abs() <= 1e-12 * c_mean.abs());
+    let mut s = String::new();
+    let _ = writeln!(s, "# {title}");
+    let _ = writeln!(s, "# Generated by bdem (src/validate/yade_sample.rs); do not edit.");
+    let _ = writeln!(s, "# Run: yade {}", ARGS.join(" "));
+    if !exact {
+        let _ = writeln!(
+            s,
+            "# bdem's damping is not proportional to R here: LinearDragEngine uses the mean c_i / R_i (timing only)"
+        );
+    }
+    let _ = writeln!(s, "import math, time");
+    let _ = writeln!(s, "from yade import *");
+    let _ = writeln!(s, "from yade import utils\n");
+    let _ = writeln!(s, "DT = {}", num(dt));
+    let _ = writeln!(s, "KN = {}", num(material.k_r));
+    let _ = writeln!(s, "KT = {}", num(material.k_t));
+    let _ = writeln!(s, "MU = {}", num(material.mu));
+    let _ = writeln!(s, "MU_WALL = {}", num(wall.mu));
+    let _ = writeln!(s, "DCRIT = {}", num(material.d_crit));
+    let _ = writeln!(s, "G = {}", num(st.gravity));
+    let _ = writeln!(
+        s,
+        "NU = {}  # LinearDragEngine: F = -6 pi nu R v, nu = c_per_radius / (6 pi)",
+        num(c_mean / (6.0 * std::f64::consts::PI))
+    );
+    let _ = writeln!(
+        s,
+        "FDET = {}  # detection factor of the bonding step: 1 + 1.01 g_max / (2 R_min)",
+        num(1.0 + 1.01 * gap / (2.0 * r_min))
+    );
+    match mode {
+        Mode::Case { steps, output_every, stop_ratio, e0 } => {
+            let _ = writeln!(s, "MODE = 'case'");
+            let _ = writeln!(s, "STEPS = {steps}");
+            let _ = writeln!(s, "EVERY = {output_every}");
+            let _ = writeln!(s, "STOP = {}", stop_ratio.map_or("None".to_string(), num));
+            let _ = writeln!(s, "E0 = {}", num(e0));
+            let _ = writeln!(s, "V_TOP = {}", num(st.wall_speed));
+        }
+        Mode::Bench { warmup, steps } => {
+            let _ = writeln!(s, "MODE = 'bench'");
+            let _ = writeln!(s, "WARMUP = {warmup}");
+            let _ = writeln!(s, "STEPS = {steps}");
+        }
+    }
+    let _ = writeln!(
+        s,
+        "# x (m), y (m), R (m), mass (kg), vx, vy (m/s), group (0 sample, 1 bottom, 2 top, 3 left, 4 right)"
+    );
+    let _ = writeln!(s, "P = [");
+    for k in 0..st.len() {
+        let _ = writeln!(
+            s,
+            "({}, {}, {}, {}, {}, {}, {}),",
+            num(st.pos[k].x),
+            num(st.pos[k].y),
+            num(st.radius[k]),
+            num(st.mass[k]),
+            num(st.vel[k].x),
+            num(st.vel[k].y),
+            group_code(st.group[k])
+        );
+    }
+    let _ = writeln!(s, "]");
+    let _ = writeln!(s, "# bdem's intact bonds (i < j)");
+    let list: Vec<String> = st.bonds.iter().map(|(i, j)| format!("({i},{j})")).collect();
+    let _ = writeln!(s, "BONDS = [");
+    for chunk in list.chunks(16) {
+        let _ = writeln!(s, "{},", chunk.join(","));
+    }
+    let _ = writeln!(s, "]");
+    s.push_str(SCRIPT_BODY);
+    s
+}
+
+/// The state-independent part of the script.
+const SCRIPT_BODY: &str = r#"
+O.dt = DT
+ids = []
+for (x, y, R, m, vx, vy, grp) in P:
+    wall = grp != 0
+    mat = O.materials.append(CohFrictMat(young=KN / R, poisson=KT / KN, density=1000.0,
+        frictionAngle=math.atan(MU_WALL if wall else MU), isCohesive=True, fragile=True,
+        normalCohesion=1e30, shearCohesion=1e30, momentRotationLaw=False))
+    b = utils.sphere((x, y, 0.0), R, material=mat, fixed=wall)
+    b.state.blockedDOFs = 'xyzXYZ' if wall else 'zXYZ'
+    b.state.mass = m
+    b.groupMask = 3 if wall else 1
+    ids.append(O.bodies.append(b))
+FREE = [k for k in ids if P[k][6] == 0]
+ROWS = [[k for k in ids if P[k][6] == g] for g in (2, 1, 3, 4)]
+MASS = sum(P[k][3] for k in FREE)
+
+engines = [ForceResetter(),
+    InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=FDET, label='bo1')], avoidSelfInteractionMask=2, label='coll'),
+    InteractionLoop([Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=FDET, avoidGranularRatcheting=False, label='ig2')],
+        [Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=True, setCohesionOnNewContacts=False, label='ip2')],
+        [Law2_ScGeom6D_CohFrictPhys_CohesionMoment(label='law2')])]
+if NU > 0:
+    engines.append(LinearDragEngine(ids=FREE, nu=NU))
+engines.append(NewtonIntegrator(damping=0.0, gravity=(0, -G, 0), label='newton'))
+O.engines = engines
+
+# Bonding evaluation at x_0 with every velocity 0 (no shear increment).
+for b in O.bodies:
+    b.state.vel = Vector3(0, 0, 0)
+newton.dead = True
+O.step()
+O.forces.f(0, sync=True)
+bonds = set(BONDS)
+found = set()
+for i in O.interactions:
+    if not i.isReal:
+        continue
+    key = (min(i.id1, i.id2), max(i.id1, i.id2))
+    p = i.phys
+    p.kn = KN
+    p.ks = KT
+    p.shearForce = Vector3(0, 0, 0)
+    if key in bonds:
+        p.cohesionBroken = False
+        p.fragile = True
+        p.cohesionDisablesFriction = True
+        p.unp = 0
+        p.normalAdhesion = KN * DCRIT
+        p.shearAdhesion = KT * DCRIT
+        found.add(key)
+    else:
+        p.cohesionBroken = True
+        p.normalAdhesion = 0
+        p.shearAdhesion = 0
+        if i.geom.penetrationDepth <= 0:
+            p.normalForce = Vector3(0, 0, 0)
+if found != bonds:
+    raise RuntimeError('bonds not detected by YADE: %r' % sorted(bonds - found)[:10])
+ip2.setCohesionNow = False
+bo1.aabbEnlargeFactor = 1.0
+ig2.interactionDetectionFactor = 1.0
+newton.dead = False
+F0 = [Vector3(0, 0, 0) for k in ids]
+for i in O.interactions:
+    if i.isReal:
+        g = i.phys.normalForce + i.phys.shearForce
+        F0[i.id1] = F0[i.id1] - g
+        F0[i.id2] = F0[i.id2] + g
+x0 = [Vector3(b.state.pos) for b in O.bodies]
+v0 = [Vector3(P[k][4], P[k][5], 0) for k in ids]
+# First half step by the script: v_1/2 = v_0 + dt/2 (F_0 - c v_0)/m + dt/2 g, x_1 = x_0 + dt v_1/2.
+CD = [6 * math.pi * NU * P[k][2] for k in ids]
+for k in ids:
+    b = O.bodies[k]
+    if P[k][6] != 0:
+        v = v0[k]
+    else:
+        v = v0[k] + (F0[k] - CD[k] * v0[k]) * (0.5 * DT / P[k][3]) + Vector3(0, -G, 0) * (0.5 * DT)
+    b.state.vel = v
+    b.state.pos = x0[k] + v * DT
+
+def intact():
+    n = 0
+    for i in O.interactions:
+        if i.isReal and not i.phys.cohesionBroken:
+            n += 1
+    return n
+
+if MODE == 'bench':
+    O.run(WARMUP, True)
+    t0 = time.time()
+    O.run(STEPS, True)
+    secs = time.time() - t0
+    print('BENCH steps %d seconds %r free %d bodies %d interactions %d intact %d' % (STEPS, secs, len(FREE), len(ids), len([i for i in O.interactions if i.isReal]), intact()))
+else:
+    out = open('yade_out.txt', 'w')
+    def row(n, fs, xs, vs, secs):
+        vals = []
+        for r in ROWS:
+            vals += [sum(fs[k][0] for k in r), sum(fs[k][1] for k in r)]
+        s = utils.getStress(1.0)
+        vals += [-s[0, 0], -s[0, 1], -s[1, 0], -s[1, 1]]
+        ke = sum(0.5 * P[k][3] * vs[k].squaredNorm() for k in FREE)
+        ycm = sum(P[k][3] * xs[k][1] for k in FREE) / MASS
+        vals += [ke, ycm, intact(), secs]
+        out.write('%d %s\n' % (n, ' '.join(repr(float(v)) for v in vals)))
+        return vals
+    v0 = [Vector3(0, 0, 0) if P[k][6] == 0 else v0[k] for k in ids]
+    r0 = row(0, F0, x0, v0, 0.0)
+    e_in = E0
+    w_top = 0.0
+    last_fy = r0[1]
+    y0 = r0[13]
+    t0 = time.time()
+    n = 0
+    while n < STEPS:
+        if EVERY > 1:
+            O.run(EVERY - 1, True)
+            n += EVERY - 1
+        xb = [Vector3(O.bodies[k].state.pos) for k in ids]
+        vb = [Vector3(O.bodies[k].state.vel) for k in ids]
+        O.step()
+        n += 1
+        fs = [O.forces.f(k) for k in ids]
+        vs = [vb[k] if P[k][6] != 0 else (vb[k] + O.bodies[k].state.vel) * 0.5 for k in ids]
+        r = row(n, fs, xb, vs, time.time() - t0)
+        if STOP is not None:
+            w_top += EVERY * DT * V_TOP * 0.5 * (last_fy + r[1])
+            last_fy = r[1]
+            inp = E0 + w_top + MASS * G * (y0 - r[13])
+            ratio = r[12] / inp if inp > 0 else float('inf')
+            if not (ratio < STOP):
+                out.write('stop %d energy ratio %r\n' % (n, ratio))
+                break
+    out.write('end\n')
+    out.close()
+"#;
+
+/// Parses the script's output (`step` and the [`SERIES`] values per row, optional `stop`
+/// line, final `end`).
+pub fn parse_output(text: &str) -> Result<Trajectory, String> {
+    let mut t = Trajectory::default();
+    let mut ended = false;
+    for (ln, line) in text.lines().enumerate() {
+        let v: Vec<&str> = line.split_whitespace().collect();
+        match v.first().copied() {
+            None => continue,
+            Some("end") => {
+                ended = true;
+                continue;
+            }
+            Some("stop") => {
+                t.stopped = Some(
+                    format!("YADE stopped at step {}", v.get(1).unwrap_or(&"?"))
+                        + &v[2..].join(" ").replace("energy ratio", ": E_k / energy put in ="),
+                );
+                continue;
+            }
+            Some(_) => {}
+        }
+        if v.len() != SERIES.len() + 1 {
+            return Err(format!("line {}: {} columns, expected {}", ln + 1, v.len(), SERIES.len() + 1));
+        }
+        let step: u64 = v[0].parse().map_err(|_| format!("line {}: bad step `{}`", ln + 1, v[0]))?;
+        let series: Vec<Real> = v[1..]
+            .iter()
+            .map(|x| x.parse::<Real>().map_err(|_| format!("line {}: bad number `{x}`", ln + 1)))
+            .collect::<Result<_, _>>()?;
+        t.frames.push(Frame { step, pos: vec![], vel: vec![], force: vec![], series });
+    }
+    if !ended {
+        return Err("no `end` line: the script did not finish".into());
+    }
+    Ok(t)
+}
+
+/// The script of a bonded-sample case.
+pub fn case_script(case: &Case, e0: Real) -> String {
+    let st = state_of(case);
+    let (m, w) = case_laws(case);
+    let mode = Mode::Case { steps: case.steps, output_every: case.output_every, stop_ratio: stop_ratio(case), e0 };
+    let title = format!("bdem validate yade: case validation/cases/yade/{}.toml", case.name);
+    script(st, &m, &w, case.dt(), mode, &title)
+}
+
+fn plot(
+    file: &str,
+    title: String,
+    x_label: &str,
+    y_label: &str,
+    x: &[Real],
+    a: Vec<Real>,
+    xb: &[Real],
+    b: Vec<Real>,
+) -> PlotData {
+    PlotData {
+        file: file.into(),
+        title,
+        x_label: x_label.into(),
+        y_label: y_label.into(),
+        curves: vec![
+            Curve { label: "bdem".into(), x: x.to_vec(), y: a, color: (120, 170, 230), width: 5 },
+            Curve { label: YADE.into(), x: xb.to_vec(), y: b, color: (20, 40, 140), width: 2 },
+        ],
+    }
+}
+
+/// Max over k of |a_k - b_k| (vectors) relative to the peak norm of b: (error, index).
+fn max_norm_error(a: &[Vec<Real>], b: &[Vec<Real>]) -> (Real, usize) {
+    let norm = |v: &[Real]| v.iter().map(|x| x * x).sum::<Real>().sqrt();
+    let scale = b.iter().map(|v| norm(v)).fold(0.0, Real::max);
+    let mut worst = (0.0, 0);
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        let d: Vec<Real> = x.iter().zip(y).map(|(p, q)| p - q).collect();
+        let e = if x.iter().chain(y).all(|v| v.is_finite()) {
+            relative_error(0.0, norm(&d), scale)
+        } else {
+            Real::INFINITY
+        };
+        if e > worst.0 || e.is_nan() {
+            worst = (e, k);
+        }
+    }
+    worst
+}
+
+/// Largest angular frequency omega_max (rad/s) of the bonded network at the initial
+/// positions: every bond and every overlapping pair is a spring k_n n n^T + k_t t t^T
+/// (a sticking contact's tangential spring included), walls fixed, sample masses; by
+/// power iteration on M^-1/2 K M^-1/2. Velocity Verlet is stable for omega_max tau < 2.
+pub fn max_angular_frequency(case: &Case) -> Real {
+    let st = state_of(case);
+    let n = st.len();
+    let free: Vec<bool> = st.group.iter().map(|g| *g == Group::Material).collect();
+    let (kn, kt) = (case.law.k_n_n_per_m, case.law.k_t_n_per_m);
+    let bonded: std::collections::HashSet<(usize, usize)> = st.bonds.iter().copied().collect();
+    let r_max = st.radius.iter().copied().fold(0.0, Real::max);
+    let cell = 2.0 * r_max + 1e-9;
+    let key = |p: Vec2| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+    let mut map: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+    for (i, p) in st.pos.iter().enumerate() {
+        map.entry(key(*p)).or_default().push(i);
+    }
+    let mut springs: Vec<(usize, usize, [Real; 3])> = Vec::new();
+    for i in 0..n {
+        let (cx, cy) = key(st.pos[i]);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for &j in map.get(&(cx + dx, cy + dy)).map(|v| v.as_slice()).unwrap_or(&[]) {
+                    if j <= i || (!free[i] && !free[j]) {
+                        continue;
+                    }
+                    let d = st.pos[i] - st.pos[j];
+                    let delta = st.radius[i] + st.radius[j] - d.norm();
+                    if bonded.contains(&(i, j)) || delta > 0.0 {
+                        let u = d / d.norm();
+                        // k_n u u^T + k_t t t^T with t = u turned by 90 degrees.
+                        let b =
+                            [kn * u.x * u.x + kt * u.y * u.y, (kn - kt) * u.x * u.y, kn * u.y * u.y + kt * u.x * u.x];
+                        springs.push((i, j, b));
+                    }
+                }
+            }
+        }
+    }
+    let sc: Vec<Real> = (0..n).map(|i| if free[i] { 1.0 / st.mass[i].sqrt() } else { 0.0 }).collect();
+    let apply = |x: &[Real]| -> Vec<Real> {
+        let mut y = vec![0.0; 2 * n];
+        for &(i, j, b) in &springs {
+            let d = [x[2 * i] * sc[i] - x[2 * j] * sc[j], x[2 * i + 1] * sc[i] - x[2 * j + 1] * sc[j]];
+            let f = [b[0] * d[0] + b[1] * d[1], b[1] * d[0] + b[2] * d[1]];
+            y[2 * i] += f[0] * sc[i];
+            y[2 * i + 1] += f[1] * sc[i];
+            y[2 * j] -= f[0] * sc[j];
+            y[2 * j + 1] -= f[1] * sc[j];
+        }
+        y
+    };
+    let mut x: Vec<Real> =
+        (0..2 * n).map(|q| if free[q / 2] { 1.0 + 0.37 * ((q * 7919) % 13) as Real } else { 0.0 }).collect();
+    let mut lambda = 0.0;
+    for _ in 0..5000 {
+        let norm = x.iter().map(|v| v * v).sum::<Real>().sqrt();
+        if norm == 0.0 {
+            return 0.0;
+        }
+        x.iter_mut().for_each(|v| *v /= norm);
+        let y = apply(&x);
+        let l: Real = x.iter().zip(&y).map(|(a, b)| a * b).sum();
+        let done = (l - lambda).abs() <= 1e-12 * l.abs();
+        lambda = l;
+        x = y;
+        if done {
+            break;
+        }
+    }
+    lambda.max(0.0).sqrt()
+}
+
+/// Compares bdem's run of a bonded-sample case with YADE's (`e0`: U_0 at step 0).
+pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Real) -> CaseComparison {
+    let name = case.name.as_str();
+    let st = state_of(case);
+    let mut out = CaseComparison::default();
+    for s in [&bdem.stopped, &peer.stopped].into_iter().flatten() {
+        out.notes.push(s.clone());
+    }
+    let diverging = stop_ratio(case).is_some();
+    let expected = (case.steps / case.output_every + 1) as usize;
+    let (fa, fb) = (&bdem.frames, &peer.frames);
+    if !diverging && (fa.len() != expected || fb.len() != expected) {
+        out.checks
+            .push(Check::failed(name, format!("frames: bdem {} and YADE {}, expected {expected}", fa.len(), fb.len())));
+        return out;
+    }
+    let common = fa.len().min(fb.len());
+    if common == 0 || (0..common).any(|k| fa[k].step != fb[k].step) {
+        out.checks.push(Check::failed(name, "the two codes' frames are not at the same steps".into()));
+        return out;
+    }
+    let (a, b) = (&fa[..common], &fb[..common]);
+    let steps: Vec<Real> = a.iter().map(|f| f.step as Real).collect();
+    let sel = |fr: &[Frame], r: std::ops::Range<usize>| -> Vec<Vec<Real>> {
+        fr.iter().map(|f| f.series[r.clone()].to_vec()).collect()
+    };
+    let wt = st.width * st.thickness;
+    let eps_of =
+        |fr: &[Frame]| -> Vec<Real> { fr.iter().map(|f| st.wall_speed * case.dt() * f.step as Real / st.h0).collect() };
+    let sigma = |fr: &[Frame]| -> Vec<Real> { fr.iter().map(|f| f.series[1] / wt).collect() };
+    let (ea, eb) = (eps_of(fa), eps_of(fb));
+    let (sa, sb) = (sigma(fa), sigma(fb));
+    let (pa, pb) = (curve_properties(&ea, &sa), curve_properties(&eb, &sb));
+    let n_bonds = st.bonds.len() as Real;
+    for c in &case.compares {
+        let tol = c.tolerance;
+        match c.quantity {
+            Quantity::WallForces => {
+                for (r, (g, row, _)) in ROWS.iter().enumerate() {
+                    if !st.group.contains(g) {
+                        continue;
+                    }
+                    let (va, vb) = (sel(a, 2 * r..2 * r + 2), sel(b, 2 * r..2 * r + 2));
+                    let (e, k) = max_norm_error(&va, &vb);
+                    let nrm = |v: &[Real]| (v[0] * v[0] + v[1] * v[1]).sqrt();
+                    out.checks.push(Check::from_error(
+                        name,
+                        format!("{row} row force |.| (worst step {})", steps[k]),
+                        nrm(&va[k]),
+                        nrm(&vb[k]),
+                        e,
+                        tol,
+                    ));
+                    out.plots.push(plot(
+                        &format!("{row}_force_y.png"),
+                        format!("{name}: {row} row force, y"),
+                        "step",
+                        "F_y (N)",
+                        &steps,
+                        va.iter().map(|v| v[1]).collect(),
+                        &steps,
+                        vb.iter().map(|v| v[1]).collect(),
+                    ));
+                }
+            }
+            Quantity::Virial => {
+                let (va, vb) = (sel(a, W0..W0 + 4), sel(b, W0..W0 + 4));
+                let (e, k) = max_norm_error(&va, &vb);
+                let nrm = |v: &[Real]| v.iter().map(|x| x * x).sum::<Real>().sqrt();
+                out.checks.push(Check::from_error(
+                    name,
+                    format!("contact stress sum pair_virial vs -getStress(1) |.| (worst step {})", steps[k]),
+                    nrm(&va[k]),
+                    nrm(&vb[k]),
+                    e,
+                    tol,
+                ));
+                for (q, comp) in ["xx", "xy", "yx", "yy"].iter().enumerate() {
+                    let ca: Vec<Vec<Real>> = va.iter().map(|v| vec![v[q]]).collect();
+                    let cb: Vec<Vec<Real>> = vb.iter().map(|v| vec![v[q]]).collect();
+                    let (e, k) = max_norm_error(&ca, &cb);
+                    out.checks.push(Check::info(
+                        name,
+                        format!("stress sum {comp} vs its own peak (worst step {})", steps[k]),
+                        ca[k][0],
+                        cb[k][0],
+                        e,
+                    ));
+                }
+                out.plots.push(plot(
+                    "stress_sum_yy.png",
+                    format!("{name}: contact stress sum W_yy"),
+                    "step",
+                    "W_yy (N m)",
+                    &steps,
+                    va.iter().map(|v| v[3]).collect(),
+                    &steps,
+                    vb.iter().map(|v| v[3]).collect(),
+                ));
+            }
+            Quantity::StressStrain => {
+                // Up to the peer's peak: max |sigma_a - sigma_b| / sigma_c(peer).
+                let kmax = pb.map_or(common - 1, |p| p.peak_index.min(common - 1));
+                let peak = sb[..=kmax].iter().copied().fold(0.0, Real::max);
+                let mut worst = (0.0, 0);
+                for k in 0..=kmax {
+                    let e = relative_error(sa[k], sb[k], peak);
+                    if e > worst.0 || e.is_nan() {
+                        worst = (e, k);
+                    }
+                }
+                let k = worst.1;
+                out.checks.push(Check::from_error(
+                    name,
+                    format!("sigma_yy(eps) up to YADE's peak at eps {:.5} (worst eps {:.5})", eb[kmax], eb[k]),
+                    sa[k],
+                    sb[k],
+                    worst.0,
+                    tol,
+                ));
+                out.plots.push(plot(
+                    "stress_strain.png",
+                    format!("{name}: sigma_yy = F_top / (w t)"),
+                    "eps_yy",
+                    "sigma_yy (Pa)",
+                    &ea,
+                    sa.clone(),
+                    &eb,
+                    sb.clone(),
+                ));
+            }
+            Quantity::PeakStress => {
+                let (va, vb) = (pa.map_or(Real::NAN, |p| p.sigma_c_pa), pb.map_or(Real::NAN, |p| p.sigma_c_pa));
+                let (ka, kb) = (pa.map_or(0.0, |p| p.eps_at_peak), pb.map_or(0.0, |p| p.eps_at_peak));
+                out.checks.push(Check::relative(
+                    name,
+                    format!("sigma_c (at eps {ka:.5} / {kb:.5})"),
+                    va,
+                    vb,
+                    vb.abs(),
+                    tol,
+                ));
+            }
+            Quantity::YoungsModulus => {
+                let e = |p: Option<crate::measure::CurveProperties>| {
+                    p.and_then(|p| p.youngs_modulus_pa).unwrap_or(Real::NAN)
+                };
+                let (va, vb) = (e(pa), e(pb));
+                out.checks.push(Check::relative(
+                    name,
+                    "E (fit sigma_c/4..3 sigma_c/4 before the peak)".into(),
+                    va,
+                    vb,
+                    vb.abs(),
+                    tol,
+                ));
+            }
+            Quantity::BrokenBonds => {
+                let broken = |f: &Frame| n_bonds - f.series[INTACT];
+                let kb = pb.map_or(common - 1, |p| p.peak_index.min(common - 1));
+                for (label, k) in [("at YADE's peak", kb), ("at the end", common - 1)] {
+                    let (x, y) = (broken(&a[k]), broken(&b[k]));
+                    out.checks.push(Check::relative(
+                        name,
+                        format!("broken bonds {label} (step {})", a[k].step),
+                        x,
+                        y,
+                        y.abs(),
+                        tol,
+                    ));
+                }
+                out.plots.push(plot(
+                    "broken_bonds.png",
+                    format!("{name}: broken bonds"),
+                    "eps_yy",
+                    "bonds broken",
+                    &ea,
+                    fa.iter().map(broken).collect(),
+                    &eb,
+                    fb.iter().map(broken).collect(),
+                ));
+            }
+            _ => out
+                .checks
+                .push(Check::failed(name, format!("`{}` is not defined for bonded-sample cases", c.quantity.name()))),
+        }
+    }
+    if let Some(stab) = &case.stability {
+        let (ra, rb) = (energy_ratio(case, e0, a), energy_ratio(case, e0, b));
+        let omega = max_angular_frequency(case);
+        let wt = omega * case.dt();
+        let crit = 2.0 / (omega * case.bound().tau_max_s);
+        out.notes.push(format!(
+            "bonded network at the start: omega_max = {omega:.4e} rad/s, omega_max tau = {wt:.4}, critical multiple of the bound 2/(omega_max tau_max) = {crit:.3}"
+        ));
+        let max = |v: &[Real]| v.iter().fold(0.0, |m: Real, &x| if x.is_nan() { Real::INFINITY } else { m.max(x) });
+        match stab.expect {
+            Expect::Bounded => {
+                let bound = if wt < 2.0 { (1.0 + stab.bound_slack) / (1.0 - (0.5 * wt).powi(2)) } else { Real::NAN };
+                out.checks.push(Check::at_most(
+                    name,
+                    format!("max E_k / (E_0 + W_top + W_g) over {} steps", case.steps),
+                    max(&ra),
+                    max(&rb),
+                    bound,
+                ));
+                out.checks.push(Check::at_most(name, "omega_max tau (< 2: stable)".into(), wt, wt, 2.0));
+            }
+            Expect::Diverges => {
+                out.checks.push(Check::at_least(
+                    name,
+                    "max E_k / (E_0 + W_top + W_g)".into(),
+                    max(&ra),
+                    max(&rb),
+                    stab.diverge_ratio,
+                ));
+                out.checks.push(Check::at_least(name, "omega_max tau (> 2: unstable)".into(), wt, wt, 2.0));
+            }
+        }
+        out.plots.push(plot(
+            "energy_ratio.png",
+            format!("{name}: E_k / energy put in"),
+            "step",
+            "E_k / (E_0 + W)",
+            &steps,
+            ra,
+            &steps,
+            rb,
+        ));
+    }
+    out
+}
+
+/// Runs a bonded-sample case live: bdem, then YADE in `dir`; the comparison.
+pub fn validate_live(case: &Case, yade: &Yade, dir: &Path) -> Result<CaseResult, ValidateError> {
+    let io = |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
+    let t0 = std::time::Instant::now();
+    let (bdem, e0) = match run_bdem_bonded(case) {
+        Ok(r) => r,
+        Err(e @ ValidateError::Engine { .. }) => {
+            return Ok(super::failed_result(case, super::empty_run(case), 0.0, e.to_string()))
+        }
+        Err(e) => return Err(e),
+    };
+    let secs = t0.elapsed().as_secs_f64();
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    for f in [OUTPUT_FILE, LOG_FILE] {
+        let _ = std::fs::remove_file(dir.join(f));
+    }
+    std::fs::write(dir.join(SCRIPT_FILE), case_script(case, e0)).map_err(|e| io(&dir.join(SCRIPT_FILE), e))?;
+    let t1 = std::time::Instant::now();
+    let o = std::process::Command::new(&yade.binary)
+        .args(ARGS)
+        .current_dir(dir)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .map_err(|e| io(&yade.binary, e))?;
+    let peer_s = t1.elapsed().as_secs_f64();
+    let log = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+    std::fs::write(dir.join(LOG_FILE), &log).map_err(|e| io(&dir.join(LOG_FILE), e))?;
+    let text = std::fs::read_to_string(dir.join(OUTPUT_FILE)).unwrap_or_default();
+    if !o.status.success() || !text.contains("\nend\n") {
+        let tail: Vec<&str> = log.lines().rev().take(8).collect();
+        let msg = format!(
+            "yade exited with {} in {} without finishing: {}",
+            o.status,
+            dir.display(),
+            tail.into_iter().rev().collect::<Vec<_>>().join(" | ")
+        );
+        return Ok(super::failed_result(case, bdem, secs, msg));
+    }
+    let peer = parse_output(&text)
+        .map_err(|message| ValidateError::Parse { path: dir.join(OUTPUT_FILE).display().to_string(), message })?;
+    let comparison = compare_bonded(case, &bdem.trajectory, &peer, e0);
+    Ok(CaseResult { case: case.clone(), bdem, peer, comparison, bdem_seconds: secs, peer_seconds: Some(peer_s) })
+}
+
+/// Compares a bonded-sample case with YADE's stored output in `dir` (the script bdem
+/// writes now must equal the stored one).
+pub fn compare_stored(case: &Case, dir: &Path) -> Result<CaseResult, ValidateError> {
+    let io = |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
+    let t0 = std::time::Instant::now();
+    let (bdem, e0) = run_bdem_bonded(case)?;
+    let secs = t0.elapsed().as_secs_f64();
+    let stored = std::fs::read_to_string(dir.join(SCRIPT_FILE)).map_err(|e| io(&dir.join(SCRIPT_FILE), e))?;
+    if stored != case_script(case, e0) {
+        return Err(ValidateError::Reference(format!(
+            "{} differs from what bdem generates for case {} now: the references are stale \
+             (run scripts/regenerate-references.sh yade with YADE installed)",
+            dir.join(SCRIPT_FILE).display(),
+            case.name
+        )));
+    }
+    let text = std::fs::read_to_string(dir.join(OUTPUT_FILE)).map_err(|e| io(&dir.join(OUTPUT_FILE), e))?;
+    let peer = parse_output(&text)
+        .map_err(|message| ValidateError::Parse { path: dir.join(OUTPUT_FILE).display().to_string(), message })?;
+    let comparison = compare_bonded(case, &bdem.trajectory, &peer, e0);
+    Ok(CaseResult { case: case.clone(), bdem, peer, comparison, bdem_seconds: secs, peer_seconds: None })
+}

@@ -1,0 +1,345 @@
+//! The study's figures (PNG and SVG, drawn with [`crate::output::plot`]):
+//!
+//! * Fig. 2 (`[figure2]`): the sample at the chosen strains, particles as circles, broken
+//!   bonds marked (red: tension, blue: shear), from the VTK frames recorded for that one
+//!   run ([`crate::output::render::render_at_strain`]);
+//! * Fig. 3 (`[[figure3]]`): stress-strain curves, a thin line per realization, a thick
+//!   mean (the realizations interpolated on a common strain grid, up to the smallest final
+//!   strain among them), a dot at the mean peak (mean eps at peak, mean sigma_c);
+//! * Fig. 4 (`[[figure4]]`): sigma_c or E against an axis, one point per run, coloured by
+//!   another axis.
+//!
+//! Where a figure asks for an axis value the study does not have (a `--subset`), the
+//! nearest value present is used and the caption says so.
+
+use super::regression::{distinct, response};
+use super::spec::{fmt_value, same_value, Quantity, StudySpec};
+use super::store::{RunRow, Store};
+use crate::deck::StressSource;
+use crate::output::plot::{render, Figure, Marker, Series};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One drawn figure: its name, caption and files.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Drawn {
+    /// File stem.
+    pub name: String,
+    /// What it shows (and any substitution of values).
+    pub caption: String,
+    /// The PNG and SVG files.
+    pub files: Vec<PathBuf>,
+}
+
+/// Colours of successive values (colour-blind-safe, Okabe & Ito, then greys).
+pub const PALETTE: [(u8, u8, u8); 8] = [
+    (0, 114, 178),
+    (213, 94, 0),
+    (0, 158, 115),
+    (204, 121, 167),
+    (230, 159, 0),
+    (86, 180, 233),
+    (0, 0, 0),
+    (120, 120, 120),
+];
+
+fn lighter(c: (u8, u8, u8)) -> (u8, u8, u8) {
+    let f = |x: u8| (x as u16 + 2 * 255).div_euclid(3) as u8;
+    (f(c.0), f(c.1), f(c.2))
+}
+
+/// The value of `values` nearest to `target`.
+pub fn nearest(values: &[f64], target: f64) -> Option<f64> {
+    values.iter().copied().min_by(|a, b| (a - target).abs().total_cmp(&(b - target).abs()))
+}
+
+/// The id of the Fig. 2 run among the study's axis values (nearest values of `at`,
+/// realization min(realization, R)), and a note if a value was substituted.
+pub fn figure2_run(spec: &StudySpec) -> Option<(String, String)> {
+    let f = spec.figure2.as_ref()?;
+    let mut parts = Vec::new();
+    let mut notes = Vec::new();
+    for a in &spec.axes {
+        let v = match f.at.get(&a.name) {
+            Some(&want) => {
+                let v = nearest(&a.values, want)?;
+                if !same_value(v, want) {
+                    notes.push(format!("{} = {} instead of {}", a.name, fmt_value(v), fmt_value(want)));
+                }
+                v
+            }
+            None => a.values[0],
+        };
+        parts.push(format!("{}={}", a.name, fmt_value(v)));
+    }
+    let r = f.realization.min(spec.realizations);
+    if r != f.realization {
+        notes.push(format!("realization {r} instead of {}", f.realization));
+    }
+    Some((format!("{}__r{r}", parts.join("__")), notes.join(", ")))
+}
+
+/// Reads eps_yy and sigma_yy (MPa, the deck's stress source) from a run's
+/// `stress_strain.csv`.
+pub fn read_curve(run_dir: &Path, source: StressSource) -> Result<(Vec<f64>, Vec<f64>), String> {
+    let p = run_dir.join("stress_strain.csv");
+    let text = std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).ok_or(format!("{} has no column {n}", p.display()));
+    let ce = col("eps_yy")?;
+    let cs = col(match source {
+        StressSource::Contacts => "sigma_yy_contacts_pa",
+        StressSource::Wall => "sigma_yy_wall_pa",
+    })?;
+    let (mut e, mut s) = (Vec::new(), Vec::new());
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        let num = |k: usize| f.get(k).and_then(|x| x.parse::<f64>().ok()).ok_or(format!("bad row in {}", p.display()));
+        e.push(num(ce)?);
+        s.push(num(cs)? / 1e6);
+    }
+    Ok((e, s))
+}
+
+/// Linear interpolation of (x ascending, y) at `x0`.
+fn interp(x: &[f64], y: &[f64], x0: f64) -> f64 {
+    let k = x.partition_point(|&v| v < x0);
+    if k == 0 {
+        return y[0];
+    }
+    if k >= x.len() {
+        return y[x.len() - 1];
+    }
+    let (xa, xb) = (x[k - 1], x[k]);
+    if xb <= xa {
+        return y[k];
+    }
+    y[k - 1] + (y[k] - y[k - 1]) * (x0 - xa) / (xb - xa)
+}
+
+fn both(dir: &Path, name: &str) -> [PathBuf; 2] {
+    [dir.join(format!("{name}.png")), dir.join(format!("{name}.svg"))]
+}
+
+fn draw(fig: &Figure, dir: &Path, name: &str) -> Result<Vec<PathBuf>, String> {
+    let files = both(dir, name);
+    for p in &files {
+        render(fig, p, 1000, 700).map_err(|e| format!("cannot draw {}: {e}", p.display()))?;
+    }
+    Ok(files.to_vec())
+}
+
+/// Fig. 2: the pictures of the Fig. 2 run, if it is complete and has frames.
+pub fn figure2(store: &Store, out: &Path) -> Result<Option<Drawn>, String> {
+    let spec = &store.spec;
+    let Some(f) = &spec.figure2 else { return Ok(None) };
+    let Some((id, note)) = figure2_run(spec) else { return Ok(None) };
+    let run = store.run_dir(&id);
+    if !run.join(super::store::RESULT_FILE).exists() || !run.join("vtk").join("series.pvd").exists() {
+        return Ok(None);
+    }
+    let mut files = Vec::new();
+    let mut used = Vec::new();
+    for &e in &f.strains {
+        let (png, svg, eps) = crate::output::render::render_at_strain(&run, e, 900)?;
+        let stem = format!("fig2_eps_{e:.3}");
+        for (from, ext) in [(png, "png"), (svg, "svg")] {
+            let to = out.join(format!("{stem}.{ext}"));
+            std::fs::copy(&from, &to)
+                .map_err(|err| format!("cannot copy {} to {}: {err}", from.display(), to.display()))?;
+            let _ = std::fs::remove_file(&from);
+            files.push(to);
+        }
+        used.push(format!("{e} (frame at {eps:.4})"));
+    }
+    let mut caption = format!("run {id} at eps = {}", used.join(", "));
+    if !note.is_empty() {
+        caption.push_str(&format!("; nearest in this study: {note}"));
+    }
+    Ok(Some(Drawn { name: "fig2".into(), caption, files }))
+}
+
+/// Fig. 3 panels.
+pub fn figure3(store: &Store, rows: &[RunRow], out: &Path) -> Result<Vec<Drawn>, String> {
+    let spec = &store.spec;
+    let source = spec.base_deck().map(|d| d.measure.stress_source).unwrap_or(StressSource::Contacts);
+    let mut drawn = Vec::new();
+    for f in &spec.figure3 {
+        let vary = spec.axis_named(&f.vary).ok_or("unknown axis")?;
+        // The fixed value of every other axis: asked (nearest present) or the first present.
+        let mut fixed: BTreeMap<String, f64> = BTreeMap::new();
+        let mut notes = Vec::new();
+        for a in spec.axes.iter().filter(|a| a.name != f.vary) {
+            let present = distinct(rows, &a.name);
+            let Some(v) = (match f.fixed.get(&a.name) {
+                Some(&w) => nearest(&present, w),
+                None => present.first().copied(),
+            }) else {
+                continue;
+            };
+            if let Some(&w) = f.fixed.get(&a.name) {
+                if !same_value(v, w) {
+                    notes.push(format!("{} = {} instead of {}", a.name, fmt_value(v), fmt_value(w)));
+                }
+            }
+            fixed.insert(a.name.clone(), v);
+        }
+        let sel: Vec<&RunRow> = rows.iter().filter(|r| fixed.iter().all(|(n, &v)| same_value(r.value(n), v))).collect();
+        let mut curves: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
+        let mut series_meta = Vec::new();
+        let mut markers = Vec::new();
+        let mut means: Vec<(f64, Vec<f64>, Vec<f64>, usize)> = Vec::new();
+        for (k, v) in vary.values.iter().enumerate() {
+            let group: Vec<&&RunRow> = sel.iter().filter(|r| same_value(r.value(&vary.name), *v)).collect();
+            if group.is_empty() {
+                continue;
+            }
+            let color = PALETTE[k % PALETTE.len()];
+            let mut gc = Vec::new();
+            for r in &group {
+                let c = read_curve(&store.run_dir(&r.id), source)?;
+                if !c.0.is_empty() {
+                    gc.push(c);
+                }
+            }
+            if gc.is_empty() {
+                continue;
+            }
+            let end = gc.iter().map(|c| *c.0.last().expect("non-empty")).fold(f64::INFINITY, f64::min);
+            let step = spec.base_deck().map(|d| d.loading.record_every_strain).unwrap_or(1e-4);
+            let npts = ((end / step).floor() as usize).max(1) + 1;
+            let grid: Vec<f64> = (0..npts).map(|i| (i as f64 * step).min(end)).collect();
+            let mean: Vec<f64> =
+                grid.iter().map(|&e| gc.iter().map(|c| interp(&c.0, &c.1, e)).sum::<f64>() / gc.len() as f64).collect();
+            let ep = group.iter().map(|r| r.eps_at_peak).sum::<f64>() / group.len() as f64;
+            let sp = group.iter().map(|r| r.sigma_c_pa / 1e6).sum::<f64>() / group.len() as f64;
+            markers.push(Marker { label: String::new(), x: ep, y: sp, color });
+            for c in gc {
+                series_meta.push((curves.len(), lighter(color), 1u32, String::new()));
+                curves.push(c);
+            }
+            means.push((*v, grid, mean, group.len()));
+            let _ = k;
+        }
+        let mut series: Vec<Series> = series_meta
+            .iter()
+            .map(|(i, color, w, label)| Series {
+                label: label.clone(),
+                x: &curves[*i].0,
+                y: &curves[*i].1,
+                width: *w,
+                color: *color,
+            })
+            .collect();
+        for (v, grid, mean, n) in &means {
+            let k = vary.values.iter().position(|w| same_value(*w, *v)).unwrap_or(0);
+            series.push(Series {
+                label: format!("{} = {} (mean of {n})", vary.label(), fmt_value(*v)),
+                x: grid,
+                y: mean,
+                width: 3,
+                color: PALETTE[k % PALETTE.len()],
+            });
+        }
+        let fixed_txt: Vec<String> = fixed.iter().map(|(n, v)| format!("{n} = {}", fmt_value(*v))).collect();
+        let title = format!("{}: {} varied, {}", f.name, vary.name, fixed_txt.join(", "));
+        let fig = Figure {
+            title: title.clone(),
+            x_label: "eps_yy".into(),
+            y_label: "sigma_yy (MPa)".into(),
+            series,
+            markers,
+            lines: Vec::new(),
+            x_range: Some((0.0, f.eps_max.unwrap_or(0.1))),
+            y_range: None,
+        };
+        if means.is_empty() {
+            continue;
+        }
+        let files = draw(&fig, out, &f.name)?;
+        let mut caption =
+            format!("{title}; thin lines: realizations, thick: their mean, dots: mean (eps at peak, sigma_c)");
+        if !notes.is_empty() {
+            caption.push_str(&format!("; nearest in this study: {}", notes.join(", ")));
+        }
+        drawn.push(Drawn { name: f.name.clone(), caption, files });
+    }
+    Ok(drawn)
+}
+
+/// Fig. 4 panels.
+pub fn figure4(spec: &StudySpec, rows: &[RunRow], out: &Path) -> Result<Vec<Drawn>, String> {
+    let mut drawn = Vec::new();
+    for f in &spec.figure4 {
+        let x = spec.axis_named(&f.x).ok_or("unknown axis")?;
+        let c = spec.axis_named(&f.color).ok_or("unknown axis")?;
+        let mut markers = Vec::new();
+        for (k, cv) in c.values.iter().enumerate() {
+            let color = PALETTE[k % PALETTE.len()];
+            let pts: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| same_value(r.value(&c.name), *cv))
+                .filter_map(|r| response(r, f.y).map(|y| (r.value(&x.name), y)))
+                .collect();
+            if pts.is_empty() {
+                continue;
+            }
+            // The legend entry (not drawn: NaN position), then the points.
+            markers.push(Marker {
+                label: format!("{} = {}", c.label(), fmt_value(*cv)),
+                x: f64::NAN,
+                y: f64::NAN,
+                color,
+            });
+            markers.extend(pts.into_iter().map(|(px, py)| Marker { label: String::new(), x: px, y: py, color }));
+        }
+        if markers.is_empty() {
+            continue;
+        }
+        let what = match f.y {
+            Quantity::SigmaC => "sigma_c",
+            Quantity::E => "E",
+        };
+        let title = format!("{}: {what} versus {}, one point per run", f.name, x.name);
+        let fig = Figure {
+            title: title.clone(),
+            x_label: x.label().to_string(),
+            y_label: f.y.label().into(),
+            series: Vec::new(),
+            markers,
+            lines: Vec::new(),
+            x_range: None,
+            y_range: None,
+        };
+        let files = draw(&fig, out, &f.name)?;
+        drawn.push(Drawn { name: f.name.clone(), caption: format!("{title}, coloured by {}", c.name), files });
+    }
+    Ok(drawn)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interpolation_and_nearest() {
+        let x = [0.0, 1.0, 2.0];
+        let y = [0.0, 10.0, 0.0];
+        assert_eq!(interp(&x, &y, 0.5), 5.0);
+        assert_eq!(interp(&x, &y, 1.5), 5.0);
+        assert_eq!(interp(&x, &y, 3.0), 0.0);
+        assert_eq!(nearest(&[0.0, 0.3], 0.1), Some(0.0));
+        assert_eq!(nearest(&[0.0, 0.3], 0.2), Some(0.3));
+    }
+
+    #[test]
+    fn figure2_run_of_the_paper_and_of_a_subset() {
+        let mut s = StudySpec::load("paper").unwrap();
+        assert_eq!(figure2_run(&s).unwrap(), ("d_crit=0.05__k_t=1__mu=0.1__r1".to_string(), String::new()));
+        s.apply_subset("mu=0,0.5").unwrap();
+        let (id, note) = figure2_run(&s).unwrap();
+        assert_eq!(id, "d_crit=0.05__k_t=1__mu=0__r1");
+        assert_eq!(note, "mu = 0 instead of 0.1");
+    }
+}

@@ -1,0 +1,29 @@
+//! `bdem study`: the paper's numerical experiment (MODEL.md §8) and any other parameter
+//! study, as a resumable, shardable set of runs.
+//!
+//! * [`spec`]: study files (base deck, axes, realizations, figures, regressions), the
+//!   embedded `paper` study, the options that shrink a study (`--realizations`,
+//!   `--subset`, `--particles`, `--set`), and the expansion into runs with deterministic
+//!   ids and seeds; `--shard i/n`.
+//! * [`store`]: the study folder: one folder per run written atomically (`result.json`
+//!   last marks it complete), resume, status, merge of shard folders, session records.
+//! * [`runner`]: the seam to the engines: [`runner::run_jobs`] runs jobs on a
+//!   [`runner::StudyBackend`] and calls back as each finishes (CPU: parallel over cores;
+//!   CUDA: not built yet).
+//! * [`results`]: writes `results.csv`.
+//! * [`regression`]: least squares with confidence intervals, R^2, mean relative error,
+//!   and how many realizations would be needed.
+//! * [`figures`]: the paper's Fig. 2, 3 and 4.
+//! * [`report`]: `report.md`, each claim of the paper beside our number.
+//! * [`cli`]: the `bdem study` subcommands.
+
+pub mod cli;
+pub mod figures;
+pub mod regression;
+pub mod report;
+pub mod results;
+pub mod runner;
+pub mod spec;
+pub mod store;
+
+pub use spec::{StudyError, StudySpec};

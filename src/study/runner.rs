@@ -1,0 +1,184 @@
+//! Running a study's runs: the seam between the study (which decides what to run and
+//! stores what finished) and the engines (which run decks).
+//!
+//! [`run_jobs`] takes the jobs and a backend and calls `on_done` once per job, as soon as
+//! that job has finished (from any thread), with its result and wall time; the caller
+//! stores it at once. The CPU backend runs jobs in parallel over the cores
+//! ([`run_jobs_cpu`]); the CUDA backend ([`run_jobs_cuda`]) is where the batched GPU
+//! runner goes.
+
+use crate::deck::Deck;
+use crate::output::vtk::VtkSeries;
+use crate::protocol::uniaxial::{prepare, Compression, Quiet, RunError, RunOptions, RunResult};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+/// Which engine runs the jobs.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum StudyBackend {
+    /// The CPU engine: jobs in parallel over `threads` worker threads, each run on its
+    /// own rayon pool of `threads / workers` threads (1 when there are at least as many
+    /// jobs as threads).
+    Cpu {
+        /// Threads in all (>= 1).
+        threads: usize,
+    },
+    /// The CUDA engine (not built yet: [`run_jobs_cuda`]).
+    Cuda,
+}
+
+impl StudyBackend {
+    /// Name recorded in `results.csv`: "cpu" or "cuda".
+    pub fn name(&self) -> &'static str {
+        match self {
+            StudyBackend::Cpu { .. } => "cpu",
+            StudyBackend::Cuda => "cuda",
+        }
+    }
+
+    /// The device, in words: the CPU model and thread count, or the GPU's name.
+    pub fn device(&self) -> String {
+        match self {
+            StudyBackend::Cpu { threads } => format!("{} ({threads} threads)", cpu_model()),
+            StudyBackend::Cuda => match crate::backend::cuda::device() {
+                Ok(d) => format!("{} (compute {}.{})", d.name, d.compute_capability.0, d.compute_capability.1),
+                Err(e) => format!("no CUDA device ({e})"),
+            },
+        }
+    }
+}
+
+/// The CPU model from /proc/cpuinfo ("unknown CPU" elsewhere).
+pub fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into())
+}
+
+/// Record VTK frames of a run at some strains (for the paper's Fig. 2).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameRequest {
+    /// Folder of the frames (`frame_STEP.vtu`, `series.pvd`); emptied when the run starts.
+    pub dir: PathBuf,
+    /// Strains eps_yy: a frame is written at the first record at or past each (at most
+    /// one record, `loading.record_every_strain`, later), and one at the end of the run
+    /// for any strain the run did not reach.
+    pub strains: Vec<f64>,
+}
+
+/// One run to do.
+#[derive(Clone, Debug)]
+pub struct Job {
+    /// Run id (the study's; its folder name).
+    pub id: String,
+    /// Position in the study's expansion.
+    pub index: usize,
+    /// The resolved deck (sample.seed set).
+    pub deck: Deck,
+    /// Frames to record, for the one run of Fig. 2; None for every other run.
+    pub frames: Option<FrameRequest>,
+}
+
+/// What `on_done` receives: the job, its result, its wall time.
+pub type OnDone<'a> = dyn Fn(&Job, Result<RunResult, RunError>, Duration) + Sync + 'a;
+
+/// Runs every job on `backend`, calling `on_done` as each finishes (in any order, from
+/// any thread). Errors of single runs go to `on_done`; `Err` here means the backend could
+/// not run at all (and then no job was started).
+pub fn run_jobs(jobs: &[Job], backend: &StudyBackend, on_done: &OnDone) -> Result<(), String> {
+    match backend {
+        StudyBackend::Cpu { threads } => {
+            run_jobs_cpu(jobs, *threads, on_done);
+            Ok(())
+        }
+        StudyBackend::Cuda => run_jobs_cuda(jobs, on_done),
+    }
+}
+
+/// The CUDA batch runner: **not built yet**; returns `Err("the CUDA batch runner is not
+/// built yet")` without starting any job.
+///
+/// Contract for its implementation (the GPU engineer's): run every job, many at once as
+/// a batch on the device, and call `on_done(job, result, wall)` for each as soon as it has
+/// finished, with a [`RunResult`] equal in meaning to what
+/// [`crate::protocol::uniaxial::run`] gives for `job.deck` (records every
+/// `loading.record_every_strain`, breaks, the summary of `Compression::finish`); `wall`
+/// is the time from the job's start to its end on the device. A job whose `frames` is
+/// set (at most one per study: the Fig. 2 run) may be handed to [`run_job_cpu`] instead.
+/// Return `Err` only when the device cannot be used at all (no job started); per-job
+/// failures go to `on_done` as `Err(RunError)`.
+pub fn run_jobs_cuda(jobs: &[Job], on_done: &OnDone) -> Result<(), String> {
+    let _ = (jobs, on_done);
+    Err("the CUDA batch runner is not built yet: use --backend cpu".into())
+}
+
+/// Runs jobs in parallel on the CPU: `threads` threads in all, split into
+/// min(threads, jobs) workers that take jobs in order from a shared counter; each run is
+/// deterministic whatever its thread count.
+pub fn run_jobs_cpu(jobs: &[Job], threads: usize, on_done: &OnDone) {
+    if jobs.is_empty() {
+        return;
+    }
+    let threads = threads.max(1);
+    let workers = threads.min(jobs.len());
+    let inner = (threads / workers).max(1);
+    let next = AtomicUsize::new(0);
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(inner).build().expect("a rayon pool");
+                loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(job) = jobs.get(k) else { break };
+                    let t0 = Instant::now();
+                    let r = pool.install(|| run_job_cpu(job));
+                    on_done(job, r, t0.elapsed());
+                }
+            });
+        }
+    });
+}
+
+/// Runs one job on the CPU (in the current rayon pool): [`crate::protocol::uniaxial::run`],
+/// plus the frames of `job.frames`.
+pub fn run_job_cpu(job: &Job) -> Result<RunResult, RunError> {
+    let opts = RunOptions::default();
+    let deck = &job.deck;
+    let Some(fr) = &job.frames else {
+        return crate::protocol::uniaxial::run(deck, &opts, &mut Quiet);
+    };
+    let prep = prepare(deck, &opts, &mut Quiet)?;
+    let mut comp = Compression::start(prep, deck)?;
+    let werr = |source: std::io::Error| RunError::Checkpoint { path: fr.dir.display().to_string(), source };
+    let _ = std::fs::remove_dir_all(&fr.dir);
+    let mut series = VtkSeries::new();
+    let mut pending: Vec<f64> = fr.strains.clone();
+    pending.sort_by(f64::total_cmp);
+    let mut written_at = None;
+    let eps0 = comp.records.last().map(|r| r.eps_yy).unwrap_or(0.0);
+    if pending.first().is_some_and(|&e| e <= eps0) {
+        series.write_frame(&fr.dir, &comp.system).map_err(werr)?;
+        written_at = Some(comp.system.step);
+        pending.retain(|&e| e > eps0);
+    }
+    comp.run(deck, &mut Quiet, &mut |c| {
+        let eps = c.records.last().map(|r| r.eps_yy).unwrap_or(0.0);
+        if pending.first().is_some_and(|&e| e <= eps) {
+            series.write_frame(&fr.dir, &c.system).map_err(werr)?;
+            written_at = Some(c.system.step);
+            pending.retain(|&e| e > eps);
+        }
+        Ok(true)
+    })?;
+    if !pending.is_empty() && written_at != Some(comp.system.step) {
+        series.write_frame(&fr.dir, &comp.system).map_err(werr)?;
+    }
+    Ok(comp.finish(deck))
+}

@@ -1,0 +1,920 @@
+//! Study files: a base deck, the axes to vary, the number of realizations, and which
+//! figures and regressions to draw; their expansion into runs with deterministic ids and
+//! seeds.
+//!
+//! A study is TOML (`version = 1`, unknown keys refused):
+//!
+//! ```toml
+//! version = 1
+//! name = "paper"
+//! realizations = 5          # samples per combination (different radii and positions)
+//! seed_base = 1             # realization r (1-based) uses sample.seed = seed_base + r - 1
+//!
+//! [base]                    # the deck every run starts from
+//! preset = "paper"          # an embedded preset, or `file = "deck.toml"` (relative to the study)
+//! set = ["loading.eps_max=0.1"]   # `--set` overrides, applied after `deck`
+//! [base.deck]               # optional inline partial deck, merged over the preset or file
+//!
+//! [[axis]]                  # one per varied parameter, outermost first
+//! name = "d_crit"           # short name: run ids, table columns, regression terms
+//! key = "contact.d_crit_over_r_max"   # the deck key it sets
+//! values = [0.01, 0.03, 0.05, 0.07]
+//! label = "d_crit / R_max"  # axis label of the figures
+//!
+//! [figure2]                 # the sample drawn at some strains (paper Fig. 2)
+//! at = { d_crit = 0.05, k_t = 1.0, mu = 0.1 }
+//! strains = [0.0, 0.04, 0.07]
+//!
+//! [[figure3]]               # stress-strain curves of one axis, the others fixed
+//! name = "fig3a"
+//! vary = "d_crit"
+//! fixed = { k_t = 1.0, mu = 0.1 }
+//!
+//! [[figure4]]               # one point per run
+//! name = "fig4a"
+//! x = "d_crit"
+//! y = "sigma_c"             # or "E"
+//! color = "k_t"
+//!
+//! [regression]              # terms: axis names, or `name^2`
+//! sigma_c = ["d_crit", "k_t", "mu", "mu^2"]
+//! e = ["d_crit", "k_t", "mu"]
+//! ```
+//!
+//! **Common random numbers**: realization r has the same seed in every combination, so
+//! combinations are compared on the same samples (the same radii and deposition) and the
+//! differences between them are not confounded with sample-to-sample scatter.
+//!
+//! Run ids are `name=value__name=value__...__rR` with values in Rust's shortest
+//! round-trip form (`d_crit=0.05__k_t=1__mu=0.1__r1`); the run index is the position in
+//! the expansion (first axis outermost, realization innermost).
+
+use crate::deck::presets::{preset, PRESETS};
+use crate::deck::{apply_override, Deck, DeckError};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The study file format version this build reads.
+pub const STUDY_VERSION: u32 = 1;
+
+/// Most realizations a study may ask for.
+pub const MAX_REALIZATIONS: u32 = 10_000;
+
+/// Most runs one study may expand to.
+pub const MAX_RUNS: usize = 1_000_000;
+
+/// (name, description, TOML text) of every embedded study.
+pub const STUDIES: &[(&str, &str, &str)] = &[(
+    "paper",
+    "the numerical experiment of MODEL.md §8: 80 combinations of d_crit, k_t/k_r and mu, 5 realizations each \
+     (400 runs of the paper preset, 4000 particles)",
+    include_str!("studies/paper.toml"),
+)];
+
+/// The TOML text of an embedded study, by name.
+pub fn embedded(name: &str) -> Option<&'static str> {
+    STUDIES.iter().find(|s| s.0 == name).map(|s| s.2)
+}
+
+/// Why a study was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// Not valid TOML.
+    #[error("study {origin} is not valid TOML: {message}")]
+    Syntax {
+        /// Where the study came from.
+        origin: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// Valid TOML with an unknown key or a value of the wrong type.
+    #[error("study key `{key}`: {message}")]
+    Schema {
+        /// Dotted path of the offending key.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A value out of its range or inconsistent with the rest of the study.
+    #[error("study key `{key}` = {value} is not allowed: {allowed}")]
+    Value {
+        /// Dotted key (or the command-line option).
+        key: String,
+        /// The value as given.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
+    /// The base deck, or the deck of one run, was refused.
+    #[error("{context}: {source}")]
+    Deck {
+        /// Which deck.
+        context: String,
+        /// The deck's refusal.
+        source: DeckError,
+    },
+    /// A file could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What happened.
+        message: String,
+    },
+    /// Anything else (a store or a merge that does not fit), with the full message.
+    #[error("{0}")]
+    Other(String),
+}
+
+impl StudyError {
+    fn value(key: impl Into<String>, value: impl Into<String>, allowed: impl Into<String>) -> Self {
+        StudyError::Value { key: key.into(), value: value.into(), allowed: allowed.into() }
+    }
+}
+
+/// A whole study file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudySpec {
+    /// Format version; must be 1.
+    pub version: u32,
+    /// Name of the study (default output folder `out/study/<name>`).
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Realizations per combination (1 ..= 10000).
+    pub realizations: u32,
+    /// Realization r (1-based) uses `sample.seed = seed_base + r - 1` (default 1).
+    #[serde(default = "one")]
+    pub seed_base: u64,
+    /// The deck every run starts from.
+    pub base: Base,
+    /// The varied parameters, outermost first (at least one).
+    #[serde(rename = "axis")]
+    pub axes: Vec<Axis>,
+    /// The sample pictures (paper Fig. 2), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub figure2: Option<Figure2Spec>,
+    /// Stress-strain panels (paper Fig. 3).
+    #[serde(default, rename = "figure3", skip_serializing_if = "Vec::is_empty")]
+    pub figure3: Vec<Figure3Spec>,
+    /// Scatter panels (paper Fig. 4).
+    #[serde(default, rename = "figure4", skip_serializing_if = "Vec::is_empty")]
+    pub figure4: Vec<Figure4Spec>,
+    /// The regressions; default: each quantity linear in every axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub regression: Option<RegressionSpec>,
+}
+
+fn one() -> u64 {
+    1
+}
+
+/// `[base]`: the deck every run starts from: `preset` or `file` (not both; neither means
+/// the `paper` preset), then the inline `deck` table merged over it, then `set`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Base {
+    /// Embedded preset name (`bdem presets`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<String>,
+    /// Deck file, relative to the study file's folder.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<PathBuf>,
+    /// `KEY=VALUE` overrides as with `--set`, applied last.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub set: Vec<String>,
+    /// An inline partial deck merged over the preset or file (a resolved study stores the
+    /// whole deck here).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deck: Option<toml::Table>,
+}
+
+/// `[[axis]]`: one varied deck key.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Axis {
+    /// Short name (`[a-z0-9_]`, starting with a letter): run ids, columns, terms.
+    pub name: String,
+    /// Dotted deck key, e.g. `contact.mu`; its values are numbers.
+    pub key: String,
+    /// The values, distinct and finite (at least one).
+    pub values: Vec<f64>,
+    /// Axis label of the figures (default: the name).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub label: String,
+}
+
+impl Axis {
+    /// The label of the figures: `label`, or the name.
+    pub fn label(&self) -> &str {
+        if self.label.is_empty() {
+            &self.name
+        } else {
+            &self.label
+        }
+    }
+}
+
+/// `[figure2]`: the sample at some strains, drawn as circles with broken bonds marked.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Figure2Spec {
+    /// Axis name -> value of the drawn run; the nearest value of the axis is used.
+    pub at: BTreeMap<String, f64>,
+    /// Realization drawn (default 1; the last one if the study has fewer).
+    #[serde(default = "one_u32")]
+    pub realization: u32,
+    /// Strains eps_yy of the pictures (the closest recorded state is drawn).
+    pub strains: Vec<f64>,
+}
+
+fn one_u32() -> u32 {
+    1
+}
+
+/// `[[figure3]]`: stress-strain curves, a thin line per realization, a thick mean, dots
+/// at the mean peaks, one colour per value of `vary`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Figure3Spec {
+    /// File stem (`fig3a` -> `figures/fig3a.png` and `.svg`).
+    pub name: String,
+    /// The axis that varies along the panel.
+    pub vary: String,
+    /// The other axes' values (nearest available is used, the caption says which).
+    #[serde(default)]
+    pub fixed: BTreeMap<String, f64>,
+    /// Strain axis upper end (default 0.1, as the paper's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eps_max: Option<f64>,
+}
+
+/// What a figure or a regression is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Quantity {
+    /// Compressive strength sigma_c (MPa in figures and regressions).
+    #[serde(rename = "sigma_c")]
+    SigmaC,
+    /// Young's modulus E (GPa in figures and regressions).
+    #[serde(rename = "E")]
+    E,
+}
+
+impl Quantity {
+    /// Its name with unit, for axes and tables.
+    pub fn label(self) -> &'static str {
+        match self {
+            Quantity::SigmaC => "sigma_c (MPa)",
+            Quantity::E => "E (GPa)",
+        }
+    }
+}
+
+/// `[[figure4]]`: one point per run, `y` against axis `x`, coloured by axis `color`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Figure4Spec {
+    /// File stem.
+    pub name: String,
+    /// Axis on the abscissa.
+    pub x: String,
+    /// "sigma_c" or "E".
+    pub y: Quantity,
+    /// Axis whose value gives the colour.
+    pub color: String,
+}
+
+/// `[regression]`: the terms of each model (an intercept is always included). A term
+/// is an axis name (linear) or `name^2`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegressionSpec {
+    /// Terms of the sigma_c model (MPa).
+    pub sigma_c: Vec<String>,
+    /// Terms of the E model (GPa).
+    pub e: Vec<String>,
+}
+
+/// A run of the study: its place in the expansion and its resolved deck.
+#[derive(Clone, Debug)]
+pub struct RunSpec {
+    /// Position in the expansion (0-based).
+    pub index: usize,
+    /// Deterministic id, also the run's folder name.
+    pub id: String,
+    /// Realization, 1-based.
+    pub realization: u32,
+    /// sample.seed of the run.
+    pub seed: u64,
+    /// (axis name, value) in axis order.
+    pub values: Vec<(String, f64)>,
+    /// The resolved deck.
+    pub deck: Deck,
+}
+
+/// `--shard i/n`: the runs whose index k has k mod n = i - 1 (i in 1 ..= n).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// 1-based shard number.
+    pub index: usize,
+    /// Number of shards.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Parses `i/n` with 1 <= i <= n.
+    pub fn parse(s: &str) -> Result<Shard, StudyError> {
+        let bad = |why: &str| StudyError::value("--shard", s, format!("I/N with integers 1 <= I <= N ({why})"));
+        let (i, n) = s.split_once('/').ok_or_else(|| bad("no `/`"))?;
+        let i: usize = i.trim().parse().map_err(|_| bad("I is not an integer"))?;
+        let n: usize = n.trim().parse().map_err(|_| bad("N is not an integer"))?;
+        if n == 0 {
+            return Err(bad("N must be at least 1"));
+        }
+        if i == 0 || i > n {
+            return Err(StudyError::value("--shard", s, format!("I in 1..={n} for N = {n}")));
+        }
+        Ok(Shard { index: i, count: n })
+    }
+
+    /// Whether the run with this index belongs to the shard.
+    pub fn contains(&self, index: usize) -> bool {
+        index % self.count == self.index - 1
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// Formats an axis value as in run ids and overrides (shortest round-trip form).
+pub fn fmt_value(v: f64) -> String {
+    format!("{v}")
+}
+
+/// True when two axis values are the same (relative 1e-9, absolute 1e-12).
+pub fn same_value(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 + 1e-9 * a.abs().max(b.abs())
+}
+
+fn is_name(s: &str) -> bool {
+    let mut c = s.chars();
+    matches!(c.next(), Some('a'..='z')) && c.all(|c| matches!(c, 'a'..='z' | '0'..='9' | '_')) && !s.contains("__")
+}
+
+fn table_get<'a>(t: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+    let mut parts = key.split('.');
+    let mut v = t.get(parts.next()?)?;
+    for p in parts {
+        v = v.as_table()?.get(p)?;
+    }
+    Some(v)
+}
+
+fn table_set(t: &mut toml::Table, key: &str, value: toml::Value) {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut node = t;
+    for p in &parts[..parts.len() - 1] {
+        node = node
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .expect("deck sections are tables (checked by the axis validation)");
+    }
+    node.insert(parts[parts.len() - 1].to_string(), value);
+}
+
+fn merge(into: &mut toml::Table, from: &toml::Table) {
+    for (k, v) in from {
+        match (into.get_mut(k), v) {
+            (Some(toml::Value::Table(a)), toml::Value::Table(b)) => merge(a, b),
+            _ => {
+                into.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+fn deck_from_table(t: &toml::Table, context: &str) -> Result<Deck, StudyError> {
+    let text = toml::to_string(t).map_err(|e| StudyError::Other(format!("{context}: {e}")))?;
+    Deck::from_toml(&text).map_err(|source| StudyError::Deck { context: context.to_string(), source })
+}
+
+impl StudySpec {
+    /// Parses and validates a study; `dir` is where a `base.file` is looked up.
+    pub fn from_toml(text: &str, origin: &str, dir: Option<&Path>) -> Result<StudySpec, StudyError> {
+        let value: toml::Value = toml::from_str(text)
+            .map_err(|e| StudyError::Syntax { origin: origin.to_string(), message: e.to_string() })?;
+        let mut spec: StudySpec = serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            let key = if path == "." { "(top level)".to_string() } else { path };
+            let message = e.into_inner().to_string();
+            let message = message.split("\nin `").next().unwrap_or_default().trim().to_string();
+            StudyError::Schema { key, message }
+        })?;
+        if let (Some(f), Some(d)) = (&spec.base.file, dir) {
+            if f.is_relative() {
+                spec.base.file = Some(d.join(f));
+            }
+        }
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    /// Loads `name` (an embedded study) or a path to a study file.
+    pub fn load(name_or_path: &str) -> Result<StudySpec, StudyError> {
+        if let Some(text) = embedded(name_or_path) {
+            return StudySpec::from_toml(text, &format!("study:{name_or_path}"), None);
+        }
+        let p = Path::new(name_or_path);
+        if !p.exists() {
+            return Err(StudyError::value(
+                "STUDY",
+                name_or_path,
+                format!(
+                    "an embedded study ({}) or the path of a study file",
+                    STUDIES.iter().map(|s| s.0).collect::<Vec<_>>().join(", ")
+                ),
+            ));
+        }
+        let text = std::fs::read_to_string(p)
+            .map_err(|e| StudyError::Io { path: p.display().to_string(), message: e.to_string() })?;
+        StudySpec::from_toml(&text, &p.display().to_string(), p.parent())
+    }
+
+    /// The base deck as a full TOML table (every key present): preset or file, `deck`
+    /// merged, `set` applied, validated.
+    pub fn base_table(&self) -> Result<toml::Table, StudyError> {
+        let b = &self.base;
+        let (text, origin) = match (&b.preset, &b.file) {
+            (Some(_), Some(_)) => {
+                return Err(StudyError::value("base", "preset and file", "one of `base.preset` or `base.file`"))
+            }
+            (Some(p), None) => (
+                preset(p)
+                    .ok_or_else(|| {
+                        StudyError::value(
+                            "base.preset",
+                            p,
+                            format!(
+                                "an embedded preset: {}",
+                                PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+                            ),
+                        )
+                    })?
+                    .to_string(),
+                format!("preset:{p}"),
+            ),
+            (None, Some(f)) => (
+                std::fs::read_to_string(f)
+                    .map_err(|e| StudyError::Io { path: f.display().to_string(), message: e.to_string() })?,
+                f.display().to_string(),
+            ),
+            (None, None) if b.deck.is_some() => ("version = 1".to_string(), "inline deck".to_string()),
+            (None, None) => (preset("paper").expect("paper preset").to_string(), "preset:paper".to_string()),
+        };
+        let ctx = format!("base deck ({origin})");
+        let mut t: toml::Table = toml::from_str(&text)
+            .map_err(|e| StudyError::Deck { context: ctx.clone(), source: DeckError::Syntax(e.to_string()) })?;
+        if let Some(d) = &b.deck {
+            merge(&mut t, d);
+        }
+        let mut v = toml::Value::Table(t);
+        for s in &b.set {
+            apply_override(&mut v, s).map_err(|source| StudyError::Deck { context: ctx.clone(), source })?;
+        }
+        let t = match v {
+            toml::Value::Table(t) => t,
+            _ => unreachable!("a deck is a table"),
+        };
+        // Resolve: every key filled in, and the deck valid.
+        let deck = deck_from_table(&t, &ctx)?;
+        Ok(toml::from_str(&deck.to_toml()).expect("a resolved deck parses"))
+    }
+
+    /// The base deck.
+    pub fn base_deck(&self) -> Result<Deck, StudyError> {
+        deck_from_table(&self.base_table()?, "base deck")
+    }
+
+    fn axis(&self, name: &str, key: &str) -> Result<&Axis, StudyError> {
+        self.axes.iter().find(|a| a.name == name).ok_or_else(|| {
+            StudyError::value(
+                key,
+                name,
+                format!("an axis name: {}", self.axes.iter().map(|a| a.name.as_str()).collect::<Vec<_>>().join(", ")),
+            )
+        })
+    }
+
+    /// Checks everything that can be checked without running: names, values, references
+    /// between sections, the base deck and the deck of each axis value.
+    pub fn validate(&self) -> Result<(), StudyError> {
+        if self.version != STUDY_VERSION {
+            return Err(StudyError::value("version", self.version.to_string(), format!("{STUDY_VERSION}")));
+        }
+        if self.name.is_empty() || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
+            return Err(StudyError::value("name", &self.name, "a non-empty name of letters, digits, `-` and `_`"));
+        }
+        if self.realizations == 0 || self.realizations > MAX_REALIZATIONS {
+            return Err(StudyError::value(
+                "realizations",
+                self.realizations.to_string(),
+                format!("1..={MAX_REALIZATIONS}"),
+            ));
+        }
+        if self.axes.is_empty() {
+            return Err(StudyError::value("axis", "(none)", "at least one [[axis]]"));
+        }
+        let base = self.base_table()?;
+        let mut runs: usize = self.realizations as usize;
+        for (k, a) in self.axes.iter().enumerate() {
+            let key = format!("axis[{k}]");
+            if !is_name(&a.name) {
+                return Err(StudyError::value(
+                    format!("{key}.name"),
+                    &a.name,
+                    "a short name: lower-case letters, digits and single `_`, starting with a letter",
+                ));
+            }
+            if self.axes[..k].iter().any(|b| b.name == a.name) {
+                return Err(StudyError::value(format!("{key}.name"), &a.name, "a name no other axis has"));
+            }
+            if self.axes[..k].iter().any(|b| b.key == a.key) {
+                return Err(StudyError::value(format!("{key}.key"), &a.key, "a deck key no other axis varies"));
+            }
+            if a.key == "sample.seed" {
+                return Err(StudyError::value(
+                    format!("{key}.key"),
+                    &a.key,
+                    "any deck key but sample.seed (realizations set it)",
+                ));
+            }
+            match table_get(&base, &a.key) {
+                Some(toml::Value::Float(_)) | Some(toml::Value::Integer(_)) => {}
+                _ if is_optional_real(&a.key) => {}
+                Some(_) => {
+                    return Err(StudyError::value(format!("{key}.key"), &a.key, "a deck key whose value is a number"))
+                }
+                None => {
+                    return Err(StudyError::value(
+                        format!("{key}.key"),
+                        &a.key,
+                        "a numeric deck key, as `bdem presets paper` lists them (section.key)",
+                    ))
+                }
+            }
+            if a.values.is_empty() {
+                return Err(StudyError::value(format!("{key}.values"), "[]", "at least one value"));
+            }
+            for (j, &v) in a.values.iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(StudyError::value(format!("{key}.values[{j}]"), fmt_value(v), "a finite number"));
+                }
+                if a.values[..j].iter().any(|&w| same_value(v, w)) {
+                    return Err(StudyError::value(format!("{key}.values[{j}]"), fmt_value(v), "distinct values"));
+                }
+                // Each value must give a valid deck.
+                let mut t = base.clone();
+                table_set(
+                    &mut t,
+                    &a.key,
+                    axis_value(&base, &a.key, v)
+                        .map_err(|allowed| StudyError::value(format!("{key}.values[{j}]"), fmt_value(v), allowed))?,
+                );
+                deck_from_table(&t, &format!("deck with {} = {}", a.key, fmt_value(v)))?;
+            }
+            runs = runs.saturating_mul(a.values.len());
+        }
+        if runs > MAX_RUNS {
+            return Err(StudyError::value("axis", format!("{runs} runs"), format!("at most {MAX_RUNS} runs")));
+        }
+        if let Some(f) = &self.figure2 {
+            for n in f.at.keys() {
+                self.axis(n, "figure2.at")?;
+            }
+            if f.realization == 0 {
+                return Err(StudyError::value("figure2.realization", "0", "1 or more"));
+            }
+            for (j, &e) in f.strains.iter().enumerate() {
+                if !(e.is_finite() && (0.0..=1.0).contains(&e)) {
+                    return Err(StudyError::value(format!("figure2.strains[{j}]"), fmt_value(e), "0 <= eps <= 1"));
+                }
+            }
+        }
+        for (k, f) in self.figure3.iter().enumerate() {
+            check_file_stem(&f.name, &format!("figure3[{k}].name"))?;
+            self.axis(&f.vary, &format!("figure3[{k}].vary"))?;
+            for n in f.fixed.keys() {
+                self.axis(n, &format!("figure3[{k}].fixed"))?;
+            }
+            if let Some(e) = f.eps_max {
+                if !(e.is_finite() && e > 0.0) {
+                    return Err(StudyError::value(format!("figure3[{k}].eps_max"), fmt_value(e), "a number > 0"));
+                }
+            }
+        }
+        for (k, f) in self.figure4.iter().enumerate() {
+            check_file_stem(&f.name, &format!("figure4[{k}].name"))?;
+            self.axis(&f.x, &format!("figure4[{k}].x"))?;
+            self.axis(&f.color, &format!("figure4[{k}].color"))?;
+        }
+        if let Some(r) = &self.regression {
+            for (what, terms) in [("sigma_c", &r.sigma_c), ("e", &r.e)] {
+                for (j, t) in terms.iter().enumerate() {
+                    let name = t.strip_suffix("^2").unwrap_or(t);
+                    self.axis(name, &format!("regression.{what}[{j}]"))?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Number of runs of the whole study.
+    pub fn run_count(&self) -> usize {
+        self.axes.iter().map(|a| a.values.len()).product::<usize>() * self.realizations as usize
+    }
+
+    /// Every run of the study, in expansion order (first axis outermost, realization
+    /// innermost), with its resolved deck.
+    pub fn expand(&self) -> Result<Vec<RunSpec>, StudyError> {
+        let base = self.base_table()?;
+        let n = self.run_count();
+        let mut out = Vec::with_capacity(n);
+        let sizes: Vec<usize> = self.axes.iter().map(|a| a.values.len()).collect();
+        let combos: usize = sizes.iter().product();
+        for c in 0..combos {
+            // Mixed-radix digits of c, last axis fastest.
+            let mut rest = c;
+            let mut digits = vec![0; sizes.len()];
+            for k in (0..sizes.len()).rev() {
+                digits[k] = rest % sizes[k];
+                rest /= sizes[k];
+            }
+            let mut t = base.clone();
+            let mut values = Vec::with_capacity(sizes.len());
+            for (a, &d) in self.axes.iter().zip(&digits) {
+                let v = a.values[d];
+                let tv =
+                    axis_value(&base, &a.key, v).map_err(|allowed| StudyError::value(&a.key, fmt_value(v), allowed))?;
+                table_set(&mut t, &a.key, tv);
+                values.push((a.name.clone(), v));
+            }
+            let stem: Vec<String> = values.iter().map(|(n, v)| format!("{n}={}", fmt_value(*v))).collect();
+            let stem = stem.join("__");
+            for r in 1..=self.realizations {
+                let seed = self.seed_base + u64::from(r) - 1;
+                let mut tr = t.clone();
+                table_set(&mut tr, "sample.seed", toml::Value::Integer(seed as i64));
+                let id = format!("{stem}__r{r}");
+                let deck = deck_from_table(&tr, &format!("run {id}"))?;
+                out.push(RunSpec { index: out.len(), id, realization: r, seed, values: values.clone(), deck });
+            }
+        }
+        Ok(out)
+    }
+
+    /// `--subset name=v1,v2`: keeps only those values of an axis (they must be values of
+    /// it). `name` is the axis name or its deck key.
+    pub fn apply_subset(&mut self, spec: &str) -> Result<(), StudyError> {
+        let (name, list) = spec.split_once('=').ok_or_else(|| {
+            StudyError::value("--subset", spec, "AXIS=V1,V2,... with AXIS an axis name or its deck key")
+        })?;
+        let name = name.trim();
+        let names = self.axes.iter().map(|a| format!("{} ({})", a.name, a.key)).collect::<Vec<_>>().join(", ");
+        let axis = self
+            .axes
+            .iter_mut()
+            .find(|a| a.name == name || a.key == name)
+            .ok_or_else(|| StudyError::value("--subset", spec, format!("AXIS one of: {names}")))?;
+        let allowed = axis.values.iter().map(|v| fmt_value(*v)).collect::<Vec<_>>().join(", ");
+        let mut keep = Vec::new();
+        for raw in list.split(',') {
+            let raw = raw.trim();
+            let v: f64 = raw.parse().map_err(|_| {
+                StudyError::value(format!("--subset {name}"), raw, format!("a number, one of {allowed}"))
+            })?;
+            let Some(&found) = axis.values.iter().find(|&&w| same_value(v, w)) else {
+                return Err(StudyError::value(format!("--subset {name}"), raw, format!("one of {allowed}")));
+            };
+            if !keep.iter().any(|&w| same_value(w, found)) {
+                keep.push(found);
+            }
+        }
+        // Keep the axis's own order, so ids and indices do not depend on how --subset was typed.
+        axis.values.retain(|v| keep.iter().any(|&w| same_value(*v, w)));
+        Ok(())
+    }
+
+    /// `--realizations R`.
+    pub fn set_realizations(&mut self, r: u32) -> Result<(), StudyError> {
+        if r == 0 || r > MAX_REALIZATIONS {
+            return Err(StudyError::value("--realizations", r.to_string(), format!("1..={MAX_REALIZATIONS}")));
+        }
+        self.realizations = r;
+        Ok(())
+    }
+
+    /// `--particles N`: N material particles in a box scaled from the base deck's by
+    /// sqrt(N / N_base) in each direction (the same aspect ratio and fill, as the `small`
+    /// preset is made from `paper`).
+    pub fn set_particles(&mut self, n: usize) -> Result<(), StudyError> {
+        if n < 2 {
+            return Err(StudyError::value("--particles", n.to_string(), "2 or more"));
+        }
+        let base = self.base_deck()?;
+        let s = (n as f64 / base.sample.n_particles as f64).sqrt();
+        self.base.set.push(format!("sample.n_particles={n}"));
+        self.base.set.push(format!("sample.box_width_m={:e}", base.sample.box_width_m * s));
+        self.base.set.push(format!("sample.box_height_m={:e}", base.sample.box_height_m * s));
+        self.base_table()?;
+        Ok(())
+    }
+
+    /// `--set KEY=VALUE` on the base deck.
+    pub fn add_set(&mut self, spec: &str) -> Result<(), StudyError> {
+        if spec.split_once('=').map(|(k, _)| k.trim()) == Some("sample.seed") {
+            return Err(StudyError::value("--set", spec, "any key but sample.seed (use the study's seed_base)"));
+        }
+        self.base.set.push(spec.to_string());
+        self.base_table()?;
+        Ok(())
+    }
+
+    /// The study with its base deck resolved into `base.deck` (every key present), so the
+    /// stored `study.toml` of an output folder is self-contained.
+    pub fn resolved(&self) -> Result<StudySpec, StudyError> {
+        let mut s = self.clone();
+        s.base = Base { preset: None, file: None, set: Vec::new(), deck: Some(self.base_table()?) };
+        Ok(s)
+    }
+
+    /// The study as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a study serialises")
+    }
+
+    /// The axis of this name.
+    pub fn axis_named(&self, name: &str) -> Option<&Axis> {
+        self.axes.iter().find(|a| a.name == name)
+    }
+
+    /// The regression terms: `[regression]` or each quantity linear in every axis.
+    pub fn regression_terms(&self) -> RegressionSpec {
+        self.regression.clone().unwrap_or_else(|| {
+            let all: Vec<String> = self.axes.iter().map(|a| a.name.clone()).collect();
+            RegressionSpec { sigma_c: all.clone(), e: all }
+        })
+    }
+}
+
+fn check_file_stem(s: &str, key: &str) -> Result<(), StudyError> {
+    if s.is_empty() || !s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+        return Err(StudyError::value(key, s, "a file stem of letters, digits, `-` and `_`"));
+    }
+    Ok(())
+}
+
+/// Deck keys that are optional reals (absent from a resolved deck when unset).
+fn is_optional_real(key: &str) -> bool {
+    matches!(key, "sample.thickness_m" | "contact.mu_wall" | "time.dt_s" | "walls.radius_m")
+}
+
+/// The TOML value an axis value takes at `key`: an integer where the deck has one there
+/// (`sample.n_particles`), else a float.
+fn axis_value(base: &toml::Table, key: &str, v: f64) -> Result<toml::Value, String> {
+    match table_get(base, key) {
+        Some(toml::Value::Integer(_)) => {
+            if v.fract() == 0.0 && (0.0..9.0e15).contains(&v) {
+                Ok(toml::Value::Integer(v as i64))
+            } else {
+                Err(format!("a whole number >= 0 (`{key}` is an integer)"))
+            }
+        }
+        _ => Ok(toml::Value::Float(v)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper() -> StudySpec {
+        StudySpec::load("paper").unwrap()
+    }
+
+    /// The paper study is the experiment of MODEL.md §8: 4 x 5 x 4 combinations, 5
+    /// realizations, 400 runs with distinct ids, seeds 1..=5 shared by every combination.
+    #[test]
+    fn paper_study_expands_to_400_runs() {
+        let s = paper();
+        let runs = s.expand().unwrap();
+        assert_eq!(runs.len(), 400);
+        let ids: std::collections::HashSet<_> = runs.iter().map(|r| r.id.clone()).collect();
+        assert_eq!(ids.len(), 400);
+        assert_eq!(runs[0].id, "d_crit=0.01__k_t=0.1__mu=0__r1");
+        assert_eq!(runs[399].id, "d_crit=0.07__k_t=1__mu=0.5__r5");
+        let r = runs.iter().find(|r| r.id == "d_crit=0.05__k_t=1__mu=0.1__r3").unwrap();
+        assert_eq!(
+            (r.deck.contact.d_crit_over_r_max, r.deck.contact.k_t_over_k_r, r.deck.contact.mu),
+            (0.05, 1.0, 0.1)
+        );
+        assert_eq!(r.deck.sample.seed, 3);
+        assert_eq!(r.deck.sample.n_particles, 4000);
+        for (k, r) in runs.iter().enumerate() {
+            assert_eq!(r.index, k);
+            assert_eq!(r.seed, u64::from(r.realization));
+        }
+    }
+
+    /// Shards partition the runs: every run in exactly one shard.
+    #[test]
+    fn shards_partition_the_runs() {
+        for n in 1..=7 {
+            let shards: Vec<Shard> = (1..=n).map(|i| Shard::parse(&format!("{i}/{n}")).unwrap()).collect();
+            for k in 0..400 {
+                assert_eq!(shards.iter().filter(|s| s.contains(k)).count(), 1);
+            }
+        }
+    }
+
+    #[test]
+    fn bad_shards_are_refused_with_the_range() {
+        for (s, want) in
+            [("0/4", "I in 1..=4"), ("5/4", "I in 1..=4"), ("1/0", "N must be at least 1"), ("x", "no `/`")]
+        {
+            let e = Shard::parse(s).unwrap_err().to_string();
+            assert!(e.contains(&format!("`--shard` = {s}")) && e.contains(want), "{e}");
+        }
+    }
+
+    #[test]
+    fn subsets_keep_axis_order_and_refuse_unknown_values() {
+        let mut s = paper();
+        s.apply_subset("mu=0.5,0").unwrap();
+        s.apply_subset("contact.k_t_over_k_r=1.0,0.1").unwrap();
+        assert_eq!(s.axis_named("mu").unwrap().values, vec![0.0, 0.5]);
+        assert_eq!(s.axis_named("k_t").unwrap().values, vec![0.1, 1.0]);
+        assert_eq!(s.run_count(), 4 * 2 * 2 * 5);
+        let e = paper().apply_subset("mu=0.2").unwrap_err().to_string();
+        assert!(e.contains("`--subset mu` = 0.2") && e.contains("one of 0, 0.1, 0.3, 0.5"), "{e}");
+        let e = paper().apply_subset("nope=1").unwrap_err().to_string();
+        assert!(e.contains("d_crit (contact.d_crit_over_r_max)"), "{e}");
+        let e = paper().apply_subset("mu").unwrap_err().to_string();
+        assert!(e.contains("AXIS=V1,V2"), "{e}");
+    }
+
+    #[test]
+    fn particles_scale_the_box_like_the_small_preset() {
+        let mut s = paper();
+        s.set_particles(300).unwrap();
+        let d = s.base_deck().unwrap();
+        assert_eq!(d.sample.n_particles, 300);
+        // small.toml: 345 x 690 um (rounded) for 300 particles.
+        assert!((d.sample.box_width_m - 345.0e-6).abs() < 0.1e-6, "{}", d.sample.box_width_m);
+        assert!((d.sample.box_height_m - 690.0e-6).abs() < 0.2e-6, "{}", d.sample.box_height_m);
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_name_the_key() {
+        let text = embedded("paper").unwrap();
+        let bad = text.replacen("realizations = 5", "realizations = 5\nrealisations = 3", 1);
+        let e = StudySpec::from_toml(&bad, "t", None).unwrap_err().to_string();
+        assert!(e.contains("unknown field `realisations`"), "{e}");
+        let bad = text.replacen("realizations = 5", "realizations = 0", 1);
+        let e = StudySpec::from_toml(&bad, "t", None).unwrap_err().to_string();
+        assert!(e.contains("`realizations` = 0") && e.contains("1..=10000"), "{e}");
+        let bad = text.replacen("key = \"contact.mu\"", "key = \"contact.muu\"", 1);
+        let e = StudySpec::from_toml(&bad, "t", None).unwrap_err().to_string();
+        assert!(e.contains("`axis[2].key` = contact.muu"), "{e}");
+        let bad = text.replacen("values = [0.0, 0.1, 0.3, 0.5]", "values = [0.0, -0.1]", 1);
+        let e = StudySpec::from_toml(&bad, "t", None).unwrap_err().to_string();
+        assert!(e.contains("contact.mu") && e.contains("-0.1"), "{e}");
+        let bad = text.replacen("vary = \"d_crit\"", "vary = \"dcrit\"", 1);
+        let e = StudySpec::from_toml(&bad, "t", None).unwrap_err().to_string();
+        assert!(e.contains("`figure3[0].vary` = dcrit") && e.contains("d_crit, k_t, mu"), "{e}");
+    }
+
+    /// The resolved study (base deck inlined) expands to the same decks.
+    #[test]
+    fn resolved_study_round_trips() {
+        let mut s = paper();
+        s.apply_subset("d_crit=0.01").unwrap();
+        s.set_particles(200).unwrap();
+        let r = s.resolved().unwrap();
+        let back = StudySpec::from_toml(&r.to_toml(), "t", None).unwrap();
+        assert_eq!(back, r);
+        let a = s.expand().unwrap();
+        let b = back.expand().unwrap();
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(x.id, y.id);
+            assert_eq!(x.deck.hash(), y.deck.hash());
+        }
+    }
+}

@@ -1,0 +1,154 @@
+//! The CI study: a small version of the paper's experiment, run through `bdem study run`,
+//! and the directions the paper reports.
+//!
+//! Study: the `paper` study at 300 particles (the `small` preset's size and box), 2
+//! realizations (seeds 1 and 2), the extreme values of d_crit {0.01, 0.07} R_max and k_t
+//! {0.1, 1} k_r, and mu in {0, 0.3}: 16 runs, about 40 s on 2 cores. mu = 0.5 is left out
+//! because at this size the run d_crit = 0.07, k_t = k_r, mu = 0.5 (seed 1) is stopped by
+//! the watchdog (overlap beyond R_min/2 at eps ~ 0.04, confined), which is a property of
+//! the engine at that corner, not of the study machinery.
+//!
+//! Claims asserted (paper, abstract): sigma_c increases with d_crit and with k_t; E does
+//! not decrease with them. Each is tested on the 8 pairs of runs that differ only in that
+//! parameter (same other values, same seed), with these margins:
+//!
+//! * sigma_c increases: the mean paired difference exceeds 2 standard errors of the mean
+//!   (the one-sided 95 % point of Student's t with 7 degrees of freedom is 1.89), and the
+//!   mean at the high value is at least 1.2 x the mean at the low value (the paper's Fig.
+//!   4 shows several-fold changes between these extremes, so 20 % is a floor well below
+//!   the claim, not a tuned number);
+//! * E does not decrease: the mean paired difference is above -2 standard errors (no
+//!   decrease that stands out of the realization scatter), and the mean at the high value
+//!   is at least 0.9 x the mean at the low value (so scatter cannot hide a large
+//!   decrease).
+//!
+//! The engine is deterministic, so the margins are not there for run-to-run noise: they
+//! are for the sample-to-sample scatter of 2 realizations of 300 particles, so that a
+//! legitimate change of the engine that reshuffles the samples does not flip the test
+//! while a change that reverses a trend does. E versus mu is not asserted: at this size E
+//! falls with mu in our runs (the paper says it rises); the report states it.
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::process::Command;
+
+struct Table {
+    header: Vec<String>,
+    rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    fn read(p: &Path) -> Table {
+        let t = std::fs::read_to_string(p).expect("results.csv");
+        let mut lines = t.lines();
+        let header = lines.next().unwrap().split(',').map(str::to_string).collect();
+        let rows = lines.map(|l| l.split(',').map(str::to_string).collect()).collect();
+        Table { header, rows }
+    }
+    fn col(&self, name: &str) -> usize {
+        self.header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"))
+    }
+    fn num(&self, row: &[String], name: &str) -> f64 {
+        let v = &row[self.col(name)];
+        v.parse().unwrap_or_else(|_| panic!("column {name}: `{v}` is not a number"))
+    }
+}
+
+/// (mean paired difference, its standard error, mean at low, mean at high) of `q` between
+/// the two values of `axis`, pairing runs equal in every other axis and the seed.
+fn paired(t: &Table, axis: &str, q: &str) -> (f64, f64, f64, f64, usize) {
+    let others: Vec<&str> = ["d_crit", "k_t", "mu", "seed"].into_iter().filter(|a| *a != axis).collect();
+    let mut values: Vec<f64> = t.rows.iter().map(|r| t.num(r, axis)).collect();
+    values.sort_by(f64::total_cmp);
+    values.dedup();
+    assert_eq!(values.len(), 2, "{axis}: two values");
+    let mut by_key: HashMap<String, [Option<f64>; 2]> = HashMap::new();
+    for r in &t.rows {
+        let key: Vec<String> = others.iter().map(|a| r[t.col(a)].clone()).collect();
+        let k = if t.num(r, axis) == values[0] { 0 } else { 1 };
+        by_key.entry(key.join(",")).or_default()[k] = Some(t.num(r, q));
+    }
+    let pairs: Vec<(f64, f64)> = by_key.values().map(|p| (p[0].expect("low run"), p[1].expect("high run"))).collect();
+    let n = pairs.len() as f64;
+    let d: Vec<f64> = pairs.iter().map(|p| p.1 - p.0).collect();
+    let mean = d.iter().sum::<f64>() / n;
+    let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let lo = pairs.iter().map(|p| p.0).sum::<f64>() / n;
+    let hi = pairs.iter().map(|p| p.1).sum::<f64>() / n;
+    (mean, sd / n.sqrt(), lo, hi, pairs.len())
+}
+
+#[test]
+fn small_study_reproduces_the_papers_directions() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("ci");
+    let t0 = std::time::Instant::now();
+    let o = Command::new(env!("CARGO_BIN_EXE_bdem"))
+        .args(["study", "run", "paper", "--particles", "300", "--realizations", "2"])
+        .args(["--subset", "d_crit=0.01,0.07", "--subset", "k_t=0.1,1", "--subset", "mu=0,0.3"])
+        .args(["--threads", "2", "--quiet", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    eprintln!("CI study: 16 runs in {:.1} s", t0.elapsed().as_secs_f64());
+
+    let t = Table::read(&out.join("results.csv"));
+    assert_eq!(t.rows.len(), 16, "one row per run");
+    for r in &t.rows {
+        assert_eq!(t.num(r, "n_particles"), 300.0);
+        assert!(!r[t.col("youngs_modulus_pa")].is_empty(), "every run has an E: {}", r[0]);
+        assert_eq!(r[t.col("backend")], "cpu");
+    }
+
+    for axis in ["d_crit", "k_t"] {
+        let (m, se, lo, hi, n) = paired(&t, axis, "sigma_c_pa");
+        assert_eq!(n, 8);
+        eprintln!(
+            "sigma_c vs {axis}: mean {:.1} -> {:.1} MPa, paired difference {:.1} +- {:.1} MPa",
+            lo / 1e6,
+            hi / 1e6,
+            m / 1e6,
+            se / 1e6
+        );
+        assert!(m > 2.0 * se, "sigma_c does not increase with {axis} beyond 2 SE: {m:.4e} vs SE {se:.4e}");
+        assert!(hi >= 1.2 * lo, "sigma_c rises less than 20 % with {axis}: {lo:.4e} -> {hi:.4e} Pa");
+
+        let (m, se, lo, hi, _) = paired(&t, axis, "youngs_modulus_pa");
+        eprintln!(
+            "E vs {axis}: mean {:.2} -> {:.2} GPa, paired difference {:.2} +- {:.2} GPa",
+            lo / 1e9,
+            hi / 1e9,
+            m / 1e9,
+            se / 1e9
+        );
+        assert!(m >= -2.0 * se, "E decreases with {axis} beyond 2 SE: {m:.4e} vs SE {se:.4e}");
+        assert!(hi >= 0.9 * lo, "E falls by more than 10 % with {axis}: {lo:.4e} -> {hi:.4e} Pa");
+    }
+
+    // The regression in the report agrees: the sigma_c slopes' 95 % intervals lie above 0.
+    let reg: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("regression.json")).unwrap()).unwrap();
+    for term in ["d_crit", "k_t"] {
+        let c = reg["sigma_c"]["coefficients"].as_array().unwrap().iter().find(|c| c["term"] == term).unwrap();
+        assert!(c["ci95"][0].as_f64().unwrap() > 0.0, "sigma_c slope of {term}: {c}");
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for want in
+        ["| sigma_c grows linearly with d_crit |", "| the sigma_c regression's error | 4.83 % |", "16 of 16 complete"]
+    {
+        assert!(report.contains(want), "report.md lacks `{want}`");
+    }
+    // Every figure, PNG and SVG (the Fig. 2 run is d_crit = 0.07, k_t = 1, mu = 0, the
+    // nearest to the paper's in this subset).
+    let figs =
+        ["fig2_eps_0.000", "fig2_eps_0.040", "fig2_eps_0.070", "fig3a", "fig3b", "fig4a", "fig4b", "fig4c", "fig4d"];
+    for f in figs {
+        let png =
+            std::fs::read(out.join("figures").join(format!("{f}.png"))).unwrap_or_else(|e| panic!("{f}.png: {e}"));
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{f}.png");
+        let svg = std::fs::read_to_string(out.join("figures").join(format!("{f}.svg"))).unwrap();
+        assert!(svg.contains("<svg"), "{f}.svg");
+    }
+    assert!(report.contains("nearest in this study: d_crit = 0.07 instead of 0.05, mu = 0 instead of 0.1"), "{report}");
+}

@@ -1,0 +1,347 @@
+//! `bdem study` end to end on tiny studies: resume after SIGKILL (nothing lost, nothing
+//! run twice, the same numbers), shards merged to the same table as one run, the Slurm
+//! script's job files run by hand, refusals of bad input with their messages.
+//!
+//! The tiny study: the paper study at 200 particles, d_crit in {0.03, 0.07}, k_t = k_r,
+//! mu = 0, 4 realizations, compression to eps = 0.05: 8 runs of about 1.5 s each on one
+//! core.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+const TINY: &[&str] = &[
+    "paper",
+    "--particles",
+    "200",
+    "--realizations",
+    "4",
+    "--subset",
+    "d_crit=0.03,0.07",
+    "--subset",
+    "k_t=1",
+    "--subset",
+    "mu=0",
+    "--set",
+    "loading.eps_max=0.05",
+];
+const TINY_RUNS: usize = 8;
+
+fn bdem() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_bdem"))
+}
+
+fn run_study(out: &Path, extra: &[&str]) -> Output {
+    bdem()
+        .args(["study", "run"])
+        .args(TINY)
+        .args(["--out", out.to_str().unwrap(), "--quiet"])
+        .args(extra)
+        .output()
+        .expect("bdem runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// results.csv without the wall_s column (the only column that differs between two
+/// executions of the same runs).
+fn table_without_wall_time(dir: &Path) -> Vec<Vec<String>> {
+    let t = std::fs::read_to_string(dir.join("results.csv")).expect("results.csv");
+    let mut lines = t.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let w = header.iter().position(|h| *h == "wall_s").expect("wall_s column");
+    std::iter::once(header.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+        .chain(lines.map(|l| l.split(',').map(str::to_string).collect()))
+        .map(|mut row: Vec<String>| {
+            row.remove(w);
+            row
+        })
+        .collect()
+}
+
+fn complete_runs(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir.join("runs"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| e.path().join("result.json").exists())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// The tiny study run once, uninterrupted, with 2 threads.
+fn reference() -> &'static Path {
+    static DIR: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    &DIR.get_or_init(|| {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("ref");
+        let o = run_study(&out, &["--threads", "2"]);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        (d, out)
+    })
+    .1
+}
+
+/// Killed with SIGKILL after two runs are complete, the study resumes: the complete runs
+/// are not run again (their result.json bytes are unchanged and the second session plans
+/// only the rest), the rest are run, and the table equals the uninterrupted study's.
+#[test]
+fn killed_study_resumes_without_losing_or_repeating_runs() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s");
+    let mut child = bdem()
+        .args(["study", "run"])
+        .args(TINY)
+        .args(["--out", out.to_str().unwrap(), "--quiet", "--threads", "1"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while complete_runs(&out).len() < 2 {
+        assert!(t0.elapsed() < Duration::from_secs(120), "no two runs complete in 120 s");
+        if let Some(st) = child.try_wait().unwrap() {
+            panic!("the study ended ({st}) before it could be killed");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let before = complete_runs(&out);
+    assert!(before.len() < TINY_RUNS, "every run finished before the kill: the test proves nothing");
+    let bytes: Vec<Vec<u8>> =
+        before.iter().map(|id| std::fs::read(out.join("runs").join(id).join("result.json")).unwrap()).collect();
+    // No temporary file survives as a result: every result.json parses.
+    for b in &bytes {
+        serde_json::from_slice::<serde_json::Value>(b).expect("a whole result.json");
+    }
+
+    // Resume: the study is taken from the folder (no options).
+    let o = bdem().args(["study", "run", "--out", out.to_str().unwrap(), "--threads", "2"]).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let err = text(&o.stderr);
+    let want = format!(
+        "{} complete, 0 failed (kept; --retry-failed runs them again), {} to run",
+        before.len(),
+        TINY_RUNS - before.len()
+    );
+    assert!(err.contains(&want), "expected `{want}` in:\n{err}");
+    assert_eq!(complete_runs(&out).len(), TINY_RUNS);
+    for (id, b) in before.iter().zip(&bytes) {
+        assert_eq!(&std::fs::read(out.join("runs").join(id).join("result.json")).unwrap(), b, "{id} was run again");
+    }
+    // Two sessions: the first (killed) and the resume, which planned only the rest.
+    let sessions: Vec<serde_json::Value> = std::fs::read_dir(out.join("sessions"))
+        .unwrap()
+        .map(|e| serde_json::from_str(&std::fs::read_to_string(e.unwrap().path()).unwrap()).unwrap())
+        .collect();
+    assert_eq!(sessions.len(), 2);
+    assert!(sessions
+        .iter()
+        .any(|s| s["runs_planned"] == TINY_RUNS - before.len() && s["runs_done"] == TINY_RUNS - before.len()));
+    assert_eq!(table_without_wall_time(&out), table_without_wall_time(reference()));
+
+    // A third call has nothing to do.
+    let o = bdem().args(["study", "run", "--out", out.to_str().unwrap()]).output().unwrap();
+    assert!(o.status.success());
+    assert!(text(&o.stderr)
+        .contains(&format!("{TINY_RUNS} complete, 0 failed (kept; --retry-failed runs them again), 0 to run")));
+    let o = bdem().args(["study", "status", out.to_str().unwrap()]).output().unwrap();
+    assert!(
+        text(&o.stdout).contains(&format!("{TINY_RUNS} of {TINY_RUNS} runs complete (100.0 %), 0 failed, 0 pending")),
+        "{}",
+        text(&o.stdout)
+    );
+}
+
+/// Two shards run into their own folders and merged give the table of the whole study;
+/// each shard ran its share only.
+#[test]
+fn shards_merge_to_the_whole_study() {
+    let d = tempfile::tempdir().unwrap();
+    let (a, b, m) = (d.path().join("a"), d.path().join("b"), d.path().join("m"));
+    for (dir, s) in [(&a, "1/2"), (&b, "2/2")] {
+        let o = run_study(dir, &["--shard", s, "--threads", "1"]);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        assert_eq!(complete_runs(dir).len(), TINY_RUNS / 2);
+        assert!(!dir.join("results.csv").exists(), "a shard builds no table");
+        let o = bdem().args(["study", "status", dir.to_str().unwrap(), "--shard", s]).output().unwrap();
+        assert!(text(&o.stdout).contains("4 of 4 runs complete"), "{}", text(&o.stdout));
+    }
+    let o = bdem()
+        .args(["study", "merge", m.to_str().unwrap(), a.to_str().unwrap(), b.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(text(&o.stdout).contains("8/8 runs complete (0 failed, 0 missing)"), "{}", text(&o.stdout));
+    assert_eq!(table_without_wall_time(&m), table_without_wall_time(reference()));
+    assert!(m.join("report.md").exists() && m.join("figures/fig3a.png").exists());
+    // Merging again copies nothing.
+    let o = bdem().args(["study", "merge", m.to_str().unwrap(), a.to_str().unwrap()]).output().unwrap();
+    assert!(text(&o.stderr).contains("0 runs copied, 4 already in"), "{}", text(&o.stderr));
+}
+
+/// scripts/slurm-study.sh with a stand-in `sbatch`: the array job file, run by hand for
+/// each task as Slurm would, and the merge job file give the whole study.
+#[test]
+fn slurm_script_job_files_run_the_study() {
+    let d = tempfile::tempdir().unwrap();
+    let bin = d.path().join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let log = d.path().join("sbatch.log");
+    let fake = format!("#!/usr/bin/env bash\necho \"$@\" >> {}\necho 4242\n", log.display());
+    std::fs::write(bin.join("sbatch"), fake).unwrap();
+    Command::new("chmod").args(["+x", bin.join("sbatch").to_str().unwrap()]).status().unwrap();
+    let out = d.path().join("slurm");
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/slurm-study.sh");
+    let o = Command::new("bash")
+        .arg(&script)
+        .args(["-n", "3", "-c", "1", "-o", out.to_str().unwrap(), "-b", env!("CARGO_BIN_EXE_bdem"), "--"])
+        .args(TINY)
+        .env("PATH", &path)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    assert!(text(&o.stdout).contains("submitted array job 4242 (3 shards)"), "{}", text(&o.stdout));
+    let calls = std::fs::read_to_string(&log).unwrap();
+    assert!(calls.contains("--dependency=afterany:4242"), "{calls}");
+    let shard = std::fs::read_to_string(out.join("slurm/shard.sbatch")).unwrap();
+    assert!(shard.contains("#SBATCH --array=1-3"), "{shard}");
+    for i in 1..=3 {
+        let o = Command::new("bash")
+            .arg(out.join("slurm/shard.sbatch"))
+            .env("SLURM_ARRAY_TASK_ID", i.to_string())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "task {i}: {}", text(&o.stderr));
+    }
+    let o = Command::new("bash").arg(out.join("slurm/merge.sbatch")).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert_eq!(table_without_wall_time(&out.join("merged")), table_without_wall_time(reference()));
+    // Bad input to the script.
+    let o = Command::new("bash").arg(&script).args(["-n", "0", "--", "paper"]).env("PATH", &path).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("-n 0: need an integer >= 1"), "{}", text(&o.stderr));
+}
+
+fn refused(args: &[&str], want: &str) {
+    let o = bdem().args(args).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o.stderr));
+    assert!(text(&o.stderr).contains(want), "{args:?}: expected `{want}` in:\n{}", text(&o.stderr));
+}
+
+/// Bad input is refused before any run, naming the option or key, the value and what is
+/// allowed.
+#[test]
+fn bad_input_is_refused_with_key_value_and_range() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("x");
+    let o = out.to_str().unwrap();
+    refused(
+        &["study", "run", "paper", "--subset", "mu=0.2", "--out", o],
+        "study key `--subset mu` = 0.2 is not allowed: one of 0, 0.1, 0.3, 0.5",
+    );
+    refused(
+        &["study", "run", "paper", "--subset", "friction=0", "--out", o],
+        "AXIS one of: d_crit (contact.d_crit_over_r_max), k_t (contact.k_t_over_k_r), mu (contact.mu)",
+    );
+    refused(
+        &["study", "run", "paper", "--shard", "3/2", "--out", o],
+        "study key `--shard` = 3/2 is not allowed: I in 1..=2",
+    );
+    refused(&["study", "run", "paper", "--shard", "1-2", "--out", o], "I/N with integers 1 <= I <= N (no `/`)");
+    refused(
+        &["study", "run", "paper", "--realizations", "0", "--out", o],
+        "`--realizations` = 0 is not allowed: 1..=10000",
+    );
+    refused(
+        &["study", "run", "paper", "--set", "contact.mu=-1", "--out", o],
+        "deck key `contact.mu` = -1 is out of range",
+    );
+    refused(&["study", "run", "nope", "--out", o], "an embedded study (paper) or the path of a study file");
+    assert!(!out.exists(), "nothing may be written for refused input");
+    let f = d.path().join("bad.toml");
+    std::fs::write(&f, "version = 1\nname = \"b\"\nrealizations = 1\nmistake = 2\n[base]\n[[axis]]\nname = \"mu\"\nkey = \"contact.mu\"\nvalues = [0.1]\n").unwrap();
+    refused(&["study", "show", f.to_str().unwrap()], "unknown field `mistake`");
+    std::fs::write(&f, "version = 1\nname = \"b\"\nrealizations = 1\n[base]\n[[axis]]\nname = \"mu\"\nkey = \"contact.nope\"\nvalues = [0.1]\n").unwrap();
+    refused(&["study", "show", f.to_str().unwrap()], "study key `axis[0].key` = contact.nope is not allowed");
+
+    // The CUDA runner is not built yet: refused, nothing run.
+    let o2 = d.path().join("cuda");
+    let r = bdem()
+        .args(["study", "run", "paper", "--particles", "100", "--realizations", "1", "--subset", "d_crit=0.01"])
+        .args(["--subset", "k_t=1", "--subset", "mu=0", "--backend", "cuda", "--out", o2.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(text(&r.stderr).contains("the CUDA batch runner is not built yet"), "{}", text(&r.stderr));
+    assert!(complete_runs(&o2).is_empty());
+
+    // A folder holding one study refuses another.
+    let r = bdem().args(["study", "run"]).args(ONE_RUN).args(["--out", o, "--quiet"]).output().unwrap();
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    refused(&["study", "run", "paper", "--particles", "120", "--out", o], "holds another study");
+    refused(&["study", "status", d.path().to_str().unwrap()], "a study folder made by `bdem study run`?");
+}
+
+/// One run of 100 particles to eps = 0.01.
+const ONE_RUN: &[&str] = &[
+    "paper",
+    "--particles",
+    "100",
+    "--realizations",
+    "1",
+    "--subset",
+    "d_crit=0.05",
+    "--subset",
+    "k_t=1",
+    "--subset",
+    "mu=0.1",
+    "--set",
+    "loading.eps_max=0.01",
+];
+
+/// A run that fails (here forced: the watchdog's overlap limit set to 1e-9 R_min, which
+/// the settling packing exceeds at once) is stored as failed, the study exits 1, `status`
+/// and the report list it, and a resume keeps it failed unless --retry-failed.
+#[test]
+fn failed_runs_are_recorded_and_kept() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("f");
+    let o = out.to_str().unwrap();
+    let args = |extra: &[&str]| {
+        bdem()
+            .args(["study", "run"])
+            .args(ONE_RUN)
+            .args(["--set", "watchdog.max_overlap_over_r_min=1e-9", "--out", o])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let r = args(&[]);
+    assert_eq!(r.status.code(), Some(1), "{}", text(&r.stderr));
+    assert!(text(&r.stderr).contains("FAILED: unstable"), "{}", text(&r.stderr));
+    let id = "d_crit=0.05__k_t=1__mu=0.1__r1";
+    let failed: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("runs").join(id).join("failed.json")).unwrap()).unwrap();
+    assert!(failed["error"].as_str().unwrap().contains("overlap"), "{failed}");
+    let st = bdem().args(["study", "status", o]).output().unwrap();
+    assert!(
+        text(&st.stdout).contains(&format!("0 of 1 runs complete (0.0 %), 1 failed, 0 pending")),
+        "{}",
+        text(&st.stdout)
+    );
+    assert!(text(&st.stdout).contains(&format!("failed: {id}: unstable")), "{}", text(&st.stdout));
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("## Failed runs") && report.contains(id), "{report}");
+    let r = args(&[]);
+    assert_eq!(r.status.code(), Some(1));
+    assert!(text(&r.stderr).contains("0 complete, 1 failed (kept; --retry-failed runs them again), 0 to run"));
+    let r = args(&["--retry-failed"]);
+    assert!(text(&r.stderr).contains("0 complete, 0 failed (kept; --retry-failed runs them again), 1 to run"));
+}

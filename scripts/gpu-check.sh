@@ -24,7 +24,7 @@ set -uo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT" || exit 2
-TESTS=(kernel_layout kernels_compile gpu_parity)
+TESTS=(kernel_layout kernels_compile gpu_parity gpu_step_parity)
 
 if [[ -n "${OUT:-}" ]]; then
     LOGDIR="$OUT/gpu-check"
@@ -94,21 +94,25 @@ HOSTCXX="$(command -v g++ || command -v c++ || command -v clang++ || true)"
 if [[ -n "$NVCC" && -z "$HOSTCXX" ]]; then
     row "nvcc law_eval.cu" SKIP "-" "nvcc found, but no host C++ compiler for it"
 elif [[ -n "$NVCC" ]]; then
-    echo "== nvcc: kernels/law_eval.cu"
+    echo "== nvcc: kernels/*.cu"
     log="$LOGDIR/nvcc.log"
     t0=$(date +%s.%N)
-    {
+    (
         "$NVCC" --version | tail -2
-        "$NVCC" -std=c++14 --fmad=false -Werror all-warnings -arch=sm_90 -I kernels -c kernels/law_eval.cu -o "$BINDIR/law_eval.o" &&
-            "$NVCC" -std=c++14 --fmad=false -arch=compute_90 -I kernels -ptx kernels/law_eval.cu -o "$BINDIR/law_eval.ptx"
-    } >"$log" 2>&1
+        rc=0
+        for cu in kernels/*.cu; do
+            b="$(basename "$cu" .cu)"
+            "$NVCC" -std=c++14 --fmad=false -Werror all-warnings -arch=sm_90 -I kernels -c "$cu" -o "$BINDIR/$b.o" &&
+                "$NVCC" -std=c++14 --fmad=false -arch=compute_90 -I kernels -ptx "$cu" -o "$BINDIR/$b.ptx" || rc=1
+        done
+        exit $rc
+    ) >"$log" 2>&1
     rc=$?
     t1=$(date +%s.%N)
     secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
-    fma=0
-    [[ -f "$BINDIR/law_eval.ptx" ]] && fma=$(grep -c -E '^\s*fma\.' "$BINDIR/law_eval.ptx" || true)
+    fma=$(cat "$BINDIR"/*.ptx 2>/dev/null | grep -c -E '^\s*fma\.' || true)
     if [[ $rc -eq 0 && "$fma" -eq 0 ]]; then
-        row "nvcc law_eval.cu" PASS "$secs" "offsetof asserts hold; $fma fma in PTX"
+        row "nvcc kernels/*.cu" PASS "$secs" "offsetof asserts hold; $fma fma in PTX"
     else
         row "nvcc law_eval.cu" FAIL "$secs" "rc=$rc, $fma fma (see $log)"
         FAILED=1
@@ -125,11 +129,13 @@ for bin in "${BINS[@]}"; do
     log="$LOGDIR/$name.log"
     echo "== $name ($bin)"
     t0=$(date +%s.%N)
-    BDEM_REQUIRE_GPU=1 BDEM_KERNELS_DIR="$ROOT/kernels" "$exe" --test-threads=1 --nocapture >"$log" 2>&1
+    extra=()
+    [[ "${GPU_CHECK_FULL:-0}" == 1 && "$name" == gpu_step_parity ]] && extra=(--include-ignored)
+    BDEM_REQUIRE_GPU=1 BDEM_KERNELS_DIR="$ROOT/kernels" "$exe" --test-threads=1 --nocapture "${extra[@]}" >"$log" 2>&1
     rc=$?
     t1=$(date +%s.%N)
     secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
-    grep -E '^(test |test result|device 0|NVRTC|bitwise identical|result:|accepted:|GPU evaluation|skipped)' "$log" | sed 's/^/   /'
+    grep -E '^(test |test result|device|NVRTC|bitwise identical|result:|accepted:|GPU evaluation|skipped|cpu vs gpu|sample [0-9]|sigma_c|curve|paper preset|[0-9]+ steps)' "$log" | sed 's/^/   /'
     note="$(grep -E '^test result' "$log" | tail -1 | sed -E 's/^test result: //; s/; [0-9]+ measured.*//')"
     bits="$(grep -E '^bitwise identical' "$log" | sed -E 's/^bitwise identical: ([0-9]+\/[0-9]+) pairs.*max relative difference: (.*)$/\1 bitwise, max rel \2/' | paste -sd ' ' -)"
     [[ -n "$bits" ]] && note="$note; $bits"
@@ -144,6 +150,43 @@ for bin in "${BINS[@]}"; do
         row "$name" PASS "$secs" "$note"
     fi
 done
+
+# The bdem binary (carried from the Rust machine): a GPU determinism repeat on a whole run
+# and the benchmark, CPU rows and GPU rows in one process so the gain is one measured ratio.
+BDEM="${BDEM_BIN:-target/release/bdem}"
+if [[ -x "$BDEM" ]]; then
+    echo "== determinism: bdem run --preset small --backend cuda, twice"
+    t0=$(date +%s.%N)
+    ok=1
+    for k in 1 2; do
+        "$BDEM" run --preset small --backend cuda --quiet --out "$BINDIR/det$k" >"$LOGDIR/det$k.log" 2>&1 || ok=0
+    done
+    t1=$(date +%s.%N)
+    secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
+    if [[ $ok -eq 1 ]] && cmp -s "$BINDIR/det1/stress_strain.csv" "$BINDIR/det2/stress_strain.csv" &&
+        cmp -s "$BINDIR/det1/breaks.csv" "$BINDIR/det2/breaks.csv"; then
+        row "gpu repeat" PASS "$secs" "stress_strain.csv and breaks.csv identical bytes; $(tail -1 "$LOGDIR/det1.log" | cut -c1-90)"
+    else
+        row "gpu repeat" FAIL "$secs" "runs failed or differ (see $LOGDIR/det*.log)"
+        FAILED=1
+    fi
+    echo "== bench: ${GPU_BENCH_ARGS:=--threads 1,4,16 --steps 20000 --gpu-batch 1,100,400 --gpu-steps 20000}"
+    t0=$(date +%s.%N)
+    # shellcheck disable=SC2086
+    "$BDEM" bench $GPU_BENCH_ARGS >"$LOGDIR/bench.log" 2>&1
+    rc=$?
+    t1=$(date +%s.%N)
+    secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
+    grep -v '^\[' "$LOGDIR/bench.log" | sed 's/^/   /'
+    if [[ $rc -eq 0 ]]; then
+        row "bench" PASS "$secs" "see the tables above"
+    else
+        row "bench" FAIL "$secs" "rc=$rc (see $LOGDIR/bench.log)"
+        FAILED=1
+    fi
+else
+    row "bdem binary" SKIP "-" "$BDEM not found: no repeat, no benchmark (set BDEM_BIN)"
+fi
 
 echo
 echo "== summary"

@@ -2,7 +2,7 @@
 //! library.
 
 use anyhow::{bail, Context, Result};
-use bdem::bench::{engine_bytes_per_particle, peak_rss_bytes, prepared_system, time_steps};
+use bdem::bench::{engine_bytes_per_particle, peak_rss_bytes, time_steps};
 use bdem::deck::presets::{preset, PRESETS};
 use bdem::deck::Deck;
 use bdem::output::run_dir::write_run;
@@ -55,6 +55,9 @@ enum Command {
     /// Compare bdem with peer codes on the validation cases; without a peer, every peer
     /// (LIGGGHTS and YADE). Prints the table, writes the report, exits 1 if a check fails.
     Validate(ValidateArgs),
+    /// Parameter studies: `bdem study run paper` runs the paper's 400-run experiment
+    /// (MODEL.md §8), resumable and shardable; status, merge, report, show.
+    Study(bdem::study::cli::StudyArgs),
 }
 
 #[derive(Args)]
@@ -167,6 +170,10 @@ struct RunArgs {
     /// the start of compression, then at least every N compression steps, and at the end.
     #[arg(long, value_name = "N", default_value_t = 0)]
     vtk_every: u64,
+    /// Engine of the compression phase: cpu, cuda, or auto (CUDA when a device is
+    /// usable, else the CPU, saying which). Preparation always runs on the CPU.
+    #[arg(long, value_enum, default_value_t = bdem::backend::BackendChoice::Cpu)]
+    backend: bdem::backend::BackendChoice,
     /// Resume the run whose checkpoint is DIR/checkpoint.bin (its deck is in it; --deck,
     /// --preset, --set and --seed are ignored) and write its outputs into DIR.
     #[arg(long, value_name = "DIR")]
@@ -196,6 +203,13 @@ struct BenchArgs {
     /// Steps the YADE script times (with --peer-inputs).
     #[arg(long, value_name = "N", default_value_t = 3000)]
     yade_steps: u64,
+    /// Also time the CUDA backend on batches of this many copies of the sample
+    /// (e.g. --gpu-batch 1,400), after the CPU rows.
+    #[arg(long, value_delimiter = ',', value_name = "B")]
+    gpu_batch: Vec<usize>,
+    /// Steps timed per GPU batch.
+    #[arg(long, value_name = "N", default_value_t = 20000)]
+    gpu_steps: u64,
 }
 
 fn load_deck(a: &DeckArgs) -> Result<Deck> {
@@ -309,6 +323,26 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     use bdem::protocol::uniaxial::{prepare, Compression, RunError};
     let opts = RunOptions { allow_unstable_dt: a.allow_unstable_dt };
     let pool = pool(a.threads)?;
+    let backend = bdem::backend::resolve(a.backend).map_err(anyhow::Error::msg)?;
+    if let Some(why) = &backend.fallback_reason {
+        if !a.quiet {
+            eprintln!("--backend auto: using the CPU ({why})");
+        }
+    }
+    if backend.cuda {
+        for (flag, set) in [
+            ("--checkpoint-every", a.checkpoint_every > 0),
+            ("--vtk-every", a.vtk_every > 0),
+            ("--resume", a.resume.is_some()),
+        ] {
+            if set {
+                bail!("{flag} is not supported with the CUDA backend (it runs the compression without host stops): use --backend cpu");
+            }
+        }
+        if !a.quiet {
+            eprintln!("backend: {}", backend.name);
+        }
+    }
     let t0 = Instant::now();
     let mut obs = Progress::new(a.quiet);
     let (deck, mut comp, out) = match &a.resume {
@@ -347,6 +381,20 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     if a.vtk_every > 0 && a.resume.is_none() {
         vtk.write_frame(&vtk_dir, &comp.system).with_context(|| format!("cannot write {}", vtk_dir.display()))?;
     }
+    if !comp.done && backend.cuda {
+        let opts = bdem::backend::gpu_batch::GpuOptions::default();
+        let out = pool
+            .install(|| bdem::backend::gpu_batch::compress_batch(vec![comp.clone()], &[&deck], &opts, &mut obs))
+            .map_err(anyhow::Error::msg)?;
+        match out.results.into_iter().next().expect("one result per sample") {
+            Ok(c) => comp = c,
+            Err(RunError::Unstable { what, .. }) => {
+                eprintln!("error: {what}");
+                std::process::exit(3);
+            }
+            Err(e) => return Err(e.into()),
+        }
+    }
     if !comp.done {
         let r = pool.install(|| {
             comp.run(&deck, &mut obs, &mut |c| {
@@ -384,7 +432,8 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     if a.vtk_every > 0 && last_vtk != comp.steps.compression {
         vtk.write_frame(&vtk_dir, &comp.system).with_context(|| format!("cannot write {}", vtk_dir.display()))?;
     }
-    let result = comp.finish(&deck);
+    let mut result = comp.finish(&deck);
+    result.summary.backend = backend.name.clone();
     write_run(&out, &result)?;
     if every > 0 || a.resume.is_some() {
         let _ = std::fs::remove_file(&ck_path);
@@ -464,7 +513,8 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
         a.threads.clone()
     };
     let mut obs = Progress::new(a.json);
-    let base = pool(None)?.install(|| prepared_system(&deck, &mut obs))?;
+    let base_c = pool(None)?.install(|| bdem::backend::gpu_bench::prepared_compression(&deck, &mut obs))?;
+    let base = base_c.system.clone();
     if let Some(dir) = &a.peer_inputs {
         let files = bdem::validate::peer_bench::write_peer_inputs(&base, &deck, dir, a.liggghts_steps, a.yade_steps)?;
         eprintln!("peer inputs: {}", files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "));
@@ -473,12 +523,24 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
     for &t in &threads {
         rows.push(time_steps(&base, a.steps, t)?);
     }
+    let mut gpu_rows = Vec::new();
+    for &b in &a.gpu_batch {
+        if b == 0 {
+            bail!("--gpu-batch 0 is out of range: allowed 1 or more samples");
+        }
+        gpu_rows
+            .push(bdem::backend::gpu_bench::time_batch(&base_c, &deck, b, a.gpu_steps).map_err(anyhow::Error::msg)?);
+    }
     let bpp = engine_bytes_per_particle(&base);
     let rss = peak_rss_bytes();
     if a.json {
-        println!("{}", serde_json::json!({"rows": rows, "engine_bytes_per_particle": bpp, "peak_rss_bytes": rss}));
+        println!(
+            "{}",
+            serde_json::json!({"rows": rows, "gpu_rows": gpu_rows, "engine_bytes_per_particle": bpp, "peak_rss_bytes": rss})
+        );
         return Ok(());
     }
+    print_gpu_rows(&gpu_rows, &rows);
     println!("bdem bench: deck hash {}, {} steps per row", &deck.hash()[..12], a.steps);
     println!(
         "{:>7} {:>10} {:>9} {:>14} {:>16} {:>9} {:>8} {:>7}",
@@ -502,6 +564,32 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
         rss.map(|b| format!("{:.1} MiB", b as f64 / 1048576.0)).unwrap_or("n/a".into())
     );
     Ok(())
+}
+
+/// The GPU rows of `bdem bench`, with the gain over the fastest CPU row.
+fn print_gpu_rows(gpu: &[bdem::backend::gpu_bench::GpuBenchRow], cpu: &[bdem::bench::BenchRow]) {
+    if gpu.is_empty() {
+        return;
+    }
+    let best_cpu = cpu.iter().map(|r| r.particle_steps_per_s).fold(0.0, f64::max);
+    println!("bdem bench --backend cuda: {} ({} steps per row)", gpu[0].device, gpu[0].steps);
+    println!(
+        "{:>7} {:>10} {:>9} {:>14} {:>12} {:>10} {:>9} {:>9}",
+        "samples", "particles", "seconds", "p-steps/s", "x best CPU", "B/particle", "roofline", "setup s"
+    );
+    for r in gpu {
+        println!(
+            "{:>7} {:>10} {:>9.3} {:>14.4e} {:>12.1} {:>10.0} {:>8.1}% {:>9.2}",
+            r.samples,
+            r.particles * r.samples,
+            r.seconds,
+            r.particle_steps_per_s,
+            if best_cpu > 0.0 { r.particle_steps_per_s / best_cpu } else { f64::NAN },
+            r.device_bytes_per_particle,
+            100.0 * r.roofline_fraction,
+            r.setup_seconds
+        );
+    }
 }
 
 /// `bdem validate liggghts`: Ok(true) when every check passed.
@@ -621,6 +709,7 @@ fn main() {
             .map(|(png, svg, eps)| println!("frame at eps = {eps:.4} -> {} and {}", png.display(), svg.display()))
             .map_err(anyhow::Error::msg),
         Command::Validate(a) => cmd_validate(a),
+        Command::Study(a) => bdem::study::cli::run(a),
     };
     if let Err(e) = r {
         eprintln!("error: {e:#}");

@@ -150,6 +150,18 @@ impl System {
     /// One velocity-Verlet step of eq. (2).
     pub fn step(&mut self) -> Result<(), EngineError> {
         let t0 = Instant::now();
+        let before = self.times.rebuild;
+        self.begin_step()?;
+        self.evaluate(self.params.dt, true);
+        self.times.other += t0.elapsed() - (self.times.rebuild - before);
+        Ok(())
+    }
+
+    /// The first part of [`System::step`]: half kick and drift, the neighbour-list rebuild
+    /// if it is due, and the step counter and time advanced. The force evaluation of the
+    /// step is left to the caller (the GPU backend takes over from here,
+    /// [`crate::backend::gpu_batch`]).
+    pub fn begin_step(&mut self) -> Result<(), EngineError> {
         let tau = self.params.dt;
         // Drift, fused with the rebuild criterion: the largest squared displacement since
         // the last build (max is exact and order-free, so the result is deterministic).
@@ -179,16 +191,32 @@ impl System {
                 })
                 .reduce(|| 0.0, Real::max)
         };
-        let before = self.times.rebuild;
         let half_skin = 0.5 * self.neighbors.skin;
         if self.neighbors.builds == 0 || max_disp2 > half_skin * half_skin {
             self.rebuild()?;
         }
         self.step += 1;
         self.time += tau;
-        self.evaluate(tau, true);
-        self.times.other += t0.elapsed() - (self.times.rebuild - before);
         Ok(())
+    }
+
+    /// Recomputes the force of every listed pair at the current state (tau = 0: no
+    /// history is advanced), leaving the particles' accelerations and contact forces as
+    /// they are. Used after the pair list was set from outside ([`crate::backend::gpu_batch`]).
+    pub fn recompute_pair_forces(&mut self) {
+        let p = &self.particles;
+        let prm = &self.params;
+        let np = self.neighbors.pairs.len();
+        self.pair_force.resize(np, Vec2::ZERO);
+        self.events.clear();
+        self.events.resize(np, 0);
+        self.neighbors.pairs.par_iter().zip(self.pair_force.par_iter_mut()).with_min_len(512).for_each(|(pr, f)| {
+            let (i, j) = (pr.i as usize, pr.j as usize);
+            let cp = if pr.class == PairClass::Material as u32 { &prm.material } else { &prm.wall };
+            let mut st = pr.state;
+            *f = evaluate_pair(cp, p.pos[i] - p.pos[j], p.radius[i] + p.radius[j], p.vel[i] - p.vel[j], 0.0, &mut st)
+                .force;
+        });
     }
 
     /// Runs `n` steps.

@@ -106,6 +106,12 @@ impl Watchdog {
         Watchdog { params, r_min, v_p: bound.p_wave_speed_m_per_s, bound, last_ke: None, growing: 0, checks: 0 }
     }
 
+    /// The absolute thresholds: the largest overlap (m) and the largest rms speed (m/s)
+    /// allowed (the GPU backend checks them at every record).
+    pub fn limits(&self) -> (Real, Real) {
+        (self.params.max_overlap_over_r_min * self.r_min, self.params.max_rms_speed_over_p_wave * self.v_p)
+    }
+
     /// True when a check is due after `steps_done` steps of the phase.
     pub fn due(&self, steps_done: u64) -> bool {
         self.params.check_every > 0 && steps_done % self.params.check_every == 0

@@ -57,14 +57,37 @@ pub const LAW_HEADER: &str = include_str!("../../kernels/law.cuh");
 /// Source of `kernels/law_eval.cu`, the kernel `law_eval_f64` (one thread per pair).
 pub const LAW_EVAL_SOURCE: &str = include_str!("../../kernels/law_eval.cu");
 
+/// Source of `kernels/batch.cuh`, the structs of the step pipeline.
+pub const BATCH_HEADER: &str = include_str!("../../kernels/batch.cuh");
+/// Source of `kernels/integrate.cuh`, velocity Verlet.
+pub const INTEGRATE_HEADER: &str = include_str!("../../kernels/integrate.cuh");
+/// Source of `kernels/reduce.cuh`, the record reduction and the early stop.
+pub const REDUCE_HEADER: &str = include_str!("../../kernels/reduce.cuh");
+/// Source of `kernels/grid_sort.cuh`, binning and counting sort.
+pub const GRID_SORT_HEADER: &str = include_str!("../../kernels/grid_sort.cuh");
+/// Source of `kernels/neighbor_list.cuh`, the list rebuild with history.
+pub const NEIGHBOR_LIST_HEADER: &str = include_str!("../../kernels/neighbor_list.cuh");
+/// Source of `kernels/step.cu`, the kernel `bdem_step` (forces, gather, integration).
+pub const STEP_SOURCE: &str = include_str!("../../kernels/step.cu");
+/// Source of `kernels/maintain.cu`, the kernel `bdem_maintain` (records, stop, rebuild).
+pub const MAINTAIN_SOURCE: &str = include_str!("../../kernels/maintain.cu");
+
 /// The headers every kernel may `#include`, as (include name, source). NVRTC is handed
 /// them by [`compile_ptx`], so the `.cu` files stay plain CUDA that `nvcc -I kernels`
 /// compiles too.
-pub const HEADERS: &[(&str, &str)] = &[("law.cuh", LAW_HEADER)];
+pub const HEADERS: &[(&str, &str)] = &[
+    ("law.cuh", LAW_HEADER),
+    ("batch.cuh", BATCH_HEADER),
+    ("integrate.cuh", INTEGRATE_HEADER),
+    ("reduce.cuh", REDUCE_HEADER),
+    ("grid_sort.cuh", GRID_SORT_HEADER),
+    ("neighbor_list.cuh", NEIGHBOR_LIST_HEADER),
+];
 
 /// Every kernel source of `kernels/` as (file name, source); `tests/kernels_compile.rs`
 /// checks that this list and the folder agree.
-pub const KERNEL_SOURCES: &[(&str, &str)] = &[("law_eval.cu", LAW_EVAL_SOURCE)];
+pub const KERNEL_SOURCES: &[(&str, &str)] =
+    &[("law_eval.cu", LAW_EVAL_SOURCE), ("step.cu", STEP_SOURCE), ("maintain.cu", MAINTAIN_SOURCE)];
 
 /// Name of the kernel of [`LAW_EVAL_SOURCE`].
 pub const LAW_EVAL_KERNEL: &str = "law_eval_f64";
@@ -693,36 +716,42 @@ fn arch_fallbacks(info: &DeviceInfo) -> Vec<String> {
 }
 
 fn law_eval_function() -> Result<&'static CudaFunction, String> {
-    LAW_EVAL
-        .get_or_init(|| {
-            let g = gpu()?;
-            let mut errors = Vec::new();
-            let mut ptx = None;
-            for arch in arch_fallbacks(&g.info) {
-                match compile_ptx_cached(LAW_EVAL_SOURCE, &arch) {
-                    Ok(p) => {
-                        ptx = Some(p);
-                        break;
-                    }
-                    Err(e) => errors.push(format!("{arch}: {e}")),
-                }
+    LAW_EVAL.get_or_init(|| load_function(LAW_EVAL_SOURCE, LAW_EVAL_KERNEL)).as_ref().map_err(Clone::clone)
+}
+
+/// The primary context of device 0 and its description (opened once per process).
+pub(crate) fn context() -> Result<(Arc<CudaContext>, DeviceInfo), String> {
+    gpu().map(|g| (g.ctx.clone(), g.info.clone()))
+}
+
+/// Compiles `src` (PTX cache on disk) for device 0's architecture, or an older one its
+/// NVRTC knows, loads it and returns the kernel `name`.
+pub(crate) fn load_function(src: &str, name: &str) -> Result<CudaFunction, String> {
+    let g = gpu()?;
+    let mut errors = Vec::new();
+    let mut ptx = None;
+    for arch in arch_fallbacks(&g.info) {
+        match compile_ptx_cached(src, &arch) {
+            Ok(p) => {
+                ptx = Some(p);
+                break;
             }
-            let ptx = ptx.ok_or_else(|| format!("could not compile {LAW_EVAL_KERNEL}:\n{}", errors.join("\n")))?;
-            guarded("loading the law kernel", || {
-                let module = g.ctx.load_module(cudarc::nvrtc::Ptx::from_src(ptx)).map_err(|e| {
-                    format!(
-                        "cuModuleLoadData failed: {e} (CUDA_ERROR_UNSUPPORTED_PTX_VERSION means the NVRTC at {} \
-                         is newer than the driver, CUDA {}.{})",
-                        nvrtc().map(|n| n.library.display().to_string()).unwrap_or_default(),
-                        g.info.driver_version / 1000,
-                        (g.info.driver_version % 1000) / 10
-                    )
-                })?;
-                module.load_function(LAW_EVAL_KERNEL).map_err(|e| format!("{LAW_EVAL_KERNEL} not in module: {e}"))
-            })
-        })
-        .as_ref()
-        .map_err(Clone::clone)
+            Err(e) => errors.push(format!("{arch}: {e}")),
+        }
+    }
+    let ptx = ptx.ok_or_else(|| format!("could not compile {name}:\n{}", errors.join("\n")))?;
+    guarded("loading a kernel", || {
+        let module = g.ctx.load_module(cudarc::nvrtc::Ptx::from_src(ptx)).map_err(|e| {
+            format!(
+                "cuModuleLoadData failed: {e} (CUDA_ERROR_UNSUPPORTED_PTX_VERSION means the NVRTC at {} \
+                 is newer than the driver, CUDA {}.{})",
+                nvrtc().map(|n| n.library.display().to_string()).unwrap_or_default(),
+                g.info.driver_version / 1000,
+                (g.info.driver_version % 1000) / 10
+            )
+        })?;
+        module.load_function(name).map_err(|e| format!("{name} not in module: {e}"))
+    })
 }
 
 /// Evaluates the law for every pair on CUDA device 0 with the kernel `law_eval_f64`:

@@ -12,7 +12,10 @@
 //! `kernels/law.cuh` states the same numbers as `static_assert`s (compared line by line by
 //! `tests/kernel_layout.rs`).
 
+pub mod batch;
 pub mod cuda;
+pub mod gpu_batch;
+pub mod gpu_bench;
 
 use crate::law::{BreakMode, ContactParams, PairOutcome, PairState};
 use crate::math::{Real, Vec2};
@@ -169,3 +172,51 @@ const _: () = {
     assert!(offset_of!(PairInput, param) == 48);
     assert!(offset_of!(KernelPairOutcome, broke) == 48);
 };
+
+/// Which engine runs the compression phase (`--backend`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendChoice {
+    /// The CPU engine (rayon), always available; the default.
+    #[default]
+    Cpu,
+    /// The CUDA engine on device 0 ([`gpu_batch`]); an error where no device is usable.
+    Cuda,
+    /// CUDA when a device is usable and its kernels compile, else the CPU (the choice and
+    /// the reason are reported).
+    Auto,
+}
+
+/// The backend that will run, and why (for `auto`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ResolvedBackend {
+    /// True for CUDA.
+    pub cuda: bool,
+    /// "cpu", or "cuda (<device name>)".
+    pub name: String,
+    /// Why `auto` chose the CPU (None otherwise).
+    pub fallback_reason: Option<String>,
+}
+
+/// Resolves a backend choice: `cuda` checks that device 0 opens and the step kernels
+/// compile and load (an `Err` with the reason otherwise, never a panic); `auto` falls back
+/// to the CPU with the reason.
+pub fn resolve(choice: BackendChoice) -> Result<ResolvedBackend, String> {
+    let probe = || -> Result<String, String> {
+        let (_, info) = cuda::context()?;
+        cuda::load_function(cuda::STEP_SOURCE, "bdem_step")?;
+        cuda::load_function(cuda::MAINTAIN_SOURCE, "bdem_maintain")?;
+        Ok(format!("cuda ({})", info.name))
+    };
+    match choice {
+        BackendChoice::Cpu => Ok(ResolvedBackend { cuda: false, name: "cpu".into(), fallback_reason: None }),
+        BackendChoice::Cuda => {
+            let name = probe().map_err(|e| format!("--backend cuda: no usable CUDA device: {e}"))?;
+            Ok(ResolvedBackend { cuda: true, name, fallback_reason: None })
+        }
+        BackendChoice::Auto => match probe() {
+            Ok(name) => Ok(ResolvedBackend { cuda: true, name, fallback_reason: None }),
+            Err(e) => Ok(ResolvedBackend { cuda: false, name: "cpu".into(), fallback_reason: Some(e) }),
+        },
+    }
+}

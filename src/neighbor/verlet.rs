@@ -149,17 +149,11 @@ impl NeighborList {
             })
             .collect();
 
-        let mut i_start = Vec::with_capacity(n + 1);
-        let mut total = 0u32;
-        for js in &per_i {
-            i_start.push(total);
-            total += js.len() as u32;
-        }
-        i_start.push(total);
+        let total: usize = per_i.iter().map(Vec::len).sum();
 
         let old = std::mem::take(&mut self.pairs);
         let old_start = std::mem::take(&mut self.i_start);
-        let mut pairs: Vec<Pair> = Vec::with_capacity(total as usize);
+        let mut pairs: Vec<Pair> = Vec::with_capacity(total);
         for (i, js) in per_i.iter().enumerate() {
             for &j in js {
                 let class = if p.bondable[i] && p.bondable[j as usize] { PairClass::Material } else { PairClass::Wall };
@@ -193,6 +187,24 @@ impl NeighborList {
             .sum();
         self.lost_bonds += lost;
 
+        self.set_pairs(pairs, n);
+        self.ref_pos.clone_from(&p.pos);
+        self.builds += 1;
+        Ok(())
+    }
+
+    /// Replaces the pairs by `pairs` (ordered by (i, j), i < j, history included) for `n`
+    /// particles and computes the gather indices. Positions at build and the build count
+    /// are left to the caller.
+    pub fn set_pairs(&mut self, pairs: Vec<Pair>, n: usize) {
+        debug_assert!(pairs.windows(2).all(|w| (w[0].i, w[0].j) < (w[1].i, w[1].j)));
+        let mut i_start = vec![0u32; n + 1];
+        for pr in &pairs {
+            i_start[pr.i as usize + 1] += 1;
+        }
+        for k in 0..n {
+            i_start[k + 1] += i_start[k];
+        }
         // Second-particle lists by counting sort (pair order preserved within a particle).
         let mut j_count = vec![0u32; n + 1];
         for pr in &pairs {
@@ -214,8 +226,5 @@ impl NeighborList {
         self.i_start = i_start;
         self.j_start = j_start;
         self.j_pairs = j_pairs;
-        self.ref_pos.clone_from(&p.pos);
-        self.builds += 1;
-        Ok(())
     }
 }

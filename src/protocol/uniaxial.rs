@@ -56,6 +56,9 @@ pub enum RunError {
         /// The last good state of the compression, if the instability happened there.
         last_good: Option<Box<Compression>>,
     },
+    /// The GPU backend failed for this sample (a reserve exceeded, or the device).
+    #[error("GPU backend: {0}")]
+    Gpu(String),
     /// A checkpoint (or another output written during the run) could not be written.
     #[error("cannot write {path}: {source}")]
     Checkpoint {
@@ -173,6 +176,8 @@ pub struct Summary {
     pub neighbor_builds: u64,
     /// Intact bonds found missing from the neighbour list at a rebuild (must be 0).
     pub lost_bonds: u64,
+    /// The engine that ran the compression: "cpu" or "cuda (<device>)".
+    pub backend: String,
     /// The full resolved deck.
     pub deck: Deck,
 }
@@ -486,6 +491,40 @@ impl Compression {
         }
     }
 
+    /// The test at the top of the compression loop, after each record: updates the peak
+    /// with the last record and tells whether compression is over (eps_yy >= eps_max, or
+    /// the stress has stayed below `stop_below_peak_fraction` x peak for
+    /// `stop_window_strain` of strain). The GPU backend applies the same comparisons on
+    /// the device (kernels/reduce.cuh).
+    pub fn should_stop(&mut self, deck: &Deck) -> bool {
+        let last = *self.records.last().expect("start takes the first record");
+        let s_now = self.stress_of(&last, deck);
+        self.peak = self.peak.max(s_now);
+        if last.eps_yy >= deck.loading.eps_max {
+            return true;
+        }
+        let f = deck.loading.stop_below_peak_fraction;
+        if f > 0.0 && self.peak > 0.0 && s_now < f * self.peak {
+            let since = *self.below_since.get_or_insert(last.eps_yy);
+            if last.eps_yy - since >= deck.loading.stop_window_strain {
+                return true;
+            }
+        } else {
+            self.below_since = None;
+        }
+        false
+    }
+
+    /// The stress that sigma_c and the early stop use (the deck's `measure.stress_source`).
+    pub fn stress_of_record(&self, r: &Record, deck: &Deck) -> Real {
+        self.stress_of(r, deck)
+    }
+
+    /// Inner height of the box now (m).
+    pub fn height(&self) -> Real {
+        height_of(self)
+    }
+
     /// Step count budget of the phase (an estimate for progress bars).
     pub fn total_estimate(&self, deck: &Deck) -> u64 {
         (deck.loading.eps_max * self.h0 / (deck.loading.wall_speed_m_per_s * self.system.params.dt)).ceil() as u64
@@ -505,20 +544,8 @@ impl Compression {
         let mut dog = deck.watchdog();
         let mut last_good = Box::new(self.clone());
         loop {
-            let last = *self.records.last().expect("start takes the first record");
-            let s_now = self.stress_of(&last, deck);
-            self.peak = self.peak.max(s_now);
-            if last.eps_yy >= deck.loading.eps_max {
+            if self.should_stop(deck) {
                 break;
-            }
-            let f = deck.loading.stop_below_peak_fraction;
-            if f > 0.0 && self.peak > 0.0 && s_now < f * self.peak {
-                let since = *self.below_since.get_or_insert(last.eps_yy);
-                if last.eps_yy - since >= deck.loading.stop_window_strain {
-                    break;
-                }
-            } else {
-                self.below_since = None;
             }
             for k in 1..=self.interval {
                 self.system.current_strain = (self.h0 - height_of(self)) / self.h0;
@@ -598,6 +625,7 @@ impl Compression {
             steps,
             neighbor_builds: sys.neighbors.builds,
             lost_bonds: sys.neighbors.lost_bonds,
+            backend: "cpu".to_string(),
             deck: deck.clone(),
         };
         RunResult { records, breaks: sys.bonds.breaks.clone(), summary, system: sys }

@@ -24,7 +24,7 @@ pub enum StudyBackend {
         /// Threads in all (>= 1).
         threads: usize,
     },
-    /// The CUDA engine (not built yet: [`run_jobs_cuda`]).
+    /// The CUDA engine: batches of compressions on device 0 ([`run_jobs_cuda`]).
     Cuda,
 }
 
@@ -102,21 +102,80 @@ pub fn run_jobs(jobs: &[Job], backend: &StudyBackend, on_done: &OnDone) -> Resul
     }
 }
 
-/// The CUDA batch runner: **not built yet**; returns `Err("the CUDA batch runner is not
-/// built yet")` without starting any job.
+/// Samples per GPU batch in a study (`BDEM_GPU_BATCH` overrides): large enough to fill the
+/// device, small enough that a killed study loses at most one batch of work.
+pub const DEFAULT_GPU_BATCH: usize = 100;
+
+/// The CUDA batch runner: the jobs are prepared on the CPU cores (deposition, settling,
+/// bonding, relaxation, in parallel), their compressions run together as one batch on
+/// device 0 ([`crate::backend::gpu_batch::compress_batch`]), `BDEM_GPU_BATCH` (default
+/// [`DEFAULT_GPU_BATCH`]) at a time; each run's result goes to `on_done` when its batch
+/// ends, with the batch's wall time (preparation included) as its wall time. The job with
+/// `frames` (the Fig. 2 run) runs on the CPU beside the batches ([`run_job_cpu`]).
 ///
-/// Contract for its implementation (the GPU engineer's): run every job, many at once as
-/// a batch on the device, and call `on_done(job, result, wall)` for each as soon as it has
-/// finished, with a [`RunResult`] equal in meaning to what
-/// [`crate::protocol::uniaxial::run`] gives for `job.deck` (records every
-/// `loading.record_every_strain`, breaks, the summary of `Compression::finish`); `wall`
-/// is the time from the job's start to its end on the device. A job whose `frames` is
-/// set (at most one per study: the Fig. 2 run) may be handed to [`run_job_cpu`] instead.
-/// Return `Err` only when the device cannot be used at all (no job started); per-job
-/// failures go to `on_done` as `Err(RunError)`.
+/// `Err` only when no CUDA device is usable (then no job was started); a device failure
+/// during a batch is reported as each of its jobs' `Err(RunError::Gpu)`.
 pub fn run_jobs_cuda(jobs: &[Job], on_done: &OnDone) -> Result<(), String> {
-    let _ = (jobs, on_done);
-    Err("the CUDA batch runner is not built yet: use --backend cpu".into())
+    use crate::backend::gpu_batch::{compress_batch, GpuOptions};
+    use rayon::prelude::*;
+    let backend = crate::backend::resolve(crate::backend::BackendChoice::Cuda)?;
+    let batch = std::env::var("BDEM_GPU_BATCH")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .filter(|&b| b > 0)
+        .unwrap_or(DEFAULT_GPU_BATCH);
+    let (framed, plain): (Vec<&Job>, Vec<&Job>) = jobs.iter().partition(|j| j.frames.is_some());
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a rayon pool");
+            for job in &framed {
+                let t0 = Instant::now();
+                let r = pool.install(|| run_job_cpu(job));
+                on_done(job, r, t0.elapsed());
+            }
+        });
+        for chunk in plain.chunks(batch) {
+            let t0 = Instant::now();
+            let started: Vec<Result<Compression, RunError>> = chunk
+                .par_iter()
+                .map(|job| {
+                    let prep = prepare(&job.deck, &RunOptions::default(), &mut Quiet)?;
+                    Compression::start(prep, &job.deck)
+                })
+                .collect();
+            let mut comps = Vec::new();
+            let mut going: Vec<&Job> = Vec::new();
+            for (job, r) in chunk.iter().zip(started) {
+                match r {
+                    Ok(c) => {
+                        comps.push(c);
+                        going.push(job);
+                    }
+                    Err(e) => on_done(job, Err(e), t0.elapsed()),
+                }
+            }
+            let decks: Vec<&Deck> = going.iter().map(|j| &j.deck).collect();
+            match compress_batch(comps, &decks, &GpuOptions::default(), &mut Quiet) {
+                Ok(out) => {
+                    let wall = t0.elapsed();
+                    for (job, r) in going.iter().zip(out.results) {
+                        let r = r.map(|c| {
+                            let mut rr = c.finish(&job.deck);
+                            rr.summary.backend = backend.name.clone();
+                            rr
+                        });
+                        on_done(job, r, wall);
+                    }
+                }
+                Err(e) => {
+                    for job in &going {
+                        on_done(job, Err(RunError::Gpu(e.clone())), t0.elapsed());
+                    }
+                }
+            }
+        }
+    });
+    Ok(())
 }
 
 /// Runs jobs in parallel on the CPU: `threads` threads in all, split into

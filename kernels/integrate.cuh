@@ -1,0 +1,29 @@
+// bdem: velocity Verlet of eq. (2), MODEL.md §4, as device functions: the transcription of
+// src/integrate.rs (same operations, same order, so that with --fmad=false every double
+// rounds as on the CPU).
+#pragma once
+#include "law.cuh"
+
+// First half of a step of a dynamic particle: v <- v + tau/2 a, then r <- r + tau v.
+__device__ __forceinline__ void bdem_half_kick_drift(vec2* r, vec2* v, vec2 a, double tau) {
+    *v = bdem_add(*v, bdem_scale(a, 0.5 * tau));
+    *r = bdem_add(*r, bdem_scale(*v, tau));
+}
+
+// Drift of a prescribed particle (a wall): r <- r + tau v.
+__device__ __forceinline__ void bdem_prescribed_drift(vec2* r, vec2 v, double tau) {
+    *r = bdem_add(*r, bdem_scale(v, tau));
+}
+
+// Second half of a step: v <- v + tau/2 a with the new acceleration.
+__device__ __forceinline__ void bdem_final_kick(vec2* v, vec2 a, double tau) {
+    *v = bdem_add(*v, bdem_scale(a, 0.5 * tau));
+}
+
+// The acceleration of a dynamic particle from its contact and bond force f, gravity g and
+// the viscous damping -c v (src/system.rs `evaluate`): a = ((f + g m) - v c) / m, as
+// ((f + g m) - v c) * (1/m).
+__device__ __forceinline__ vec2 bdem_acceleration(vec2 f, vec2 g, double m, vec2 v, double c, double inv_m) {
+    const vec2 total = bdem_sub(bdem_add(f, bdem_scale(g, m)), bdem_scale(v, c));
+    return bdem_scale(total, inv_m);
+}

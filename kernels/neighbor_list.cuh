@@ -1,0 +1,166 @@
+// bdem: the Verlet list of one sample rebuilt by one thread block, history carried
+// (src/neighbor/verlet.rs on the CPU).
+//
+// Each particle i gets the sorted list of every j != i with |r_i - r_j| < R_i + R_j +
+// d_crit + skin (pairs of two wall particles excepted), in M fixed slots; the first
+// `split` entries have j < i. The pair (i, j), i < j, keeps its history (tangential spring,
+// bond flag, bond id) in i's slot of j: when it was listed before, its history moves to the
+// new slot; a new pair starts from zero. A bonded pair missing from the new list would lose
+// its bond: it cannot happen (a bond breaks at delta = -d_crit, inside the cut-off), and
+// is counted in `lost_bonds`, as on the CPU. The result does not depend on the cell order.
+#pragma once
+#include "grid_sort.cuh"
+
+#define BDEM_MAX_SLOTS 64
+
+__device__ __forceinline__ bool bdem_is_wall(unsigned fl) {
+    return !(fl & BDEM_FLAG_DYNAMIC) && !(fl & BDEM_FLAG_BONDABLE);
+}
+
+// Position of `key` in the ascending list[0..n), or -1.
+__device__ __forceinline__ int bdem_find(const unsigned* list, unsigned n, unsigned key) {
+    int lo = 0, hi = (int)n - 1;
+    while (lo <= hi) {
+        const int mid = (lo + hi) >> 1;
+        const unsigned v = list[mid];
+        if (v == key) {
+            return mid;
+        }
+        if (v < key) {
+            lo = mid + 1;
+        } else {
+            hi = mid - 1;
+        }
+    }
+    return -1;
+}
+
+// Rebuilds the sample's list from the positions `pos`, carrying the history of state
+// buffer `sbuf`. Every thread of the block calls it.
+__device__ void bdem_rebuild(const Batch& b, const SampleParams* sp, SampleState* st, unsigned sbuf) {
+    const vec2* pos = b.pos[sbuf];
+    BdemGrid g;
+    if (!bdem_grid_sort(b, sp, st, pos, &g)) {
+        return;
+    }
+    __shared__ unsigned overflow;
+    __shared__ unsigned lost;
+    const unsigned t = threadIdx.x;
+    if (t == 0) {
+        overflow = 0;
+        lost = 0;
+    }
+    __syncthreads();
+    const unsigned m = b.m;
+    const unsigned* start = b.cell_count + 2 * (size_t)sp->cell_offset;
+    const unsigned* members = b.cell_members + sp->p0;
+    // 1. New lists, sorted by j.
+    for (unsigned i = sp->p0 + t; i < sp->p1; i += BDEM_MAINT_THREADS) {
+        unsigned list[BDEM_MAX_SLOTS];
+        unsigned n = 0;
+        const unsigned fi = b.flags[i];
+        if (fi & BDEM_FLAG_ACTIVE) {
+            const vec2 ri = pos[i];
+            const bool wi = bdem_is_wall(fi);
+            const unsigned cx = bdem_cell_coord(ri.x, g.x0, g.side, g.nx);
+            const unsigned cy = bdem_cell_coord(ri.y, g.y0, g.side, g.ny);
+            for (unsigned gy = cy > 0 ? cy - 1 : 0; gy <= min(cy + 1, g.ny - 1); ++gy) {
+                for (unsigned gx = cx > 0 ? cx - 1 : 0; gx <= min(cx + 1, g.nx - 1); ++gx) {
+                    const unsigned c = gy * g.nx + gx;
+                    for (unsigned k = start[c]; k < start[c + 1]; ++k) {
+                        const unsigned j = members[k];
+                        if (j == i || (wi && bdem_is_wall(b.flags[j]))) {
+                            continue;
+                        }
+                        const double cut = b.radius[i] + b.radius[j] + sp->reach_skin;
+                        if (bdem_norm2(bdem_sub(pos[j], ri)) < cut * cut) {
+                            if (n == m || n == BDEM_MAX_SLOTS) {
+                                atomicMax(&overflow, n + 1);
+                                continue;
+                            }
+                            unsigned z = n++;
+                            while (z > 0 && list[z - 1] > j) {
+                                list[z] = list[z - 1];
+                                --z;
+                            }
+                            list[z] = j;
+                        }
+                    }
+                }
+            }
+        }
+        unsigned split = 0;
+        while (split < n && list[split] < i) {
+            ++split;
+        }
+        for (unsigned k = 0; k < n; ++k) {
+            b.new_j[(size_t)i * m + k] = list[k];
+        }
+        b.new_count[i] = n;
+        b.new_split[i] = split;
+    }
+    __syncthreads();
+    if (overflow) {
+        if (t == 0) {
+            st->error = BDEM_ERR_NEIGHBOR_CAPACITY;
+            st->error_detail = overflow;
+            st->stop = BDEM_STOP_ERROR;
+        }
+        return;
+    }
+    // 2. History of the canonical pairs (j > i) from the old list; lost bonds.
+    PairState* hist = b.state[sbuf];
+    for (unsigned i = sp->p0 + t; i < sp->p1; i += BDEM_MAINT_THREADS) {
+        const size_t base = (size_t)i * m;
+        const unsigned n_new = b.new_count[i], split_new = b.new_split[i];
+        const unsigned n_old = b.nb_count[i], split_old = b.nb_split[i];
+        const unsigned* old_j = b.nb_j + base + split_old;
+        for (unsigned k = split_new; k < n_new; ++k) {
+            const int o = bdem_find(old_j, n_old - split_old, b.new_j[base + k]);
+            if (o >= 0) {
+                b.new_state[base + k] = hist[base + split_old + o];
+                b.new_bond[base + k] = b.bond_id[base + split_old + o];
+            } else {
+                PairState z;
+                z.xi = bdem_zero();
+                z.bonded = 0;
+                z._pad = 0;
+                b.new_state[base + k] = z;
+                b.new_bond[base + k] = BDEM_NO_BOND;
+            }
+        }
+        for (unsigned k = split_old; k < n_old; ++k) {
+            if (hist[base + k].bonded &&
+                bdem_find(b.new_j + base + split_new, n_new - split_new, b.nb_j[base + k]) < 0) {
+                atomicAdd(&lost, 1u);
+            }
+        }
+    }
+    __syncthreads();
+    // 3. The new list replaces the old; the slot of each pair at its lower end.
+    for (unsigned i = sp->p0 + t; i < sp->p1; i += BDEM_MAINT_THREADS) {
+        const size_t base = (size_t)i * m;
+        const unsigned n = b.new_count[i], split = b.new_split[i];
+        for (unsigned k = 0; k < n; ++k) {
+            const unsigned j = b.new_j[base + k];
+            b.nb_j[base + k] = j;
+            if (k >= split) {
+                hist[base + k] = b.new_state[base + k];
+                b.bond_id[base + k] = b.new_bond[base + k];
+            } else {
+                const size_t jb = (size_t)j * m;
+                const unsigned js = b.new_split[j];
+                const int o = bdem_find(b.new_j + jb + js, b.new_count[j] - js, i);
+                b.nb_canon[base + k] = (unsigned)(jb + js + (unsigned)o); // o >= 0: the list is symmetric
+            }
+        }
+        b.nb_count[i] = n;
+        b.nb_split[i] = split;
+        b.ref_pos[i] = pos[i];
+    }
+    __syncthreads();
+    if (t == 0) {
+        st->builds += 1;
+        st->lost_bonds += lost;
+    }
+}

@@ -1,0 +1,167 @@
+// bdem: one time step of every particle of a batch: contact and bond forces, the gather,
+// the final kick of this step, the record contributions, and the half kick and drift of
+// the next step. One thread per particle; no atomics on any floating-point value.
+//
+// What a step does, for particle i of sample s (the CPU's System::step, src/system.rs):
+//
+// 1. the law (kernels/law.cuh, bonded and unbonded pairs alike) on each listed pair of i,
+//    at the positions r^{n+1} and half-step velocities v^{n+1/2} of buffer `par`. Every pair
+//    (a, b), a < b, is evaluated in its canonical order (d = r_a - r_b, v_a - v_b, the
+//    history of the pair's slot in a's list), so both ends compute bit-identical forces;
+//    only the lower end writes the new history (into buffer par ^ 1) and records a break;
+// 2. the gather in the CPU's order: f = 0, + f_ij over the neighbours j > i ascending,
+//    then - f_ji over the neighbours j < i ascending;
+// 3. a^{n+1} = ((f + g m) - v c)/m, v^{n+1} = v^{n+1/2} + tau/2 a^{n+1} (dynamic
+//    particles; walls have a = 0 and their velocity is prescribed);
+// 4. at a record step: the state (snap_*) and the per-particle terms of the record sums;
+// 5. the first half of the next step: v^{n+3/2} = v^{n+1} + tau/2 a^{n+1},
+//    r^{n+2} = r^{n+1} + tau v^{n+3/2} (walls: r += tau v), written to buffer par ^ 1, and
+//    the squared displacement since the last neighbour build into the sample's maximum
+//    (an integer atomicMax on the bits of a non-negative double: exact and order-free).
+//
+// With --fmad=false the operations round as on the CPU, so the trajectory is the CPU's bit
+// for bit (tests/gpu_step_parity.rs).
+#include "batch.cuh"
+#include "integrate.cuh"
+
+// Adds the P&C term of one pair to particle `me`'s stress sum s[0..4] = (xx, xy, yx, yy):
+// (n (R_me - delta/2)) (x) f, with n and f the canonical normal and force of the pair
+// (src/system.rs `pc_stress_sum`: the branch of either end, paired with the force on the
+// lower end).
+__device__ __forceinline__ void bdem_stress_term(double* s, vec2 n, double r_me, double delta, vec2 f) {
+    const vec2 b = bdem_scale(n, r_me - 0.5 * delta);
+    s[0] += b.x * f.x;
+    s[1] += b.x * f.y;
+    s[2] += b.y * f.x;
+    s[3] += b.y * f.y;
+}
+
+extern "C" __global__ void bdem_step(const Batch b, unsigned par) {
+    const unsigned i = blockIdx.x * blockDim.x + threadIdx.x;
+    if (i >= b.n_particles) {
+        return;
+    }
+    const unsigned s = b.sample_of[i];
+    SampleState* st = &b.st[s];
+    if (st->stop != BDEM_STOP_RUNNING) {
+        return;
+    }
+    const SampleParams* sp = &b.sp[s];
+    const unsigned q = par ^ 1u;
+    const unsigned fl = b.flags[i];
+    const vec2* __restrict__ pos = b.pos[par];
+    const vec2* __restrict__ vel = b.vel[par];
+    const vec2 ri = pos[i];
+    vec2 vi = vel[i];
+    if (!(fl & BDEM_FLAG_ACTIVE)) {
+        b.pos[q][i] = ri;
+        b.vel[q][i] = vi;
+        return;
+    }
+    const double tau = sp->dt;
+    const unsigned long long step = st->step + 1; // the step taken now (1-based)
+    const bool rec = (step % sp->interval == 0) || (step >= sp->max_steps);
+    const bool material = (fl & BDEM_FLAG_MATERIAL) != 0;
+    const bool bond_i = (fl & BDEM_FLAG_BONDABLE) != 0;
+    const double r_i = b.radius[i];
+    const unsigned base = i * b.m;
+    const unsigned n = b.nb_count[i];
+    const unsigned split = b.nb_split[i];
+    const PairState* __restrict__ s_in = b.state[par];
+    PairState* __restrict__ s_out = b.state[q];
+
+    vec2 f = bdem_zero();
+    double c[BDEM_CONTRIB] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -BDEM_INF};
+
+    // Neighbours j > i: this thread owns the pair (history, breaks).
+    for (unsigned k = split; k < n; ++k) {
+        const unsigned slot = base + k;
+        const unsigned j = b.nb_j[slot];
+        const unsigned fj = b.flags[j];
+        const ContactParams* cp = &sp->law[(bond_i && (fj & BDEM_FLAG_BONDABLE)) ? 0 : 1];
+        const vec2 rj = pos[j];
+        PairState ps = s_in[slot];
+        PairOutcome o;
+        bdem_evaluate_pair(cp, bdem_sub(ri, rj), r_i + b.radius[j], bdem_sub(vi, vel[j]), tau, &ps, &o);
+        s_out[slot] = ps;
+        f = bdem_add(f, o.force);
+        if (o.broke != BDEM_BROKE_NONE) {
+            const unsigned bond = b.bond_id[slot];
+            if (bond != BDEM_NO_BOND) {
+                const unsigned e = atomicAdd(&st->n_events, 1u);
+                if (e < sp->ev_capacity) {
+                    const double rw = sp->wall_radius;
+                    const double h = (st->y_top_pre[par] - rw) - (sp->y_bottom + rw);
+                    BreakEvent ev;
+                    ev.step = step;
+                    ev.i = i;
+                    ev.j = j;
+                    ev.bond = bond;
+                    ev.mode = (unsigned)o.broke;
+                    ev.mid = bdem_scale(bdem_add(ri, rj), 0.5);
+                    ev.strain = (sp->h0 - h) / sp->h0;
+                    b.events[sp->ev_offset + e] = ev;
+                } else {
+                    st->error = BDEM_ERR_EVENT_CAPACITY;
+                }
+                atomicAdd(o.broke == BDEM_BROKE_TENSION ? &st->broken_tension : &st->broken_shear, 1u);
+            }
+        }
+        if (rec) {
+            if (material && (o.force.x != 0.0 || o.force.y != 0.0)) {
+                bdem_stress_term(c, o.normal, r_i, o.delta, o.force);
+            }
+            c[7] = fmax(c[7], o.delta);
+        }
+    }
+    // Neighbours j < i: the pair belongs to j; evaluate it as j does, subtract its force.
+    for (unsigned k = 0; k < split; ++k) {
+        const unsigned slot = base + k;
+        const unsigned j = b.nb_j[slot];
+        const unsigned fj = b.flags[j];
+        const ContactParams* cp = &sp->law[(bond_i && (fj & BDEM_FLAG_BONDABLE)) ? 0 : 1];
+        PairState ps = s_in[b.nb_canon[slot]];
+        PairOutcome o;
+        bdem_evaluate_pair(cp, bdem_sub(pos[j], ri), b.radius[j] + r_i, bdem_sub(vel[j], vi), tau, &ps, &o);
+        f = bdem_sub(f, o.force);
+        if (rec) {
+            if (material && (o.force.x != 0.0 || o.force.y != 0.0)) {
+                bdem_stress_term(c, o.normal, r_i, o.delta, o.force);
+            }
+            c[7] = fmax(c[7], o.delta);
+        }
+    }
+
+    const bool dynamic = (fl & BDEM_FLAG_DYNAMIC) != 0;
+    vec2 a = bdem_zero();
+    if (dynamic) {
+        a = bdem_acceleration(f, sp->gravity, b.mass[i], vi, b.damping[i], b.inv_mass[i]);
+        bdem_final_kick(&vi, a, tau);
+    }
+    if (rec) {
+        b.snap_pos[i] = ri;
+        b.snap_vel[i] = vi;
+        b.snap_acc[i] = a;
+        b.snap_force[i] = f;
+        c[4] = (fl & BDEM_FLAG_TOP) ? f.y : 0.0;
+        c[5] = material ? 0.5 * b.mass[i] * bdem_norm2(vi) : 0.0;
+        c[6] = dynamic ? bdem_norm2(vi) : 0.0;
+        double* out = b.contrib + (size_t)i * BDEM_CONTRIB;
+        for (int k = 0; k < BDEM_CONTRIB; ++k) {
+            out[k] = c[k];
+        }
+    }
+    if (i == sp->top) {
+        st->y_top_pre[q] = ri.y; // the strain of the next step's break records
+    }
+    vec2 r = ri;
+    if (dynamic) {
+        bdem_half_kick_drift(&r, &vi, a, tau);
+    } else {
+        bdem_prescribed_drift(&r, vi, tau);
+    }
+    b.pos[q][i] = r;
+    b.vel[q][i] = vi;
+    const double d2 = bdem_norm2(bdem_sub(r, b.ref_pos[i]));
+    atomicMax(&st->disp2_bits, (unsigned long long)__double_as_longlong(d2));
+}

@@ -1,0 +1,254 @@
+//! The CUDA step pipeline (`bdem::backend::gpu_batch`, kernels/step.cu and maintain.cu)
+//! against the CPU engine, on the `small` preset (300 particles, 108 wall particles,
+//! ~590 bonds, ~100 of them breaking).
+//!
+//! 1. **Trajectory**: the same started compression run 20 record intervals (~8,900 steps,
+//!    breaks and rebuilds included) on the CPU and on the GPU. Expected: positions,
+//!    velocities, accelerations, contact forces, pair histories, bond breaks (step, pair,
+//!    mode, place) and the number of rebuilds bit for bit equal (same law, same gather
+//!    order, same integrator, `--fmad=false`). The record sums are added in another order
+//!    on the GPU (a tree per sample), so the stresses and kinetic energies are compared to
+//!    1e-12 relative (the issue's bound for forces before the first break; here for the
+//!    whole interval), the strains, counts, steps and times exactly.
+//! 2. **Full run**: the whole compression on both. The issue's tolerances: sigma_yy(eps)
+//!    within 1 % up to the peak, sigma_c and E within 2 %; the test also requires the same
+//!    number of broken bonds, which follows from (1).
+//! 3. **Batch and determinism**: three samples (different seeds, d_crit, k_t, mu) in one
+//!    batch, run twice, and each alone: all four results bit for bit equal per sample.
+//!
+//! Without a usable CUDA device each test prints "skipped: no CUDA device" and passes,
+//! unless `BDEM_REQUIRE_GPU=1`, which makes it fail (scripts/gpu-check.sh sets it).
+
+use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
+use bdem::deck::presets::preset;
+use bdem::deck::Deck;
+use bdem::math::{Real, Vec2};
+use bdem::protocol::uniaxial::{prepare, Compression, Quiet, RunOptions};
+
+fn gpu_or_skip() -> bool {
+    match bdem::backend::resolve(bdem::backend::BackendChoice::Cuda) {
+        Ok(r) => {
+            println!("device: {}", r.name);
+            true
+        }
+        Err(e) => {
+            if std::env::var("BDEM_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("BDEM_REQUIRE_GPU=1 but {e}");
+            }
+            println!("skipped: no CUDA device ({})", e.lines().next().unwrap_or(""));
+            false
+        }
+    }
+}
+
+fn deck(overrides: &[&str]) -> Deck {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    Deck::from_toml_with_overrides(preset("small").unwrap(), &o).unwrap()
+}
+
+fn started(d: &Deck) -> Compression {
+    let prep = prepare(d, &RunOptions::default(), &mut Quiet).unwrap();
+    Compression::start(prep, d).unwrap()
+}
+
+/// Runs `c` on the CPU until it has `records` records (or its stop).
+fn cpu_records(mut c: Compression, d: &Deck, records: usize) -> Compression {
+    c.run(d, &mut Quiet, &mut |c| Ok(c.records.len() < records)).unwrap();
+    c
+}
+
+fn gpu(cs: Vec<Compression>, decks: &[&Deck], max_steps: Option<u64>) -> Vec<Compression> {
+    let out = compress_batch(cs, decks, &GpuOptions { max_steps, ..GpuOptions::default() }, &mut Quiet).unwrap();
+    out.results.into_iter().map(|r| r.unwrap()).collect()
+}
+
+fn rel(a: Real, b: Real) -> Real {
+    if a == b {
+        0.0
+    } else {
+        (a - b).abs() / a.abs().max(b.abs())
+    }
+}
+
+fn bits(v: &[Vec2]) -> Vec<(u64, u64)> {
+    v.iter().map(|x| (x.x.to_bits(), x.y.to_bits())).collect()
+}
+
+/// Asserts two compressions carry the same state bit for bit.
+fn assert_same_state(a: &Compression, b: &Compression, what: &str) {
+    let (pa, pb) = (&a.system.particles, &b.system.particles);
+    for (name, x, y) in [
+        ("positions", &pa.pos, &pb.pos),
+        ("velocities", &pa.vel, &pb.vel),
+        ("accelerations", &pa.acc, &pb.acc),
+        ("contact forces", &pa.contact_force, &pb.contact_force),
+    ] {
+        let (bx, by) = (bits(x), bits(y));
+        let differ = bx.iter().zip(&by).filter(|(p, q)| p != q).count();
+        let worst = x.iter().zip(y.iter()).map(|(p, q)| rel(p.x, q.x).max(rel(p.y, q.y))).fold(0.0, Real::max);
+        println!("{what}: {name}: {differ} of {} differ, largest relative difference {worst:.3e}", x.len());
+        assert_eq!(differ, 0, "{what}: {name} differ");
+    }
+    assert_eq!(a.system.neighbors.pairs, b.system.neighbors.pairs, "{what}: pair lists and histories");
+    assert_eq!(a.system.bonds.breaks, b.system.bonds.breaks, "{what}: bond breaks");
+    assert_eq!(a.system.neighbors.builds, b.system.neighbors.builds, "{what}: rebuilds");
+    assert_eq!(a.system.neighbors.lost_bonds, 0);
+    assert_eq!(b.system.neighbors.lost_bonds, 0);
+    assert_eq!((a.system.step, a.system.time.to_bits()), (b.system.step, b.system.time.to_bits()), "{what}: clock");
+    assert_eq!(a.steps, b.steps, "{what}: steps");
+}
+
+/// Asserts two record lists agree: strains, counts, steps, times exactly, stresses and
+/// kinetic energies to `tol` relative (0: exactly).
+fn assert_same_records(a: &Compression, b: &Compression, tol: Real, what: &str) {
+    assert_eq!(a.records.len(), b.records.len(), "{what}: number of records");
+    let mut worst: Real = 0.0;
+    for (x, y) in a.records.iter().zip(&b.records) {
+        assert_eq!(x.eps_yy.to_bits(), y.eps_yy.to_bits(), "{what}: strain at step {}", x.step);
+        assert_eq!(
+            (x.step, x.time_s.to_bits(), x.bonds_intact, x.broken_tension, x.broken_shear),
+            (y.step, y.time_s.to_bits(), y.bonds_intact, y.broken_tension, y.broken_shear),
+            "{what}: record at step {}",
+            x.step
+        );
+        let scale = x.sigma_yy_contacts_pa.abs().max(1.0);
+        for (p, q, sc) in [
+            (x.sigma_yy_contacts_pa, y.sigma_yy_contacts_pa, scale),
+            (x.sigma_xx_contacts_pa, y.sigma_xx_contacts_pa, scale),
+            (x.sigma_xy_contacts_pa, y.sigma_xy_contacts_pa, scale),
+            (x.sigma_yy_wall_pa, y.sigma_yy_wall_pa, x.sigma_yy_wall_pa.abs().max(1.0)),
+            (x.kinetic_energy_j, y.kinetic_energy_j, x.kinetic_energy_j.abs().max(1e-300)),
+        ] {
+            worst = worst.max((p - q).abs() / sc);
+        }
+    }
+    println!(
+        "{what}: {} records, largest relative difference of the sums {worst:.3e} (tolerance {tol:e})",
+        a.records.len()
+    );
+    assert!(worst <= tol, "{what}: record sums differ by {worst:e} > {tol:e}");
+}
+
+#[test]
+fn trajectory_matches_the_cpu_bit_for_bit() {
+    if !gpu_or_skip() {
+        return;
+    }
+    let d = deck(&[]);
+    let c0 = started(&d);
+    let k = 20;
+    let cpu = cpu_records(c0.clone(), &d, 1 + k);
+    let g = gpu(vec![c0.clone()], &[&d], Some(k as u64 * c0.interval)).remove(0);
+    println!(
+        "{} steps, {} bonds broken, {} rebuilds",
+        cpu.steps.compression,
+        cpu.system.bonds.breaks.len(),
+        cpu.system.neighbors.builds - c0.system.neighbors.builds
+    );
+    assert!(!cpu.system.bonds.breaks.is_empty(), "the interval must include bond breaks to test them");
+    assert_same_state(&cpu, &g, "cpu vs gpu");
+    assert_same_records(&cpu, &g, 1e-12, "cpu vs gpu");
+}
+
+#[test]
+fn full_run_matches_the_cpu() {
+    if !gpu_or_skip() {
+        return;
+    }
+    let d = deck(&[]);
+    let c0 = started(&d);
+    let mut cpu = c0.clone();
+    cpu.run(&d, &mut Quiet, &mut |_| Ok(true)).unwrap();
+    let g = gpu(vec![c0], &[&d], None).remove(0);
+    assert!(g.done);
+    let rc = cpu.finish(&d);
+    let rg = g.finish(&d);
+    let (sc, sg) = (&rc.summary, &rg.summary);
+    println!(
+        "sigma_c cpu {:.6e} gpu {:.6e}; E cpu {:?} gpu {:?}; breaks {} / {}; records {} / {}",
+        sc.sigma_c_pa,
+        sg.sigma_c_pa,
+        sc.youngs_modulus_pa,
+        sg.youngs_modulus_pa,
+        rc.breaks.len(),
+        rg.breaks.len(),
+        rc.records.len(),
+        rg.records.len()
+    );
+    assert!(rel(sc.sigma_c_pa, sg.sigma_c_pa) <= 0.02, "sigma_c within 2 %");
+    assert!(rel(sc.youngs_modulus_pa.unwrap(), sg.youngs_modulus_pa.unwrap()) <= 0.02, "E within 2 %");
+    assert_eq!(rc.breaks.len(), rg.breaks.len(), "broken bonds");
+    let peak = rc.records.iter().position(|r| r.sigma_yy_contacts_pa == sc.sigma_c_pa).unwrap_or(rc.records.len() - 1);
+    let mut worst: Real = 0.0;
+    for (a, b) in rc.records.iter().zip(&rg.records).take(peak + 1) {
+        worst = worst.max((a.sigma_yy_contacts_pa - b.sigma_yy_contacts_pa).abs() / sc.sigma_c_pa);
+    }
+    println!("curve to the peak: largest difference {worst:.3e} of sigma_c (tolerance 1e-2)");
+    assert!(worst <= 0.01);
+}
+
+#[test]
+fn batch_is_deterministic_and_each_sample_runs_as_alone() {
+    if !gpu_or_skip() {
+        return;
+    }
+    let decks = [
+        deck(&["sample.seed=11"]),
+        deck(&["sample.seed=12", "contact.d_crit_over_r_max=0.03", "contact.k_t_over_k_r=0.5", "contact.mu=0.3"]),
+        deck(&["sample.seed=13", "contact.d_crit_over_r_max=0.07", "contact.k_t_over_k_r=0.1", "contact.mu=0.0"]),
+    ];
+    let refs: Vec<&Deck> = decks.iter().collect();
+    let starts: Vec<Compression> = decks.iter().map(started).collect();
+    let steps = 12 * starts.iter().map(|c| c.interval).max().unwrap();
+    let first = gpu(starts.clone(), &refs, Some(steps));
+    let again = gpu(starts.clone(), &refs, Some(steps));
+    for (s, c) in starts.iter().enumerate() {
+        let alone = gpu(vec![c.clone()], &[refs[s]], Some(steps)).remove(0);
+        assert_same_state(&first[s], &again[s], &format!("sample {s}: batch vs batch again"));
+        assert_same_records(&first[s], &again[s], 0.0, &format!("sample {s}: batch vs batch again"));
+        assert_same_state(&first[s], &alone, &format!("sample {s}: batch vs alone"));
+        assert_same_records(&first[s], &alone, 0.0, &format!("sample {s}: batch vs alone"));
+    }
+}
+
+/// The issue's acceptance check on the paper preset (4000 particles, ~1.6e6 steps):
+/// sigma_yy(eps) within 1 % up to the peak, sigma_c and E within 2 %. Minutes of CPU time,
+/// so ignored by default; scripts/gpu-check.sh runs it with GPU_CHECK_FULL=1.
+#[test]
+#[ignore = "minutes: run by scripts/gpu-check.sh with GPU_CHECK_FULL=1"]
+fn paper_preset_full_run_matches_the_cpu() {
+    if !gpu_or_skip() {
+        return;
+    }
+    let d = Deck::from_toml_with_overrides(preset("paper").unwrap(), &[]).unwrap();
+    let c0 = started(&d);
+    let t0 = std::time::Instant::now();
+    let g = gpu(vec![c0.clone()], &[&d], None).remove(0);
+    let t_gpu = t0.elapsed().as_secs_f64();
+    let t0 = std::time::Instant::now();
+    let mut cpu = c0;
+    cpu.run(&d, &mut Quiet, &mut |_| Ok(true)).unwrap();
+    let t_cpu = t0.elapsed().as_secs_f64();
+    let rc = cpu.finish(&d);
+    let rg = g.finish(&d);
+    let (sc, sg) = (&rc.summary, &rg.summary);
+    let peak = rc.records.iter().position(|r| r.sigma_yy_contacts_pa == sc.sigma_c_pa).unwrap_or(rc.records.len() - 1);
+    let mut worst: Real = 0.0;
+    for (a, b) in rc.records.iter().zip(&rg.records).take(peak + 1) {
+        worst = worst.max((a.sigma_yy_contacts_pa - b.sigma_yy_contacts_pa).abs() / sc.sigma_c_pa);
+    }
+    println!(
+        "paper preset: sigma_c cpu {:.6e} gpu {:.6e} Pa; E cpu {:.6e} gpu {:.6e} Pa; breaks {} / {}; \
+         curve to the peak within {worst:.3e} of sigma_c; compression wall time cpu {t_cpu:.1} s ({} threads), gpu {t_gpu:.1} s",
+        sc.sigma_c_pa,
+        sg.sigma_c_pa,
+        sc.youngs_modulus_pa.unwrap_or(f64::NAN),
+        sg.youngs_modulus_pa.unwrap_or(f64::NAN),
+        rc.breaks.len(),
+        rg.breaks.len(),
+        rayon::current_num_threads()
+    );
+    assert!(rel(sc.sigma_c_pa, sg.sigma_c_pa) <= 0.02);
+    assert!(rel(sc.youngs_modulus_pa.unwrap(), sg.youngs_modulus_pa.unwrap()) <= 0.02);
+    assert!(worst <= 0.01);
+}

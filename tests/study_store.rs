@@ -331,11 +331,7 @@ fn failed_runs_are_recorded_and_kept() {
         serde_json::from_str(&std::fs::read_to_string(out.join("runs").join(id).join("failed.json")).unwrap()).unwrap();
     assert!(failed["error"].as_str().unwrap().contains("overlap"), "{failed}");
     let st = bdem().args(["study", "status", o]).output().unwrap();
-    assert!(
-        text(&st.stdout).contains(&format!("0 of 1 runs complete (0.0 %), 1 failed, 0 pending")),
-        "{}",
-        text(&st.stdout)
-    );
+    assert!(text(&st.stdout).contains("0 of 1 runs complete (0.0 %), 1 failed, 0 pending"), "{}", text(&st.stdout));
     assert!(text(&st.stdout).contains(&format!("failed: {id}: unstable")), "{}", text(&st.stdout));
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("## Failed runs") && report.contains(id), "{report}");

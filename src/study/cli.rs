@@ -107,9 +107,9 @@ impl SpecArgs {
 pub enum BackendArg {
     /// The CPU engine, runs in parallel over the cores.
     Cpu,
-    /// The batched CUDA runner (not built yet: refused).
+    /// The batched CUDA runner (an error where no CUDA device is usable).
     Cuda,
-    /// CUDA when available; for now always the CPU, as the CUDA runner is not built yet.
+    /// CUDA when a device is usable, else the CPU (saying why).
     Auto,
 }
 
@@ -123,7 +123,7 @@ pub struct RunArgs {
     /// resumed; the study and options given must then be the same (or none).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// cpu, cuda or auto (auto = cpu for now: the CUDA runner is not built yet).
+    /// cpu, cuda or auto (CUDA when a device is usable, else the CPU).
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,
     /// CPU threads in all (default: all cores).
@@ -185,12 +185,16 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     let backend = match a.backend {
         BackendArg::Cpu => StudyBackend::Cpu { threads },
         BackendArg::Cuda => StudyBackend::Cuda,
-        BackendArg::Auto => {
-            if !a.quiet {
-                eprintln!("backend auto: the CUDA batch runner is not built yet, running on the CPU");
+        BackendArg::Auto => match crate::backend::resolve(crate::backend::BackendChoice::Auto) {
+            Ok(r) if r.cuda => StudyBackend::Cuda,
+            r => {
+                if !a.quiet {
+                    let why = r.ok().and_then(|r| r.fallback_reason).unwrap_or_default();
+                    eprintln!("backend auto: no usable CUDA device, running on the CPU ({why})");
+                }
+                StudyBackend::Cpu { threads }
             }
-            StudyBackend::Cpu { threads }
-        }
+        },
     };
     let store = open_for_run(&a)?;
     let spec = &store.spec;

@@ -220,7 +220,6 @@ pub fn figure3(store: &Store, rows: &[RunRow], out: &Path) -> Result<Vec<Drawn>,
                 curves.push(c);
             }
             means.push((*v, grid, mean, group.len()));
-            let _ = k;
         }
         let mut series: Vec<Series> = series_meta
             .iter()

@@ -9,7 +9,7 @@
 //! beside the number.
 
 use super::figures::{self, Drawn};
-use super::regression::{self, fit_terms, marginal_means, poly_fit, pooled_cv, realizations_for_precision, Fit};
+use super::regression::{fit_terms, marginal_means, poly_fit, pooled_cv, realizations_for_precision, Fit};
 use super::results::results_csv;
 use super::spec::{fmt_value, Quantity};
 use super::store::{RunRow, Session, Status, Store};
@@ -425,13 +425,11 @@ fn report_md(
         let _ = writeln!(o, "No figure could be drawn yet.");
     }
     for d in figs {
-        let png = d.files.iter().find(|p| p.extension().is_some_and(|e| e == "png"));
         let _ = writeln!(o, "* **{}**: {}.", d.name, d.caption);
         for p in d.files.iter().filter(|p| p.extension().is_some_and(|e| e == "png")) {
             let rel = p.strip_prefix(&store.dir).unwrap_or(p);
             let _ = writeln!(o, "\n  ![{}]({})", d.name, rel.display());
         }
-        let _ = png;
     }
     if spec.figure2.is_some() && !figs.iter().any(|d| d.name == "fig2") {
         let id = figures::figure2_run(spec).map(|x| x.0).unwrap_or_default();
@@ -471,7 +469,6 @@ fn report_md(
         }
     }
     let _ = writeln!(o, "\nTables: `results.csv` (one row per run), `regression.json` (the fits).");
-    let _ = regression::CONFIDENCE;
     o
 }
 

@@ -271,16 +271,24 @@ fn bad_input_is_refused_with_key_value_and_range() {
     std::fs::write(&f, "version = 1\nname = \"b\"\nrealizations = 1\n[base]\n[[axis]]\nname = \"mu\"\nkey = \"contact.nope\"\nvalues = [0.1]\n").unwrap();
     refused(&["study", "show", f.to_str().unwrap()], "study key `axis[0].key` = contact.nope is not allowed");
 
-    // The CUDA runner is not built yet: refused, nothing run.
+    // --backend cuda: refused, nothing run, where no CUDA device is usable (this test's
+    // usual machine); where one is, the run is made there and recorded as such.
     let o2 = d.path().join("cuda");
     let r = bdem()
-        .args(["study", "run", "paper", "--particles", "100", "--realizations", "1", "--subset", "d_crit=0.01"])
-        .args(["--subset", "k_t=1", "--subset", "mu=0", "--backend", "cuda", "--out", o2.to_str().unwrap()])
+        .args(["study", "run"])
+        .args(ONE_RUN)
+        .args(["--backend", "cuda", "--quiet", "--out", o2.to_str().unwrap()])
         .output()
         .unwrap();
-    assert_eq!(r.status.code(), Some(2));
-    assert!(text(&r.stderr).contains("the CUDA batch runner is not built yet"), "{}", text(&r.stderr));
-    assert!(complete_runs(&o2).is_empty());
+    if bdem::backend::resolve(bdem::backend::BackendChoice::Cuda).is_err() {
+        assert_eq!(r.status.code(), Some(2));
+        assert!(text(&r.stderr).contains("--backend cuda: no usable CUDA device"), "{}", text(&r.stderr));
+        assert!(complete_runs(&o2).is_empty());
+    } else {
+        assert!(r.status.success(), "{}", text(&r.stderr));
+        let t = std::fs::read_to_string(o2.join("results.csv")).unwrap();
+        assert!(t.lines().nth(1).unwrap().contains(",cuda,"), "{t}");
+    }
 
     // A folder holding one study refuses another.
     let r = bdem().args(["study", "run"]).args(ONE_RUN).args(["--out", o, "--quiet"]).output().unwrap();

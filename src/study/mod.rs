@@ -9,7 +9,7 @@
 //!   last marks it complete), resume, status, merge of shard folders, session records.
 //! * [`runner`]: the seam to the engines: [`runner::run_jobs`] runs jobs on a
 //!   [`runner::StudyBackend`] and calls back as each finishes (CPU: parallel over cores;
-//!   CUDA: not built yet).
+//!   CUDA: batches on the device, [`runner::run_jobs_cuda`]).
 //! * [`results`]: writes `results.csv`.
 //! * [`regression`]: least squares with confidence intervals, R^2, mean relative error,
 //!   and how many realizations would be needed.

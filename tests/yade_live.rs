@@ -3,21 +3,35 @@
 //! compared with bdem, each check with its case's tolerance.
 //!
 //! Without the binary: with env CI set the test fails (CI installs it, `.ci/run`); locally
-//! it prints why it did not run and passes. All six cases take about 10 s (YADE's start-up
-//! is about 1.5 s of each).
+//! it prints why it did not run and passes. The cases not marked `slow` (six two-particle
+//! cases, the bonded samples without breakage and the time-step cases) take about 30 s
+//! (YADE's start-up is about 1.5 s of each); the slow ones run with `--ignored`.
 
 use bdem::validate::yade::{
     parse_output, validate_yade, Yade, OUTPUT_FILE, SCRIPT_FILE, YADE, YADE_CASES_DIR, YADE_REFERENCES_DIR,
 };
-use bdem::validate::{load_cases, report};
+use bdem::validate::{load_cases, report, yade_sample};
 use std::path::PathBuf;
 
-/// Every case passes against YADE run now; the generated scripts equal the stored
+/// Every case not marked `slow` passes against YADE run now; the generated scripts equal the stored
 /// references, and the live outputs equal the stored ones to 1e-12 of each series' peak
 /// (the same binary gives the same digits; another build of 2023.02a may round
 /// differently, but not by more than that).
 #[test]
 fn bdem_matches_yade_run_now() {
+    run_live(false);
+}
+
+/// The long cases (`slow = true`: the bonded samples with breakage, 150000 steps, about
+/// two minutes in all): every check passes against YADE run now, and the live outputs
+/// equal the stored ones. `cargo test --release --test yade_live -- --ignored`.
+#[test]
+#[ignore]
+fn bdem_matches_yade_run_now_long_cases() {
+    run_live(true);
+}
+
+fn run_live(slow: bool) {
     let yade = match Yade::find(None) {
         Ok(y) => y,
         Err(e) if std::env::var_os("CI").is_some() => {
@@ -29,7 +43,8 @@ fn bdem_matches_yade_run_now() {
         }
     };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let cases = load_cases(&root.join(YADE_CASES_DIR), &[]).expect("cases");
+    let cases: Vec<_> =
+        load_cases(&root.join(YADE_CASES_DIR), &[]).expect("cases").into_iter().filter(|c| c.slow == slow).collect();
     let work = tempfile::tempdir().unwrap();
     let t0 = std::time::Instant::now();
     let results = validate_yade(&cases, &yade, work.path()).expect("validation runs");
@@ -47,6 +62,25 @@ fn bdem_matches_yade_run_now() {
             "{}/{SCRIPT_FILE} is stale",
             case.name
         );
+        if case.bonded_sample.is_some() {
+            // Bonded samples: every series (wall rows, stress sum, energy, bonds) to 1e-12 of
+            // its peak; the last column (wall time) is not compared.
+            let a = yade_sample::parse_output(&std::fs::read_to_string(live.join(OUTPUT_FILE)).unwrap()).unwrap();
+            let b = yade_sample::parse_output(&std::fs::read_to_string(stored.join(OUTPUT_FILE)).unwrap()).unwrap();
+            assert_eq!(a.frames.len(), b.frames.len(), "{}: frame count", case.name);
+            for q in 0..yade_sample::SERIES.len() - 1 {
+                let peak = b.frames.iter().map(|f| f.series[q].abs()).fold(0.0, f64::max);
+                let worst =
+                    a.frames.iter().zip(&b.frames).map(|(x, y)| (x.series[q] - y.series[q]).abs()).fold(0.0, f64::max);
+                assert!(
+                    worst <= 1e-12 * peak,
+                    "{}: live {} differs from the stored one by {worst:e} (peak {peak:e})",
+                    case.name,
+                    yade_sample::SERIES[q]
+                );
+            }
+            continue;
+        }
         let n = case.particles.len();
         let a = parse_output(&std::fs::read_to_string(live.join(OUTPUT_FILE)).unwrap(), n).unwrap();
         let b = parse_output(&std::fs::read_to_string(stored.join(OUTPUT_FILE)).unwrap(), n).unwrap();

@@ -122,3 +122,52 @@ fn missing_yade_binary_is_an_error() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("YADE binary `/nonexistent/yade` not found") && e.contains("apt-get install"), "{e}");
 }
+
+/// The bonded-sample statements of the issue, read from the comparison with the stored
+/// YADE outputs: without breakage the wall-row forces and the contact stress sum agree to
+/// 1e-6 over the first 1000 steps (confined and unconfined); with breakage the curves
+/// agree within 2 % before the peak, sigma_c and E within 5 % and the broken bonds within
+/// 5 % (confined and unconfined); at bdem's bound both codes stay bounded, at 3.3 x both
+/// diverge.
+#[test]
+fn bonded_sample_statements_hold() {
+    let names: Vec<String> = [
+        "sample_elastic_confined",
+        "sample_elastic_unconfined",
+        "sample_break_confined",
+        "sample_break_unconfined",
+        "sample_dt_1x",
+        "sample_dt_3p3x",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let cases = load_cases(&root().join(YADE_CASES_DIR), &names).unwrap();
+    let results = compare_with_yade_references(&cases, &root().join(YADE_REFERENCES_DIR), None).unwrap();
+    let checks = |case: &str, q: &str| -> Vec<bdem::validate::compare::Check> {
+        let r = results.iter().find(|r| r.case.name == case).unwrap();
+        let v: Vec<_> = r.comparison.checks.iter().filter(|c| c.quantity.starts_with(q)).cloned().collect();
+        assert!(!v.is_empty(), "{case}: no check `{q}`");
+        v
+    };
+    for case in ["sample_elastic_confined", "sample_elastic_unconfined"] {
+        for q in ["bottom row force", "contact stress sum pair_virial"] {
+            for c in checks(case, q) {
+                assert!(c.pass && c.error <= 1e-6, "{}", c.line());
+            }
+        }
+    }
+    for case in ["sample_break_confined", "sample_break_unconfined"] {
+        for (q, tol) in [("sigma_yy(eps)", 0.02), ("sigma_c", 0.05), ("E (fit", 0.05), ("broken bonds", 0.05)] {
+            for c in checks(case, q) {
+                assert!(c.pass && c.error <= tol, "{}", c.line());
+            }
+        }
+        let end = checks(case, "broken bonds at the end");
+        assert!(end[0].peer > 0.0, "{case}: bonds break in YADE: {}", end[0].line());
+    }
+    let bounded = &checks("sample_dt_1x", "max E_k")[0];
+    assert!(bounded.pass && bounded.bdem <= 1.2 && bounded.peer <= 1.2, "{}", bounded.line());
+    let diverged = &checks("sample_dt_3p3x", "max E_k")[0];
+    assert!(diverged.pass && diverged.bdem >= 10.0 && diverged.peer >= 10.0, "{}", diverged.line());
+}

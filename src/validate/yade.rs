@@ -586,6 +586,7 @@ pub fn validate_yade(cases: &[Case], yade: &Yade, report_dir: &Path) -> Result<V
             let dir = report_dir.join(&case.name);
             let r = super::yade_sample::validate_live(case, yade, &dir)?;
             report::write_case(&dir, &r, YADE)?;
+            super::yade_sample::write_series(&dir, &r)?;
             results.push(r);
             continue;
         }
@@ -648,6 +649,7 @@ pub fn compare_with_yade_references(
                     }
                 }
                 report::write_case(&o, &r, YADE)?;
+                super::yade_sample::write_series(&o, &r)?;
             }
             results.push(r);
             continue;

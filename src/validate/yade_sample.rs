@@ -4,10 +4,13 @@
 //! from the same state.
 //!
 //! The state ([`BondedState`]) is taken from bdem's [`Compression::start`] system; both
-//! codes then start from it with every tangential spring at zero (bdem: a fresh
-//! [`System`] with the bond list set, [`BondedState::to_system`]; YADE: the bonding
-//! evaluation of `yade.rs` with the bond list) and with the sample at rest, the top row
-//! moving down at the wall speed.
+//! codes then start from it (bdem: a fresh
+//! [`System`] with the bond list and the tangential springs xi set,
+//! [`BondedState::to_system`]; YADE: the bonding evaluation of `yade.rs` with the bond list,
+//! then every interaction's `shearForce` set to bdem's tangential force of step 0) and with
+//! the sample at rest, the top row moving down at the wall speed. (Starting with every
+//! spring at 0 instead releases the shear forces that hold the relaxed sample: net forces
+//! of ~2e-2 N per particle at step 0, a shock of up to 10 m/s.)
 //!
 //! How YADE computes the sample (on top of the two-particle recipe of [`super::yade`]):
 //!
@@ -71,6 +74,10 @@ pub struct BondedState {
     pub damping: Vec<Real>,
     /// Intact bonds (i < j) in bdem's order.
     pub bonds: Vec<(usize, usize)>,
+    /// The tangential springs xi (m) of the listed pairs (i < j) that carry one: the
+    /// prepared sample is in equilibrium with them, so both codes start from them (YADE
+    /// gets the shear force they give).
+    pub springs: Vec<((usize, usize), Vec2)>,
     /// Law between sample particles (d_crit: the bonding distance of the preparation).
     pub material: ContactParams,
     /// Law between sample and wall particles (never bonded).
@@ -121,7 +128,15 @@ impl BondedState {
             })
             .collect();
         let speed = deck.loading.wall_speed_m_per_s;
+        let springs: Vec<((usize, usize), Vec2)> = s
+            .neighbors
+            .pairs
+            .iter()
+            .filter(|pr| pr.state.xi != Vec2::ZERO && p.active[pr.i as usize] && p.active[pr.j as usize])
+            .map(|pr| ((new_index[pr.i as usize], new_index[pr.j as usize]), pr.state.xi))
+            .collect();
         BondedState {
+            springs,
             pos: keep.iter().map(|&i| p.pos[i]).collect(),
             vel: keep
                 .iter()
@@ -176,8 +191,8 @@ impl BondedState {
     }
 
     /// bdem's system of this state with the given laws and time step: the sample dynamic,
-    /// walls prescribed, the damping coefficients of the state, the bond list set (every
-    /// spring at 0) and the forces of step 0 evaluated.
+    /// walls prescribed, the damping coefficients of the state, the bond list and
+    /// the springs of the state set, and the forces of step 0 evaluated.
     pub fn to_system(&self, material: ContactParams, wall: ContactParams, dt: Real) -> Result<System, String> {
         let specs: Vec<ParticleSpec> = (0..self.len())
             .map(|k| ParticleSpec {
@@ -198,6 +213,17 @@ impl BondedState {
         // A fresh list: every pair is new, so the rebuild looks its bond up (bonded, xi = 0).
         s.neighbors = NeighborList::new(params.skin, material.d_crit.max(wall.d_crit));
         s.rebuild().map_err(|e| e.to_string())?;
+        let xi: HashMap<(u32, u32), Vec2> = self.springs.iter().map(|&((i, j), x)| ((i as u32, j as u32), x)).collect();
+        let mut set = 0;
+        for pr in s.neighbors.pairs.iter_mut() {
+            if let Some(x) = xi.get(&(pr.i, pr.j)) {
+                pr.state.xi = *x;
+                set += 1;
+            }
+        }
+        if set != xi.len() {
+            return Err(format!("{} of {} tangential springs are within the neighbour list's reach", set, xi.len()));
+        }
         s.refresh_forces();
         let listed = s.neighbors.pairs.iter().filter(|p| p.state.bonded == 1).count();
         if listed != self.bonds.len() {
@@ -359,8 +385,8 @@ pub fn case_laws(case: &Case) -> (ContactParams, ContactParams) {
     (m, ContactParams { d_crit: 0.0, ..m })
 }
 
-/// Elastic energy at step 0 (J): 1/2 k_n delta^2 over the bonds and the overlapping
-/// unbonded pairs (every spring xi is 0 at the start).
+/// Elastic energy at step 0 (J): 1/2 k_n delta^2 + 1/2 k_t |xi|^2 over the bonds and the
+/// overlapping unbonded pairs.
 pub fn initial_elastic_energy(s: &System) -> Real {
     let p = &s.particles;
     let mut e = 0.0;
@@ -368,8 +394,9 @@ pub fn initial_elastic_energy(s: &System) -> Real {
         let (i, j) = (pr.i as usize, pr.j as usize);
         let d = p.radius[i] + p.radius[j] - (p.pos[i] - p.pos[j]).norm();
         let k = if pr.class == 0 { s.params.material.k_r } else { s.params.wall.k_r };
+        let kt = if pr.class == 0 { s.params.material.k_t } else { s.params.wall.k_t };
         if pr.state.bonded == 1 || d > 0.0 {
-            e += 0.5 * k * d * d;
+            e += 0.5 * k * d * d + 0.5 * kt * pr.state.xi.norm2();
         }
     }
     e
@@ -483,7 +510,7 @@ pub fn run_bdem_bonded(case: &Case) -> Result<(BdemRun, Real), ValidateError> {
             let r = acc.ratio(&fr, case.output_every as Real, tau, v, g);
             traj.frames.push(Frame { step: k, pos: vec![], vel: vec![], force: vec![], series: fr });
             if let Some(limit) = stop {
-                if !(r < limit) {
+                if r.is_nan() || r >= limit {
                     traj.stopped =
                         Some(format!("bdem stopped at step {k}: E_k / energy put in = {r:.3e} >= {limit:.1e}"));
                     break;
@@ -535,6 +562,28 @@ pub fn script(
 ) -> String {
     let r_min = st.radius.iter().copied().fold(Real::INFINITY, Real::min);
     let gap = st.max_bond_gap().max(1e-3 * r_min);
+    // The tangential force of every spring at step 0, as bdem evaluates it: the force on j
+    // from i, f_ij minus its normal part (YADE's shearForce is the force on body 2).
+    let shear: Vec<(usize, usize, Vec2)> = match st.to_system(*material, *wall, dt) {
+        Ok(sys) => {
+            let p = &sys.particles;
+            sys.neighbors
+                .pairs
+                .iter()
+                .zip(&sys.pair_force)
+                .filter(|(pr, _)| pr.state.xi != Vec2::ZERO)
+                .map(|(pr, f)| {
+                    let (i, j) = (pr.i as usize, pr.j as usize);
+                    let d = p.pos[i] - p.pos[j];
+                    let n = d / d.norm();
+                    let ft = *f - n * f.dot(n);
+                    (i, j, ft * -1.0)
+                })
+                .filter(|(_, _, f)| *f != Vec2::ZERO)
+                .collect()
+        }
+        Err(_) => Vec::new(),
+    };
     let c_over_r: Vec<Real> =
         (0..st.len()).filter(|&k| st.group[k] == Group::Material).map(|k| st.damping[k] / st.radius[k]).collect();
     let c_mean = c_over_r.iter().sum::<Real>() / c_over_r.len().max(1) as Real;
@@ -610,6 +659,12 @@ pub fn script(
         let _ = writeln!(s, "{},", chunk.join(","));
     }
     let _ = writeln!(s, "]");
+    let _ = writeln!(s, "# bdem's tangential force at step 0 on j from i (N) of the pairs (i, j) with a spring");
+    let _ = writeln!(s, "SHEAR = {{");
+    for (i, j, f) in &shear {
+        let _ = writeln!(s, "({i},{j}): ({}, {}),", num(f.x), num(f.y));
+    }
+    let _ = writeln!(s, "}}");
     s.push_str(SCRIPT_BODY);
     s
 }
@@ -639,6 +694,15 @@ engines = [ForceResetter(),
         [Law2_ScGeom6D_CohFrictPhys_CohesionMoment(label='law2')])]
 if NU > 0:
     engines.append(LinearDragEngine(ids=FREE, nu=NU))
+# getStress(1.0) of an output step at x_n, before NewtonIntegrator moves the bodies to x_{n+1}.
+WANT = [False]
+STRESS = [None]
+def grab():
+    if WANT[0]:
+        STRESS[0] = utils.getStress(1.0)
+        WANT[0] = False
+if MODE == 'case':
+    engines.append(PyRunner(command='grab()', iterPeriod=1, label='grabber'))
 engines.append(NewtonIntegrator(damping=0.0, gravity=(0, -G, 0), label='newton'))
 O.engines = engines
 
@@ -650,6 +714,7 @@ O.step()
 O.forces.f(0, sync=True)
 bonds = set(BONDS)
 found = set()
+found_shear = set()
 for i in O.interactions:
     if not i.isReal:
         continue
@@ -658,6 +723,10 @@ for i in O.interactions:
     p.kn = KN
     p.ks = KT
     p.shearForce = Vector3(0, 0, 0)
+    if key in SHEAR:
+        sign = 1.0 if i.id2 == key[1] else -1.0
+        p.shearForce = Vector3(sign * SHEAR[key][0], sign * SHEAR[key][1], 0)
+        found_shear.add(key)
     if key in bonds:
         p.cohesionBroken = False
         p.fragile = True
@@ -674,6 +743,8 @@ for i in O.interactions:
             p.normalForce = Vector3(0, 0, 0)
 if found != bonds:
     raise RuntimeError('bonds not detected by YADE: %r' % sorted(bonds - found)[:10])
+if len(found_shear) != len(SHEAR):
+    raise RuntimeError('pairs with a tangential spring not detected by YADE: %r' % sorted(set(SHEAR) - found_shear)[:10])
 ip2.setCohesionNow = False
 bo1.aabbEnlargeFactor = 1.0
 ig2.interactionDetectionFactor = 1.0
@@ -684,6 +755,7 @@ for i in O.interactions:
         g = i.phys.normalForce + i.phys.shearForce
         F0[i.id1] = F0[i.id1] - g
         F0[i.id2] = F0[i.id2] + g
+S0 = utils.getStress(1.0)
 x0 = [Vector3(b.state.pos) for b in O.bodies]
 v0 = [Vector3(P[k][4], P[k][5], 0) for k in ids]
 # First half step by the script: v_1/2 = v_0 + dt/2 (F_0 - c v_0)/m + dt/2 g, x_1 = x_0 + dt v_1/2.
@@ -712,11 +784,10 @@ if MODE == 'bench':
     print('BENCH steps %d seconds %r free %d bodies %d interactions %d intact %d' % (STEPS, secs, len(FREE), len(ids), len([i for i in O.interactions if i.isReal]), intact()))
 else:
     out = open('yade_out.txt', 'w')
-    def row(n, fs, xs, vs, secs):
+    def row(n, fs, xs, vs, s, secs):
         vals = []
         for r in ROWS:
             vals += [sum(fs[k][0] for k in r), sum(fs[k][1] for k in r)]
-        s = utils.getStress(1.0)
         vals += [-s[0, 0], -s[0, 1], -s[1, 0], -s[1, 1]]
         ke = sum(0.5 * P[k][3] * vs[k].squaredNorm() for k in FREE)
         ycm = sum(P[k][3] * xs[k][1] for k in FREE) / MASS
@@ -724,7 +795,7 @@ else:
         out.write('%d %s\n' % (n, ' '.join(repr(float(v)) for v in vals)))
         return vals
     v0 = [Vector3(0, 0, 0) if P[k][6] == 0 else v0[k] for k in ids]
-    r0 = row(0, F0, x0, v0, 0.0)
+    r0 = row(0, F0, x0, v0, S0, 0.0)
     e_in = E0
     w_top = 0.0
     last_fy = r0[1]
@@ -737,11 +808,12 @@ else:
             n += EVERY - 1
         xb = [Vector3(O.bodies[k].state.pos) for k in ids]
         vb = [Vector3(O.bodies[k].state.vel) for k in ids]
+        WANT[0] = True
         O.step()
         n += 1
         fs = [O.forces.f(k) for k in ids]
         vs = [vb[k] if P[k][6] != 0 else (vb[k] + O.bodies[k].state.vel) * 0.5 for k in ids]
-        r = row(n, fs, xb, vs, time.time() - t0)
+        r = row(n, fs, xb, vs, STRESS[0], time.time() - t0)
         if STOP is not None:
             w_top += EVERY * DT * V_TOP * 0.5 * (last_fy + r[1])
             last_fy = r[1]
@@ -801,6 +873,8 @@ pub fn case_script(case: &Case, e0: Real) -> String {
     script(st, &m, &w, case.dt(), mode, &title)
 }
 
+// Two curves and their labels: one argument per plot field reads best at the call sites.
+#[allow(clippy::too_many_arguments)]
 fn plot(
     file: &str,
     title: String,
@@ -1213,4 +1287,96 @@ pub fn compare_stored(case: &Case, dir: &Path) -> Result<CaseResult, ValidateErr
         .map_err(|message| ValidateError::Parse { path: dir.join(OUTPUT_FILE).display().to_string(), message })?;
     let comparison = compare_bonded(case, &bdem.trajectory, &peer, e0);
     Ok(CaseResult { case: case.clone(), bdem, peer, comparison, bdem_seconds: secs, peer_seconds: None })
+}
+
+/// Writes both codes' series of a bonded-sample case as `bdem_series.csv` and
+/// `yade_series.csv` in `dir` (step, then the [`SERIES`] columns).
+pub fn write_series(dir: &Path, r: &CaseResult) -> Result<(), ValidateError> {
+    for (file, t) in [("bdem_series.csv", &r.bdem.trajectory), ("yade_series.csv", &r.peer)] {
+        let mut s = format!("step,{}\n", SERIES.join(","));
+        for f in &t.frames {
+            let vals: Vec<String> = f.series.iter().map(|v| format!("{v:e}")).collect();
+            let _ = writeln!(s, "{},{}", f.step, vals.join(","));
+        }
+        crate::output::write_atomic(&dir.join(file), s.as_bytes())
+            .map_err(|e| ValidateError::Io { path: dir.join(file).display().to_string(), message: e.to_string() })?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SMALL: &str = r#"
+description = "small bonded sample"
+peer = "yade"
+dt_over_bound = 0.8
+steps = 20
+output_every = 10
+density_kg_per_m3 = 2630.0
+[law]
+k_n_n_per_m = 1.28e6
+k_t_n_per_m = 1.28e6
+mu = 0.1
+tangential_rotation = "keep-norm"
+bonded = true
+d_crit_m = 5e-6
+[bonded_sample]
+n_particles = 60
+r_min_m = 10e-6
+r_max_m = 15e-6
+box_width_m = 160e-6
+box_height_m = 320e-6
+seed = 2
+confinement = "confined"
+wall_speed_m_per_s = 0.2
+gravity_m_per_s2 = 9.81
+damping_c_per_radius_kg_per_s_m = 300.0
+bonding_d_crit_m = 0.75e-6
+[[compare]]
+quantity = "wall_forces"
+tolerance = 1e-6
+why = "test"
+"#;
+
+    /// The case is built from bdem's preparation: walls driven, the sample free, every
+    /// bond and spring of the state in the rebuilt system (its forces at step 0 equal the
+    /// prepared system's), and the script carries every particle, bond and spring.
+    #[test]
+    fn bonded_sample_case_carries_the_prepared_state() {
+        let c = Case::from_toml("small", SMALL).unwrap();
+        let st = c.bonded_state.as_deref().unwrap();
+        assert_eq!(st.n_material(), 60);
+        assert_eq!(c.particles.len(), st.len());
+        assert!(c.particles.iter().zip(&st.group).all(|(p, g)| p.driven == (*g != Group::Material)));
+        assert!(!st.bonds.is_empty() && !st.springs.is_empty());
+        let (m, w) = case_laws(&c);
+        let s = st.to_system(m, w, c.dt()).unwrap();
+        assert_eq!(s.bonds.intact(), st.bonds.len());
+        let script = case_script(&c, initial_elastic_energy(&s));
+        let bonds = script.split("BONDS = [\n").nth(1).unwrap().split("\n]").next().unwrap();
+        assert_eq!(bonds.matches('(').count(), st.bonds.len());
+        let shear = script.split("SHEAR = {\n").nth(1).unwrap().split("\n}").next().unwrap();
+        assert!(shear.lines().count() > 0 && shear.lines().count() <= st.springs.len());
+        assert!(script.contains("avoidSelfInteractionMask=2") && script.contains("MODE = 'case'"));
+        // bdem's run: the frames at 0, 10, 20 with every series.
+        let (run, _) = run_bdem_bonded(&c).unwrap();
+        assert_eq!(run.trajectory.frames.iter().map(|f| f.step).collect::<Vec<_>>(), vec![0, 10, 20]);
+        assert!(run.trajectory.frames.iter().all(|f| f.series.len() == SERIES.len()));
+    }
+
+    /// The output parser reads full-precision rows and the stop line, and refuses an
+    /// unfinished file or a short row.
+    #[test]
+    fn output_is_parsed() {
+        let row = |n: u64| format!("{n} {}\n", vec!["1.0000000000000002"; SERIES.len()].join(" "));
+        let text = format!("{}{}stop 1 energy ratio 123.0\nend\n", row(0), row(1));
+        let t = parse_output(&text).unwrap();
+        assert_eq!(t.frames.len(), 2);
+        assert_eq!(t.frames[1].series[3], 1.0000000000000002);
+        assert!(t.stopped.unwrap().contains("YADE stopped at step 1"));
+        assert!(parse_output(&text.replace("end\n", "")).unwrap_err().contains("did not finish"));
+        assert!(parse_output("0 1.0 2.0\nend\n").is_err());
+    }
 }

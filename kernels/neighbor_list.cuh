@@ -38,7 +38,7 @@ __device__ __forceinline__ int bdem_find(const unsigned* list, unsigned n, unsig
 // Rebuilds the sample's list from the positions `pos`, carrying the history of state
 // buffer `sbuf`. Every thread of the block calls it.
 __device__ void bdem_rebuild(const Batch& b, const SampleParams* sp, SampleState* st, unsigned sbuf) {
-    const vec2* pos = b.pos[sbuf];
+    const vec2* pos = sbuf ? b.pos[1] : b.pos[0];
     BdemGrid g;
     if (!bdem_grid_sort(b, sp, st, pos, &g)) {
         return;
@@ -109,7 +109,7 @@ __device__ void bdem_rebuild(const Batch& b, const SampleParams* sp, SampleState
         return;
     }
     // 2. History of the canonical pairs (j > i) from the old list; lost bonds.
-    PairState* hist = b.state[sbuf];
+    PairState* hist = sbuf ? b.state[1] : b.state[0];
     for (unsigned i = sp->p0 + t; i < sp->p1; i += BDEM_MAINT_THREADS) {
         const size_t base = (size_t)i * m;
         const unsigned n_new = b.new_count[i], split_new = b.new_split[i];

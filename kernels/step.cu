@@ -49,13 +49,17 @@ extern "C" __global__ void bdem_step(const Batch b, unsigned par) {
     const SampleParams* sp = &b.sp[s];
     const unsigned q = par ^ 1u;
     const unsigned fl = b.flags[i];
-    const vec2* __restrict__ pos = b.pos[par];
-    const vec2* __restrict__ vel = b.vel[par];
+    // Buffers chosen with selects, not b.pos[par]: a dynamic index into a kernel
+    // parameter would copy the parameter block to local memory.
+    const vec2* __restrict__ pos = par ? b.pos[1] : b.pos[0];
+    const vec2* __restrict__ vel = par ? b.vel[1] : b.vel[0];
+    vec2* __restrict__ pos_out = par ? b.pos[0] : b.pos[1];
+    vec2* __restrict__ vel_out = par ? b.vel[0] : b.vel[1];
     const vec2 ri = pos[i];
     vec2 vi = vel[i];
     if (!(fl & BDEM_FLAG_ACTIVE)) {
-        b.pos[q][i] = ri;
-        b.vel[q][i] = vi;
+        pos_out[i] = ri;
+        vel_out[i] = vi;
         return;
     }
     const double tau = sp->dt;
@@ -67,8 +71,8 @@ extern "C" __global__ void bdem_step(const Batch b, unsigned par) {
     const unsigned base = i * b.m;
     const unsigned n = b.nb_count[i];
     const unsigned split = b.nb_split[i];
-    const PairState* __restrict__ s_in = b.state[par];
-    PairState* __restrict__ s_out = b.state[q];
+    const PairState* __restrict__ s_in = par ? b.state[1] : b.state[0];
+    PairState* __restrict__ s_out = par ? b.state[0] : b.state[1];
 
     vec2 f = bdem_zero();
     double c[BDEM_CONTRIB] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -BDEM_INF};
@@ -160,8 +164,8 @@ extern "C" __global__ void bdem_step(const Batch b, unsigned par) {
     } else {
         bdem_prescribed_drift(&r, vi, tau);
     }
-    b.pos[q][i] = r;
-    b.vel[q][i] = vi;
+    pos_out[i] = r;
+    vel_out[i] = vi;
     const double d2 = bdem_norm2(bdem_sub(r, b.ref_pos[i]));
     atomicMax(&st->disp2_bits, (unsigned long long)__double_as_longlong(d2));
 }

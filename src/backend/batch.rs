@@ -57,6 +57,10 @@ pub const ERR_UNSTABLE: u32 = 4;
 /// `SampleState::error`: more break events than bonds (cannot happen).
 pub const ERR_EVENT_CAPACITY: u32 = 5;
 
+/// Largest number of neighbour slots per particle the rebuild kernel can hold
+/// (`BDEM_MAX_SLOTS` in `kernels/neighbor_list.cuh`).
+pub const MAX_SLOTS: usize = 64;
+
 /// Doubles of record terms per particle (`BDEM_CONTRIB`).
 pub const CONTRIB: usize = 8;
 
@@ -353,6 +357,9 @@ pub enum BatchError {
     /// A particle index does not fit the 32-bit indices of the kernels.
     #[error("the batch has {0} particles or neighbour slots, more than the kernels' 32-bit indices address")]
     TooLarge(usize),
+    /// A particle has more neighbours than the kernels' slot limit.
+    #[error("a particle has {0} listed neighbours; the GPU kernels hold at most 56 (BDEM_MAX_SLOTS = 64, less 8 of room)")]
+    TooManyNeighbours(usize),
 }
 
 /// Neighbour slots per particle for lists with at most `max_count` entries: room for the
@@ -450,6 +457,9 @@ pub fn build(comps: &[&Compression], setups: &[SampleSetup]) -> Result<HostBatch
     let lists: Vec<Vec<Vec<(u32, usize)>>> = comps.iter().map(|c| full_lists(c)).collect();
     let max_count = lists.iter().flat_map(|l| l.iter().map(Vec::len)).max().unwrap_or(0);
     let m = slots_for(max_count);
+    if m > MAX_SLOTS {
+        return Err(BatchError::TooManyNeighbours(max_count));
+    }
     let total: usize = comps.iter().map(|c| c.system.particles.len()).sum();
     if total.checked_mul(m).is_none_or(|s| s >= u32::MAX as usize) {
         return Err(BatchError::TooLarge(total * m));
@@ -644,6 +654,12 @@ mod tests {
             let line = format!("static_assert(sizeof({name}) == {size}, \"{name} layout\");");
             assert!(header.contains(&line), "kernels/batch.cuh lacks `{line}`");
         }
+    }
+
+    #[test]
+    fn slot_limit_matches_the_kernel() {
+        let k = include_str!("../../kernels/neighbor_list.cuh");
+        assert!(k.contains(&format!("#define BDEM_MAX_SLOTS {MAX_SLOTS}")));
     }
 
     #[test]

@@ -3,9 +3,13 @@
 //! LIGGGHTS-PUBLIC 3.8.0) and compared with bdem, each check with its case's tolerance.
 //!
 //! Without the binary: with env CI set the test fails (CI installs it, `.ci/run`); locally
-//! it prints why it did not run and passes. All cases together take about 10 s.
+//! it prints why it did not run and passes. The cases not marked `slow` take about 12 s
+//! (the granular sample `sample_early`, 1000 steps of 750 particles, about 1.5 s of it);
+//! the slow one (`sample_curve`, 127000 steps, about 13 s in both codes) runs with
+//! `cargo test --release --test liggghts_live -- --ignored`.
 
-use bdem::validate::liggghts::{parse_dump, Liggghts, DATA_FILE, DECK_FILE, DUMP_FILE};
+use bdem::validate::liggghts::{parse_dump, Liggghts, DATA_FILE, DECK_FILE, DUMP_FILE, LOG_FILE};
+use bdem::validate::sample;
 use bdem::validate::{load_cases, report, validate_liggghts, DEFAULT_CASES_DIR, DEFAULT_REFERENCES_DIR, LIGGGHTS};
 use std::path::PathBuf;
 
@@ -15,6 +19,18 @@ use std::path::PathBuf;
 /// differently, but not by more than that).
 #[test]
 fn bdem_matches_liggghts_run_now() {
+    run_live(false);
+}
+
+/// The long cases (`slow = true`: the granular sample's stress-strain curve to eps = 0.02):
+/// every check passes against LIGGGHTS run now, and the live outputs equal the stored ones.
+#[test]
+#[ignore]
+fn bdem_matches_liggghts_run_now_long_cases() {
+    run_live(true);
+}
+
+fn run_live(slow: bool) {
     let lig = match Liggghts::find(None) {
         Ok(l) => l,
         Err(e) if std::env::var_os("CI").is_some() => {
@@ -26,7 +42,8 @@ fn bdem_matches_liggghts_run_now() {
         }
     };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let cases = load_cases(&root.join(DEFAULT_CASES_DIR), &[]).expect("cases");
+    let cases: Vec<_> =
+        load_cases(&root.join(DEFAULT_CASES_DIR), &[]).expect("cases").into_iter().filter(|c| c.slow == slow).collect();
     let work = tempfile::tempdir().unwrap();
     let t0 = std::time::Instant::now();
     let results = validate_liggghts(&cases, &lig, work.path()).expect("validation runs");
@@ -45,6 +62,22 @@ fn bdem_matches_liggghts_run_now() {
                 "{}/{f} is stale",
                 case.name
             );
+        }
+        if case.sample.is_some() {
+            // Sample cases: every thermo series (wall rows, virial, energy, mean top force)
+            // to 1e-12 of its peak.
+            let series = |dir: &std::path::Path| {
+                let log = std::fs::read_to_string(dir.join(LOG_FILE)).unwrap();
+                sample::parse_sample_outputs(&log, &Default::default()).unwrap()
+            };
+            let (a, b) = (series(&live), series(&stored));
+            assert_eq!(a.frames.len(), b.frames.len(), "{}: record count", case.name);
+            for (q, name) in sample::SERIES.iter().enumerate() {
+                let peak = b.frames.iter().map(|f| f.series[q].abs()).fold(0.0, f64::max);
+                let worst =
+                    a.frames.iter().zip(&b.frames).map(|(x, y)| (x.series[q] - y.series[q]).abs()).fold(0.0, f64::max);
+                assert!(worst <= 1e-12 * peak, "{}: live {name} differs from the stored one by {worst:e}", case.name);
+            }
         }
         let n = case.particles.len();
         let a = parse_dump(&std::fs::read_to_string(live.join(DUMP_FILE)).unwrap(), n).unwrap();

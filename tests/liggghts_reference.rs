@@ -75,6 +75,38 @@ fn rotation_rules_and_time_step_statements_hold() {
     assert!(cluster.pass && cluster.bdem >= 1e6 && cluster.peer >= 1e6, "{}", cluster.line());
 }
 
+/// The granular sample statements of the issue, read from the comparison against the
+/// stored outputs: over the first 1000 steps the wall-row sums and the contact virial agree
+/// to rounding (<= 1e-12 of their peaks, measured <= 1.6e-15) with every particle still
+/// bit-identical at step 1000; to eps = 0.02 the curve (mean over each 1000-step record)
+/// is within the issue's 2 % of the peak, the peak and the plateau within 5 %.
+#[test]
+fn granular_sample_statements_hold() {
+    let names: Vec<String> = ["sample_early", "sample_curve"].iter().map(|s| s.to_string()).collect();
+    let cases = load_cases(&root().join(DEFAULT_CASES_DIR), &names).unwrap();
+    let results = compare_with_references(&cases, &root().join(DEFAULT_REFERENCES_DIR), None).unwrap();
+    let find = |case: &str, q: &str| {
+        results
+            .iter()
+            .find(|r| r.case.name == case)
+            .and_then(|r| r.comparison.checks.iter().find(|c| c.quantity.starts_with(q)))
+            .unwrap_or_else(|| panic!("{case}: no check `{q}`"))
+            .clone()
+    };
+    for q in ["top row force", "bottom row force", "contact virial"] {
+        let c = find("sample_early", q);
+        assert!(c.pass && c.error <= 1e-12, "{}", c.line());
+    }
+    let same = find("sample_early", "max |r_bdem - r_peer|");
+    assert!(same.quantity.contains("(750 of 750 bit-equal)") && same.bdem == 0.0, "{}", same.line());
+    let curve = find("sample_curve", "sigma_yy(eps), mean over each 1000 steps");
+    assert!(curve.pass && curve.error <= 0.02 && curve.quantity.contains("up to eps 0.0201"), "{}", curve.line());
+    let peak = find("sample_curve", "peak of the mean sigma_yy");
+    assert!(peak.pass && peak.error <= 0.05, "{}", peak.line());
+    let plateau = find("sample_curve", "plateau: mean sigma_yy");
+    assert!(plateau.pass && plateau.error <= 0.05, "{}", plateau.line());
+}
+
 fn bdem(args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_bdem"));
     c.args(args).current_dir(root());

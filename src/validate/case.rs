@@ -240,6 +240,9 @@ pub enum Quantity {
     StressStrain,
     /// Sample cases: the largest sigma_yy of the run, pointwise relative.
     PeakStress,
+    /// Sample cases: the plateau, the mean of sigma_yy over the records with eps >=
+    /// `sample.plateau_from_eps` (after the top row's impact), pointwise relative.
+    PlateauStress,
     /// YADE cases: the step at which each bond breaks, and how (tension or shear); the
     /// error is the difference in steps (tolerance 0.5: the same step).
     BreakStep,
@@ -269,6 +272,7 @@ impl Quantity {
             Quantity::Virial => "virial",
             Quantity::StressStrain => "stress_strain",
             Quantity::PeakStress => "peak_stress",
+            Quantity::PlateauStress => "plateau_stress",
             Quantity::BreakStep => "break_step",
             Quantity::YoungsModulus => "youngs_modulus",
             Quantity::BrokenBonds => "broken_bonds",
@@ -283,6 +287,7 @@ impl Quantity {
                 | Quantity::Virial
                 | Quantity::StressStrain
                 | Quantity::PeakStress
+                | Quantity::PlateauStress
                 | Quantity::YoungsModulus
                 | Quantity::BrokenBonds
         )
@@ -381,6 +386,12 @@ impl Case {
             def.check()?;
             if case.law.bonded {
                 return Err("a `[sample]` case is unbonded (d_crit = 0)".into());
+            }
+            if case.output_every == 0 || case.steps % case.output_every != 0 {
+                return Err(
+                    "a `[sample]` case needs `steps` to be a multiple of `output_every` (the last record closes an interval of the mean top-row force)"
+                        .into(),
+                );
             }
             let st = def.build(case.density_kg_per_m3, &case.contact_params(RotationRule::Project))?;
             case.particles = st.particles;

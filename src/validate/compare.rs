@@ -533,6 +533,7 @@ pub fn compare_case(
             | Quantity::Virial
             | Quantity::StressStrain
             | Quantity::PeakStress
+            | Quantity::PlateauStress
             | Quantity::YoungsModulus
             | Quantity::BrokenBonds => {
                 // Refused at load for particle cases.

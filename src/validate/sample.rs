@@ -76,10 +76,10 @@ pub struct SampleDef {
     /// delta = 0 to rounding, where the two codes' contact tests (bdem R_i + R_j - r > 0,
     /// LIGGGHTS r^2 < (R_i + R_j)^2) may disagree; gravity loads them to finite overlaps.
     pub settle_steps: u64,
-    /// The live test (`tests/liggghts_live.rs`) runs only this many steps of the case
-    /// (the fast test compares all of them against the stored outputs); default all.
+    /// Start of the plateau (strain) for `plateau_stress`: the mean of sigma_yy over the
+    /// records at eps >= this; default 0.002 (after the impact of the top row).
     #[serde(default)]
-    pub live_steps: Option<u64>,
+    pub plateau_from_eps: Option<Real>,
 }
 
 /// The generated sample: particles in bdem's order (sample, then bottom, top, left,
@@ -206,7 +206,7 @@ impl SampleDef {
 }
 
 /// Names of the per-step outputs of a sample case, in [`Frame::series`] order.
-pub const SERIES: [&str; 13] = [
+pub const SERIES: [&str; 14] = [
     "top_fx",
     "top_fy",
     "bottom_fx",
@@ -220,6 +220,7 @@ pub const SERIES: [&str; 13] = [
     "w_xy",
     "ke",
     "y_cm",
+    "top_fy_mean",
 ];
 /// Index of the virial xx in [`SERIES`] (then yy, xy).
 const W0: usize = 8;
@@ -227,6 +228,9 @@ const W0: usize = 8;
 const KE: usize = 11;
 /// Index of the centre-of-mass height in [`SERIES`].
 const YCM: usize = 12;
+/// Index in [`SERIES`] of the mean of the top row's F_y over the steps of the record
+/// interval (n - N, n] (LIGGGHTS `fix ave/time 1 N N`); at step 0 the force of step 0.
+const TOP_MEAN: usize = 13;
 /// The wall rows in [`SERIES`] order.
 const ROWS: [(Group, &str); 4] =
     [(Group::Top, "top"), (Group::Bottom, "bottom"), (Group::Left, "left"), (Group::Right, "right")];
@@ -273,7 +277,7 @@ pub fn build_sample_system(case: &Case) -> Result<System, ValidateError> {
     Ok(s)
 }
 
-fn series(s: &System) -> Vec<Real> {
+fn series(s: &System, top_mean: Real) -> Vec<Real> {
     let mut out = Vec::with_capacity(SERIES.len());
     for (g, _) in ROWS {
         let f = s.group_force(g);
@@ -292,13 +296,19 @@ fn series(s: &System) -> Vec<Real> {
             m += p.mass[i];
         }
     }
-    out.extend([ke, my / m]);
+    out.extend([ke, my / m, top_mean]);
     out
 }
 
-fn full_frame(s: &System) -> Frame {
+fn full_frame(s: &System, top_mean: Real) -> Frame {
     let p = &s.particles;
-    Frame { step: s.step, pos: p.pos.clone(), vel: p.vel.clone(), force: p.contact_force.clone(), series: series(s) }
+    Frame {
+        step: s.step,
+        pos: p.pos.clone(),
+        vel: p.vel.clone(),
+        force: p.contact_force.clone(),
+        series: series(s, top_mean),
+    }
 }
 
 /// Runs a sample case in bdem: the series every `output_every` steps, every particle
@@ -310,7 +320,12 @@ pub fn run_bdem_sample(case: &Case) -> Result<BdemRun, ValidateError> {
     let top: Vec<usize> = (0..case.groups.len()).filter(|&k| case.groups[k] == Group::Top).collect();
     let (tau, v) = (case.dt(), -def.wall_speed_m_per_s);
     let y0: Vec<Real> = top.iter().map(|&k| case.particles[k].position_m[1]).collect();
-    let mut traj = Trajectory { frames: vec![full_frame(&s)], stopped: None };
+    // LIGGGHTS' `fix ave/time 1 N N` holds 0 until its first interval ends, and the force
+    // of the step itself for N = 1.
+    let mean0 = if case.output_every == 1 { s.group_force(Group::Top).y } else { 0.0 };
+    let mut traj = Trajectory { frames: vec![full_frame(&s, mean0)], stopped: None };
+    // Sum of the top row's F_y over the steps since the last record (its mean is recorded).
+    let (mut top_sum, mut top_n) = (0.0, 0u64);
     for k in 1..=case.steps {
         for (q, &i) in top.iter().enumerate() {
             s.particles.pos[i].y = start_for(y0[q] + v * (k as Real * tau), v * tau);
@@ -319,14 +334,38 @@ pub fn run_bdem_sample(case: &Case) -> Result<BdemRun, ValidateError> {
             traj.stopped = Some(format!("bdem stopped at step {k}: {e}"));
             break;
         }
+        top_sum += s.group_force(Group::Top).y;
+        top_n += 1;
+        let record = k % case.output_every == 0;
+        let mean = top_sum / top_n as Real;
+        if record {
+            (top_sum, top_n) = (0.0, 0);
+        }
         if k == case.steps {
-            traj.frames.push(full_frame(&s));
-        } else if k % case.output_every == 0 {
-            traj.frames.push(Frame { step: k, pos: vec![], vel: vec![], force: vec![], series: series(&s) });
+            traj.frames.push(full_frame(&s, mean));
+        } else if record {
+            traj.frames.push(Frame { step: k, pos: vec![], vel: vec![], force: vec![], series: series(&s, mean) });
         }
     }
     Ok(BdemRun { trajectory: traj, bonds: Vec::new(), rule: RotationRule::Project, models_part_at: None })
 }
+
+/// LIGGGHTS' `neigh_modify contact_distance_factor` of the sample decks.
+///
+/// With the default 1, LIGGGHTS' `pair gran` calls the contact model's `surfacesClose`
+/// (which zeroes the tangential spring of `tangential history`) only for pairs with
+/// (R_i + R_j)^2 <= r^2 < (f (R_i + R_j))^2, an empty band: a contact that opens keeps its
+/// spring (and its contact flag, so `fix contact/history` carries it over neighbour-list
+/// builds), and if it closes again it resumes from that spring plus v_t tau
+/// (`pair_gran_base.h` L356-420, `tangential_model_history.h` `surfacesClose`). bdem
+/// clears the spring when a contact opens (MODEL.md §3). With f > 1 the spring is zeroed
+/// at the first step the pair is open, as in bdem, provided that step's gap is inside the
+/// band: gap <= |v_rel| tau < (f - 1)(R_i + R_j). f = 1.01 gives a band of 0.2 um for the
+/// smallest pair of 10 um particles, which a gap opening in one step (tau ~ 1e-9 s) reaches
+/// only at |v_rel| > 200 m/s (the walls move at 0.2 m/s). Nothing else depends on f here:
+/// the contact test is r^2 < (R_i + R_j)^2 whatever f, and the neighbour cut-off grows by
+/// (f - 1)(R_i + R_j) (the skin is unchanged).
+pub const CONTACT_DISTANCE_FACTOR: Real = 1.01;
 
 /// The position p from which bdem's drift of a prescribed particle, p + (v tau), lands
 /// exactly on `target`: LIGGGHTS' `fix move linear` puts the top row at
@@ -421,7 +460,15 @@ pub fn sample_deck(case: &Case, num: impl Fn(Real) -> String) -> String {
     }
     let _ = writeln!(s, "neighbor {} bin", num(SKIN_M));
     let _ = writeln!(s, "# type 1 sample, 2 fixed walls, 3 top row; no wall-wall pairs (bdem lists none)");
-    let _ = writeln!(s, "neigh_modify delay 0 exclude type 2 2 exclude type 2 3 exclude type 3 3");
+    let _ = writeln!(
+        s,
+        "# contact_distance_factor > 1: a pair that opens has its tangential spring zeroed (surfacesClose), as bdem does"
+    );
+    let _ = writeln!(
+        s,
+        "neigh_modify delay 0 contact_distance_factor {} exclude type 2 2 exclude type 2 3 exclude type 3 3",
+        num(CONTACT_DISTANCE_FACTOR)
+    );
     let nine = |v: Real| vec![num(v); 9].join(" ");
     let _ = writeln!(s, "fix m1 all property/global kn peratomtypepair 3 {}", nine(l.k_n_n_per_m));
     let _ = writeln!(s, "fix m2 all property/global kt peratomtypepair 3 {}", nine(l.k_t_n_per_m));
@@ -452,7 +499,10 @@ pub fn sample_deck(case: &Case, num: impl Fn(Real) -> String) -> String {
     let _ = writeln!(s, "compute vir all reduce sum c_sa[1] c_sa[2] c_sa[4]");
     let _ = writeln!(s, "compute ke free ke");
     let _ = writeln!(s, "compute com free com");
-    cols.push("c_vir[1] c_vir[2] c_vir[3] c_ke c_com[2]".into());
+    let n = case.output_every;
+    let _ = writeln!(s, "# mean of the top row's F_y over the steps of each record interval (n - {n}, n]");
+    let _ = writeln!(s, "fix avtop all ave/time 1 {n} {n} c_ftop[2]");
+    cols.push("c_vir[1] c_vir[2] c_vir[3] c_ke c_com[2] f_avtop".into());
     let _ = writeln!(s, "thermo_style custom {}", cols.join(" "));
     let _ = writeln!(s, "thermo_modify norm no format float %.17g");
     let _ = writeln!(s, "thermo {}", case.output_every);
@@ -682,6 +732,12 @@ pub fn compare_sample(case: &Case, bdem: &BdemRun, peer_traj: &Trajectory, peer:
     let w_t = def.box_width_m * def.thickness();
     let eps: Vec<Real> = a.iter().map(|f| def.wall_speed_m_per_s * case.dt() * f.step as Real / h0(case)).collect();
     let sigma = |fr: &[Frame]| -> Vec<Real> { fr.iter().map(|f| f.series[1] / w_t).collect() };
+    // The curve: sigma_yy from the mean top-row force of each record interval (frames 1..,
+    // at the strain of the interval's middle); frame 0 is the state before loading.
+    let n_rec = case.output_every as Real;
+    let eps_mid: Vec<Real> =
+        eps.iter().skip(1).map(|e| e - 0.5 * (n_rec - 1.0) * def.wall_speed_m_per_s * case.dt() / h0(case)).collect();
+    let sigma_mean = |fr: &[Frame]| -> Vec<Real> { fr.iter().skip(1).map(|f| f.series[TOP_MEAN] / w_t).collect() };
     for c in &case.compares {
         let tol = c.tolerance;
         match c.quantity {
@@ -746,37 +802,92 @@ pub fn compare_sample(case: &Case, bdem: &BdemRun, peer_traj: &Trajectory, peer:
                 ));
             }
             Quantity::StressStrain => {
-                let (sa, sb) = (sigma(a), sigma(b));
                 let wrap = |v: &[Real]| -> Vec<Vec<Real>> { v.iter().map(|x| vec![*x]).collect() };
+                let (sa, sb) = (sigma_mean(a), sigma_mean(b));
+                if sa.is_empty() {
+                    out.checks.push(Check::failed(name, "stress_strain: no record interval".into()));
+                    continue;
+                }
                 let (e, k) = max_norm_error(&wrap(&sa), &wrap(&sb));
                 out.checks.push(Check::from_error(
                     name,
-                    format!("sigma_yy(eps) up to eps {:.4} (worst eps {:.5})", eps[eps.len() - 1], eps[k]),
+                    format!(
+                        "sigma_yy(eps), mean over each {} steps, up to eps {:.4} (worst eps {:.5})",
+                        case.output_every,
+                        eps[eps.len() - 1],
+                        eps_mid[k]
+                    ),
                     sa[k],
                     sb[k],
                     e,
                     tol,
                 ));
+                // The instantaneous force at the record steps (what the curve would be
+                // without the interval mean), reported.
+                let (ia, ib) = (sigma(a), sigma(b));
+                let (e, k) = max_norm_error(&wrap(&ia), &wrap(&ib));
+                out.checks.push(Check::info(
+                    name,
+                    format!("sigma_yy(eps) at the record steps, no mean (worst eps {:.5})", eps[k]),
+                    ia[k],
+                    ib[k],
+                    e,
+                ));
                 out.plots.push(plot(
                     "stress_strain.png",
-                    format!("{name}: sigma_yy = F_top / (w t)"),
+                    format!("{name}: sigma_yy = mean F_top / (w t) over each {} steps", case.output_every),
                     "eps_yy",
                     "sigma_yy (Pa)",
-                    &eps,
+                    &eps_mid,
                     sa,
                     sb,
                     peer,
                 ));
+                out.plots.push(plot(
+                    "stress_strain_instantaneous.png",
+                    format!("{name}: sigma_yy = F_top / (w t) at the record steps"),
+                    "eps_yy",
+                    "sigma_yy (Pa)",
+                    &eps,
+                    ia,
+                    ib,
+                    peer,
+                ));
             }
             Quantity::PeakStress => {
-                let (sa, sb) = (sigma(a), sigma(b));
+                let (sa, sb) = (sigma_mean(a), sigma_mean(b));
+                if sa.is_empty() {
+                    out.checks.push(Check::failed(name, "peak_stress: no record interval".into()));
+                    continue;
+                }
                 let peak = |v: &[Real]| {
                     v.iter().enumerate().fold((Real::NEG_INFINITY, 0), |m, (k, &x)| if x > m.0 { (x, k) } else { m })
                 };
                 let ((pa, ka), (pb, kb)) = (peak(&sa), peak(&sb));
                 out.checks.push(Check::relative(
                     name,
-                    format!("peak sigma_yy (at eps {:.5} / {:.5})", eps[ka], eps[kb]),
+                    format!("peak of the mean sigma_yy (at eps {:.5} / {:.5})", eps_mid[ka], eps_mid[kb]),
+                    pa,
+                    pb,
+                    pb.abs(),
+                    tol,
+                ));
+            }
+            Quantity::PlateauStress => {
+                let (sa, sb) = (sigma_mean(a), sigma_mean(b));
+                let from = def.plateau_from_eps.unwrap_or(0.002);
+                let mean = |v: &[Real]| {
+                    let sel: Vec<Real> = v.iter().zip(&eps_mid).filter(|(_, e)| **e >= from).map(|(x, _)| *x).collect();
+                    (sel.iter().sum::<Real>() / sel.len() as Real, sel.len())
+                };
+                let ((pa, n), (pb, _)) = (mean(&sa), mean(&sb));
+                if n == 0 {
+                    out.checks.push(Check::failed(name, format!("plateau_stress: no record at eps >= {from}")));
+                    continue;
+                }
+                out.checks.push(Check::relative(
+                    name,
+                    format!("plateau: mean sigma_yy over eps {from} to {:.4} ({n} records)", eps[eps.len() - 1]),
                     pa,
                     pb,
                     pb.abs(),

@@ -23,9 +23,14 @@
 //! only statistical quantities can agree. Early on the codes agree to rounding: positions
 //! stay bit-identical as long as the per-step increments round the same way, and the
 //! only systematic difference is the top row, which LIGGGHTS places at y0 - v n tau while
-//! bdem adds -v tau each step (a random walk of ~sqrt(n)/2 ulp). So the wall forces and
-//! the virial are compared to rounding over the first 100 steps, and the stress-strain
-//! curve sigma_yy = F_top,y / (w t) within 2 % up to eps = 0.02 and its peak within 5 %.
+//! bdem adds -v tau each step (removed by [`start_for`]), and LIGGGHTS' default of
+//! keeping the tangential spring of a contact that opened (removed by
+//! [`CONTACT_DISTANCE_FACTOR`]). So the wall forces and the virial are compared to
+//! rounding over the first steps (`sample_early`: 1000), and the stress-strain curve
+//! sigma_yy = F_top,y / (w t), with F_top,y averaged over each record interval in both
+//! codes (the slip events of the flowing packing come at different steps once the
+//! trajectories part), within 2 % up to eps = 0.02, its peak and plateau within 5 %
+//! (`sample_curve`; validation/README.md has the measurements).
 
 use super::case::{Case, ParticleDef};
 use super::compare::{relative_error, CaseComparison, Check, Curve, PlotData};

@@ -385,9 +385,23 @@ pub fn start_for(target: Real, step: Real) -> Real {
         if got == target {
             return p;
         }
-        p = if got < target { p.next_up() } else { p.next_down() };
+        p = next_ulp(p, got < target);
     }
     target - step
+}
+
+/// The neighbouring double of `p` towards +inf (`up`) or -inf (`f64::next_up` and
+/// `next_down`, which need Rust 1.86; the crate's MSRV is 1.82).
+fn next_ulp(p: Real, up: bool) -> Real {
+    if p.is_nan() || p.is_infinite() {
+        return p;
+    }
+    if p == 0.0 {
+        let t = Real::from_bits(1);
+        return if up { t } else { -t };
+    }
+    let b = p.to_bits();
+    Real::from_bits(if (p > 0.0) == up { b + 1 } else { b - 1 })
 }
 
 /// LIGGGHTS atom type of a group: 1 sample, 2 fixed walls, 3 the moving top row.
@@ -635,6 +649,7 @@ pub fn sample_max_angular_frequency(case: &Case) -> Real {
     lambda.max(0.0).sqrt()
 }
 
+#[allow(clippy::too_many_arguments)]
 fn plot(
     file: &str,
     title: String,

@@ -9,7 +9,10 @@
 #pragma once
 #include "batch.cuh"
 
+// Threads per block of bdem_maintain (the host emulation of tests/emu/ builds with 1).
+#ifndef BDEM_MAINT_THREADS
 #define BDEM_MAINT_THREADS 256
+#endif
 
 // Sums (max for the last term) the record terms of the sample's particles into out[] on
 // thread 0. Every thread of the block must call it.

@@ -2,8 +2,8 @@
 //! against the CPU engine, on the `small` preset (300 particles, 108 wall particles,
 //! ~590 bonds, ~100 of them breaking).
 //!
-//! 1. **Trajectory**: the same started compression run 20 record intervals (~8,900 steps,
-//!    breaks and rebuilds included) on the CPU and on the GPU. Expected: positions,
+//! 1. **Trajectory**: the same started compression run 400 record intervals (~177,000
+//!    steps to eps ~0.04, breaks and rebuilds included) on the CPU and on the GPU. Expected: positions,
 //!    velocities, accelerations, contact forces, pair histories, bond breaks (step, pair,
 //!    mode, place) and the number of rebuilds bit for bit equal (same law, same gather
 //!    order, same integrator, `--fmad=false`). The record sums are added in another order
@@ -19,11 +19,15 @@
 //! Without a usable CUDA device each test prints "skipped: no CUDA device" and passes,
 //! unless `BDEM_REQUIRE_GPU=1`, which makes it fail (scripts/gpu-check.sh sets it).
 
+#[path = "common/parity.rs"]
+mod parity;
+
 use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
-use bdem::math::{Real, Vec2};
-use bdem::protocol::uniaxial::{prepare, Compression, Quiet, RunOptions};
+use bdem::math::Real;
+use bdem::protocol::uniaxial::{Compression, Quiet};
+use parity::{assert_same_records, assert_same_state, cpu_records, deck, rel, started};
 
 fn gpu_or_skip() -> bool {
     match bdem::backend::resolve(bdem::backend::BackendChoice::Cuda) {
@@ -41,92 +45,9 @@ fn gpu_or_skip() -> bool {
     }
 }
 
-fn deck(overrides: &[&str]) -> Deck {
-    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    Deck::from_toml_with_overrides(preset("small").unwrap(), &o).unwrap()
-}
-
-fn started(d: &Deck) -> Compression {
-    let prep = prepare(d, &RunOptions::default(), &mut Quiet).unwrap();
-    Compression::start(prep, d).unwrap()
-}
-
-/// Runs `c` on the CPU until it has `records` records (or its stop).
-fn cpu_records(mut c: Compression, d: &Deck, records: usize) -> Compression {
-    c.run(d, &mut Quiet, &mut |c| Ok(c.records.len() < records)).unwrap();
-    c
-}
-
 fn gpu(cs: Vec<Compression>, decks: &[&Deck], max_steps: Option<u64>) -> Vec<Compression> {
     let out = compress_batch(cs, decks, &GpuOptions { max_steps, ..GpuOptions::default() }, &mut Quiet).unwrap();
     out.results.into_iter().map(|r| r.unwrap()).collect()
-}
-
-fn rel(a: Real, b: Real) -> Real {
-    if a == b {
-        0.0
-    } else {
-        (a - b).abs() / a.abs().max(b.abs())
-    }
-}
-
-fn bits(v: &[Vec2]) -> Vec<(u64, u64)> {
-    v.iter().map(|x| (x.x.to_bits(), x.y.to_bits())).collect()
-}
-
-/// Asserts two compressions carry the same state bit for bit.
-fn assert_same_state(a: &Compression, b: &Compression, what: &str) {
-    let (pa, pb) = (&a.system.particles, &b.system.particles);
-    for (name, x, y) in [
-        ("positions", &pa.pos, &pb.pos),
-        ("velocities", &pa.vel, &pb.vel),
-        ("accelerations", &pa.acc, &pb.acc),
-        ("contact forces", &pa.contact_force, &pb.contact_force),
-    ] {
-        let (bx, by) = (bits(x), bits(y));
-        let differ = bx.iter().zip(&by).filter(|(p, q)| p != q).count();
-        let worst = x.iter().zip(y.iter()).map(|(p, q)| rel(p.x, q.x).max(rel(p.y, q.y))).fold(0.0, Real::max);
-        println!("{what}: {name}: {differ} of {} differ, largest relative difference {worst:.3e}", x.len());
-        assert_eq!(differ, 0, "{what}: {name} differ");
-    }
-    assert_eq!(a.system.neighbors.pairs, b.system.neighbors.pairs, "{what}: pair lists and histories");
-    assert_eq!(a.system.bonds.breaks, b.system.bonds.breaks, "{what}: bond breaks");
-    assert_eq!(a.system.neighbors.builds, b.system.neighbors.builds, "{what}: rebuilds");
-    assert_eq!(a.system.neighbors.lost_bonds, 0);
-    assert_eq!(b.system.neighbors.lost_bonds, 0);
-    assert_eq!((a.system.step, a.system.time.to_bits()), (b.system.step, b.system.time.to_bits()), "{what}: clock");
-    assert_eq!(a.steps, b.steps, "{what}: steps");
-}
-
-/// Asserts two record lists agree: strains, counts, steps, times exactly, stresses and
-/// kinetic energies to `tol` relative (0: exactly).
-fn assert_same_records(a: &Compression, b: &Compression, tol: Real, what: &str) {
-    assert_eq!(a.records.len(), b.records.len(), "{what}: number of records");
-    let mut worst: Real = 0.0;
-    for (x, y) in a.records.iter().zip(&b.records) {
-        assert_eq!(x.eps_yy.to_bits(), y.eps_yy.to_bits(), "{what}: strain at step {}", x.step);
-        assert_eq!(
-            (x.step, x.time_s.to_bits(), x.bonds_intact, x.broken_tension, x.broken_shear),
-            (y.step, y.time_s.to_bits(), y.bonds_intact, y.broken_tension, y.broken_shear),
-            "{what}: record at step {}",
-            x.step
-        );
-        let scale = x.sigma_yy_contacts_pa.abs().max(1.0);
-        for (p, q, sc) in [
-            (x.sigma_yy_contacts_pa, y.sigma_yy_contacts_pa, scale),
-            (x.sigma_xx_contacts_pa, y.sigma_xx_contacts_pa, scale),
-            (x.sigma_xy_contacts_pa, y.sigma_xy_contacts_pa, scale),
-            (x.sigma_yy_wall_pa, y.sigma_yy_wall_pa, x.sigma_yy_wall_pa.abs().max(1.0)),
-            (x.kinetic_energy_j, y.kinetic_energy_j, x.kinetic_energy_j.abs().max(1e-300)),
-        ] {
-            worst = worst.max((p - q).abs() / sc);
-        }
-    }
-    println!(
-        "{what}: {} records, largest relative difference of the sums {worst:.3e} (tolerance {tol:e})",
-        a.records.len()
-    );
-    assert!(worst <= tol, "{what}: record sums differ by {worst:e} > {tol:e}");
 }
 
 #[test]
@@ -136,7 +57,9 @@ fn trajectory_matches_the_cpu_bit_for_bit() {
     }
     let d = deck(&[]);
     let c0 = started(&d);
-    let k = 20;
+    // 400 record intervals (~177,000 steps, to eps ~0.04): the first bond breaks at eps
+    // 0.0137, ten have broken by eps 0.037.
+    let k = 400;
     let cpu = cpu_records(c0.clone(), &d, 1 + k);
     let g = gpu(vec![c0.clone()], &[&d], Some(k as u64 * c0.interval)).remove(0);
     println!(

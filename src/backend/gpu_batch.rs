@@ -283,28 +283,41 @@ fn setup_of(c: &Compression, deck: &Deck, opts: &GpuOptions) -> SampleSetup {
     }
 }
 
-/// Runs the compression phase of every compression on the GPU; see the module docs.
-///
-/// `Err` (never a panic) when the device cannot be used at all (no driver, no NVRTC, a
-/// kernel that does not compile, a failed launch); a problem of one sample (an
-/// instability, a capacity exceeded) is that sample's `Err` in the outcome.
-pub fn compress_batch(
-    comps: Vec<Compression>,
-    decks: &[&Deck],
-    opts: &GpuOptions,
-    obs: &mut dyn Observer,
-) -> Result<BatchOutcome, String> {
-    assert_eq!(comps.len(), decks.len(), "one deck per compression");
-    assert!(opts.graph_steps >= 2 && opts.graph_steps % 2 == 0, "graph_steps must be even and >= 2");
-    let t_setup = Instant::now();
-    let (ctx, info) = cuda::context()?;
-    let step_fn = cuda::load_function(cuda::STEP_SOURCE, "bdem_step")?;
-    let maint_fn = cuda::load_function(cuda::MAINTAIN_SOURCE, "bdem_maintain")?;
+/// The host side of a batch run before the device takes over: every compression's
+/// loop-top test and first half step done (the CPU's own code), the batch built.
+pub struct BatchPlan {
+    results: Vec<Option<Result<Compression, RunError>>>,
+    running: Vec<(usize, Compression, u64, Real)>,
+    /// The batch's arrays (None when no compression is left to run).
+    pub batch: Option<HostBatch>,
+}
 
-    // Host side of step 1 (the CPU loop's top: the stop test, the strain of the break
-    // records, the drift and the rebuild) for every compression still going.
+/// What a run reads back from the device (or the host emulation) at its end.
+pub struct Readback {
+    /// Sample bookkeeping.
+    pub state: Vec<SampleState>,
+    /// Snapshot positions, velocities, accelerations, contact forces.
+    pub snap: [Vec<Vec2>; 4],
+    /// Positions at the last build.
+    pub ref_pos: Vec<Vec2>,
+    /// Neighbour counts, splits, lists, bond ids.
+    pub lists: [Vec<u32>; 4],
+    /// Both pair-history buffers.
+    pub hist: [Vec<PairState>; 2],
+    /// Records.
+    pub records: Vec<DeviceRecord>,
+    /// Break events.
+    pub events: Vec<BreakEvent>,
+}
+
+/// Steps 1 of the device run on the host: for each compression the CPU loop's top (the
+/// stop test, the strain of the break records) and the first half kick, drift and rebuild
+/// ([`crate::system::System::begin_step`]); then the batch of those still going.
+pub fn plan(comps: Vec<Compression>, decks: &[&Deck], opts: &GpuOptions) -> Result<BatchPlan, String> {
+    assert_eq!(comps.len(), decks.len(), "one deck per compression");
     let mut results: Vec<Option<Result<Compression, RunError>>> = Vec::with_capacity(comps.len());
-    let mut running: Vec<(usize, Compression, SampleSetup, u64, Real)> = Vec::new();
+    let mut running: Vec<(usize, Compression, u64, Real)> = Vec::new();
+    let mut setups = Vec::new();
     for (k, mut c) in comps.into_iter().enumerate() {
         let deck = decks[k];
         if c.done || c.should_stop(deck) {
@@ -320,117 +333,335 @@ pub fn compress_batch(
             continue;
         }
         results.push(None);
-        running.push((k, c, setup, step0, time0));
+        setups.push(setup);
+        running.push((k, c, step0, time0));
     }
-    let mut stats = GpuRunStats { device: info.name.clone(), samples: running.len(), ..Default::default() };
-    if running.is_empty() {
-        return Ok(BatchOutcome { results: results.into_iter().map(|r| r.expect("set")).collect(), stats });
+    let batch = if running.is_empty() {
+        None
+    } else {
+        let refs: Vec<&Compression> = running.iter().map(|r| &r.1).collect();
+        Some(batch::build(&refs, &setups).map_err(|e| e.to_string())?)
+    };
+    Ok(BatchPlan { results, running, batch })
+}
+
+/// The last part of a run on the host: each sample's readback written into its
+/// compression ([`Compression`] as `Compression::run` leaves it), one result per
+/// compression handed to [`plan`], in order.
+pub fn finish(plan: BatchPlan, rb: Readback, decks: &[&Deck]) -> Vec<Result<Compression, RunError>> {
+    let BatchPlan { mut results, running, batch } = plan;
+    if let Some(mut hb) = batch {
+        hb.state = rb.state;
+        let [pos, vel, acc, force] = rb.snap;
+        hb.pos = pos;
+        hb.vel = vel;
+        hb.ref_pos = rb.ref_pos;
+        let [count, split, nb_j, bond_id] = rb.lists;
+        hb.nb_count = count;
+        hb.nb_split = split;
+        hb.nb_j = nb_j;
+        hb.bond_id = bond_id;
+        for (s, (k, c, step0, time0)) in running.into_iter().enumerate() {
+            let r = assemble(&hb, s, c, step0, time0, &rb.hist, &acc, &force, &rb.records, &rb.events, decks[k]);
+            results[k] = Some(r);
+        }
     }
-    let refs: Vec<&Compression> = running.iter().map(|r| &r.1).collect();
-    let setups: Vec<SampleSetup> = running.iter().map(|r| r.2).collect();
-    let mut hb = batch::build(&refs, &setups).map_err(|e| e.to_string())?;
+    results.into_iter().map(|r| r.expect("every sample has a result")).collect()
+}
+
+/// Runs the compression phase of every compression on the GPU; see the module docs.
+///
+/// `Err` (never a panic) when the device cannot be used at all (no driver, no NVRTC, a
+/// kernel that does not compile, a failed launch); a problem of one sample (an
+/// instability, a capacity exceeded) is that sample's `Err` in the outcome.
+pub fn compress_batch(
+    comps: Vec<Compression>,
+    decks: &[&Deck],
+    opts: &GpuOptions,
+    obs: &mut dyn Observer,
+) -> Result<BatchOutcome, String> {
+    assert!(opts.graph_steps >= 2 && opts.graph_steps % 2 == 0, "graph_steps must be even and >= 2");
+    let t_setup = Instant::now();
+    let (ctx, info) = cuda::context()?;
+    let step_fn = cuda::load_function(cuda::STEP_SOURCE, "bdem_step")?;
+    let maint_fn = cuda::load_function(cuda::MAINTAIN_SOURCE, "bdem_maintain")?;
+    let plan = plan(comps, decks, opts)?;
+    let mut stats = GpuRunStats { device: info.name.clone(), samples: plan.running.len(), ..Default::default() };
+    let Some(hb) = &plan.batch else {
+        let results = finish(plan, Readback::empty(), decks);
+        return Ok(BatchOutcome { results, stats });
+    };
     let n = hb.sample_of.len();
     let n_samples = hb.params.len();
     stats.particles = n;
     stats.slots = hb.m as usize;
 
-    let result = (|| -> Result<(), String> {
-        let stream = ctx.new_stream().map_err(derr("creating a stream"))?;
-        let dev = DeviceBatch::upload(&stream, &hb)?;
-        stats.device_bytes = dev.bytes();
-        let bp = dev.pointers(&stream, n, hb.m);
-        stream.synchronize().map_err(derr("uploading the batch"))?;
-        let step_cfg = LaunchConfig {
-            grid_dim: ((n as u32).div_ceil(STEP_BLOCK), 1, 1),
-            block_dim: (STEP_BLOCK, 1, 1),
-            shared_mem_bytes: 0,
-        };
-        let maint_cfg =
-            LaunchConfig { grid_dim: (n_samples as u32, 1, 1), block_dim: (MAINT_BLOCK, 1, 1), shared_mem_bytes: 0 };
-        let launch_pair = |par: u32| -> Result<(), String> {
-            let mut l = stream.launch_builder(&step_fn);
-            l.arg(&bp).arg(&par);
-            // SAFETY: bdem_step(const Batch, unsigned): `bp` holds the addresses of the
-            // live arrays of `dev` with the sizes the kernels index (built by batch::build);
-            // the arrays outlive every launch (dropped after the final synchronize).
-            unsafe { l.launch(step_cfg) }.map_err(derr("launching bdem_step"))?;
-            let mut l = stream.launch_builder(&maint_fn);
-            l.arg(&bp).arg(&par);
-            // SAFETY: as above, bdem_maintain(const Batch, unsigned), one block per sample.
-            unsafe { l.launch(maint_cfg) }.map_err(derr("launching bdem_maintain"))?;
-            Ok(())
-        };
-        stream
-            .begin_capture(cudarc::driver::sys::CUstreamCaptureMode::CU_STREAM_CAPTURE_MODE_THREAD_LOCAL)
-            .map_err(derr("capturing the step graph"))?;
-        let captured = (0..opts.graph_steps).try_for_each(|k| launch_pair(k % 2));
-        let graph = stream
-            .end_capture(cudarc::driver::sys::CUgraphInstantiate_flags(0))
-            .map_err(derr("instantiating the step graph"))?;
-        captured?;
-        let graph = graph.ok_or("the captured step graph is empty")?;
-        graph.upload().map_err(derr("uploading the step graph"))?;
-        stream.synchronize().map_err(derr("preparing the step graph"))?;
-        stats.setup_time = t_setup.elapsed();
+    let stream = ctx.new_stream().map_err(derr("creating a stream"))?;
+    let dev = DeviceBatch::upload(&stream, hb)?;
+    stats.device_bytes = dev.bytes();
+    let bp = dev.pointers(&stream, n, hb.m);
+    stream.synchronize().map_err(derr("uploading the batch"))?;
+    let step_cfg = LaunchConfig {
+        grid_dim: ((n as u32).div_ceil(STEP_BLOCK), 1, 1),
+        block_dim: (STEP_BLOCK, 1, 1),
+        shared_mem_bytes: 0,
+    };
+    let maint_cfg =
+        LaunchConfig { grid_dim: (n_samples as u32, 1, 1), block_dim: (MAINT_BLOCK, 1, 1), shared_mem_bytes: 0 };
+    let launch_pair = |par: u32| -> Result<(), String> {
+        let mut l = stream.launch_builder(&step_fn);
+        l.arg(&bp).arg(&par);
+        // SAFETY: bdem_step(const Batch, unsigned): `bp` holds the addresses of the live
+        // arrays of `dev` with the sizes the kernels index (built by batch::build); the
+        // arrays outlive every launch (dropped after the final synchronize).
+        unsafe { l.launch(step_cfg) }.map_err(derr("launching bdem_step"))?;
+        let mut l = stream.launch_builder(&maint_fn);
+        l.arg(&bp).arg(&par);
+        // SAFETY: as above, bdem_maintain(const Batch, unsigned), one block per sample.
+        unsafe { l.launch(maint_cfg) }.map_err(derr("launching bdem_maintain"))?;
+        Ok(())
+    };
+    stream
+        .begin_capture(cudarc::driver::sys::CUstreamCaptureMode::CU_STREAM_CAPTURE_MODE_THREAD_LOCAL)
+        .map_err(derr("capturing the step graph"))?;
+    let captured = (0..opts.graph_steps).try_for_each(|k| launch_pair(k % 2));
+    let graph = stream
+        .end_capture(cudarc::driver::sys::CUgraphInstantiate_flags(0))
+        .map_err(derr("instantiating the step graph"))?;
+    captured?;
+    let graph = graph.ok_or("the captured step graph is empty")?;
+    graph.upload().map_err(derr("uploading the step graph"))?;
+    stream.synchronize().map_err(derr("preparing the step graph"))?;
+    stats.setup_time = t_setup.elapsed();
 
-        // The longest any sample may take: its record reserve, or max_steps.
-        let longest =
-            hb.params.iter().map(|p| (p.rec_capacity as u64 * p.interval).min(p.max_steps)).max().unwrap_or(0);
-        let max_launches = longest.div_ceil(opts.graph_steps as u64) + 1;
-        let total_est: u64 = longest;
-        obs.phase_start("compression (cuda)", total_est);
-        let t_run = Instant::now();
-        let mut launches = 0u64;
-        let mut states = hb.state.clone();
-        loop {
-            for _ in 0..opts.sync_every {
-                graph.launch().map_err(derr("launching the step graph"))?;
-                launches += 1;
-            }
-            stream.memcpy_dtoh(&dev.st, &mut states).map_err(derr("reading the sample states"))?;
-            stream.synchronize().map_err(derr("running the step graph"))?;
-            let running_now = states.iter().filter(|s| s.stop == STOP_RUNNING).count();
-            let done_steps = states.iter().map(|s| s.step).max().unwrap_or(0);
-            obs.progress(done_steps, &format!("{} of {} samples running", running_now, n_samples));
-            if running_now == 0 || launches >= max_launches {
-                break;
-            }
+    let max_launches = longest_run(hb).div_ceil(opts.graph_steps as u64) + 1;
+    obs.phase_start("compression (cuda)", longest_run(hb));
+    let t_run = Instant::now();
+    let mut launches = 0u64;
+    let mut states = hb.state.clone();
+    loop {
+        for _ in 0..opts.sync_every {
+            graph.launch().map_err(derr("launching the step graph"))?;
+            launches += 1;
         }
-        stats.run_time = t_run.elapsed();
-        stats.steps_launched = launches * opts.graph_steps as u64;
-        stats.particle_steps = states.iter().zip(&hb.params).map(|(s, p)| s.step * (p.p1 - p.p0) as u64).sum();
-        obs.phase_end("compression (cuda)", stats.steps_launched);
+        stream.memcpy_dtoh(&dev.st, &mut states).map_err(derr("reading the sample states"))?;
+        stream.synchronize().map_err(derr("running the step graph"))?;
+        let running_now = states.iter().filter(|s| s.stop == STOP_RUNNING).count();
+        let done_steps = states.iter().map(|s| s.step).max().unwrap_or(0);
+        obs.progress(done_steps, &format!("{running_now} of {n_samples} samples running"));
+        if running_now == 0 || launches >= max_launches {
+            break;
+        }
+    }
+    stats.run_time = t_run.elapsed();
+    stats.steps_launched = launches * opts.graph_steps as u64;
+    stats.particle_steps = states.iter().zip(&hb.params).map(|(s, p)| s.step * (p.p1 - p.p0) as u64).sum();
+    obs.phase_end("compression (cuda)", stats.steps_launched);
 
-        let t_fin = Instant::now();
-        hb.state = states;
-        let rd = |what: &'static str| derr(what);
-        hb.pos = stream.clone_dtoh(&dev.snap_pos).map_err(rd("reading positions"))?;
-        hb.vel = stream.clone_dtoh(&dev.snap_vel).map_err(rd("reading velocities"))?;
-        let acc = stream.clone_dtoh(&dev.snap_acc).map_err(rd("reading accelerations"))?;
-        let force = stream.clone_dtoh(&dev.snap_force).map_err(rd("reading forces"))?;
-        hb.ref_pos = stream.clone_dtoh(&dev.ref_pos).map_err(rd("reading build positions"))?;
-        hb.nb_count = stream.clone_dtoh(&dev.nb_count).map_err(rd("reading lists"))?;
-        hb.nb_split = stream.clone_dtoh(&dev.nb_split).map_err(rd("reading lists"))?;
-        hb.nb_j = stream.clone_dtoh(&dev.nb_j).map_err(rd("reading lists"))?;
-        hb.bond_id = stream.clone_dtoh(&dev.bond_id).map_err(rd("reading bonds"))?;
-        let hist = [
+    let t_fin = Instant::now();
+    let rd = |what: &'static str| derr(what);
+    let rb = Readback {
+        state: states,
+        snap: [
+            stream.clone_dtoh(&dev.snap_pos).map_err(rd("reading positions"))?,
+            stream.clone_dtoh(&dev.snap_vel).map_err(rd("reading velocities"))?,
+            stream.clone_dtoh(&dev.snap_acc).map_err(rd("reading accelerations"))?,
+            stream.clone_dtoh(&dev.snap_force).map_err(rd("reading forces"))?,
+        ],
+        ref_pos: stream.clone_dtoh(&dev.ref_pos).map_err(rd("reading build positions"))?,
+        lists: [
+            stream.clone_dtoh(&dev.nb_count).map_err(rd("reading lists"))?,
+            stream.clone_dtoh(&dev.nb_split).map_err(rd("reading lists"))?,
+            stream.clone_dtoh(&dev.nb_j).map_err(rd("reading lists"))?,
+            stream.clone_dtoh(&dev.bond_id).map_err(rd("reading bonds"))?,
+        ],
+        hist: [
             stream.clone_dtoh(&dev.state[0]).map_err(rd("reading histories"))?,
             stream.clone_dtoh(&dev.state[1]).map_err(rd("reading histories"))?,
-        ];
-        let records = stream.clone_dtoh(&dev.records).map_err(rd("reading records"))?;
-        let events = stream.clone_dtoh(&dev.events).map_err(rd("reading break events"))?;
-        stream.synchronize().map_err(derr("reading the results"))?;
-        drop(graph);
+        ],
+        records: stream.clone_dtoh(&dev.records).map_err(rd("reading records"))?,
+        events: stream.clone_dtoh(&dev.events).map_err(rd("reading break events"))?,
+    };
+    stream.synchronize().map_err(derr("reading the results"))?;
+    drop(graph);
+    drop(dev);
+    let results = finish(plan, rb, decks);
+    stats.finish_time = t_fin.elapsed();
+    Ok(BatchOutcome { results, stats })
+}
 
-        for (s, (k, c, _setup, step0, time0)) in std::mem::take(&mut running).into_iter().enumerate() {
-            let r = assemble(&hb, s, c, step0, time0, &hist, &acc, &force, &records, &events, decks[k]);
-            results[k] = Some(r);
+/// The longest any sample of a batch may run (steps): its record reserve, or max_steps.
+fn longest_run(hb: &HostBatch) -> u64 {
+    hb.params.iter().map(|p| (p.rec_capacity as u64 * p.interval).min(p.max_steps)).max().unwrap_or(0)
+}
+
+impl Readback {
+    fn empty() -> Readback {
+        Readback {
+            state: Vec::new(),
+            snap: Default::default(),
+            ref_pos: Vec::new(),
+            lists: Default::default(),
+            hist: Default::default(),
+            records: Vec::new(),
+            events: Vec::new(),
         }
-        stats.finish_time = t_fin.elapsed();
-        Ok(())
-    })();
-    result?;
-    Ok(BatchOutcome { results: results.into_iter().map(|r| r.expect("every sample has a result")).collect(), stats })
+    }
+}
+
+/// The kernels compiled for the host (`tests/emu/`): `step(batch, par, blocks, threads)`
+/// runs `bdem_step` for every (block, thread), `maintain(batch, par, samples)` runs
+/// `bdem_maintain` for every sample with one thread per block.
+#[derive(Clone, Copy)]
+pub struct HostKernels {
+    /// `emu_step`.
+    pub step: unsafe extern "C" fn(BatchPointers, u32, u32, u32),
+    /// `emu_maintain`.
+    pub maintain: unsafe extern "C" fn(BatchPointers, u32, u32),
+}
+
+/// Runs a planned batch with the CUDA kernels compiled as host C++ (the emulation that
+/// lets the kernels' logic be tested on machines without a GPU, against the CPU engine):
+/// the same arrays as on the device, in host memory, the same launch sequence.
+///
+/// # Safety
+///
+/// `k` must be the entry points of `tests/emu/emu.cpp` built from this crate's
+/// `kernels/` (the struct layouts are the ones checked by `backend::batch`).
+pub unsafe fn run_on_host(plan: &BatchPlan, k: HostKernels, max_steps: u64) -> Readback {
+    let Some(hb) = &plan.batch else {
+        return Readback::empty();
+    };
+    let n = hb.sample_of.len();
+    let slots = hb.nb_j.len();
+    let mut a = HostArrays {
+        sp: hb.params.clone(),
+        st: hb.state.clone(),
+        sample_of: hb.sample_of.clone(),
+        flags: hb.flags.clone(),
+        radius: hb.radius.clone(),
+        mass: hb.mass.clone(),
+        inv_mass: hb.inv_mass.clone(),
+        damping: hb.damping.clone(),
+        pos: [hb.pos.clone(), hb.pos.clone()],
+        vel: [hb.vel.clone(), hb.vel.clone()],
+        ref_pos: hb.ref_pos.clone(),
+        nb_count: hb.nb_count.clone(),
+        nb_split: hb.nb_split.clone(),
+        nb_j: hb.nb_j.clone(),
+        nb_canon: hb.nb_canon.clone(),
+        bond_id: hb.bond_id.clone(),
+        state: [hb.pair_state.clone(), hb.pair_state.clone()],
+        new_count: vec![0; n],
+        new_split: vec![0; n],
+        new_j: vec![0; slots],
+        new_bond: vec![0; slots],
+        new_state: vec![PairState::default(); slots],
+        cell_count: vec![0; (2 * hb.cells).max(1)],
+        cell_members: vec![0; n],
+        snap: [hb.pos.clone(), hb.vel.clone(), vec![Vec2::ZERO; n], vec![Vec2::ZERO; n]],
+        contrib: vec![0.0; n * CONTRIB],
+        records: vec![DeviceRecord::default(); hb.records.max(1)],
+        events: vec![BreakEvent::default(); hb.events.max(1)],
+    };
+    let bp = a.pointers(hb.m);
+    let blocks = (n as u32).div_ceil(STEP_BLOCK);
+    let limit = longest_run(hb).min(max_steps);
+    let mut par = 0u32;
+    for step in 0..limit {
+        (k.step)(bp, par, blocks, STEP_BLOCK);
+        (k.maintain)(bp, par, hb.params.len() as u32);
+        par ^= 1;
+        // SAFETY (reads): the emulation runs on this thread; `a.st` is plain memory.
+        if step % 64 == 63 && a.st.iter().all(|s| s.stop != STOP_RUNNING) {
+            break;
+        }
+    }
+    let [p0, v0, acc, force] = a.snap;
+    Readback {
+        state: a.st,
+        snap: [p0, v0, acc, force],
+        ref_pos: a.ref_pos,
+        lists: [a.nb_count, a.nb_split, a.nb_j, a.bond_id],
+        hist: a.state,
+        records: a.records,
+        events: a.events,
+    }
+}
+
+/// Host memory for [`run_on_host`], field for field the device arrays.
+struct HostArrays {
+    sp: Vec<batch::SampleParams>,
+    st: Vec<SampleState>,
+    sample_of: Vec<u32>,
+    flags: Vec<u32>,
+    radius: Vec<Real>,
+    mass: Vec<Real>,
+    inv_mass: Vec<Real>,
+    damping: Vec<Real>,
+    pos: [Vec<Vec2>; 2],
+    vel: [Vec<Vec2>; 2],
+    ref_pos: Vec<Vec2>,
+    nb_count: Vec<u32>,
+    nb_split: Vec<u32>,
+    nb_j: Vec<u32>,
+    nb_canon: Vec<u32>,
+    bond_id: Vec<u32>,
+    state: [Vec<PairState>; 2],
+    new_count: Vec<u32>,
+    new_split: Vec<u32>,
+    new_j: Vec<u32>,
+    new_bond: Vec<u32>,
+    new_state: Vec<PairState>,
+    cell_count: Vec<u32>,
+    cell_members: Vec<u32>,
+    snap: [Vec<Vec2>; 4],
+    contrib: Vec<Real>,
+    records: Vec<DeviceRecord>,
+    events: Vec<BreakEvent>,
+}
+
+impl HostArrays {
+    fn pointers(&mut self, m: u32) -> BatchPointers {
+        fn p<T>(v: &mut [T]) -> u64 {
+            v.as_mut_ptr() as u64
+        }
+        BatchPointers {
+            sp: p(&mut self.sp),
+            st: p(&mut self.st),
+            sample_of: p(&mut self.sample_of),
+            flags: p(&mut self.flags),
+            radius: p(&mut self.radius),
+            mass: p(&mut self.mass),
+            inv_mass: p(&mut self.inv_mass),
+            damping: p(&mut self.damping),
+            pos: [p(&mut self.pos[0]), p(&mut self.pos[1])],
+            vel: [p(&mut self.vel[0]), p(&mut self.vel[1])],
+            ref_pos: p(&mut self.ref_pos),
+            nb_count: p(&mut self.nb_count),
+            nb_split: p(&mut self.nb_split),
+            nb_j: p(&mut self.nb_j),
+            nb_canon: p(&mut self.nb_canon),
+            bond_id: p(&mut self.bond_id),
+            state: [p(&mut self.state[0]), p(&mut self.state[1])],
+            new_count: p(&mut self.new_count),
+            new_split: p(&mut self.new_split),
+            new_j: p(&mut self.new_j),
+            new_bond: p(&mut self.new_bond),
+            new_state: p(&mut self.new_state),
+            cell_count: p(&mut self.cell_count),
+            cell_members: p(&mut self.cell_members),
+            snap_pos: p(&mut self.snap[0]),
+            snap_vel: p(&mut self.snap[1]),
+            snap_acc: p(&mut self.snap[2]),
+            snap_force: p(&mut self.snap[3]),
+            contrib: p(&mut self.contrib),
+            records: p(&mut self.records),
+            events: p(&mut self.events),
+            n_particles: self.sample_of.len() as u32,
+            m,
+        }
+    }
 }
 
 /// Writes sample `s` of a finished device run back into its compression.

@@ -1,0 +1,107 @@
+//! What the GPU parity tests share: the `small` preset decks, started compressions, the
+//! CPU reference run, and the comparisons (bit for bit for states, to a tolerance for the
+//! record sums). Used by tests/gpu_step_parity.rs (on a GPU) and tests/gpu_emulation.rs
+//! (the kernels compiled for the host).
+#![allow(dead_code)]
+
+use bdem::deck::presets::preset;
+use bdem::deck::Deck;
+use bdem::math::{Real, Vec2};
+use bdem::protocol::uniaxial::{prepare, Compression, Quiet, RunOptions};
+
+pub fn deck(overrides: &[&str]) -> Deck {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    Deck::from_toml_with_overrides(preset("small").unwrap(), &o).unwrap()
+}
+
+pub fn started(d: &Deck) -> Compression {
+    let prep = prepare(d, &RunOptions::default(), &mut Quiet).unwrap();
+    Compression::start(prep, d).unwrap()
+}
+
+/// Runs `c` on the CPU until it has `records` records (or its stop).
+pub fn cpu_records(mut c: Compression, d: &Deck, records: usize) -> Compression {
+    c.run(d, &mut Quiet, &mut |c| Ok(c.records.len() < records)).unwrap();
+    c
+}
+
+pub fn rel(a: Real, b: Real) -> Real {
+    if a == b {
+        0.0
+    } else {
+        (a - b).abs() / a.abs().max(b.abs())
+    }
+}
+
+pub fn bits(v: &[Vec2]) -> Vec<(u64, u64)> {
+    v.iter().map(|x| (x.x.to_bits(), x.y.to_bits())).collect()
+}
+
+/// Asserts two compressions carry the same state bit for bit.
+pub fn assert_same_state(a: &Compression, b: &Compression, what: &str) {
+    let (pa, pb) = (&a.system.particles, &b.system.particles);
+    for (name, x, y) in [
+        ("positions", &pa.pos, &pb.pos),
+        ("velocities", &pa.vel, &pb.vel),
+        ("accelerations", &pa.acc, &pb.acc),
+        ("contact forces", &pa.contact_force, &pb.contact_force),
+    ] {
+        let (bx, by) = (bits(x), bits(y));
+        let differ = bx.iter().zip(&by).filter(|(p, q)| p != q).count();
+        let worst = x.iter().zip(y.iter()).map(|(p, q)| rel(p.x, q.x).max(rel(p.y, q.y))).fold(0.0, Real::max);
+        println!("{what}: {name}: {differ} of {} differ, largest relative difference {worst:.3e}", x.len());
+        assert_eq!(differ, 0, "{what}: {name} differ");
+    }
+    assert_eq!(a.system.neighbors.pairs, b.system.neighbors.pairs, "{what}: pair lists and histories");
+    assert_eq!(a.system.bonds.breaks, b.system.bonds.breaks, "{what}: bond breaks");
+    assert_eq!(a.system.neighbors.builds, b.system.neighbors.builds, "{what}: rebuilds");
+    assert_eq!(a.system.neighbors.lost_bonds, 0);
+    assert_eq!(b.system.neighbors.lost_bonds, 0);
+    assert_eq!((a.system.step, a.system.time.to_bits()), (b.system.step, b.system.time.to_bits()), "{what}: clock");
+    assert_eq!(a.steps, b.steps, "{what}: steps");
+}
+
+/// Asserts two record lists agree: strains, counts, steps, times exactly, stresses and
+/// kinetic energies to `tol` relative (0: exactly).
+pub fn assert_same_records(a: &Compression, b: &Compression, tol: Real, what: &str) {
+    assert_eq!(a.records.len(), b.records.len(), "{what}: number of records");
+    // Scales: the largest magnitude of each series over the run (a sum's rounding error
+    // is relative to the size of its terms, not to a result that may pass through zero;
+    // the shear and lateral stresses are scaled by the axial stress).
+    let max = |f: &dyn Fn(&bdem::protocol::uniaxial::Record) -> Real| {
+        a.records.iter().map(|r| f(r).abs()).fold(Real::MIN_POSITIVE, Real::max)
+    };
+    let s_yy = max(&|r| r.sigma_yy_contacts_pa);
+    let s_w = max(&|r| r.sigma_yy_wall_pa);
+    let ke = max(&|r| r.kinetic_energy_j);
+    let mut worst: (Real, &str, u64) = (0.0, "", 0);
+    for (x, y) in a.records.iter().zip(&b.records) {
+        assert_eq!(x.eps_yy.to_bits(), y.eps_yy.to_bits(), "{what}: strain at step {}", x.step);
+        assert_eq!(
+            (x.step, x.time_s.to_bits(), x.bonds_intact, x.broken_tension, x.broken_shear),
+            (y.step, y.time_s.to_bits(), y.bonds_intact, y.broken_tension, y.broken_shear),
+            "{what}: record at step {}",
+            x.step
+        );
+        for (name, p, q, sc) in [
+            ("sigma_yy", x.sigma_yy_contacts_pa, y.sigma_yy_contacts_pa, s_yy),
+            ("sigma_xx", x.sigma_xx_contacts_pa, y.sigma_xx_contacts_pa, s_yy),
+            ("sigma_xy", x.sigma_xy_contacts_pa, y.sigma_xy_contacts_pa, s_yy),
+            ("sigma_wall", x.sigma_yy_wall_pa, y.sigma_yy_wall_pa, s_w),
+            ("kinetic energy", x.kinetic_energy_j, y.kinetic_energy_j, ke),
+        ] {
+            let e = (p - q).abs() / sc;
+            if e > worst.0 {
+                worst = (e, name, x.step);
+            }
+        }
+    }
+    println!(
+        "{what}: {} records, largest difference of the sums {:.3e} of the series' largest value ({} at step {}; tolerance {tol:e})",
+        a.records.len(),
+        worst.0,
+        worst.1,
+        worst.2
+    );
+    assert!(worst.0 <= tol, "{what}: record sums differ by {:e} > {tol:e} ({})", worst.0, worst.1);
+}

@@ -1,0 +1,145 @@
+//! The GPU kernels (kernels/step.cu, kernels/maintain.cu and their headers) compiled as
+//! host C++ and run one thread at a time (tests/emu/), driven by the same host code as
+//! the device run (`gpu_batch::plan`, `run_on_host`, `gpu_batch::finish`), against the CPU
+//! engine: the logic of the kernels (gather order, double buffers, canonical slots, the
+//! rebuild with history, records, the early stop, break events) tested on every machine,
+//! without a GPU. What only a GPU can show (the launches, the graph, the concurrency of
+//! real threads, NVRTC's code) is tests/gpu_step_parity.rs.
+//!
+//! Expected: bit for bit the CPU's trajectory (positions, velocities, accelerations,
+//! forces, histories, breaks, rebuilds), the record sums to 1e-12 relative (another
+//! summation order; exactly equal in practice for one thread per block), strains, counts,
+//! steps and times exactly. The emulation is sequential, so the determinism and batch
+//! properties it shows are those of the algorithm; tests/gpu_step_parity.rs repeats them
+//! on the device.
+//!
+//! Needs a C++ compiler (`g++`, or `CXX`): without one the test fails in CI (`CI` set) and
+//! prints "skipped" elsewhere.
+
+#[path = "common/parity.rs"]
+mod parity;
+
+use bdem::backend::batch::BatchPointers;
+use bdem::backend::gpu_batch::{finish, plan, run_on_host, GpuOptions, HostKernels};
+use bdem::deck::Deck;
+use bdem::protocol::uniaxial::{Compression, Quiet};
+use parity::{assert_same_records, assert_same_state, cpu_records, deck, started};
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+/// The emulation library, built once per test process.
+fn kernels() -> Option<HostKernels> {
+    static LIB: OnceLock<Option<libloading::Library>> = OnceLock::new();
+    let lib = LIB.get_or_init(|| {
+        let cxx = std::env::var("CXX").unwrap_or_else(|_| "g++".into());
+        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+        let out = std::env::temp_dir().join(format!("bdem-emu-{}.so", std::process::id()));
+        let st = std::process::Command::new(&cxx)
+            .args(["-std=c++14", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror", "-I"])
+            .arg(root.join("kernels"))
+            .arg(root.join("tests/emu/emu.cpp"))
+            .arg("-o")
+            .arg(&out)
+            .status();
+        match st {
+            Ok(s) if s.success() => {
+                // SAFETY: a library we just built from our own sources; no initialisers.
+                let lib = unsafe { libloading::Library::new(&out) }.expect("load the emulation library");
+                let _ = std::fs::remove_file(&out);
+                Some(lib)
+            }
+            other => {
+                let msg = format!("cannot build the kernel emulation with {cxx}: {other:?}");
+                if std::env::var_os("CI").is_some() {
+                    panic!("{msg}");
+                }
+                println!("skipped: {msg}");
+                None
+            }
+        }
+    });
+    let lib = lib.as_ref()?;
+    // SAFETY: the symbols of tests/emu/emu.cpp, with these exact C signatures
+    // (`Batch` passed by value is `BatchPointers`, layout-checked against batch.cuh).
+    unsafe {
+        let step = *lib.get::<unsafe extern "C" fn(BatchPointers, u32, u32, u32)>(b"emu_step\0").ok()?;
+        let maintain = *lib.get::<unsafe extern "C" fn(BatchPointers, u32, u32)>(b"emu_maintain\0").ok()?;
+        Some(HostKernels { step, maintain })
+    }
+}
+
+fn emulate(k: HostKernels, cs: Vec<Compression>, decks: &[&Deck], max_steps: Option<u64>) -> Vec<Compression> {
+    // The emulation's block and thread indices and its `__shared__` variables are globals
+    // of the library: one emulated launch at a time in this process.
+    static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let opts = GpuOptions { max_steps, ..GpuOptions::default() };
+    let p = plan(cs, decks, &opts).unwrap();
+    // SAFETY: `k` comes from tests/emu/emu.cpp built from this crate's kernels.
+    let rb = unsafe { run_on_host(&p, k, max_steps.unwrap_or(u64::MAX)) };
+    finish(p, rb, decks).into_iter().map(|r| r.unwrap()).collect()
+}
+
+#[test]
+fn emulated_kernels_follow_the_cpu_bit_for_bit() {
+    let Some(k) = kernels() else { return };
+    let d = deck(&[]);
+    let c0 = started(&d);
+    // 400 record intervals (~177,000 steps, to eps ~0.04): the first bond breaks at eps
+    // 0.0137, ten have broken by eps 0.037.
+    let n = 400;
+    let cpu = cpu_records(c0.clone(), &d, 1 + n);
+    let e = emulate(k, vec![c0.clone()], &[&d], Some(n as u64 * c0.interval)).remove(0);
+    println!(
+        "{} steps, {} bonds broken, {} rebuilds",
+        cpu.steps.compression,
+        cpu.system.bonds.breaks.len(),
+        cpu.system.neighbors.builds - c0.system.neighbors.builds
+    );
+    assert!(!cpu.system.bonds.breaks.is_empty(), "the interval must include bond breaks");
+    assert!(cpu.system.neighbors.builds > c0.system.neighbors.builds + 1, "and rebuilds");
+    assert_same_state(&cpu, &e, "cpu vs emulated kernels");
+    assert_same_records(&cpu, &e, 1e-12, "cpu vs emulated kernels");
+}
+
+#[test]
+fn emulated_full_run_stops_where_the_cpu_stops() {
+    let Some(k) = kernels() else { return };
+    // Unconfined, so that the early stop after the peak ends the run (the CPU's rule,
+    // applied on the device by kernels/reduce.cuh).
+    let d = deck(&["loading.confinement=unconfined"]);
+    let c0 = started(&d);
+    let mut cpu = c0.clone();
+    cpu.run(&d, &mut Quiet, &mut |_| Ok(true)).unwrap();
+    let e = emulate(k, vec![c0], &[&d], None).remove(0);
+    assert!(cpu.done && e.done);
+    println!(
+        "stopped at eps {:.5} after {} steps (cpu) / eps {:.5} after {} steps (emulated)",
+        cpu.records.last().unwrap().eps_yy,
+        cpu.steps.compression,
+        e.records.last().unwrap().eps_yy,
+        e.steps.compression
+    );
+    assert_same_state(&cpu, &e, "full run");
+    assert_same_records(&cpu, &e, 1e-12, "full run");
+    assert_eq!(cpu.peak.to_bits(), e.peak.to_bits(), "peak");
+}
+
+#[test]
+fn emulated_batch_equals_each_sample_alone() {
+    let Some(k) = kernels() else { return };
+    let decks = [
+        deck(&["sample.seed=11"]),
+        deck(&["sample.seed=12", "contact.d_crit_over_r_max=0.03", "contact.k_t_over_k_r=0.5", "contact.mu=0.3"]),
+        deck(&["sample.seed=13", "contact.d_crit_over_r_max=0.07", "contact.k_t_over_k_r=0.1", "contact.mu=0.0"]),
+    ];
+    let refs: Vec<&Deck> = decks.iter().collect();
+    let starts: Vec<Compression> = decks.iter().map(started).collect();
+    let steps = 6 * starts.iter().map(|c| c.interval).max().unwrap();
+    let batch = emulate(k, starts.clone(), &refs, Some(steps));
+    for (s, c) in starts.iter().enumerate() {
+        let alone = emulate(k, vec![c.clone()], &[refs[s]], Some(steps)).remove(0);
+        assert_same_state(&batch[s], &alone, &format!("sample {s}: batch vs alone"));
+        assert_same_records(&batch[s], &alone, 0.0, &format!("sample {s}: batch vs alone"));
+    }
+}

@@ -84,7 +84,9 @@ __device__ void bdem_take_record(const Batch& b, const SampleParams* sp, SampleS
         return;
     }
     const double s_now = sp->stress_wall ? r.sigma_wall : r.sigma_yy;
-    st->peak = fmax(st->peak, s_now);
+    if (r.sigma_wall > 0.0) { // the peak counts only records with the top row in contact
+        st->peak = fmax(st->peak, s_now);
+    }
     if (r.eps_yy >= sp->eps_max) {
         st->stop = BDEM_STOP_EPS_MAX;
         return;

@@ -155,13 +155,35 @@ impl Watchdog {
         })();
         match symptom {
             None => Ok(()),
-            Some(symptom) => Err(Instability { symptom, step: s.step, cause: self.cause(s) }),
+            Some(symptom) => {
+                let cause = self.cause(s, &symptom);
+                Err(Instability { symptom, step: s.step, cause })
+            }
         }
     }
 
-    fn cause(&self, s: &System) -> String {
+    fn cause(&self, s: &System, symptom: &Symptom) -> String {
         let dt = s.params.dt;
-        if dt > self.bound.tau_max_s {
+        let quiet = match symptom {
+            Symptom::Overlap { .. } => {
+                let p = &s.particles;
+                let v2: Real = (0..p.len())
+                    .filter(|&k| p.active[k] && p.motion[k] == Motion::Dynamic && p.group[k] == Group::Material)
+                    .map(|k| p.vel[k].norm2())
+                    .fold(0.0, Real::max);
+                v2.sqrt() < 0.01 * self.v_p
+            }
+            _ => false,
+        };
+        if dt <= self.bound.tau_max_s && self.checks > 1 && quiet {
+            format!(
+                "not a numerical blow-up (tau = {dt:.4e} s is below the bound {:.4e} s and every particle moves slower \
+                 than 1 % of the P-wave speed): the load is carried by so few contacts that their overlap left the \
+                 range the linear contact law is meant for (watchdog.max_overlap_over_r_min = {}); typically a \
+                 particle standing proud of the loaded surface. Raise the limit knowingly, or stop the test earlier",
+                self.bound.tau_max_s, self.params.max_overlap_over_r_min
+            )
+        } else if dt > self.bound.tau_max_s {
             format!(
                 "time step above the bound: tau = {dt:.4e} s > {:.4e} s ({})",
                 self.bound.tau_max_s,

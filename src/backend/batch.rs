@@ -358,7 +358,9 @@ pub enum BatchError {
     #[error("the batch has {0} particles or neighbour slots, more than the kernels' 32-bit indices address")]
     TooLarge(usize),
     /// A particle has more neighbours than the kernels' slot limit.
-    #[error("a particle has {0} listed neighbours; the GPU kernels hold at most 56 (BDEM_MAX_SLOTS = 64, less 8 of room)")]
+    #[error(
+        "a particle has {0} listed neighbours; the GPU kernels hold at most 56 (BDEM_MAX_SLOTS = 64, less 8 of room)"
+    )]
     TooManyNeighbours(usize),
 }
 

@@ -401,7 +401,8 @@ pub struct Compression {
     pub bottom: usize,
     /// Rows of stress_strain.csv so far.
     pub records: Vec<Record>,
-    /// Highest stress so far (Pa).
+    /// Highest stress so far (Pa) among the records with the top row in contact
+    /// (`-inf` before the first).
     pub peak: Real,
     /// Strain since which the stress is below the stop fraction, if it is.
     pub below_since: Option<Real>,
@@ -458,7 +459,6 @@ impl Compression {
             done: false,
         };
         let r = c.record(deck);
-        c.peak = c.stress_of(&r, deck);
         c.records.push(r);
         Ok(c)
     }
@@ -496,10 +496,17 @@ impl Compression {
     /// the stress has stayed below `stop_below_peak_fraction` x peak for
     /// `stop_window_strain` of strain). The GPU backend applies the same comparisons on
     /// the device (kernels/reduce.cuh).
+    ///
+    /// The peak counts only records at which the top row pushes on the sample
+    /// (sigma_yy_wall > 0): before the wall has touched, the stress is the sample's
+    /// residual stress from bonding, which decays and would otherwise trigger the stop
+    /// before any loading.
     pub fn should_stop(&mut self, deck: &Deck) -> bool {
         let last = *self.records.last().expect("start takes the first record");
         let s_now = self.stress_of(&last, deck);
-        self.peak = self.peak.max(s_now);
+        if last.sigma_yy_wall_pa > 0.0 {
+            self.peak = self.peak.max(s_now);
+        }
         if last.eps_yy >= deck.loading.eps_max {
             return true;
         }

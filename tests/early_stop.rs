@@ -1,0 +1,39 @@
+//! The early stop after the peak (loading.stop_below_peak_fraction) must not fire before
+//! the top row has touched the sample. Reproduction from the study's protocol checks: in
+//! this unconfined sample the top row starts 1.4 um above the highest particle, the
+//! stress at eps = 0 is the residual stress of bonding (5.3e4 Pa), and it decays while the
+//! wall approaches; when that start value counted as the peak, the decay below 0.6 x it
+//! ended the run at eps = 0.0024 with sigma_c = 0.053 MPa and the wall never touching.
+//! Expected now: the run reaches eps_max (0.01 here, before any peak of this strong
+//! sample), with the wall pushing (sigma_yy_wall > 0) long before.
+
+use bdem::deck::presets::preset;
+use bdem::deck::Deck;
+use bdem::protocol::uniaxial::{run, Quiet, RunOptions};
+
+#[test]
+fn early_stop_waits_for_the_top_row_to_touch() {
+    let o: Vec<String> = [
+        "sample.seed=1",
+        "loading.confinement=unconfined",
+        "contact.d_crit_over_r_max=0.07",
+        "contact.k_t_over_k_r=1",
+        "contact.mu=0.1",
+        "loading.wall_speed_m_per_s=0.1",
+        "loading.eps_max=0.01",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let d = Deck::from_toml_with_overrides(preset("small").unwrap(), &o).unwrap();
+    let r = run(&d, &RunOptions::default(), &mut Quiet).unwrap();
+    let first_touch = r.records.iter().find(|x| x.sigma_yy_wall_pa > 0.0).map(|x| x.eps_yy);
+    let last = r.records.last().unwrap().eps_yy;
+    println!(
+        "first wall contact at eps {first_touch:?}, run ended at eps {last:.5}, sigma_c {:.4e} Pa",
+        r.summary.sigma_c_pa
+    );
+    assert!(first_touch.is_some_and(|e| e < 0.005), "the top row pushes on the sample early in the run");
+    assert!(last >= 0.01, "the run reaches eps_max instead of stopping at eps {last}");
+    assert!(r.summary.sigma_c_pa > 1e7, "a loaded sample, not the residual stress");
+}

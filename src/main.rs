@@ -423,6 +423,14 @@ fn cmd_run(a: RunArgs) -> Result<()> {
                     good.records.last().map(|r| r.eps_yy).unwrap_or(0.0),
                     p.display()
                 ));
+                let mut partial = good.finish(&deck);
+                partial.summary.stopped_by = Some(what.to_string());
+                partial.summary.backend = backend.name.clone();
+                write_run(&out, &partial)?;
+                msg.push_str(&format!(
+                    "\nthe curve up to that state is written to {} (summary.json says stopped_by)",
+                    out.display()
+                ));
             }
             eprintln!("error: {msg}");
             std::process::exit(3);

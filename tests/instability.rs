@@ -59,3 +59,27 @@ fn compression_instability_keeps_the_last_good_state() {
         other => panic!("expected an instability, got {other}"),
     }
 }
+
+/// A quiet overlap beyond the limit during compression (a low `max_overlap_over_r_min`,
+/// the time step at its default 0.8 of the bound) is named as the contact law's validity
+/// limit, not a blow-up; exit code 3; the curve up to the last good state is written with
+/// `stopped_by` in summary.json.
+#[test]
+fn overlap_limit_in_compression_is_named_and_the_curve_kept() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run");
+    let o = Command::new(env!("CARGO_BIN_EXE_bdem"))
+        .args(["run", "--preset", "small", "--quiet", "--set", "watchdog.max_overlap_over_r_min=0.05", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(3));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("overlap by"), "{e}");
+    assert!(e.contains("not a numerical blow-up"), "{e}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(s["stopped_by"].as_str().is_some_and(|t| t.contains("overlap")), "{s}");
+    let csv = std::fs::read_to_string(out.join("stress_strain.csv")).unwrap();
+    assert!(csv.lines().count() > 10, "the curve up to the stop is written");
+}

@@ -178,6 +178,9 @@ pub struct Summary {
     pub lost_bonds: u64,
     /// The engine that ran the compression: "cpu" or "cuda (<device>)".
     pub backend: String,
+    /// Set when the run was stopped by the instability watchdog: what it found. The curve
+    /// and the numbers are then those of the last state that passed its checks.
+    pub stopped_by: Option<String>,
     /// The full resolved deck.
     pub deck: Deck,
 }
@@ -633,6 +636,7 @@ impl Compression {
             neighbor_builds: sys.neighbors.builds,
             lost_bonds: sys.neighbors.lost_bonds,
             backend: "cpu".to_string(),
+            stopped_by: None,
             deck: deck.clone(),
         };
         RunResult { records, breaks: sys.bonds.breaks.clone(), summary, system: sys }

@@ -23,7 +23,7 @@ use bdem::backend::batch::BatchPointers;
 use bdem::backend::gpu_batch::{finish, plan, run_on_host, GpuOptions, HostKernels};
 use bdem::deck::Deck;
 use bdem::protocol::uniaxial::{Compression, Quiet};
-use parity::{assert_same_records, assert_same_state, cpu_records, deck, started};
+use parity::{assert_same_records, assert_same_state, batch_decks, cpu_records, deck, started};
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
@@ -128,11 +128,7 @@ fn emulated_full_run_stops_where_the_cpu_stops() {
 #[test]
 fn emulated_batch_equals_each_sample_alone() {
     let Some(k) = kernels() else { return };
-    let decks = [
-        deck(&["sample.seed=11"]),
-        deck(&["sample.seed=12", "contact.d_crit_over_r_max=0.03", "contact.k_t_over_k_r=0.5", "contact.mu=0.3"]),
-        deck(&["sample.seed=13", "contact.d_crit_over_r_max=0.07", "contact.k_t_over_k_r=0.1", "contact.mu=0.0"]),
-    ];
+    let decks = batch_decks();
     let refs: Vec<&Deck> = decks.iter().collect();
     let starts: Vec<Compression> = decks.iter().map(started).collect();
     let steps = 6 * starts.iter().map(|c| c.interval).max().unwrap();

@@ -27,7 +27,7 @@ use bdem::deck::presets::preset;
 use bdem::deck::Deck;
 use bdem::math::Real;
 use bdem::protocol::uniaxial::{Compression, Quiet};
-use parity::{assert_same_records, assert_same_state, cpu_records, deck, rel, started};
+use parity::{assert_same_records, assert_same_state, batch_decks, cpu_records, deck, rel, started};
 
 fn gpu_or_skip() -> bool {
     match bdem::backend::resolve(bdem::backend::BackendChoice::Cuda) {
@@ -115,11 +115,7 @@ fn batch_is_deterministic_and_each_sample_runs_as_alone() {
     if !gpu_or_skip() {
         return;
     }
-    let decks = [
-        deck(&["sample.seed=11"]),
-        deck(&["sample.seed=12", "contact.d_crit_over_r_max=0.03", "contact.k_t_over_k_r=0.5", "contact.mu=0.3"]),
-        deck(&["sample.seed=13", "contact.d_crit_over_r_max=0.07", "contact.k_t_over_k_r=0.1", "contact.mu=0.0"]),
-    ];
+    let decks = batch_decks();
     let refs: Vec<&Deck> = decks.iter().collect();
     let starts: Vec<Compression> = decks.iter().map(started).collect();
     let steps = 12 * starts.iter().map(|c| c.interval).max().unwrap();

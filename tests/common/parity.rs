@@ -105,3 +105,12 @@ pub fn assert_same_records(a: &Compression, b: &Compression, tol: Real, what: &s
     );
     assert!(worst.0 <= tol, "{what}: record sums differ by {:e} > {tol:e} ({})", worst.0, worst.1);
 }
+
+/// Three samples for the batch tests: different seeds, d_crit, k_t and mu.
+pub fn batch_decks() -> [Deck; 3] {
+    [
+        deck(&["sample.seed=11"]),
+        deck(&["sample.seed=12", "contact.d_crit_over_r_max=0.03", "contact.k_t_over_k_r=0.5", "contact.mu=0.3"]),
+        deck(&["sample.seed=13", "contact.d_crit_over_r_max=0.07", "contact.k_t_over_k_r=0.1", "contact.mu=0.0"]),
+    ]
+}

@@ -147,3 +147,38 @@ fn json_prints_the_summary() {
     assert_eq!(v["n_particles"], 300);
     assert!(v["sigma_c_pa"].as_f64().unwrap() > 0.0);
 }
+
+/// `--backend cuda` where no CUDA device is usable is an error naming the reason (never a
+/// panic, nothing written); `--backend auto` then says it uses the CPU and runs. On a
+/// machine with a usable device the first half does not apply and only `auto` is checked
+/// to run.
+#[test]
+fn backend_cuda_without_a_device_is_a_clear_error_and_auto_falls_back() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run");
+    let out_s = out.to_str().unwrap();
+    let short = ["--preset", "small", "--set", "loading.eps_max=0.002", "--quiet", "--out", out_s];
+    let no_device = bdem::backend::resolve(bdem::backend::BackendChoice::Cuda).is_err();
+    if no_device {
+        let mut a = vec!["run", "--backend", "cuda"];
+        a.extend(short);
+        let o = bdem(&a);
+        assert_eq!(o.status.code(), Some(2), "exit code 2: an option that cannot be honoured here");
+        let e = text(&o.stderr);
+        assert!(e.contains("--backend cuda: no usable CUDA device"), "{e}");
+        assert!(!e.contains("panicked"), "{e}");
+        assert!(!out.join("summary.json").exists());
+    }
+    let mut a = vec!["run", "--backend", "auto"];
+    a.extend(short);
+    let o = bdem(&a);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let b = s["backend"].as_str().unwrap();
+    if no_device {
+        assert_eq!(b, "cpu");
+    } else {
+        assert!(b.starts_with("cuda"), "{b}");
+    }
+}

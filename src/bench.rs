@@ -8,7 +8,7 @@
 
 use crate::deck::Deck;
 use crate::particles::Group;
-use crate::protocol::uniaxial::{prepare, Compression, Observer, RunError, RunOptions};
+use crate::protocol::uniaxial::{Observer, RunError, RunOptions};
 use crate::system::System;
 use serde::Serialize;
 use std::time::Instant;
@@ -57,8 +57,7 @@ pub fn peak_rss_bytes() -> Option<u64> {
 
 /// Prepares the deck's sample with the top wall on the packing and moving.
 pub fn prepared_system(deck: &Deck, obs: &mut dyn Observer) -> Result<System, RunError> {
-    let prep = prepare(deck, &RunOptions::default(), obs)?;
-    Ok(Compression::start(prep, deck)?.system)
+    Ok(crate::protocol::uniaxial::start(deck, &RunOptions::default(), obs)?.system)
 }
 
 /// Times `steps` steps of `base` (cloned) on a pool of `threads` threads.

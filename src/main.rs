@@ -320,7 +320,7 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 
 fn cmd_run(a: RunArgs) -> Result<()> {
     use bdem::checkpoint;
-    use bdem::protocol::uniaxial::{prepare, Compression, RunError};
+    use bdem::protocol::uniaxial::RunError;
     let opts = RunOptions { allow_unstable_dt: a.allow_unstable_dt };
     let pool = pool(a.threads)?;
     let backend = bdem::backend::resolve(a.backend).map_err(anyhow::Error::msg)?;
@@ -361,10 +361,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         None => {
             let deck = load_deck(&a.deck)?;
             deck.check_time_step(opts.allow_unstable_dt)?;
-            let c = pool.install(|| -> Result<Compression, RunError> {
-                let prep = prepare(&deck, &opts, &mut obs)?;
-                Compression::start(prep, &deck)
-            })?;
+            let c = pool.install(|| bdem::protocol::uniaxial::start(&deck, &opts, &mut obs))?;
             (deck, c, a.out.clone())
         }
     };
@@ -521,7 +518,7 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
         a.threads.clone()
     };
     let mut obs = Progress::new(a.json);
-    let base_c = pool(None)?.install(|| bdem::backend::gpu_bench::prepared_compression(&deck, &mut obs))?;
+    let base_c = pool(None)?.install(|| bdem::protocol::uniaxial::start(&deck, &RunOptions::default(), &mut obs))?;
     let base = base_c.system.clone();
     if let Some(dir) = &a.peer_inputs {
         let files = bdem::validate::peer_bench::write_peer_inputs(&base, &deck, dir, a.liggghts_steps, a.yade_steps)?;

@@ -204,19 +204,10 @@ impl System {
     /// history is advanced), leaving the particles' accelerations and contact forces as
     /// they are. Used after the pair list was set from outside ([`crate::backend::gpu_batch`]).
     pub fn recompute_pair_forces(&mut self) {
-        let p = &self.particles;
-        let prm = &self.params;
         let np = self.neighbors.pairs.len();
         self.pair_force.resize(np, Vec2::ZERO);
-        self.events.clear();
         self.events.resize(np, 0);
-        self.neighbors.pairs.par_iter().zip(self.pair_force.par_iter_mut()).with_min_len(512).for_each(|(pr, f)| {
-            let (i, j) = (pr.i as usize, pr.j as usize);
-            let cp = if pr.class == PairClass::Material as u32 { &prm.material } else { &prm.wall };
-            let mut st = pr.state;
-            *f = evaluate_pair(cp, p.pos[i] - p.pos[j], p.radius[i] + p.radius[j], p.vel[i] - p.vel[j], 0.0, &mut st)
-                .force;
-        });
+        self.eval_pairs(0.0, false);
     }
 
     /// Runs `n` steps.
@@ -227,13 +218,13 @@ impl System {
         Ok(())
     }
 
-    /// Force evaluation: pair law, break records, gather, accelerations, and (with
-    /// `commit`) the history update and the final kick.
-    fn evaluate(&mut self, tau: Real, commit: bool) {
+    /// The law on every listed pair (in parallel, each pair writing only its own force
+    /// slot, event and, with `commit`, history): `pair_force` and `events`. Returns the
+    /// number of bonds that broke.
+    fn eval_pairs(&mut self, tau: Real, commit: bool) -> u32 {
         let p = &self.particles;
         let prm = &self.params;
-        let broke: u32 = self
-            .neighbors
+        self.neighbors
             .pairs
             .par_iter_mut()
             .zip(self.pair_force.par_iter_mut())
@@ -262,7 +253,15 @@ impl System {
                 };
                 u32::from(o.broke.is_some())
             })
-            .sum();
+            .sum()
+    }
+
+    /// Force evaluation: pair law, break records, gather, accelerations, and (with
+    /// `commit`) the history update and the final kick.
+    fn evaluate(&mut self, tau: Real, commit: bool) {
+        let broke = self.eval_pairs(tau, commit);
+        let p = &self.particles;
+        let prm = &self.params;
         if commit && broke > 0 {
             for (k, ev) in self.events.iter().enumerate() {
                 if *ev == 0 {

@@ -87,13 +87,3 @@ pub fn time_batch(base: &Compression, deck: &Deck, samples: usize, steps: u64) -
         roofline_fraction: all * BYTES_PER_PARTICLE_STEP / H100_BANDWIDTH,
     })
 }
-
-/// Prepares the deck's sample and starts its compression (top wall on the packing,
-/// moving): the state both benchmarks time.
-pub fn prepared_compression(
-    deck: &Deck,
-    obs: &mut dyn crate::protocol::uniaxial::Observer,
-) -> Result<Compression, crate::protocol::uniaxial::RunError> {
-    let prep = crate::protocol::uniaxial::prepare(deck, &crate::protocol::uniaxial::RunOptions::default(), obs)?;
-    Compression::start(prep, deck)
-}

@@ -525,11 +525,6 @@ impl Compression {
         false
     }
 
-    /// The stress that sigma_c and the early stop use (the deck's `measure.stress_source`).
-    pub fn stress_of_record(&self, r: &Record, deck: &Deck) -> Real {
-        self.stress_of(r, deck)
-    }
-
     /// Inner height of the box now (m).
     pub fn height(&self) -> Real {
         height_of(self)
@@ -657,6 +652,13 @@ fn kinetic_material(sys: &System) -> Real {
         .filter(|&i| p.group[i] == Group::Material && p.active[i])
         .map(|i| 0.5 * p.mass[i] * p.vel[i].norm2())
         .sum()
+}
+
+/// Protocol steps (1)-(4): [`prepare`], then [`Compression::start`]: the compression
+/// ready to run (what the benchmarks time and the GPU backend takes over).
+pub fn start(deck: &Deck, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Compression, RunError> {
+    let prep = prepare(deck, opts, obs)?;
+    Compression::start(prep, deck)
 }
 
 /// The whole test: [`prepare`] then [`compress`].

@@ -138,10 +138,7 @@ pub fn run_jobs_cuda(jobs: &[Job], on_done: &OnDone) -> Result<(), String> {
             let t0 = Instant::now();
             let started: Vec<Result<Compression, RunError>> = chunk
                 .par_iter()
-                .map(|job| {
-                    let prep = prepare(&job.deck, &RunOptions::default(), &mut Quiet)?;
-                    Compression::start(prep, &job.deck)
-                })
+                .map(|job| crate::protocol::uniaxial::start(&job.deck, &RunOptions::default(), &mut Quiet))
                 .collect();
             let mut comps = Vec::new();
             let mut going: Vec<&Job> = Vec::new();

@@ -19,7 +19,8 @@
 # nvidia/*/lib, ...): LD_LIBRARY_PATH is not needed. If nvcc is there, kernels/law_eval.cu
 # is also compiled with it (that checks the offsetof asserts of law.cuh, which NVRTC cannot
 # evaluate). Logs go to $OUT/gpu-check when OUT is set, else to a temporary folder.
-# Exit status: 0 when every row passed.
+# Each executable runs under `timeout ${GPU_CHECK_TIMEOUT:-300}` seconds (a hung kernel fails
+# its row instead of eating the whole call). Exit status: 0 when every row passed.
 set -uo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -131,7 +132,7 @@ for bin in "${BINS[@]}"; do
     t0=$(date +%s.%N)
     extra=()
     [[ "${GPU_CHECK_FULL:-0}" == 1 && "$name" == gpu_step_parity ]] && extra=(--include-ignored)
-    BDEM_REQUIRE_GPU=1 BDEM_KERNELS_DIR="$ROOT/kernels" "$exe" --test-threads=1 --nocapture "${extra[@]}" >"$log" 2>&1
+    BDEM_REQUIRE_GPU=1 BDEM_KERNELS_DIR="$ROOT/kernels" timeout "${GPU_CHECK_TIMEOUT:-300}" "$exe" --test-threads=1 --nocapture "${extra[@]}" >"$log" 2>&1
     rc=$?
     t1=$(date +%s.%N)
     secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
@@ -159,7 +160,7 @@ if [[ -x "$BDEM" ]]; then
     t0=$(date +%s.%N)
     ok=1
     for k in 1 2; do
-        "$BDEM" run --preset small --backend cuda --quiet --out "$BINDIR/det$k" >"$LOGDIR/det$k.log" 2>&1 || ok=0
+        timeout "${GPU_CHECK_TIMEOUT:-300}" "$BDEM" run --preset small --backend cuda --quiet --out "$BINDIR/det$k" >"$LOGDIR/det$k.log" 2>&1 || ok=0
     done
     t1=$(date +%s.%N)
     secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
@@ -173,7 +174,7 @@ if [[ -x "$BDEM" ]]; then
     echo "== bench: ${GPU_BENCH_ARGS:=--threads 1,4,16 --steps 20000 --gpu-batch 1,100,400 --gpu-steps 20000}"
     t0=$(date +%s.%N)
     # shellcheck disable=SC2086
-    "$BDEM" bench $GPU_BENCH_ARGS >"$LOGDIR/bench.log" 2>&1
+    timeout "${GPU_CHECK_TIMEOUT:-300}" "$BDEM" bench $GPU_BENCH_ARGS >"$LOGDIR/bench.log" 2>&1
     rc=$?
     t1=$(date +%s.%N)
     secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')

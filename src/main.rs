@@ -380,13 +380,19 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     }
     if !comp.done && backend.cuda {
         let opts = bdem::backend::gpu_batch::GpuOptions::default();
-        let out = pool
+        let batch = pool
             .install(|| bdem::backend::gpu_batch::compress_batch(vec![comp.clone()], &[&deck], &opts, &mut obs))
             .map_err(anyhow::Error::msg)?;
-        match out.results.into_iter().next().expect("one result per sample") {
+        match batch.results.into_iter().next().expect("one result per sample") {
             Ok(c) => comp = c,
-            Err(RunError::Unstable { what, .. }) => {
-                eprintln!("error: {what}");
+            Err(RunError::Unstable { what, last_good }) => {
+                let mut msg = format!("{what}");
+                if let Some(good) = last_good {
+                    // The device stops at the failing record; its particles are those of
+                    // that record, so no checkpoint, but the curve before it is kept.
+                    msg.push_str(&write_partial(&out, &deck, &what, *good, &backend.name)?);
+                }
+                eprintln!("error: {msg}");
                 std::process::exit(3);
             }
             Err(e) => return Err(e.into()),
@@ -420,14 +426,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
                     good.records.last().map(|r| r.eps_yy).unwrap_or(0.0),
                     p.display()
                 ));
-                let mut partial = good.finish(&deck);
-                partial.summary.stopped_by = Some(what.to_string());
-                partial.summary.backend = backend.name.clone();
-                write_run(&out, &partial)?;
-                msg.push_str(&format!(
-                    "\nthe curve up to that state is written to {} (summary.json says stopped_by)",
-                    out.display()
-                ));
+                msg.push_str(&write_partial(&out, &deck, &what, *good, &backend.name)?);
             }
             eprintln!("error: {msg}");
             std::process::exit(3);
@@ -471,6 +470,24 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Writes the curve of a compression stopped by the watchdog up to its last good record
+/// (`summary.json` names the cause in `stopped_by`); returns the sentence for the error
+/// message.
+fn write_partial(
+    out: &std::path::Path,
+    deck: &Deck,
+    what: &bdem::watchdog::Instability,
+    good: bdem::protocol::uniaxial::Compression,
+    backend: &str,
+) -> Result<String> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut partial = good.finish(deck);
+    partial.summary.stopped_by = Some(what.to_string());
+    partial.summary.backend = backend.to_string();
+    write_run(out, &partial)?;
+    Ok(format!("\nthe curve up to that state is written to {} (summary.json says stopped_by)", out.display()))
 }
 
 fn cmd_check(deck: String, set: Vec<String>) -> Result<()> {

@@ -69,6 +69,13 @@ pub struct Instability {
     pub step: u64,
     /// The likely cause, in words.
     pub cause: String,
+    /// True when the run did not blow up but left the contact law's range of validity: an
+    /// overlap beyond `watchdog.max_overlap_over_r_min` R_min with the time step below its
+    /// bound and every particle slower than 1 % of the P-wave speed (a quasi-static state;
+    /// typically one particle standing proud of the loaded surface carries the load). The
+    /// curve up to the last good record is then a result, not garbage: the study keeps it
+    /// (`stopped_by = "validity_limit"` in `results.csv`).
+    pub validity_limit: bool,
 }
 
 impl std::fmt::Display for Instability {
@@ -110,6 +117,13 @@ impl Watchdog {
     /// allowed (the GPU backend checks them at every record).
     pub fn limits(&self) -> (Real, Real) {
         (self.params.max_overlap_over_r_min * self.r_min, self.params.max_rms_speed_over_p_wave * self.v_p)
+    }
+
+    /// Counts a check as passed without doing it: for a state that comes from elsewhere
+    /// (the GPU backend checks on the device and asks the CPU's watchdog only to name the
+    /// symptom), so that the first check here is not taken for the phase's first.
+    pub fn mark_checked(&mut self) {
+        self.checks += 1;
     }
 
     /// True when a check is due after `steps_done` steps of the phase.
@@ -156,26 +170,30 @@ impl Watchdog {
         match symptom {
             None => Ok(()),
             Some(symptom) => {
-                let cause = self.cause(s, &symptom);
-                Err(Instability { symptom, step: s.step, cause })
+                let validity_limit = self.is_validity_limit(s, &symptom);
+                let cause = self.cause(s, &symptom, validity_limit);
+                Err(Instability { symptom, step: s.step, cause, validity_limit })
             }
         }
     }
 
-    fn cause(&self, s: &System, symptom: &Symptom) -> String {
+    /// An overlap symptom in a quiet system with the time step below its bound, after the
+    /// phase's first check (see [`Instability::validity_limit`]).
+    fn is_validity_limit(&self, s: &System, symptom: &Symptom) -> bool {
+        if !matches!(symptom, Symptom::Overlap { .. }) || s.params.dt > self.bound.tau_max_s || self.checks <= 1 {
+            return false;
+        }
+        let p = &s.particles;
+        let v2: Real = (0..p.len())
+            .filter(|&k| p.active[k] && p.motion[k] == Motion::Dynamic && p.group[k] == Group::Material)
+            .map(|k| p.vel[k].norm2())
+            .fold(0.0, Real::max);
+        v2.sqrt() < 0.01 * self.v_p
+    }
+
+    fn cause(&self, s: &System, _symptom: &Symptom, validity_limit: bool) -> String {
         let dt = s.params.dt;
-        let quiet = match symptom {
-            Symptom::Overlap { .. } => {
-                let p = &s.particles;
-                let v2: Real = (0..p.len())
-                    .filter(|&k| p.active[k] && p.motion[k] == Motion::Dynamic && p.group[k] == Group::Material)
-                    .map(|k| p.vel[k].norm2())
-                    .fold(0.0, Real::max);
-                v2.sqrt() < 0.01 * self.v_p
-            }
-            _ => false,
-        };
-        if dt <= self.bound.tau_max_s && self.checks > 1 && quiet {
+        if validity_limit {
             format!(
                 "not a numerical blow-up (tau = {dt:.4e} s is below the bound {:.4e} s and every particle moves slower \
                  than 1 % of the P-wave speed): the load is carried by so few contacts that their overlap left the \
@@ -249,6 +267,24 @@ mod tests {
         let e = dog().check(&s).unwrap_err();
         assert!(matches!(e.symptom, Symptom::Overlap { .. }));
         assert!(e.to_string().contains("created overlapping"), "{e}");
+        assert!(!e.validity_limit);
+    }
+
+    /// An overlap beyond the limit that develops in a quiet system (both particles at
+    /// rest, tau below the bound, after a passing first check) is the contact law's
+    /// validity limit, not a blow-up; the same state with tau above the bound is not.
+    #[test]
+    fn quiet_overlap_after_the_first_check_is_a_validity_limit() {
+        for (dt, expected) in [(5e-10, true), (1e-7, false)] {
+            let mut s = two(1e-8, dt);
+            let mut w = dog();
+            w.check(&s).unwrap();
+            s.particles.pos[1].x = 2.0 * 10e-6 - 6e-6;
+            let e = w.check(&s).unwrap_err();
+            assert!(matches!(e.symptom, Symptom::Overlap { .. }));
+            assert_eq!(e.validity_limit, expected, "dt {dt}: {e}");
+            assert_eq!(e.cause.contains("not a numerical blow-up"), expected, "{e}");
+        }
     }
 
     /// A NaN velocity is flagged.
@@ -281,6 +317,7 @@ mod tests {
         let (k, e) = caught.expect("must be caught");
         assert!(k <= 300, "caught only at step {k}");
         assert!(e.cause.contains("time step above the bound"), "{e}");
+        assert!(!e.validity_limit);
     }
 
     /// A quiet system passes.

@@ -22,7 +22,7 @@ mod parity;
 use bdem::backend::batch::BatchPointers;
 use bdem::backend::gpu_batch::{finish, plan, run_on_host, GpuOptions, HostKernels};
 use bdem::deck::Deck;
-use bdem::protocol::uniaxial::{Compression, Quiet};
+use bdem::protocol::uniaxial::{Compression, Quiet, RunError};
 use parity::{assert_same_records, assert_same_state, batch_decks, cpu_records, deck, started};
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -69,6 +69,15 @@ fn kernels() -> Option<HostKernels> {
 }
 
 fn emulate(k: HostKernels, cs: Vec<Compression>, decks: &[&Deck], max_steps: Option<u64>) -> Vec<Compression> {
+    emulate_results(k, cs, decks, max_steps).into_iter().map(|r| r.unwrap()).collect()
+}
+
+fn emulate_results(
+    k: HostKernels,
+    cs: Vec<Compression>,
+    decks: &[&Deck],
+    max_steps: Option<u64>,
+) -> Vec<Result<Compression, RunError>> {
     // The emulation's block and thread indices and its `__shared__` variables are globals
     // of the library: one emulated launch at a time in this process.
     static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -77,7 +86,7 @@ fn emulate(k: HostKernels, cs: Vec<Compression>, decks: &[&Deck], max_steps: Opt
     let p = plan(cs, decks, &opts).unwrap();
     // SAFETY: `k` comes from tests/emu/emu.cpp built from this crate's kernels.
     let rb = unsafe { run_on_host(&p, k, max_steps.unwrap_or(u64::MAX)) };
-    finish(p, rb, decks).into_iter().map(|r| r.unwrap()).collect()
+    finish(p, rb, decks)
 }
 
 #[test]
@@ -137,5 +146,46 @@ fn emulated_batch_equals_each_sample_alone() {
         let alone = emulate(k, vec![c.clone()], &[refs[s]], Some(steps)).remove(0);
         assert_same_state(&batch[s], &alone, &format!("sample {s}: batch vs alone"));
         assert_same_records(&batch[s], &alone, 0.0, &format!("sample {s}: batch vs alone"));
+    }
+}
+
+/// A sample that reaches the contact law's validity limit (a low
+/// `watchdog.max_overlap_over_r_min`) stops on the device with the same verdict as on the
+/// CPU (validity limit, not a blow-up) and returns the curve up to its last good record:
+/// the CPU's last good records, bit for bit (the device checks at records; the CPU every
+/// `watchdog.check_every_steps` steps, set to the record interval here, so that both keep
+/// the records before the one at which the overlap first exceeds the limit).
+#[test]
+fn emulated_validity_limit_keeps_the_cpus_last_good_curve() {
+    let Some(k) = kernels() else { return };
+    let mut d = deck(&["watchdog.max_overlap_over_r_min=0.05"]);
+    let c0 = started(&d);
+    // The CPU checks at the records too (the watchdog is read from the deck when the
+    // compression runs).
+    d.watchdog.check_every_steps = c0.interval;
+    let mut cpu = c0.clone();
+    let (cpu_what, cpu_good) = match cpu.run(&d, &mut Quiet, &mut |_| Ok(true)) {
+        Err(RunError::Unstable { what, last_good: Some(g) }) => (what, g),
+        other => panic!("the CPU run must stop at the validity limit: {:?}", other.err().map(|e| e.to_string())),
+    };
+    assert!(cpu_what.validity_limit, "{cpu_what}");
+    let (what, good) = match emulate_results(k, vec![c0], &[&d], None).remove(0) {
+        Err(RunError::Unstable { what, last_good: Some(g) }) => (what, g),
+        other => panic!("the emulated run must stop at the validity limit: {:?}", other.err().map(|e| e.to_string())),
+    };
+    println!(
+        "validity limit at step {} (cpu) / {} (emulated); {} good records each",
+        cpu_what.step,
+        what.step,
+        good.records.len()
+    );
+    assert!(what.validity_limit, "{what}");
+    assert!(what.to_string().contains("not a numerical blow-up"), "{what}");
+    assert!(good.records.len() > 10, "a curve is kept");
+    assert_eq!(good.records.len(), cpu_good.records.len());
+    for (a, b) in cpu_good.records.iter().zip(&good.records) {
+        assert_eq!(a.eps_yy.to_bits(), b.eps_yy.to_bits());
+        assert_eq!(a.step, b.step);
+        assert!((a.sigma_yy_wall_pa - b.sigma_yy_wall_pa).abs() <= 1e-12 * a.sigma_yy_wall_pa.abs().max(1.0));
     }
 }

@@ -26,7 +26,7 @@ use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
 use bdem::math::Real;
-use bdem::protocol::uniaxial::{Compression, Quiet};
+use bdem::protocol::uniaxial::{Compression, Quiet, RunError};
 use parity::{assert_same_records, assert_same_state, batch_decks, cpu_records, deck, rel, started};
 
 fn gpu_or_skip() -> bool {
@@ -170,4 +170,36 @@ fn paper_preset_full_run_matches_the_cpu() {
     assert!(rel(sc.sigma_c_pa, sg.sigma_c_pa) <= 0.02);
     assert!(rel(sc.youngs_modulus_pa.unwrap(), sg.youngs_modulus_pa.unwrap()) <= 0.02);
     assert!(worst <= 0.01);
+}
+
+/// The device's validity-limit stop (a low `watchdog.max_overlap_over_r_min`): the same
+/// verdict as the CPU and the CPU's last good records (the CPU checking at the records
+/// too); tests/gpu_emulation.rs has the same test for the host-compiled kernels.
+#[test]
+fn validity_limit_keeps_the_cpus_last_good_curve() {
+    if !gpu_or_skip() {
+        return;
+    }
+    let mut d = deck(&["watchdog.max_overlap_over_r_min=0.05"]);
+    let c0 = started(&d);
+    d.watchdog.check_every_steps = c0.interval;
+    let mut cpu = c0.clone();
+    let cpu_good = match cpu.run(&d, &mut Quiet, &mut |_| Ok(true)) {
+        Err(RunError::Unstable { what, last_good: Some(g) }) if what.validity_limit => g,
+        other => panic!("the CPU run must stop at the validity limit: {:?}", other.err().map(|e| e.to_string())),
+    };
+    let out = compress_batch(vec![c0], &[&d], &GpuOptions::default(), &mut Quiet).unwrap();
+    let good = match out.results.into_iter().next().unwrap() {
+        Err(RunError::Unstable { what, last_good: Some(g) }) => {
+            assert!(what.validity_limit, "{what}");
+            g
+        }
+        other => panic!("the device run must stop at the validity limit: {:?}", other.err().map(|e| e.to_string())),
+    };
+    println!("validity limit: {} good records (cpu) / {} (gpu)", cpu_good.records.len(), good.records.len());
+    assert_eq!(good.records.len(), cpu_good.records.len());
+    for (a, b) in cpu_good.records.iter().zip(&good.records) {
+        assert_eq!(a.eps_yy.to_bits(), b.eps_yy.to_bits());
+        assert!((a.sigma_yy_wall_pa - b.sigma_yy_wall_pa).abs() <= 1e-12 * a.sigma_yy_wall_pa.abs().max(1.0));
+    }
 }

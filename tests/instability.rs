@@ -83,3 +83,54 @@ fn overlap_limit_in_compression_is_named_and_the_curve_kept() {
     let csv = std::fs::read_to_string(out.join("stress_strain.csv")).unwrap();
     assert!(csv.lines().count() > 10, "the curve up to the stop is written");
 }
+
+/// In a study, a run that reaches the contact law's validity limit is a result, not a
+/// failure: it is stored complete with `stop = validity_limit` in results.csv (its curve
+/// up to the last good record in runs/<id>/), the report says so, and the study exits 0.
+#[test]
+fn a_study_keeps_a_run_that_reached_the_validity_limit() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("study");
+    let o = Command::new(env!("CARGO_BIN_EXE_bdem"))
+        .args([
+            "study",
+            "run",
+            "paper",
+            "--quiet",
+            "--particles",
+            "300",
+            "--realizations",
+            "1",
+            "--subset",
+            "d_crit=0.07",
+            "--subset",
+            "k_t=1",
+            "--subset",
+            "mu=0.5",
+            "--set",
+            "watchdog.max_overlap_over_r_min=0.05",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{e}");
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 2, "{csv}");
+    let h: Vec<&str> = lines[0].split(',').collect();
+    let v: Vec<&str> = lines[1].split(',').collect();
+    let col = |n: &str| v[h.iter().position(|x| *x == n).unwrap()];
+    assert_eq!(col("stop"), "validity_limit", "{csv}");
+    let eps: f64 = col("final_eps_yy").parse().unwrap();
+    assert!(eps > 0.0 && eps < 0.1, "stopped inside the test: {eps}");
+    let id = col("run_id");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("runs").join(id).join("summary.json")).unwrap())
+            .unwrap();
+    assert!(s["stopped_by"].as_str().is_some_and(|t| t.contains("not a numerical blow-up")), "{s}");
+    assert!(!out.join("runs").join(id).join("failed.json").exists());
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("validity limit"), "{report}");
+}

@@ -757,7 +757,11 @@ fn assemble(
     match st.stop {
         STOP_EPS_MAX | STOP_SOFTENED | STOP_MAX_STEPS => Ok(c),
         STOP_ERROR if st.error == ERR_UNSTABLE => {
+            // The device checks at every record (the CPU every `watchdog.check_every`
+            // steps): the failing record is the last one stored. The symptom is named by
+            // the CPU's watchdog on the state at that record.
             let mut dog = deck.watchdog();
+            dog.mark_checked();
             let what = match dog.check(&c.system) {
                 Err(what) => what,
                 Ok(()) => crate::watchdog::Instability {
@@ -769,9 +773,14 @@ fn assemble(
                     },
                     step: c.system.step,
                     cause: "a record exceeded the watchdog's overlap or rms-speed threshold on the GPU".to_string(),
+                    validity_limit: false,
                 },
             };
-            Err(RunError::Unstable { what, last_good: None })
+            // The last good state: the curve up to the record before the failing one
+            // (the particles and bonds stay those of the failing record).
+            c.records.pop();
+            c.done = false;
+            Err(RunError::Unstable { what, last_good: Some(Box::new(c)) })
         }
         STOP_ERROR => Err(RunError::Gpu(match st.error {
             ERR_NEIGHBOR_CAPACITY => format!(

@@ -5,7 +5,8 @@ use super::figures::figure2_run;
 use super::report;
 use super::runner::{run_jobs, FrameRequest, Job, StudyBackend};
 use super::spec::{Shard, StudySpec, STUDIES};
-use super::store::{RunState, Session, Store};
+use super::store::{RunState, Session, Store, STOP_VALIDITY_LIMIT};
+use crate::protocol::uniaxial::RunError;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use std::collections::HashMap;
@@ -264,17 +265,32 @@ fn cmd_run(a: RunArgs) -> Result<()> {
                    res: Result<crate::protocol::uniaxial::RunResult, crate::protocol::uniaxial::RunError>,
                    wall: Duration| {
         let run = by_id[job.id.as_str()];
+        // A run that reached the contact law's validity limit is a result (its curve up
+        // to the last good record, `stop` = validity_limit), not a failure.
+        let res = match res {
+            Err(RunError::Unstable { what, last_good: Some(good) }) if what.validity_limit => {
+                let mut r = good.finish(&job.deck);
+                r.summary.stopped_by = Some(what.to_string());
+                Ok(r)
+            }
+            other => other,
+        };
         let mut s = session.lock().expect("session lock");
         let line = match res {
             Ok(r) => match store.write_result(run, &r, wall, backend.name()) {
                 Ok(row) => {
                     s.runs_done += 1;
                     format!(
-                        "{}: sigma_c = {:.4} MPa at eps = {:.4}{}, E = {}, {:.1} s",
+                        "{}: sigma_c = {:.4} MPa at eps = {:.4}{}{}, E = {}, {:.1} s",
                         job.id,
                         row.sigma_c_pa / 1e6,
                         row.eps_at_peak,
                         if row.peak_at_end_of_curve { " (end of curve)" } else { "" },
+                        if row.stop == STOP_VALIDITY_LIMIT {
+                            format!(" (validity limit at eps {:.4})", row.final_eps_yy)
+                        } else {
+                            String::new()
+                        },
                         row.youngs_modulus_pa.map(|e| format!("{:.4} GPa", e / 1e9)).unwrap_or("n/a".into()),
                         wall.as_secs_f64()
                     )

@@ -232,6 +232,23 @@ fn report_md(
             rows.len()
         );
     }
+    let limited: Vec<&RunRow> = rows.iter().filter(|r| r.stop == super::store::STOP_VALIDITY_LIMIT).collect();
+    if !limited.is_empty() {
+        let before_peak = limited.iter().filter(|r| r.peak_at_end_of_curve).count();
+        let mut eps: Vec<f64> = limited.iter().map(|r| r.final_eps_yy).collect();
+        eps.sort_by(f64::total_cmp);
+        let _ = writeln!(
+            o,
+            "\n{} runs ended at the contact law's validity limit (an overlap beyond `watchdog.max_overlap_over_r_min` \
+             R_min in a quasi-static state: one particle carrying the load; not a numerical blow-up) at eps {:.4} - \
+             {:.4}; their curves up to the last good record are kept and they are in the fits; in {before_peak} of them \
+             the stress was still rising there (sigma_c a lower bound). Runs: {}.",
+            limited.len(),
+            eps[0],
+            eps[eps.len() - 1],
+            limited.iter().map(|r| r.id.as_str()).collect::<Vec<_>>().join(", ")
+        );
+    }
     let no_e = rows.iter().filter(|r| r.youngs_modulus_pa.is_none()).count();
     if no_e > 0 {
         let _ =

@@ -5,7 +5,7 @@
 //! youngs_modulus_pa` (empty when the fit band had fewer than 2 points), `sigma_c_pa,
 //! eps_at_peak, peak_at_end_of_curve, e_fit_points, n_bonds_formed, broken_tension,
 //! broken_shear` (during compression), `broken_before_loading_tension,
-//! broken_before_loading_shear, final_eps_yy, dt_s, wall_speed_m_per_s, steps_total,
+//! broken_before_loading_shear, final_eps_yy, stop` (eps_max, softened or validity_limit: [`RunRow::stop`]), `dt_s, wall_speed_m_per_s, steps_total,
 //! wall_s, backend, deck_hash`.
 
 use super::spec::StudySpec;
@@ -15,7 +15,7 @@ use std::fmt::Write;
 /// The fixed columns after the axes.
 pub const FIXED_COLUMNS: &str = "realization,seed,n_particles,youngs_modulus_pa,sigma_c_pa,eps_at_peak,\
 peak_at_end_of_curve,e_fit_points,n_bonds_formed,broken_tension,broken_shear,broken_before_loading_tension,\
-broken_before_loading_shear,final_eps_yy,dt_s,wall_speed_m_per_s,steps_total,wall_s,backend,deck_hash";
+broken_before_loading_shear,final_eps_yy,stop,dt_s,wall_speed_m_per_s,steps_total,wall_s,backend,deck_hash";
 
 /// The header of `results.csv` for a study.
 pub fn header(spec: &StudySpec) -> String {
@@ -41,7 +41,7 @@ pub fn results_csv(spec: &StudySpec, rows: &[RunRow]) -> String {
         let e = r.youngs_modulus_pa.map(|e| format!("{e:e}")).unwrap_or_default();
         let _ = writeln!(
             s,
-            ",{},{},{},{e},{:e},{:e},{},{},{},{},{},{},{},{:e},{:e},{:e},{},{:.3},{},{}",
+            ",{},{},{},{e},{:e},{:e},{},{},{},{},{},{},{},{:e},{},{:e},{:e},{},{:.3},{},{}",
             r.realization,
             r.seed,
             r.n_particles,
@@ -55,6 +55,7 @@ pub fn results_csv(spec: &StudySpec, rows: &[RunRow]) -> String {
             r.broken_before_loading_tension,
             r.broken_before_loading_shear,
             r.final_eps_yy,
+            r.stop,
             r.dt_s,
             r.wall_speed_m_per_s,
             r.steps_total,
@@ -96,6 +97,7 @@ mod tests {
             broken_before_loading_tension: 0,
             broken_before_loading_shear: 1,
             final_eps_yy: 0.1,
+            stop: "eps_max".into(),
             dt_s: 6.5e-10,
             wall_speed_m_per_s: 0.2,
             steps_total: 10,
@@ -114,6 +116,6 @@ mod tests {
         let col = |n: &str| v[h.iter().position(|x| *x == n).unwrap()];
         assert_eq!((col("d_crit"), col("k_t"), col("mu")), ("0.05", "1", "0.1"));
         assert_eq!((col("youngs_modulus_pa"), col("sigma_c_pa"), col("broken_shear")), ("", "2.5e9", "40"));
-        assert_eq!((col("wall_s"), col("backend")), ("1.235", "cpu"));
+        assert_eq!((col("wall_s"), col("backend"), col("stop")), ("1.235", "cpu", "eps_max"));
     }
 }

@@ -34,6 +34,9 @@ pub const STUDY_FILE: &str = "study.toml";
 pub const RUNS_DIR: &str = "runs";
 /// A run's completion marker and row.
 pub const RESULT_FILE: &str = "result.json";
+/// [`RunRow::stop`] of a run that reached the contact law's validity limit.
+pub const STOP_VALIDITY_LIMIT: &str = "validity_limit";
+
 /// A failed run's error.
 pub const FAILED_FILE: &str = "failed.json";
 /// Folder of the session records.
@@ -76,6 +79,13 @@ pub struct RunRow {
     pub broken_before_loading_shear: usize,
     /// Strain at the end of the run.
     pub final_eps_yy: f64,
+    /// Why the run ended: "eps_max" (the strain limit `loading.eps_max`), "softened" (the
+    /// early stop `loading.stop_below_peak_fraction`) or "validity_limit" (the watchdog
+    /// found the contact law's validity limit, [`crate::watchdog::Instability::validity_limit`]:
+    /// the curve up to the last good record is kept; if the maximum is its last point,
+    /// sigma_c is a lower bound). Empty in rows of studies stored before this column.
+    #[serde(default)]
+    pub stop: String,
     /// Time step (s).
     pub dt_s: f64,
     /// Top-wall speed (m/s).
@@ -98,6 +108,13 @@ impl RunRow {
     /// The row of a finished run.
     pub fn new(run: &RunSpec, r: &RunResult, wall: Duration, backend: &str) -> RunRow {
         let s = &r.summary;
+        let stop = if s.stopped_by.is_some() {
+            STOP_VALIDITY_LIMIT
+        } else if s.final_eps_yy >= s.deck.loading.eps_max {
+            "eps_max"
+        } else {
+            "softened"
+        };
         RunRow {
             id: run.id.clone(),
             index: run.index,
@@ -116,6 +133,7 @@ impl RunRow {
             broken_before_loading_tension: s.broken_before_loading_tension,
             broken_before_loading_shear: s.broken_before_loading_shear,
             final_eps_yy: s.final_eps_yy,
+            stop: stop.to_string(),
             dt_s: s.dt_s,
             wall_speed_m_per_s: s.wall_speed_m_per_s,
             steps_total: s.steps.settle + s.steps.post_bond + s.steps.compression,

@@ -1,15 +1,16 @@
 //! The CI study: a small version of the paper's experiment, run through `bdem study run`,
 //! and the directions the paper reports.
 //!
-//! Study: the `paper` study at 300 particles (the `small` preset's size and box), 2
-//! realizations (seeds 1 and 2), the extreme values of d_crit {0.01, 0.07} R_max and k_t
-//! {0.1, 1} k_r, and mu in {0, 0.3}: 16 runs, about 40 s on 2 cores. mu = 0.5 is left out
-//! because at this size the run d_crit = 0.07, k_t = k_r, mu = 0.5 (seed 1) is stopped by
-//! the watchdog (overlap beyond R_min/2 at eps ~ 0.04, confined), which is a property of
-//! the engine at that corner, not of the study machinery.
+//! Study: the `paper` study (its base: unconfined, every curve to eps = 0.1) at 300
+//! particles (the `small` preset's size and box), 2 realizations (seeds 1 and 2), the
+//! extreme values of d_crit {0.01, 0.07} R_max and k_t {0.1, 1} k_r, and mu in {0, 0.3}:
+//! 16 runs, about 50 s on 2 cores. A run that reaches the contact law's validity limit
+//! (at this size the strongest corner can: one particle proud of the top surface carries
+//! the load) is kept with its curve up to there (`stop = validity_limit`), as the full
+//! study keeps it.
 //!
 //! Claims asserted (paper, abstract): sigma_c increases with d_crit and with k_t; E does
-//! not decrease with them. Each is tested on the 8 pairs of runs that differ only in that
+//! not decrease with d_crit, k_t or mu. Each is tested on the 8 pairs of runs that differ only in that
 //! parameter (same other values, same seed), with these margins:
 //!
 //! * sigma_c increases: the mean paired difference exceeds 2 standard errors of the mean
@@ -25,8 +26,10 @@
 //! The engine is deterministic, so the margins are not there for run-to-run noise: they
 //! are for the sample-to-sample scatter of 2 realizations of 300 particles, so that a
 //! legitimate change of the engine that reshuffles the samples does not flip the test
-//! while a change that reverses a trend does. E versus mu is not asserted: at this size E
-//! falls with mu in our runs (the paper says it rises); the report states it.
+//! while a change that reverses a trend does. (Confined, the study's earlier base, E fell
+//! with mu at this size; unconfined it rises, 1.9 -> 7.4 GPa from mu 0 to 0.3, measured
+//! 2026-12-15.) sigma_c versus mu is not asserted: the paper's claim there is a quadratic
+//! shape, which two values of mu cannot show.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -125,6 +128,25 @@ fn small_study_reproduces_the_papers_directions() {
         assert!(m >= -2.0 * se, "E decreases with {axis} beyond 2 SE: {m:.4e} vs SE {se:.4e}");
         assert!(hi >= 0.9 * lo, "E falls by more than 10 % with {axis}: {lo:.4e} -> {hi:.4e} Pa");
     }
+
+    let (m, se, lo, hi, n) = paired(&t, "mu", "youngs_modulus_pa");
+    assert_eq!(n, 8);
+    eprintln!(
+        "E vs mu: mean {:.2} -> {:.2} GPa, paired difference {:.2} +- {:.2} GPa",
+        lo / 1e9,
+        hi / 1e9,
+        m / 1e9,
+        se / 1e9
+    );
+    assert!(m >= -2.0 * se, "E decreases with mu beyond 2 SE: {m:.4e} vs SE {se:.4e}");
+    assert!(hi >= 0.9 * lo, "E falls by more than 10 % with mu: {lo:.4e} -> {hi:.4e} Pa");
+    let stops: Vec<&str> = t.rows.iter().map(|r| r[t.col("stop")].as_str()).collect();
+    eprintln!(
+        "stops: {} eps_max, {} validity_limit",
+        stops.iter().filter(|s| **s == "eps_max").count(),
+        stops.iter().filter(|s| **s == "validity_limit").count()
+    );
+    assert!(stops.iter().all(|s| *s == "eps_max" || *s == "validity_limit"), "no early stop in the study: {stops:?}");
 
     // The regression in the report agrees: the sigma_c slopes' 95 % intervals lie above 0.
     let reg: serde_json::Value =

@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# Runs shards of a study on a GPU machine that allows one command a limited time and
+# returns only a few files (the device machine of docs/performance.md): each shard is run
+# with `bdem study run --backend cuda --shard I/N` into its own folder, under a deadline,
+# and packed into $OUT/shard-I-of-N.tar.gz (without the per-run PNG plots). Back on the
+# Rust machine, unpack the archives and join them:
+#   for f in shard-*.tar.gz; do mkdir -p "${f%.tar.gz}"; tar xzf "$f" -C "${f%.tar.gz}"; done
+#   bdem study merge out/paper shard-*-of-N/
+# A shard killed by the deadline keeps its finished runs (every run is stored when its
+# batch ends); running the same shard again in a later call would start it from scratch
+# on a fresh machine, so pick N such that one shard fits one call.
+#
+# Usage: BDEM_BIN=.devbin/bdem scripts/gpu-study.sh DEADLINE_UNIX_S N I [I ...] -- [study run args]
+#   e.g. scripts/gpu-study.sh $(( $(date +%s) + 540 )) 8 1 2 -- paper
+set -uo pipefail
+BDEM="${BDEM_BIN:-target/release/bdem}"
+OUTDIR="${OUT:-out/gpu-study}"
+mkdir -p "$OUTDIR"
+deadline="$1"
+n="$2"
+shift 2
+shards=()
+while [[ $# -gt 0 && "$1" != "--" ]]; do
+    shards+=("$1")
+    shift
+done
+[[ "${1:-}" == "--" ]] && shift
+work="$(mktemp -d /tmp/bdem-gpu-study.XXXXXX)"
+rc=0
+for i in "${shards[@]}"; do
+    left=$((deadline - $(date +%s)))
+    if [[ $left -lt 30 ]]; then
+        echo "gpu-study: no time left for shard $i/$n"
+        rc=1
+        break
+    fi
+    dir="$work/shard-$i-of-$n"
+    echo "== shard $i/$n (${left} s left)"
+    t0=$(date +%s.%N)
+    timeout --signal=KILL "$left" "$BDEM" study run "$@" --backend cuda --shard "$i/$n" --out "$dir" \
+        >"$OUTDIR/shard-$i-of-$n.log" 2>&1
+    src=$?
+    t1=$(date +%s.%N)
+    awk -v a="$t0" -v b="$t1" -v s="$src" 'BEGIN{printf "   exit %d after %.1f s\n", s, b-a}'
+    [[ $src -ne 0 ]] && rc=1
+    tail -3 "$OUTDIR/shard-$i-of-$n.log" | sed 's/^/   /'
+    tar czf "$OUTDIR/shard-$i-of-$n.tar.gz" --exclude='*.png' -C "$dir" . &&
+        ls -la "$OUTDIR/shard-$i-of-$n.tar.gz" | awk '{print "   packed " $5 " bytes"}'
+done
+rm -rf "$work"
+exit $rc

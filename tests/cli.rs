@@ -182,3 +182,32 @@ fn backend_cuda_without_a_device_is_a_clear_error_and_auto_falls_back() {
         assert!(b.starts_with("cuda"), "{b}");
     }
 }
+
+/// `bdem study run --gpus`: with `--backend cpu` a clear error (exit 2, no study folder);
+/// a device the host lacks is refused naming the value and the range (here, without a
+/// CUDA driver, the driver's absence is named instead); nothing is run or written.
+#[test]
+fn study_gpus_option_is_checked_before_anything_runs() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("study");
+    let out_s = out.to_str().unwrap();
+    let base = ["study", "run", "paper", "--particles", "300", "--realizations", "1", "--quiet", "--out", out_s];
+    let mut a = base.to_vec();
+    a.extend(["--backend", "cpu", "--gpus", "all"]);
+    let o = bdem(&a);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("--gpus all needs the CUDA backend"), "{}", text(&o.stderr));
+    assert!(!out.exists());
+
+    let mut a = base.to_vec();
+    a.extend(["--gpus", "0,99"]);
+    let o = bdem(&a);
+    let e = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    match bdem::backend::cuda::device_count() {
+        Ok(n) => assert!(e.contains("device 99 does not exist") && e.contains(&format!("{n} CUDA device")), "{e}"),
+        Err(_) => assert!(e.contains("--gpus 0,99: no usable CUDA driver"), "{e}"),
+    }
+    assert!(!e.contains("panicked"), "{e}");
+    assert!(!out.join("results.csv").exists());
+}

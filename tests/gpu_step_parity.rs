@@ -203,3 +203,45 @@ fn validity_limit_keeps_the_cpus_last_good_curve() {
         assert!((a.sigma_yy_wall_pa - b.sigma_yy_wall_pa).abs() <= 1e-12 * a.sigma_yy_wall_pa.abs().max(1.0));
     }
 }
+
+/// On a host with several GPUs (issue 8): the same batch on every device, one after the
+/// other and then on all of them at once (one thread per device, as `bdem study run
+/// --gpus all` does), gives device 0's results bit for bit. Prints "skipped" with one
+/// device.
+#[test]
+fn every_device_gives_the_same_results_alone_and_at_once() {
+    if !gpu_or_skip() {
+        return;
+    }
+    let n = bdem::backend::cuda::device_count().unwrap();
+    if n < 2 {
+        println!("skipped: {n} CUDA device (this test needs two or more)");
+        return;
+    }
+    println!("{n} CUDA devices");
+    let decks = batch_decks();
+    let refs: Vec<&Deck> = decks.iter().collect();
+    let starts: Vec<Compression> = decks.iter().map(started).collect();
+    let steps = 6 * starts.iter().map(|c| c.interval).max().unwrap();
+    let on = |device: usize| -> Vec<Compression> {
+        let opts = GpuOptions { max_steps: Some(steps), device, ..GpuOptions::default() };
+        let out = compress_batch(starts.clone(), &refs, &opts, &mut Quiet).unwrap();
+        out.results.into_iter().map(|r| r.unwrap()).collect()
+    };
+    let base = on(0);
+    let check = |got: &[Compression], what: &str| {
+        for (s, (a, b)) in base.iter().zip(got).enumerate() {
+            assert_same_state(a, b, &format!("sample {s}: device 0 vs {what}"));
+            assert_same_records(a, b, 0.0, &format!("sample {s}: device 0 vs {what}"));
+        }
+    };
+    for d in 1..n {
+        check(&on(d), &format!("device {d} alone"));
+    }
+    let at_once: Vec<Vec<Compression>> = std::thread::scope(|s| {
+        (0..n).map(|d| s.spawn(move || on(d))).collect::<Vec<_>>().into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (d, got) in at_once.iter().enumerate() {
+        check(got, &format!("device {d} with all devices busy"));
+    }
+}

@@ -635,10 +635,10 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 // The device
 // ---------------------------------------------------------------------------------------
 
-/// What [`device`] found.
+/// What [`device`] (or [`device_on`]) found.
 #[derive(Clone, Debug)]
 pub struct DeviceInfo {
-    /// Device ordinal (always 0).
+    /// Device ordinal (0 for [`device`]).
     pub ordinal: usize,
     /// The device's name, e.g. "NVIDIA H100 80GB HBM3".
     pub name: String,
@@ -662,44 +662,77 @@ struct Gpu {
     stream: Arc<CudaStream>,
     // The primary context, retained for the whole process; loads the kernel modules.
     ctx: Arc<CudaContext>,
-    _lib: libloading::Library,
 }
 
-static GPU: OnceLock<Result<Gpu, String>> = OnceLock::new();
+/// The most CUDA devices of one host that bdem addresses (ordinals 0 .. MAX_DEVICES - 1).
+pub const MAX_DEVICES: usize = 16;
+
+static DRIVER: OnceLock<Result<(libloading::Library, PathBuf), String>> = OnceLock::new();
+static GPUS: [OnceLock<Result<Gpu, String>>; MAX_DEVICES] = [const { OnceLock::new() }; MAX_DEVICES];
 static LAW_EVAL: OnceLock<Result<CudaFunction, String>> = OnceLock::new();
 static LAUNCH: Mutex<()> = Mutex::new(());
 
-fn gpu() -> Result<&'static Gpu, String> {
-    GPU.get_or_init(open_gpu).as_ref().map_err(Clone::clone)
+/// The CUDA driver, opened once per process (and checked to be the one cudarc finds).
+fn driver() -> Result<&'static PathBuf, String> {
+    DRIVER
+        .get_or_init(|| {
+            let (lib, path) = open_first("the CUDA driver (libcuda.so.1)", &driver_search_paths())?;
+            // SAFETY: only dlopen()s cudarc's candidate names.
+            let present =
+                guarded("looking for the CUDA driver", || Ok(unsafe { cudarc::driver::sys::is_culib_present() }))?;
+            if !present {
+                return Err(format!(
+                    "{} was loaded, but cudarc does not find it as libcuda.so / libcuda.so.1",
+                    path.display()
+                ));
+            }
+            Ok((lib, path))
+        })
+        .as_ref()
+        .map(|(_, p)| p)
+        .map_err(Clone::clone)
 }
 
-fn open_gpu() -> Result<Gpu, String> {
-    let (lib, driver_library) = open_first("the CUDA driver (libcuda.so.1)", &driver_search_paths())?;
-    guarded("opening CUDA device 0", || {
-        // SAFETY: only dlopen()s cudarc's candidate names.
-        if !unsafe { cudarc::driver::sys::is_culib_present() } {
-            return Err(format!(
-                "{} was loaded, but cudarc does not find it as libcuda.so / libcuda.so.1",
-                driver_library.display()
-            ));
-        }
-        let ctx = CudaContext::new(0).map_err(|e| format!("no usable CUDA device 0: {e}"))?;
+fn gpu(ordinal: usize) -> Result<&'static Gpu, String> {
+    let slot = GPUS
+        .get(ordinal)
+        .ok_or_else(|| format!("CUDA device {ordinal}: bdem addresses at most {MAX_DEVICES} devices"))?;
+    slot.get_or_init(|| open_gpu(ordinal)).as_ref().map_err(Clone::clone)
+}
+
+fn open_gpu(ordinal: usize) -> Result<Gpu, String> {
+    let driver_library = driver()?.clone();
+    guarded(&format!("opening CUDA device {ordinal}"), || {
+        let ctx = CudaContext::new(ordinal).map_err(|e| format!("no usable CUDA device {ordinal}: {e}"))?;
         let name = ctx.name().map_err(|e| format!("cuDeviceGetName: {e}"))?;
         let compute_capability = ctx.compute_capability().map_err(|e| format!("compute capability: {e}"))?;
         let mut driver_version: c_int = 0;
         // SAFETY: a valid out-pointer; the driver is initialised by CudaContext::new.
         let _ = unsafe { cudarc::driver::sys::cuDriverGetVersion(&mut driver_version) };
         let stream = ctx.default_stream();
-        let info =
-            DeviceInfo { ordinal: 0, name, compute_capability, driver_version, driver_library: driver_library.clone() };
-        Ok(Gpu { info, stream, ctx, _lib: lib })
+        let info = DeviceInfo { ordinal, name, compute_capability, driver_version, driver_library };
+        Ok(Gpu { info, stream, ctx })
+    })
+}
+
+/// The number of CUDA devices the driver sees (`cuDeviceGetCount`; `CUDA_VISIBLE_DEVICES`
+/// applies); `Err` when there is no CUDA driver.
+pub fn device_count() -> Result<usize, String> {
+    driver()?;
+    guarded("counting CUDA devices", || {
+        CudaContext::device_count().map(|n| n.max(0) as usize).map_err(|e| format!("cuDeviceGetCount: {e}"))
     })
 }
 
 /// Opens CUDA device 0 once per process and describes it; `Err` when there is no CUDA
 /// driver or no usable device (the message says which). Compiles nothing.
 pub fn device() -> Result<DeviceInfo, String> {
-    gpu().map(|g| g.info.clone())
+    device_on(0)
+}
+
+/// [`device`] for device `ordinal`.
+pub fn device_on(ordinal: usize) -> Result<DeviceInfo, String> {
+    gpu(ordinal).map(|g| g.info.clone())
 }
 
 /// The architectures to try for a device: its own, then compute_90 and compute_80 (an
@@ -719,15 +752,20 @@ fn law_eval_function() -> Result<&'static CudaFunction, String> {
     LAW_EVAL.get_or_init(|| load_function(LAW_EVAL_SOURCE, LAW_EVAL_KERNEL)).as_ref().map_err(Clone::clone)
 }
 
-/// The primary context of device 0 and its description (opened once per process).
-pub(crate) fn context() -> Result<(Arc<CudaContext>, DeviceInfo), String> {
-    gpu().map(|g| (g.ctx.clone(), g.info.clone()))
+/// The primary context of device `ordinal` and its description (opened once per process).
+pub(crate) fn context_on(ordinal: usize) -> Result<(Arc<CudaContext>, DeviceInfo), String> {
+    gpu(ordinal).map(|g| (g.ctx.clone(), g.info.clone()))
 }
 
 /// Compiles `src` (PTX cache on disk) for device 0's architecture, or an older one its
 /// NVRTC knows, loads it and returns the kernel `name`.
 pub(crate) fn load_function(src: &str, name: &str) -> Result<CudaFunction, String> {
-    let g = gpu()?;
+    load_function_on(0, src, name)
+}
+
+/// [`load_function`] on device `ordinal` (a module is loaded per device).
+pub(crate) fn load_function_on(ordinal: usize, src: &str, name: &str) -> Result<CudaFunction, String> {
+    let g = gpu(ordinal)?;
     let mut errors = Vec::new();
     let mut ptx = None;
     for arch in arch_fallbacks(&g.info) {
@@ -783,7 +821,7 @@ pub fn eval_pairs_gpu(
     let n =
         u32::try_from(inputs.len()).ok().filter(|&n| n <= i32::MAX as u32).ok_or("too many pairs for one launch")?;
     let n_params = u32::try_from(params.len()).map_err(|_| "too many parameter sets")?;
-    let g = gpu()?;
+    let g = gpu(0)?;
     let func = law_eval_function()?;
     let _lock = LAUNCH.lock().unwrap_or_else(|e| e.into_inner());
     guarded("running the law kernel", || {

@@ -80,11 +80,14 @@ pub struct GpuOptions {
     /// Stop every sample after this many steps (a benchmark or a parity test); `None`
     /// runs each to its own stop.
     pub max_steps: Option<u64>,
+    /// CUDA device ordinal (default 0); a study on several GPUs runs one batch per device
+    /// at a time.
+    pub device: usize,
 }
 
 impl Default for GpuOptions {
     fn default() -> Self {
-        GpuOptions { graph_steps: 100, sync_every: 20, max_steps: None }
+        GpuOptions { graph_steps: 100, sync_every: 20, max_steps: None, device: 0 }
     }
 }
 
@@ -382,9 +385,9 @@ pub fn compress_batch(
 ) -> Result<BatchOutcome, String> {
     assert!(opts.graph_steps >= 2 && opts.graph_steps % 2 == 0, "graph_steps must be even and >= 2");
     let t_setup = Instant::now();
-    let (ctx, info) = cuda::context()?;
-    let step_fn = cuda::load_function(cuda::STEP_SOURCE, "bdem_step")?;
-    let maint_fn = cuda::load_function(cuda::MAINTAIN_SOURCE, "bdem_maintain")?;
+    let (ctx, info) = cuda::context_on(opts.device)?;
+    let step_fn = cuda::load_function_on(opts.device, cuda::STEP_SOURCE, "bdem_step")?;
+    let maint_fn = cuda::load_function_on(opts.device, cuda::MAINTAIN_SOURCE, "bdem_maintain")?;
     let plan = plan(comps, decks, opts)?;
     let mut stats = GpuRunStats { device: info.name.clone(), samples: plan.running.len(), ..Default::default() };
     let Some(hb) = &plan.batch else {

@@ -202,12 +202,7 @@ pub struct ResolvedBackend {
 /// compile and load (an `Err` with the reason otherwise, never a panic); `auto` falls back
 /// to the CPU with the reason.
 pub fn resolve(choice: BackendChoice) -> Result<ResolvedBackend, String> {
-    let probe = || -> Result<String, String> {
-        let (_, info) = cuda::context()?;
-        cuda::load_function(cuda::STEP_SOURCE, "bdem_step")?;
-        cuda::load_function(cuda::MAINTAIN_SOURCE, "bdem_maintain")?;
-        Ok(format!("cuda ({})", info.name))
-    };
+    let probe = || probe_device(0).map(|name| format!("cuda ({name})"));
     match choice {
         BackendChoice::Cpu => Ok(ResolvedBackend { cuda: false, name: "cpu".into(), fallback_reason: None }),
         BackendChoice::Cuda => {
@@ -218,5 +213,70 @@ pub fn resolve(choice: BackendChoice) -> Result<ResolvedBackend, String> {
             Ok(name) => Ok(ResolvedBackend { cuda: true, name, fallback_reason: None }),
             Err(e) => Ok(ResolvedBackend { cuda: false, name: "cpu".into(), fallback_reason: Some(e) }),
         },
+    }
+}
+
+/// Opens CUDA device `ordinal` and compiles and loads the step kernels there; the
+/// device's name, or why it cannot be used.
+pub fn probe_device(ordinal: usize) -> Result<String, String> {
+    let (_, info) = cuda::context_on(ordinal)?;
+    cuda::load_function_on(ordinal, cuda::STEP_SOURCE, "bdem_step")?;
+    cuda::load_function_on(ordinal, cuda::MAINTAIN_SOURCE, "bdem_maintain")?;
+    Ok(info.name)
+}
+
+/// The devices a `--gpus` value names, given the number of devices the host has:
+/// `all` (every one, at least one needed) or a comma-separated list of distinct ordinals
+/// below `count` ("0,1,3"). `Err` names the value and what is allowed.
+pub fn parse_gpus(value: &str, count: usize) -> Result<Vec<usize>, String> {
+    let v = value.trim();
+    if v.eq_ignore_ascii_case("all") {
+        if count == 0 {
+            return Err("--gpus all: the CUDA driver sees no device".to_string());
+        }
+        return Ok((0..count).collect());
+    }
+    let mut out = Vec::new();
+    for part in v.split(',') {
+        let p = part.trim();
+        let k: usize = p.parse().map_err(|_| {
+            format!("--gpus {value}: `{p}` is not a device ordinal (allowed: `all` or ordinals 0..{count} separated by commas)")
+        })?;
+        if k >= count {
+            return Err(format!(
+                "--gpus {value}: device {k} does not exist (this host has {count} CUDA device{}: 0..{})",
+                if count == 1 { "" } else { "s" },
+                count.saturating_sub(1)
+            ));
+        }
+        if out.contains(&k) {
+            return Err(format!("--gpus {value}: device {k} is named twice"));
+        }
+        out.push(k);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_gpus;
+
+    #[test]
+    fn gpus_all_and_lists() {
+        assert_eq!(parse_gpus("all", 4).unwrap(), vec![0, 1, 2, 3]);
+        assert_eq!(parse_gpus("ALL", 1).unwrap(), vec![0]);
+        assert_eq!(parse_gpus("2,0", 4).unwrap(), vec![2, 0]);
+        assert_eq!(parse_gpus(" 1 ", 2).unwrap(), vec![1]);
+    }
+
+    #[test]
+    fn gpus_refuses_what_the_host_lacks_with_the_value_and_the_range() {
+        let e = parse_gpus("0,4", 4).unwrap_err();
+        assert!(e.contains("--gpus 0,4") && e.contains("device 4") && e.contains("0..3"), "{e}");
+        let e = parse_gpus("0,x", 4).unwrap_err();
+        assert!(e.contains("`x`") && e.contains("all"), "{e}");
+        assert!(parse_gpus("1,1", 4).unwrap_err().contains("twice"));
+        assert!(parse_gpus("all", 0).unwrap_err().contains("no device"));
+        assert!(parse_gpus("", 2).is_err());
     }
 }

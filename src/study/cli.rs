@@ -130,6 +130,10 @@ pub struct RunArgs {
     /// CPU threads in all (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// The GPUs that run the batches, one worker each: `all` or ordinals "0,1,3" (implies
+    /// the CUDA backend; default: device 0).
+    #[arg(long, value_name = "all|0,1,...")]
+    pub gpus: Option<String>,
     /// Run only shard I of N (runs whose index k has k mod N = I - 1), 1 <= I <= N.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
@@ -183,11 +187,20 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         Some(n) => n,
         None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     };
-    let backend = match a.backend {
-        BackendArg::Cpu => StudyBackend::Cpu { threads },
-        BackendArg::Cuda => StudyBackend::Cuda,
-        BackendArg::Auto => match crate::backend::resolve(crate::backend::BackendChoice::Auto) {
-            Ok(r) if r.cuda => StudyBackend::Cuda,
+    let backend = match (a.backend, &a.gpus) {
+        (BackendArg::Cpu, Some(g)) => {
+            bail!("--gpus {g} needs the CUDA backend: give --backend cuda (or auto), or leave --gpus out")
+        }
+        (_, Some(g)) => {
+            let count = crate::backend::cuda::device_count()
+                .map_err(|e| anyhow::anyhow!("--gpus {g}: no usable CUDA driver: {e}"))?;
+            let devices = crate::backend::parse_gpus(g, count).map_err(anyhow::Error::msg)?;
+            StudyBackend::Cuda { devices }
+        }
+        (BackendArg::Cpu, None) => StudyBackend::Cpu { threads },
+        (BackendArg::Cuda, None) => StudyBackend::Cuda { devices: vec![0] },
+        (BackendArg::Auto, None) => match crate::backend::resolve(crate::backend::BackendChoice::Auto) {
+            Ok(r) if r.cuda => StudyBackend::Cuda { devices: vec![0] },
             r => {
                 if !a.quiet {
                     let why = r.ok().and_then(|r| r.fallback_reason).unwrap_or_default();

@@ -24,8 +24,12 @@ pub enum StudyBackend {
         /// Threads in all (>= 1).
         threads: usize,
     },
-    /// The CUDA engine: batches of compressions on device 0 ([`run_jobs_cuda`]).
-    Cuda,
+    /// The CUDA engine: batches of compressions on these devices (ordinals; one worker
+    /// per device, [`run_jobs_cuda`]). `--gpus` picks them; [0] without it.
+    Cuda {
+        /// Device ordinals, distinct.
+        devices: Vec<usize>,
+    },
 }
 
 impl StudyBackend {
@@ -33,18 +37,34 @@ impl StudyBackend {
     pub fn name(&self) -> &'static str {
         match self {
             StudyBackend::Cpu { .. } => "cpu",
-            StudyBackend::Cuda => "cuda",
+            StudyBackend::Cuda { .. } => "cuda",
         }
     }
 
-    /// The device, in words: the CPU model and thread count, or the GPU's name.
+    /// The device, in words: the CPU model and thread count, or the GPUs' names
+    /// ("NVIDIA H100 80GB HBM3 (compute 9.0)"; "4 x NVIDIA H100 80GB HBM3 (compute 9.0;
+    /// devices 0,1,2,3)" for several of one kind).
     pub fn device(&self) -> String {
         match self {
             StudyBackend::Cpu { threads } => format!("{} ({threads} threads)", cpu_model()),
-            StudyBackend::Cuda => match crate::backend::cuda::device() {
-                Ok(d) => format!("{} (compute {}.{})", d.name, d.compute_capability.0, d.compute_capability.1),
-                Err(e) => format!("no CUDA device ({e})"),
-            },
+            StudyBackend::Cuda { devices } => {
+                let names: Vec<String> = devices
+                    .iter()
+                    .map(|&k| match crate::backend::cuda::device_on(k) {
+                        Ok(d) => format!("{} (compute {}.{})", d.name, d.compute_capability.0, d.compute_capability.1),
+                        Err(e) => format!("no CUDA device {k} ({e})"),
+                    })
+                    .collect();
+                let list = devices.iter().map(|k| k.to_string()).collect::<Vec<_>>().join(",");
+                match names.as_slice() {
+                    [one] if devices == &[0] => one.clone(),
+                    [first, rest @ ..] if rest.iter().all(|n| n == first) => {
+                        let (name, cc) = first.rsplit_once(" (").map_or((first.as_str(), ""), |(a, b)| (a, b));
+                        format!("{} x {name} ({}; devices {list})", names.len(), cc.trim_end_matches(')'))
+                    }
+                    _ => format!("{} (devices {list})", names.join(", ")),
+                }
+            }
         }
     }
 }
@@ -98,7 +118,7 @@ pub fn run_jobs(jobs: &[Job], backend: &StudyBackend, on_done: &OnDone) -> Resul
             run_jobs_cpu(jobs, *threads, on_done);
             Ok(())
         }
-        StudyBackend::Cuda => run_jobs_cuda(jobs, on_done),
+        StudyBackend::Cuda { devices } => run_jobs_cuda(jobs, devices, on_done),
     }
 }
 
@@ -107,24 +127,41 @@ pub fn run_jobs(jobs: &[Job], backend: &StudyBackend, on_done: &OnDone) -> Resul
 pub const DEFAULT_GPU_BATCH: usize = 100;
 
 /// The CUDA batch runner: the jobs are prepared on the CPU cores (deposition, settling,
-/// bonding, relaxation, in parallel), their compressions run together as one batch on
-/// device 0 ([`crate::backend::gpu_batch::compress_batch`]), `BDEM_GPU_BATCH` (default
+/// bonding, relaxation, in parallel), their compressions run together as one batch on a
+/// device ([`crate::backend::gpu_batch::compress_batch`]), `BDEM_GPU_BATCH` (default
 /// [`DEFAULT_GPU_BATCH`]) at a time; each run's result goes to `on_done` when its batch
 /// ends, with the batch's wall time (preparation included) as its wall time. The job with
 /// `frames` (the Fig. 2 run) runs on the CPU beside the batches ([`run_job_cpu`]).
 ///
-/// `Err` only when no CUDA device is usable (then no job was started); a device failure
+/// With several `devices`, one worker per device takes the next batch of jobs (in job
+/// order) from a shared counter: every device runs batches until none is left, and the
+/// batch size is at most jobs / devices (rounded up) so that each device gets work. A run
+/// is deterministic whatever its batch and device (tests/gpu_step_parity.rs: a sample in
+/// a batch runs as alone), so the result files are the same as on one device.
+///
+/// `Err` only when a device is not usable (then no job was started); a device failure
 /// during a batch is reported as each of its jobs' `Err(RunError::Gpu)`.
-pub fn run_jobs_cuda(jobs: &[Job], on_done: &OnDone) -> Result<(), String> {
+pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone) -> Result<(), String> {
     use crate::backend::gpu_batch::{compress_batch, GpuOptions};
     use rayon::prelude::*;
-    let backend = crate::backend::resolve(crate::backend::BackendChoice::Cuda)?;
+    if devices.is_empty() {
+        return Err("no CUDA device given".to_string());
+    }
+    let names: Vec<String> = devices
+        .iter()
+        .map(|&d| {
+            crate::backend::probe_device(d).map_err(|e| format!("--backend cuda: CUDA device {d} is not usable: {e}"))
+        })
+        .collect::<Result<_, _>>()?;
+    let (framed, plain): (Vec<&Job>, Vec<&Job>) = jobs.iter().partition(|j| j.frames.is_some());
     let batch = std::env::var("BDEM_GPU_BATCH")
         .ok()
         .and_then(|v| v.parse::<usize>().ok())
         .filter(|&b| b > 0)
-        .unwrap_or(DEFAULT_GPU_BATCH);
-    let (framed, plain): (Vec<&Job>, Vec<&Job>) = jobs.iter().partition(|j| j.frames.is_some());
+        .unwrap_or(DEFAULT_GPU_BATCH)
+        .min(plain.len().div_ceil(devices.len()).max(1));
+    let chunks: Vec<&[&Job]> = plain.chunks(batch).collect();
+    let next = AtomicUsize::new(0);
     std::thread::scope(|s| {
         s.spawn(|| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a rayon pool");
@@ -134,42 +171,48 @@ pub fn run_jobs_cuda(jobs: &[Job], on_done: &OnDone) -> Result<(), String> {
                 on_done(job, r, t0.elapsed());
             }
         });
-        for chunk in plain.chunks(batch) {
-            let t0 = Instant::now();
-            let started: Vec<Result<Compression, RunError>> = chunk
-                .par_iter()
-                .map(|job| crate::protocol::uniaxial::start(&job.deck, &RunOptions::default(), &mut Quiet))
-                .collect();
-            let mut comps = Vec::new();
-            let mut going: Vec<&Job> = Vec::new();
-            for (job, r) in chunk.iter().zip(started) {
-                match r {
-                    Ok(c) => {
-                        comps.push(c);
-                        going.push(job);
-                    }
-                    Err(e) => on_done(job, Err(e), t0.elapsed()),
-                }
-            }
-            let decks: Vec<&Deck> = going.iter().map(|j| &j.deck).collect();
-            match compress_batch(comps, &decks, &GpuOptions::default(), &mut Quiet) {
-                Ok(out) => {
-                    let wall = t0.elapsed();
-                    for (job, r) in going.iter().zip(out.results) {
-                        let r = r.map(|c| {
-                            let mut rr = c.finish(&job.deck);
-                            rr.summary.backend = backend.name.clone();
-                            rr
-                        });
-                        on_done(job, r, wall);
+        for (&device, name) in devices.iter().zip(&names) {
+            let (chunks, next) = (&chunks, &next);
+            s.spawn(move || loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(chunk) = chunks.get(k) else { break };
+                let t0 = Instant::now();
+                let started: Vec<Result<Compression, RunError>> = chunk
+                    .par_iter()
+                    .map(|job| crate::protocol::uniaxial::start(&job.deck, &RunOptions::default(), &mut Quiet))
+                    .collect();
+                let mut comps = Vec::new();
+                let mut going: Vec<&Job> = Vec::new();
+                for (job, r) in chunk.iter().zip(started) {
+                    match r {
+                        Ok(c) => {
+                            comps.push(c);
+                            going.push(job);
+                        }
+                        Err(e) => on_done(job, Err(e), t0.elapsed()),
                     }
                 }
-                Err(e) => {
-                    for job in &going {
-                        on_done(job, Err(RunError::Gpu(e.clone())), t0.elapsed());
+                let decks: Vec<&Deck> = going.iter().map(|j| &j.deck).collect();
+                let opts = GpuOptions { device, ..GpuOptions::default() };
+                match compress_batch(comps, &decks, &opts, &mut Quiet) {
+                    Ok(out) => {
+                        let wall = t0.elapsed();
+                        for (job, r) in going.iter().zip(out.results) {
+                            let r = r.map(|c| {
+                                let mut rr = c.finish(&job.deck);
+                                rr.summary.backend = format!("cuda ({name}, device {device})");
+                                rr
+                            });
+                            on_done(job, r, wall);
+                        }
+                    }
+                    Err(e) => {
+                        for job in &going {
+                            on_done(job, Err(RunError::Gpu(format!("device {device}: {e}"))), t0.elapsed());
+                        }
                     }
                 }
-            }
+            });
         }
     });
     Ok(())

@@ -150,7 +150,7 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone) -> Resul
     let names: Vec<String> = devices
         .iter()
         .map(|&d| {
-            crate::backend::probe_device(d).map_err(|e| format!("--backend cuda: CUDA device {d} is not usable: {e}"))
+            crate::backend::probe_device(d).map_err(|e| format!("--backend cuda: no usable CUDA device {d}: {e}"))
         })
         .collect::<Result<_, _>>()?;
     let (framed, plain): (Vec<&Job>, Vec<&Job>) = jobs.iter().partition(|j| j.frames.is_some());

@@ -72,6 +72,26 @@ pub fn relative_error(a: Real, b: Real, scale: Real) -> Real {
     }
 }
 
+/// Max over k of |a_k - b_k| (vectors of components) relative to the peak norm of b:
+/// (error, worst index); infinite where a component is not finite.
+pub fn max_norm_error(a: &[Vec<Real>], b: &[Vec<Real>]) -> (Real, usize) {
+    let norm = |v: &[Real]| v.iter().map(|x| x * x).sum::<Real>().sqrt();
+    let scale = b.iter().map(|v| norm(v)).fold(0.0, Real::max);
+    let mut worst = (0.0, 0);
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        let d: Vec<Real> = x.iter().zip(y).map(|(p, q)| p - q).collect();
+        let e = if x.iter().chain(y).all(|v| v.is_finite()) {
+            relative_error(0.0, norm(&d), scale)
+        } else {
+            Real::INFINITY
+        };
+        if e > worst.0 || e.is_nan() {
+            worst = (e, k);
+        }
+    }
+    worst
+}
+
 impl Check {
     /// The relative comparison every case uses: error = |bdem - peer| / scale
     /// ([`relative_error`]), pass when error <= tolerance.

@@ -18,6 +18,7 @@ pub mod case;
 pub mod compare;
 pub mod engine;
 pub mod liggghts;
+pub mod network;
 pub mod peer_bench;
 pub mod report;
 pub mod sample;

@@ -33,8 +33,9 @@
 //! (`sample_curve`; validation/README.md has the measurements).
 
 use super::case::{Case, ParticleDef};
-use super::compare::{relative_error, CaseComparison, Check, Curve, PlotData};
+use super::compare::{max_norm_error, CaseComparison, Check, Curve, PlotData};
 use super::engine::{BdemRun, SKIN_M};
+use super::network::{for_each_near_pair, max_angular_frequency, Spring};
 use super::{Frame, Trajectory, ValidateError};
 use crate::boundary::WallLayout;
 use crate::damping::{Damping, DampingModel};
@@ -582,71 +583,20 @@ pub fn parse_sample_outputs(log: &str, dump: &Trajectory) -> Result<Trajectory, 
 /// deposited contacts, at delta = 0 to rounding), walls fixed, sample masses; power
 /// iteration on M^-1/2 K M^-1/2 (sparse). Velocity Verlet is stable for omega_max tau < 2.
 pub fn sample_max_angular_frequency(case: &Case) -> Real {
-    let n = case.particles.len();
     let m = case.masses();
     let free: Vec<bool> = case.particles.iter().map(|p| !p.driven).collect();
     let pos: Vec<Vec2> = case.particles.iter().map(|p| Vec2::new(p.position_m[0], p.position_m[1])).collect();
-    let k = case.law.k_n_n_per_m;
-    let mut springs: Vec<(usize, usize, [Real; 3])> = Vec::new();
-    // Cell grid on 2 R_max.
     let r_max = case.particles.iter().map(|p| p.radius_m).fold(0.0, Real::max);
-    let cell = 2.0 * r_max + 1e-9;
-    let mut map: std::collections::HashMap<(i64, i64), Vec<usize>> = std::collections::HashMap::new();
-    for (i, p) in pos.iter().enumerate() {
-        map.entry(((p.x / cell).floor() as i64, (p.y / cell).floor() as i64)).or_default().push(i);
-    }
-    for (i, p) in pos.iter().enumerate() {
-        let (cx, cy) = ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for &j in map.get(&(cx + dx, cy + dy)).map(|v| v.as_slice()).unwrap_or(&[]) {
-                    if j <= i || (!free[i] && !free[j]) {
-                        continue;
-                    }
-                    let d = pos[i] - pos[j];
-                    let gap = d.norm() - case.particles[i].radius_m - case.particles[j].radius_m;
-                    if gap < 1e-9 {
-                        let u = d / d.norm();
-                        springs.push((i, j, [u.x * u.x, u.x * u.y, u.y * u.y]));
-                    }
-                }
-            }
+    let mut springs: Vec<Spring> = Vec::new();
+    for_each_near_pair(&pos, r_max, &free, |i, j| {
+        let d = pos[i] - pos[j];
+        let gap = d.norm() - case.particles[i].radius_m - case.particles[j].radius_m;
+        if gap < 1e-9 {
+            let u = d / d.norm();
+            springs.push((i, j, [u.x * u.x, u.x * u.y, u.y * u.y]));
         }
-    }
-    // y = M^-1/2 K M^-1/2 x on all 2n dof; driven dof are held at zero.
-    let apply = |x: &[Real]| -> Vec<Real> {
-        let mut y = vec![0.0; 2 * n];
-        let s: Vec<Real> = (0..n).map(|i| if free[i] { 1.0 / m[i].sqrt() } else { 0.0 }).collect();
-        for &(i, j, b) in &springs {
-            let (xi, xj) = ([x[2 * i] * s[i], x[2 * i + 1] * s[i]], [x[2 * j] * s[j], x[2 * j + 1] * s[j]]);
-            let d = [xi[0] - xj[0], xi[1] - xj[1]];
-            let f = [k * (b[0] * d[0] + b[1] * d[1]), k * (b[1] * d[0] + b[2] * d[1])];
-            y[2 * i] += f[0] * s[i];
-            y[2 * i + 1] += f[1] * s[i];
-            y[2 * j] -= f[0] * s[j];
-            y[2 * j + 1] -= f[1] * s[j];
-        }
-        y
-    };
-    let mut x: Vec<Real> =
-        (0..2 * n).map(|q| if free[q / 2] { 1.0 + 0.37 * ((q * 7919) % 13) as Real } else { 0.0 }).collect();
-    let mut lambda = 0.0;
-    for _ in 0..2000 {
-        let norm = x.iter().map(|v| v * v).sum::<Real>().sqrt();
-        if norm == 0.0 {
-            return 0.0;
-        }
-        x.iter_mut().for_each(|v| *v /= norm);
-        let y = apply(&x);
-        let l: Real = x.iter().zip(&y).map(|(a, b)| a * b).sum();
-        let done = (l - lambda).abs() <= 1e-10 * l.abs();
-        lambda = l;
-        x = y;
-        if done {
-            break;
-        }
-    }
-    lambda.max(0.0).sqrt()
+    });
+    max_angular_frequency(&free, &m, &springs, case.law.k_n_n_per_m, 2000, 1e-10)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -670,23 +620,6 @@ fn plot(
             Curve { label: peer.into(), x: x.to_vec(), y: b, color: (20, 40, 140), width: 2 },
         ],
     }
-}
-
-/// Max over k of |a_k - b_k| (vectors of components) relative to the peak norm of b:
-/// (error, worst index).
-fn max_norm_error(a: &[Vec<Real>], b: &[Vec<Real>]) -> (Real, usize) {
-    let norm = |v: &[Real]| v.iter().map(|x| x * x).sum::<Real>().sqrt();
-    let scale = b.iter().map(|v| norm(v)).fold(0.0, Real::max);
-    let mut worst = (0.0, 0);
-    for (k, (x, y)) in a.iter().zip(b).enumerate() {
-        let d: Vec<Real> = x.iter().zip(y).map(|(p, q)| p - q).collect();
-        let e = relative_error(0.0, norm(&d), scale);
-        let e = if x.iter().chain(y).all(|v| v.is_finite()) { e } else { Real::INFINITY };
-        if e > worst.0 || e.is_nan() {
-            worst = (e, k);
-        }
-    }
-    worst
 }
 
 /// Kinetic energy over the energy put in, E_k / (E_k(0) + W_top + W_g), per frame (0

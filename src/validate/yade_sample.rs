@@ -37,7 +37,8 @@
 //! ([`Mode::Bench`]): the prepared paper sample, timed over a number of steps.
 
 use super::case::{Case, Expect, Quantity};
-use super::compare::{relative_error, CaseComparison, Check, Curve, PlotData};
+use super::compare::{max_norm_error, relative_error, CaseComparison, Check, Curve, PlotData};
+use super::network::{self, for_each_near_pair, Spring};
 use super::yade::{Yade, ARGS, LOG_FILE, OUTPUT_FILE, SCRIPT_FILE, YADE};
 use super::{BdemRun, CaseResult, Frame, Trajectory, ValidateError};
 use crate::bond::{BondList, BondState};
@@ -897,96 +898,28 @@ fn plot(
     }
 }
 
-/// Max over k of |a_k - b_k| (vectors) relative to the peak norm of b: (error, index).
-fn max_norm_error(a: &[Vec<Real>], b: &[Vec<Real>]) -> (Real, usize) {
-    let norm = |v: &[Real]| v.iter().map(|x| x * x).sum::<Real>().sqrt();
-    let scale = b.iter().map(|v| norm(v)).fold(0.0, Real::max);
-    let mut worst = (0.0, 0);
-    for (k, (x, y)) in a.iter().zip(b).enumerate() {
-        let d: Vec<Real> = x.iter().zip(y).map(|(p, q)| p - q).collect();
-        let e = if x.iter().chain(y).all(|v| v.is_finite()) {
-            relative_error(0.0, norm(&d), scale)
-        } else {
-            Real::INFINITY
-        };
-        if e > worst.0 || e.is_nan() {
-            worst = (e, k);
-        }
-    }
-    worst
-}
-
 /// Largest angular frequency omega_max (rad/s) of the bonded network at the initial
 /// positions: every bond and every overlapping pair is a spring k_n n n^T + k_t t t^T
 /// (a sticking contact's tangential spring included), walls fixed, sample masses; by
 /// power iteration on M^-1/2 K M^-1/2. Velocity Verlet is stable for omega_max tau < 2.
 pub fn max_angular_frequency(case: &Case) -> Real {
     let st = state_of(case);
-    let n = st.len();
     let free: Vec<bool> = st.group.iter().map(|g| *g == Group::Material).collect();
     let (kn, kt) = (case.law.k_n_n_per_m, case.law.k_t_n_per_m);
     let bonded: std::collections::HashSet<(usize, usize)> = st.bonds.iter().copied().collect();
     let r_max = st.radius.iter().copied().fold(0.0, Real::max);
-    let cell = 2.0 * r_max + 1e-9;
-    let key = |p: Vec2| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
-    let mut map: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
-    for (i, p) in st.pos.iter().enumerate() {
-        map.entry(key(*p)).or_default().push(i);
-    }
-    let mut springs: Vec<(usize, usize, [Real; 3])> = Vec::new();
-    for i in 0..n {
-        let (cx, cy) = key(st.pos[i]);
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for &j in map.get(&(cx + dx, cy + dy)).map(|v| v.as_slice()).unwrap_or(&[]) {
-                    if j <= i || (!free[i] && !free[j]) {
-                        continue;
-                    }
-                    let d = st.pos[i] - st.pos[j];
-                    let delta = st.radius[i] + st.radius[j] - d.norm();
-                    if bonded.contains(&(i, j)) || delta > 0.0 {
-                        let u = d / d.norm();
-                        // k_n u u^T + k_t t t^T with t = u turned by 90 degrees.
-                        let b =
-                            [kn * u.x * u.x + kt * u.y * u.y, (kn - kt) * u.x * u.y, kn * u.y * u.y + kt * u.x * u.x];
-                        springs.push((i, j, b));
-                    }
-                }
-            }
+    let mut springs: Vec<Spring> = Vec::new();
+    for_each_near_pair(&st.pos, r_max, &free, |i, j| {
+        let d = st.pos[i] - st.pos[j];
+        let delta = st.radius[i] + st.radius[j] - d.norm();
+        if bonded.contains(&(i, j)) || delta > 0.0 {
+            let u = d / d.norm();
+            // k_n u u^T + k_t t t^T with t = u turned by 90 degrees.
+            let b = [kn * u.x * u.x + kt * u.y * u.y, (kn - kt) * u.x * u.y, kn * u.y * u.y + kt * u.x * u.x];
+            springs.push((i, j, b));
         }
-    }
-    let sc: Vec<Real> = (0..n).map(|i| if free[i] { 1.0 / st.mass[i].sqrt() } else { 0.0 }).collect();
-    let apply = |x: &[Real]| -> Vec<Real> {
-        let mut y = vec![0.0; 2 * n];
-        for &(i, j, b) in &springs {
-            let d = [x[2 * i] * sc[i] - x[2 * j] * sc[j], x[2 * i + 1] * sc[i] - x[2 * j + 1] * sc[j]];
-            let f = [b[0] * d[0] + b[1] * d[1], b[1] * d[0] + b[2] * d[1]];
-            y[2 * i] += f[0] * sc[i];
-            y[2 * i + 1] += f[1] * sc[i];
-            y[2 * j] -= f[0] * sc[j];
-            y[2 * j + 1] -= f[1] * sc[j];
-        }
-        y
-    };
-    let mut x: Vec<Real> =
-        (0..2 * n).map(|q| if free[q / 2] { 1.0 + 0.37 * ((q * 7919) % 13) as Real } else { 0.0 }).collect();
-    let mut lambda = 0.0;
-    for _ in 0..5000 {
-        let norm = x.iter().map(|v| v * v).sum::<Real>().sqrt();
-        if norm == 0.0 {
-            return 0.0;
-        }
-        x.iter_mut().for_each(|v| *v /= norm);
-        let y = apply(&x);
-        let l: Real = x.iter().zip(&y).map(|(a, b)| a * b).sum();
-        let done = (l - lambda).abs() <= 1e-12 * l.abs();
-        lambda = l;
-        x = y;
-        if done {
-            break;
-        }
-    }
-    lambda.max(0.0).sqrt()
+    });
+    network::max_angular_frequency(&free, &st.mass, &springs, 1.0, 5000, 1e-12)
 }
 
 /// Compares bdem's run of a bonded-sample case with YADE's (`e0`: U_0 at step 0).

@@ -23,7 +23,9 @@ use bdem::backend::batch::BatchPointers;
 use bdem::backend::gpu_batch::{finish, plan, run_on_host, GpuOptions, HostKernels};
 use bdem::deck::Deck;
 use bdem::protocol::uniaxial::{Compression, Quiet, RunError};
-use parity::{assert_same_records, assert_same_state, batch_decks, cpu_records, deck, started};
+use parity::{
+    assert_same_record_series, assert_same_records, assert_same_state, batch_decks, cpu_records, deck, started,
+};
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
@@ -182,10 +184,46 @@ fn emulated_validity_limit_keeps_the_cpus_last_good_curve() {
     assert!(what.validity_limit, "{what}");
     assert!(what.to_string().contains("not a numerical blow-up"), "{what}");
     assert!(good.records.len() > 10, "a curve is kept");
-    assert_eq!(good.records.len(), cpu_good.records.len());
-    for (a, b) in cpu_good.records.iter().zip(&good.records) {
-        assert_eq!(a.eps_yy.to_bits(), b.eps_yy.to_bits());
-        assert_eq!(a.step, b.step);
-        assert!((a.sigma_yy_wall_pa - b.sigma_yy_wall_pa).abs() <= 1e-12 * a.sigma_yy_wall_pa.abs().max(1.0));
+    assert_same_record_series(&cpu_good.records, &good.records, 1e-12, "validity limit: cpu vs emulated");
+}
+
+/// The study's batch scheduler (`runner::run_jobs_batched`, what `run_jobs_cuda` runs on
+/// the devices) over the emulated kernels, with two workers and batches of two: every job
+/// is reported exactly once, labelled with the worker that ran it, and its curve is the
+/// CPU run's (`runner::run_job_cpu`) bit for bit in strains and steps, stresses to 1e-12.
+#[test]
+fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
+    use bdem::study::runner::{run_job_cpu, run_jobs_batched, Job};
+    let Some(k) = kernels() else { return };
+    let decks: Vec<Deck> = (0..5)
+        .map(|s| deck(&[&format!("sample.seed={}", 21 + s), "loading.eps_max=0.008", "contact.mu=0.3"]))
+        .collect();
+    let jobs: Vec<Job> = decks
+        .iter()
+        .enumerate()
+        .map(|(i, d)| Job { id: format!("j{i}"), index: i, deck: d.clone(), frames: None })
+        .collect();
+    let workers = vec!["emu-a".to_string(), "emu-b".to_string()];
+    let got = std::sync::Mutex::new(Vec::new());
+    run_jobs_batched(
+        &jobs,
+        &workers,
+        2,
+        &|job, r, _wall| got.lock().unwrap().push((job.index, r.map_err(|e| e.to_string()))),
+        &|_w, comps, ds| Ok(emulate_results(k, comps, ds, None)),
+    );
+    let mut got = got.into_inner().unwrap();
+    got.sort_by_key(|g| g.0);
+    assert_eq!(got.iter().map(|g| g.0).collect::<Vec<_>>(), vec![0, 1, 2, 3, 4], "each job once");
+    for (i, r) in got {
+        let r = r.unwrap_or_else(|e| panic!("job {i}: {e}"));
+        assert!(workers.contains(&r.summary.backend), "{}", r.summary.backend);
+        let cpu = run_job_cpu(&jobs[i]).unwrap();
+        assert_same_record_series(&cpu.records, &r.records, 1e-12, &format!("job {i}: cpu vs scheduled emulation"));
+        // sigma_c is a record's stress: the same rounding bound, on the series' scale.
+        let scale = cpu.records.iter().map(|x| x.sigma_yy_contacts_pa.abs()).fold(0.0, f64::max);
+        let rel = (r.summary.sigma_c_pa - cpu.summary.sigma_c_pa).abs() / scale;
+        assert!(rel <= 1e-12, "job {i}: sigma_c {rel:e}");
+        assert!(cpu.summary.final_eps_yy >= 0.008 && cpu.summary.sigma_c_pa > 1e6, "job {i}: the sample was loaded");
     }
 }

@@ -27,7 +27,9 @@ use bdem::deck::presets::preset;
 use bdem::deck::Deck;
 use bdem::math::Real;
 use bdem::protocol::uniaxial::{Compression, Quiet, RunError};
-use parity::{assert_same_records, assert_same_state, batch_decks, cpu_records, deck, rel, started};
+use parity::{
+    assert_same_record_series, assert_same_records, assert_same_state, batch_decks, cpu_records, deck, rel, started,
+};
 
 fn gpu_or_skip() -> bool {
     match bdem::backend::resolve(bdem::backend::BackendChoice::Cuda) {
@@ -197,11 +199,7 @@ fn validity_limit_keeps_the_cpus_last_good_curve() {
         other => panic!("the device run must stop at the validity limit: {:?}", other.err().map(|e| e.to_string())),
     };
     println!("validity limit: {} good records (cpu) / {} (gpu)", cpu_good.records.len(), good.records.len());
-    assert_eq!(good.records.len(), cpu_good.records.len());
-    for (a, b) in cpu_good.records.iter().zip(&good.records) {
-        assert_eq!(a.eps_yy.to_bits(), b.eps_yy.to_bits());
-        assert!((a.sigma_yy_wall_pa - b.sigma_yy_wall_pa).abs() <= 1e-12 * a.sigma_yy_wall_pa.abs().max(1.0));
-    }
+    assert_same_record_series(&cpu_good.records, &good.records, 1e-12, "validity limit: cpu vs gpu");
 }
 
 /// On a host with several GPUs (issue 8): the same batch on every device, one after the

@@ -130,8 +130,10 @@ pub const DEFAULT_GPU_BATCH: usize = 100;
 /// bonding, relaxation, in parallel), their compressions run together as one batch on a
 /// device ([`crate::backend::gpu_batch::compress_batch`]), `BDEM_GPU_BATCH` (default
 /// [`DEFAULT_GPU_BATCH`]) at a time; each run's result goes to `on_done` when its batch
-/// ends, with the batch's wall time (preparation included) as its wall time. The job with
-/// `frames` (the Fig. 2 run) runs on the CPU beside the batches ([`run_job_cpu`]).
+/// ends, with the batch's preparation plus device time as its wall time. One thread
+/// prepares the next batches while the devices run the current ones (at most one
+/// prepared batch waiting per device), so the CPU work overlaps the GPU work. The job
+/// with `frames` (the Fig. 2 run) runs on the CPU beside the batches ([`run_job_cpu`]).
 ///
 /// With several `devices`, one worker per device takes the next batch of jobs (in job
 /// order) from a shared counter: every device runs batches until none is left, and the
@@ -143,7 +145,6 @@ pub const DEFAULT_GPU_BATCH: usize = 100;
 /// during a batch is reported as each of its jobs' `Err(RunError::Gpu)`.
 pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone) -> Result<(), String> {
     use crate::backend::gpu_batch::{compress_batch, GpuOptions};
-    use rayon::prelude::*;
     if devices.is_empty() {
         return Err("no CUDA device given".to_string());
     }
@@ -153,15 +154,43 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone) -> Resul
             crate::backend::probe_device(d).map_err(|e| format!("--backend cuda: no usable CUDA device {d}: {e}"))
         })
         .collect::<Result<_, _>>()?;
-    let (framed, plain): (Vec<&Job>, Vec<&Job>) = jobs.iter().partition(|j| j.frames.is_some());
     let batch = std::env::var("BDEM_GPU_BATCH")
         .ok()
         .and_then(|v| v.parse::<usize>().ok())
         .filter(|&b| b > 0)
-        .unwrap_or(DEFAULT_GPU_BATCH)
-        .min(plain.len().div_ceil(devices.len()).max(1));
-    let chunks: Vec<&[&Job]> = plain.chunks(batch).collect();
-    let next = AtomicUsize::new(0);
+        .unwrap_or(DEFAULT_GPU_BATCH);
+    let labels: Vec<String> = devices.iter().zip(&names).map(|(d, n)| format!("cuda ({n}, device {d})")).collect();
+    run_jobs_batched(jobs, &labels, batch, on_done, &|w, comps, decks| {
+        let opts = GpuOptions { device: devices[w], ..GpuOptions::default() };
+        compress_batch(comps, decks, &opts, &mut Quiet)
+            .map(|out| out.results)
+            .map_err(|e| format!("device {}: {e}", devices[w]))
+    });
+    Ok(())
+}
+
+/// Runs a batch of compressions on worker `w`: one result per compression, in order, or
+/// `Err` when the worker's engine failed as a whole.
+pub type BatchEngine<'a> =
+    dyn Fn(usize, Vec<Compression>, &[&Deck]) -> Result<Vec<Result<Compression, RunError>>, String> + Sync + 'a;
+
+/// The batch scheduler of [`run_jobs_cuda`], over any engine: `workers.len()` workers
+/// (their labels go to each run's `summary.backend`), batches of at most `batch` jobs (and
+/// at most jobs / workers, rounded up, so that every worker gets work), prepared in job
+/// order by one thread while the workers run the previous ones (at most one prepared
+/// batch waiting per worker); the job with `frames` runs on the CPU beside them. Each
+/// run's wall time is its batch's preparation plus engine time.
+pub fn run_jobs_batched(jobs: &[Job], workers: &[String], batch: usize, on_done: &OnDone, engine: &BatchEngine) {
+    use rayon::prelude::*;
+    let (framed, plain): (Vec<&Job>, Vec<&Job>) = jobs.iter().partition(|j| j.frames.is_some());
+    let batch = batch.max(1).min(plain.len().div_ceil(workers.len().max(1)).max(1));
+    struct Prepared<'j> {
+        going: Vec<&'j Job>,
+        comps: Vec<Compression>,
+        prep: Duration,
+    }
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Prepared>(workers.len().max(1));
+    let rx = std::sync::Mutex::new(rx);
     std::thread::scope(|s| {
         s.spawn(|| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a rayon pool");
@@ -171,11 +200,9 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone) -> Resul
                 on_done(job, r, t0.elapsed());
             }
         });
-        for (&device, name) in devices.iter().zip(&names) {
-            let (chunks, next) = (&chunks, &next);
-            s.spawn(move || loop {
-                let k = next.fetch_add(1, Ordering::Relaxed);
-                let Some(chunk) = chunks.get(k) else { break };
+        let plain = &plain;
+        s.spawn(move || {
+            for chunk in plain.chunks(batch) {
                 let t0 = Instant::now();
                 let started: Vec<Result<Compression, RunError>> = chunk
                     .par_iter()
@@ -192,15 +219,25 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone) -> Resul
                         Err(e) => on_done(job, Err(e), t0.elapsed()),
                     }
                 }
+                if tx.send(Prepared { going, comps, prep: t0.elapsed() }).is_err() {
+                    break;
+                }
+            }
+        });
+        for (w, label) in workers.iter().enumerate() {
+            let rx = &rx;
+            s.spawn(move || loop {
+                let next = rx.lock().unwrap_or_else(|e| e.into_inner()).recv();
+                let Ok(Prepared { going, comps, prep }) = next else { break };
+                let t0 = Instant::now();
                 let decks: Vec<&Deck> = going.iter().map(|j| &j.deck).collect();
-                let opts = GpuOptions { device, ..GpuOptions::default() };
-                match compress_batch(comps, &decks, &opts, &mut Quiet) {
-                    Ok(out) => {
-                        let wall = t0.elapsed();
-                        for (job, r) in going.iter().zip(out.results) {
+                match engine(w, comps, &decks) {
+                    Ok(results) => {
+                        let wall = prep + t0.elapsed();
+                        for (job, r) in going.iter().zip(results) {
                             let r = r.map(|c| {
                                 let mut rr = c.finish(&job.deck);
-                                rr.summary.backend = format!("cuda ({name}, device {device})");
+                                rr.summary.backend = label.clone();
                                 rr
                             });
                             on_done(job, r, wall);
@@ -208,14 +245,13 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone) -> Resul
                     }
                     Err(e) => {
                         for job in &going {
-                            on_done(job, Err(RunError::Gpu(format!("device {device}: {e}"))), t0.elapsed());
+                            on_done(job, Err(RunError::Gpu(e.clone())), prep + t0.elapsed());
                         }
                     }
                 }
             });
         }
     });
-    Ok(())
 }
 
 /// Runs jobs in parallel on the CPU: `threads` threads in all, split into

@@ -7,7 +7,7 @@
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
 use bdem::math::{Real, Vec2};
-use bdem::protocol::uniaxial::{prepare, Compression, Quiet, RunOptions};
+use bdem::protocol::uniaxial::{prepare, Compression, Quiet, Record, RunOptions};
 
 pub fn deck(overrides: &[&str]) -> Deck {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -64,18 +64,21 @@ pub fn assert_same_state(a: &Compression, b: &Compression, what: &str) {
 /// Asserts two record lists agree: strains, counts, steps, times exactly, stresses and
 /// kinetic energies to `tol` relative (0: exactly).
 pub fn assert_same_records(a: &Compression, b: &Compression, tol: Real, what: &str) {
-    assert_eq!(a.records.len(), b.records.len(), "{what}: number of records");
+    assert_same_record_series(&a.records, &b.records, tol, what);
+}
+
+/// [`assert_same_records`] on two record series.
+pub fn assert_same_record_series(a: &[Record], b: &[Record], tol: Real, what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}: number of records");
     // Scales: the largest magnitude of each series over the run (a sum's rounding error
     // is relative to the size of its terms, not to a result that may pass through zero;
     // the shear and lateral stresses are scaled by the axial stress).
-    let max = |f: &dyn Fn(&bdem::protocol::uniaxial::Record) -> Real| {
-        a.records.iter().map(|r| f(r).abs()).fold(Real::MIN_POSITIVE, Real::max)
-    };
+    let max = |f: &dyn Fn(&Record) -> Real| a.iter().map(|r| f(r).abs()).fold(Real::MIN_POSITIVE, Real::max);
     let s_yy = max(&|r| r.sigma_yy_contacts_pa);
     let s_w = max(&|r| r.sigma_yy_wall_pa);
     let ke = max(&|r| r.kinetic_energy_j);
     let mut worst: (Real, &str, u64) = (0.0, "", 0);
-    for (x, y) in a.records.iter().zip(&b.records) {
+    for (x, y) in a.iter().zip(b) {
         assert_eq!(x.eps_yy.to_bits(), y.eps_yy.to_bits(), "{what}: strain at step {}", x.step);
         assert_eq!(
             (x.step, x.time_s.to_bits(), x.bonds_intact, x.broken_tension, x.broken_shear),
@@ -98,7 +101,7 @@ pub fn assert_same_records(a: &Compression, b: &Compression, tol: Real, what: &s
     }
     println!(
         "{what}: {} records, largest difference of the sums {:.3e} of the series' largest value ({} at step {}; tolerance {tol:e})",
-        a.records.len(),
+        a.len(),
         worst.0,
         worst.1,
         worst.2

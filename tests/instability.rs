@@ -133,4 +133,7 @@ fn a_study_keeps_a_run_that_reached_the_validity_limit() {
     assert!(!out.join("runs").join(id).join("failed.json").exists());
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("validity limit"), "{report}");
+    let st = Command::new(env!("CARGO_BIN_EXE_bdem")).args(["study", "status"]).arg(&out).output().unwrap();
+    let st = String::from_utf8_lossy(&st.stdout);
+    assert!(st.contains(&format!("validity limit: {id} (complete")), "{st}");
 }

@@ -381,6 +381,9 @@ fn cmd_status(dir: &Path, shard: Option<&str>) -> Result<()> {
         st.pending.len(),
         st.run_wall_s
     );
+    for r in store.rows(&runs).iter().filter(|r| r.stop == STOP_VALIDITY_LIMIT) {
+        println!("validity limit: {} (complete, its curve up to eps {:.4})", r.id, r.final_eps_yy);
+    }
     for f in &st.failed {
         println!("failed: {}: {}", f.id, f.error.lines().next().unwrap_or(""));
     }

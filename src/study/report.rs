@@ -207,8 +207,8 @@ fn report_md(
     if let Some(d) = &deck {
         let _ = writeln!(
             o,
-            "\nBase deck: {} particles, box {:.1} x {:.1} um, {}, wall speed {} m/s, eps_max {}, early stop at {} of \
-             the peak, stress source {:?}; deck hash {}.",
+            "\nBase deck: {} particles, box {:.1} x {:.1} um, {}, wall speed {} m/s, eps_max {}, {}, stress source \
+             {:?}; deck hash {}.",
             d.sample.n_particles,
             d.sample.box_width_m * 1e6,
             d.sample.box_height_m * 1e6,
@@ -218,7 +218,14 @@ fn report_md(
             },
             d.loading.wall_speed_m_per_s,
             d.loading.eps_max,
-            d.loading.stop_below_peak_fraction,
+            if d.loading.stop_below_peak_fraction > 0.0 {
+                format!(
+                    "early stop below {} of the peak for {} of strain",
+                    d.loading.stop_below_peak_fraction, d.loading.stop_window_strain
+                )
+            } else {
+                "no early stop (every curve to eps_max)".to_string()
+            },
             d.measure.stress_source,
             &d.hash()[..12]
         );
@@ -239,7 +246,7 @@ fn report_md(
         eps.sort_by(f64::total_cmp);
         let _ = writeln!(
             o,
-            "\n{} runs ended at the contact law's validity limit (an overlap beyond `watchdog.max_overlap_over_r_min` \
+            "\n{} run(s) ended at the contact law's validity limit (an overlap beyond `watchdog.max_overlap_over_r_min` \
              R_min in a quasi-static state: one particle carrying the load; not a numerical blow-up) at eps {:.4} - \
              {:.4}; their curves up to the last good record are kept and they are in the fits; in {before_peak} of them \
              the stress was still rising there (sigma_c a lower bound). Runs: {}.",

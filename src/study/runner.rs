@@ -178,7 +178,8 @@ pub type BatchEngine<'a> =
 /// (their labels go to each run's `summary.backend`), batches of at most `batch` jobs (and
 /// at most jobs / workers, rounded up, so that every worker gets work), prepared in job
 /// order by one thread while the workers run the previous ones (at most one prepared
-/// batch waiting per worker); the job with `frames` runs on the CPU beside them. Each
+/// batch waiting per worker); the job with `frames` runs on the CPU beside them (on
+/// cores / 4 threads, 1 to 4). Each
 /// run's wall time is its batch's preparation plus engine time.
 pub fn run_jobs_batched(jobs: &[Job], workers: &[String], batch: usize, on_done: &OnDone, engine: &BatchEngine) {
     use rayon::prelude::*;
@@ -193,7 +194,10 @@ pub fn run_jobs_batched(jobs: &[Job], workers: &[String], batch: usize, on_done:
     let rx = std::sync::Mutex::new(rx);
     std::thread::scope(|s| {
         s.spawn(|| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a rayon pool");
+            // The frames need host stops, so this run stays on the CPU; a few threads keep
+            // it from outlasting the batches (its result is the same whatever the count).
+            let threads = std::thread::available_parallelism().map(|n| n.get() / 4).unwrap_or(1).clamp(1, 4);
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a rayon pool");
             for job in &framed {
                 let t0 = Instant::now();
                 let r = pool.install(|| run_job_cpu(job));

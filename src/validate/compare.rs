@@ -235,15 +235,89 @@ fn scalar_plot(
     b: Vec<Real>,
     peer: &str,
 ) -> PlotData {
+    two_code_plot(&file, title, "step", y_label, (steps, a), peer, (steps, b))
+}
+
+/// One quantity of two codes on one plot: bdem thick and light, the peer thin and dark,
+/// each over its own x.
+pub fn two_code_plot(
+    file: &str,
+    title: String,
+    x_label: &str,
+    y_label: &str,
+    (xa, a): (&[Real], Vec<Real>),
+    peer: &str,
+    (xb, b): (&[Real], Vec<Real>),
+) -> PlotData {
     PlotData {
-        file,
+        file: file.into(),
         title,
-        x_label: "step".into(),
+        x_label: x_label.into(),
         y_label: y_label.into(),
         curves: vec![
-            Curve { label: "bdem".into(), x: steps.to_vec(), y: a, color: BDEM_X, width: 5 },
-            Curve { label: peer.into(), x: steps.to_vec(), y: b, color: PEER_X, width: 2 },
+            Curve { label: "bdem".into(), x: xa.to_vec(), y: a, color: BDEM_X, width: 5 },
+            Curve { label: peer.into(), x: xb.to_vec(), y: b, color: PEER_X, width: 2 },
         ],
+    }
+}
+
+/// The force sum of one wall row in two codes (`va`, `vb`: [F_x, F_y] per frame at
+/// `steps`): a check of the max-norm error against `tol` and a plot of F_y
+/// (`<row>_force_y.png`).
+#[allow(clippy::too_many_arguments)]
+pub fn wall_row_check(
+    out: &mut CaseComparison,
+    name: &str,
+    row: &str,
+    steps: &[Real],
+    va: &[Vec<Real>],
+    vb: &[Vec<Real>],
+    tol: Real,
+    peer: &str,
+) {
+    let (e, k) = max_norm_error(va, vb);
+    let nrm = |v: &[Real]| (v[0] * v[0] + v[1] * v[1]).sqrt();
+    out.checks.push(Check::from_error(
+        name,
+        format!("{row} row force |.| (worst step {})", steps[k]),
+        nrm(&va[k]),
+        nrm(&vb[k]),
+        e,
+        tol,
+    ));
+    out.plots.push(two_code_plot(
+        &format!("{row}_force_y.png"),
+        format!("{name}: {row} row force, y"),
+        "step",
+        "F_y (N)",
+        (steps, va.iter().map(|v| v[1]).collect()),
+        peer,
+        (steps, vb.iter().map(|v| v[1]).collect()),
+    ));
+}
+
+/// Information lines (no tolerance): each component `comps[q]` of two vector series
+/// against its own peak, labelled "`what` <comp> vs its own peak (worst step ..)".
+pub fn component_info(
+    out: &mut CaseComparison,
+    name: &str,
+    what: &str,
+    comps: &[&str],
+    steps: &[Real],
+    va: &[Vec<Real>],
+    vb: &[Vec<Real>],
+) {
+    for (q, comp) in comps.iter().enumerate() {
+        let ca: Vec<Vec<Real>> = va.iter().map(|v| vec![v[q]]).collect();
+        let cb: Vec<Vec<Real>> = vb.iter().map(|v| vec![v[q]]).collect();
+        let (e, k) = max_norm_error(&ca, &cb);
+        out.checks.push(Check::info(
+            name,
+            format!("{what} {comp} vs its own peak (worst step {})", steps[k]),
+            ca[k][0],
+            cb[k][0],
+            e,
+        ));
     }
 }
 

@@ -33,7 +33,7 @@
 //! (`sample_curve`; validation/README.md has the measurements).
 
 use super::case::{Case, ParticleDef};
-use super::compare::{max_norm_error, CaseComparison, Check, Curve, PlotData};
+use super::compare::{component_info, max_norm_error, two_code_plot, wall_row_check, CaseComparison, Check};
 use super::engine::{BdemRun, SKIN_M};
 use super::network::{for_each_near_pair, max_angular_frequency, Spring};
 use super::{Frame, Trajectory, ValidateError};
@@ -599,29 +599,6 @@ pub fn sample_max_angular_frequency(case: &Case) -> Real {
     max_angular_frequency(&free, &m, &springs, case.law.k_n_n_per_m, 2000, 1e-10)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn plot(
-    file: &str,
-    title: String,
-    x_label: &str,
-    y_label: &str,
-    x: &[Real],
-    a: Vec<Real>,
-    b: Vec<Real>,
-    peer: &str,
-) -> PlotData {
-    PlotData {
-        file: file.into(),
-        title,
-        x_label: x_label.into(),
-        y_label: y_label.into(),
-        curves: vec![
-            Curve { label: "bdem".into(), x: x.to_vec(), y: a, color: (120, 170, 230), width: 5 },
-            Curve { label: peer.into(), x: x.to_vec(), y: b, color: (20, 40, 140), width: 2 },
-        ],
-    }
-}
-
 /// Kinetic energy over the energy put in, E_k / (E_k(0) + W_top + W_g), per frame (0
 /// where nothing was put in yet). W_top = sum over steps of tau v F_top,y (trapezoid; the
 /// frames must be every step), W_g = M g (y_cm(0) - y_cm).
@@ -697,26 +674,7 @@ pub fn compare_sample(case: &Case, bdem: &BdemRun, peer_traj: &Trajectory, peer:
             Quantity::WallForces => {
                 for (r, (_, row)) in ROWS.iter().enumerate() {
                     let (va, vb) = (sel(a, 2 * r..2 * r + 2), sel(b, 2 * r..2 * r + 2));
-                    let (e, k) = max_norm_error(&va, &vb);
-                    let nrm = |v: &[Real]| (v[0] * v[0] + v[1] * v[1]).sqrt();
-                    out.checks.push(Check::from_error(
-                        name,
-                        format!("{row} row force |.| (worst step {})", steps[k]),
-                        nrm(&va[k]),
-                        nrm(&vb[k]),
-                        e,
-                        tol,
-                    ));
-                    out.plots.push(plot(
-                        &format!("{row}_force_y.png"),
-                        format!("{name}: {row} row force, y"),
-                        "step",
-                        "F_y (N)",
-                        &steps,
-                        va.iter().map(|v| v[1]).collect(),
-                        vb.iter().map(|v| v[1]).collect(),
-                        peer,
-                    ));
+                    wall_row_check(&mut out, name, row, &steps, &va, &vb, tol, peer);
                 }
             }
             Quantity::Virial => {
@@ -731,27 +689,15 @@ pub fn compare_sample(case: &Case, bdem: &BdemRun, peer_traj: &Trajectory, peer:
                     e,
                     tol,
                 ));
-                for (q, comp) in ["xx", "yy", "xy"].iter().enumerate() {
-                    let (ca, cb): (Vec<Vec<Real>>, Vec<Vec<Real>>) =
-                        (va.iter().map(|v| vec![v[q]]).collect(), vb.iter().map(|v| vec![v[q]]).collect());
-                    let (e, k) = max_norm_error(&ca, &cb);
-                    out.checks.push(Check::info(
-                        name,
-                        format!("virial {comp} vs its own peak (worst step {})", steps[k]),
-                        ca[k][0],
-                        cb[k][0],
-                        e,
-                    ));
-                }
-                out.plots.push(plot(
+                component_info(&mut out, name, "virial", &["xx", "yy", "xy"], &steps, &va, &vb);
+                out.plots.push(two_code_plot(
                     "virial_yy.png",
                     format!("{name}: contact virial W_yy"),
                     "step",
                     "W_yy (N m)",
-                    &steps,
-                    va.iter().map(|v| v[1]).collect(),
-                    vb.iter().map(|v| v[1]).collect(),
+                    (&steps, va.iter().map(|v| v[1]).collect()),
                     peer,
+                    (&steps, vb.iter().map(|v| v[1]).collect()),
                 ));
             }
             Quantity::StressStrain => {
@@ -786,25 +732,23 @@ pub fn compare_sample(case: &Case, bdem: &BdemRun, peer_traj: &Trajectory, peer:
                     ib[k],
                     e,
                 ));
-                out.plots.push(plot(
+                out.plots.push(two_code_plot(
                     "stress_strain.png",
                     format!("{name}: sigma_yy = mean F_top / (w t) over each {} steps", case.output_every),
                     "eps_yy",
                     "sigma_yy (Pa)",
-                    &eps_mid,
-                    sa,
-                    sb,
+                    (&eps_mid, sa),
                     peer,
+                    (&eps_mid, sb),
                 ));
-                out.plots.push(plot(
+                out.plots.push(two_code_plot(
                     "stress_strain_instantaneous.png",
                     format!("{name}: sigma_yy = F_top / (w t) at the record steps"),
                     "eps_yy",
                     "sigma_yy (Pa)",
-                    &eps,
-                    ia,
-                    ib,
+                    (&eps, ia),
                     peer,
+                    (&eps, ib),
                 ));
             }
             Quantity::PeakStress => {
@@ -897,15 +841,14 @@ pub fn compare_sample(case: &Case, bdem: &BdemRun, peer_traj: &Trajectory, peer:
                 ));
             }
         }
-        out.plots.push(plot(
+        out.plots.push(two_code_plot(
             "energy_ratio.png",
             format!("{name}: E_k / energy put in"),
             "step",
             "E_k / (E_k0 + W)",
-            &steps,
-            ra,
-            rb,
+            (&steps, ra),
             peer,
+            (&steps, rb),
         ));
     }
     out

@@ -37,7 +37,9 @@
 //! ([`Mode::Bench`]): the prepared paper sample, timed over a number of steps.
 
 use super::case::{Case, Expect, Quantity};
-use super::compare::{max_norm_error, relative_error, CaseComparison, Check, Curve, PlotData};
+use super::compare::{
+    component_info, max_norm_error, relative_error, two_code_plot, wall_row_check, CaseComparison, Check,
+};
 use super::network::{self, for_each_near_pair, Spring};
 use super::yade::{Yade, ARGS, LOG_FILE, OUTPUT_FILE, SCRIPT_FILE, YADE};
 use super::{BdemRun, CaseResult, Frame, Trajectory, ValidateError};
@@ -875,29 +877,6 @@ pub fn case_script(case: &Case, e0: Real) -> String {
 }
 
 // Two curves and their labels: one argument per plot field reads best at the call sites.
-#[allow(clippy::too_many_arguments)]
-fn plot(
-    file: &str,
-    title: String,
-    x_label: &str,
-    y_label: &str,
-    x: &[Real],
-    a: Vec<Real>,
-    xb: &[Real],
-    b: Vec<Real>,
-) -> PlotData {
-    PlotData {
-        file: file.into(),
-        title,
-        x_label: x_label.into(),
-        y_label: y_label.into(),
-        curves: vec![
-            Curve { label: "bdem".into(), x: x.to_vec(), y: a, color: (120, 170, 230), width: 5 },
-            Curve { label: YADE.into(), x: xb.to_vec(), y: b, color: (20, 40, 140), width: 2 },
-        ],
-    }
-}
-
 /// Largest angular frequency omega_max (rad/s) of the bonded network at the initial
 /// positions: every bond and every overlapping pair is a spring k_n n n^T + k_t t t^T
 /// (a sticking contact's tangential spring included), walls fixed, sample masses; by
@@ -965,26 +944,7 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
                         continue;
                     }
                     let (va, vb) = (sel(a, 2 * r..2 * r + 2), sel(b, 2 * r..2 * r + 2));
-                    let (e, k) = max_norm_error(&va, &vb);
-                    let nrm = |v: &[Real]| (v[0] * v[0] + v[1] * v[1]).sqrt();
-                    out.checks.push(Check::from_error(
-                        name,
-                        format!("{row} row force |.| (worst step {})", steps[k]),
-                        nrm(&va[k]),
-                        nrm(&vb[k]),
-                        e,
-                        tol,
-                    ));
-                    out.plots.push(plot(
-                        &format!("{row}_force_y.png"),
-                        format!("{name}: {row} row force, y"),
-                        "step",
-                        "F_y (N)",
-                        &steps,
-                        va.iter().map(|v| v[1]).collect(),
-                        &steps,
-                        vb.iter().map(|v| v[1]).collect(),
-                    ));
+                    wall_row_check(&mut out, name, row, &steps, &va, &vb, tol, YADE);
                 }
             }
             Quantity::Virial => {
@@ -999,27 +959,15 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
                     e,
                     tol,
                 ));
-                for (q, comp) in ["xx", "xy", "yx", "yy"].iter().enumerate() {
-                    let ca: Vec<Vec<Real>> = va.iter().map(|v| vec![v[q]]).collect();
-                    let cb: Vec<Vec<Real>> = vb.iter().map(|v| vec![v[q]]).collect();
-                    let (e, k) = max_norm_error(&ca, &cb);
-                    out.checks.push(Check::info(
-                        name,
-                        format!("stress sum {comp} vs its own peak (worst step {})", steps[k]),
-                        ca[k][0],
-                        cb[k][0],
-                        e,
-                    ));
-                }
-                out.plots.push(plot(
+                component_info(&mut out, name, "stress sum", &["xx", "xy", "yx", "yy"], &steps, &va, &vb);
+                out.plots.push(two_code_plot(
                     "stress_sum_yy.png",
                     format!("{name}: contact stress sum W_yy"),
                     "step",
                     "W_yy (N m)",
-                    &steps,
-                    va.iter().map(|v| v[3]).collect(),
-                    &steps,
-                    vb.iter().map(|v| v[3]).collect(),
+                    (&steps, va.iter().map(|v| v[3]).collect()),
+                    YADE,
+                    (&steps, vb.iter().map(|v| v[3]).collect()),
                 ));
             }
             Quantity::StressStrain => {
@@ -1042,15 +990,14 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
                     worst.0,
                     tol,
                 ));
-                out.plots.push(plot(
+                out.plots.push(two_code_plot(
                     "stress_strain.png",
                     format!("{name}: sigma_yy = F_top / (w t)"),
                     "eps_yy",
                     "sigma_yy (Pa)",
-                    &ea,
-                    sa.clone(),
-                    &eb,
-                    sb.clone(),
+                    (&ea, sa.clone()),
+                    YADE,
+                    (&eb, sb.clone()),
                 ));
             }
             Quantity::PeakStress => {
@@ -1093,15 +1040,14 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
                         tol,
                     ));
                 }
-                out.plots.push(plot(
+                out.plots.push(two_code_plot(
                     "broken_bonds.png",
                     format!("{name}: broken bonds"),
                     "eps_yy",
                     "bonds broken",
-                    &ea,
-                    fa.iter().map(broken).collect(),
-                    &eb,
-                    fb.iter().map(broken).collect(),
+                    (&ea, fa.iter().map(broken).collect()),
+                    YADE,
+                    (&eb, fb.iter().map(broken).collect()),
                 ));
             }
             _ => out
@@ -1141,15 +1087,14 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
                 out.checks.push(Check::at_least(name, "omega_max tau (> 2: unstable)".into(), wt, wt, 2.0));
             }
         }
-        out.plots.push(plot(
+        out.plots.push(two_code_plot(
             "energy_ratio.png",
             format!("{name}: E_k / energy put in"),
             "step",
             "E_k / (E_0 + W)",
-            &steps,
-            ra,
-            &steps,
-            rb,
+            (&steps, ra),
+            YADE,
+            (&steps, rb),
         ));
     }
     out

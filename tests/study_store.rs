@@ -134,10 +134,14 @@ fn killed_study_resumes_without_losing_or_repeating_runs() {
     for (id, b) in before.iter().zip(&bytes) {
         assert_eq!(&std::fs::read(out.join("runs").join(id).join("result.json")).unwrap(), b, "{id} was run again");
     }
-    // Two sessions: the first (killed) and the resume, which planned only the rest.
+    // Two sessions: the first (killed) and the resume, which planned only the rest. (The
+    // kill may leave a session record's temporary `.<id>.json.tmp`, which the store
+    // ignores: only `*.json` files are sessions.)
     let sessions: Vec<serde_json::Value> = std::fs::read_dir(out.join("sessions"))
         .unwrap()
-        .map(|e| serde_json::from_str(&std::fs::read_to_string(e.unwrap().path()).unwrap()).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .map(|p| serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap())
         .collect();
     assert_eq!(sessions.len(), 2);
     assert!(sessions

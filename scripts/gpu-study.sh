@@ -11,6 +11,7 @@
 # on a fresh machine, so pick N such that one shard fits one call.
 #
 # Usage: BDEM_BIN=.devbin/bdem scripts/gpu-study.sh DEADLINE_UNIX_S N I [I ...] -- [study run args]
+# (GPU_STUDY_BACKEND=cpu runs the same flow on the CPU, to try it without a GPU)
 #   e.g. scripts/gpu-study.sh $(( $(date +%s) + 540 )) 8 1 2 -- paper
 set -uo pipefail
 BDEM="${BDEM_BIN:-target/release/bdem}"
@@ -37,7 +38,7 @@ for i in "${shards[@]}"; do
     dir="$work/shard-$i-of-$n"
     echo "== shard $i/$n (${left} s left)"
     t0=$(date +%s.%N)
-    timeout --signal=KILL "$left" "$BDEM" study run "$@" --backend cuda --shard "$i/$n" --out "$dir" \
+    timeout --signal=KILL "$left" "$BDEM" study run "$@" --backend "${GPU_STUDY_BACKEND:-cuda}" --shard "$i/$n" --out "$dir" \
         >"$OUTDIR/shard-$i-of-$n.log" 2>&1
     src=$?
     t1=$(date +%s.%N)

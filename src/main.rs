@@ -483,8 +483,7 @@ fn write_partial(
     backend: &str,
 ) -> Result<String> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let mut partial = good.finish(deck);
-    partial.summary.stopped_by = Some(what.to_string());
+    let mut partial = good.finish_stopped(deck, what);
     partial.summary.backend = backend.to_string();
     write_run(out, &partial)?;
     Ok(format!("\nthe curve up to that state is written to {} (summary.json says stopped_by)", out.display()))

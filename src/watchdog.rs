@@ -74,7 +74,8 @@ pub struct Instability {
     /// bound and every particle slower than 1 % of the P-wave speed (a quasi-static state;
     /// typically one particle standing proud of the loaded surface carries the load). The
     /// curve up to the last good record is then a result, not garbage: the study keeps it
-    /// (`stopped_by = "validity_limit"` in `results.csv`).
+    /// (`stop = validity_limit` in `results.csv`, the cause in `summary.json`'s
+    /// `stopped_by`).
     pub validity_limit: bool,
 }
 
@@ -171,7 +172,7 @@ impl Watchdog {
             None => Ok(()),
             Some(symptom) => {
                 let validity_limit = self.is_validity_limit(s, &symptom);
-                let cause = self.cause(s, &symptom, validity_limit);
+                let cause = self.cause(s, validity_limit);
                 Err(Instability { symptom, step: s.step, cause, validity_limit })
             }
         }
@@ -191,7 +192,7 @@ impl Watchdog {
         v2.sqrt() < 0.01 * self.v_p
     }
 
-    fn cause(&self, s: &System, _symptom: &Symptom, validity_limit: bool) -> String {
+    fn cause(&self, s: &System, validity_limit: bool) -> String {
         let dt = s.params.dt;
         if validity_limit {
             format!(

@@ -581,6 +581,14 @@ impl Compression {
         Ok(())
     }
 
+    /// The outputs of a compression the watchdog stopped (`self` its last good state):
+    /// [`Compression::finish`] with `summary.stopped_by` naming `what`.
+    pub fn finish_stopped(self, deck: &Deck, what: &crate::watchdog::Instability) -> RunResult {
+        let mut r = self.finish(deck);
+        r.summary.stopped_by = Some(what.to_string());
+        r
+    }
+
     /// The outputs of the finished test.
     pub fn finish(self, deck: &Deck) -> RunResult {
         let Compression { system: sys, walls, steps, n_bonds, broken_before, area, h0, records, .. } = self;

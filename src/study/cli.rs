@@ -282,9 +282,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         // to the last good record, `stop` = validity_limit), not a failure.
         let res = match res {
             Err(RunError::Unstable { what, last_good: Some(good) }) if what.validity_limit => {
-                let mut r = good.finish(&job.deck);
-                r.summary.stopped_by = Some(what.to_string());
-                Ok(r)
+                Ok(good.finish_stopped(&job.deck, &what))
             }
             other => other,
         };

@@ -5,8 +5,9 @@
 //! youngs_modulus_pa` (empty when the fit band had fewer than 2 points), `sigma_c_pa,
 //! eps_at_peak, peak_at_end_of_curve, e_fit_points, n_bonds_formed, broken_tension,
 //! broken_shear` (during compression), `broken_before_loading_tension,
-//! broken_before_loading_shear, final_eps_yy, stop` (eps_max, softened or validity_limit: [`RunRow::stop`]), `dt_s, wall_speed_m_per_s, steps_total,
-//! wall_s, backend, deck_hash`.
+//! broken_before_loading_shear, final_eps_yy, stop` (eps_max, softened or
+//! validity_limit: [`RunRow::stop`]), `dt_s, wall_speed_m_per_s, steps_total, wall_s,
+//! backend, deck_hash`.
 
 use super::spec::StudySpec;
 use super::store::RunRow;

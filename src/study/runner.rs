@@ -42,27 +42,27 @@ impl StudyBackend {
     }
 
     /// The device, in words: the CPU model and thread count, or the GPUs' names
-    /// ("NVIDIA H100 80GB HBM3 (compute 9.0)"; "4 x NVIDIA H100 80GB HBM3 (compute 9.0;
-    /// devices 0,1,2,3)" for several of one kind).
+    /// ("NVIDIA H100 80GB HBM3 (compute 9.0)"; "4 x NVIDIA H100 80GB HBM3 (compute 9.0)
+    /// (devices 0,1,2,3)" for several of one kind).
     pub fn device(&self) -> String {
         match self {
             StudyBackend::Cpu { threads } => format!("{} ({threads} threads)", cpu_model()),
             StudyBackend::Cuda { devices } => {
-                let names: Vec<String> = devices
+                let each: Vec<String> = devices
                     .iter()
                     .map(|&k| match crate::backend::cuda::device_on(k) {
                         Ok(d) => format!("{} (compute {}.{})", d.name, d.compute_capability.0, d.compute_capability.1),
                         Err(e) => format!("no CUDA device {k} ({e})"),
                     })
                     .collect();
+                if devices == &[0] {
+                    return each.join("");
+                }
                 let list = devices.iter().map(|k| k.to_string()).collect::<Vec<_>>().join(",");
-                match names.as_slice() {
-                    [one] if devices == &[0] => one.clone(),
-                    [first, rest @ ..] if rest.iter().all(|n| n == first) => {
-                        let (name, cc) = first.rsplit_once(" (").map_or((first.as_str(), ""), |(a, b)| (a, b));
-                        format!("{} x {name} ({}; devices {list})", names.len(), cc.trim_end_matches(')'))
-                    }
-                    _ => format!("{} (devices {list})", names.join(", ")),
+                if each.iter().all(|e| *e == each[0]) {
+                    format!("{} x {} (devices {list})", each.len(), each[0])
+                } else {
+                    format!("{} (devices {list})", each.join(", "))
                 }
             }
         }
@@ -135,9 +135,10 @@ pub const DEFAULT_GPU_BATCH: usize = 100;
 /// prepared batch waiting per device), so the CPU work overlaps the GPU work. The job
 /// with `frames` (the Fig. 2 run) runs on the CPU beside the batches ([`run_job_cpu`]).
 ///
-/// With several `devices`, one worker per device takes the next batch of jobs (in job
-/// order) from a shared counter: every device runs batches until none is left, and the
-/// batch size is at most jobs / devices (rounded up) so that each device gets work. A run
+/// With several `devices`, one worker per device takes the next prepared batch (in job
+/// order) from a shared queue ([`run_jobs_batched`]): every device runs batches until none
+/// is left, and the batch size is at most jobs / devices (rounded up) so that each device
+/// gets work. A run
 /// is deterministic whatever its batch and device (tests/gpu_step_parity.rs: a sample in
 /// a batch runs as alone), so the result files are the same as on one device.
 ///
@@ -179,8 +180,8 @@ pub type BatchEngine<'a> =
 /// at most jobs / workers, rounded up, so that every worker gets work), prepared in job
 /// order by one thread while the workers run the previous ones (at most one prepared
 /// batch waiting per worker); the job with `frames` runs on the CPU beside them (on
-/// cores / 4 threads, 1 to 4). Each
-/// run's wall time is its batch's preparation plus engine time.
+/// cores / 4 threads, 1 to 4). Each run's wall time is its batch's preparation plus
+/// engine time.
 pub fn run_jobs_batched(jobs: &[Job], workers: &[String], batch: usize, on_done: &OnDone, engine: &BatchEngine) {
     use rayon::prelude::*;
     let (framed, plain): (Vec<&Job>, Vec<&Job>) = jobs.iter().partition(|j| j.frames.is_some());

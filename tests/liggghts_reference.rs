@@ -10,8 +10,8 @@
 //! every stored file must match its sha256 in `PROVENANCE.md`.
 
 use bdem::validate::{
-    compare_with_references, load_cases, report, verify_provenance, DEFAULT_CASES_DIR, DEFAULT_REFERENCES_DIR,
-    LIGGGHTS, REFERENCE_FILES,
+    compare_with_references, find_check, load_cases, report, verify_provenance, DEFAULT_CASES_DIR,
+    DEFAULT_REFERENCES_DIR, LIGGGHTS, REFERENCE_FILES,
 };
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -57,14 +57,8 @@ fn rotation_rules_and_time_step_statements_hold() {
     let names: Vec<String> = ["orbit", "pair_dt_5x", "cluster_dt_5x"].iter().map(|s| s.to_string()).collect();
     let cases = load_cases(&root().join(DEFAULT_CASES_DIR), &names).unwrap();
     let results = compare_with_references(&cases, &root().join(DEFAULT_REFERENCES_DIR), None).unwrap();
-    let find = |case: &str, q: &str| {
-        results
-            .iter()
-            .find(|r| r.case.name == case)
-            .and_then(|r| r.comparison.checks.iter().find(|c| c.quantity.starts_with(q)))
-            .unwrap_or_else(|| panic!("{case}: no check `{q}`"))
-            .clone()
-    };
+    let find =
+        |case: &str, q: &str| find_check(&results, case, q).unwrap_or_else(|| panic!("{case}: no check `{q}`")).clone();
     let ft = find("orbit", "tangential force");
     assert!(ft.pass && ft.error <= 1e-9, "{}", ft.line());
     let keep = find("orbit", "f_t keep-norm vs");
@@ -85,14 +79,8 @@ fn granular_sample_statements_hold() {
     let names: Vec<String> = ["sample_early", "sample_curve"].iter().map(|s| s.to_string()).collect();
     let cases = load_cases(&root().join(DEFAULT_CASES_DIR), &names).unwrap();
     let results = compare_with_references(&cases, &root().join(DEFAULT_REFERENCES_DIR), None).unwrap();
-    let find = |case: &str, q: &str| {
-        results
-            .iter()
-            .find(|r| r.case.name == case)
-            .and_then(|r| r.comparison.checks.iter().find(|c| c.quantity.starts_with(q)))
-            .unwrap_or_else(|| panic!("{case}: no check `{q}`"))
-            .clone()
-    };
+    let find =
+        |case: &str, q: &str| find_check(&results, case, q).unwrap_or_else(|| panic!("{case}: no check `{q}`")).clone();
     for q in ["top row force", "bottom row force", "contact virial"] {
         let c = find("sample_early", q);
         assert!(c.pass && c.error <= 1e-12, "{}", c.line());

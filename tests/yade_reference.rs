@@ -10,7 +10,7 @@
 
 use bdem::validate::compare::Criterion;
 use bdem::validate::yade::{compare_with_yade_references, REFERENCE_FILES, YADE, YADE_CASES_DIR, YADE_REFERENCES_DIR};
-use bdem::validate::{load_cases, report, verify_provenance};
+use bdem::validate::{find_check, load_cases, report, verify_provenance};
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -56,14 +56,8 @@ fn break_steps_and_rotation_bound_hold() {
         ["bond_tension_overlap", "bond_tension_gap", "bond_shear"].iter().map(|s| s.to_string()).collect();
     let cases = load_cases(&root().join(YADE_CASES_DIR), &names).unwrap();
     let results = compare_with_yade_references(&cases, &root().join(YADE_REFERENCES_DIR), None).unwrap();
-    let find = |case: &str, q: &str| {
-        results
-            .iter()
-            .find(|r| r.case.name == case)
-            .and_then(|r| r.comparison.checks.iter().find(|c| c.quantity.starts_with(q)))
-            .unwrap_or_else(|| panic!("{case}: no check `{q}`"))
-            .clone()
-    };
+    let find =
+        |case: &str, q: &str| find_check(&results, case, q).unwrap_or_else(|| panic!("{case}: no check `{q}`")).clone();
     for (case, step) in [("bond_tension_overlap", 401.0), ("bond_tension_gap", 101.0), ("bond_shear", 1001.0)] {
         let b = find(case, "break step");
         assert!(b.pass && b.bdem == step && b.peer == step, "{}", b.line());

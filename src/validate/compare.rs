@@ -275,16 +275,7 @@ pub fn wall_row_check(
     tol: Real,
     peer: &str,
 ) {
-    let (e, k) = max_norm_error(va, vb);
-    let nrm = |v: &[Real]| (v[0] * v[0] + v[1] * v[1]).sqrt();
-    out.checks.push(Check::from_error(
-        name,
-        format!("{row} row force |.| (worst step {})", steps[k]),
-        nrm(&va[k]),
-        nrm(&vb[k]),
-        e,
-        tol,
-    ));
+    norm_check(out, name, &format!("{row} row force"), steps, va, vb, tol);
     out.plots.push(two_code_plot(
         &format!("{row}_force_y.png"),
         format!("{name}: {row} row force, y"),
@@ -293,6 +284,29 @@ pub fn wall_row_check(
         (steps, va.iter().map(|v| v[1]).collect()),
         peer,
         (steps, vb.iter().map(|v| v[1]).collect()),
+    ));
+}
+
+/// A check of two codes' vector series by the max-norm error against `tol`, labelled
+/// "`what` |.| (worst step ..)", with the two norms at the worst step.
+pub fn norm_check(
+    out: &mut CaseComparison,
+    name: &str,
+    what: &str,
+    steps: &[Real],
+    va: &[Vec<Real>],
+    vb: &[Vec<Real>],
+    tol: Real,
+) {
+    let (e, k) = max_norm_error(va, vb);
+    let nrm = |v: &[Real]| v.iter().map(|x| x * x).sum::<Real>().sqrt();
+    out.checks.push(Check::from_error(
+        name,
+        format!("{what} |.| (worst step {})", steps[k]),
+        nrm(&va[k]),
+        nrm(&vb[k]),
+        e,
+        tol,
     ));
 }
 

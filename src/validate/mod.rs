@@ -146,6 +146,12 @@ pub struct CaseResult {
     pub peer_seconds: Option<f64>,
 }
 
+/// The first check of case `case` in `results` whose quantity (the table's line label)
+/// starts with `quantity`; how the tests read the issues' statements from a comparison.
+pub fn find_check<'a>(results: &'a [CaseResult], case: &str, quantity: &str) -> Option<&'a Check> {
+    results.iter().find(|r| r.case.name == case)?.comparison.checks.iter().find(|c| c.quantity.starts_with(quantity))
+}
+
 impl CaseResult {
     /// True when every check passed.
     pub fn passed(&self) -> bool {

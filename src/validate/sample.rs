@@ -33,7 +33,9 @@
 //! (`sample_curve`; validation/README.md has the measurements).
 
 use super::case::{Case, ParticleDef};
-use super::compare::{component_info, max_norm_error, two_code_plot, wall_row_check, CaseComparison, Check};
+use super::compare::{
+    component_info, max_norm_error, norm_check, two_code_plot, wall_row_check, CaseComparison, Check,
+};
 use super::engine::{BdemRun, SKIN_M};
 use super::network::{for_each_near_pair, max_angular_frequency, Spring};
 use super::{Frame, Trajectory, ValidateError};
@@ -679,16 +681,7 @@ pub fn compare_sample(case: &Case, bdem: &BdemRun, peer_traj: &Trajectory, peer:
             }
             Quantity::Virial => {
                 let (va, vb) = (sel(a, W0..W0 + 3), sel(b, W0..W0 + 3));
-                let (e, k) = max_norm_error(&va, &vb);
-                let nrm = |v: &[Real]| v.iter().map(|x| x * x).sum::<Real>().sqrt();
-                out.checks.push(Check::from_error(
-                    name,
-                    format!("contact virial (xx,yy,xy) |.| (worst step {})", steps[k]),
-                    nrm(&va[k]),
-                    nrm(&vb[k]),
-                    e,
-                    tol,
-                ));
+                norm_check(&mut out, name, "contact virial (xx,yy,xy)", &steps, &va, &vb, tol);
                 component_info(&mut out, name, "virial", &["xx", "yy", "xy"], &steps, &va, &vb);
                 out.plots.push(two_code_plot(
                     "virial_yy.png",

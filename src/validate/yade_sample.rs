@@ -38,7 +38,7 @@
 
 use super::case::{Case, Expect, Quantity};
 use super::compare::{
-    component_info, max_norm_error, relative_error, two_code_plot, wall_row_check, CaseComparison, Check,
+    component_info, norm_check, relative_error, two_code_plot, wall_row_check, CaseComparison, Check,
 };
 use super::network::{self, for_each_near_pair, Spring};
 use super::yade::{Yade, ARGS, LOG_FILE, OUTPUT_FILE, SCRIPT_FILE, YADE};
@@ -949,16 +949,7 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
             }
             Quantity::Virial => {
                 let (va, vb) = (sel(a, W0..W0 + 4), sel(b, W0..W0 + 4));
-                let (e, k) = max_norm_error(&va, &vb);
-                let nrm = |v: &[Real]| v.iter().map(|x| x * x).sum::<Real>().sqrt();
-                out.checks.push(Check::from_error(
-                    name,
-                    format!("contact stress sum pair_virial vs -getStress(1) |.| (worst step {})", steps[k]),
-                    nrm(&va[k]),
-                    nrm(&vb[k]),
-                    e,
-                    tol,
-                ));
+                norm_check(&mut out, name, "contact stress sum pair_virial vs -getStress(1)", &steps, &va, &vb, tol);
                 component_info(&mut out, name, "stress sum", &["xx", "xy", "yx", "yy"], &steps, &va, &vb);
                 out.plots.push(two_code_plot(
                     "stress_sum_yy.png",

@@ -25,6 +25,7 @@ use bdem::deck::Deck;
 use bdem::protocol::uniaxial::{Compression, Quiet, RunError};
 use parity::{
     assert_same_record_series, assert_same_records, assert_same_state, batch_decks, cpu_records, deck, started,
+    stopped_at_validity_limit, validity_limit_case,
 };
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -160,31 +161,18 @@ fn emulated_batch_equals_each_sample_alone() {
 #[test]
 fn emulated_validity_limit_keeps_the_cpus_last_good_curve() {
     let Some(k) = kernels() else { return };
-    let mut d = deck(&["watchdog.max_overlap_over_r_min=0.05"]);
-    let c0 = started(&d);
-    // The CPU checks at the records too (the watchdog is read from the deck when the
-    // compression runs).
-    d.watchdog.check_every_steps = c0.interval;
-    let mut cpu = c0.clone();
-    let (cpu_what, cpu_good) = match cpu.run(&d, &mut Quiet, &mut |_| Ok(true)) {
-        Err(RunError::Unstable { what, last_good: Some(g) }) => (what, g),
-        other => panic!("the CPU run must stop at the validity limit: {:?}", other.err().map(|e| e.to_string())),
-    };
-    assert!(cpu_what.validity_limit, "{cpu_what}");
-    let (what, good) = match emulate_results(k, vec![c0], &[&d], None).remove(0) {
-        Err(RunError::Unstable { what, last_good: Some(g) }) => (what, g),
-        other => panic!("the emulated run must stop at the validity limit: {:?}", other.err().map(|e| e.to_string())),
-    };
+    let v = validity_limit_case();
+    let (what, good) =
+        stopped_at_validity_limit(emulate_results(k, vec![v.start], &[&v.deck], None).remove(0), "the emulated run");
     println!(
         "validity limit at step {} (cpu) / {} (emulated); {} good records each",
-        cpu_what.step,
+        v.cpu_what.step,
         what.step,
         good.records.len()
     );
-    assert!(what.validity_limit, "{what}");
     assert!(what.to_string().contains("not a numerical blow-up"), "{what}");
     assert!(good.records.len() > 10, "a curve is kept");
-    assert_same_record_series(&cpu_good.records, &good.records, 1e-12, "validity limit: cpu vs emulated");
+    assert_same_record_series(&v.cpu_good.records, &good.records, 1e-12, "validity limit: cpu vs emulated");
 }
 
 /// The study's batch scheduler (`runner::run_jobs_batched`, what `run_jobs_cuda` runs on

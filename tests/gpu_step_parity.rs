@@ -26,9 +26,10 @@ use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
 use bdem::math::Real;
-use bdem::protocol::uniaxial::{Compression, Quiet, RunError};
+use bdem::protocol::uniaxial::{Compression, Quiet};
 use parity::{
     assert_same_record_series, assert_same_records, assert_same_state, batch_decks, cpu_records, deck, rel, started,
+    stopped_at_validity_limit, validity_limit_case,
 };
 
 fn gpu_or_skip() -> bool {
@@ -182,24 +183,11 @@ fn validity_limit_keeps_the_cpus_last_good_curve() {
     if !gpu_or_skip() {
         return;
     }
-    let mut d = deck(&["watchdog.max_overlap_over_r_min=0.05"]);
-    let c0 = started(&d);
-    d.watchdog.check_every_steps = c0.interval;
-    let mut cpu = c0.clone();
-    let cpu_good = match cpu.run(&d, &mut Quiet, &mut |_| Ok(true)) {
-        Err(RunError::Unstable { what, last_good: Some(g) }) if what.validity_limit => g,
-        other => panic!("the CPU run must stop at the validity limit: {:?}", other.err().map(|e| e.to_string())),
-    };
-    let out = compress_batch(vec![c0], &[&d], &GpuOptions::default(), &mut Quiet).unwrap();
-    let good = match out.results.into_iter().next().unwrap() {
-        Err(RunError::Unstable { what, last_good: Some(g) }) => {
-            assert!(what.validity_limit, "{what}");
-            g
-        }
-        other => panic!("the device run must stop at the validity limit: {:?}", other.err().map(|e| e.to_string())),
-    };
-    println!("validity limit: {} good records (cpu) / {} (gpu)", cpu_good.records.len(), good.records.len());
-    assert_same_record_series(&cpu_good.records, &good.records, 1e-12, "validity limit: cpu vs gpu");
+    let v = validity_limit_case();
+    let out = compress_batch(vec![v.start], &[&v.deck], &GpuOptions::default(), &mut Quiet).unwrap();
+    let (_, good) = stopped_at_validity_limit(out.results.into_iter().next().unwrap(), "the device run");
+    println!("validity limit: {} good records (cpu) / {} (gpu)", v.cpu_good.records.len(), good.records.len());
+    assert_same_record_series(&v.cpu_good.records, &good.records, 1e-12, "validity limit: cpu vs gpu");
 }
 
 /// On a host with several GPUs (issue 8): the same batch on every device, one after the

@@ -7,7 +7,8 @@
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
 use bdem::math::{Real, Vec2};
-use bdem::protocol::uniaxial::{prepare, Compression, Quiet, Record, RunOptions};
+use bdem::protocol::uniaxial::{prepare, Compression, Quiet, Record, RunError, RunOptions};
+use bdem::watchdog::Instability;
 
 pub fn deck(overrides: &[&str]) -> Deck {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -116,4 +117,36 @@ pub fn batch_decks() -> [Deck; 3] {
         deck(&["sample.seed=12", "contact.d_crit_over_r_max=0.03", "contact.k_t_over_k_r=0.5", "contact.mu=0.3"]),
         deck(&["sample.seed=13", "contact.d_crit_over_r_max=0.07", "contact.k_t_over_k_r=0.1", "contact.mu=0.0"]),
     ]
+}
+
+/// The validity-limit case of the GPU tests: the small preset with
+/// `watchdog.max_overlap_over_r_min = 0.05` and the CPU's watchdog checking at the records
+/// (as the device does; the deck's watchdog is read when the compression runs), its
+/// started compression, and the CPU run's verdict and last good state.
+pub struct ValidityLimitCase {
+    pub deck: Deck,
+    pub start: Compression,
+    pub cpu_what: Instability,
+    pub cpu_good: Box<Compression>,
+}
+
+pub fn validity_limit_case() -> ValidityLimitCase {
+    let mut deck = deck(&["watchdog.max_overlap_over_r_min=0.05"]);
+    let start = started(&deck);
+    deck.watchdog.check_every_steps = start.interval;
+    let mut cpu = start.clone();
+    let (cpu_what, cpu_good) = stopped_at_validity_limit(cpu.run(&deck, &mut Quiet, &mut |_| Ok(true)), "the CPU run");
+    ValidityLimitCase { deck, start, cpu_what, cpu_good }
+}
+
+/// The verdict and the last good state of a run (`who`) that must have stopped at the
+/// contact law's validity limit; panics otherwise.
+pub fn stopped_at_validity_limit<T>(r: Result<T, RunError>, who: &str) -> (Instability, Box<Compression>) {
+    match r {
+        Err(RunError::Unstable { what, last_good: Some(g) }) => {
+            assert!(what.validity_limit, "{who}: {what}");
+            (what, g)
+        }
+        other => panic!("{who} must stop at the validity limit: {:?}", other.err().map(|e| e.to_string())),
+    }
 }

@@ -9,7 +9,9 @@
 #   strip --strip-debug -o .devbin/bdem target/release/bdem
 # then run (with carry [".devbin"]):
 #   STUDY_SHARDS="1 2" BDEM_GPU_BATCH=25 bash scripts/device-call.sh
-# DEADLINE (s after the start, default 560) bounds the whole call.
+# DEADLINE (s after the start, default 560) bounds the whole call. To go on with shards an
+# earlier call left unfinished, put its shard-I-of-N.tar.gz files in .devstudy/ (ignored by
+# git), carry it too (carry [".devbin", ".devstudy"]) and set GPU_STUDY_RESUME=.devstudy.
 set -uo pipefail
 OUT="${OUT:-out/device-call}"
 mkdir -p "$OUT"

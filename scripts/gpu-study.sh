@@ -7,8 +7,9 @@
 #   for f in shard-*.tar.gz; do mkdir -p "${f%.tar.gz}"; tar xzf "$f" -C "${f%.tar.gz}"; done
 #   bdem study merge out/paper shard-*-of-N/
 # A shard killed by the deadline keeps its finished runs (every run is stored when its
-# batch ends); running the same shard again in a later call would start it from scratch
-# on a fresh machine, so pick N such that one shard fits one call.
+# batch ends). To go on with it in a later call (a fresh machine), carry the archive back:
+# with GPU_STUDY_RESUME=DIR, a DIR/shard-I-of-N.tar.gz from an earlier call is unpacked
+# into the shard's folder first, and `bdem study run` skips the runs it already holds.
 #
 # Usage: BDEM_BIN=.devbin/bdem scripts/gpu-study.sh DEADLINE_UNIX_S N I [I ...] -- [study run args]
 # (GPU_STUDY_BACKEND=cpu runs the same flow on the CPU, to try it without a GPU)
@@ -36,7 +37,13 @@ for i in "${shards[@]}"; do
         break
     fi
     dir="$work/shard-$i-of-$n"
+    mkdir -p "$dir"
     echo "== shard $i/$n (${left} s left)"
+    prev="${GPU_STUDY_RESUME:-}/shard-$i-of-$n.tar.gz"
+    if [[ -n "${GPU_STUDY_RESUME:-}" && -f "$prev" ]]; then
+        tar xzf "$prev" -C "$dir" || { echo "gpu-study: cannot unpack $prev" >&2; rc=1; continue; }
+        echo "   resuming from $prev ($(find "$dir/runs" -name result.json 2>/dev/null | wc -l) runs done)"
+    fi
     t0=$(date +%s.%N)
     timeout --signal=KILL "$left" "$BDEM" study run "$@" --backend "${GPU_STUDY_BACKEND:-cuda}" --shard "$i/$n" --out "$dir" \
         >"$OUTDIR/shard-$i-of-$n.log" 2>&1

@@ -140,11 +140,6 @@ impl Tensor2 {
     pub fn outer(a: Vec2, b: Vec2) -> Tensor2 {
         Tensor2 { xx: a.x * b.x, xy: a.x * b.y, yx: a.y * b.x, yy: a.y * b.y }
     }
-    /// Component-wise sum.
-    #[inline(always)]
-    pub fn add(self, o: Tensor2) -> Tensor2 {
-        Tensor2 { xx: self.xx + o.xx, xy: self.xy + o.xy, yx: self.yx + o.yx, yy: self.yy + o.yy }
-    }
     /// Multiplies every component by s.
     #[inline(always)]
     pub fn scale(self, s: Real) -> Tensor2 {
@@ -154,6 +149,15 @@ impl Tensor2 {
     pub fn sym(self) -> Tensor2 {
         let m = 0.5 * (self.xy + self.yx);
         Tensor2 { xx: self.xx, xy: m, yx: m, yy: self.yy }
+    }
+}
+
+/// Component-wise sum.
+impl Add for Tensor2 {
+    type Output = Tensor2;
+    #[inline(always)]
+    fn add(self, o: Tensor2) -> Tensor2 {
+        Tensor2 { xx: self.xx + o.xx, xy: self.xy + o.xy, yx: self.yx + o.yx, yy: self.yy + o.yy }
     }
 }
 

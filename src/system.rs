@@ -389,7 +389,7 @@ impl System {
             if ij {
                 branch += n * (p.radius[j] - 0.5 * delta);
             }
-            s = s.add(Tensor2::outer(branch, f));
+            s = s + Tensor2::outer(branch, f);
         }
         s.sym()
     }
@@ -408,7 +408,7 @@ impl System {
         for (k, pr) in self.neighbors.pairs.iter().enumerate() {
             let f = self.pair_force[k];
             if f != Vec2::ZERO {
-                s = s.add(Tensor2::outer(f, p.pos[pr.i as usize] - p.pos[pr.j as usize]));
+                s = s + Tensor2::outer(f, p.pos[pr.i as usize] - p.pos[pr.j as usize]);
             }
         }
         s

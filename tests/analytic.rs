@@ -52,7 +52,7 @@ fn normal_oscillation_period_and_bounded_energy() {
     let mut crossings = Vec::new();
     let mut prev = delta01(&s);
     let mut dev = vec![0.0; n];
-    for k in 0..n {
+    for dk in dev.iter_mut() {
         s.step().unwrap();
         let d = delta01(&s);
         if prev < 0.0 && d >= 0.0 {
@@ -60,7 +60,7 @@ fn normal_oscillation_period_and_bounded_energy() {
             crossings.push(t_prev + dt * (-prev) / (d - prev));
         }
         prev = d;
-        dev[k] = rel(pair_energy(&s), e0);
+        *dk = rel(pair_energy(&s), e0);
     }
     assert!(crossings.len() > 51, "only {} crossings", crossings.len());
     let t_meas = (crossings[50] - crossings[0]) / 50.0;
@@ -101,7 +101,7 @@ fn cfl_bound_is_stable_and_the_documented_multiple_diverges() {
     let below = run(0.95 * PAIR_STABILITY_MULTIPLE, 10_000);
     assert!(below < 20.0, "unstable below the documented multiple: {below}");
     let above = run(1.05 * PAIR_STABILITY_MULTIPLE, 2000);
-    assert!(!(above < 1e6), "no divergence above the documented multiple: {above}");
+    assert!(above >= 1e6 || above.is_nan(), "no divergence above the documented multiple: {above}");
 }
 
 /// A bonded pair pulled apart at 1 m/s from a 0.2 um overlap (both particles driven):

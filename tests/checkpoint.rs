@@ -94,7 +94,7 @@ fn bad_checkpoints_are_refused() {
     let d = deck();
     let c = Compression::start(prepare(&d, &RunOptions::default(), &mut Quiet).unwrap(), &d).unwrap();
     let good = checkpoint::to_bytes(&d, &c);
-    let err = |b: &[u8]| checkpoint::from_bytes(b, "ck").err().expect("must be refused");
+    let err = |b: &[u8]| checkpoint::from_bytes(b, "ck").expect_err("must be refused");
 
     let e = err(&good[..good.len() / 2]);
     assert!(matches!(e, CheckpointError::Truncated { .. }), "{e}");

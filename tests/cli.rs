@@ -110,7 +110,7 @@ fn run_writes_every_output_and_no_temp_file() {
     ] {
         assert!(!s[k].is_null(), "summary.json lacks {k}");
     }
-    assert_eq!(s["dt_bound"]["tau_max_s"].as_f64().unwrap().to_string().len() > 3, true);
+    assert!(s["dt_bound"]["tau_max_s"].as_f64().unwrap().to_string().len() > 3);
     let csv = std::fs::read_to_string(out.join("stress_strain.csv")).unwrap();
     assert!(csv.starts_with(
         "eps_yy,sigma_yy_contacts_pa,sigma_yy_wall_pa,sigma_xx_contacts_pa,sigma_xy_contacts_pa,bonds_intact"

@@ -475,13 +475,14 @@ ITEM: ATOMS id x y vx vy fx fy \n2 2.2010000000000001e-05 0 -1 0 0.0064000000000
         let t = parse_dump(text, 2).unwrap();
         assert_eq!(t.frames.len(), 1);
         assert_eq!(t.frames[0].pos[1].x, 2.201e-5);
-        assert_eq!(t.frames[0].force[0].x, -0.0064000000000010229);
+        assert_eq!(t.frames[0].force[0].x, -0.006_400_000_000_001_023);
         assert_eq!(t.frames[0].vel[0].x, 1.0);
         assert!(parse_dump(&text.replace("\n2 2.2", "\n1 2.2"), 2).is_err());
     }
 
     /// Numbers are written in the shortest form that reads back to the same double.
     #[test]
+    #[allow(clippy::excessive_precision)] // a long literal on purpose: the writer must find the short form
     fn numbers_round_trip() {
         for v in [1.1016518238588209e-11, 2.2e-5, 0.1 + 0.2, 0.0, -1.0] {
             assert_eq!(num(v).parse::<Real>().unwrap(), v);

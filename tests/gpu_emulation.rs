@@ -28,48 +28,87 @@ use parity::{
     stopped_at_validity_limit, validity_limit_case,
 };
 use std::path::PathBuf;
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
 
-/// The emulation library, built once per test process.
-fn kernels() -> Option<HostKernels> {
-    static LIB: OnceLock<Option<libloading::Library>> = OnceLock::new();
-    let lib = LIB.get_or_init(|| {
-        let cxx = std::env::var("CXX").unwrap_or_else(|_| "g++".into());
-        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-        let out = std::env::temp_dir().join(format!("bdem-emu-{}.so", std::process::id()));
-        let st = std::process::Command::new(&cxx)
-            .args(["-std=c++14", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror", "-I"])
-            .arg(root.join("kernels"))
-            .arg(root.join("tests/emu/emu.cpp"))
-            .arg("-o")
-            .arg(&out)
-            .status();
-        match st {
-            Ok(s) if s.success() => {
-                // SAFETY: a library we just built from our own sources; no initialisers.
-                let lib = unsafe { libloading::Library::new(&out) }.expect("load the emulation library");
-                let _ = std::fs::remove_file(&out);
-                Some(lib)
-            }
-            other => {
-                let msg = format!("cannot build the kernel emulation with {cxx}: {other:?}");
-                if std::env::var_os("CI").is_some() {
-                    panic!("{msg}");
-                }
-                println!("skipped: {msg}");
-                None
-            }
+/// The emulation's block and thread indices, fibers and `__shared__` variables are globals
+/// of its library: one emulated launch at a time in this process.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+/// An emulation library: the kernels' entry points and its controls.
+#[derive(Clone, Copy)]
+struct Emu {
+    kernels: HostKernels,
+    set_reversed: unsafe extern "C" fn(u32),
+    maintain_threads: unsafe extern "C" fn() -> u32,
+    barriers: unsafe extern "C" fn() -> u64,
+}
+
+/// Builds tests/emu/emu.cpp with `threads` threads per maintain block and loads it.
+fn build(threads: u32) -> Option<libloading::Library> {
+    let cxx = std::env::var("CXX").unwrap_or_else(|_| "g++".into());
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let out = std::env::temp_dir().join(format!("bdem-emu-{}-{threads}.so", std::process::id()));
+    let st = std::process::Command::new(&cxx)
+        .args(["-std=c++14", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror"])
+        .arg(format!("-DBDEM_MAINT_THREADS={threads}"))
+        .arg("-I")
+        .arg(root.join("kernels"))
+        .arg(root.join("tests/emu/emu.cpp"))
+        .arg("-o")
+        .arg(&out)
+        .status();
+    match st {
+        Ok(s) if s.success() => {
+            // SAFETY: a library we just built from our own sources; no initialisers that
+            // matter (the fibers' stacks are allocated at load).
+            let lib = unsafe { libloading::Library::new(&out) }.expect("load the emulation library");
+            let _ = std::fs::remove_file(&out);
+            Some(lib)
         }
-    });
-    let lib = lib.as_ref()?;
+        other => {
+            let msg = format!("cannot build the kernel emulation with {cxx}: {other:?}");
+            if std::env::var_os("CI").is_some() {
+                panic!("{msg}");
+            }
+            println!("skipped: {msg}");
+            None
+        }
+    }
+}
+
+fn entry_points(lib: &libloading::Library) -> Option<Emu> {
     // SAFETY: the symbols of tests/emu/emu.cpp, with these exact C signatures
     // (`Batch` passed by value is `BatchPointers`, layout-checked against batch.cuh).
     unsafe {
         let step = *lib.get::<unsafe extern "C" fn(BatchPointers, u32, u32, u32)>(b"emu_step\0").ok()?;
         let maintain = *lib.get::<unsafe extern "C" fn(BatchPointers, u32, u32)>(b"emu_maintain\0").ok()?;
-        Some(HostKernels { step, maintain })
+        Some(Emu {
+            kernels: HostKernels { step, maintain },
+            set_reversed: *lib.get(b"emu_set_reversed\0").ok()?,
+            maintain_threads: *lib.get(b"emu_maintain_threads\0").ok()?,
+            barriers: *lib.get(b"emu_barriers\0").ok()?,
+        })
     }
 }
+
+/// The emulation with one thread per maintain block (exact sequential sums), built once
+/// per test process.
+fn kernels() -> Option<HostKernels> {
+    static LIB: OnceLock<Option<libloading::Library>> = OnceLock::new();
+    entry_points(LIB.get_or_init(|| build(1)).as_ref()?).map(|e| e.kernels)
+}
+
+/// The emulation with the device's maintain block (`BDEM_MAINT_THREADS` of
+/// kernels/reduce.cuh, 256): the tree reductions, the scan of the binning and the strided
+/// loops of the rebuild run as on the GPU, every thread a fiber meeting the others at
+/// each `__syncthreads`.
+fn block_kernels() -> Option<Emu> {
+    static LIB: OnceLock<Option<libloading::Library>> = OnceLock::new();
+    entry_points(LIB.get_or_init(|| build(DEVICE_MAINT_THREADS)).as_ref()?)
+}
+
+/// Threads per bdem_maintain block on the device (kernels/reduce.cuh).
+const DEVICE_MAINT_THREADS: u32 = 256;
 
 fn emulate(k: HostKernels, cs: Vec<Compression>, decks: &[&Deck], max_steps: Option<u64>) -> Vec<Compression> {
     emulate_results(k, cs, decks, max_steps).into_iter().map(|r| r.unwrap()).collect()
@@ -81,9 +120,6 @@ fn emulate_results(
     decks: &[&Deck],
     max_steps: Option<u64>,
 ) -> Vec<Result<Compression, RunError>> {
-    // The emulation's block and thread indices and its `__shared__` variables are globals
-    // of the library: one emulated launch at a time in this process.
-    static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let opts = GpuOptions { max_steps, ..GpuOptions::default() };
     let p = plan(cs, decks, &opts).unwrap();
@@ -214,4 +250,58 @@ fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
         assert!(rel <= 1e-12, "job {i}: sigma_c {rel:e}");
         assert!(cpu.summary.final_eps_yy >= 0.008 && cpu.summary.sigma_c_pa > 1e6, "job {i}: the sample was loaded");
     }
+}
+
+/// The maintain kernel with the device's 256 threads per block (the record's tree
+/// reduction, the binning's bounding-box reduction and scan, the rebuild's strided loops,
+/// all meeting at `__syncthreads`), threads run in order and reversed: the trajectory is
+/// the CPU's bit for bit in both (positions, velocities, forces, lists with histories,
+/// breaks, rebuilds), the records within 1e-12 of the CPU's (the tree adds in another
+/// order than the CPU's serial sum) and identical between the two orders (the tree's order
+/// is fixed, whatever order the threads run in). A kernel that read another thread's write
+/// without a barrier between them would differ between the orders. The wall moves at
+/// 2 m/s and the neighbour skin is cut to 0.05 R_min, so that the 200 record intervals
+/// (8800 steps) hold 54 rebuilds and 4 bond breaks.
+#[test]
+fn emulated_blocks_of_device_size_in_either_thread_order_follow_the_cpu() {
+    let Some(emu) = block_kernels() else { return };
+    // SAFETY: entry points of the library built from tests/emu/emu.cpp.
+    assert_eq!(unsafe { (emu.maintain_threads)() }, DEVICE_MAINT_THREADS);
+    let d = deck(&["neighbor.skin_over_r_min=0.05", "loading.wall_speed_m_per_s=2"]);
+    let c0 = started(&d);
+    let n = 200;
+    let cpu = cpu_records(c0.clone(), &d, 1 + n);
+    let rebuilds = cpu.system.neighbors.builds - c0.system.neighbors.builds;
+    println!("{} steps, {} bonds broken, {rebuilds} rebuilds (cpu)", cpu.steps.compression, cpu.system.bonds.breaks.len());
+    assert!(rebuilds >= 5, "the interval must include rebuilds: {rebuilds}");
+    assert!(cpu.system.bonds.breaks.len() >= 2, "and bond breaks");
+    let mut runs = Vec::new();
+    for reversed in [0u32, 1] {
+        let b0 = unsafe { (emu.barriers)() };
+        let e = {
+            let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+            // SAFETY: as above; the order holds for the launches of this run only.
+            unsafe { (emu.set_reversed)(reversed) };
+            let opts = GpuOptions { max_steps: Some(n as u64 * c0.interval), ..GpuOptions::default() };
+            let p = plan(vec![c0.clone()], &[&d], &opts).unwrap();
+            // SAFETY: the kernels of tests/emu/emu.cpp built from this crate's kernels/.
+            let rb = unsafe { run_on_host(&p, emu.kernels, n as u64 * c0.interval) };
+            unsafe { (emu.set_reversed)(0) };
+            finish(p, rb, &[&d]).remove(0).unwrap()
+        };
+        let barriers = unsafe { (emu.barriers)() } - b0;
+        println!(
+            "{} threads per block, {}: {} steps, {rebuilds} rebuilds, {} records, {barriers} barrier calls",
+            DEVICE_MAINT_THREADS,
+            if reversed == 1 { "reversed" } else { "in order" },
+            e.steps.compression,
+            e.records.len()
+        );
+        // Every step meets at least three times (kernels/maintain.cu), every thread.
+        assert!(barriers >= 3 * DEVICE_MAINT_THREADS as u64 * e.steps.compression, "{barriers} barrier calls");
+        assert_same_state(&cpu, &e, "cpu vs 256-thread blocks");
+        assert_same_records(&cpu, &e, 1e-12, "cpu vs 256-thread blocks");
+        runs.push(e);
+    }
+    assert_same_records(&runs[0], &runs[1], 0.0, "threads in order vs reversed");
 }

@@ -328,14 +328,7 @@ pub fn compare_with_references(
         let comparison = compare_case(case, &bdem, &peer, LIGGGHTS, other.as_ref());
         let r = CaseResult { case: case.clone(), bdem, peer, comparison, bdem_seconds: secs, peer_seconds: None };
         if let Some(rd) = report_dir {
-            let out = rd.join(&case.name);
-            std::fs::create_dir_all(&out).map_err(|e| io_err(&out, e))?;
-            for f in REFERENCE_FILES {
-                if dir.join(f).is_file() {
-                    std::fs::copy(dir.join(f), out.join(f)).map_err(|e| io_err(&out.join(f), e))?;
-                }
-            }
-            report::write_case(&out, &r, LIGGGHTS)?;
+            report::write_stored_case(rd.join(&case.name), &dir, &REFERENCE_FILES, &r, LIGGGHTS)?;
         }
         results.push(r);
     }

@@ -17,7 +17,7 @@ use super::{CaseResult, Trajectory, ValidateError};
 use crate::output::plot::{render, Figure, Series};
 use crate::output::write_atomic;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Header of the per-code frame CSV files.
 pub const FRAMES_HEADER: &str = "step,particle,x_m,y_m,vx_m_per_s,vy_m_per_s,fx_n,fy_n";
@@ -105,6 +105,27 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), ValidateError> {
         .map_err(|e| ValidateError::Io { path: path.display().to_string(), message: e.to_string() })
 }
 
+/// [`write_case`] for a case compared against stored references: copies the reference
+/// files `files` that exist in `stored` into `dir` first, so the report folder holds the
+/// peer's inputs and outputs as a live run's does. Returns `dir`.
+pub fn write_stored_case(
+    dir: PathBuf,
+    stored: &Path,
+    files: &[&str],
+    r: &CaseResult,
+    peer: &str,
+) -> Result<PathBuf, ValidateError> {
+    let io = |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
+    std::fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;
+    for f in files {
+        if stored.join(f).is_file() {
+            std::fs::copy(stored.join(f), dir.join(f)).map_err(|e| io(&dir.join(f), e))?;
+        }
+    }
+    write_case(&dir, r, peer)?;
+    Ok(dir)
+}
+
 /// Writes a case's files into `dir` (the deck, data, dump and log are already there,
 /// written by the run): both codes' frames, its checks and its plots.
 pub fn write_case(dir: &Path, r: &CaseResult, peer: &str) -> Result<(), ValidateError> {
@@ -139,10 +160,15 @@ pub fn write_summary(dir: &Path, results: &[CaseResult], peer: &str, header: &st
     }
     let failed: Vec<&str> = results.iter().filter(|r| !r.passed()).map(|r| r.case.name.as_str()).collect();
     let bdem_s: f64 = results.iter().map(|r| r.bdem_seconds).sum();
-    let peer_s: f64 = results.iter().filter_map(|r| r.peer_seconds).sum();
+    let peer_times: Vec<f64> = results.iter().filter_map(|r| r.peer_seconds).collect();
+    let peer_s = if peer_times.is_empty() {
+        format!("{peer} not run (stored outputs)")
+    } else {
+        format!("{peer} {:.2} s", peer_times.iter().sum::<f64>())
+    };
     let _ = writeln!(
         text,
-        "{} cases, {} checks, {} failed{}; bdem {bdem_s:.2} s, {peer} {peer_s:.2} s; report in {}",
+        "{} cases, {} checks, {} failed{}; bdem {bdem_s:.2} s, {peer_s}; report in {}",
         results.len(),
         checks.len(),
         checks.iter().filter(|c| !c.pass).count(),

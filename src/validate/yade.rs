@@ -641,14 +641,7 @@ pub fn compare_with_yade_references(
         if case.bonded_sample.is_some() {
             let r = super::yade_sample::compare_stored(case, &dir)?;
             if let Some(rd) = report_dir {
-                let o = rd.join(&case.name);
-                std::fs::create_dir_all(&o).map_err(|e| io(&o, e))?;
-                for f in REFERENCE_FILES {
-                    if dir.join(f).is_file() {
-                        std::fs::copy(dir.join(f), o.join(f)).map_err(|e| io(&o.join(f), e))?;
-                    }
-                }
-                report::write_case(&o, &r, YADE)?;
+                let o = report::write_stored_case(rd.join(&case.name), &dir, &REFERENCE_FILES, &r, YADE)?;
                 super::yade_sample::write_series(&o, &r)?;
             }
             results.push(r);
@@ -679,14 +672,7 @@ pub fn compare_with_yade_references(
             peer_seconds: None,
         };
         if let Some(rd) = report_dir {
-            let o = rd.join(&case.name);
-            std::fs::create_dir_all(&o).map_err(|e| io(&o, e))?;
-            for f in REFERENCE_FILES {
-                if dir.join(f).is_file() {
-                    std::fs::copy(dir.join(f), o.join(f)).map_err(|e| io(&o.join(f), e))?;
-                }
-            }
-            report::write_case(&o, &r, YADE)?;
+            report::write_stored_case(rd.join(&case.name), &dir, &REFERENCE_FILES, &r, YADE)?;
         }
         results.push(r);
     }

@@ -9,7 +9,8 @@
 #   strip --strip-debug -o .devbin/bdem target/release/bdem
 # then run (with carry [".devbin"]):
 #   STUDY_SHARDS="1 2" BDEM_GPU_BATCH=25 bash scripts/device-call.sh
-# DEADLINE (s after the start, default 560) bounds the whole call. To go on with shards an
+# DEADLINE (s after the start, default 560) bounds the whole call; GPU_CHECK_SANITIZE=0 leaves
+# out the compute-sanitizer rows of the check (about a minute). To go on with shards an
 # earlier call left unfinished, put its shard-I-of-N.tar.gz files in .devstudy/ (ignored by
 # git), carry it too (carry [".devbin", ".devstudy"]) and set GPU_STUDY_RESUME=.devstudy.
 set -uo pipefail

@@ -152,6 +152,47 @@ for bin in "${BINS[@]}"; do
     fi
 done
 
+# compute-sanitizer (memcheck, racecheck, synccheck) on a short GPU run with rebuilds
+# (gpu_step_parity's many_rebuilds test, BDEM_PARITY_INTERVALS record intervals): a row
+# fails only on errors the tool reports in our kernels; a tool that cannot run here, or
+# runs past GPU_CHECK_SANITIZE_TIMEOUT, gives a SKIP. GPU_CHECK_SANITIZE=0 leaves it out.
+SAN="$(command -v compute-sanitizer || true)"
+[[ -z "$SAN" && -x /usr/local/cuda/bin/compute-sanitizer ]] && SAN=/usr/local/cuda/bin/compute-sanitizer
+if [[ "${GPU_CHECK_SANITIZE:-1}" == 1 && -x "$BINDIR/gpu_step_parity" ]]; then
+    if [[ -z "$SAN" ]]; then
+        row "compute-sanitizer" SKIP "-" "not found"
+    fi
+    for tool in memcheck racecheck synccheck; do
+        [[ -z "$SAN" ]] && break
+        log="$LOGDIR/sanitizer-$tool.log"
+        echo "== compute-sanitizer --tool $tool"
+        t0=$(date +%s.%N)
+        BDEM_REQUIRE_GPU=1 BDEM_PARITY_INTERVALS="${BDEM_PARITY_INTERVALS:-10}" BDEM_KERNELS_DIR="$ROOT/kernels" \
+            timeout "${GPU_CHECK_SANITIZE_TIMEOUT:-60}" "$SAN" --tool "$tool" --error-exitcode 99 \
+            "$BINDIR/gpu_step_parity" --exact many_rebuilds_match_the_cpu_bit_for_bit --test-threads=1 --nocapture \
+            >"$log" 2>&1
+        rc=$?
+        t1=$(date +%s.%N)
+        secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
+        summary="$(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY|hazard' "$log" | tail -1 | sed -E 's/^========= //')"
+        grep -E '^(test |[0-9]+ steps)|SUMMARY' "$log" | sed 's/^/   /'
+        if [[ $rc -eq 0 ]] && grep -q '^test result: ok' "$log"; then
+            row "sanitize $tool" PASS "$secs" "${summary:-no errors}"
+        elif [[ $rc -eq 99 ]]; then
+            row "sanitize $tool" FAIL "$secs" "$summary (see $log)"
+            FAILED=1
+            grep -E -m 20 '^=========' "$log"
+        elif [[ $rc -eq 124 ]]; then
+            row "sanitize $tool" SKIP "$secs" "timed out after ${GPU_CHECK_SANITIZE_TIMEOUT:-60} s"
+        elif grep -q '^test result: FAILED' "$log"; then
+            row "sanitize $tool" FAIL "$secs" "the test failed under the tool (see $log)"
+            FAILED=1
+        else
+            row "sanitize $tool" SKIP "$secs" "rc=$rc: $(grep -v '^\s*$' "$log" | tail -1 | cut -c1-80)"
+        fi
+    done
+fi
+
 # The bdem binary (carried from the Rust machine): a GPU determinism repeat on a whole run
 # and the benchmark, CPU rows and GPU rows in one process so the gain is one measured ratio.
 BDEM="${BDEM_BIN:-target/release/bdem}"

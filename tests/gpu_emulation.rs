@@ -24,8 +24,8 @@ use bdem::backend::gpu_batch::{finish, plan, run_on_host, GpuOptions, HostKernel
 use bdem::deck::Deck;
 use bdem::protocol::uniaxial::{Compression, Quiet, RunError};
 use parity::{
-    assert_same_record_series, assert_same_records, assert_same_state, batch_decks, cpu_records, deck, started,
-    stopped_at_validity_limit, validity_limit_case,
+    assert_same_record_series, assert_same_records, assert_same_state, batch_decks, cpu_records, deck,
+    rebuild_heavy_deck, started, stopped_at_validity_limit, validity_limit_case,
 };
 use std::path::PathBuf;
 use std::sync::{Mutex, OnceLock};
@@ -259,15 +259,15 @@ fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
 /// breaks, rebuilds), the records within 1e-12 of the CPU's (the tree adds in another
 /// order than the CPU's serial sum) and identical between the two orders (the tree's order
 /// is fixed, whatever order the threads run in). A kernel that read another thread's write
-/// without a barrier between them would differ between the orders. The wall moves at
-/// 2 m/s and the neighbour skin is cut to 0.05 R_min, so that the 200 record intervals
-/// (8800 steps) hold 54 rebuilds and 4 bond breaks.
+/// without a barrier between them would differ between the orders. The deck is
+/// `rebuild_heavy_deck` (8800 steps with 54 rebuilds and 4 bond breaks); its device twin
+/// is tests/gpu_step_parity.rs `many_rebuilds_match_the_cpu_bit_for_bit`.
 #[test]
 fn emulated_blocks_of_device_size_in_either_thread_order_follow_the_cpu() {
     let Some(emu) = block_kernels() else { return };
     // SAFETY: entry points of the library built from tests/emu/emu.cpp.
     assert_eq!(unsafe { (emu.maintain_threads)() }, DEVICE_MAINT_THREADS);
-    let d = deck(&["neighbor.skin_over_r_min=0.05", "loading.wall_speed_m_per_s=2"]);
+    let d = rebuild_heavy_deck();
     let c0 = started(&d);
     let n = 200;
     let cpu = cpu_records(c0.clone(), &d, 1 + n);

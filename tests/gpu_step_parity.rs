@@ -28,8 +28,8 @@ use bdem::deck::Deck;
 use bdem::math::Real;
 use bdem::protocol::uniaxial::{Compression, Quiet};
 use parity::{
-    assert_same_record_series, assert_same_records, assert_same_state, batch_decks, cpu_records, deck, rel, started,
-    stopped_at_validity_limit, validity_limit_case,
+    assert_same_record_series, assert_same_records, assert_same_state, batch_decks, cpu_records, deck,
+    rebuild_heavy_deck, rel, started, stopped_at_validity_limit, validity_limit_case,
 };
 
 fn gpu_or_skip() -> bool {
@@ -74,6 +74,28 @@ fn trajectory_matches_the_cpu_bit_for_bit() {
     assert!(!cpu.system.bonds.breaks.is_empty(), "the interval must include bond breaks to test them");
     assert_same_state(&cpu, &g, "cpu vs gpu");
     assert_same_records(&cpu, &g, 1e-12, "cpu vs gpu");
+}
+
+/// A short run with many rebuilds (`rebuild_heavy_deck`: 200 record intervals, 8800 steps,
+/// 54 rebuilds, 4 bond breaks on the CPU): the multi-thread maintain block (binning, scan,
+/// list rebuild with history, the record's tree) as on the device, bit for bit the CPU's
+/// trajectory, records to 1e-12. Short enough for compute-sanitizer: scripts/gpu-check.sh
+/// runs it under memcheck, racecheck and synccheck with `BDEM_PARITY_INTERVALS=20`.
+#[test]
+fn many_rebuilds_match_the_cpu_bit_for_bit() {
+    if !gpu_or_skip() {
+        return;
+    }
+    let d = rebuild_heavy_deck();
+    let c0 = started(&d);
+    let k: usize = std::env::var("BDEM_PARITY_INTERVALS").ok().and_then(|v| v.parse().ok()).unwrap_or(200);
+    let cpu = cpu_records(c0.clone(), &d, 1 + k);
+    let g = gpu(vec![c0.clone()], &[&d], Some(k as u64 * c0.interval)).remove(0);
+    let rebuilds = cpu.system.neighbors.builds - c0.system.neighbors.builds;
+    println!("{} steps, {} bonds broken, {rebuilds} rebuilds", cpu.steps.compression, cpu.system.bonds.breaks.len());
+    assert!(rebuilds >= 1, "the interval must include rebuilds");
+    assert_same_state(&cpu, &g, "cpu vs gpu, many rebuilds");
+    assert_same_records(&cpu, &g, 1e-12, "cpu vs gpu, many rebuilds");
 }
 
 #[test]

@@ -15,6 +15,13 @@ pub fn deck(overrides: &[&str]) -> Deck {
     Deck::from_toml_with_overrides(preset("small").unwrap(), &o).unwrap()
 }
 
+/// The small preset with the wall at 2 m/s and the neighbour skin cut to 0.05 R_min: a
+/// short run with many rebuilds (200 record intervals, 8800 steps: 54 rebuilds and 4 bond
+/// breaks on the CPU), for the tests of the multi-thread maintain block.
+pub fn rebuild_heavy_deck() -> Deck {
+    deck(&["neighbor.skin_over_r_min=0.05", "loading.wall_speed_m_per_s=2"])
+}
+
 pub fn started(d: &Deck) -> Compression {
     let prep = prepare(d, &RunOptions::default(), &mut Quiet).unwrap();
     Compression::start(prep, d).unwrap()

@@ -217,7 +217,7 @@ fn emulated_validity_limit_keeps_the_cpus_last_good_curve() {
 /// CPU run's (`runner::run_job_cpu`) bit for bit in strains and steps, stresses to 1e-12.
 #[test]
 fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
-    use bdem::study::runner::{run_job_cpu, run_jobs_batched, Job};
+    use bdem::study::runner::{run_job_cpu, run_jobs_batched, BatchTiming, Job};
     let Some(k) = kernels() else { return };
     let decks: Vec<Deck> = (0..5)
         .map(|s| deck(&[&format!("sample.seed={}", 21 + s), "loading.eps_max=0.008", "contact.mu=0.3"]))
@@ -229,13 +229,27 @@ fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
         .collect();
     let workers = vec!["emu-a".to_string(), "emu-b".to_string()];
     let got = std::sync::Mutex::new(Vec::new());
+    let timings = std::sync::Mutex::new(Vec::new());
     run_jobs_batched(
         &jobs,
         &workers,
         2,
         &|job, r, _wall| got.lock().unwrap().push((job.index, r.map_err(|e| e.to_string()))),
-        &|_w, comps, ds| Ok(emulate_results(k, comps, ds, None)),
+        &|t| timings.lock().unwrap().push(t),
+        &|_w, comps, ds| {
+            let t0 = std::time::Instant::now();
+            let r = emulate_results(k, comps, ds, None);
+            Ok((r, BatchTiming { run_s: t0.elapsed().as_secs_f64(), ..BatchTiming::default() }))
+        },
     );
+    // One timing per batch (2 + 2 + 1 samples), labelled by its worker, with the
+    // scheduler's preparation time and the engine's run time.
+    let mut timings = timings.into_inner().unwrap();
+    timings.sort_by_key(|t| std::cmp::Reverse(t.samples));
+    assert_eq!(timings.iter().map(|t| t.samples).collect::<Vec<_>>(), vec![2, 2, 1]);
+    for t in &timings {
+        assert!(workers.contains(&t.worker) && t.prep_s > 0.0 && t.run_s > 0.0, "{t:?}");
+    }
     let mut got = got.into_inner().unwrap();
     got.sort_by_key(|g| g.0);
     assert_eq!(got.iter().map(|g| g.0).collect::<Vec<_>>(), vec![0, 1, 2, 3, 4], "each job once");
@@ -272,7 +286,11 @@ fn emulated_blocks_of_device_size_in_either_thread_order_follow_the_cpu() {
     let n = 200;
     let cpu = cpu_records(c0.clone(), &d, 1 + n);
     let rebuilds = cpu.system.neighbors.builds - c0.system.neighbors.builds;
-    println!("{} steps, {} bonds broken, {rebuilds} rebuilds (cpu)", cpu.steps.compression, cpu.system.bonds.breaks.len());
+    println!(
+        "{} steps, {} bonds broken, {rebuilds} rebuilds (cpu)",
+        cpu.steps.compression,
+        cpu.system.bonds.breaks.len()
+    );
     assert!(rebuilds >= 5, "the interval must include rebuilds: {rebuilds}");
     assert!(cpu.system.bonds.breaks.len() >= 2, "and bond breaks");
     let mut runs = Vec::new();

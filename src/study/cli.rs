@@ -267,6 +267,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         runs_done: 0,
         runs_failed: 0,
         bdem_version: env!("CARGO_PKG_VERSION").into(),
+        batches: Vec::new(),
     });
     if !jobs.is_empty() {
         store.write_session(&session.lock().expect("session lock"))?;
@@ -328,7 +329,27 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             eprintln!("[{}/{n_jobs}] {line}", s.runs_done + s.runs_failed);
         }
     };
-    run_jobs(&jobs, &backend, &on_done).map_err(anyhow::Error::msg)?;
+    let on_batch = |t: super::runner::BatchTiming| {
+        let mut s = session.lock().expect("session lock");
+        if !a.quiet {
+            eprintln!(
+                "batch of {} on {}: preparation {:.1} s, device setup {:.1} s, run {:.1} s ({:.3e} particle-steps/s), \
+                 finish {:.1} s",
+                t.samples,
+                t.worker,
+                t.prep_s,
+                t.setup_s,
+                t.run_s,
+                t.material_particle_steps as f64 / t.run_s.max(1e-9),
+                t.finish_s
+            );
+        }
+        s.batches.push(t);
+        if let Err(e) = store.write_session(&s) {
+            errors.lock().expect("lock").push(format!("session record: {e}"));
+        }
+    };
+    run_jobs(&jobs, &backend, &on_done, &on_batch).map_err(anyhow::Error::msg)?;
     let s = session.into_inner().expect("session lock");
     let errors = errors.into_inner().expect("lock");
     if !errors.is_empty() {

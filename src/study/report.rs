@@ -484,6 +484,7 @@ fn report_md(
             let _ = writeln!(o, "{}", session_row(s));
         }
     }
+    time_use(&mut o, &sessions);
     let backends: std::collections::BTreeSet<&str> = rows.iter().map(|r| r.backend.as_str()).collect();
     let _ = writeln!(o, "\nBackends of the complete runs: {}.", backends.into_iter().collect::<Vec<_>>().join(", "));
     if !status.failed.is_empty() {
@@ -494,6 +495,51 @@ fn report_md(
     }
     let _ = writeln!(o, "\nTables: `results.csv` (one row per run), `regression.json` (the fits).");
     o
+}
+
+/// "Where the time goes" from the sessions' batch timings (batched backends): per worker,
+/// the CPU preparation, the device's setup, run and finish, the rate during the run.
+fn time_use(o: &mut String, sessions: &[Session]) {
+    use crate::study::runner::BatchTiming;
+    let batches: Vec<&BatchTiming> = sessions.iter().flat_map(|s| &s.batches).collect();
+    if batches.is_empty() {
+        return;
+    }
+    let mut workers: Vec<&str> = batches.iter().map(|b| b.worker.as_str()).collect();
+    workers.sort_unstable();
+    workers.dedup();
+    let _ = writeln!(o, "\n### Where the time goes (batches)\n");
+    let _ = writeln!(
+        o,
+        "| worker | batches | samples | CPU preparation (s) | device setup (s) | device run (s) | finish (s) | \
+         material particle-steps | particle-steps/s in the run | largest batch's device memory (MiB) |"
+    );
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|");
+    let sum = |v: &[&BatchTiming], f: &dyn Fn(&BatchTiming) -> f64| v.iter().map(|b| f(b)).sum::<f64>();
+    let mut busy = 0.0;
+    for w in &workers {
+        let v: Vec<&BatchTiming> = batches.iter().copied().filter(|b| b.worker == *w).collect();
+        let (prep, setup, run, fin) =
+            (sum(&v, &|b| b.prep_s), sum(&v, &|b| b.setup_s), sum(&v, &|b| b.run_s), sum(&v, &|b| b.finish_s));
+        let ps = sum(&v, &|b| b.material_particle_steps as f64);
+        busy += setup + run + fin;
+        let _ = writeln!(
+            o,
+            "| {w} | {} | {} | {prep:.1} | {setup:.1} | {run:.1} | {fin:.1} | {ps:.3e} | {:.3e} | {:.0} |",
+            v.len(),
+            v.iter().map(|b| b.samples).sum::<usize>(),
+            ps / run.max(1e-9),
+            v.iter().map(|b| b.device_bytes).max().unwrap_or(0) as f64 / (1024.0 * 1024.0)
+        );
+    }
+    let wall: f64 = sessions.iter().filter(|s| !s.batches.is_empty()).map(|s| s.wall_s).sum();
+    let _ = writeln!(
+        o,
+        "\nThe devices were busy (setup, run, finish) {busy:.1} s in all, over {} worker(s), in sessions of {wall:.1} s \
+         wall together; the preparation ran on the CPU cores beside the devices, except the first batch's of each \
+         session, which the devices waited for.",
+        workers.len()
+    );
 }
 
 fn session_row(s: &Session) -> String {
@@ -509,4 +555,63 @@ fn session_row(s: &Session) -> String {
         s.runs_failed,
         s.wall_s
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study::runner::BatchTiming;
+
+    fn session(id: &str, wall_s: f64, batches: Vec<BatchTiming>) -> Session {
+        Session {
+            id: id.into(),
+            started_unix_s: 0,
+            wall_s,
+            backend: "cuda".into(),
+            device: "gpu".into(),
+            host: "h".into(),
+            shard: None,
+            runs_planned: 4,
+            runs_done: 4,
+            runs_failed: 0,
+            bdem_version: "0".into(),
+            batches,
+        }
+    }
+
+    fn batch(worker: &str, samples: usize, run_s: f64, steps: u64, bytes: usize) -> BatchTiming {
+        BatchTiming {
+            worker: worker.into(),
+            samples,
+            particles: 10 * samples,
+            material_particle_steps: steps,
+            prep_s: 2.0,
+            setup_s: 0.5,
+            run_s,
+            finish_s: 0.3,
+            device_bytes: bytes,
+        }
+    }
+
+    /// The batch table sums per worker over the sessions: batches, samples, times, the
+    /// rate during the run (steps / run time), the largest batch's memory; and the busy
+    /// total. No batches (a CPU study): no section.
+    #[test]
+    fn time_use_sums_the_batches_per_worker() {
+        let mut o = String::new();
+        time_use(&mut o, &[session("cpu", 5.0, vec![])]);
+        assert!(o.is_empty());
+        let a = session(
+            "a",
+            30.0,
+            vec![batch("gpu0", 2, 10.0, 1_000_000, 3 << 20), batch("gpu1", 2, 5.0, 500_000, 1 << 20)],
+        );
+        let b = session("b", 20.0, vec![batch("gpu0", 1, 10.0, 1_000_000, 1 << 20)]);
+        time_use(&mut o, &[a, b]);
+        let gpu0 = o.lines().find(|l| l.starts_with("| gpu0 |")).unwrap();
+        assert_eq!(gpu0, "| gpu0 | 2 | 3 | 4.0 | 1.0 | 20.0 | 0.6 | 2.000e6 | 1.000e5 | 3 |");
+        let gpu1 = o.lines().find(|l| l.starts_with("| gpu1 |")).unwrap();
+        assert_eq!(gpu1, "| gpu1 | 1 | 2 | 2.0 | 0.5 | 5.0 | 0.3 | 5.000e5 | 1.000e5 | 1 |");
+        assert!(o.contains("busy (setup, run, finish) 27.4 s in all, over 2 worker(s), in sessions of 50.0 s"), "{o}");
+    }
 }

@@ -10,6 +10,7 @@
 use crate::deck::Deck;
 use crate::output::vtk::VtkSeries;
 use crate::protocol::uniaxial::{prepare, Compression, Quiet, RunError, RunOptions, RunResult};
+use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
@@ -109,16 +110,45 @@ pub struct Job {
 /// What `on_done` receives: the job, its result, its wall time.
 pub type OnDone<'a> = dyn Fn(&Job, Result<RunResult, RunError>, Duration) + Sync + 'a;
 
+/// Where one batch's time went (batched backends only): the study stores them in its
+/// session records and the report sums them ("Where the time goes").
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BatchTiming {
+    /// The worker's label (backend and device).
+    pub worker: String,
+    /// Samples in the batch.
+    pub samples: usize,
+    /// Particles in the batch, walls included.
+    pub particles: usize,
+    /// Material particle-steps done (every sample's material particles times its steps).
+    pub material_particle_steps: u64,
+    /// Preparation of the batch's samples on the CPU cores (s): deposition, settling,
+    /// bonding, relaxation, seating; overlaps the previous batch's device time.
+    pub prep_s: f64,
+    /// Device setup (s): build, upload, compile (or PTX cache), graph capture.
+    pub setup_s: f64,
+    /// Device run (s): from the first graph launch to the last sample's stop.
+    pub run_s: f64,
+    /// Download and assembly of the results (s).
+    pub finish_s: f64,
+    /// Device memory of the batch's arrays (bytes).
+    pub device_bytes: usize,
+}
+
+/// Called once per finished batch with its timing.
+pub type OnBatch<'a> = dyn Fn(BatchTiming) + Sync + 'a;
+
 /// Runs every job on `backend`, calling `on_done` as each finishes (in any order, from
-/// any thread). Errors of single runs go to `on_done`; `Err` here means the backend could
-/// not run at all (and then no job was started).
-pub fn run_jobs(jobs: &[Job], backend: &StudyBackend, on_done: &OnDone) -> Result<(), String> {
+/// any thread) and, on a batched backend, `on_batch` as each batch ends. Errors of single
+/// runs go to `on_done`; `Err` here means the backend could not run at all (and then no
+/// job was started).
+pub fn run_jobs(jobs: &[Job], backend: &StudyBackend, on_done: &OnDone, on_batch: &OnBatch) -> Result<(), String> {
     match backend {
         StudyBackend::Cpu { threads } => {
             run_jobs_cpu(jobs, *threads, on_done);
             Ok(())
         }
-        StudyBackend::Cuda { devices } => run_jobs_cuda(jobs, devices, on_done),
+        StudyBackend::Cuda { devices } => run_jobs_cuda(jobs, devices, on_done, on_batch),
     }
 }
 
@@ -144,7 +174,7 @@ pub const DEFAULT_GPU_BATCH: usize = 100;
 ///
 /// `Err` only when a device is not usable (then no job was started); a device failure
 /// during a batch is reported as each of its jobs' `Err(RunError::Gpu)`.
-pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone) -> Result<(), String> {
+pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone, on_batch: &OnBatch) -> Result<(), String> {
     use crate::backend::gpu_batch::{compress_batch, GpuOptions};
     if devices.is_empty() {
         return Err("no CUDA device given".to_string());
@@ -161,19 +191,44 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone) -> Resul
         .filter(|&b| b > 0)
         .unwrap_or(DEFAULT_GPU_BATCH);
     let labels: Vec<String> = devices.iter().zip(&names).map(|(d, n)| format!("cuda ({n}, device {d})")).collect();
-    run_jobs_batched(jobs, &labels, batch, on_done, &|w, comps, decks| {
+    run_jobs_batched(jobs, &labels, batch, on_done, on_batch, &|w, comps, decks| {
         let opts = GpuOptions { device: devices[w], ..GpuOptions::default() };
+        let material: Vec<u64> = comps.iter().map(|c| material_particles(c) as u64).collect();
         compress_batch(comps, decks, &opts, &mut Quiet)
-            .map(|out| out.results)
+            .map(|out| {
+                let st = &out.stats;
+                let steps = out.results.iter().zip(&material).map(|(r, m)| {
+                    let done = match r {
+                        Ok(c) => c.steps.compression,
+                        Err(RunError::Unstable { last_good: Some(g), .. }) => g.steps.compression,
+                        Err(_) => 0,
+                    };
+                    done * m
+                });
+                let timing = BatchTiming {
+                    particles: st.particles,
+                    material_particle_steps: steps.sum(),
+                    setup_s: st.setup_time.as_secs_f64(),
+                    run_s: st.run_time.as_secs_f64(),
+                    finish_s: st.finish_time.as_secs_f64(),
+                    device_bytes: st.device_bytes,
+                    ..BatchTiming::default()
+                };
+                (out.results, timing)
+            })
             .map_err(|e| format!("device {}: {e}", devices[w]))
     });
     Ok(())
 }
 
-/// Runs a batch of compressions on worker `w`: one result per compression, in order, or
-/// `Err` when the worker's engine failed as a whole.
-pub type BatchEngine<'a> =
-    dyn Fn(usize, Vec<Compression>, &[&Deck]) -> Result<Vec<Result<Compression, RunError>>, String> + Sync + 'a;
+/// One batch's results, one per compression in order, and where its time went (the
+/// engine fills the device part of the timing; the scheduler the worker, sample count and
+/// preparation time).
+pub type BatchResults = (Vec<Result<Compression, RunError>>, BatchTiming);
+
+/// Runs a batch of compressions on worker `w`, or `Err` when the worker's engine failed as
+/// a whole.
+pub type BatchEngine<'a> = dyn Fn(usize, Vec<Compression>, &[&Deck]) -> Result<BatchResults, String> + Sync + 'a;
 
 /// The batch scheduler of [`run_jobs_cuda`], over any engine: `workers.len()` workers
 /// (their labels go to each run's `summary.backend`), batches of at most `batch` jobs (and
@@ -181,8 +236,15 @@ pub type BatchEngine<'a> =
 /// order by one thread while the workers run the previous ones (at most one prepared
 /// batch waiting per worker); the job with `frames` runs on the CPU beside them (on
 /// cores / 4 threads, 1 to 4). Each run's wall time is its batch's preparation plus
-/// engine time.
-pub fn run_jobs_batched(jobs: &[Job], workers: &[String], batch: usize, on_done: &OnDone, engine: &BatchEngine) {
+/// engine time; each batch's timing goes to `on_batch` after its runs went to `on_done`.
+pub fn run_jobs_batched(
+    jobs: &[Job],
+    workers: &[String],
+    batch: usize,
+    on_done: &OnDone,
+    on_batch: &OnBatch,
+    engine: &BatchEngine,
+) {
     use rayon::prelude::*;
     let (framed, plain): (Vec<&Job>, Vec<&Job>) = jobs.iter().partition(|j| j.frames.is_some());
     let batch = batch.max(1).min(plain.len().div_ceil(workers.len().max(1)).max(1));
@@ -236,8 +298,9 @@ pub fn run_jobs_batched(jobs: &[Job], workers: &[String], batch: usize, on_done:
                 let Ok(Prepared { going, comps, prep }) = next else { break };
                 let t0 = Instant::now();
                 let decks: Vec<&Deck> = going.iter().map(|j| &j.deck).collect();
+                let samples = comps.len();
                 match engine(w, comps, &decks) {
-                    Ok(results) => {
+                    Ok((results, timing)) => {
                         let wall = prep + t0.elapsed();
                         for (job, r) in going.iter().zip(results) {
                             let r = r.map(|c| {
@@ -247,6 +310,7 @@ pub fn run_jobs_batched(jobs: &[Job], workers: &[String], batch: usize, on_done:
                             });
                             on_done(job, r, wall);
                         }
+                        on_batch(BatchTiming { worker: label.clone(), samples, prep_s: prep.as_secs_f64(), ..timing });
                     }
                     Err(e) => {
                         for job in &going {
@@ -321,4 +385,9 @@ pub fn run_job_cpu(job: &Job) -> Result<RunResult, RunError> {
         series.write_frame(&fr.dir, &comp.system).map_err(werr)?;
     }
     Ok(comp.finish(deck))
+}
+
+/// Material particles of a compression (the count of particle-steps excludes the walls).
+fn material_particles(c: &Compression) -> usize {
+    c.system.particles.group.iter().filter(|&&g| g == crate::particles::Group::Material).count()
 }

@@ -203,6 +203,9 @@ pub struct Session {
     pub runs_failed: usize,
     /// bdem version.
     pub bdem_version: String,
+    /// Where each batch's time went (batched backends; empty on the CPU).
+    #[serde(default)]
+    pub batches: Vec<crate::study::runner::BatchTiming>,
 }
 
 /// Counts of [`Store::status`].

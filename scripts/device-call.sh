@@ -8,7 +8,7 @@
 #     strip --strip-debug -o .devbin/$t "$(ls -t $D/$t-* | grep -v '\.d$' | head -1)"; done
 #   strip --strip-debug -o .devbin/bdem target/release/bdem
 # then run (with carry [".devbin"]):
-#   STUDY_SHARDS="1 2" BDEM_GPU_BATCH=25 bash scripts/device-call.sh
+#   STUDY_SHARDS="1 2" bash scripts/device-call.sh      # BDEM_GPU_BATCH=N to fix the batch
 # DEADLINE (s after the start, default 560) bounds the whole call; GPU_CHECK_SANITIZE=0 leaves
 # out the compute-sanitizer rows of the check (about a minute). To go on with shards an
 # earlier call left unfinished, put its shard-I-of-N.tar.gz files in .devstudy/ (ignored by
@@ -27,7 +27,30 @@ tar czf "$OUT/gpu-check-logs.tar.gz" -C "$logs" .
 tail -60 "$OUT/check.txt"
 echo "check rc=$rc after $(($(date +%s) - T0)) s"
 if [[ $rc -eq 0 && -n "${STUDY_SHARDS:-}" ]]; then
-    # shellcheck disable=SC2086
-    BDEM_BIN="${BDEM_BIN:-.devbin/bdem}" bash scripts/gpu-study.sh $((T0 + ${DEADLINE:-560})) 8 $STUDY_SHARDS -- paper
+    # BDEM_GPU_BATCH=auto (the default): the largest batch of 50, 25, 10, 5 whose shard
+    # (50 runs of 8 shards) fits the time left at the rate the benchmark measured for a
+    # batch of up to 100 (one paper run: 4000 x 1,565,564 material particle-steps), else
+    # the largest of which one batch fits (the shard goes on in a later call, with
+    # GPU_STUDY_RESUME): a batch cut by the deadline loses its runs.
+    if [[ "${BDEM_GPU_BATCH:-auto}" == auto ]]; then
+        left=$((T0 + ${DEADLINE:-560} - $(date +%s) - 30))
+        rate=$(awk '/^bdem bench --backend cuda/{g=1; next} g && $1 ~ /^[0-9]+$/ && $1 <= 100 {r=$4} END{print r+0}' "$logs/gpu-check/bench.log")
+        BDEM_GPU_BATCH=$(awk -v r="$rate" -v t="$left" 'BEGIN{
+            c = 4000 * 1565564; pick = 0
+            split("50 25 10 5", bs, " ")
+            if (r > 0) for (i = 1; i <= 4; i++) { b = bs[i]
+                n = int((50 + b - 1) / b); if (n * (b * c / r + 10) + 20 <= t) { pick = b; break } }
+            if (r > 0 && pick == 0) for (i = 1; i <= 4; i++) { b = bs[i]
+                if (b * c / r + 30 <= t) { pick = b; break } }
+            print pick }')
+        echo "study: ${left} s left, benchmark rate ${rate} particle-steps/s -> batch ${BDEM_GPU_BATCH}"
+    fi
+    export BDEM_GPU_BATCH
+    if [[ "$BDEM_GPU_BATCH" -gt 0 ]]; then
+        # shellcheck disable=SC2086
+        BDEM_BIN="${BDEM_BIN:-.devbin/bdem}" bash scripts/gpu-study.sh $((T0 + ${DEADLINE:-560})) 8 $STUDY_SHARDS -- ${STUDY_ARGS:-paper}
+    else
+        echo "study: no shard fits the time left; none started"
+    fi
 fi
 exit $rc

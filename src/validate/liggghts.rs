@@ -96,6 +96,25 @@ pub fn box_bounds(case: &Case) -> ([Real; 2], [Real; 2], [Real; 2]) {
     ([lo[0] - m, hi[0] + m], [lo[1] - m, hi[1] + m], [-2.0 * r_max, 2.0 * r_max])
 }
 
+/// The box lines of a LIGGGHTS data file and the heading of its Atoms section.
+pub fn box_and_atoms_heading(
+    s: &mut String,
+    (bx, by, bz): ([Real; 2], [Real; 2], [Real; 2]),
+    num: &impl Fn(Real) -> String,
+) {
+    let _ = writeln!(
+        s,
+        "\n{} {} xlo xhi\n{} {} ylo yhi\n{} {} zlo zhi",
+        num(bx[0]),
+        num(bx[1]),
+        num(by[0]),
+        num(by[1]),
+        num(bz[0]),
+        num(bz[1])
+    );
+    let _ = writeln!(s, "\nAtoms\n");
+}
+
 /// The LIGGGHTS data file of a case: atoms (diameter, density, position), velocities
 /// and, for bonded cases, the bonds that bdem formed.
 pub fn data_file(case: &Case, bonds: &[(usize, usize)]) -> String {
@@ -112,17 +131,7 @@ pub fn data_file(case: &Case, bonds: &[(usize, usize)]) -> String {
         let _ = writeln!(s, "{} bonds", bonds.len());
         let _ = writeln!(s, "{} bond types", types.len().max(1));
     }
-    let _ = writeln!(
-        s,
-        "\n{} {} xlo xhi\n{} {} ylo yhi\n{} {} zlo zhi",
-        num(bx[0]),
-        num(bx[1]),
-        num(by[0]),
-        num(by[1]),
-        num(bz[0]),
-        num(bz[1])
-    );
-    let _ = writeln!(s, "\nAtoms\n");
+    box_and_atoms_heading(&mut s, (bx, by, bz), &num);
     let rho = num(case.density_kg_per_m3);
     for (k, p) in case.particles.iter().enumerate() {
         let (d, x, y) = (num(2.0 * p.radius_m), num(p.position_m[0]), num(p.position_m[1]));

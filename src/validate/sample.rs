@@ -429,17 +429,7 @@ pub fn sample_data_file(case: &Case, num: impl Fn(Real) -> String) -> String {
     let _ = writeln!(s, "LIGGGHTS data file written by bdem validate for case {}\n", case.name);
     let _ = writeln!(s, "{} atoms", case.particles.len());
     let _ = writeln!(s, "3 atom types");
-    let _ = writeln!(
-        s,
-        "\n{} {} xlo xhi\n{} {} ylo yhi\n{} {} zlo zhi",
-        num(bx[0]),
-        num(bx[1]),
-        num(by[0]),
-        num(by[1]),
-        num(bz[0]),
-        num(bz[1])
-    );
-    let _ = writeln!(s, "\nAtoms\n");
+    super::liggghts::box_and_atoms_heading(&mut s, (bx, by, bz), &num);
     let rho = num(case.density_kg_per_m3);
     for (k, p) in case.particles.iter().enumerate() {
         let (d, x, y) = (num(2.0 * p.radius_m), num(p.position_m[0]), num(p.position_m[1]));

@@ -2,7 +2,8 @@
 # Runs shards of a study on a GPU machine that allows one command a limited time and
 # returns only a few files (the device machine of docs/performance.md): each shard is run
 # with `bdem study run --backend cuda --shard I/N` into its own folder, under a deadline,
-# and packed into $OUT/shard-I-of-N.tar.gz (without the per-run PNG plots). Back on the
+# and packed into $OUT/shard-I-of-N.tar.gz (without the per-run PNG plots and the
+# checkpoints of unfinished runs, about 1 MB each at the paper size). Back on the
 # Rust machine, unpack the archives and join them:
 #   for f in shard-*.tar.gz; do mkdir -p "${f%.tar.gz}"; tar xzf "$f" -C "${f%.tar.gz}"; done
 #   bdem study merge out/paper shard-*-of-N/
@@ -52,7 +53,7 @@ for i in "${shards[@]}"; do
     awk -v a="$t0" -v b="$t1" -v s="$src" 'BEGIN{printf "   exit %d after %.1f s\n", s, b-a}'
     [[ $src -ne 0 ]] && rc=1
     tail -3 "$OUTDIR/shard-$i-of-$n.log" | sed 's/^/   /'
-    tar czf "$OUTDIR/shard-$i-of-$n.tar.gz" --exclude='*.png' -C "$dir" . &&
+    tar czf "$OUTDIR/shard-$i-of-$n.tar.gz" --exclude='*.png' --exclude=checkpoint.bin -C "$dir" . &&
         ls -la "$OUTDIR/shard-$i-of-$n.tar.gz" | awk '{print "   packed " $5 " bytes"}'
 done
 rm -rf "$work"

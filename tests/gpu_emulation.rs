@@ -120,8 +120,19 @@ fn emulate_results(
     decks: &[&Deck],
     max_steps: Option<u64>,
 ) -> Vec<Result<Compression, RunError>> {
+    emulate_paused(k, cs, decks, max_steps, None)
+}
+
+/// [`emulate_results`] with `GpuOptions::pause_after`.
+fn emulate_paused(
+    k: HostKernels,
+    cs: Vec<Compression>,
+    decks: &[&Deck],
+    max_steps: Option<u64>,
+    pause_after: Option<u64>,
+) -> Vec<Result<Compression, RunError>> {
     let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let opts = GpuOptions { max_steps, ..GpuOptions::default() };
+    let opts = GpuOptions { max_steps, pause_after, ..GpuOptions::default() };
     let p = plan(cs, decks, &opts).unwrap();
     // SAFETY: `k` comes from tests/emu/emu.cpp built from this crate's kernels.
     let rb = unsafe { run_on_host(&p, k, max_steps.unwrap_or(u64::MAX)) };
@@ -212,20 +223,33 @@ fn emulated_validity_limit_keeps_the_cpus_last_good_curve() {
 }
 
 /// The study's batch scheduler (`runner::run_jobs_batched`, what `run_jobs_cuda` runs on
-/// the devices) over the emulated kernels, with two workers and batches of two: every job
-/// is reported exactly once, labelled with the worker that ran it, and its curve is the
-/// CPU run's (`runner::run_job_cpu`) bit for bit in strains and steps, stresses to 1e-12.
+/// the devices) over the emulated kernels, with two workers and batches of two, each batch
+/// run in segments of one record interval (`runner::run_in_segments` with
+/// `BDEM_STUDY_CHECKPOINT_S` = 0, as `run_jobs_cuda` runs them) that write each run's
+/// checkpoint: every job is reported exactly once, labelled with the worker that ran it,
+/// and its curve is the CPU run's (`runner::run_job_cpu` without a checkpoint) bit for bit
+/// in strains and steps, stresses to 1e-12. Each job's last checkpoint (the state before
+/// its last segment, as a study killed then would have left it) taken up by the CPU
+/// (`run_job_cpu` resumes from it) gives the same curve again.
 #[test]
 fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
-    use bdem::study::runner::{run_job_cpu, run_jobs_batched, BatchTiming, Job};
+    use bdem::study::runner::{run_in_segments, run_job_cpu, run_jobs_batched, BatchTiming, Job};
     let Some(k) = kernels() else { return };
+    let ck = std::env::temp_dir().join(format!("bdem-emu-ck-{}", std::process::id()));
+    std::fs::create_dir_all(&ck).unwrap();
     let decks: Vec<Deck> = (0..5)
         .map(|s| deck(&[&format!("sample.seed={}", 21 + s), "loading.eps_max=0.008", "contact.mu=0.3"]))
         .collect();
     let jobs: Vec<Job> = decks
         .iter()
         .enumerate()
-        .map(|(i, d)| Job { id: format!("j{i}"), index: i, deck: d.clone(), frames: None })
+        .map(|(i, d)| Job {
+            id: format!("j{i}"),
+            index: i,
+            deck: d.clone(),
+            frames: None,
+            checkpoint: Some(ck.join(format!("j{i}.bin"))),
+        })
         .collect();
     let workers = vec!["emu-a".to_string(), "emu-b".to_string()];
     let got = std::sync::Mutex::new(Vec::new());
@@ -236,10 +260,12 @@ fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
         2,
         &|job, r, _wall| got.lock().unwrap().push((job.index, r.map_err(|e| e.to_string()))),
         &|t| timings.lock().unwrap().push(t),
-        &|_w, comps, ds| {
-            let t0 = std::time::Instant::now();
-            let r = emulate_results(k, comps, ds, None);
-            Ok((r, BatchTiming { run_s: t0.elapsed().as_secs_f64(), ..BatchTiming::default() }))
+        &|_w, comps, going| {
+            run_in_segments(comps, going, std::time::Duration::ZERO, &|cs, ds, pause| {
+                let t0 = std::time::Instant::now();
+                let r = emulate_paused(k, cs, ds, None, pause);
+                Ok((r, BatchTiming { run_s: t0.elapsed().as_secs_f64(), ..BatchTiming::default() }))
+            })
         },
     );
     // One timing per batch (2 + 2 + 1 samples), labelled by its worker, with the
@@ -256,14 +282,22 @@ fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
     for (i, r) in got {
         let r = r.unwrap_or_else(|e| panic!("job {i}: {e}"));
         assert!(workers.contains(&r.summary.backend), "{}", r.summary.backend);
-        let cpu = run_job_cpu(&jobs[i]).unwrap();
+        let cpu = run_job_cpu(&Job { checkpoint: None, ..jobs[i].clone() }).unwrap();
         assert_same_record_series(&cpu.records, &r.records, 1e-12, &format!("job {i}: cpu vs scheduled emulation"));
+        let (_, last) = bdem::checkpoint::read(jobs[i].checkpoint.as_ref().unwrap()).unwrap();
+        assert!(
+            last.records.len() + 1 == cpu.records.len(),
+            "job {i}: the last checkpoint is one interval before the end"
+        );
+        let resumed = run_job_cpu(&jobs[i]).unwrap();
+        assert_same_record_series(&cpu.records, &resumed.records, 1e-12, &format!("job {i}: cpu vs resumed"));
         // sigma_c is a record's stress: the same rounding bound, on the series' scale.
         let scale = cpu.records.iter().map(|x| x.sigma_yy_contacts_pa.abs()).fold(0.0, f64::max);
         let rel = (r.summary.sigma_c_pa - cpu.summary.sigma_c_pa).abs() / scale;
         assert!(rel <= 1e-12, "job {i}: sigma_c {rel:e}");
         assert!(cpu.summary.final_eps_yy >= 0.008 && cpu.summary.sigma_c_pa > 1e6, "job {i}: the sample was loaded");
     }
+    let _ = std::fs::remove_dir_all(&ck);
 }
 
 /// The maintain kernel with the device's 256 threads per block (the record's tree

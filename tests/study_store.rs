@@ -162,6 +162,70 @@ fn killed_study_resumes_without_losing_or_repeating_runs() {
     );
 }
 
+/// A run killed while it runs goes on from its checkpoint: with
+/// `BDEM_STUDY_CHECKPOINT_S=0` (a checkpoint at every record) the study is killed once a
+/// run has a checkpoint and no result; the resumed study takes that run up at the
+/// checkpoint's step or later (its summary.json says `resumed_from_step`), removes the
+/// checkpoint when the run is stored, and its table equals the uninterrupted study's, to
+/// the byte (the CPU engine is deterministic and a checkpoint holds the whole state).
+#[test]
+fn a_run_killed_mid_way_goes_on_from_its_checkpoint() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s");
+    let mut child = bdem()
+        .args(["study", "run"])
+        .args(TINY)
+        .args(["--out", out.to_str().unwrap(), "--quiet", "--threads", "1"])
+        .env("BDEM_STUDY_CHECKPOINT_S", "0")
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    let in_progress = |out: &Path| -> Option<(String, u64)> {
+        for e in std::fs::read_dir(out.join("runs")).ok()?.flatten() {
+            let (ck, done) = (e.path().join("checkpoint.bin"), e.path().join("result.json"));
+            if ck.is_file() && !done.exists() {
+                if let Ok((_, c)) = bdem::checkpoint::read(&ck) {
+                    if c.steps.compression > 0 {
+                        return Some((e.file_name().to_string_lossy().into_owned(), c.steps.compression));
+                    }
+                }
+            }
+        }
+        None
+    };
+    let (id, step) = loop {
+        if let Some(found) = in_progress(&out) {
+            break found;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "no checkpoint of a running run in 120 s");
+        if let Some(st) = child.try_wait().unwrap() {
+            panic!("the study ended ({st}) before it could be killed");
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert!(!out.join("runs").join(&id).join("result.json").exists(), "{id} finished before the kill");
+    let o = bdem().args(["study", "status", out.to_str().unwrap()]).output().unwrap();
+    let st = text(&o.stdout);
+    assert!(st.contains(&format!("pending: {id} (checkpoint at compression step")), "{st}");
+
+    let o = bdem().args(["study", "run", "--out", out.to_str().unwrap(), "--threads", "2"]).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert_eq!(complete_runs(&out).len(), TINY_RUNS);
+    let run = out.join("runs").join(&id);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    let resumed = summary["resumed_from_step"].as_u64().unwrap_or_else(|| panic!("{id} was not resumed: {summary}"));
+    assert!(resumed >= step, "{id} resumed at step {resumed}, before its checkpoint's {step}");
+    assert!(!run.join("checkpoint.bin").exists(), "the checkpoint of a stored run is removed");
+    assert_eq!(table_without_wall_time(&out), table_without_wall_time(reference()));
+    for e in std::fs::read_dir(out.join("runs")).unwrap().flatten() {
+        assert!(!e.path().join("checkpoint.bin").exists(), "{:?} keeps a checkpoint", e.path());
+    }
+}
+
 /// Two shards run into their own folders and merged give the table of the whole study;
 /// each shard ran its share only.
 #[test]

@@ -80,6 +80,11 @@ pub struct GpuOptions {
     /// Stop every sample after this many steps (a benchmark or a parity test); `None`
     /// runs each to its own stop.
     pub max_steps: Option<u64>,
+    /// Pause every sample at its last record step within this many steps (a multiple of
+    /// its record interval, at least one interval), so that the compression handed back
+    /// can go on from there exactly as if it had not stopped: on the device again or on
+    /// the CPU, after a checkpoint (`study::runner::run_in_segments`). `None`: no pause.
+    pub pause_after: Option<u64>,
     /// CUDA device ordinal (default 0); a study on several GPUs runs one batch per device
     /// at a time.
     pub device: usize,
@@ -87,7 +92,7 @@ pub struct GpuOptions {
 
 impl Default for GpuOptions {
     fn default() -> Self {
-        GpuOptions { graph_steps: 100, sync_every: 20, max_steps: None, device: 0 }
+        GpuOptions { graph_steps: 100, sync_every: 20, max_steps: None, pause_after: None, device: 0 }
     }
 }
 
@@ -280,7 +285,10 @@ fn setup_of(c: &Compression, deck: &Deck, opts: &GpuOptions) -> SampleSetup {
         stress_wall: deck.measure.stress_source == StressSource::Wall,
         thickness: deck.sample.thickness(),
         limits: deck.watchdog().limits(),
-        max_steps: opts.max_steps.unwrap_or(u64::MAX),
+        max_steps: opts
+            .max_steps
+            .unwrap_or(u64::MAX)
+            .min(opts.pause_after.map_or(u64::MAX, |p| (p / c.interval.max(1)).max(1) * c.interval.max(1))),
         rec_capacity: (est / c.interval.max(1)) as usize + 16,
         y_top_pre: c.system.particles.pos[c.top].y,
     }
@@ -326,6 +334,17 @@ pub fn plan(comps: Vec<Compression>, decks: &[&Deck], opts: &GpuOptions) -> Resu
         if c.done || c.should_stop(deck) {
             c.done = true;
             results.push(Some(Ok(c)));
+            continue;
+        }
+        // The device counts steps from the batch's start and records every `interval` of
+        // them: the CPU's record steps only if the run starts at one (a fresh compression,
+        // or one paused at a record, as `pause_after` and the CPU's checkpoints do).
+        if c.steps.compression % c.interval.max(1) != 0 {
+            results.push(Some(Err(RunError::Gpu(format!(
+                "a device run starts at a record step: compression step {} is not a multiple of the record \
+                 interval {}",
+                c.steps.compression, c.interval
+            )))));
             continue;
         }
         let setup = setup_of(&c, deck, opts);

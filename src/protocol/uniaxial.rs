@@ -181,6 +181,11 @@ pub struct Summary {
     /// Set when the run was stopped by the instability watchdog: what it found. The curve
     /// and the numbers are then those of the last state that passed its checks.
     pub stopped_by: Option<String>,
+    /// Set when a study run went on from its checkpoint (a study killed while it ran,
+    /// `study::runner::start_or_resume`): the compression step it resumed at. The results
+    /// are those of the unbroken run; only the wall time counts the last part alone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resumed_from_step: Option<u64>,
     /// The full resolved deck.
     pub deck: Deck,
 }
@@ -640,6 +645,7 @@ impl Compression {
             lost_bonds: sys.neighbors.lost_bonds,
             backend: "cpu".to_string(),
             stopped_by: None,
+            resumed_from_step: None,
             deck: deck.clone(),
         };
         RunResult { records, breaks: sys.bonds.breaks.clone(), summary, system: sys }

@@ -235,6 +235,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
                 dir: store.run_dir(&r.id).join("vtk"),
                 strains: spec.figure2.as_ref().map(|f| f.strains.clone()).unwrap_or_default(),
             }),
+            checkpoint: (fig2.as_deref() != Some(r.id.as_str())).then(|| store.checkpoint_path(&r.id)),
         })
         .collect();
     let device = backend.device();
@@ -407,10 +408,21 @@ fn cmd_status(dir: &Path, shard: Option<&str>) -> Result<()> {
         println!("failed: {}: {}", f.id, f.error.lines().next().unwrap_or(""));
     }
     for id in st.pending.iter().take(10) {
-        println!("pending: {id}");
+        match crate::checkpoint::read(&store.checkpoint_path(id)) {
+            Ok((_, c)) => println!(
+                "pending: {id} (checkpoint at compression step {}, eps {:.4}: goes on from there)",
+                c.steps.compression,
+                c.records.last().map_or(0.0, |r| r.eps_yy)
+            ),
+            Err(_) => println!("pending: {id}"),
+        }
     }
     if st.pending.len() > 10 {
         println!("pending: ... and {} more", st.pending.len() - 10);
+    }
+    let with_ck = st.pending.iter().filter(|id| store.checkpoint_path(id).is_file()).count();
+    if with_ck > 0 {
+        println!("{with_ck} of the pending runs have a checkpoint and go on from it");
     }
     for s in store.sessions() {
         println!(

@@ -105,6 +105,50 @@ pub struct Job {
     pub deck: Deck,
     /// Frames to record, for the one run of Fig. 2; None for every other run.
     pub frames: Option<FrameRequest>,
+    /// Where the run keeps its checkpoint while it runs (`runs/<id>/checkpoint.bin`):
+    /// written atomically every [`checkpoint_every`] on the CPU and at the end of every
+    /// device segment ([`run_in_segments`]); a job whose checkpoint is there, of the same
+    /// deck, goes on from it instead of starting again ([`start_or_resume`]). None: no
+    /// checkpoints (the Fig. 2 run, whose frames are not in a checkpoint).
+    pub checkpoint: Option<PathBuf>,
+}
+
+/// Seconds between two checkpoints of a study run on the CPU, and the target length of a
+/// device segment (`BDEM_STUDY_CHECKPOINT_S`, default 120 s; 0: at every record on the
+/// CPU, one interval per device segment).
+pub fn checkpoint_every() -> Duration {
+    let s = std::env::var("BDEM_STUDY_CHECKPOINT_S").ok().and_then(|v| v.parse::<f64>().ok());
+    Duration::from_secs_f64(s.filter(|s| s.is_finite() && *s >= 0.0).unwrap_or(120.0))
+}
+
+/// The job's compression: from its checkpoint when there is one of the same deck (a study
+/// killed while the run ran), else prepared from the deck (protocol steps 1-4). An
+/// unreadable checkpoint, or one of another deck, is set aside (renamed `.stale`) and the
+/// run starts again: a checkpoint only ever saves time, it never decides a result.
+/// Returns the compression and, when it came from the checkpoint, its compression step.
+pub fn start_or_resume(job: &Job) -> Result<(Compression, Option<u64>), RunError> {
+    if let Some(path) = job.checkpoint.as_deref().filter(|p| p.is_file()) {
+        match crate::checkpoint::read(path) {
+            Ok((deck, c)) if deck.hash() == job.deck.hash() => {
+                let at = c.steps.compression;
+                return Ok((c, Some(at)));
+            }
+            _ => {
+                let _ = std::fs::rename(path, path.with_extension("bin.stale"));
+            }
+        }
+    }
+    Ok((crate::protocol::uniaxial::start(&job.deck, &RunOptions::default(), &mut Quiet)?, None))
+}
+
+/// Writes `c` as the job's checkpoint (when it has a path).
+fn write_checkpoint(job: &Job, c: &Compression) -> Result<(), RunError> {
+    let Some(p) = &job.checkpoint else { return Ok(()) };
+    let err = |source| RunError::Checkpoint { path: p.display().to_string(), source };
+    if let Some(dir) = p.parent() {
+        std::fs::create_dir_all(dir).map_err(err)?;
+    }
+    crate::checkpoint::write(p, &job.deck, c).map_err(err)
 }
 
 /// What `on_done` receives: the job, its result, its wall time.
@@ -191,32 +235,35 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone, on_batch
         .filter(|&b| b > 0)
         .unwrap_or(DEFAULT_GPU_BATCH);
     let labels: Vec<String> = devices.iter().zip(&names).map(|(d, n)| format!("cuda ({n}, device {d})")).collect();
-    run_jobs_batched(jobs, &labels, batch, on_done, on_batch, &|w, comps, decks| {
-        let opts = GpuOptions { device: devices[w], ..GpuOptions::default() };
-        let material: Vec<u64> = comps.iter().map(|c| material_particles(c) as u64).collect();
-        compress_batch(comps, decks, &opts, &mut Quiet)
-            .map(|out| {
-                let st = &out.stats;
-                let steps = out.results.iter().zip(&material).map(|(r, m)| {
-                    let done = match r {
-                        Ok(c) => c.steps.compression,
-                        Err(RunError::Unstable { last_good: Some(g), .. }) => g.steps.compression,
-                        Err(_) => 0,
+    run_jobs_batched(jobs, &labels, batch, on_done, on_batch, &|w, comps, going| {
+        run_in_segments(comps, going, checkpoint_every(), &|comps, decks, pause_after| {
+            let opts = GpuOptions { device: devices[w], pause_after, ..GpuOptions::default() };
+            let steps0: Vec<u64> = comps.iter().map(|c| c.steps.compression).collect();
+            let material: Vec<u64> = comps.iter().map(|c| material_particles(c) as u64).collect();
+            compress_batch(comps, decks, &opts, &mut Quiet)
+                .map(|out| {
+                    let st = &out.stats;
+                    let steps = out.results.iter().zip(steps0.iter().zip(&material)).map(|(r, (s0, m))| {
+                        let done = match r {
+                            Ok(c) => c.steps.compression,
+                            Err(RunError::Unstable { last_good: Some(g), .. }) => g.steps.compression,
+                            Err(_) => *s0,
+                        };
+                        (done - s0) * m
+                    });
+                    let timing = BatchTiming {
+                        particles: st.particles,
+                        material_particle_steps: steps.sum(),
+                        setup_s: st.setup_time.as_secs_f64(),
+                        run_s: st.run_time.as_secs_f64(),
+                        finish_s: st.finish_time.as_secs_f64(),
+                        device_bytes: st.device_bytes,
+                        ..BatchTiming::default()
                     };
-                    done * m
-                });
-                let timing = BatchTiming {
-                    particles: st.particles,
-                    material_particle_steps: steps.sum(),
-                    setup_s: st.setup_time.as_secs_f64(),
-                    run_s: st.run_time.as_secs_f64(),
-                    finish_s: st.finish_time.as_secs_f64(),
-                    device_bytes: st.device_bytes,
-                    ..BatchTiming::default()
-                };
-                (out.results, timing)
-            })
-            .map_err(|e| format!("device {}: {e}", devices[w]))
+                    (out.results, timing)
+                })
+                .map_err(|e| format!("device {}: {e}", devices[w]))
+        })
     });
     Ok(())
 }
@@ -228,7 +275,72 @@ pub type BatchResults = (Vec<Result<Compression, RunError>>, BatchTiming);
 
 /// Runs a batch of compressions on worker `w`, or `Err` when the worker's engine failed as
 /// a whole.
-pub type BatchEngine<'a> = dyn Fn(usize, Vec<Compression>, &[&Deck]) -> Result<BatchResults, String> + Sync + 'a;
+pub type BatchEngine<'a> = dyn Fn(usize, Vec<Compression>, &[&Job]) -> Result<BatchResults, String> + Sync + 'a;
+
+/// Runs one segment of a batch: the compressions (in order, with their decks), each paused
+/// at its last record within `pause_after` steps when that is `Some` (the device's
+/// `GpuOptions::pause_after`), with the segment's timing.
+pub type SegmentEngine<'a> =
+    dyn Fn(Vec<Compression>, &[&Deck], Option<u64>) -> Result<BatchResults, String> + Sync + 'a;
+
+/// A batch run as segments of about `every` of engine time each: after each segment the
+/// compressions still running are written to their jobs' checkpoints (a study killed
+/// mid-batch goes on from there, [`start_or_resume`]) and run on in the next segment;
+/// those that ended leave the batch. The first segment is 20,000 steps; each next one is
+/// sized from the rate of the one before. Pausing at records and going on is exact (the
+/// device takes a compression at a record step as the CPU leaves it), so the results are
+/// those of one unbroken batch (tests/gpu_emulation.rs). The timing is the segments'
+/// sum. `every` = 0: one record interval per segment.
+pub fn run_in_segments(
+    comps: Vec<Compression>,
+    jobs: &[&Job],
+    every: Duration,
+    engine: &SegmentEngine,
+) -> Result<BatchResults, String> {
+    let n = comps.len();
+    let mut results: Vec<Option<Result<Compression, RunError>>> = (0..n).map(|_| None).collect();
+    let mut live: Vec<(usize, Compression)> = comps.into_iter().enumerate().collect();
+    let mut total = BatchTiming::default();
+    let mut segment: u64 = if every.is_zero() { 1 } else { 20_000 };
+    let mut steps_before = vec![0u64; n];
+    while !live.is_empty() {
+        let (idx, comps): (Vec<usize>, Vec<Compression>) = live.drain(..).unzip();
+        for (k, c) in idx.iter().zip(&comps) {
+            steps_before[*k] = c.steps.compression;
+        }
+        let decks: Vec<&Deck> = idx.iter().map(|&k| &jobs[k].deck).collect();
+        let (out, t) = engine(comps, &decks, Some(segment))?;
+        total.particles = total.particles.max(t.particles);
+        total.device_bytes = total.device_bytes.max(t.device_bytes);
+        total.material_particle_steps += t.material_particle_steps;
+        total.setup_s += t.setup_s;
+        total.run_s += t.run_s;
+        total.finish_s += t.finish_s;
+        for (k, r) in idx.into_iter().zip(out) {
+            match r {
+                Ok(c) if !c.done && c.steps.compression <= steps_before[k] => {
+                    results[k] = Some(Err(RunError::Gpu(format!(
+                        "a device segment made no progress (compression step {})",
+                        c.steps.compression
+                    ))));
+                }
+                Ok(c) if !c.done => {
+                    if let Err(e) = write_checkpoint(jobs[k], &c) {
+                        results[k] = Some(Err(e));
+                    } else {
+                        live.push((k, c));
+                    }
+                }
+                other => results[k] = Some(other),
+            }
+        }
+        if !every.is_zero() && t.run_s > 0.0 {
+            let per_step = t.run_s / segment as f64;
+            segment = ((every.as_secs_f64() / per_step) as u64).clamp(1_000, 100_000_000);
+        }
+    }
+    Ok((results.into_iter().map(|r| r.expect("every compression has a result")).collect(), total))
+}
 
 /// The batch scheduler of [`run_jobs_cuda`], over any engine: `workers.len()` workers
 /// (their labels go to each run's `summary.backend`), batches of at most `batch` jobs (and
@@ -251,6 +363,7 @@ pub fn run_jobs_batched(
     struct Prepared<'j> {
         going: Vec<&'j Job>,
         comps: Vec<Compression>,
+        resumed: Vec<Option<u64>>,
         prep: Duration,
     }
     let (tx, rx) = std::sync::mpsc::sync_channel::<Prepared>(workers.len().max(1));
@@ -271,22 +384,20 @@ pub fn run_jobs_batched(
         s.spawn(move || {
             for chunk in plain.chunks(batch) {
                 let t0 = Instant::now();
-                let started: Vec<Result<Compression, RunError>> = chunk
-                    .par_iter()
-                    .map(|job| crate::protocol::uniaxial::start(&job.deck, &RunOptions::default(), &mut Quiet))
-                    .collect();
-                let mut comps = Vec::new();
-                let mut going: Vec<&Job> = Vec::new();
+                let started: Vec<Result<(Compression, Option<u64>), RunError>> =
+                    chunk.par_iter().map(|job| start_or_resume(job)).collect();
+                let (mut comps, mut going, mut resumed) = (Vec::new(), Vec::<&Job>::new(), Vec::new());
                 for (job, r) in chunk.iter().zip(started) {
                     match r {
-                        Ok(c) => {
+                        Ok((c, at)) => {
                             comps.push(c);
                             going.push(job);
+                            resumed.push(at);
                         }
                         Err(e) => on_done(job, Err(e), t0.elapsed()),
                     }
                 }
-                if tx.send(Prepared { going, comps, prep: t0.elapsed() }).is_err() {
+                if tx.send(Prepared { going, comps, resumed, prep: t0.elapsed() }).is_err() {
                     break;
                 }
             }
@@ -295,17 +406,17 @@ pub fn run_jobs_batched(
             let rx = &rx;
             s.spawn(move || loop {
                 let next = rx.lock().unwrap_or_else(|e| e.into_inner()).recv();
-                let Ok(Prepared { going, comps, prep }) = next else { break };
+                let Ok(Prepared { going, comps, resumed, prep }) = next else { break };
                 let t0 = Instant::now();
-                let decks: Vec<&Deck> = going.iter().map(|j| &j.deck).collect();
                 let samples = comps.len();
-                match engine(w, comps, &decks) {
+                match engine(w, comps, &going) {
                     Ok((results, timing)) => {
                         let wall = prep + t0.elapsed();
-                        for (job, r) in going.iter().zip(results) {
+                        for ((job, r), at) in going.iter().zip(results).zip(&resumed) {
                             let r = r.map(|c| {
                                 let mut rr = c.finish(&job.deck);
                                 rr.summary.backend = label.clone();
+                                rr.summary.resumed_from_step = *at;
                                 rr
                             });
                             on_done(job, r, wall);
@@ -356,7 +467,19 @@ pub fn run_job_cpu(job: &Job) -> Result<RunResult, RunError> {
     let opts = RunOptions::default();
     let deck = &job.deck;
     let Some(fr) = &job.frames else {
-        return crate::protocol::uniaxial::run(deck, &opts, &mut Quiet);
+        let (mut comp, resumed) = start_or_resume(job)?;
+        let every = checkpoint_every();
+        let mut last = Instant::now();
+        comp.run(deck, &mut Quiet, &mut |c| {
+            if job.checkpoint.is_some() && last.elapsed() >= every {
+                write_checkpoint(job, c)?;
+                last = Instant::now();
+            }
+            Ok(true)
+        })?;
+        let mut r = comp.finish(deck);
+        r.summary.resumed_from_step = resumed;
+        return Ok(r);
     };
     let prep = prepare(deck, &opts, &mut Quiet)?;
     let mut comp = Compression::start(prep, deck)?;

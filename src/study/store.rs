@@ -9,6 +9,9 @@
 //!                                deck hash is the run's
 //! DIR/runs/<id>/failed.json      the error of a run that failed (replaced by a later success)
 //! DIR/runs/<id>/vtk/             frames of the Fig. 2 run only
+//! DIR/runs/<id>/checkpoint.bin   the state of a run still running (every
+//!                                BDEM_STUDY_CHECKPOINT_S, default 120 s); a killed study
+//!                                goes on from it; removed when the run's result is stored
 //! DIR/sessions/<session>.json    one per `bdem study run` (or shard): wall time, backend, device
 //! DIR/results.csv, report.md, regression.json, figures/   built from the complete runs
 //! ```
@@ -39,6 +42,9 @@ pub const STOP_VALIDITY_LIMIT: &str = "validity_limit";
 
 /// A failed run's error.
 pub const FAILED_FILE: &str = "failed.json";
+
+/// File name of a run's checkpoint while it runs (`study::runner::Job::checkpoint`).
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Folder of the session records.
 pub const SESSIONS_DIR: &str = "sessions";
 
@@ -289,6 +295,12 @@ impl Store {
         Ok(Store { dir: dir.to_path_buf(), spec })
     }
 
+    /// The checkpoint of run `id` while it runs (`runs/<id>/checkpoint.bin`; removed when
+    /// its result or failure is stored).
+    pub fn checkpoint_path(&self, id: &str) -> PathBuf {
+        self.run_dir(id).join(CHECKPOINT_FILE)
+    }
+
     /// The folder of a run.
     pub fn run_dir(&self, id: &str) -> PathBuf {
         self.dir.join(RUNS_DIR).join(id)
@@ -317,6 +329,7 @@ impl Store {
         let row = RunRow::new(run, r, wall, backend);
         write(&d.join(RESULT_FILE), &json(&row))?;
         let _ = std::fs::remove_file(d.join(FAILED_FILE));
+        let _ = std::fs::remove_file(d.join(CHECKPOINT_FILE));
         Ok(row)
     }
 
@@ -331,7 +344,9 @@ impl Store {
             backend: backend.to_string(),
             deck_hash: run.deck.hash(),
         };
-        write(&d.join(FAILED_FILE), &json(&f))
+        write(&d.join(FAILED_FILE), &json(&f))?;
+        let _ = std::fs::remove_file(d.join(CHECKPOINT_FILE));
+        Ok(())
     }
 
     /// What is done among `runs`.

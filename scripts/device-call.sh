@@ -46,6 +46,9 @@ if [[ $rc -eq 0 && -n "${STUDY_SHARDS:-}" ]]; then
         echo "study: ${left} s left, benchmark rate ${rate} particle-steps/s -> batch ${BDEM_GPU_BATCH}"
     fi
     export BDEM_GPU_BATCH
+    # Checkpoints of unfinished runs do not come back from the device machine (too big):
+    # run each batch in two segments only (20,000 steps, then the rest), not every 120 s.
+    export BDEM_STUDY_CHECKPOINT_S="${BDEM_STUDY_CHECKPOINT_S:-100000}"
     if [[ "$BDEM_GPU_BATCH" -gt 0 ]]; then
         # shellcheck disable=SC2086
         BDEM_BIN="${BDEM_BIN:-.devbin/bdem}" bash scripts/gpu-study.sh $((T0 + ${DEADLINE:-560})) 8 $STUDY_SHARDS -- ${STUDY_ARGS:-paper}

@@ -10,7 +10,9 @@
 # then run (with carry [".devbin"]):
 #   STUDY_SHARDS="1 2" bash scripts/device-call.sh      # BDEM_GPU_BATCH=N to fix the batch
 # DEADLINE (s after the start, default 560) bounds the whole call; GPU_CHECK_SANITIZE=0 leaves
-# out the compute-sanitizer rows of the check (about a minute). To go on with shards an
+# out the compute-sanitizer rows of the check (about a minute); GPU_CHECK_FULL=1 adds the
+# paper preset's GPU-vs-CPU run as the check's last row (about 4 minutes). Each row is also
+# printed as a `ROW` line into $OUT/check.txt as it ends, so a call cut short keeps them. To go on with shards an
 # earlier call left unfinished, put its shard-I-of-N.tar.gz files in .devstudy/ (ignored by
 # git), carry it too (carry [".devbin", ".devstudy"]) and set GPU_STUDY_RESUME=.devstudy.
 set -uo pipefail

@@ -87,7 +87,10 @@ echo "   logs: $LOGDIR"
 
 declare -a ROWS=()
 FAILED=0
-row() { ROWS+=("$(printf '%-18s %-5s %8s  %s' "$1" "$2" "$3" "$4")"); }
+row() { # a row of the summary table, also printed at once (a call cut short keeps it)
+    ROWS+=("$(printf '%-18s %-5s %8s  %s' "$1" "$2" "$3" "$4")")
+    echo "ROW ${ROWS[-1]}"
+}
 
 NVCC="$(command -v nvcc || true)"
 [[ -z "$NVCC" && -x /usr/local/cuda/bin/nvcc ]] && NVCC=/usr/local/cuda/bin/nvcc
@@ -130,9 +133,7 @@ for bin in "${BINS[@]}"; do
     log="$LOGDIR/$name.log"
     echo "== $name ($bin)"
     t0=$(date +%s.%N)
-    extra=()
-    [[ "${GPU_CHECK_FULL:-0}" == 1 && "$name" == gpu_step_parity ]] && extra=(--include-ignored)
-    BDEM_REQUIRE_GPU=1 BDEM_KERNELS_DIR="$ROOT/kernels" timeout "${GPU_CHECK_TIMEOUT:-300}" "$exe" --test-threads=1 --nocapture "${extra[@]}" >"$log" 2>&1
+    BDEM_REQUIRE_GPU=1 BDEM_KERNELS_DIR="$ROOT/kernels" timeout "${GPU_CHECK_TIMEOUT:-300}" "$exe" --test-threads=1 --nocapture >"$log" 2>&1
     rc=$?
     t1=$(date +%s.%N)
     secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
@@ -228,6 +229,30 @@ if [[ -x "$BDEM" ]]; then
     fi
 else
     row "bdem binary" SKIP "-" "$BDEM not found: no repeat, no benchmark (set BDEM_BIN)"
+fi
+
+# GPU_CHECK_FULL=1: last, the paper preset's full run on both backends (the issue's 1 %
+# curve and 2 % sigma_c / E bounds; minutes, mostly the CPU run), under its own timeout.
+if [[ "${GPU_CHECK_FULL:-0}" == 1 && -x "$BINDIR/gpu_step_parity" ]]; then
+    log="$LOGDIR/paper_parity.log"
+    echo "== gpu_step_parity --ignored paper_preset_full_run_matches_the_cpu"
+    t0=$(date +%s.%N)
+    # 4 threads: the fastest count for one 4000-particle sample on the 16-core host (docs/performance.md).
+    RAYON_NUM_THREADS="${GPU_CHECK_PAPER_THREADS:-4}" BDEM_REQUIRE_GPU=1 BDEM_KERNELS_DIR="$ROOT/kernels" \
+        timeout "${GPU_CHECK_PAPER_TIMEOUT:-400}" \
+        "$BINDIR/gpu_step_parity" --ignored --exact paper_preset_full_run_matches_the_cpu --test-threads=1 --nocapture \
+        >"$log" 2>&1
+    rc=$?
+    t1=$(date +%s.%N)
+    secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
+    grep -E '^(test |device|paper preset|sigma_c|curve|E |[0-9]+ steps)' "$log" | sed 's/^/   /'
+    if [[ $rc -eq 0 ]] && grep -q '^test result: ok. 1 passed' "$log"; then
+        row "paper parity" PASS "$secs" "$(grep -E '^paper preset:' "$log" | sed -E 's/^paper preset: //' | cut -c1-160)"
+    else
+        row "paper parity" FAIL "$secs" "rc=$rc (see $log)"
+        FAILED=1
+        grep -E -A12 '^---- .* stdout ----|panicked at' "$log" | head -40
+    fi
 fi
 
 echo

@@ -134,141 +134,212 @@ fn derr(what: &'static str) -> impl Fn(cudarc::driver::DriverError) -> String {
     move |e| format!("{what}: {e}")
 }
 
-/// All device arrays of a batch (kept alive while the graph runs).
-struct DeviceBatch {
-    sp: CudaSlice<batch::SampleParams>,
-    st: CudaSlice<SampleState>,
-    sample_of: CudaSlice<u32>,
-    flags: CudaSlice<u32>,
-    radius: CudaSlice<Real>,
-    mass: CudaSlice<Real>,
-    inv_mass: CudaSlice<Real>,
-    damping: CudaSlice<Real>,
-    pos: [CudaSlice<Vec2>; 2],
-    vel: [CudaSlice<Vec2>; 2],
-    ref_pos: CudaSlice<Vec2>,
-    nb_count: CudaSlice<u32>,
-    nb_split: CudaSlice<u32>,
-    nb_j: CudaSlice<u32>,
-    nb_canon: CudaSlice<u32>,
-    bond_id: CudaSlice<u32>,
-    state: [CudaSlice<PairState>; 2],
-    new_count: CudaSlice<u32>,
-    new_split: CudaSlice<u32>,
-    new_j: CudaSlice<u32>,
-    new_bond: CudaSlice<u32>,
-    new_state: CudaSlice<PairState>,
-    cell_count: CudaSlice<u32>,
-    cell_members: CudaSlice<u32>,
-    snap_pos: CudaSlice<Vec2>,
-    snap_vel: CudaSlice<Vec2>,
-    snap_acc: CudaSlice<Vec2>,
-    snap_force: CudaSlice<Vec2>,
-    contrib: CudaSlice<Real>,
-    records: CudaSlice<DeviceRecord>,
-    events: CudaSlice<BreakEvent>,
+/// Where a batch's arrays live: on a device ([`OnDevice`], `CudaSlice`) or in host memory
+/// ([`OnHost`], `Vec`, for the emulation of `run_on_host`). [`BatchArrays`] is written
+/// once over either, so that the arrays, their sizes and the kernels' pointer block are
+/// the same in the device run and in the emulation that tests it.
+trait ArrayKind {
+    /// An array of `T`.
+    type Arr<T>;
+    /// An array holding a copy of `v`.
+    fn copy<T: DeviceRepr + Clone>(&self, v: &[T]) -> Result<Self::Arr<T>, String>;
+    /// An array of `n` zeros (`T::default()`, all zero bits for every type here).
+    fn zeros<T: DeviceRepr + ValidAsZeroBits + Default + Clone>(&self, n: usize) -> Result<Self::Arr<T>, String>;
+    /// The address the kernels use.
+    fn ptr<T>(&self, a: &mut Self::Arr<T>) -> u64;
+    /// Size in bytes.
+    fn bytes<T>(a: &Self::Arr<T>) -> usize;
 }
 
-impl DeviceBatch {
-    fn upload(s: &Arc<CudaStream>, b: &HostBatch) -> Result<DeviceBatch, String> {
+/// Arrays on a device, allocated and filled through a stream.
+struct OnDevice<'s>(&'s Arc<CudaStream>);
+
+impl ArrayKind for OnDevice<'_> {
+    type Arr<T> = CudaSlice<T>;
+    fn copy<T: DeviceRepr + Clone>(&self, v: &[T]) -> Result<CudaSlice<T>, String> {
+        self.0.clone_htod(v).map_err(derr("uploading the batch"))
+    }
+    fn zeros<T: DeviceRepr + ValidAsZeroBits + Default + Clone>(&self, n: usize) -> Result<CudaSlice<T>, String> {
+        self.0.alloc_zeros(n).map_err(derr("allocating the batch"))
+    }
+    fn ptr<T>(&self, a: &mut CudaSlice<T>) -> u64 {
+        let (ptr, _sync) = a.device_ptr(self.0);
+        ptr
+    }
+    fn bytes<T>(a: &CudaSlice<T>) -> usize {
+        a.num_bytes()
+    }
+}
+
+/// Arrays in host memory (the emulation).
+struct OnHost;
+
+impl ArrayKind for OnHost {
+    type Arr<T> = Vec<T>;
+    fn copy<T: DeviceRepr + Clone>(&self, v: &[T]) -> Result<Vec<T>, String> {
+        Ok(v.to_vec())
+    }
+    fn zeros<T: DeviceRepr + ValidAsZeroBits + Default + Clone>(&self, n: usize) -> Result<Vec<T>, String> {
+        Ok(vec![T::default(); n])
+    }
+    fn ptr<T>(&self, a: &mut Vec<T>) -> u64 {
+        a.as_mut_ptr() as u64
+    }
+    fn bytes<T>(a: &Vec<T>) -> usize {
+        std::mem::size_of_val(a.as_slice())
+    }
+}
+
+/// Every array of a batch, field for field the `Batch` of kernels/batch.cuh (kept alive
+/// while the kernels run).
+struct BatchArrays<K: ArrayKind> {
+    sp: K::Arr<batch::SampleParams>,
+    st: K::Arr<SampleState>,
+    sample_of: K::Arr<u32>,
+    flags: K::Arr<u32>,
+    radius: K::Arr<Real>,
+    mass: K::Arr<Real>,
+    inv_mass: K::Arr<Real>,
+    damping: K::Arr<Real>,
+    pos: [K::Arr<Vec2>; 2],
+    vel: [K::Arr<Vec2>; 2],
+    ref_pos: K::Arr<Vec2>,
+    nb_count: K::Arr<u32>,
+    nb_split: K::Arr<u32>,
+    nb_j: K::Arr<u32>,
+    nb_canon: K::Arr<u32>,
+    bond_id: K::Arr<u32>,
+    state: [K::Arr<PairState>; 2],
+    new_count: K::Arr<u32>,
+    new_split: K::Arr<u32>,
+    new_j: K::Arr<u32>,
+    new_bond: K::Arr<u32>,
+    new_state: K::Arr<PairState>,
+    cell_count: K::Arr<u32>,
+    cell_members: K::Arr<u32>,
+    /// Positions, velocities, accelerations, contact forces at the last record or stop.
+    snap: [K::Arr<Vec2>; 4],
+    contrib: K::Arr<Real>,
+    records: K::Arr<DeviceRecord>,
+    events: K::Arr<BreakEvent>,
+}
+
+impl<K: ArrayKind> BatchArrays<K> {
+    /// The arrays of host batch `b`: its contents, both buffers of the double-buffered
+    /// ones from the same values, the rebuild's scratch, the record and event reserves.
+    fn new(k: &K, b: &HostBatch) -> Result<Self, String> {
         let n = b.sample_of.len();
         let slots = b.nb_j.len();
         let one = |v: usize| v.max(1);
-        Ok(DeviceBatch {
-            sp: s.clone_htod(&b.params).map_err(derr("uploading parameters"))?,
-            st: s.clone_htod(&b.state).map_err(derr("uploading states"))?,
-            sample_of: s.clone_htod(&b.sample_of).map_err(derr("uploading"))?,
-            flags: s.clone_htod(&b.flags).map_err(derr("uploading"))?,
-            radius: s.clone_htod(&b.radius).map_err(derr("uploading"))?,
-            mass: s.clone_htod(&b.mass).map_err(derr("uploading"))?,
-            inv_mass: s.clone_htod(&b.inv_mass).map_err(derr("uploading"))?,
-            damping: s.clone_htod(&b.damping).map_err(derr("uploading"))?,
-            pos: [s.clone_htod(&b.pos).map_err(derr("uploading"))?, s.clone_htod(&b.pos).map_err(derr("uploading"))?],
-            vel: [s.clone_htod(&b.vel).map_err(derr("uploading"))?, s.clone_htod(&b.vel).map_err(derr("uploading"))?],
-            ref_pos: s.clone_htod(&b.ref_pos).map_err(derr("uploading"))?,
-            nb_count: s.clone_htod(&b.nb_count).map_err(derr("uploading"))?,
-            nb_split: s.clone_htod(&b.nb_split).map_err(derr("uploading"))?,
-            nb_j: s.clone_htod(&b.nb_j).map_err(derr("uploading"))?,
-            nb_canon: s.clone_htod(&b.nb_canon).map_err(derr("uploading"))?,
-            bond_id: s.clone_htod(&b.bond_id).map_err(derr("uploading"))?,
-            state: [
-                s.clone_htod(&b.pair_state).map_err(derr("uploading"))?,
-                s.clone_htod(&b.pair_state).map_err(derr("uploading"))?,
-            ],
-            new_count: s.alloc_zeros(n).map_err(derr("allocating"))?,
-            new_split: s.alloc_zeros(n).map_err(derr("allocating"))?,
-            new_j: s.alloc_zeros(slots).map_err(derr("allocating"))?,
-            new_bond: s.alloc_zeros(slots).map_err(derr("allocating"))?,
-            new_state: s.alloc_zeros(slots).map_err(derr("allocating"))?,
-            cell_count: s.alloc_zeros(one(2 * b.cells)).map_err(derr("allocating cells"))?,
-            cell_members: s.alloc_zeros(n).map_err(derr("allocating"))?,
-            snap_pos: s.clone_htod(&b.pos).map_err(derr("uploading"))?,
-            snap_vel: s.clone_htod(&b.vel).map_err(derr("uploading"))?,
-            snap_acc: s.alloc_zeros(n).map_err(derr("allocating"))?,
-            snap_force: s.alloc_zeros(n).map_err(derr("allocating"))?,
-            contrib: s.alloc_zeros(n * CONTRIB).map_err(derr("allocating"))?,
-            records: s.alloc_zeros(one(b.records)).map_err(derr("allocating records"))?,
-            events: s.alloc_zeros(one(b.events)).map_err(derr("allocating events"))?,
+        Ok(BatchArrays {
+            sp: k.copy(&b.params)?,
+            st: k.copy(&b.state)?,
+            sample_of: k.copy(&b.sample_of)?,
+            flags: k.copy(&b.flags)?,
+            radius: k.copy(&b.radius)?,
+            mass: k.copy(&b.mass)?,
+            inv_mass: k.copy(&b.inv_mass)?,
+            damping: k.copy(&b.damping)?,
+            pos: [k.copy(&b.pos)?, k.copy(&b.pos)?],
+            vel: [k.copy(&b.vel)?, k.copy(&b.vel)?],
+            ref_pos: k.copy(&b.ref_pos)?,
+            nb_count: k.copy(&b.nb_count)?,
+            nb_split: k.copy(&b.nb_split)?,
+            nb_j: k.copy(&b.nb_j)?,
+            nb_canon: k.copy(&b.nb_canon)?,
+            bond_id: k.copy(&b.bond_id)?,
+            state: [k.copy(&b.pair_state)?, k.copy(&b.pair_state)?],
+            new_count: k.zeros(n)?,
+            new_split: k.zeros(n)?,
+            new_j: k.zeros(slots)?,
+            new_bond: k.zeros(slots)?,
+            new_state: k.zeros(slots)?,
+            cell_count: k.zeros(one(2 * b.cells))?,
+            cell_members: k.zeros(n)?,
+            snap: [k.copy(&b.pos)?, k.copy(&b.vel)?, k.zeros(n)?, k.zeros(n)?],
+            contrib: k.zeros(n * CONTRIB)?,
+            records: k.zeros(one(b.records))?,
+            events: k.zeros(one(b.events))?,
         })
     }
 
+    /// Bytes of all the arrays.
     fn bytes(&self) -> usize {
-        self.sp.num_bytes()
-            + self.st.num_bytes()
-            + self.sample_of.num_bytes()
-            + self.flags.num_bytes()
-            + 4 * self.radius.num_bytes()
-            + 2 * self.pos[0].num_bytes()
-            + 2 * self.vel[0].num_bytes()
-            + self.ref_pos.num_bytes()
-            + 4 * self.nb_count.num_bytes()
-            + 5 * self.nb_j.num_bytes()
-            + 3 * self.new_state.num_bytes()
-            + self.cell_count.num_bytes()
-            + self.cell_members.num_bytes()
-            + 4 * self.snap_pos.num_bytes()
-            + self.contrib.num_bytes()
-            + self.records.num_bytes()
-            + self.events.num_bytes()
+        let pairs = |a: &[K::Arr<Vec2>]| a.iter().map(K::bytes).sum::<usize>();
+        K::bytes(&self.sp)
+            + K::bytes(&self.st)
+            + K::bytes(&self.sample_of)
+            + K::bytes(&self.flags)
+            + K::bytes(&self.radius)
+            + K::bytes(&self.mass)
+            + K::bytes(&self.inv_mass)
+            + K::bytes(&self.damping)
+            + pairs(&self.pos)
+            + pairs(&self.vel)
+            + K::bytes(&self.ref_pos)
+            + K::bytes(&self.nb_count)
+            + K::bytes(&self.nb_split)
+            + K::bytes(&self.nb_j)
+            + K::bytes(&self.nb_canon)
+            + K::bytes(&self.bond_id)
+            + self.state.iter().map(K::bytes).sum::<usize>()
+            + K::bytes(&self.new_count)
+            + K::bytes(&self.new_split)
+            + K::bytes(&self.new_j)
+            + K::bytes(&self.new_bond)
+            + K::bytes(&self.new_state)
+            + K::bytes(&self.cell_count)
+            + K::bytes(&self.cell_members)
+            + pairs(&self.snap)
+            + K::bytes(&self.contrib)
+            + K::bytes(&self.records)
+            + K::bytes(&self.events)
     }
 
-    fn pointers(&self, s: &CudaStream, n: usize, m: u32) -> BatchPointers {
-        fn p<T>(x: &CudaSlice<T>, s: &CudaStream) -> u64 {
-            let (ptr, _sync) = x.device_ptr(s);
-            ptr
-        }
+    /// The kernels' pointer block (`Batch`).
+    fn pointers(&mut self, k: &K, n: usize, m: u32) -> BatchPointers {
+        let [snap_pos, snap_vel, snap_acc, snap_force] = &mut self.snap;
         BatchPointers {
-            sp: p(&self.sp, s),
-            st: p(&self.st, s),
-            sample_of: p(&self.sample_of, s),
-            flags: p(&self.flags, s),
-            radius: p(&self.radius, s),
-            mass: p(&self.mass, s),
-            inv_mass: p(&self.inv_mass, s),
-            damping: p(&self.damping, s),
-            pos: [p(&self.pos[0], s), p(&self.pos[1], s)],
-            vel: [p(&self.vel[0], s), p(&self.vel[1], s)],
-            ref_pos: p(&self.ref_pos, s),
-            nb_count: p(&self.nb_count, s),
-            nb_split: p(&self.nb_split, s),
-            nb_j: p(&self.nb_j, s),
-            nb_canon: p(&self.nb_canon, s),
-            bond_id: p(&self.bond_id, s),
-            state: [p(&self.state[0], s), p(&self.state[1], s)],
-            new_count: p(&self.new_count, s),
-            new_split: p(&self.new_split, s),
-            new_j: p(&self.new_j, s),
-            new_bond: p(&self.new_bond, s),
-            new_state: p(&self.new_state, s),
-            cell_count: p(&self.cell_count, s),
-            cell_members: p(&self.cell_members, s),
-            snap_pos: p(&self.snap_pos, s),
-            snap_vel: p(&self.snap_vel, s),
-            snap_acc: p(&self.snap_acc, s),
-            snap_force: p(&self.snap_force, s),
-            contrib: p(&self.contrib, s),
-            records: p(&self.records, s),
-            events: p(&self.events, s),
+            sp: k.ptr(&mut self.sp),
+            st: k.ptr(&mut self.st),
+            sample_of: k.ptr(&mut self.sample_of),
+            flags: k.ptr(&mut self.flags),
+            radius: k.ptr(&mut self.radius),
+            mass: k.ptr(&mut self.mass),
+            inv_mass: k.ptr(&mut self.inv_mass),
+            damping: k.ptr(&mut self.damping),
+            pos: {
+                let [a, b] = &mut self.pos;
+                [k.ptr(a), k.ptr(b)]
+            },
+            vel: {
+                let [a, b] = &mut self.vel;
+                [k.ptr(a), k.ptr(b)]
+            },
+            ref_pos: k.ptr(&mut self.ref_pos),
+            nb_count: k.ptr(&mut self.nb_count),
+            nb_split: k.ptr(&mut self.nb_split),
+            nb_j: k.ptr(&mut self.nb_j),
+            nb_canon: k.ptr(&mut self.nb_canon),
+            bond_id: k.ptr(&mut self.bond_id),
+            state: {
+                let [a, b] = &mut self.state;
+                [k.ptr(a), k.ptr(b)]
+            },
+            new_count: k.ptr(&mut self.new_count),
+            new_split: k.ptr(&mut self.new_split),
+            new_j: k.ptr(&mut self.new_j),
+            new_bond: k.ptr(&mut self.new_bond),
+            new_state: k.ptr(&mut self.new_state),
+            cell_count: k.ptr(&mut self.cell_count),
+            cell_members: k.ptr(&mut self.cell_members),
+            snap_pos: k.ptr(snap_pos),
+            snap_vel: k.ptr(snap_vel),
+            snap_acc: k.ptr(snap_acc),
+            snap_force: k.ptr(snap_force),
+            contrib: k.ptr(&mut self.contrib),
+            records: k.ptr(&mut self.records),
+            events: k.ptr(&mut self.events),
             n_particles: n as u32,
             m,
         }
@@ -419,9 +490,10 @@ pub fn compress_batch(
     stats.slots = hb.m as usize;
 
     let stream = ctx.new_stream().map_err(derr("creating a stream"))?;
-    let dev = DeviceBatch::upload(&stream, hb)?;
+    let on_device = OnDevice(&stream);
+    let mut dev = BatchArrays::new(&on_device, hb)?;
     stats.device_bytes = dev.bytes();
-    let bp = dev.pointers(&stream, n, hb.m);
+    let bp = dev.pointers(&on_device, n, hb.m);
     stream.synchronize().map_err(derr("uploading the batch"))?;
     let step_cfg = LaunchConfig {
         grid_dim: ((n as u32).div_ceil(STEP_BLOCK), 1, 1),
@@ -485,10 +557,10 @@ pub fn compress_batch(
     let rb = Readback {
         state: states,
         snap: [
-            stream.clone_dtoh(&dev.snap_pos).map_err(rd("reading positions"))?,
-            stream.clone_dtoh(&dev.snap_vel).map_err(rd("reading velocities"))?,
-            stream.clone_dtoh(&dev.snap_acc).map_err(rd("reading accelerations"))?,
-            stream.clone_dtoh(&dev.snap_force).map_err(rd("reading forces"))?,
+            stream.clone_dtoh(&dev.snap[0]).map_err(rd("reading positions"))?,
+            stream.clone_dtoh(&dev.snap[1]).map_err(rd("reading velocities"))?,
+            stream.clone_dtoh(&dev.snap[2]).map_err(rd("reading accelerations"))?,
+            stream.clone_dtoh(&dev.snap[3]).map_err(rd("reading forces"))?,
         ],
         ref_pos: stream.clone_dtoh(&dev.ref_pos).map_err(rd("reading build positions"))?,
         lists: [
@@ -555,38 +627,8 @@ pub unsafe fn run_on_host(plan: &BatchPlan, k: HostKernels, max_steps: u64) -> R
         return Readback::empty();
     };
     let n = hb.sample_of.len();
-    let slots = hb.nb_j.len();
-    let mut a = HostArrays {
-        sp: hb.params.clone(),
-        st: hb.state.clone(),
-        sample_of: hb.sample_of.clone(),
-        flags: hb.flags.clone(),
-        radius: hb.radius.clone(),
-        mass: hb.mass.clone(),
-        inv_mass: hb.inv_mass.clone(),
-        damping: hb.damping.clone(),
-        pos: [hb.pos.clone(), hb.pos.clone()],
-        vel: [hb.vel.clone(), hb.vel.clone()],
-        ref_pos: hb.ref_pos.clone(),
-        nb_count: hb.nb_count.clone(),
-        nb_split: hb.nb_split.clone(),
-        nb_j: hb.nb_j.clone(),
-        nb_canon: hb.nb_canon.clone(),
-        bond_id: hb.bond_id.clone(),
-        state: [hb.pair_state.clone(), hb.pair_state.clone()],
-        new_count: vec![0; n],
-        new_split: vec![0; n],
-        new_j: vec![0; slots],
-        new_bond: vec![0; slots],
-        new_state: vec![PairState::default(); slots],
-        cell_count: vec![0; (2 * hb.cells).max(1)],
-        cell_members: vec![0; n],
-        snap: [hb.pos.clone(), hb.vel.clone(), vec![Vec2::ZERO; n], vec![Vec2::ZERO; n]],
-        contrib: vec![0.0; n * CONTRIB],
-        records: vec![DeviceRecord::default(); hb.records.max(1)],
-        events: vec![BreakEvent::default(); hb.events.max(1)],
-    };
-    let bp = a.pointers(hb.m);
+    let mut a = BatchArrays::new(&OnHost, hb).expect("host memory");
+    let bp = a.pointers(&OnHost, n, hb.m);
     let blocks = (n as u32).div_ceil(STEP_BLOCK);
     let limit = longest_run(hb).min(max_steps);
     let mut par = 0u32;
@@ -608,81 +650,6 @@ pub unsafe fn run_on_host(plan: &BatchPlan, k: HostKernels, max_steps: u64) -> R
         hist: a.state,
         records: a.records,
         events: a.events,
-    }
-}
-
-/// Host memory for [`run_on_host`], field for field the device arrays.
-struct HostArrays {
-    sp: Vec<batch::SampleParams>,
-    st: Vec<SampleState>,
-    sample_of: Vec<u32>,
-    flags: Vec<u32>,
-    radius: Vec<Real>,
-    mass: Vec<Real>,
-    inv_mass: Vec<Real>,
-    damping: Vec<Real>,
-    pos: [Vec<Vec2>; 2],
-    vel: [Vec<Vec2>; 2],
-    ref_pos: Vec<Vec2>,
-    nb_count: Vec<u32>,
-    nb_split: Vec<u32>,
-    nb_j: Vec<u32>,
-    nb_canon: Vec<u32>,
-    bond_id: Vec<u32>,
-    state: [Vec<PairState>; 2],
-    new_count: Vec<u32>,
-    new_split: Vec<u32>,
-    new_j: Vec<u32>,
-    new_bond: Vec<u32>,
-    new_state: Vec<PairState>,
-    cell_count: Vec<u32>,
-    cell_members: Vec<u32>,
-    snap: [Vec<Vec2>; 4],
-    contrib: Vec<Real>,
-    records: Vec<DeviceRecord>,
-    events: Vec<BreakEvent>,
-}
-
-impl HostArrays {
-    fn pointers(&mut self, m: u32) -> BatchPointers {
-        fn p<T>(v: &mut [T]) -> u64 {
-            v.as_mut_ptr() as u64
-        }
-        BatchPointers {
-            sp: p(&mut self.sp),
-            st: p(&mut self.st),
-            sample_of: p(&mut self.sample_of),
-            flags: p(&mut self.flags),
-            radius: p(&mut self.radius),
-            mass: p(&mut self.mass),
-            inv_mass: p(&mut self.inv_mass),
-            damping: p(&mut self.damping),
-            pos: [p(&mut self.pos[0]), p(&mut self.pos[1])],
-            vel: [p(&mut self.vel[0]), p(&mut self.vel[1])],
-            ref_pos: p(&mut self.ref_pos),
-            nb_count: p(&mut self.nb_count),
-            nb_split: p(&mut self.nb_split),
-            nb_j: p(&mut self.nb_j),
-            nb_canon: p(&mut self.nb_canon),
-            bond_id: p(&mut self.bond_id),
-            state: [p(&mut self.state[0]), p(&mut self.state[1])],
-            new_count: p(&mut self.new_count),
-            new_split: p(&mut self.new_split),
-            new_j: p(&mut self.new_j),
-            new_bond: p(&mut self.new_bond),
-            new_state: p(&mut self.new_state),
-            cell_count: p(&mut self.cell_count),
-            cell_members: p(&mut self.cell_members),
-            snap_pos: p(&mut self.snap[0]),
-            snap_vel: p(&mut self.snap[1]),
-            snap_acc: p(&mut self.snap[2]),
-            snap_force: p(&mut self.snap[3]),
-            contrib: p(&mut self.contrib),
-            records: p(&mut self.records),
-            events: p(&mut self.events),
-            n_particles: self.sample_of.len() as u32,
-            m,
-        }
     }
 }
 

@@ -12,6 +12,7 @@
 //! DIR/runs/<id>/checkpoint.bin   the state of a run still running (every
 //!                                BDEM_STUDY_CHECKPOINT_S, default 120 s); a killed study
 //!                                goes on from it; removed when the run's result is stored
+//!                                (kept with a failure, for --retry-failed)
 //! DIR/sessions/<session>.json    one per `bdem study run` (or shard): wall time, backend, device
 //! DIR/results.csv, report.md, regression.json, figures/   built from the complete runs
 //! ```
@@ -296,7 +297,8 @@ impl Store {
     }
 
     /// The checkpoint of run `id` while it runs (`runs/<id>/checkpoint.bin`; removed when
-    /// its result or failure is stored).
+    /// its result is stored, kept with a failure: a device error mid-batch then costs
+    /// nothing, and `--retry-failed` goes on from it).
     pub fn checkpoint_path(&self, id: &str) -> PathBuf {
         self.run_dir(id).join(CHECKPOINT_FILE)
     }
@@ -344,9 +346,7 @@ impl Store {
             backend: backend.to_string(),
             deck_hash: run.deck.hash(),
         };
-        write(&d.join(FAILED_FILE), &json(&f))?;
-        let _ = std::fs::remove_file(d.join(CHECKPOINT_FILE));
-        Ok(())
+        write(&d.join(FAILED_FILE), &json(&f))
     }
 
     /// What is done among `runs`.

@@ -220,6 +220,10 @@ fn emulated_validity_limit_keeps_the_cpus_last_good_curve() {
     assert!(what.to_string().contains("not a numerical blow-up"), "{what}");
     assert!(good.records.len() > 10, "a curve is kept");
     assert_same_record_series(&v.cpu_good.records, &good.records, 1e-12, "validity limit: cpu vs emulated");
+    // The step count and the breaks are those of the last good record too (what the
+    // study's table reports: steps_total, broken_tension, broken_shear).
+    assert_eq!(good.steps, v.cpu_good.steps, "validity limit: steps");
+    assert_eq!(good.system.bonds.breaks, v.cpu_good.system.bonds.breaks, "validity limit: breaks");
 }
 
 /// The study's batch scheduler (`runner::run_jobs_batched`, what `run_jobs_cuda` runs on

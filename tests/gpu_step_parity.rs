@@ -210,6 +210,8 @@ fn validity_limit_keeps_the_cpus_last_good_curve() {
     let (_, good) = stopped_at_validity_limit(out.results.into_iter().next().unwrap(), "the device run");
     println!("validity limit: {} good records (cpu) / {} (gpu)", v.cpu_good.records.len(), good.records.len());
     assert_same_record_series(&v.cpu_good.records, &good.records, 1e-12, "validity limit: cpu vs gpu");
+    assert_eq!(good.steps, v.cpu_good.steps, "validity limit: steps");
+    assert_eq!(good.system.bonds.breaks, v.cpu_good.system.bonds.breaks, "validity limit: breaks");
 }
 
 /// On a host with several GPUs (issue 8): the same batch on every device, one after the

@@ -695,6 +695,12 @@ fn assemble(
         }
         out
     };
+    // The device step (relative) of the last good record of a sample the watchdog
+    // stopped: the record before the failing one (0: the start).
+    let unstable_cut = (st.stop == STOP_ERROR && st.error == ERR_UNSTABLE).then(|| {
+        let recs = &records[sp.rec_offset as usize..][..st.n_records as usize];
+        recs.len().checked_sub(2).map_or(0, |k| recs[k].step)
+    });
     // The system at the stop.
     {
         let sys = &mut c.system;
@@ -712,9 +718,14 @@ fn assemble(
         sys.step = step0 + st.step;
         sys.time = time_at[&st.step];
         sys.recompute_pair_forces();
-        // Breaks in the CPU's order: by step, then by pair.
+        // Breaks in the CPU's order: by step, then by pair. A sample stopped by the
+        // watchdog keeps the curve up to the record before the failing one (below), and
+        // so the breaks up to that record: the CPU's last good state has those.
         let mut evs: Vec<BreakEvent> =
             events[sp.ev_offset as usize..][..(st.n_events.min(sp.ev_capacity)) as usize].to_vec();
+        if let Some(cut) = unstable_cut {
+            evs.retain(|e| e.step <= cut);
+        }
         evs.sort_by_key(|e| (e.step, e.i, e.j));
         for e in &evs {
             let mode = if e.mode == 1 { BreakMode::Tension } else { BreakMode::Shear };
@@ -765,9 +776,13 @@ fn assemble(
                     validity_limit: false,
                 },
             };
-            // The last good state: the curve up to the record before the failing one
-            // (the particles and bonds stay those of the failing record).
+            // The last good state: the curve, the breaks and the step count up to the
+            // record before the failing one, as the CPU's last good state has them (the
+            // particles stay those of the failing record: the device keeps no earlier
+            // snapshot).
             c.records.pop();
+            let cut = unstable_cut.unwrap_or(0);
+            c.steps.compression -= st.step - cut;
             c.done = false;
             Err(RunError::Unstable { what, last_good: Some(Box::new(c)) })
         }

@@ -87,6 +87,37 @@ fn reference() -> &'static Path {
     .1
 }
 
+/// The tiny study on one thread into `out`, quiet, with extra environment `env`.
+fn spawn_tiny(out: &Path, env: &[(&str, &str)]) -> std::process::Child {
+    bdem()
+        .args(["study", "run"])
+        .args(TINY)
+        .args(["--out", out.to_str().unwrap(), "--quiet", "--threads", "1"])
+        .envs(env.iter().copied())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+/// Polls `found` until it gives a value (within 120 s, the study still running), then
+/// kills the study with SIGKILL and returns the value.
+fn kill_once<T>(child: &mut std::process::Child, what: &str, mut found: impl FnMut() -> Option<T>) -> T {
+    let t0 = Instant::now();
+    let value = loop {
+        if let Some(v) = found() {
+            break v;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "no {what} in 120 s");
+        if let Some(st) = child.try_wait().unwrap() {
+            panic!("the study ended ({st}) before it could be killed");
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    value
+}
+
 /// Killed with SIGKILL after two runs are complete, the study resumes: the complete runs
 /// are not run again (their result.json bytes are unchanged and the second session plans
 /// only the rest), the rest are run, and the table equals the uninterrupted study's.
@@ -94,23 +125,8 @@ fn reference() -> &'static Path {
 fn killed_study_resumes_without_losing_or_repeating_runs() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("s");
-    let mut child = bdem()
-        .args(["study", "run"])
-        .args(TINY)
-        .args(["--out", out.to_str().unwrap(), "--quiet", "--threads", "1"])
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
-    while complete_runs(&out).len() < 2 {
-        assert!(t0.elapsed() < Duration::from_secs(120), "no two runs complete in 120 s");
-        if let Some(st) = child.try_wait().unwrap() {
-            panic!("the study ended ({st}) before it could be killed");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
+    let mut child = spawn_tiny(&out, &[]);
+    kill_once(&mut child, "two runs complete", || (complete_runs(&out).len() >= 2).then_some(()));
     let before = complete_runs(&out);
     assert!(before.len() < TINY_RUNS, "every run finished before the kill: the test proves nothing");
     let bytes: Vec<Vec<u8>> =
@@ -172,15 +188,7 @@ fn killed_study_resumes_without_losing_or_repeating_runs() {
 fn a_run_killed_mid_way_goes_on_from_its_checkpoint() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("s");
-    let mut child = bdem()
-        .args(["study", "run"])
-        .args(TINY)
-        .args(["--out", out.to_str().unwrap(), "--quiet", "--threads", "1"])
-        .env("BDEM_STUDY_CHECKPOINT_S", "0")
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
+    let mut child = spawn_tiny(&out, &[("BDEM_STUDY_CHECKPOINT_S", "0")]);
     let in_progress = |out: &Path| -> Option<(String, u64)> {
         for e in std::fs::read_dir(out.join("runs")).ok()?.flatten() {
             let (ck, done) = (e.path().join("checkpoint.bin"), e.path().join("result.json"));
@@ -194,18 +202,7 @@ fn a_run_killed_mid_way_goes_on_from_its_checkpoint() {
         }
         None
     };
-    let (id, step) = loop {
-        if let Some(found) = in_progress(&out) {
-            break found;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(120), "no checkpoint of a running run in 120 s");
-        if let Some(st) = child.try_wait().unwrap() {
-            panic!("the study ended ({st}) before it could be killed");
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    };
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
+    let (id, step) = kill_once(&mut child, "a checkpoint of a running run", || in_progress(&out));
     assert!(!out.join("runs").join(&id).join("result.json").exists(), "{id} finished before the kill");
     let o = bdem().args(["study", "status", out.to_str().unwrap()]).output().unwrap();
     let st = text(&o.stdout);

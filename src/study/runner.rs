@@ -238,22 +238,11 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone, on_batch
     run_jobs_batched(jobs, &labels, batch, on_done, on_batch, &|w, comps, going| {
         run_in_segments(comps, going, checkpoint_every(), &|comps, decks, pause_after| {
             let opts = GpuOptions { device: devices[w], pause_after, ..GpuOptions::default() };
-            let steps0: Vec<u64> = comps.iter().map(|c| c.steps.compression).collect();
-            let material: Vec<u64> = comps.iter().map(|c| material_particles(c) as u64).collect();
             compress_batch(comps, decks, &opts, &mut Quiet)
                 .map(|out| {
                     let st = &out.stats;
-                    let steps = out.results.iter().zip(steps0.iter().zip(&material)).map(|(r, (s0, m))| {
-                        let done = match r {
-                            Ok(c) => c.steps.compression,
-                            Err(RunError::Unstable { last_good: Some(g), .. }) => g.steps.compression,
-                            Err(_) => *s0,
-                        };
-                        (done - s0) * m
-                    });
                     let timing = BatchTiming {
                         particles: st.particles,
-                        material_particle_steps: steps.sum(),
                         setup_s: st.setup_time.as_secs_f64(),
                         run_s: st.run_time.as_secs_f64(),
                         finish_s: st.finish_time.as_secs_f64(),
@@ -279,7 +268,8 @@ pub type BatchEngine<'a> = dyn Fn(usize, Vec<Compression>, &[&Job]) -> Result<Ba
 
 /// Runs one segment of a batch: the compressions (in order, with their decks), each paused
 /// at its last record within `pause_after` steps when that is `Some` (the device's
-/// `GpuOptions::pause_after`), with the segment's timing.
+/// `GpuOptions::pause_after`), with the segment's device timing (its particle-steps are
+/// counted by [`run_in_segments`]).
 pub type SegmentEngine<'a> =
     dyn Fn(Vec<Compression>, &[&Deck], Option<u64>) -> Result<BatchResults, String> + Sync + 'a;
 
@@ -290,7 +280,8 @@ pub type SegmentEngine<'a> =
 /// sized from the rate of the one before. Pausing at records and going on is exact (the
 /// device takes a compression at a record step as the CPU leaves it), so the results are
 /// those of one unbroken batch (tests/gpu_emulation.rs). The timing is the segments'
-/// sum. `every` = 0: one record interval per segment.
+/// sum, with the material particle-steps the segments advanced the compressions by.
+/// `every` = 0: one record interval per segment.
 pub fn run_in_segments(
     comps: Vec<Compression>,
     jobs: &[&Job],
@@ -302,23 +293,27 @@ pub fn run_in_segments(
     let mut live: Vec<(usize, Compression)> = comps.into_iter().enumerate().collect();
     let mut total = BatchTiming::default();
     let mut segment: u64 = if every.is_zero() { 1 } else { 20_000 };
-    let mut steps_before = vec![0u64; n];
     while !live.is_empty() {
         let (idx, comps): (Vec<usize>, Vec<Compression>) = live.drain(..).unzip();
-        for (k, c) in idx.iter().zip(&comps) {
-            steps_before[*k] = c.steps.compression;
-        }
+        // Each compression's step and material particles before the segment.
+        let before: Vec<(u64, u64)> =
+            comps.iter().map(|c| (c.steps.compression, material_particles(c) as u64)).collect();
         let decks: Vec<&Deck> = idx.iter().map(|&k| &jobs[k].deck).collect();
         let (out, t) = engine(comps, &decks, Some(segment))?;
         total.particles = total.particles.max(t.particles);
         total.device_bytes = total.device_bytes.max(t.device_bytes);
-        total.material_particle_steps += t.material_particle_steps;
         total.setup_s += t.setup_s;
         total.run_s += t.run_s;
         total.finish_s += t.finish_s;
-        for (k, r) in idx.into_iter().zip(out) {
+        for ((k, r), &(step0, material)) in idx.into_iter().zip(out).zip(&before) {
+            let reached = match &r {
+                Ok(c) => c.steps.compression,
+                Err(RunError::Unstable { last_good: Some(g), .. }) => g.steps.compression,
+                Err(_) => step0,
+            };
+            total.material_particle_steps += reached.saturating_sub(step0) * material;
             match r {
-                Ok(c) if !c.done && c.steps.compression <= steps_before[k] => {
+                Ok(c) if !c.done && c.steps.compression <= step0 => {
                     results[k] = Some(Err(RunError::Gpu(format!(
                         "a device segment made no progress (compression step {})",
                         c.steps.compression
@@ -471,7 +466,7 @@ pub fn run_job_cpu(job: &Job) -> Result<RunResult, RunError> {
         let every = checkpoint_every();
         let mut last = Instant::now();
         comp.run(deck, &mut Quiet, &mut |c| {
-            if job.checkpoint.is_some() && last.elapsed() >= every {
+            if last.elapsed() >= every {
                 write_checkpoint(job, c)?;
                 last = Instant::now();
             }

@@ -36,7 +36,17 @@ __device__ __forceinline__ void bdem_stress_term(double* s, vec2 n, double r_me,
     s[3] += b.y * f.y;
 }
 
-extern "C" __global__ void bdem_step(const Batch b, unsigned par) {
+// Threads per block of bdem_step (Rust: backend::gpu_batch::STEP_BLOCK) and the least
+// number of its blocks an SM should hold at once: the register budget per thread
+// follows, 65536 / (BDEM_STEP_BLOCK x BDEM_STEP_MIN_BLOCKS). A tuning knob
+// (BDEM_KERNEL_DEFINES=BDEM_STEP_MIN_BLOCKS=N, src/backend/cuda.rs); it changes register
+// allocation only, never an operation, so the results are the same bits.
+#define BDEM_STEP_BLOCK 128
+#ifndef BDEM_STEP_MIN_BLOCKS
+#define BDEM_STEP_MIN_BLOCKS 1
+#endif
+
+extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOCKS) bdem_step(const Batch b, unsigned par) {
     const unsigned i = blockIdx.x * blockDim.x + threadIdx.x;
     if (i >= b.n_particles) {
         return;

@@ -11,7 +11,8 @@
 #   STUDY_SHARDS="1 2" bash scripts/device-call.sh      # BDEM_GPU_BATCH=N to fix the batch
 # DEADLINE (s after the start, default 560) bounds the whole call; GPU_CHECK_SANITIZE=0 leaves
 # out the compute-sanitizer rows of the check (about a minute); GPU_CHECK_FULL=1 adds the
-# paper preset's GPU-vs-CPU run as the check's last row (about 4 minutes). Each row is also
+# paper preset's GPU-vs-CPU run as the check's last row (about 4 minutes); GPU_PROFILE=1
+# profiles the kernels after the check (scripts/gpu-profile.sh, $OUT/profile.txt). Each row is also
 # printed as a `ROW` line into $OUT/check.txt as it ends, so a call cut short keeps them. To go on with shards an
 # earlier call left unfinished, put its shard-I-of-N.tar.gz files in .devstudy/ (ignored by
 # git), carry it too (carry [".devbin", ".devstudy"]) and set GPU_STUDY_RESUME=.devstudy.
@@ -28,6 +29,11 @@ rc=$?
 tar czf "$OUT/gpu-check-logs.tar.gz" -C "$logs" .
 tail -60 "$OUT/check.txt"
 echo "check rc=$rc after $(($(date +%s) - T0)) s"
+if [[ $rc -eq 0 && "${GPU_PROFILE:-0}" == 1 ]]; then
+    # ncu sections and the tuning-macro variants of the benchmark (scripts/gpu-profile.sh)
+    BDEM_BIN="${BDEM_BIN:-.devbin/bdem}" bash scripts/gpu-profile.sh "$OUT/profile.txt"
+    echo "profile done after $(($(date +%s) - T0)) s"
+fi
 if [[ $rc -eq 0 && -n "${STUDY_SHARDS:-}" ]]; then
     # BDEM_GPU_BATCH=auto (the default): the largest batch of 50, 25, 10, 5 whose shard
     # (50 runs of 8 shards) fits the time left at the rate the benchmark measured for a

@@ -187,3 +187,20 @@ fn kernel_outcome_converts_both_ways() {
         assert_eq!(k.break_mode(), mode);
     }
 }
+
+/// The value of `#define NAME value` in `src`.
+fn define_value(src: &str, name: &str) -> u32 {
+    let key = format!("#define {name} ");
+    let line = src.lines().find(|l| l.starts_with(&key)).unwrap_or_else(|| panic!("no `{key}` line"));
+    line[key.len()..].split_whitespace().next().and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{line}"))
+}
+
+/// The block sizes the host launches with are the ones the kernels are compiled for
+/// (their `__launch_bounds__` and shared arrays).
+#[test]
+fn kernel_block_sizes_match_the_launches() {
+    use bdem::backend::cuda::{REDUCE_HEADER, STEP_SOURCE};
+    use bdem::backend::gpu_batch::{MAINT_BLOCK, STEP_BLOCK};
+    assert_eq!(define_value(STEP_SOURCE, "BDEM_STEP_BLOCK"), STEP_BLOCK, "kernels/step.cu BDEM_STEP_BLOCK");
+    assert_eq!(define_value(REDUCE_HEADER, "BDEM_MAINT_THREADS"), MAINT_BLOCK, "kernels/reduce.cuh BDEM_MAINT_THREADS");
+}

@@ -101,6 +101,44 @@ pub const NVRTC_OPTIONS: &[&str] =
 /// Threads per block of the law kernel.
 pub const BLOCK_SIZE: u32 = 256;
 
+/// Environment variable of tuning macros for the kernels, for experiments on a device:
+/// space-separated `NAME=VALUE` pairs, each NAME starting with `BDEM_` and made of
+/// `A-Z`, `0-9` and `_`, VALUE of `0-9`, e.g. `BDEM_STEP_MIN_BLOCKS=6` (the occupancy
+/// hint of kernels/step.cu). Each becomes a `-D` option; the PTX cache key includes them.
+/// The macros change register allocation and scheduling only, never an arithmetic
+/// operation, so results are the same bits with any setting. Unset or empty: none.
+pub const ENV_KERNEL_DEFINES: &str = "BDEM_KERNEL_DEFINES";
+
+/// The `-D` options of [`ENV_KERNEL_DEFINES`] parsed from `text`, or an error naming the
+/// variable, the offending entry and what is allowed.
+pub fn parse_kernel_defines(text: &str) -> Result<Vec<String>, String> {
+    text.split_whitespace()
+        .map(|d| {
+            let ok = d.split_once('=').is_some_and(|(name, value)| {
+                name.len() > 5
+                    && name.starts_with("BDEM_")
+                    && name.bytes().all(|b| b.is_ascii_uppercase() || b.is_ascii_digit() || b == b'_')
+                    && !value.is_empty()
+                    && value.bytes().all(|b| b.is_ascii_digit())
+            });
+            if ok {
+                Ok(format!("-D{d}"))
+            } else {
+                Err(format!(
+                    "{ENV_KERNEL_DEFINES}: entry {d:?} is not allowed: expected NAME=VALUE with NAME of A-Z, 0-9 \
+                     and _ starting with BDEM_ and VALUE a non-negative integer (e.g. BDEM_STEP_MIN_BLOCKS=6)"
+                ))
+            }
+        })
+        .collect()
+}
+
+/// The `-D` options of [`ENV_KERNEL_DEFINES`] as set in this process (see
+/// [`parse_kernel_defines`]).
+pub fn kernel_defines() -> Result<Vec<String>, String> {
+    parse_kernel_defines(&std::env::var(ENV_KERNEL_DEFINES).unwrap_or_default())
+}
+
 /// Environment variable naming the NVRTC library file to use (tried first).
 pub const ENV_NVRTC_LIB: &str = "BDEM_NVRTC_LIB";
 
@@ -451,6 +489,7 @@ pub fn compile_ptx_with_headers(src: &str, arch: &str, headers: &[(&str, &str)])
     nvrtc()?;
     let mut options: Vec<String> = NVRTC_OPTIONS.iter().map(|s| s.to_string()).collect();
     options.push(arch_opt);
+    options.extend(kernel_defines()?);
     guarded("NVRTC compilation", || nvrtc_compile(src, headers, &options))
 }
 
@@ -568,8 +607,8 @@ pub fn ptx_cache_dir() -> Option<PathBuf> {
     std::env::var_os("HOME").filter(|h| !h.is_empty()).map(|h| PathBuf::from(h).join(".cache").join("bdem").join("ptx"))
 }
 
-/// Cache key: hex sha256 of the source, the headers, the architecture, the options and
-/// the NVRTC version (major, minor).
+/// Cache key: hex sha256 of the source, the headers, the architecture, the options (with
+/// the tuning macros of [`ENV_KERNEL_DEFINES`]) and the NVRTC version (major, minor).
 pub fn ptx_cache_key(src: &str, arch: &str, nvrtc_version: (i32, i32)) -> String {
     let mut h = Sha256::new();
     let mut field = |b: &[u8]| {
@@ -584,6 +623,7 @@ pub fn ptx_cache_key(src: &str, arch: &str, nvrtc_version: (i32, i32)) -> String
     }
     field(arch.as_bytes());
     field(NVRTC_OPTIONS.join(" ").as_bytes());
+    field(kernel_defines().unwrap_or_default().join(" ").as_bytes());
     field(format!("{}.{}", nvrtc_version.0, nvrtc_version.1).as_bytes());
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
@@ -876,6 +916,19 @@ mod tests {
         assert_ne!(a, ptx_cache_key("y", "compute_90", (12, 9)));
         assert_ne!(a, ptx_cache_key("x", "compute_80", (12, 9)));
         assert_ne!(a, ptx_cache_key("x", "compute_90", (13, 0)));
+    }
+
+    #[test]
+    fn kernel_defines_are_checked() {
+        assert_eq!(parse_kernel_defines("").unwrap(), Vec::<String>::new());
+        assert_eq!(
+            parse_kernel_defines(" BDEM_STEP_MIN_BLOCKS=6  BDEM_X2=0 ").unwrap(),
+            ["-DBDEM_STEP_MIN_BLOCKS=6", "-DBDEM_X2=0"]
+        );
+        for bad in ["STEP=1", "BDEM_=1", "BDEM_A", "BDEM_A=", "BDEM_a=1", "BDEM_A=1;rm", "BDEM_A=-1", "-DBDEM_A=1"] {
+            let e = parse_kernel_defines(bad).unwrap_err();
+            assert!(e.contains(ENV_KERNEL_DEFINES) && e.contains(bad), "{e}");
+        }
     }
 
     #[test]

@@ -65,7 +65,7 @@ unsafe impl ValidAsZeroBits for Vec2 {}
 // SAFETY: as above.
 unsafe impl ValidAsZeroBits for PairState {}
 
-/// Threads per block of `bdem_step`.
+/// Threads per block of `bdem_step` (`BDEM_STEP_BLOCK` of kernels/step.cu).
 pub const STEP_BLOCK: u32 = 128;
 /// Threads per block of `bdem_maintain` (`BDEM_MAINT_THREADS`).
 pub const MAINT_BLOCK: u32 = 256;

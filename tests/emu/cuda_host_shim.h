@@ -26,7 +26,7 @@
 #define __shared__ static
 #define __forceinline__ inline
 #define __restrict__ __restrict
-#define __launch_bounds__(x)
+#define __launch_bounds__(...)
 
 struct bdem_dim3 {
     unsigned x, y, z;

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Where the GPU step pipeline spends its time, on a device machine (docs/performance.md
+# "GPU: the step pipeline"): Nsight Compute (ncu) sections of `bdem_step` and
+# `bdem_maintain` on the benchmark's batch, then the benchmark once per setting of the
+# kernels' tuning macros (BDEM_KERNEL_DEFINES, src/backend/cuda.rs), everything into one
+# text file. Usage (repository root, bdem built elsewhere):
+#   BDEM_BIN=.devbin/bdem bash scripts/gpu-profile.sh OUTFILE
+# PROFILE_BATCH (default 400) samples; PROFILE_VARIANTS (default "1 5 6 8") values of
+# BDEM_STEP_MIN_BLOCKS to time, each `bdem bench --gpu-batch PROFILE_BATCH --gpu-steps
+# PROFILE_STEPS` (default 4000); PROFILE_NCU=0 leaves ncu out.
+set -uo pipefail
+BDEM="${BDEM_BIN:-target/release/bdem}"
+out="${1:?usage: gpu-profile.sh OUTFILE}"
+B="${PROFILE_BATCH:-400}"
+: >"$out"
+if [[ "${PROFILE_NCU:-1}" != 0 ]]; then
+    NCU="$(command -v ncu || ls /opt/nvidia/nsight-compute/*/ncu /usr/local/cuda/bin/ncu 2>/dev/null | head -1)"
+    if [[ -n "$NCU" ]]; then
+        echo "== ncu ($NCU), batch $B" >>"$out"
+        # Launches alternate step, maintain; skip the start (setup, first rebuilds).
+        timeout "${PROFILE_NCU_TIMEOUT:-150}" "$NCU" --clock-control none \
+            --kernel-name regex:'^bdem_(step|maintain)$' --launch-skip "${PROFILE_SKIP:-600}" \
+            --launch-count "${PROFILE_COUNT:-4}" \
+            --section SpeedOfLight --section Occupancy --section LaunchStats \
+            --section MemoryWorkloadAnalysis --section MemoryWorkloadAnalysis_Chart \
+            --section WarpStateStats --section SchedulerStats --section ComputeWorkloadAnalysis \
+            --section SourceCounters \
+            "$BDEM" bench --threads 1 --steps 10 --gpu-batch "$B" --gpu-steps 800 >>"$out" 2>&1
+        echo "ncu exit $?" >>"$out"
+    else
+        echo "== ncu not found" >>"$out"
+    fi
+fi
+for v in ${PROFILE_VARIANTS:-1 5 6 8}; do
+    echo "== BDEM_KERNEL_DEFINES=BDEM_STEP_MIN_BLOCKS=$v" >>"$out"
+    BDEM_KERNEL_DEFINES="BDEM_STEP_MIN_BLOCKS=$v" timeout 120 "$BDEM" bench --threads 1 --steps 10 \
+        --gpu-batch "$B" --gpu-steps "${PROFILE_STEPS:-4000}" >>"$out" 2>&1
+    echo "bench exit $?" >>"$out"
+done
+grep -E '^==|^ +[0-9]+ +[0-9]+ +[0-9.]+ +[0-9.e+]+' "$out" | tail -20

@@ -3,7 +3,7 @@
 //
 // A *batch* holds B independent samples, concatenated: sample s owns the particles
 // [p0, p1) of every per-particle array, the neighbour slots [p0 * M, p1 * M) of every
-// per-slot array, its own cells, records and break events. Each sample has its own
+// per-slot array (slot-major: see bdem_slot), its own cells, records and break events. Each sample has its own
 // parameters (SampleParams), its own bookkeeping (SampleState), and takes part in nothing
 // of another sample: a sample in a batch runs the same operations, in the same order, as
 // the same sample alone.
@@ -159,6 +159,15 @@ struct Batch {
     unsigned n_particles;        // particles of the whole batch
     unsigned m;                  // neighbour slots per particle
 };
+
+// The slots of particle i (of the sample owning [p0, p1)): its k-th neighbour is in slot
+// bdem_slot_first(...) + k * (p1 - p0) = p0 M + k (p1 - p0) + (i - p0) (Rust:
+// backend::batch::slot_index). Row k of a sample's slots holds the k-th neighbours of all
+// its particles, so the threads of a warp (consecutive particles) read consecutive slots.
+__device__ __forceinline__ unsigned bdem_slot_first(const SampleParams* sp, unsigned m, unsigned i) {
+    return sp->p0 * m + (i - sp->p0);
+}
+__device__ __forceinline__ unsigned bdem_slot_stride(const SampleParams* sp) { return sp->p1 - sp->p0; }
 
 static_assert(sizeof(SampleParams) == 288, "SampleParams layout");
 static_assert(sizeof(SampleState) == 96, "SampleState layout");

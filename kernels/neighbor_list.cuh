@@ -17,12 +17,12 @@ __device__ __forceinline__ bool bdem_is_wall(unsigned fl) {
     return !(fl & BDEM_FLAG_DYNAMIC) && !(fl & BDEM_FLAG_BONDABLE);
 }
 
-// Position of `key` in the ascending list[0..n), or -1.
-__device__ __forceinline__ int bdem_find(const unsigned* list, unsigned n, unsigned key) {
+// Position of `key` in the ascending list[0], list[stride], ..., list[(n - 1) stride], or -1.
+__device__ __forceinline__ int bdem_find(const unsigned* list, unsigned stride, unsigned n, unsigned key) {
     int lo = 0, hi = (int)n - 1;
     while (lo <= hi) {
         const int mid = (lo + hi) >> 1;
-        const unsigned v = list[mid];
+        const unsigned v = list[(size_t)mid * stride];
         if (v == key) {
             return mid;
         }
@@ -94,7 +94,7 @@ __device__ void bdem_rebuild(const Batch& b, const SampleParams* sp, SampleState
             ++split;
         }
         for (unsigned k = 0; k < n; ++k) {
-            b.new_j[(size_t)i * m + k] = list[k];
+            b.new_j[bdem_slot_first(sp, m, i) + k * bdem_slot_stride(sp)] = list[k];
         }
         b.new_count[i] = n;
         b.new_split[i] = split;
@@ -111,27 +111,31 @@ __device__ void bdem_rebuild(const Batch& b, const SampleParams* sp, SampleState
     // 2. History of the canonical pairs (j > i) from the old list; lost bonds.
     PairState* hist = sbuf ? b.state[1] : b.state[0];
     for (unsigned i = sp->p0 + t; i < sp->p1; i += BDEM_MAINT_THREADS) {
-        const size_t base = (size_t)i * m;
+        const size_t base = bdem_slot_first(sp, m, i); // slot k: base + k * stride
+        const unsigned stride = bdem_slot_stride(sp);
         const unsigned n_new = b.new_count[i], split_new = b.new_split[i];
         const unsigned n_old = b.nb_count[i], split_old = b.nb_split[i];
-        const unsigned* old_j = b.nb_j + base + split_old;
+        const unsigned* old_j = b.nb_j + base + (size_t)split_old * stride;
         for (unsigned k = split_new; k < n_new; ++k) {
-            const int o = bdem_find(old_j, n_old - split_old, b.new_j[base + k]);
+            const size_t at = base + (size_t)k * stride;
+            const int o = bdem_find(old_j, stride, n_old - split_old, b.new_j[at]);
             if (o >= 0) {
-                b.new_state[base + k] = hist[base + split_old + o];
-                b.new_bond[base + k] = b.bond_id[base + split_old + o];
+                const size_t from = base + (size_t)(split_old + o) * stride;
+                b.new_state[at] = hist[from];
+                b.new_bond[at] = b.bond_id[from];
             } else {
                 PairState z;
                 z.xi = bdem_zero();
                 z.bonded = 0;
                 z._pad = 0;
-                b.new_state[base + k] = z;
-                b.new_bond[base + k] = BDEM_NO_BOND;
+                b.new_state[at] = z;
+                b.new_bond[at] = BDEM_NO_BOND;
             }
         }
         for (unsigned k = split_old; k < n_old; ++k) {
-            if (hist[base + k].bonded &&
-                bdem_find(b.new_j + base + split_new, n_new - split_new, b.nb_j[base + k]) < 0) {
+            const size_t at = base + (size_t)k * stride;
+            if (hist[at].bonded &&
+                bdem_find(b.new_j + base + (size_t)split_new * stride, stride, n_new - split_new, b.nb_j[at]) < 0) {
                 atomicAdd(&lost, 1u);
             }
         }
@@ -139,19 +143,22 @@ __device__ void bdem_rebuild(const Batch& b, const SampleParams* sp, SampleState
     __syncthreads();
     // 3. The new list replaces the old; the slot of each pair at its lower end.
     for (unsigned i = sp->p0 + t; i < sp->p1; i += BDEM_MAINT_THREADS) {
-        const size_t base = (size_t)i * m;
+        const size_t base = bdem_slot_first(sp, m, i);
+        const unsigned stride = bdem_slot_stride(sp);
         const unsigned n = b.new_count[i], split = b.new_split[i];
         for (unsigned k = 0; k < n; ++k) {
-            const unsigned j = b.new_j[base + k];
-            b.nb_j[base + k] = j;
+            const size_t at = base + (size_t)k * stride;
+            const unsigned j = b.new_j[at];
+            b.nb_j[at] = j;
             if (k >= split) {
-                hist[base + k] = b.new_state[base + k];
-                b.bond_id[base + k] = b.new_bond[base + k];
+                hist[at] = b.new_state[at];
+                b.bond_id[at] = b.new_bond[at];
             } else {
-                const size_t jb = (size_t)j * m;
+                const size_t jb = bdem_slot_first(sp, m, j);
                 const unsigned js = b.new_split[j];
-                const int o = bdem_find(b.new_j + jb + js, b.new_count[j] - js, i);
-                b.nb_canon[base + k] = (unsigned)(jb + js + (unsigned)o); // o >= 0: the list is symmetric
+                const int o = bdem_find(b.new_j + jb + (size_t)js * stride, stride, b.new_count[j] - js, i);
+                // o >= 0: the list is symmetric
+                b.nb_canon[at] = (unsigned)(jb + (size_t)(js + (unsigned)o) * stride);
             }
         }
         b.nb_count[i] = n;

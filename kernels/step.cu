@@ -51,22 +51,28 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOC
     if (i >= b.n_particles) {
         return;
     }
-    const unsigned s = b.sample_of[i];
-    SampleState* st = &b.st[s];
-    if (st->stop != BDEM_STOP_RUNNING) {
-        return;
-    }
-    const SampleParams* sp = &b.sp[s];
-    const unsigned q = par ^ 1u;
-    const unsigned fl = b.flags[i];
     // Buffers chosen with selects, not b.pos[par]: a dynamic index into a kernel
     // parameter would copy the parameter block to local memory.
     const vec2* __restrict__ pos = par ? b.pos[1] : b.pos[0];
     const vec2* __restrict__ vel = par ? b.vel[1] : b.vel[0];
     vec2* __restrict__ pos_out = par ? b.pos[0] : b.pos[1];
     vec2* __restrict__ vel_out = par ? b.vel[0] : b.vel[1];
+    // Everything of particle i is loaded before the sample's stop flag is known, so that
+    // these loads wait on the memory together with the chain sample_of -> state, not
+    // after it (a load behind the early return cannot be moved ahead of it).
+    const unsigned s = b.sample_of[i];
+    const unsigned fl = b.flags[i];
     const vec2 ri = pos[i];
     vec2 vi = vel[i];
+    const double r_i = b.radius[i];
+    const unsigned n = b.nb_count[i];
+    const unsigned split = b.nb_split[i];
+    SampleState* st = &b.st[s];
+    if (st->stop != BDEM_STOP_RUNNING) {
+        return;
+    }
+    const SampleParams* sp = &b.sp[s];
+    const unsigned q = par ^ 1u;
     if (!(fl & BDEM_FLAG_ACTIVE)) {
         pos_out[i] = ri;
         vel_out[i] = vi;
@@ -77,10 +83,8 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOC
     const bool rec = (step % sp->interval == 0) || (step >= sp->max_steps);
     const bool material = (fl & BDEM_FLAG_MATERIAL) != 0;
     const bool bond_i = (fl & BDEM_FLAG_BONDABLE) != 0;
-    const double r_i = b.radius[i];
-    const unsigned base = i * b.m;
-    const unsigned n = b.nb_count[i];
-    const unsigned split = b.nb_split[i];
+    const unsigned first = bdem_slot_first(sp, b.m, i); // slot k: first + k * stride
+    const unsigned stride = bdem_slot_stride(sp);
     const PairState* __restrict__ s_in = par ? b.state[1] : b.state[0];
     PairState* __restrict__ s_out = par ? b.state[0] : b.state[1];
 
@@ -89,7 +93,7 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOC
 
     // Neighbours j > i: this thread owns the pair (history, breaks).
     for (unsigned k = split; k < n; ++k) {
-        const unsigned slot = base + k;
+        const unsigned slot = first + k * stride;
         const unsigned j = b.nb_j[slot];
         const unsigned fj = b.flags[j];
         const ContactParams* cp = &sp->law[(bond_i && (fj & BDEM_FLAG_BONDABLE)) ? 0 : 1];
@@ -130,7 +134,7 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOC
     }
     // Neighbours j < i: the pair belongs to j; evaluate it as j does, subtract its force.
     for (unsigned k = 0; k < split; ++k) {
-        const unsigned slot = base + k;
+        const unsigned slot = first + k * stride;
         const unsigned j = b.nb_j[slot];
         const unsigned fj = b.flags[j];
         const ContactParams* cp = &sp->law[(bond_i && (fj & BDEM_FLAG_BONDABLE)) ? 0 : 1];

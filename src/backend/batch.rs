@@ -11,10 +11,13 @@
 //! Sample s owns the particles `[p0, p1)` (global indices; the system's particle k is
 //! `p0 + k`), the neighbour slots `[p0 M, p1 M)`, `2 (cell_capacity + 1)` cell counters
 //! from `2 cell_offset`, `rec_capacity` records from `rec_offset` and `ev_capacity` break
-//! events from `ev_offset`. Particle i's neighbours are `nb_j[i M .. i M + nb_count[i]]`,
-//! ascending, the first `nb_split[i]` of them below i. The history of the pair (i, j),
-//! i < j, lives in i's slot of j (its *canonical* slot); j's slot of i holds the index of
-//! that canonical slot in `nb_canon`.
+//! events from `ev_offset`. The k-th neighbour of particle i is in slot
+//! [`slot_index`]`(p0, p1, M, i, k) = p0 M + k (p1 - p0) + (i - p0)`: within a sample the
+//! slots are slot-major, so the threads of a warp (consecutive particles) read one row k
+//! of consecutive slots together (coalesced loads of lists and histories). Particle i's
+//! `nb_count[i]` neighbours are ascending, the first `nb_split[i]` of them below i. The
+//! history of the pair (i, j), i < j, lives in i's slot of j (its *canonical* slot); j's
+//! slot of i holds the index of that canonical slot in `nb_canon`.
 
 use crate::law::{ContactParams, PairState};
 use crate::math::{Real, Vec2};
@@ -451,6 +454,15 @@ pub struct SampleSetup {
     pub y_top_pre: Real,
 }
 
+/// Slot of the k-th neighbour of particle `i` (global index) of the sample that owns the
+/// particles `[p0, p1)`, with `m` slots per particle: `p0 m + k (p1 - p0) + (i - p0)`
+/// (kernels/batch.cuh `bdem_slot`). The sample's slots are `[p0 m, p1 m)`, row k of them
+/// (the k-th neighbours of all its particles) contiguous.
+pub fn slot_index(p0: usize, p1: usize, m: usize, i: usize, k: usize) -> usize {
+    debug_assert!(p0 <= i && i < p1 && k < m);
+    p0 * m + k * (p1 - p0) + (i - p0)
+}
+
 /// Builds one batch from compressions whose first step has begun on the host
 /// ([`crate::system::System::begin_step`]: drifted, list rebuilt if due, force evaluation
 /// pending).
@@ -491,17 +503,18 @@ pub fn build(comps: &[&Compression], setups: &[SampleSetup]) -> Result<HostBatch
             let split = l.iter().take_while(|e| (e.0 as usize) < k).count();
             b.nb_count.push(l.len() as u32);
             b.nb_split.push(split as u32);
-            let base = (p0 + k) * m;
+            let p1 = p0 + n;
             for (slot, &(j, q)) in l.iter().enumerate() {
-                b.nb_j[base + slot] = p0 as u32 + j;
+                let at_slot = slot_index(p0, p1, m, p0 + k, slot);
+                b.nb_j[at_slot] = p0 as u32 + j;
                 if slot >= split {
                     let pr = &sys.neighbors.pairs[q];
-                    b.pair_state[base + slot] = pr.state;
-                    b.bond_id[base + slot] = pr.bond;
+                    b.pair_state[at_slot] = pr.state;
+                    b.bond_id[at_slot] = pr.bond;
                 } else {
                     let lj = &list[j as usize];
                     let at = lj.binary_search_by_key(&(k as u32), |e| e.0).expect("the full list is symmetric");
-                    b.nb_canon[base + slot] = ((p0 + j as usize) * m + at) as u32;
+                    b.nb_canon[at_slot] = slot_index(p0, p1, m, p0 + j as usize, at) as u32;
                 }
             }
         }
@@ -566,11 +579,12 @@ pub fn build(comps: &[&Compression], setups: &[SampleSetup]) -> Result<HostBatch
 pub fn pairs_of(b: &HostBatch, s: usize, hist: &[PairState]) -> Vec<Pair> {
     let sp = &b.params[s];
     let m = b.m as usize;
+    let (p0, p1) = (sp.p0 as usize, sp.p1 as usize);
     let mut pairs = Vec::new();
-    for i in sp.p0 as usize..sp.p1 as usize {
-        let base = i * m;
+    for i in p0..p1 {
         for slot in b.nb_split[i] as usize..b.nb_count[i] as usize {
-            let j = b.nb_j[base + slot] as usize;
+            let at = slot_index(p0, p1, m, i, slot);
+            let j = b.nb_j[at] as usize;
             let class = if b.flags[i] & FLAG_BONDABLE != 0 && b.flags[j] & FLAG_BONDABLE != 0 {
                 PairClass::Material
             } else {
@@ -579,9 +593,9 @@ pub fn pairs_of(b: &HostBatch, s: usize, hist: &[PairState]) -> Vec<Pair> {
             pairs.push(Pair {
                 i: (i - sp.p0 as usize) as u32,
                 j: (j - sp.p0 as usize) as u32,
-                bond: b.bond_id[base + slot],
+                bond: b.bond_id[at],
                 class: class as u32,
-                state: hist[base + slot],
+                state: hist[at],
             });
         }
     }
@@ -637,15 +651,36 @@ mod tests {
         }
         let m = b.m as usize;
         for i in 0..2 * n {
+            let (p0, p1) = if i < n { (0, n) } else { (n, 2 * n) };
             for k in 0..b.nb_split[i] as usize {
-                let j = b.nb_j[i * m + k] as usize;
-                let cs = b.nb_canon[i * m + k] as usize;
-                assert_eq!(cs / m, j);
+                let j = b.nb_j[slot_index(p0, p1, m, i, k)] as usize;
+                let cs = b.nb_canon[slot_index(p0, p1, m, i, k)] as usize;
+                assert!((p0 * m..p1 * m).contains(&cs), "the canonical slot lies in the sample's slots");
+                assert_eq!(p0 + (cs - p0 * m) % (p1 - p0), j, "the canonical slot is one of j's");
+                let row = (cs - p0 * m) / (p1 - p0);
+                assert!(row >= b.nb_split[j] as usize && row < b.nb_count[j] as usize);
                 assert_eq!(b.nb_j[cs] as usize, i);
             }
         }
         assert!(c.system.bonds.intact() > 0);
         assert_eq!(b.params[1].ev_offset as usize, c.system.bonds.intact());
+    }
+
+    /// The slots of a sample are its own and each is used once: slot_index maps
+    /// [p0, p1) x [0, M) one to one onto [p0 M, p1 M), row k contiguous.
+    #[test]
+    fn slot_index_is_a_bijection_onto_the_samples_slots() {
+        let (p0, p1, m) = (7usize, 20usize, 24usize);
+        let mut seen = vec![false; p1 * m];
+        for i in p0..p1 {
+            for k in 0..m {
+                let at = slot_index(p0, p1, m, i, k);
+                assert!((p0 * m..p1 * m).contains(&at) && !seen[at], "i {i} k {k} -> {at}");
+                seen[at] = true;
+            }
+        }
+        assert!(seen[p0 * m..].iter().all(|&x| x));
+        assert_eq!(slot_index(p0, p1, m, p0 + 1, 3) - slot_index(p0, p1, m, p0, 3), 1, "row k is contiguous");
     }
 
     /// Every struct has the size that kernels/batch.cuh asserts.

@@ -7,7 +7,8 @@
 #   BDEM_BIN=.devbin/bdem bash scripts/gpu-profile.sh OUTFILE
 # PROFILE_BATCH (default 400) samples; PROFILE_VARIANTS (default "1 5 6 8") values of
 # BDEM_STEP_MIN_BLOCKS to time, each `bdem bench --gpu-batch PROFILE_BATCH --gpu-steps
-# PROFILE_STEPS` (default 4000); PROFILE_NCU=0 leaves ncu out.
+# PROFILE_STEPS` (default 4000); PROFILE_NCU=0 leaves ncu out; PROFILE_BASE_BIN=PATH also
+# times another build of bdem first (the baseline of a change, same machine).
 set -uo pipefail
 BDEM="${BDEM_BIN:-target/release/bdem}"
 out="${1:?usage: gpu-profile.sh OUTFILE}"
@@ -30,6 +31,13 @@ if [[ "${PROFILE_NCU:-1}" != 0 ]]; then
     else
         echo "== ncu not found" >>"$out"
     fi
+fi
+if [[ -n "${PROFILE_BASE_BIN:-}" ]]; then
+    # the same benchmark with another build (e.g. the commit before a change)
+    echo "== base binary $PROFILE_BASE_BIN" >>"$out"
+    timeout 120 "$PROFILE_BASE_BIN" bench --threads 1 --steps 10 --gpu-batch "$B" \
+        --gpu-steps "${PROFILE_STEPS:-4000}" >>"$out" 2>&1
+    echo "bench exit $?" >>"$out"
 fi
 for v in ${PROFILE_VARIANTS:-1 5 6 8}; do
     echo "== BDEM_KERNEL_DEFINES=BDEM_STEP_MIN_BLOCKS=$v" >>"$out"

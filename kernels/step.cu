@@ -45,6 +45,12 @@ __device__ __forceinline__ void bdem_stress_term(double* s, vec2 n, double r_me,
 #ifndef BDEM_STEP_MIN_BLOCKS
 #define BDEM_STEP_MIN_BLOCKS 1
 #endif
+// 1: each loop over the neighbours loads the next slot's index (and canonical slot)
+// ahead; 0: when the slot is reached. A tuning knob like the one above: the same
+// operations either way.
+#ifndef BDEM_STEP_PREFETCH
+#define BDEM_STEP_PREFETCH 1
+#endif
 
 extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOCKS) bdem_step(const Batch b, unsigned par) {
     const unsigned i = blockIdx.x * blockDim.x + threadIdx.x;
@@ -92,9 +98,20 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOC
     double c[BDEM_CONTRIB] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -BDEM_INF};
 
     // Neighbours j > i: this thread owns the pair (history, breaks).
+    // With BDEM_STEP_PREFETCH the neighbour index of the next slot is loaded while this
+    // pair is evaluated (one round trip to memory less per pair; the same operations).
+    unsigned j_next = (BDEM_STEP_PREFETCH && split < n) ? b.nb_j[first + split * stride] : 0u;
     for (unsigned k = split; k < n; ++k) {
         const unsigned slot = first + k * stride;
-        const unsigned j = b.nb_j[slot];
+        unsigned j;
+        if (BDEM_STEP_PREFETCH) {
+            j = j_next;
+            if (k + 1 < n) {
+                j_next = b.nb_j[slot + stride];
+            }
+        } else {
+            j = b.nb_j[slot];
+        }
         const unsigned fj = b.flags[j];
         const ContactParams* cp = &sp->law[(bond_i && (fj & BDEM_FLAG_BONDABLE)) ? 0 : 1];
         const vec2 rj = pos[j];
@@ -133,12 +150,25 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOC
         }
     }
     // Neighbours j < i: the pair belongs to j; evaluate it as j does, subtract its force.
+    j_next = (BDEM_STEP_PREFETCH && split > 0) ? b.nb_j[first] : 0u;
+    unsigned c_next = (BDEM_STEP_PREFETCH && split > 0) ? b.nb_canon[first] : 0u;
     for (unsigned k = 0; k < split; ++k) {
         const unsigned slot = first + k * stride;
-        const unsigned j = b.nb_j[slot];
+        unsigned j, canon;
+        if (BDEM_STEP_PREFETCH) {
+            j = j_next;
+            canon = c_next;
+            if (k + 1 < split) {
+                j_next = b.nb_j[slot + stride];
+                c_next = b.nb_canon[slot + stride];
+            }
+        } else {
+            j = b.nb_j[slot];
+            canon = b.nb_canon[slot];
+        }
         const unsigned fj = b.flags[j];
         const ContactParams* cp = &sp->law[(bond_i && (fj & BDEM_FLAG_BONDABLE)) ? 0 : 1];
-        PairState ps = s_in[b.nb_canon[slot]];
+        PairState ps = s_in[canon];
         PairOutcome o;
         bdem_evaluate_pair(cp, bdem_sub(pos[j], ri), b.radius[j] + r_i, bdem_sub(vel[j], vi), tau, &ps, &o);
         f = bdem_sub(f, o.force);

@@ -5,9 +5,10 @@
 # kernels' tuning macros (BDEM_KERNEL_DEFINES, src/backend/cuda.rs), everything into one
 # text file. Usage (repository root, bdem built elsewhere):
 #   BDEM_BIN=.devbin/bdem bash scripts/gpu-profile.sh OUTFILE
-# PROFILE_BATCH (default 400) samples; PROFILE_VARIANTS (default "1 5 6 8") values of
-# BDEM_STEP_MIN_BLOCKS to time, each `bdem bench --gpu-batch PROFILE_BATCH --gpu-steps
-# PROFILE_STEPS` (default 4000); PROFILE_NCU=0 leaves ncu out; PROFILE_BASE_BIN=PATH also
+# PROFILE_BATCH (default 400) samples; PROFILE_VARIANTS: comma-separated settings of
+# BDEM_KERNEL_DEFINES to time (default: none, i.e. the built-in values, then
+# BDEM_STEP_MIN_BLOCKS=5, 6 and 8, and BDEM_STEP_PREFETCH=0), each `bdem bench --gpu-batch
+# PROFILE_BATCH --gpu-steps PROFILE_STEPS` (default 4000); PROFILE_NCU=0 leaves ncu out; PROFILE_BASE_BIN=PATH also
 # times another build of bdem first (the baseline of a change, same machine).
 set -uo pipefail
 BDEM="${BDEM_BIN:-target/release/bdem}"
@@ -39,9 +40,10 @@ if [[ -n "${PROFILE_BASE_BIN:-}" ]]; then
         --gpu-steps "${PROFILE_STEPS:-4000}" >>"$out" 2>&1
     echo "bench exit $?" >>"$out"
 fi
-for v in ${PROFILE_VARIANTS:-1 5 6 8}; do
-    echo "== BDEM_KERNEL_DEFINES=BDEM_STEP_MIN_BLOCKS=$v" >>"$out"
-    BDEM_KERNEL_DEFINES="BDEM_STEP_MIN_BLOCKS=$v" timeout 120 "$BDEM" bench --threads 1 --steps 10 \
+IFS=',' read -r -a variants <<<"${PROFILE_VARIANTS:-,BDEM_STEP_MIN_BLOCKS=5,BDEM_STEP_MIN_BLOCKS=6,BDEM_STEP_MIN_BLOCKS=8,BDEM_STEP_PREFETCH=0}"
+for v in "${variants[@]}"; do
+    echo "== BDEM_KERNEL_DEFINES=\"$v\"" >>"$out"
+    BDEM_KERNEL_DEFINES="$v" timeout 120 "$BDEM" bench --threads 1 --steps 10 \
         --gpu-batch "$B" --gpu-steps "${PROFILE_STEPS:-4000}" >>"$out" 2>&1
     echo "bench exit $?" >>"$out"
 done

@@ -45,12 +45,20 @@ struct Emu {
 
 /// Builds tests/emu/emu.cpp with `threads` threads per maintain block and loads it.
 fn build(threads: u32) -> Option<libloading::Library> {
+    build_with(threads, &[])
+}
+
+/// [`build`] with the tuning macros `defines` (`NAME=VALUE`, as BDEM_KERNEL_DEFINES gives
+/// them to NVRTC) set.
+fn build_with(threads: u32, defines: &[&str]) -> Option<libloading::Library> {
     let cxx = std::env::var("CXX").unwrap_or_else(|_| "g++".into());
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let out = std::env::temp_dir().join(format!("bdem-emu-{}-{threads}.so", std::process::id()));
+    let tag: String = defines.iter().map(|d| format!("-{}", d.replace('=', "_"))).collect();
+    let out = std::env::temp_dir().join(format!("bdem-emu-{}-{threads}{tag}.so", std::process::id()));
     let st = std::process::Command::new(&cxx)
         .args(["-std=c++14", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror"])
         .arg(format!("-DBDEM_MAINT_THREADS={threads}"))
+        .args(defines.iter().map(|d| format!("-D{d}")))
         .arg("-I")
         .arg(root.join("kernels"))
         .arg(root.join("tests/emu/emu.cpp"))
@@ -159,6 +167,27 @@ fn emulated_kernels_follow_the_cpu_bit_for_bit() {
     assert!(cpu.system.neighbors.builds > c0.system.neighbors.builds + 1, "and rebuilds");
     assert_same_state(&cpu, &e, "cpu vs emulated kernels");
     assert_same_records(&cpu, &e, 1e-12, "cpu vs emulated kernels");
+}
+
+/// The neighbour loops of bdem_step without the prefetch of the next slot
+/// (BDEM_STEP_PREFETCH=0, the other setting of the tuning knob the device benchmark
+/// times) follow the CPU bit for bit too, rebuilds and breaks included.
+#[test]
+fn emulated_kernels_without_prefetch_follow_the_cpu_bit_for_bit() {
+    static LIB: OnceLock<Option<libloading::Library>> = OnceLock::new();
+    let Some(emu) = LIB.get_or_init(|| build_with(1, &["BDEM_STEP_PREFETCH=0"])).as_ref().and_then(entry_points)
+    else {
+        return;
+    };
+    let d = rebuild_heavy_deck();
+    let c0 = started(&d);
+    let n = 200;
+    let cpu = cpu_records(c0.clone(), &d, 1 + n);
+    assert!(cpu.system.neighbors.builds > c0.system.neighbors.builds + 4, "the interval must include rebuilds");
+    assert!(cpu.system.bonds.breaks.len() >= 2, "and bond breaks");
+    let e = emulate(emu.kernels, vec![c0.clone()], &[&d], Some(n as u64 * c0.interval)).remove(0);
+    assert_same_state(&cpu, &e, "cpu vs emulated kernels without prefetch");
+    assert_same_records(&cpu, &e, 1e-12, "cpu vs emulated kernels without prefetch");
 }
 
 #[test]

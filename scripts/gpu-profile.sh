@@ -19,15 +19,15 @@ if [[ "${PROFILE_NCU:-1}" != 0 ]]; then
     NCU="$(command -v ncu || ls /opt/nvidia/nsight-compute/*/ncu /usr/local/cuda/bin/ncu 2>/dev/null | head -1)"
     if [[ -n "$NCU" ]]; then
         echo "== ncu ($NCU), batch $B" >>"$out"
+        sections=""
+        for x in ${PROFILE_SECTIONS:-SpeedOfLight Occupancy LaunchStats MemoryWorkloadAnalysis MemoryWorkloadAnalysis_Chart WarpStateStats SchedulerStats ComputeWorkloadAnalysis SourceCounters}; do
+            sections+=" --section $x"
+        done
         # Launches alternate step, maintain; skip the start (setup, first rebuilds).
         timeout "${PROFILE_NCU_TIMEOUT:-150}" "$NCU" --clock-control none \
             --kernel-name regex:'^bdem_(step|maintain)$' --launch-skip "${PROFILE_SKIP:-600}" \
             --launch-count "${PROFILE_COUNT:-4}" \
-            --section SpeedOfLight --section Occupancy --section LaunchStats \
-            --section MemoryWorkloadAnalysis --section MemoryWorkloadAnalysis_Chart \
-            --section WarpStateStats --section SchedulerStats --section ComputeWorkloadAnalysis \
-            --section SourceCounters \
-            "$BDEM" bench --threads 1 --steps 10 --gpu-batch "$B" --gpu-steps 800 >>"$out" 2>&1
+            $sections "$BDEM" bench --threads 1 --steps 10 --gpu-batch "$B" --gpu-steps 800 >>"$out" 2>&1
         echo "ncu exit $?" >>"$out"
     else
         echo "== ncu not found" >>"$out"

@@ -63,9 +63,9 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOC
     const vec2* __restrict__ vel = par ? b.vel[1] : b.vel[0];
     vec2* __restrict__ pos_out = par ? b.pos[0] : b.pos[1];
     vec2* __restrict__ vel_out = par ? b.vel[0] : b.vel[1];
-    // Everything of particle i is loaded before the sample's stop flag is known, so that
-    // these loads wait on the memory together with the chain sample_of -> state, not
-    // after it (a load behind the early return cannot be moved ahead of it).
+    // Particle i's own values, written ahead of the sample's stop check so that they may
+    // wait on the memory together with the chain sample_of -> state (NVRTC 12.9 for
+    // sm_90 still schedules them after the check: the compiler is free to).
     const unsigned s = b.sample_of[i];
     const unsigned fl = b.flags[i];
     const vec2 ri = pos[i];

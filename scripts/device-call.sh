@@ -2,12 +2,9 @@
 # One call on the device machine (docs/performance.md "GPU: the step pipeline"): the GPU
 # check (tests, determinism repeat, benchmark) and, if it passes and STUDY_SHARDS is set,
 # shards of the paper study under a deadline (scripts/gpu-study.sh), everything packed
-# into at most a few files under $OUT. Build here first and strip into .devbin/:
-#   cargo build --release && cargo test --release --no-run
-#   D=target/release/deps; for t in gpu_parity gpu_step_parity kernels_compile kernel_layout gpu_emulation; do
-#     strip --strip-debug -o .devbin/$t "$(ls -t $D/$t-* | grep -v '\.d$' | head -1)"; done
-#   strip --strip-debug -o .devbin/bdem target/release/bdem
-# then run (with carry [".devbin"]):
+# into at most a few files under $OUT. Build here first and strip into .devbin/ with
+# `bash scripts/devbin.sh` (cargo build and test --no-run, then strip), then run (with
+# carry [".devbin"]):
 #   STUDY_SHARDS="1 2" bash scripts/device-call.sh      # BDEM_GPU_BATCH=N to fix the batch
 # DEADLINE (s after the start, default 560) bounds the whole call; GPU_CHECK_SANITIZE=0 leaves
 # out the compute-sanitizer rows of the check (about a minute); GPU_CHECK_FULL=1 adds the

@@ -175,8 +175,7 @@ fn emulated_kernels_follow_the_cpu_bit_for_bit() {
 #[test]
 fn emulated_kernels_without_prefetch_follow_the_cpu_bit_for_bit() {
     static LIB: OnceLock<Option<libloading::Library>> = OnceLock::new();
-    let Some(emu) = LIB.get_or_init(|| build_with(1, &["BDEM_STEP_PREFETCH=0"])).as_ref().and_then(entry_points)
-    else {
+    let Some(emu) = LIB.get_or_init(|| build_with(1, &["BDEM_STEP_PREFETCH=0"])).as_ref().and_then(entry_points) else {
         return;
     };
     let d = rebuild_heavy_deck();

@@ -485,11 +485,22 @@ pub fn compile_ptx(src: &str, arch: &str) -> Result<String, String> {
 
 /// [`compile_ptx`] with the headers given as (include name, source) instead of [`HEADERS`].
 pub fn compile_ptx_with_headers(src: &str, arch: &str, headers: &[(&str, &str)]) -> Result<String, String> {
+    compile_ptx_with_defines(src, arch, headers, &kernel_defines()?)
+}
+
+/// [`compile_ptx_with_headers`] with the `-D` options `defines` (parsed from
+/// [`ENV_KERNEL_DEFINES`] by the caller).
+fn compile_ptx_with_defines(
+    src: &str,
+    arch: &str,
+    headers: &[(&str, &str)],
+    defines: &[String],
+) -> Result<String, String> {
     let arch_opt = arch_option(arch)?;
     nvrtc()?;
     let mut options: Vec<String> = NVRTC_OPTIONS.iter().map(|s| s.to_string()).collect();
     options.push(arch_opt);
-    options.extend(kernel_defines()?);
+    options.extend_from_slice(defines);
     guarded("NVRTC compilation", || nvrtc_compile(src, headers, &options))
 }
 
@@ -607,9 +618,10 @@ pub fn ptx_cache_dir() -> Option<PathBuf> {
     std::env::var_os("HOME").filter(|h| !h.is_empty()).map(|h| PathBuf::from(h).join(".cache").join("bdem").join("ptx"))
 }
 
-/// Cache key: hex sha256 of the source, the headers, the architecture, the options (with
-/// the tuning macros of [`ENV_KERNEL_DEFINES`]) and the NVRTC version (major, minor).
-pub fn ptx_cache_key(src: &str, arch: &str, nvrtc_version: (i32, i32)) -> String {
+/// Cache key: hex sha256 of the source, the headers, the architecture, the options, the
+/// tuning macros `defines` (the `-D` options of [`ENV_KERNEL_DEFINES`]) and the NVRTC
+/// version (major, minor).
+pub fn ptx_cache_key(src: &str, arch: &str, defines: &[String], nvrtc_version: (i32, i32)) -> String {
     let mut h = Sha256::new();
     let mut field = |b: &[u8]| {
         h.update((b.len() as u64).to_le_bytes());
@@ -623,7 +635,7 @@ pub fn ptx_cache_key(src: &str, arch: &str, nvrtc_version: (i32, i32)) -> String
     }
     field(arch.as_bytes());
     field(NVRTC_OPTIONS.join(" ").as_bytes());
-    field(kernel_defines().unwrap_or_default().join(" ").as_bytes());
+    field(defines.join(" ").as_bytes());
     field(format!("{}.{}", nvrtc_version.0, nvrtc_version.1).as_bytes());
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
@@ -636,10 +648,12 @@ pub fn compile_ptx_cached(src: &str, arch: &str) -> Result<String, String> {
     compile_ptx_cached_in(ptx_cache_dir().as_deref(), src, arch)
 }
 
-/// [`compile_ptx_cached`] with the cache in `dir` (`None`: no cache).
+/// [`compile_ptx_cached`] with the cache in `dir` (`None`: no cache). A malformed
+/// [`ENV_KERNEL_DEFINES`] is an error before the cache is looked at.
 pub fn compile_ptx_cached_in(dir: Option<&Path>, src: &str, arch: &str) -> Result<String, String> {
     let version = nvrtc()?.version;
-    let path = dir.map(|d| d.join(format!("{}.ptx", ptx_cache_key(src, arch, version))));
+    let defines = kernel_defines()?;
+    let path = dir.map(|d| d.join(format!("{}.ptx", ptx_cache_key(src, arch, &defines, version))));
     if let Some(p) = &path {
         if let Ok(ptx) = std::fs::read_to_string(p) {
             if ptx.contains(".version") && ptx.contains(".target") {
@@ -647,7 +661,7 @@ pub fn compile_ptx_cached_in(dir: Option<&Path>, src: &str, arch: &str) -> Resul
             }
         }
     }
-    let ptx = compile_ptx(src, arch)?;
+    let ptx = compile_ptx_with_defines(src, arch, HEADERS, &defines)?;
     if let Some(p) = &path {
         let _ = write_atomically(p, ptx.as_bytes());
     }
@@ -909,13 +923,14 @@ mod tests {
     }
 
     #[test]
-    fn cache_key_depends_on_source_arch_and_version() {
-        let a = ptx_cache_key("x", "compute_90", (12, 9));
+    fn cache_key_depends_on_source_arch_defines_and_version() {
+        let a = ptx_cache_key("x", "compute_90", &[], (12, 9));
         assert_eq!(a.len(), 64);
-        assert_eq!(a, ptx_cache_key("x", "compute_90", (12, 9)));
-        assert_ne!(a, ptx_cache_key("y", "compute_90", (12, 9)));
-        assert_ne!(a, ptx_cache_key("x", "compute_80", (12, 9)));
-        assert_ne!(a, ptx_cache_key("x", "compute_90", (13, 0)));
+        assert_eq!(a, ptx_cache_key("x", "compute_90", &[], (12, 9)));
+        assert_ne!(a, ptx_cache_key("y", "compute_90", &[], (12, 9)));
+        assert_ne!(a, ptx_cache_key("x", "compute_80", &[], (12, 9)));
+        assert_ne!(a, ptx_cache_key("x", "compute_90", &[], (13, 0)));
+        assert_ne!(a, ptx_cache_key("x", "compute_90", &["-DBDEM_STEP_MIN_BLOCKS=5".into()], (12, 9)));
     }
 
     #[test]

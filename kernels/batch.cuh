@@ -3,7 +3,7 @@
 //
 // A *batch* holds B independent samples, concatenated: sample s owns the particles
 // [p0, p1) of every per-particle array, the neighbour slots [p0 * M, p1 * M) of every
-// per-slot array (slot-major: see bdem_slot), its own cells, records and break events. Each sample has its own
+// per-slot array (slot-major: see bdem_slot_first), its own cells, records and break events. Each sample has its own
 // parameters (SampleParams), its own bookkeeping (SampleState), and takes part in nothing
 // of another sample: a sample in a batch runs the same operations, in the same order, as
 // the same sample alone.

@@ -93,8 +93,9 @@ __device__ void bdem_rebuild(const Batch& b, const SampleParams* sp, SampleState
         while (split < n && list[split] < i) {
             ++split;
         }
+        const unsigned base = bdem_slot_first(sp, m, i), stride = bdem_slot_stride(sp);
         for (unsigned k = 0; k < n; ++k) {
-            b.new_j[bdem_slot_first(sp, m, i) + k * bdem_slot_stride(sp)] = list[k];
+            b.new_j[base + k * stride] = list[k];
         }
         b.new_count[i] = n;
         b.new_split[i] = split;

@@ -57,28 +57,22 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOC
     if (i >= b.n_particles) {
         return;
     }
-    // Buffers chosen with selects, not b.pos[par]: a dynamic index into a kernel
-    // parameter would copy the parameter block to local memory.
-    const vec2* __restrict__ pos = par ? b.pos[1] : b.pos[0];
-    const vec2* __restrict__ vel = par ? b.vel[1] : b.vel[0];
-    vec2* __restrict__ pos_out = par ? b.pos[0] : b.pos[1];
-    vec2* __restrict__ vel_out = par ? b.vel[0] : b.vel[1];
-    // Particle i's own values, written ahead of the sample's stop check so that they may
-    // wait on the memory together with the chain sample_of -> state (NVRTC 12.9 for
-    // sm_90 still schedules them after the check: the compiler is free to).
     const unsigned s = b.sample_of[i];
-    const unsigned fl = b.flags[i];
-    const vec2 ri = pos[i];
-    vec2 vi = vel[i];
-    const double r_i = b.radius[i];
-    const unsigned n = b.nb_count[i];
-    const unsigned split = b.nb_split[i];
     SampleState* st = &b.st[s];
     if (st->stop != BDEM_STOP_RUNNING) {
         return;
     }
     const SampleParams* sp = &b.sp[s];
     const unsigned q = par ^ 1u;
+    const unsigned fl = b.flags[i];
+    // Buffers chosen with selects, not b.pos[par]: a dynamic index into a kernel
+    // parameter would copy the parameter block to local memory.
+    const vec2* __restrict__ pos = par ? b.pos[1] : b.pos[0];
+    const vec2* __restrict__ vel = par ? b.vel[1] : b.vel[0];
+    vec2* __restrict__ pos_out = par ? b.pos[0] : b.pos[1];
+    vec2* __restrict__ vel_out = par ? b.vel[0] : b.vel[1];
+    const vec2 ri = pos[i];
+    vec2 vi = vel[i];
     if (!(fl & BDEM_FLAG_ACTIVE)) {
         pos_out[i] = ri;
         vel_out[i] = vi;
@@ -89,6 +83,9 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOC
     const bool rec = (step % sp->interval == 0) || (step >= sp->max_steps);
     const bool material = (fl & BDEM_FLAG_MATERIAL) != 0;
     const bool bond_i = (fl & BDEM_FLAG_BONDABLE) != 0;
+    const double r_i = b.radius[i];
+    const unsigned n = b.nb_count[i];
+    const unsigned split = b.nb_split[i];
     const unsigned first = bdem_slot_first(sp, b.m, i); // slot k: first + k * stride
     const unsigned stride = bdem_slot_stride(sp);
     const PairState* __restrict__ s_in = par ? b.state[1] : b.state[0];

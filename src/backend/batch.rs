@@ -456,7 +456,7 @@ pub struct SampleSetup {
 
 /// Slot of the k-th neighbour of particle `i` (global index) of the sample that owns the
 /// particles `[p0, p1)`, with `m` slots per particle: `p0 m + k (p1 - p0) + (i - p0)`
-/// (kernels/batch.cuh `bdem_slot`). The sample's slots are `[p0 m, p1 m)`, row k of them
+/// (kernels/batch.cuh `bdem_slot_first`, `bdem_slot_stride`). The sample's slots are `[p0 m, p1 m)`, row k of them
 /// (the k-th neighbours of all its particles) contiguous.
 pub fn slot_index(p0: usize, p1: usize, m: usize, i: usize, k: usize) -> usize {
     debug_assert!(p0 <= i && i < p1 && k < m);

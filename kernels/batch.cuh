@@ -122,6 +122,13 @@ struct BreakEvent {
     double strain;           // eps_yy before the step's drift
 };
 
+// The normal and overlap of a pair at a record step, stored by bdem_pairs in the pair's
+// canonical slot for the record terms of both ends (Rust: backend::batch::PairGeom).
+struct PairGeom {
+    vec2 normal;  // unit normal from j to i of the canonical pair (i < j)
+    double delta; // overlap R_i + R_j - |d| (m)
+};
+
 // Device pointers of the whole batch (Rust: backend::batch::BatchPointers). `pos`, `vel`
 // and `state` are double-buffered: a step reads buffer `par` and writes `par ^ 1`.
 struct Batch {
@@ -156,6 +163,8 @@ struct Batch {
     double* contrib;             // BDEM_CONTRIB doubles per particle, written at record steps
     DeviceRecord* records;
     BreakEvent* events;
+    vec2* pair_force;            // pair pass only: force on the lower end of the pair of a canonical slot (N)
+    PairGeom* pair_geom;         // pair pass only: its normal and overlap, written at record steps
     unsigned n_particles;        // particles of the whole batch
     unsigned m;                  // neighbour slots per particle
 };
@@ -173,4 +182,5 @@ static_assert(sizeof(SampleParams) == 288, "SampleParams layout");
 static_assert(sizeof(SampleState) == 96, "SampleState layout");
 static_assert(sizeof(DeviceRecord) == 80, "DeviceRecord layout");
 static_assert(sizeof(BreakEvent) == 48, "BreakEvent layout");
-static_assert(sizeof(Batch) == 280, "Batch layout");
+static_assert(sizeof(PairGeom) == 24, "PairGeom layout");
+static_assert(sizeof(Batch) == 296, "Batch layout");

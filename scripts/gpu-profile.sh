@@ -1,15 +1,20 @@
 #!/usr/bin/env bash
 # Where the GPU step pipeline spends its time, on a device machine (docs/performance.md
-# "GPU: the step pipeline"): Nsight Compute (ncu) sections of `bdem_step` and
-# `bdem_maintain` on the benchmark's batch, then the benchmark once per setting of the
+# "GPU: the step pipeline"): Nsight Compute (ncu) sections of the step's kernels
+# (`bdem_step` and `bdem_maintain`, then `bdem_pairs`, `bdem_gather` and `bdem_maintain`
+# of the pair pass) on the benchmark's batch, then the benchmark once per setting of the
 # kernels' tuning macros (BDEM_KERNEL_DEFINES, src/backend/cuda.rs), everything into one
 # text file. Usage (repository root, bdem built elsewhere):
 #   BDEM_BIN=.devbin/bdem bash scripts/gpu-profile.sh OUTFILE
 # PROFILE_BATCH (default 400) samples; PROFILE_VARIANTS: comma-separated settings of
-# BDEM_KERNEL_DEFINES to time (default: none, i.e. the built-in values, then
-# BDEM_STEP_MIN_BLOCKS=5, 6 and 8, and BDEM_STEP_PREFETCH=0), each `bdem bench --gpu-batch
-# PROFILE_BATCH --gpu-steps PROFILE_STEPS` (default 4000); PROFILE_NCU=0 leaves ncu out; PROFILE_BASE_BIN=PATH also
-# times another build of bdem first (the baseline of a change, same machine).
+# BDEM_KERNEL_DEFINES to time, a setting starting with `pair:` with the pair pass
+# (BDEM_GPU_PAIR_PASS=1, src/backend/gpu_batch.rs) and the defines after the colon
+# (default: none, i.e. the built-in values, then BDEM_STEP_MIN_BLOCKS=5, 6 and 8,
+# BDEM_STEP_PREFETCH=0, and the pair pass with the built-in values, BDEM_PAIRS_MIN_BLOCKS=5
+# and 6), each `bdem bench --gpu-batch PROFILE_BATCH --gpu-steps PROFILE_STEPS` (default
+# 4000); PROFILE_NCU=0 leaves ncu out (PROFILE_NCU_PAIR=0 only its run of the pair pass);
+# PROFILE_BASE_BIN=PATH also times another build of bdem first (the baseline of a change,
+# same machine).
 set -uo pipefail
 BDEM="${BDEM_BIN:-target/release/bdem}"
 out="${1:?usage: gpu-profile.sh OUTFILE}"
@@ -18,17 +23,22 @@ B="${PROFILE_BATCH:-400}"
 if [[ "${PROFILE_NCU:-1}" != 0 ]]; then
     NCU="$(command -v ncu || ls /opt/nvidia/nsight-compute/*/ncu /usr/local/cuda/bin/ncu 2>/dev/null | head -1)"
     if [[ -n "$NCU" ]]; then
-        echo "== ncu ($NCU), batch $B" >>"$out"
         sections=""
         for x in ${PROFILE_SECTIONS:-SpeedOfLight Occupancy LaunchStats MemoryWorkloadAnalysis MemoryWorkloadAnalysis_Chart WarpStateStats SchedulerStats ComputeWorkloadAnalysis SourceCounters}; do
             sections+=" --section $x"
         done
-        # Launches alternate step, maintain; skip the start (setup, first rebuilds).
-        timeout "${PROFILE_NCU_TIMEOUT:-150}" "$NCU" --clock-control none \
-            --kernel-name regex:'^bdem_(step|maintain)$' --launch-skip "${PROFILE_SKIP:-600}" \
-            --launch-count "${PROFILE_COUNT:-4}" \
-            $sections "$BDEM" bench --threads 1 --steps 10 --gpu-batch "$B" --gpu-steps 800 >>"$out" 2>&1
-        echo "ncu exit $?" >>"$out"
+        modes="0"
+        [[ "${PROFILE_NCU_PAIR:-1}" != 0 ]] && modes="0 1"
+        for pp in $modes; do
+            # Launches alternate step, maintain (pairs, gather, maintain with the pair
+            # pass); skip the start (setup, first rebuilds).
+            echo "== ncu ($NCU), batch $B, BDEM_GPU_PAIR_PASS=$pp" >>"$out"
+            BDEM_GPU_PAIR_PASS=$pp timeout "${PROFILE_NCU_TIMEOUT:-150}" "$NCU" --clock-control none \
+                --kernel-name regex:'^bdem_(step|pairs|gather|maintain)$' --launch-skip "${PROFILE_SKIP:-600}" \
+                --launch-count "$((${PROFILE_COUNT:-4} + 2 * pp))" \
+                $sections "$BDEM" bench --threads 1 --steps 10 --gpu-batch "$B" --gpu-steps 800 >>"$out" 2>&1
+            echo "ncu exit $?" >>"$out"
+        done
     else
         echo "== ncu not found" >>"$out"
     fi
@@ -40,11 +50,16 @@ if [[ -n "${PROFILE_BASE_BIN:-}" ]]; then
         --gpu-steps "${PROFILE_STEPS:-4000}" >>"$out" 2>&1
     echo "bench exit $?" >>"$out"
 fi
-IFS=',' read -r -a variants <<<"${PROFILE_VARIANTS:-,BDEM_STEP_MIN_BLOCKS=5,BDEM_STEP_MIN_BLOCKS=6,BDEM_STEP_MIN_BLOCKS=8,BDEM_STEP_PREFETCH=0}"
+IFS=',' read -r -a variants <<<"${PROFILE_VARIANTS:-,BDEM_STEP_MIN_BLOCKS=5,BDEM_STEP_MIN_BLOCKS=6,BDEM_STEP_MIN_BLOCKS=8,BDEM_STEP_PREFETCH=0,pair:,pair:BDEM_PAIRS_MIN_BLOCKS=5,pair:BDEM_PAIRS_MIN_BLOCKS=6}"
 for v in "${variants[@]}"; do
-    echo "== BDEM_KERNEL_DEFINES=\"$v\"" >>"$out"
-    BDEM_KERNEL_DEFINES="$v" timeout 120 "$BDEM" bench --threads 1 --steps 10 \
+    pp=0
+    if [[ "$v" == pair:* ]]; then
+        pp=1
+        v="${v#pair:}"
+    fi
+    echo "== BDEM_GPU_PAIR_PASS=$pp BDEM_KERNEL_DEFINES=\"$v\"" >>"$out"
+    BDEM_GPU_PAIR_PASS=$pp BDEM_KERNEL_DEFINES="$v" timeout 120 "$BDEM" bench --threads 1 --steps 10 \
         --gpu-batch "$B" --gpu-steps "${PROFILE_STEPS:-4000}" >>"$out" 2>&1
     echo "bench exit $?" >>"$out"
 done
-grep -E '^==|^ +[0-9]+ +[0-9]+ +[0-9.]+ +[0-9.e+]+' "$out" | tail -20
+grep -E '^==|^ +[0-9]+ +[0-9]+ +[0-9.]+ +[0-9.e+]+' "$out" | tail -24

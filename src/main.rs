@@ -593,7 +593,12 @@ fn print_gpu_rows(gpu: &[bdem::backend::gpu_bench::GpuBenchRow], cpu: &[bdem::be
         return;
     }
     let best_cpu = cpu.iter().map(|r| r.particle_steps_per_s).fold(0.0, f64::max);
-    println!("bdem bench --backend cuda: {} ({} steps per row)", gpu[0].device, gpu[0].steps);
+    println!(
+        "bdem bench --backend cuda: {} ({} steps per row; step: {})",
+        gpu[0].device,
+        gpu[0].steps,
+        if gpu[0].pair_pass { "pair pass, BDEM_GPU_PAIR_PASS=1" } else { "fused" }
+    );
     println!(
         "{:>7} {:>10} {:>9} {:>14} {:>12} {:>10} {:>9} {:>9}",
         "samples", "particles", "seconds", "p-steps/s", "x best CPU", "B/particle", "roofline", "setup s"

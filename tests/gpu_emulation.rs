@@ -89,9 +89,11 @@ fn entry_points(lib: &libloading::Library) -> Option<Emu> {
     // (`Batch` passed by value is `BatchPointers`, layout-checked against batch.cuh).
     unsafe {
         let step = *lib.get::<unsafe extern "C" fn(BatchPointers, u32, u32, u32)>(b"emu_step\0").ok()?;
+        let pairs = *lib.get::<unsafe extern "C" fn(BatchPointers, u32, u32, u32)>(b"emu_pairs\0").ok()?;
+        let gather = *lib.get::<unsafe extern "C" fn(BatchPointers, u32, u32, u32)>(b"emu_gather\0").ok()?;
         let maintain = *lib.get::<unsafe extern "C" fn(BatchPointers, u32, u32)>(b"emu_maintain\0").ok()?;
         Some(Emu {
-            kernels: HostKernels { step, maintain },
+            kernels: HostKernels { step, pairs, gather, maintain },
             set_reversed: *lib.get(b"emu_set_reversed\0").ok()?,
             maintain_threads: *lib.get(b"emu_maintain_threads\0").ok()?,
             barriers: *lib.get(b"emu_barriers\0").ok()?,
@@ -139,8 +141,18 @@ fn emulate_paused(
     max_steps: Option<u64>,
     pause_after: Option<u64>,
 ) -> Vec<Result<Compression, RunError>> {
+    emulate_with(k, cs, decks, GpuOptions { max_steps, pause_after, pair_pass: Some(false), ..GpuOptions::default() })
+}
+
+/// The emulated device run with options `opts` (fused or the pair pass, pauses, limits).
+fn emulate_with(
+    k: HostKernels,
+    cs: Vec<Compression>,
+    decks: &[&Deck],
+    opts: GpuOptions,
+) -> Vec<Result<Compression, RunError>> {
     let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let opts = GpuOptions { max_steps, pause_after, ..GpuOptions::default() };
+    let max_steps = opts.max_steps;
     let p = plan(cs, decks, &opts).unwrap();
     // SAFETY: `k` comes from tests/emu/emu.cpp built from this crate's kernels.
     let rb = unsafe { run_on_host(&p, k, max_steps.unwrap_or(u64::MAX)) };
@@ -187,6 +199,31 @@ fn emulated_kernels_without_prefetch_follow_the_cpu_bit_for_bit() {
     let e = emulate(emu.kernels, vec![c0.clone()], &[&d], Some(n as u64 * c0.interval)).remove(0);
     assert_same_state(&cpu, &e, "cpu vs emulated kernels without prefetch");
     assert_same_records(&cpu, &e, 1e-12, "cpu vs emulated kernels without prefetch");
+}
+
+/// The pair pass (`bdem_pairs` evaluates each pair once at its lower end and stores its
+/// force, `bdem_gather` sums the stored forces in the CPU's order and integrates) follows
+/// the CPU bit for bit, rebuilds and breaks included, and gives exactly the fused step's
+/// records: the same operations in the same order, only split over two launches.
+#[test]
+fn emulated_pair_pass_follows_the_cpu_bit_for_bit() {
+    let Some(k) = kernels() else { return };
+    let d = rebuild_heavy_deck();
+    let c0 = started(&d);
+    let n = 200;
+    let cpu = cpu_records(c0.clone(), &d, 1 + n);
+    assert!(cpu.system.neighbors.builds > c0.system.neighbors.builds + 4, "the interval must include rebuilds");
+    assert!(cpu.system.bonds.breaks.len() >= 2, "and bond breaks");
+    let max_steps = Some(n as u64 * c0.interval);
+    let run = |pair_pass| {
+        let opts = GpuOptions { max_steps, pair_pass: Some(pair_pass), ..GpuOptions::default() };
+        emulate_with(k, vec![c0.clone()], &[&d], opts).remove(0).unwrap()
+    };
+    let (two, fused) = (run(true), run(false));
+    assert_same_state(&cpu, &two, "cpu vs emulated pair pass");
+    assert_same_records(&cpu, &two, 1e-12, "cpu vs emulated pair pass");
+    assert_same_state(&fused, &two, "fused vs pair pass");
+    assert_same_records(&fused, &two, 0.0, "fused vs pair pass");
 }
 
 #[test]
@@ -360,13 +397,19 @@ fn emulated_blocks_of_device_size_in_either_thread_order_follow_the_cpu() {
     assert!(rebuilds >= 5, "the interval must include rebuilds: {rebuilds}");
     assert!(cpu.system.bonds.breaks.len() >= 2, "and bond breaks");
     let mut runs = Vec::new();
-    for reversed in [0u32, 1] {
+    // In order, reversed, and reversed with the pair pass (whose two kernels have no
+    // barrier: no thread reads what another writes in the same launch).
+    for (reversed, pair_pass) in [(0u32, false), (1, false), (1, true)] {
         let b0 = unsafe { (emu.barriers)() };
         let e = {
             let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
             // SAFETY: as above; the order holds for the launches of this run only.
             unsafe { (emu.set_reversed)(reversed) };
-            let opts = GpuOptions { max_steps: Some(n as u64 * c0.interval), ..GpuOptions::default() };
+            let opts = GpuOptions {
+                max_steps: Some(n as u64 * c0.interval),
+                pair_pass: Some(pair_pass),
+                ..GpuOptions::default()
+            };
             let p = plan(vec![c0.clone()], &[&d], &opts).unwrap();
             // SAFETY: the kernels of tests/emu/emu.cpp built from this crate's kernels/.
             let rb = unsafe { run_on_host(&p, emu.kernels, n as u64 * c0.interval) };
@@ -375,9 +418,10 @@ fn emulated_blocks_of_device_size_in_either_thread_order_follow_the_cpu() {
         };
         let barriers = unsafe { (emu.barriers)() } - b0;
         println!(
-            "{} threads per block, {}: {} steps, {rebuilds} rebuilds, {} records, {barriers} barrier calls",
+            "{} threads per block, {}{}: {} steps, {rebuilds} rebuilds, {} records, {barriers} barrier calls",
             DEVICE_MAINT_THREADS,
             if reversed == 1 { "reversed" } else { "in order" },
+            if pair_pass { ", pair pass" } else { "" },
             e.steps.compression,
             e.records.len()
         );
@@ -388,4 +432,5 @@ fn emulated_blocks_of_device_size_in_either_thread_order_follow_the_cpu() {
         runs.push(e);
     }
     assert_same_records(&runs[0], &runs[1], 0.0, "threads in order vs reversed");
+    assert_same_records(&runs[0], &runs[2], 0.0, "fused vs the pair pass, reversed");
 }

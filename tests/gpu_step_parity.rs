@@ -16,6 +16,10 @@
 //! 3. **Batch and determinism**: three samples (different seeds, d_crit, k_t, mu) in one
 //!    batch, run twice, and each alone: all four results bit for bit equal per sample.
 //!
+//! The trajectory test and the many-rebuilds run (below) run twice, with the fused step and
+//! with the pair pass (`GpuOptions::pair_pass`): each bit for bit the CPU's, their records
+//! identical.
+//!
 //! Without a usable CUDA device each test prints "skipped: no CUDA device" and passes,
 //! unless `BDEM_REQUIRE_GPU=1`, which makes it fail (scripts/gpu-check.sh sets it).
 
@@ -49,8 +53,21 @@ fn gpu_or_skip() -> bool {
 }
 
 fn gpu(cs: Vec<Compression>, decks: &[&Deck], max_steps: Option<u64>) -> Vec<Compression> {
-    let out = compress_batch(cs, decks, &GpuOptions { max_steps, ..GpuOptions::default() }, &mut Quiet).unwrap();
+    gpu_with(cs, decks, GpuOptions { max_steps, ..GpuOptions::default() })
+}
+
+fn gpu_with(cs: Vec<Compression>, decks: &[&Deck], opts: GpuOptions) -> Vec<Compression> {
+    let out = compress_batch(cs, decks, &opts, &mut Quiet).unwrap();
     out.results.into_iter().map(|r| r.unwrap()).collect()
+}
+
+/// The same run fused and with the pair pass (`GpuOptions::pair_pass`): each must be the
+/// CPU's trajectory bit for bit, and their records identical (the same operations).
+fn both_step_forms(c0: &Compression, d: &Deck, max_steps: u64) -> [Compression; 2] {
+    [false, true].map(|pair_pass| {
+        let opts = GpuOptions { max_steps: Some(max_steps), pair_pass: Some(pair_pass), ..GpuOptions::default() };
+        gpu_with(vec![c0.clone()], &[d], opts).remove(0)
+    })
 }
 
 #[test]
@@ -64,7 +81,7 @@ fn trajectory_matches_the_cpu_bit_for_bit() {
     // 0.0137, ten have broken by eps 0.037.
     let k = 400;
     let cpu = cpu_records(c0.clone(), &d, 1 + k);
-    let g = gpu(vec![c0.clone()], &[&d], Some(k as u64 * c0.interval)).remove(0);
+    let [g, two] = both_step_forms(&c0, &d, k as u64 * c0.interval);
     println!(
         "{} steps, {} bonds broken, {} rebuilds",
         cpu.steps.compression,
@@ -74,6 +91,8 @@ fn trajectory_matches_the_cpu_bit_for_bit() {
     assert!(!cpu.system.bonds.breaks.is_empty(), "the interval must include bond breaks to test them");
     assert_same_state(&cpu, &g, "cpu vs gpu");
     assert_same_records(&cpu, &g, 1e-12, "cpu vs gpu");
+    assert_same_state(&cpu, &two, "cpu vs gpu pair pass");
+    assert_same_records(&g, &two, 0.0, "gpu fused vs pair pass");
 }
 
 /// A short run with many rebuilds (`rebuild_heavy_deck`: 200 record intervals, 8800 steps,
@@ -90,12 +109,14 @@ fn many_rebuilds_match_the_cpu_bit_for_bit() {
     let c0 = started(&d);
     let k: usize = std::env::var("BDEM_PARITY_INTERVALS").ok().and_then(|v| v.parse().ok()).unwrap_or(200);
     let cpu = cpu_records(c0.clone(), &d, 1 + k);
-    let g = gpu(vec![c0.clone()], &[&d], Some(k as u64 * c0.interval)).remove(0);
+    let [g, two] = both_step_forms(&c0, &d, k as u64 * c0.interval);
     let rebuilds = cpu.system.neighbors.builds - c0.system.neighbors.builds;
     println!("{} steps, {} bonds broken, {rebuilds} rebuilds", cpu.steps.compression, cpu.system.bonds.breaks.len());
     assert!(rebuilds >= 1, "the interval must include rebuilds");
     assert_same_state(&cpu, &g, "cpu vs gpu, many rebuilds");
     assert_same_records(&cpu, &g, 1e-12, "cpu vs gpu, many rebuilds");
+    assert_same_state(&cpu, &two, "cpu vs gpu pair pass, many rebuilds");
+    assert_same_records(&g, &two, 0.0, "gpu fused vs pair pass, many rebuilds");
 }
 
 #[test]

@@ -288,10 +288,25 @@ pub struct BatchPointers {
     pub records: u64,
     /// Break events.
     pub events: u64,
+    /// Vec2 force of the pair of each canonical slot (the pair pass only).
+    pub pair_force: u64,
+    /// [`PairGeom`] of the pair of each canonical slot at a record step (the pair pass only).
+    pub pair_geom: u64,
     /// Particles in the batch.
     pub n_particles: u32,
     /// Neighbour slots per particle M.
     pub m: u32,
+}
+
+/// The normal and overlap of a pair at a record step, as `bdem_pairs` stores them in the
+/// pair's canonical slot for `bdem_gather` (the pair pass of kernels/step.cu).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairGeom {
+    /// Unit normal from the upper to the lower end of the pair.
+    pub normal: Vec2,
+    /// Overlap R_i + R_j - |d| (m).
+    pub delta: Real,
 }
 
 /// Sizes in bytes of the structs shared with `kernels/batch.cuh`, as (name, size); the
@@ -303,6 +318,7 @@ pub fn batch_layout() -> Vec<(&'static str, usize)> {
         ("SampleState", size_of::<SampleState>()),
         ("DeviceRecord", size_of::<DeviceRecord>()),
         ("BreakEvent", size_of::<BreakEvent>()),
+        ("PairGeom", size_of::<PairGeom>()),
         ("Batch", size_of::<BatchPointers>()),
     ]
 }

@@ -10,8 +10,10 @@
 //! # How the device runs a batch
 //!
 //! Each step is two launches: `bdem_step` (one thread per particle of the whole batch)
-//! and `bdem_maintain` (one block per sample: record, early stop, rebuild when due). The
-//! pair `(step, maintain)` is captured `graph_steps` times into one CUDA graph, which the
+//! and `bdem_maintain` (one block per sample: record, early stop, rebuild when due); with
+//! the pair pass ([`GpuOptions::pair_pass`]) three: `bdem_pairs` (each pair evaluated once,
+//! at its lower end) and `bdem_gather` (the sums and the integration) instead of
+//! `bdem_step`, the same operations in the same order. The launches of a step are captured `graph_steps` times into one CUDA graph, which the
 //! host launches again and again; between launches it reads only the samples' small
 //! bookkeeping (every `sync_every` launches) to learn when all have stopped. A stopped
 //! sample's threads return at once, and its state at the stop is kept in the snapshot
@@ -28,9 +30,9 @@
 //! final state is checked on the host with the full watchdog.
 
 use super::batch::{
-    self, BatchPointers, BreakEvent, DeviceRecord, HostBatch, SampleSetup, SampleState, CONTRIB, ERR_CELL_CAPACITY,
-    ERR_EVENT_CAPACITY, ERR_NEIGHBOR_CAPACITY, ERR_RECORD_CAPACITY, ERR_UNSTABLE, STOP_EPS_MAX, STOP_ERROR,
-    STOP_MAX_STEPS, STOP_RUNNING, STOP_SOFTENED,
+    self, BatchPointers, BreakEvent, DeviceRecord, HostBatch, PairGeom, SampleSetup, SampleState, CONTRIB,
+    ERR_CELL_CAPACITY, ERR_EVENT_CAPACITY, ERR_NEIGHBOR_CAPACITY, ERR_RECORD_CAPACITY, ERR_UNSTABLE, STOP_EPS_MAX,
+    STOP_ERROR, STOP_MAX_STEPS, STOP_RUNNING, STOP_SOFTENED,
 };
 use super::cuda;
 use crate::deck::{Deck, StressSource};
@@ -52,6 +54,8 @@ unsafe impl DeviceRepr for DeviceRecord {}
 unsafe impl DeviceRepr for BreakEvent {}
 // SAFETY: as above (device addresses as u64).
 unsafe impl DeviceRepr for BatchPointers {}
+// SAFETY: #[repr(C)] Vec2 and f64 (kernels/batch.cuh PairGeom, size checked).
+unsafe impl DeviceRepr for PairGeom {}
 // SAFETY: #[repr(C)] pair of f64 (kernels' vec2).
 unsafe impl DeviceRepr for Vec2 {}
 // SAFETY: all-zero bits are valid values of these structs.
@@ -64,8 +68,11 @@ unsafe impl ValidAsZeroBits for BreakEvent {}
 unsafe impl ValidAsZeroBits for Vec2 {}
 // SAFETY: as above.
 unsafe impl ValidAsZeroBits for PairState {}
+// SAFETY: as above.
+unsafe impl ValidAsZeroBits for PairGeom {}
 
-/// Threads per block of `bdem_step` (`BDEM_STEP_BLOCK` of kernels/step.cu).
+/// Threads per block of `bdem_step`, `bdem_pairs` and `bdem_gather` (`BDEM_STEP_BLOCK` of
+/// kernels/step.cu).
 pub const STEP_BLOCK: u32 = 128;
 /// Threads per block of `bdem_maintain` (`BDEM_MAINT_THREADS`).
 pub const MAINT_BLOCK: u32 = 256;
@@ -88,11 +95,40 @@ pub struct GpuOptions {
     /// CUDA device ordinal (default 0); a study on several GPUs runs one batch per device
     /// at a time.
     pub device: usize,
+    /// Run each step as the pair pass (`bdem_pairs`, then `bdem_gather`: every pair's law
+    /// evaluated once, at its lower end, its force kept in its slot, 16 bytes per slot and
+    /// 24 more for the record terms) instead of the fused `bdem_step` (every pair evaluated
+    /// at both ends). The same operations in the same order, so the same bits; which is
+    /// faster is the device's to say (`scripts/gpu-profile.sh`). `None` (the default): the
+    /// environment's `BDEM_GPU_PAIR_PASS` (`1`: the pair pass; unset or `0`: fused).
+    pub pair_pass: Option<bool>,
+}
+
+/// Name of the environment variable that chooses the pair pass when
+/// [`GpuOptions::pair_pass`] is `None`.
+pub const PAIR_PASS_ENV: &str = "BDEM_GPU_PAIR_PASS";
+
+/// Whether a run uses the pair pass: `opts.pair_pass`, else `BDEM_GPU_PAIR_PASS` (unset,
+/// empty or `0`: no; `1`: yes; anything else is an error naming the variable, its value and
+/// the values allowed).
+pub fn pair_pass(opts: &GpuOptions) -> Result<bool, String> {
+    if let Some(p) = opts.pair_pass {
+        return Ok(p);
+    }
+    parse_pair_pass(std::env::var(PAIR_PASS_ENV).ok().as_deref())
+}
+
+fn parse_pair_pass(v: Option<&str>) -> Result<bool, String> {
+    match v.map(str::trim) {
+        None | Some("") | Some("0") => Ok(false),
+        Some("1") => Ok(true),
+        Some(other) => Err(format!("{PAIR_PASS_ENV} = {other:?}: allowed values are 0 (fused step) and 1 (pair pass)")),
+    }
 }
 
 impl Default for GpuOptions {
     fn default() -> Self {
-        GpuOptions { graph_steps: 100, sync_every: 20, max_steps: None, pause_after: None, device: 0 }
+        GpuOptions { graph_steps: 100, sync_every: 20, max_steps: None, pause_after: None, device: 0, pair_pass: None }
     }
 }
 
@@ -107,6 +143,8 @@ pub struct GpuRunStats {
     pub particles: usize,
     /// Neighbour slots per particle M.
     pub slots: usize,
+    /// The steps ran as the pair pass (`bdem_pairs`, `bdem_gather`), not fused.
+    pub pair_pass: bool,
     /// Device memory of the batch's arrays (bytes).
     pub device_bytes: usize,
     /// Steps launched (the longest sample's).
@@ -222,12 +260,16 @@ struct BatchArrays<K: ArrayKind> {
     contrib: K::Arr<Real>,
     records: K::Arr<DeviceRecord>,
     events: K::Arr<BreakEvent>,
+    /// The pair pass's per-slot forces and record geometry (one element each when fused).
+    pair_force: K::Arr<Vec2>,
+    pair_geom: K::Arr<PairGeom>,
 }
 
 impl<K: ArrayKind> BatchArrays<K> {
     /// The arrays of host batch `b`: its contents, both buffers of the double-buffered
-    /// ones from the same values, the rebuild's scratch, the record and event reserves.
-    fn new(k: &K, b: &HostBatch) -> Result<Self, String> {
+    /// ones from the same values, the rebuild's scratch, the record and event reserves,
+    /// and with `pair_pass` the per-slot forces and geometry of the pair pass.
+    fn new(k: &K, b: &HostBatch, pair_pass: bool) -> Result<Self, String> {
         let n = b.sample_of.len();
         let slots = b.nb_j.len();
         let one = |v: usize| v.max(1);
@@ -260,6 +302,8 @@ impl<K: ArrayKind> BatchArrays<K> {
             contrib: k.zeros(n * CONTRIB)?,
             records: k.zeros(one(b.records))?,
             events: k.zeros(one(b.events))?,
+            pair_force: k.zeros(if pair_pass { slots } else { 1 })?,
+            pair_geom: k.zeros(if pair_pass { slots } else { 1 })?,
         })
     }
 
@@ -294,6 +338,8 @@ impl<K: ArrayKind> BatchArrays<K> {
             + K::bytes(&self.contrib)
             + K::bytes(&self.records)
             + K::bytes(&self.events)
+            + K::bytes(&self.pair_force)
+            + K::bytes(&self.pair_geom)
     }
 
     /// The kernels' pointer block (`Batch`).
@@ -340,6 +386,8 @@ impl<K: ArrayKind> BatchArrays<K> {
             contrib: k.ptr(&mut self.contrib),
             records: k.ptr(&mut self.records),
             events: k.ptr(&mut self.events),
+            pair_force: k.ptr(&mut self.pair_force),
+            pair_geom: k.ptr(&mut self.pair_geom),
             n_particles: n as u32,
             m,
         }
@@ -372,6 +420,8 @@ pub struct BatchPlan {
     running: Vec<(usize, Compression, u64, Real)>,
     /// The batch's arrays (None when no compression is left to run).
     pub batch: Option<HostBatch>,
+    /// Each step runs as the pair pass ([`GpuOptions::pair_pass`], resolved).
+    pub pair_pass: bool,
 }
 
 /// What a run reads back from the device (or the host emulation) at its end.
@@ -397,6 +447,7 @@ pub struct Readback {
 /// ([`crate::system::System::begin_step`]); then the batch of those still going.
 pub fn plan(comps: Vec<Compression>, decks: &[&Deck], opts: &GpuOptions) -> Result<BatchPlan, String> {
     assert_eq!(comps.len(), decks.len(), "one deck per compression");
+    let pair_pass = pair_pass(opts)?;
     let mut results: Vec<Option<Result<Compression, RunError>>> = Vec::with_capacity(comps.len());
     let mut running: Vec<(usize, Compression, u64, Real)> = Vec::new();
     let mut setups = Vec::new();
@@ -435,14 +486,14 @@ pub fn plan(comps: Vec<Compression>, decks: &[&Deck], opts: &GpuOptions) -> Resu
         let refs: Vec<&Compression> = running.iter().map(|r| &r.1).collect();
         Some(batch::build(&refs, &setups).map_err(|e| e.to_string())?)
     };
-    Ok(BatchPlan { results, running, batch })
+    Ok(BatchPlan { results, running, batch, pair_pass })
 }
 
 /// The last part of a run on the host: each sample's readback written into its
 /// compression ([`Compression`] as `Compression::run` leaves it), one result per
 /// compression handed to [`plan`], in order.
 pub fn finish(plan: BatchPlan, rb: Readback, decks: &[&Deck]) -> Vec<Result<Compression, RunError>> {
-    let BatchPlan { mut results, running, batch } = plan;
+    let BatchPlan { mut results, running, batch, .. } = plan;
     if let Some(mut hb) = batch {
         hb.state = rb.state;
         let [pos, vel, acc, force] = rb.snap;
@@ -476,10 +527,20 @@ pub fn compress_batch(
     assert!(opts.graph_steps >= 2 && opts.graph_steps % 2 == 0, "graph_steps must be even and >= 2");
     let t_setup = Instant::now();
     let (ctx, info) = cuda::context_on(opts.device)?;
-    let step_fn = cuda::load_function_on(opts.device, cuda::STEP_SOURCE, "bdem_step")?;
-    let maint_fn = cuda::load_function_on(opts.device, cuda::MAINTAIN_SOURCE, "bdem_maintain")?;
     let plan = plan(comps, decks, opts)?;
-    let mut stats = GpuRunStats { device: info.name.clone(), samples: plan.running.len(), ..Default::default() };
+    let two_pass = plan.pair_pass;
+    // The fused step, or the pair pass's two kernels (the same module).
+    let step_name = if two_pass { "bdem_pairs" } else { "bdem_step" };
+    let step_fn = cuda::load_function_on(opts.device, cuda::STEP_SOURCE, step_name)?;
+    let gather_fn =
+        if two_pass { Some(cuda::load_function_on(opts.device, cuda::STEP_SOURCE, "bdem_gather")?) } else { None };
+    let maint_fn = cuda::load_function_on(opts.device, cuda::MAINTAIN_SOURCE, "bdem_maintain")?;
+    let mut stats = GpuRunStats {
+        device: info.name.clone(),
+        samples: plan.running.len(),
+        pair_pass: two_pass,
+        ..Default::default()
+    };
     let Some(hb) = &plan.batch else {
         let results = finish(plan, Readback::empty(), decks);
         return Ok(BatchOutcome { results, stats });
@@ -491,7 +552,7 @@ pub fn compress_batch(
 
     let stream = ctx.new_stream().map_err(derr("creating a stream"))?;
     let on_device = OnDevice(&stream);
-    let mut dev = BatchArrays::new(&on_device, hb)?;
+    let mut dev = BatchArrays::new(&on_device, hb, two_pass)?;
     stats.device_bytes = dev.bytes();
     let bp = dev.pointers(&on_device, n, hb.m);
     stream.synchronize().map_err(derr("uploading the batch"))?;
@@ -505,10 +566,17 @@ pub fn compress_batch(
     let launch_pair = |par: u32| -> Result<(), String> {
         let mut l = stream.launch_builder(&step_fn);
         l.arg(&bp).arg(&par);
-        // SAFETY: bdem_step(const Batch, unsigned): `bp` holds the addresses of the live
-        // arrays of `dev` with the sizes the kernels index (built by batch::build); the
+        // SAFETY: bdem_step or bdem_pairs (const Batch, unsigned): `bp` holds the addresses
+        // of the live arrays of `dev` with the sizes the kernels index (built by
+        // batch::build; the pair pass's per-slot arrays allocated when it runs); the
         // arrays outlive every launch (dropped after the final synchronize).
-        unsafe { l.launch(step_cfg) }.map_err(derr("launching bdem_step"))?;
+        unsafe { l.launch(step_cfg) }.map_err(derr("launching the step's pair kernel"))?;
+        if let Some(g) = &gather_fn {
+            let mut l = stream.launch_builder(g);
+            l.arg(&bp).arg(&par);
+            // SAFETY: as above, bdem_gather(const Batch, unsigned), after bdem_pairs.
+            unsafe { l.launch(step_cfg) }.map_err(derr("launching bdem_gather"))?;
+        }
         let mut l = stream.launch_builder(&maint_fn);
         l.arg(&bp).arg(&par);
         // SAFETY: as above, bdem_maintain(const Batch, unsigned), one block per sample.
@@ -604,19 +672,25 @@ impl Readback {
 }
 
 /// The kernels compiled for the host (`tests/emu/`): `step(batch, par, blocks, threads)`
-/// runs `bdem_step` for every (block, thread), `maintain(batch, par, samples)` runs
-/// `bdem_maintain` for every sample with one thread per block.
+/// runs `bdem_step` for every (block, thread), `pairs` and `gather` likewise `bdem_pairs`
+/// and `bdem_gather`, `maintain(batch, par, samples)` runs `bdem_maintain` for every
+/// sample with one thread per block.
 #[derive(Clone, Copy)]
 pub struct HostKernels {
     /// `emu_step`.
     pub step: unsafe extern "C" fn(BatchPointers, u32, u32, u32),
+    /// `emu_pairs`.
+    pub pairs: unsafe extern "C" fn(BatchPointers, u32, u32, u32),
+    /// `emu_gather`.
+    pub gather: unsafe extern "C" fn(BatchPointers, u32, u32, u32),
     /// `emu_maintain`.
     pub maintain: unsafe extern "C" fn(BatchPointers, u32, u32),
 }
 
 /// Runs a planned batch with the CUDA kernels compiled as host C++ (the emulation that
 /// lets the kernels' logic be tested on machines without a GPU, against the CPU engine):
-/// the same arrays as on the device, in host memory, the same launch sequence.
+/// the same arrays as on the device, in host memory, the same launch sequence (fused or
+/// the pair pass, as `plan` resolved it).
 ///
 /// # Safety
 ///
@@ -627,13 +701,18 @@ pub unsafe fn run_on_host(plan: &BatchPlan, k: HostKernels, max_steps: u64) -> R
         return Readback::empty();
     };
     let n = hb.sample_of.len();
-    let mut a = BatchArrays::new(&OnHost, hb).expect("host memory");
+    let mut a = BatchArrays::new(&OnHost, hb, plan.pair_pass).expect("host memory");
     let bp = a.pointers(&OnHost, n, hb.m);
     let blocks = (n as u32).div_ceil(STEP_BLOCK);
     let limit = longest_run(hb).min(max_steps);
     let mut par = 0u32;
     for step in 0..limit {
-        (k.step)(bp, par, blocks, STEP_BLOCK);
+        if plan.pair_pass {
+            (k.pairs)(bp, par, blocks, STEP_BLOCK);
+            (k.gather)(bp, par, blocks, STEP_BLOCK);
+        } else {
+            (k.step)(bp, par, blocks, STEP_BLOCK);
+        }
         (k.maintain)(bp, par, hb.params.len() as u32);
         par ^= 1;
         // SAFETY (reads): the emulation runs on this thread; `a.st` is plain memory.
@@ -803,5 +882,25 @@ fn assemble(
             "the sample was still running after {} steps (the launch budget of the batch)",
             st.step
         ))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// BDEM_GPU_PAIR_PASS: unset, empty or 0 is the fused step, 1 the pair pass; any
+    /// other value is an error naming the variable, the value and the values allowed; an
+    /// explicit `GpuOptions::pair_pass` wins over the environment.
+    #[test]
+    fn pair_pass_setting_is_parsed_strictly() {
+        assert_eq!(parse_pair_pass(None), Ok(false));
+        assert_eq!(parse_pair_pass(Some("")), Ok(false));
+        assert_eq!(parse_pair_pass(Some("0")), Ok(false));
+        assert_eq!(parse_pair_pass(Some(" 1 ")), Ok(true));
+        let e = parse_pair_pass(Some("yes")).unwrap_err();
+        assert!(e.contains("BDEM_GPU_PAIR_PASS") && e.contains("\"yes\"") && e.contains("0") && e.contains("1"), "{e}");
+        assert_eq!(pair_pass(&GpuOptions { pair_pass: Some(true), ..GpuOptions::default() }), Ok(true));
+        assert_eq!(pair_pass(&GpuOptions { pair_pass: Some(false), ..GpuOptions::default() }), Ok(false));
     }
 }

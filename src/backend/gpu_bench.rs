@@ -52,6 +52,8 @@ pub struct GpuBenchRow {
     pub device_bytes_per_particle: f64,
     /// Neighbour slots per particle.
     pub slots: usize,
+    /// The steps ran as the pair pass (`GpuOptions::pair_pass`), not fused.
+    pub pair_pass: bool,
     /// Upload, compilation and capture time (s).
     pub setup_seconds: f64,
     /// particle_steps_per_s x BYTES_PER_PARTICLE_STEP (all particles) / H100_BANDWIDTH.
@@ -83,6 +85,7 @@ pub fn time_batch(base: &Compression, deck: &Deck, samples: usize, steps: u64) -
         device_bytes: out.stats.device_bytes,
         device_bytes_per_particle: out.stats.device_bytes as f64 / (n * samples) as f64,
         slots: out.stats.slots,
+        pair_pass: out.stats.pair_pass,
         setup_seconds: out.stats.setup_time.as_secs_f64(),
         roofline_fraction: all * BYTES_PER_PARTICLE_STEP / H100_BANDWIDTH,
     })

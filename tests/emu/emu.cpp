@@ -73,17 +73,33 @@ extern "C" unsigned emu_maintain_threads() { return BDEM_MAINT_THREADS; }
 // __syncthreads calls so far (every thread's), a check that the blocks did meet.
 extern "C" unsigned long long emu_barriers() { return bdem_emu_block.barriers; }
 
-// bdem_step over `blocks` x `threads` (the launch of gpu_batch.rs).
-extern "C" void emu_step(Batch b, unsigned par, unsigned blocks, unsigned threads) {
+namespace {
+// A kernel without barriers over `blocks` x `threads`, one thread after the other.
+void run_flat(void (*kernel)(const Batch, unsigned), const Batch& b, unsigned par, unsigned blocks,
+              unsigned threads) {
     blockDim = bdem_dim3{threads, 1, 1};
     for (unsigned kb = 0; kb < blocks; ++kb) {
         const unsigned k = reversed ? blocks - 1 - kb : kb;
         blockIdx = bdem_dim3{k, 0, 0};
         for (unsigned kt = 0; kt < threads; ++kt) {
             threadIdx = bdem_dim3{reversed ? threads - 1 - kt : kt, 0, 0};
-            bdem_step(b, par);
+            kernel(b, par);
         }
     }
+}
+} // namespace
+
+// bdem_step over `blocks` x `threads` (the launch of gpu_batch.rs).
+extern "C" void emu_step(Batch b, unsigned par, unsigned blocks, unsigned threads) {
+    run_flat(bdem_step, b, par, blocks, threads);
+}
+
+// bdem_pairs, then (a separate call, as a separate launch) bdem_gather: the pair pass.
+extern "C" void emu_pairs(Batch b, unsigned par, unsigned blocks, unsigned threads) {
+    run_flat(bdem_pairs, b, par, blocks, threads);
+}
+extern "C" void emu_gather(Batch b, unsigned par, unsigned blocks, unsigned threads) {
+    run_flat(bdem_gather, b, par, blocks, threads);
 }
 
 // bdem_maintain, one block per sample, BDEM_MAINT_THREADS threads per block.

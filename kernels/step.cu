@@ -198,74 +198,117 @@ __device__ __forceinline__ void bdem_step_finish(const Batch& b, const StepParti
     atomicMax(&p.st->disp2_bits, (unsigned long long)__double_as_longlong(d2));
 }
 
+// Declares the buffers of a step as __restrict__ locals: pos and vel (read, buffer par),
+// pos_out and vel_out (written, buffer par ^ 1). Chosen with selects, not b.pos[par]: a
+// dynamic index into a kernel parameter would copy the parameter block to local memory.
+// Locals rather than a struct, so that the loads of pos and vel may take the read-only
+// data path (measured with ptxas: half of them lose it when the pointers pass through a
+// struct).
+#define BDEM_STEP_BUFFERS(b, par)                                       \
+    const vec2* __restrict__ pos = (par) ? (b).pos[1] : (b).pos[0];     \
+    const vec2* __restrict__ vel = (par) ? (b).vel[1] : (b).vel[0];     \
+    vec2* __restrict__ pos_out = (par) ? (b).pos[0] : (b).pos[1];       \
+    vec2* __restrict__ vel_out = (par) ? (b).vel[0] : (b).vel[1]
+
+// The start of bdem_step and bdem_gather for thread i, given the buffers of the step
+// (read `par`, write `par ^ 1`): StepParticle, r_i and v_i. False when the thread has
+// nothing (more) to do: no particle, a stopped sample, or an inactive particle (copied
+// into the other buffer as it is).
+__device__ __forceinline__ bool bdem_step_start(const Batch& b, unsigned i, const vec2* __restrict__ pos,
+                                                const vec2* __restrict__ vel, vec2* __restrict__ pos_out,
+                                                vec2* __restrict__ vel_out, StepParticle* p, vec2* ri, vec2* vi) {
+    if (!bdem_step_begin(b, i, p)) {
+        return false;
+    }
+    *ri = pos[i];
+    *vi = vel[i];
+    if (!(p->fl & BDEM_FLAG_ACTIVE)) {
+        pos_out[i] = *ri;
+        vel_out[i] = *vi;
+        return false;
+    }
+    bdem_step_particle(b, i, p);
+    return true;
+}
+
+// Visits i's neighbours j > i in ascending order: visit(slot, j), with j = 0 when
+// WithJ is false (nothing loaded). With BDEM_STEP_PREFETCH the index of the next slot is
+// loaded while the current one is visited (one round trip to memory less per pair; the
+// same operations).
+template <bool WithJ, class Visit>
+__device__ __forceinline__ void bdem_upper_neighbours(const Batch& b, const StepParticle& p, Visit visit) {
+    const unsigned n = p.n, split = p.split, first = p.first, stride = p.stride;
+    unsigned j_next = (WithJ && BDEM_STEP_PREFETCH && split < n) ? b.nb_j[first + split * stride] : 0u;
+    for (unsigned k = split; k < n; ++k) {
+        const unsigned slot = first + k * stride;
+        unsigned j = 0u;
+        if (WithJ && BDEM_STEP_PREFETCH) {
+            j = j_next;
+            if (k + 1 < n) {
+                j_next = b.nb_j[slot + stride];
+            }
+        } else if (WithJ) {
+            j = b.nb_j[slot];
+        }
+        visit(slot, j);
+    }
+}
+
+// Visits i's neighbours j < i in ascending order: visit(j, canon), canon the pair's
+// slot in j's list, with j = 0 when WithJ is false; the prefetch as above.
+template <bool WithJ, class Visit>
+__device__ __forceinline__ void bdem_lower_neighbours(const Batch& b, const StepParticle& p, Visit visit) {
+    const unsigned split = p.split, first = p.first, stride = p.stride;
+    unsigned j_next = (WithJ && BDEM_STEP_PREFETCH && split > 0) ? b.nb_j[first] : 0u;
+    unsigned c_next = (BDEM_STEP_PREFETCH && split > 0) ? b.nb_canon[first] : 0u;
+    for (unsigned k = 0; k < split; ++k) {
+        const unsigned slot = first + k * stride;
+        unsigned j = 0u, canon;
+        if (BDEM_STEP_PREFETCH) {
+            j = j_next;
+            canon = c_next;
+            if (k + 1 < split) {
+                if (WithJ) {
+                    j_next = b.nb_j[slot + stride];
+                }
+                c_next = b.nb_canon[slot + stride];
+            }
+        } else {
+            if (WithJ) {
+                j = b.nb_j[slot];
+            }
+            canon = b.nb_canon[slot];
+        }
+        visit(j, canon);
+    }
+}
+
 // The fused step: steps 1 to 5, every pair of i evaluated by this thread.
 extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOCKS) bdem_step(const Batch b, unsigned par) {
     const unsigned i = blockIdx.x * blockDim.x + threadIdx.x;
+    BDEM_STEP_BUFFERS(b, par);
     StepParticle p;
-    if (!bdem_step_begin(b, i, &p)) {
+    vec2 ri, vi;
+    if (!bdem_step_start(b, i, pos, vel, pos_out, vel_out, &p, &ri, &vi)) {
         return;
     }
-    // Buffers chosen with selects, not b.pos[par]: a dynamic index into a kernel
-    // parameter would copy the parameter block to local memory.
-    const vec2* __restrict__ pos = par ? b.pos[1] : b.pos[0];
-    const vec2* __restrict__ vel = par ? b.vel[1] : b.vel[0];
-    vec2* __restrict__ pos_out = par ? b.pos[0] : b.pos[1];
-    vec2* __restrict__ vel_out = par ? b.vel[0] : b.vel[1];
-    const vec2 ri = pos[i];
-    const vec2 vi = vel[i];
-    if (!(p.fl & BDEM_FLAG_ACTIVE)) {
-        pos_out[i] = ri;
-        vel_out[i] = vi;
-        return;
-    }
-    bdem_step_particle(b, i, &p);
     const double r_i = b.radius[i];
-    const unsigned n = p.n, split = p.split, first = p.first, stride = p.stride;
     const PairState* __restrict__ s_in = par ? b.state[1] : b.state[0];
     PairState* __restrict__ s_out = par ? b.state[0] : b.state[1];
 
     vec2 f = bdem_zero();
     double c[BDEM_CONTRIB] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -BDEM_INF};
-
     // Neighbours j > i: this thread owns the pair (history, breaks).
-    // With BDEM_STEP_PREFETCH the neighbour index of the next slot is loaded while this
-    // pair is evaluated (one round trip to memory less per pair; the same operations).
-    unsigned j_next = (BDEM_STEP_PREFETCH && split < n) ? b.nb_j[first + split * stride] : 0u;
-    for (unsigned k = split; k < n; ++k) {
-        const unsigned slot = first + k * stride;
-        unsigned j;
-        if (BDEM_STEP_PREFETCH) {
-            j = j_next;
-            if (k + 1 < n) {
-                j_next = b.nb_j[slot + stride];
-            }
-        } else {
-            j = b.nb_j[slot];
-        }
+    bdem_upper_neighbours<true>(b, p, [&](unsigned slot, unsigned j) {
         PairOutcome o;
         bdem_owned_pair(b, p, par, i, j, slot, ri, vi, r_i, pos, vel, s_in, s_out, &o);
         f = bdem_add(f, o.force);
         if (p.rec) {
             bdem_pair_contrib(c, p.material, o.force, o.normal, r_i, o.delta);
         }
-    }
+    });
     // Neighbours j < i: the pair belongs to j; evaluate it as j does, subtract its force.
-    j_next = (BDEM_STEP_PREFETCH && split > 0) ? b.nb_j[first] : 0u;
-    unsigned c_next = (BDEM_STEP_PREFETCH && split > 0) ? b.nb_canon[first] : 0u;
-    for (unsigned k = 0; k < split; ++k) {
-        const unsigned slot = first + k * stride;
-        unsigned j, canon;
-        if (BDEM_STEP_PREFETCH) {
-            j = j_next;
-            canon = c_next;
-            if (k + 1 < split) {
-                j_next = b.nb_j[slot + stride];
-                c_next = b.nb_canon[slot + stride];
-            }
-        } else {
-            j = b.nb_j[slot];
-            canon = b.nb_canon[slot];
-        }
+    bdem_lower_neighbours<true>(b, p, [&](unsigned j, unsigned canon) {
         const unsigned fj = b.flags[j];
         const ContactParams* cp = &p.sp->law[(p.bond_i && (fj & BDEM_FLAG_BONDABLE)) ? 0 : 1];
         PairState ps = s_in[canon];
@@ -275,7 +318,7 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_STEP_MIN_BLOC
         if (p.rec) {
             bdem_pair_contrib(c, p.material, o.force, o.normal, r_i, o.delta);
         }
-    }
+    });
     bdem_step_finish(b, p, par, i, ri, vi, f, c, pos_out, vel_out);
 }
 
@@ -288,10 +331,10 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_PAIRS_MIN_BLO
         return;
     }
     bdem_step_particle(b, i, &p);
-    const unsigned n = p.n, split = p.split, first = p.first, stride = p.stride;
-    if (split >= n) {
+    if (p.split >= p.n) {
         return;
     }
+    // (bdem_pairs writes no position: the buffers spelled out, not BDEM_STEP_BUFFERS.)
     const vec2* __restrict__ pos = par ? b.pos[1] : b.pos[0];
     const vec2* __restrict__ vel = par ? b.vel[1] : b.vel[0];
     const PairState* __restrict__ s_in = par ? b.state[1] : b.state[0];
@@ -299,18 +342,7 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_PAIRS_MIN_BLO
     const vec2 ri = pos[i];
     const vec2 vi = vel[i];
     const double r_i = b.radius[i];
-    unsigned j_next = BDEM_STEP_PREFETCH ? b.nb_j[first + split * stride] : 0u;
-    for (unsigned k = split; k < n; ++k) {
-        const unsigned slot = first + k * stride;
-        unsigned j;
-        if (BDEM_STEP_PREFETCH) {
-            j = j_next;
-            if (k + 1 < n) {
-                j_next = b.nb_j[slot + stride];
-            }
-        } else {
-            j = b.nb_j[slot];
-        }
+    bdem_upper_neighbours<true>(b, p, [&](unsigned slot, unsigned j) {
         PairOutcome o;
         bdem_owned_pair(b, p, par, i, j, slot, ri, vi, r_i, pos, vel, s_in, s_out, &o);
         b.pair_force[slot] = o.force;
@@ -320,7 +352,7 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_PAIRS_MIN_BLO
             g.delta = o.delta;
             b.pair_geom[slot] = g;
         }
-    }
+    });
 }
 
 // The gather after bdem_pairs, steps 2 to 5: the forces of i's pairs in the CPU's order,
@@ -328,56 +360,29 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_PAIRS_MIN_BLO
 // canonical slots (in j's lists).
 extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK) bdem_gather(const Batch b, unsigned par) {
     const unsigned i = blockIdx.x * blockDim.x + threadIdx.x;
+    BDEM_STEP_BUFFERS(b, par);
     StepParticle p;
-    if (!bdem_step_begin(b, i, &p)) {
+    vec2 ri, vi;
+    if (!bdem_step_start(b, i, pos, vel, pos_out, vel_out, &p, &ri, &vi)) {
         return;
     }
-    const vec2* __restrict__ pos = par ? b.pos[1] : b.pos[0];
-    const vec2* __restrict__ vel = par ? b.vel[1] : b.vel[0];
-    vec2* __restrict__ pos_out = par ? b.pos[0] : b.pos[1];
-    vec2* __restrict__ vel_out = par ? b.vel[0] : b.vel[1];
-    const vec2 ri = pos[i];
-    const vec2 vi = vel[i];
-    if (!(p.fl & BDEM_FLAG_ACTIVE)) {
-        pos_out[i] = ri;
-        vel_out[i] = vi;
-        return;
-    }
-    bdem_step_particle(b, i, &p);
     const double r_i = b.radius[i];
-    const unsigned n = p.n, split = p.split, first = p.first, stride = p.stride;
     const vec2* __restrict__ pf = b.pair_force;
     const PairGeom* __restrict__ pg = b.pair_geom;
 
     vec2 f = bdem_zero();
     double c[BDEM_CONTRIB] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -BDEM_INF};
-    for (unsigned k = split; k < n; ++k) {
-        const unsigned slot = first + k * stride;
-        const vec2 fo = pf[slot];
-        f = bdem_add(f, fo);
+    // The stored force of a pair of i, added (j > i) or subtracted (j < i), and its record
+    // terms at i's end.
+    auto take = [&](unsigned at, bool upper) {
+        const vec2 fo = pf[at];
+        f = upper ? bdem_add(f, fo) : bdem_sub(f, fo);
         if (p.rec) {
-            const PairGeom g = pg[slot];
+            const PairGeom g = pg[at];
             bdem_pair_contrib(c, p.material, fo, g.normal, r_i, g.delta);
         }
-    }
-    unsigned c_next = (BDEM_STEP_PREFETCH && split > 0) ? b.nb_canon[first] : 0u;
-    for (unsigned k = 0; k < split; ++k) {
-        const unsigned slot = first + k * stride;
-        unsigned canon;
-        if (BDEM_STEP_PREFETCH) {
-            canon = c_next;
-            if (k + 1 < split) {
-                c_next = b.nb_canon[slot + stride];
-            }
-        } else {
-            canon = b.nb_canon[slot];
-        }
-        const vec2 fo = pf[canon];
-        f = bdem_sub(f, fo);
-        if (p.rec) {
-            const PairGeom g = pg[canon];
-            bdem_pair_contrib(c, p.material, fo, g.normal, r_i, g.delta);
-        }
-    }
+    };
+    bdem_upper_neighbours<false>(b, p, [&](unsigned slot, unsigned) { take(slot, true); });
+    bdem_lower_neighbours<false>(b, p, [&](unsigned, unsigned canon) { take(canon, false); });
     bdem_step_finish(b, p, par, i, ri, vi, f, c, pos_out, vel_out);
 }

@@ -181,6 +181,17 @@ fn emulated_kernels_follow_the_cpu_bit_for_bit() {
     assert_same_records(&cpu, &e, 1e-12, "cpu vs emulated kernels");
 }
 
+/// `rebuild_heavy_deck`, its started compression and the CPU's run over `n` record
+/// intervals, which must include rebuilds and bond breaks for the comparisons to test them.
+fn rebuild_heavy_cpu_run(n: usize) -> (Deck, Compression, Compression) {
+    let d = rebuild_heavy_deck();
+    let c0 = started(&d);
+    let cpu = cpu_records(c0.clone(), &d, 1 + n);
+    assert!(cpu.system.neighbors.builds > c0.system.neighbors.builds + 4, "the interval must include rebuilds");
+    assert!(cpu.system.bonds.breaks.len() >= 2, "and bond breaks");
+    (d, c0, cpu)
+}
+
 /// The neighbour loops of bdem_step without the prefetch of the next slot
 /// (BDEM_STEP_PREFETCH=0, the other setting of the tuning knob the device benchmark
 /// times) follow the CPU bit for bit too, rebuilds and breaks included.
@@ -190,12 +201,8 @@ fn emulated_kernels_without_prefetch_follow_the_cpu_bit_for_bit() {
     let Some(emu) = LIB.get_or_init(|| build_with(1, &["BDEM_STEP_PREFETCH=0"])).as_ref().and_then(entry_points) else {
         return;
     };
-    let d = rebuild_heavy_deck();
-    let c0 = started(&d);
     let n = 200;
-    let cpu = cpu_records(c0.clone(), &d, 1 + n);
-    assert!(cpu.system.neighbors.builds > c0.system.neighbors.builds + 4, "the interval must include rebuilds");
-    assert!(cpu.system.bonds.breaks.len() >= 2, "and bond breaks");
+    let (d, c0, cpu) = rebuild_heavy_cpu_run(n);
     let e = emulate(emu.kernels, vec![c0.clone()], &[&d], Some(n as u64 * c0.interval)).remove(0);
     assert_same_state(&cpu, &e, "cpu vs emulated kernels without prefetch");
     assert_same_records(&cpu, &e, 1e-12, "cpu vs emulated kernels without prefetch");
@@ -208,12 +215,8 @@ fn emulated_kernels_without_prefetch_follow_the_cpu_bit_for_bit() {
 #[test]
 fn emulated_pair_pass_follows_the_cpu_bit_for_bit() {
     let Some(k) = kernels() else { return };
-    let d = rebuild_heavy_deck();
-    let c0 = started(&d);
     let n = 200;
-    let cpu = cpu_records(c0.clone(), &d, 1 + n);
-    assert!(cpu.system.neighbors.builds > c0.system.neighbors.builds + 4, "the interval must include rebuilds");
-    assert!(cpu.system.bonds.breaks.len() >= 2, "and bond breaks");
+    let (d, c0, cpu) = rebuild_heavy_cpu_run(n);
     let max_steps = Some(n as u64 * c0.interval);
     let run = |pair_pass| {
         let opts = GpuOptions { max_steps, pair_pass: Some(pair_pass), ..GpuOptions::default() };

@@ -13,8 +13,9 @@
 //! and `bdem_maintain` (one block per sample: record, early stop, rebuild when due); with
 //! the pair pass ([`GpuOptions::pair_pass`]) three: `bdem_pairs` (each pair evaluated once,
 //! at its lower end) and `bdem_gather` (the sums and the integration) instead of
-//! `bdem_step`, the same operations in the same order. The launches of a step are captured `graph_steps` times into one CUDA graph, which the
-//! host launches again and again; between launches it reads only the samples' small
+//! `bdem_step`, the same operations in the same order. The launches of a step are
+//! captured `graph_steps` times into one CUDA graph, which the host launches again and
+//! again; between launches it reads only the samples' small
 //! bookkeeping (every `sync_every` launches) to learn when all have stopped. A stopped
 //! sample's threads return at once, and its state at the stop is kept in the snapshot
 //! arrays, so the samples of a batch need not stop together.

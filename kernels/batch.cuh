@@ -146,7 +146,7 @@ struct Batch {
     unsigned* nb_count;          // neighbours of each particle
     unsigned* nb_split;          // how many of them have a smaller index
     unsigned* nb_j;              // neighbour indices, ascending, M slots per particle
-    unsigned* nb_canon;          // for a neighbour j < i: the slot of i in j's list
+    unsigned* nb_twin;           // the slot of the same pair in the other end's list (j < i: canonical)
     unsigned* bond_id;           // bond of the pair of a canonical slot (j > i), or BDEM_NO_BOND
     PairState* state[2];         // history of the pair of a canonical slot
     unsigned* new_count;         // rebuild scratch: the same arrays for the new list

@@ -142,7 +142,7 @@ __device__ void bdem_rebuild(const Batch& b, const SampleParams* sp, SampleState
         }
     }
     __syncthreads();
-    // 3. The new list replaces the old; the slot of each pair at its lower end.
+    // 3. The new list replaces the old; the twin slots of each pair (nb_twin).
     for (unsigned i = sp->p0 + t; i < sp->p1; i += BDEM_MAINT_THREADS) {
         const size_t base = bdem_slot_first(sp, m, i);
         const unsigned stride = bdem_slot_stride(sp);
@@ -158,8 +158,11 @@ __device__ void bdem_rebuild(const Batch& b, const SampleParams* sp, SampleState
                 const size_t jb = bdem_slot_first(sp, m, j);
                 const unsigned js = b.new_split[j];
                 const int o = bdem_find(b.new_j + jb + (size_t)js * stride, stride, b.new_count[j] - js, i);
-                // o >= 0: the list is symmetric
-                b.nb_canon[at] = (unsigned)(jb + (size_t)(js + (unsigned)o) * stride);
+                // o >= 0: the list is symmetric. The twins of the pair's two slots: this
+                // thread writes both (the canonical slot's twin is written only here).
+                const size_t canon = jb + (size_t)(js + (unsigned)o) * stride;
+                b.nb_twin[at] = (unsigned)canon;
+                b.nb_twin[canon] = (unsigned)at;
             }
         }
         b.nb_count[i] = n;

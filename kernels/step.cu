@@ -25,8 +25,9 @@
 //   (from the history in j's slot), so every pair is evaluated at both ends;
 // - pair pass, `bdem_pairs` then `bdem_gather`: bdem_pairs evaluates each pair once, at its
 //   lower end, and stores its force (and, at a record step, its normal and overlap) in
-//   the pair's canonical slot (Batch::pair_force, pair_geom); bdem_gather does steps 2 to
-//   5, reading the forces of the pairs j < i from their canonical slots.
+//   the pair's canonical slot and in its twin, the slot of the pair in the upper end's
+//   list (Batch::pair_force, pair_geom, nb_twin); bdem_gather does steps 2 to 5, reading
+//   the stored forces from i's own slots.
 //
 // With --fmad=false the operations round as on the CPU, so the trajectory is the CPU's bit
 // for bit (tests/gpu_step_parity.rs).
@@ -72,6 +73,15 @@ __device__ __forceinline__ void bdem_pair_contrib(double* c, bool material, vec2
 // operations either way.
 #ifndef BDEM_STEP_PREFETCH
 #define BDEM_STEP_PREFETCH 1
+#endif
+// The pair pass's exchange of forces. 1: bdem_pairs stores each pair's force (and record
+// geometry) twice, in its canonical slot and in its twin (nb_twin, the slot of the lower
+// end in the upper end's list), so that bdem_gather reads only i's own slots, a row of
+// consecutive slots per warp and no index; 0: stored once, in the canonical slot, which
+// bdem_gather finds through nb_twin for the pairs j < i (one dependent, scattered load).
+// A tuning knob like the ones above: the same values summed in the same order.
+#ifndef BDEM_PAIRS_TWIN
+#define BDEM_PAIRS_TWIN 1
 #endif
 
 // What every kernel of the step knows of particle i, read once at its start.
@@ -260,7 +270,7 @@ template <bool WithJ, class Visit>
 __device__ __forceinline__ void bdem_lower_neighbours(const Batch& b, const StepParticle& p, Visit visit) {
     const unsigned split = p.split, first = p.first, stride = p.stride;
     unsigned j_next = (WithJ && BDEM_STEP_PREFETCH && split > 0) ? b.nb_j[first] : 0u;
-    unsigned c_next = (BDEM_STEP_PREFETCH && split > 0) ? b.nb_canon[first] : 0u;
+    unsigned c_next = (BDEM_STEP_PREFETCH && split > 0) ? b.nb_twin[first] : 0u;
     for (unsigned k = 0; k < split; ++k) {
         const unsigned slot = first + k * stride;
         unsigned j = 0u, canon;
@@ -271,13 +281,13 @@ __device__ __forceinline__ void bdem_lower_neighbours(const Batch& b, const Step
                 if (WithJ) {
                     j_next = b.nb_j[slot + stride];
                 }
-                c_next = b.nb_canon[slot + stride];
+                c_next = b.nb_twin[slot + stride];
             }
         } else {
             if (WithJ) {
                 j = b.nb_j[slot];
             }
-            canon = b.nb_canon[slot];
+            canon = b.nb_twin[slot];
         }
         visit(j, canon);
     }
@@ -345,19 +355,26 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK, BDEM_PAIRS_MIN_BLO
     bdem_upper_neighbours<true>(b, p, [&](unsigned slot, unsigned j) {
         PairOutcome o;
         bdem_owned_pair(b, p, par, i, j, slot, ri, vi, r_i, pos, vel, s_in, s_out, &o);
+        const unsigned twin = BDEM_PAIRS_TWIN ? b.nb_twin[slot] : 0u;
         b.pair_force[slot] = o.force;
+        if (BDEM_PAIRS_TWIN) {
+            b.pair_force[twin] = o.force;
+        }
         if (p.rec) {
             PairGeom g;
             g.normal = o.normal;
             g.delta = o.delta;
             b.pair_geom[slot] = g;
+            if (BDEM_PAIRS_TWIN) {
+                b.pair_geom[twin] = g;
+            }
         }
     });
 }
 
 // The gather after bdem_pairs, steps 2 to 5: the forces of i's pairs in the CPU's order,
-// + those of the pairs j > i from i's own slots, - those of the pairs j < i from their
-// canonical slots (in j's lists).
+// + those of the pairs j > i, then - those of the pairs j < i, all from i's own slots
+// (BDEM_PAIRS_TWIN), or those of the pairs j < i from their canonical slots in j's lists.
 extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK) bdem_gather(const Batch b, unsigned par) {
     const unsigned i = blockIdx.x * blockDim.x + threadIdx.x;
     BDEM_STEP_BUFFERS(b, par);
@@ -382,7 +399,17 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK) bdem_gather(const 
             bdem_pair_contrib(c, p.material, fo, g.normal, r_i, g.delta);
         }
     };
-    bdem_upper_neighbours<false>(b, p, [&](unsigned slot, unsigned) { take(slot, true); });
-    bdem_lower_neighbours<false>(b, p, [&](unsigned, unsigned canon) { take(canon, false); });
+    if (BDEM_PAIRS_TWIN) {
+        // Every force of i's pairs is in i's own slots (bdem_pairs stored it in the twin).
+        for (unsigned k = p.split; k < p.n; ++k) {
+            take(p.first + k * p.stride, true);
+        }
+        for (unsigned k = 0; k < p.split; ++k) {
+            take(p.first + k * p.stride, false);
+        }
+    } else {
+        bdem_upper_neighbours<false>(b, p, [&](unsigned slot, unsigned) { take(slot, true); });
+        bdem_lower_neighbours<false>(b, p, [&](unsigned, unsigned canon) { take(canon, false); });
+    }
     bdem_step_finish(b, p, par, i, ri, vi, f, c, pos_out, vel_out);
 }

@@ -229,6 +229,24 @@ fn emulated_pair_pass_follows_the_cpu_bit_for_bit() {
     assert_same_records(&fused, &two, 0.0, "fused vs pair pass");
 }
 
+/// The pair pass with each force stored once, in the pair's canonical slot, and found by
+/// bdem_gather through nb_twin (BDEM_PAIRS_TWIN=0, the other setting of the tuning knob
+/// the device benchmark times) follows the CPU bit for bit too, rebuilds and breaks
+/// included.
+#[test]
+fn emulated_pair_pass_without_twin_stores_follows_the_cpu_bit_for_bit() {
+    static LIB: OnceLock<Option<libloading::Library>> = OnceLock::new();
+    let Some(emu) = LIB.get_or_init(|| build_with(1, &["BDEM_PAIRS_TWIN=0"])).as_ref().and_then(entry_points) else {
+        return;
+    };
+    let n = 200;
+    let (d, c0, cpu) = rebuild_heavy_cpu_run(n);
+    let opts = GpuOptions { max_steps: Some(n as u64 * c0.interval), pair_pass: Some(true), ..GpuOptions::default() };
+    let e = emulate_with(emu.kernels, vec![c0.clone()], &[&d], opts).remove(0).unwrap();
+    assert_same_state(&cpu, &e, "cpu vs emulated pair pass without twin stores");
+    assert_same_records(&cpu, &e, 1e-12, "cpu vs emulated pair pass without twin stores");
+}
+
 #[test]
 fn emulated_full_run_stops_where_the_cpu_stops() {
     let Some(k) = kernels() else { return };

@@ -16,8 +16,11 @@
 //! slots are slot-major, so the threads of a warp (consecutive particles) read one row k
 //! of consecutive slots together (coalesced loads of lists and histories). Particle i's
 //! `nb_count[i]` neighbours are ascending, the first `nb_split[i]` of them below i. The
-//! history of the pair (i, j), i < j, lives in i's slot of j (its *canonical* slot); j's
-//! slot of i holds the index of that canonical slot in `nb_canon`.
+//! history of the pair (i, j), i < j, lives in i's slot of j (its *canonical* slot). Each
+//! slot's `nb_twin` is the slot of the same pair in the other end's list: j's slot of i
+//! holds the canonical slot, and the canonical slot holds j's slot of i (where the pair
+//! pass's `bdem_pairs` stores the pair's force a second time, so that `bdem_gather` reads
+//! only i's own slots).
 
 use crate::law::{ContactParams, PairState};
 use crate::math::{Real, Vec2};
@@ -254,8 +257,8 @@ pub struct BatchPointers {
     pub nb_split: u64,
     /// u32 neighbours, M per particle.
     pub nb_j: u64,
-    /// u32 canonical slots.
-    pub nb_canon: u64,
+    /// u32 slot of the same pair in the other end's list.
+    pub nb_twin: u64,
     /// u32 bond ids.
     pub bond_id: u64,
     /// PairState, two buffers.
@@ -354,8 +357,9 @@ pub struct HostBatch {
     pub nb_split: Vec<u32>,
     /// Neighbours (M per particle).
     pub nb_j: Vec<u32>,
-    /// Canonical slots.
-    pub nb_canon: Vec<u32>,
+    /// The slot of the same pair in the other end's list (for j < i the canonical slot,
+    /// for j > i the slot of i in j's list).
+    pub nb_twin: Vec<u32>,
     /// Bond ids of canonical slots.
     pub bond_id: Vec<u32>,
     /// Pair history of canonical slots.
@@ -496,7 +500,7 @@ pub fn build(comps: &[&Compression], setups: &[SampleSetup]) -> Result<HostBatch
     }
     let mut b = HostBatch { m: m as u32, ..Default::default() };
     b.nb_j = vec![0; total * m];
-    b.nb_canon = vec![0; total * m];
+    b.nb_twin = vec![0; total * m];
     b.bond_id = vec![NO_BOND; total * m];
     b.pair_state = vec![PairState::default(); total * m];
     let mut p0 = 0usize;
@@ -530,7 +534,9 @@ pub fn build(comps: &[&Compression], setups: &[SampleSetup]) -> Result<HostBatch
                 } else {
                     let lj = &list[j as usize];
                     let at = lj.binary_search_by_key(&(k as u32), |e| e.0).expect("the full list is symmetric");
-                    b.nb_canon[at_slot] = slot_index(p0, p1, m, p0 + j as usize, at) as u32;
+                    let canon = slot_index(p0, p1, m, p0 + j as usize, at);
+                    b.nb_twin[at_slot] = canon as u32;
+                    b.nb_twin[canon] = at_slot as u32;
                 }
             }
         }
@@ -651,8 +657,9 @@ mod tests {
     }
 
     /// Two copies of a sample in a batch: the second is the first shifted by its particle
-    /// count; the pair list read back equals the system's, history and bonds included; every
-    /// canonical slot points at the entry of the other end.
+    /// count; the pair list read back equals the system's, history and bonds included; the
+    /// twin of every slot of a neighbour j < i is the pair's canonical slot, in j's list, and
+    /// twins point at each other.
     #[test]
     fn round_trip_keeps_the_system() {
         let (_, c) = small();
@@ -670,12 +677,16 @@ mod tests {
             let (p0, p1) = if i < n { (0, n) } else { (n, 2 * n) };
             for k in 0..b.nb_split[i] as usize {
                 let j = b.nb_j[slot_index(p0, p1, m, i, k)] as usize;
-                let cs = b.nb_canon[slot_index(p0, p1, m, i, k)] as usize;
+                let cs = b.nb_twin[slot_index(p0, p1, m, i, k)] as usize;
                 assert!((p0 * m..p1 * m).contains(&cs), "the canonical slot lies in the sample's slots");
                 assert_eq!(p0 + (cs - p0 * m) % (p1 - p0), j, "the canonical slot is one of j's");
                 let row = (cs - p0 * m) / (p1 - p0);
                 assert!(row >= b.nb_split[j] as usize && row < b.nb_count[j] as usize);
                 assert_eq!(b.nb_j[cs] as usize, i);
+            }
+            for k in 0..b.nb_count[i] as usize {
+                let at = slot_index(p0, p1, m, i, k);
+                assert_eq!(b.nb_twin[b.nb_twin[at] as usize] as usize, at, "twins point at each other");
             }
         }
         assert!(c.system.bonds.intact() > 0);

@@ -246,7 +246,7 @@ struct BatchArrays<K: ArrayKind> {
     nb_count: K::Arr<u32>,
     nb_split: K::Arr<u32>,
     nb_j: K::Arr<u32>,
-    nb_canon: K::Arr<u32>,
+    nb_twin: K::Arr<u32>,
     bond_id: K::Arr<u32>,
     state: [K::Arr<PairState>; 2],
     new_count: K::Arr<u32>,
@@ -289,7 +289,7 @@ impl<K: ArrayKind> BatchArrays<K> {
             nb_count: k.copy(&b.nb_count)?,
             nb_split: k.copy(&b.nb_split)?,
             nb_j: k.copy(&b.nb_j)?,
-            nb_canon: k.copy(&b.nb_canon)?,
+            nb_twin: k.copy(&b.nb_twin)?,
             bond_id: k.copy(&b.bond_id)?,
             state: [k.copy(&b.pair_state)?, k.copy(&b.pair_state)?],
             new_count: k.zeros(n)?,
@@ -325,7 +325,7 @@ impl<K: ArrayKind> BatchArrays<K> {
             + K::bytes(&self.nb_count)
             + K::bytes(&self.nb_split)
             + K::bytes(&self.nb_j)
-            + K::bytes(&self.nb_canon)
+            + K::bytes(&self.nb_twin)
             + K::bytes(&self.bond_id)
             + self.state.iter().map(K::bytes).sum::<usize>()
             + K::bytes(&self.new_count)
@@ -367,7 +367,7 @@ impl<K: ArrayKind> BatchArrays<K> {
             nb_count: k.ptr(&mut self.nb_count),
             nb_split: k.ptr(&mut self.nb_split),
             nb_j: k.ptr(&mut self.nb_j),
-            nb_canon: k.ptr(&mut self.nb_canon),
+            nb_twin: k.ptr(&mut self.nb_twin),
             bond_id: k.ptr(&mut self.bond_id),
             state: {
                 let [a, b] = &mut self.state;

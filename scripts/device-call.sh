@@ -9,7 +9,9 @@
 # DEADLINE (s after the start, default 560) bounds the whole call; GPU_CHECK_SANITIZE=0 leaves
 # out the compute-sanitizer rows of the check (about a minute); GPU_CHECK_FULL=1 adds the
 # paper preset's GPU-vs-CPU run as the check's last row (about 4 minutes); GPU_PROFILE=1
-# profiles the kernels after the check (scripts/gpu-profile.sh, $OUT/profile.txt). Each row is also
+# profiles the kernels after the check (scripts/gpu-profile.sh, $OUT/profile.txt), and the
+# study shards then run with the fastest setting it timed (STUDY_FASTEST=0: the built-in
+# one). Each row is also
 # printed as a `ROW` line into $OUT/check.txt as it ends, so a call cut short keeps them. To go on with shards an
 # earlier call left unfinished, put its shard-I-of-N.tar.gz files in .devstudy/ (ignored by
 # git), carry it too (carry [".devbin", ".devstudy"]) and set GPU_STUDY_RESUME=.devstudy.
@@ -51,6 +53,14 @@ if [[ $rc -eq 0 && -n "${STUDY_SHARDS:-}" ]]; then
         echo "study: ${left} s left, benchmark rate ${rate} particle-steps/s -> batch ${BDEM_GPU_BATCH}"
     fi
     export BDEM_GPU_BATCH
+    # The fastest step form and tuning of the profile just run (its BEST line), unless
+    # STUDY_FASTEST=0: every setting gives the same bits, so only the wall time changes.
+    best="$(grep '^BEST ' "$OUT/profile.txt" 2>/dev/null | tail -1)"
+    if [[ "${STUDY_FASTEST:-1}" != 0 && -n "$best" ]]; then
+        export BDEM_GPU_PAIR_PASS="$(awk '{print $3}' <<<"$best")"
+        export BDEM_KERNEL_DEFINES="$(cut -d' ' -f4- <<<"$best")"
+        echo "study: the profile's fastest setting: BDEM_GPU_PAIR_PASS=$BDEM_GPU_PAIR_PASS BDEM_KERNEL_DEFINES=\"$BDEM_KERNEL_DEFINES\" ($(awk '{print $2}' <<<"$best") particle-steps/s)"
+    fi
     # Checkpoints of unfinished runs do not come back from the device machine (too big):
     # run each batch in two segments only (20,000 steps, then the rest), not every 120 s.
     export BDEM_STUDY_CHECKPOINT_S="${BDEM_STUDY_CHECKPOINT_S:-100000}"

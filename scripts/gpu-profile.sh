@@ -58,8 +58,20 @@ for v in "${variants[@]}"; do
         v="${v#pair:}"
     fi
     echo "== BDEM_GPU_PAIR_PASS=$pp BDEM_KERNEL_DEFINES=\"$v\"" >>"$out"
+    one="$(mktemp)"
     BDEM_GPU_PAIR_PASS=$pp BDEM_KERNEL_DEFINES="$v" timeout 120 "$BDEM" bench --threads 1 --steps 10 \
-        --gpu-batch "$B" --gpu-steps "${PROFILE_STEPS:-4000}" >>"$out" 2>&1
-    echo "bench exit $?" >>"$out"
+        --gpu-batch "$B" --gpu-steps "${PROFILE_STEPS:-4000}" >"$one" 2>&1
+    echo "bench exit $?" >>"$one"
+    cat "$one" >>"$out"
+    # the GPU row of the batch: samples, particles, steps, particle-steps/s, ...
+    rate=$(awk -v b="$B" '$1 == b && $4 ~ /^[0-9.]+e[+]?[0-9]+$/ {r = $4} END {printf "%.4e\n", r + 0}' "$one")
+    rm -f "$one"
+    echo "$rate $pp $v" >>"$out.rates"
 done
-grep -E '^==|^ +[0-9]+ +[0-9]+ +[0-9.]+ +[0-9.e+]+' "$out" | tail -24
+# The fastest setting, for whoever runs next on this machine (scripts/device-call.sh runs
+# the study with it: every setting gives the same bits): "BEST rate pair_pass defines".
+if [[ -s "$out.rates" ]]; then
+    sort -g -r "$out.rates" | head -1 | awk '{d = ""; for (k = 3; k <= NF; k++) d = d (k > 3 ? " " : "") $k; print "BEST", $1, $2, d}' >>"$out"
+    rm -f "$out.rates"
+fi
+grep -E '^==|^BEST|^ +[0-9]+ +[0-9]+ +[0-9.]+ +[0-9.e+]+' "$out" | tail -25

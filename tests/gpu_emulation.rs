@@ -201,11 +201,20 @@ fn emulated_kernels_without_prefetch_follow_the_cpu_bit_for_bit() {
     let Some(emu) = LIB.get_or_init(|| build_with(1, &["BDEM_STEP_PREFETCH=0"])).as_ref().and_then(entry_points) else {
         return;
     };
+    tuned_kernels_follow_the_cpu(emu.kernels, false, "emulated kernels without prefetch");
+}
+
+/// The rebuild-heavy run (200 record intervals) on the emulated kernels `k`, fused or
+/// with the pair pass: state bit for bit the CPU's, records to 1e-12 (what a setting of
+/// the tuning macros must keep).
+fn tuned_kernels_follow_the_cpu(k: HostKernels, pair_pass: bool, what: &str) {
     let n = 200;
     let (d, c0, cpu) = rebuild_heavy_cpu_run(n);
-    let e = emulate(emu.kernels, vec![c0.clone()], &[&d], Some(n as u64 * c0.interval)).remove(0);
-    assert_same_state(&cpu, &e, "cpu vs emulated kernels without prefetch");
-    assert_same_records(&cpu, &e, 1e-12, "cpu vs emulated kernels without prefetch");
+    let opts =
+        GpuOptions { max_steps: Some(n as u64 * c0.interval), pair_pass: Some(pair_pass), ..GpuOptions::default() };
+    let e = emulate_with(k, vec![c0.clone()], &[&d], opts).remove(0).unwrap();
+    assert_same_state(&cpu, &e, &format!("cpu vs {what}"));
+    assert_same_records(&cpu, &e, 1e-12, &format!("cpu vs {what}"));
 }
 
 /// The pair pass (`bdem_pairs` evaluates each pair once at its lower end and stores its
@@ -239,12 +248,7 @@ fn emulated_pair_pass_without_twin_stores_follows_the_cpu_bit_for_bit() {
     let Some(emu) = LIB.get_or_init(|| build_with(1, &["BDEM_PAIRS_TWIN=0"])).as_ref().and_then(entry_points) else {
         return;
     };
-    let n = 200;
-    let (d, c0, cpu) = rebuild_heavy_cpu_run(n);
-    let opts = GpuOptions { max_steps: Some(n as u64 * c0.interval), pair_pass: Some(true), ..GpuOptions::default() };
-    let e = emulate_with(emu.kernels, vec![c0.clone()], &[&d], opts).remove(0).unwrap();
-    assert_same_state(&cpu, &e, "cpu vs emulated pair pass without twin stores");
-    assert_same_records(&cpu, &e, 1e-12, "cpu vs emulated pair pass without twin stores");
+    tuned_kernels_follow_the_cpu(emu.kernels, true, "emulated pair pass without twin stores");
 }
 
 #[test]

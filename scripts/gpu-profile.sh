@@ -66,7 +66,7 @@ for v in "${variants[@]}"; do
     # the GPU row of the batch: samples, particles, steps, particle-steps/s, ...
     rate=$(awk -v b="$B" '$1 == b && $4 ~ /^[0-9.]+e[+]?[0-9]+$/ {r = $4} END {printf "%.4e\n", r + 0}' "$one")
     rm -f "$one"
-    echo "$rate $pp $v" >>"$out.rates"
+    [[ "$rate" != 0.0000e+00 ]] && echo "$rate $pp $v" >>"$out.rates"
 done
 # The fastest setting, for whoever runs next on this machine (scripts/device-call.sh runs
 # the study with it: every setting gives the same bits): "BEST rate pair_pass defines".

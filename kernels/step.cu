@@ -399,16 +399,14 @@ extern "C" __global__ void __launch_bounds__(BDEM_STEP_BLOCK) bdem_gather(const 
             bdem_pair_contrib(c, p.material, fo, g.normal, r_i, g.delta);
         }
     };
+    bdem_upper_neighbours<false>(b, p, [&](unsigned slot, unsigned) { take(slot, true); });
     if (BDEM_PAIRS_TWIN) {
-        // Every force of i's pairs is in i's own slots (bdem_pairs stored it in the twin).
-        for (unsigned k = p.split; k < p.n; ++k) {
-            take(p.first + k * p.stride, true);
-        }
+        // The forces of the pairs j < i are in i's own slots too (bdem_pairs stored them
+        // in the twins).
         for (unsigned k = 0; k < p.split; ++k) {
             take(p.first + k * p.stride, false);
         }
     } else {
-        bdem_upper_neighbours<false>(b, p, [&](unsigned slot, unsigned) { take(slot, true); });
         bdem_lower_neighbours<false>(b, p, [&](unsigned, unsigned canon) { take(canon, false); });
     }
     bdem_step_finish(b, p, par, i, ri, vi, f, c, pos_out, vel_out);

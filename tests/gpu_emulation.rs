@@ -197,17 +197,15 @@ fn rebuild_heavy_cpu_run(n: usize) -> (Deck, Compression, Compression) {
 /// times) follow the CPU bit for bit too, rebuilds and breaks included.
 #[test]
 fn emulated_kernels_without_prefetch_follow_the_cpu_bit_for_bit() {
-    static LIB: OnceLock<Option<libloading::Library>> = OnceLock::new();
-    let Some(emu) = LIB.get_or_init(|| build_with(1, &["BDEM_STEP_PREFETCH=0"])).as_ref().and_then(entry_points) else {
-        return;
-    };
-    tuned_kernels_follow_the_cpu(emu.kernels, false, "emulated kernels without prefetch");
+    tuned_kernels_follow_the_cpu(&["BDEM_STEP_PREFETCH=0"], false, "emulated kernels without prefetch");
 }
 
-/// The rebuild-heavy run (200 record intervals) on the emulated kernels `k`, fused or
-/// with the pair pass: state bit for bit the CPU's, records to 1e-12 (what a setting of
-/// the tuning macros must keep).
-fn tuned_kernels_follow_the_cpu(k: HostKernels, pair_pass: bool, what: &str) {
+/// The rebuild-heavy run (200 record intervals) on the kernels emulated with the tuning
+/// macros `defines`, fused or with the pair pass: state bit for bit the CPU's, records to
+/// 1e-12 (what a setting of the tuning macros must keep).
+fn tuned_kernels_follow_the_cpu(defines: &[&str], pair_pass: bool, what: &str) {
+    let Some(lib) = build_with(1, defines) else { return };
+    let Some(k) = entry_points(&lib).map(|e| e.kernels) else { return };
     let n = 200;
     let (d, c0, cpu) = rebuild_heavy_cpu_run(n);
     let opts =
@@ -244,11 +242,7 @@ fn emulated_pair_pass_follows_the_cpu_bit_for_bit() {
 /// included.
 #[test]
 fn emulated_pair_pass_without_twin_stores_follows_the_cpu_bit_for_bit() {
-    static LIB: OnceLock<Option<libloading::Library>> = OnceLock::new();
-    let Some(emu) = LIB.get_or_init(|| build_with(1, &["BDEM_PAIRS_TWIN=0"])).as_ref().and_then(entry_points) else {
-        return;
-    };
-    tuned_kernels_follow_the_cpu(emu.kernels, true, "emulated pair pass without twin stores");
+    tuned_kernels_follow_the_cpu(&["BDEM_PAIRS_TWIN=0"], true, "emulated pair pass without twin stores");
 }
 
 #[test]

@@ -158,14 +158,9 @@ pub fn data_file(case: &Case, bonds: &[(usize, usize)]) -> String {
     s
 }
 
-/// The LIGGGHTS input deck of a case (see the module documentation for each block).
-pub fn deck(case: &Case, bonds: &[(usize, usize)]) -> String {
-    if case.sample.is_some() {
-        return super::sample::sample_deck(case, num);
-    }
-    let l = &case.law;
-    let dt = case.dt();
-    let masses = case.masses();
+/// The first lines of every generated LIGGGHTS deck: where it comes from and the first
+/// line of the case's description, as comments.
+pub(crate) fn deck_header(case: &Case) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -175,6 +170,18 @@ pub fn deck(case: &Case, bonds: &[(usize, usize)]) -> String {
     for line in case.description.lines().filter(|l| !l.trim().is_empty()).take(1) {
         let _ = writeln!(s, "# {}", line.trim());
     }
+    s
+}
+
+/// The LIGGGHTS input deck of a case (see the module documentation for each block).
+pub fn deck(case: &Case, bonds: &[(usize, usize)]) -> String {
+    if case.sample.is_some() {
+        return super::sample::sample_deck(case, num);
+    }
+    let l = &case.law;
+    let dt = case.dt();
+    let masses = case.masses();
+    let mut s = deck_header(case);
     let _ = writeln!(s, "units si");
     let _ = writeln!(s, "atom_style {}", if l.bonded { "hybrid granular molecular" } else { "granular" });
     let _ = writeln!(s, "atom_modify map array");

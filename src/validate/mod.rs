@@ -219,14 +219,19 @@ pub fn run_bdem_side(case: &Case) -> Result<(BdemRun, Option<BdemRun>, f64), Val
     Ok((main, other, t0.elapsed().as_secs_f64()))
 }
 
-/// [`run_bdem_side`] for a loop over cases: `Ok(Err(result))`, a result with one failed
-/// check, when the engine refused the case (the loop records it and goes on to the next
-/// case); any other error ends the loop.
-#[allow(clippy::type_complexity)]
-fn bdem_side_or_failed(case: &Case) -> Result<Result<(BdemRun, Option<BdemRun>, f64), CaseResult>, ValidateError> {
+/// [`run_bdem_side`] for a loop over cases: `None` when the engine refused the case, whose
+/// result (one failed check) is then pushed onto `results` for the loop to go on to the
+/// next case; any other error ends the loop.
+fn bdem_side_or_record_failure(
+    case: &Case,
+    results: &mut Vec<CaseResult>,
+) -> Result<Option<(BdemRun, Option<BdemRun>, f64)>, ValidateError> {
     match run_bdem_side(case) {
-        Ok(r) => Ok(Ok(r)),
-        Err(e @ ValidateError::Engine { .. }) => Ok(Err(failed_result(case, empty_run(case), 0.0, e.to_string()))),
+        Ok(r) => Ok(Some(r)),
+        Err(e @ ValidateError::Engine { .. }) => {
+            results.push(failed_result(case, empty_run(case), 0.0, e.to_string()));
+            Ok(None)
+        }
         Err(e) => Err(e),
     }
 }
@@ -261,12 +266,8 @@ pub(crate) fn failed_result(case: &Case, bdem: BdemRun, secs: f64, message: Stri
 pub fn validate_liggghts(cases: &[Case], lig: &Liggghts, report_dir: &Path) -> Result<Vec<CaseResult>, ValidateError> {
     let mut results = Vec::new();
     for case in cases {
-        let (bdem, other, secs) = match bdem_side_or_failed(case)? {
-            Ok(r) => r,
-            Err(failed) => {
-                results.push(failed);
-                continue;
-            }
+        let Some((bdem, other, secs)) = bdem_side_or_record_failure(case, &mut results)? else {
+            continue;
         };
         let dir = report_dir.join(&case.name);
         let r = match lig.run_case(case, &bdem.bonds, &dir) {
@@ -303,12 +304,8 @@ pub fn compare_with_references(
 ) -> Result<Vec<CaseResult>, ValidateError> {
     let mut results = Vec::new();
     for case in cases {
-        let (bdem, other, secs) = match bdem_side_or_failed(case)? {
-            Ok(r) => r,
-            Err(failed) => {
-                results.push(failed);
-                continue;
-            }
+        let Some((bdem, other, secs)) = bdem_side_or_record_failure(case, &mut results)? else {
+            continue;
         };
         let dir = ref_dir.join(&case.name);
         let read = |f: &str| std::fs::read_to_string(dir.join(f)).map_err(|e| io_err(&dir.join(f), e));

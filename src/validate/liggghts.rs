@@ -378,17 +378,15 @@ impl Liggghts {
     /// `liggghts` on PATH. A missing binary is [`ValidateError::PeerMissing`] with the
     /// install hint.
     pub fn find(explicit: Option<&Path>) -> Result<Liggghts, ValidateError> {
-        let wanted: PathBuf = match explicit {
-            Some(p) => p.to_path_buf(),
-            None => std::env::var_os("BDEM_LIGGGHTS").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("liggghts")),
-        };
-        find_on_path(&wanted).map(|binary| Liggghts { binary }).ok_or_else(|| ValidateError::PeerMissing {
-            peer: "LIGGGHTS".into(),
-            binary: wanted.display().to_string(),
-            hint: "install it with `apt-get install liggghts` (Debian/Ubuntu, LIGGGHTS-PUBLIC 3.8.0), \
-                   or give its path with --liggghts PATH or env BDEM_LIGGGHTS"
-                .into(),
-        })
+        find_peer(
+            explicit,
+            "BDEM_LIGGGHTS",
+            "liggghts",
+            "LIGGGHTS",
+            "install it with `apt-get install liggghts` (Debian/Ubuntu, LIGGGHTS-PUBLIC 3.8.0), \
+             or give its path with --liggghts PATH or env BDEM_LIGGGHTS",
+        )
+        .map(|binary| Liggghts { binary })
     }
 
     /// The version banner, the first line LIGGGHTS prints, e.g.
@@ -464,6 +462,27 @@ impl Liggghts {
     }
 }
 
+/// A peer code's binary: `explicit` (a path or a name), else env `env_var`, else
+/// `default_name`, looked up with [`find_on_path`]. Not found: [`ValidateError::PeerMissing`]
+/// naming the peer, the binary looked for and `hint` (how to install it or point to it).
+pub fn find_peer(
+    explicit: Option<&Path>,
+    env_var: &str,
+    default_name: &str,
+    peer: &str,
+    hint: &str,
+) -> Result<PathBuf, ValidateError> {
+    let wanted: PathBuf = match explicit {
+        Some(p) => p.to_path_buf(),
+        None => std::env::var_os(env_var).map(PathBuf::from).unwrap_or_else(|| PathBuf::from(default_name)),
+    };
+    find_on_path(&wanted).ok_or_else(|| ValidateError::PeerMissing {
+        peer: peer.into(),
+        binary: wanted.display().to_string(),
+        hint: hint.into(),
+    })
+}
+
 /// `name` itself when it is a path to a file, else the first `PATH` entry holding it.
 pub fn find_on_path(name: &Path) -> Option<PathBuf> {
     if name.components().count() > 1 {
@@ -482,6 +501,24 @@ pub fn debian_package_version() -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A binary given by path is found when it is a file; a missing one is `PeerMissing`
+    /// naming the peer, the path looked for and the hint.
+    #[test]
+    fn peer_binary_by_path_or_a_clear_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let exe = dir.path().join("peer-code");
+        std::fs::write(&exe, "").unwrap();
+        assert_eq!(find_peer(Some(&exe), "BDEM_NO_SUCH_VAR", "x", "Peer", "hint").unwrap(), exe);
+        let missing = dir.path().join("absent");
+        match find_peer(Some(&missing), "BDEM_NO_SUCH_VAR", "x", "Peer", "apt-get install peer") {
+            Err(ValidateError::PeerMissing { peer, binary, hint }) => {
+                assert_eq!((peer.as_str(), hint.as_str()), ("Peer", "apt-get install peer"));
+                assert_eq!(binary, missing.display().to_string());
+            }
+            other => panic!("expected PeerMissing, got {other:?}"),
+        }
+    }
 
     /// The dump parser reads the columns by name and every digit of %.17g.
     #[test]

@@ -56,7 +56,7 @@
 use super::case::{Case, Peer, Quantity};
 use super::compare::{compare_case, CaseComparison, Check};
 use super::engine::{build_system, BdemRun};
-use super::liggghts::find_on_path;
+use super::liggghts::find_peer;
 use super::{report, write_peer_references, CaseResult, Frame, PeerInfo, ProvenanceText, Trajectory, ValidateError};
 use crate::damping::DampingModel;
 use crate::law::BreakMode;
@@ -480,17 +480,15 @@ impl Yade {
     /// Finds the binary: `explicit` (a path or a name), else env `BDEM_YADE`, else `yade`
     /// on PATH. A missing binary is [`ValidateError::PeerMissing`] with the install hint.
     pub fn find(explicit: Option<&Path>) -> Result<Yade, ValidateError> {
-        let wanted: PathBuf = match explicit {
-            Some(p) => p.to_path_buf(),
-            None => std::env::var_os("BDEM_YADE").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("yade")),
-        };
-        find_on_path(&wanted).map(|binary| Yade { binary }).ok_or_else(|| ValidateError::PeerMissing {
-            peer: YADE.into(),
-            binary: wanted.display().to_string(),
-            hint: "install it with `apt-get install --no-install-recommends yade` (Debian/Ubuntu, YADE 2023.02a), \
-                   or give its path with --yade PATH or env BDEM_YADE"
-                .into(),
-        })
+        find_peer(
+            explicit,
+            "BDEM_YADE",
+            "yade",
+            YADE,
+            "install it with `apt-get install --no-install-recommends yade` (Debian/Ubuntu, YADE 2023.02a), \
+             or give its path with --yade PATH or env BDEM_YADE",
+        )
+        .map(|binary| Yade { binary })
     }
 
     /// The version line, e.g. `Yade version: 2023.02a`, from `yade --version`.

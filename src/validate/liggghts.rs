@@ -159,8 +159,11 @@ pub fn data_file(case: &Case, bonds: &[(usize, usize)]) -> String {
 }
 
 /// The first lines of every generated LIGGGHTS deck: where it comes from and the first
-/// line of the case's description, as comments.
-pub(crate) fn deck_header(case: &Case) -> String {
+/// line of the case's description as comments, then the setup both deck kinds share (SI
+/// units, `atom_style`, a 2D box fixed in x and y and periodic in z, no Newton pairs,
+/// ghost velocities, the data file, each atom's mass set to bdem's 4/3 pi R^3 rho, and
+/// the neighbour skin [`SKIN_M`] binned).
+pub(crate) fn deck_header(case: &Case, atom_style: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -170,6 +173,19 @@ pub(crate) fn deck_header(case: &Case) -> String {
     for line in case.description.lines().filter(|l| !l.trim().is_empty()).take(1) {
         let _ = writeln!(s, "# {}", line.trim());
     }
+    let _ = writeln!(s, "units si");
+    let _ = writeln!(s, "atom_style {atom_style}");
+    let _ = writeln!(s, "atom_modify map array");
+    let _ = writeln!(s, "dimension 2");
+    let _ = writeln!(s, "boundary f f p");
+    let _ = writeln!(s, "newton off");
+    let _ = writeln!(s, "communicate single vel yes");
+    let _ = writeln!(s, "read_data {DATA_FILE}");
+    let _ = writeln!(s, "# 3D sphere masses 4/3 pi R^3 rho, exactly bdem's");
+    for (k, m) in case.masses().iter().enumerate() {
+        let _ = writeln!(s, "set atom {} mass {}", k + 1, num(*m));
+    }
+    let _ = writeln!(s, "neighbor {} bin", num(SKIN_M));
     s
 }
 
@@ -180,21 +196,7 @@ pub fn deck(case: &Case, bonds: &[(usize, usize)]) -> String {
     }
     let l = &case.law;
     let dt = case.dt();
-    let masses = case.masses();
-    let mut s = deck_header(case);
-    let _ = writeln!(s, "units si");
-    let _ = writeln!(s, "atom_style {}", if l.bonded { "hybrid granular molecular" } else { "granular" });
-    let _ = writeln!(s, "atom_modify map array");
-    let _ = writeln!(s, "dimension 2");
-    let _ = writeln!(s, "boundary f f p");
-    let _ = writeln!(s, "newton off");
-    let _ = writeln!(s, "communicate single vel yes");
-    let _ = writeln!(s, "read_data {DATA_FILE}");
-    let _ = writeln!(s, "# 3D sphere masses 4/3 pi R^3 rho, exactly bdem's");
-    for (k, m) in masses.iter().enumerate() {
-        let _ = writeln!(s, "set atom {} mass {}", k + 1, num(*m));
-    }
-    let _ = writeln!(s, "neighbor {} bin", num(SKIN_M));
+    let mut s = deck_header(case, if l.bonded { "hybrid granular molecular" } else { "granular" });
     let _ = writeln!(s, "neigh_modify delay 0{}", if l.bonded { " exclude molecule all" } else { "" });
     let _ = writeln!(s, "fix m1 all property/global kn peratomtypepair 1 {}", num(l.k_n_n_per_m));
     let _ = writeln!(s, "fix m2 all property/global kt peratomtypepair 1 {}", num(l.k_t_n_per_m));

@@ -445,24 +445,10 @@ pub fn sample_data_file(case: &Case, num: impl Fn(Real) -> String) -> String {
 
 /// The LIGGGHTS deck of a sample case.
 pub fn sample_deck(case: &Case, num: impl Fn(Real) -> String) -> String {
-    use super::liggghts::{DATA_FILE, DUMP_FILE};
+    use super::liggghts::DUMP_FILE;
     let def = sample_of(case);
     let l = &case.law;
-    let masses = case.masses();
-    let mut s = super::liggghts::deck_header(case);
-    let _ = writeln!(s, "units si");
-    let _ = writeln!(s, "atom_style granular");
-    let _ = writeln!(s, "atom_modify map array");
-    let _ = writeln!(s, "dimension 2");
-    let _ = writeln!(s, "boundary f f p");
-    let _ = writeln!(s, "newton off");
-    let _ = writeln!(s, "communicate single vel yes");
-    let _ = writeln!(s, "read_data {DATA_FILE}");
-    let _ = writeln!(s, "# 3D sphere masses 4/3 pi R^3 rho, exactly bdem's");
-    for (k, m) in masses.iter().enumerate() {
-        let _ = writeln!(s, "set atom {} mass {}", k + 1, num(*m));
-    }
-    let _ = writeln!(s, "neighbor {} bin", num(SKIN_M));
+    let mut s = super::liggghts::deck_header(case, "granular");
     let _ = writeln!(s, "# type 1 sample, 2 fixed walls, 3 top row; no wall-wall pairs (bdem lists none)");
     let _ = writeln!(
         s,

@@ -26,7 +26,7 @@
 
 use super::case::Case;
 use super::engine::SKIN_M;
-use super::{Frame, Trajectory, ValidateError};
+use super::{num, Frame, Trajectory, ValidateError};
 use crate::math::{Real, Vec2};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -47,12 +47,6 @@ pub const LOG_FILE: &str = "log.liggghts";
 pub const ARGS: [&str; 6] = ["-in", DECK_FILE, "-log", LOG_FILE, "-echo", "none"];
 /// The Debian package that provides the binary.
 pub const DEBIAN_PACKAGE: &str = "liggghts";
-
-/// Shortest round-trip text of a number (Rust's `{:e}`), which LIGGGHTS reads back to
-/// the same double.
-fn num(v: Real) -> String {
-    format!("{v:e}")
-}
 
 /// Distinct bond rest lengths r0 = R_i + R_j (m) of the bonds, in order of first
 /// appearance; bond type t (1-based) has r0 = `types[t - 1]`.
@@ -119,7 +113,7 @@ pub fn box_and_atoms_heading(
 /// and, for bonded cases, the bonds that bdem formed.
 pub fn data_file(case: &Case, bonds: &[(usize, usize)]) -> String {
     if case.sample.is_some() {
-        return super::sample::sample_data_file(case, num);
+        return super::sample::sample_data_file(case);
     }
     let (bx, by, bz) = box_bounds(case);
     let types = bond_types(case, bonds);
@@ -192,7 +186,7 @@ pub(crate) fn deck_header(case: &Case, atom_style: &str) -> String {
 /// The LIGGGHTS input deck of a case (see the module documentation for each block).
 pub fn deck(case: &Case, bonds: &[(usize, usize)]) -> String {
     if case.sample.is_some() {
-        return super::sample::sample_deck(case, num);
+        return super::sample::sample_deck(case);
     }
     let l = &case.law;
     let dt = case.dt();

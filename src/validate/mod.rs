@@ -219,6 +219,13 @@ pub fn run_bdem_side(case: &Case) -> Result<(BdemRun, Option<BdemRun>, f64), Val
     Ok((main, other, t0.elapsed().as_secs_f64()))
 }
 
+/// Shortest round-trip text of a number (Rust's `{:e}`, e.g. `6.486909896090743e-10`), the
+/// form every generated peer input uses: LIGGGHTS and Python (YADE) both read it back to
+/// the same double.
+pub(crate) fn num(v: Real) -> String {
+    format!("{v:e}")
+}
+
 /// [`run_bdem_side`] for a loop over cases: `None` when the engine refused the case, whose
 /// result (one failed check) is then pushed onto `results` for the loop to go on to the
 /// next case; any other error ends the loop.

@@ -19,6 +19,7 @@
 //! bdem's benchmark starts from the prepared state with its tangential springs; the peers
 //! start it with every spring at 0. The cost of a step does not depend on that.
 
+use super::num;
 use super::yade_sample::{script, BondedState, Mode};
 use crate::deck::Deck;
 use crate::math::Real;
@@ -33,10 +34,6 @@ pub const LIGGGHTS_DECK: &str = "in.bench";
 pub const LIGGGHTS_DATA: &str = "bench.data";
 /// File name of the YADE benchmark script (in `DIR/yade/`).
 pub const YADE_SCRIPT: &str = "script.py";
-
-fn num(v: Real) -> String {
-    format!("{v:e}")
-}
 
 /// LIGGGHTS atom type of a group: 1 sample, 2 fixed walls, 3 the moving top row.
 fn atom_type(g: Group) -> u32 {

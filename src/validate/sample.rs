@@ -38,7 +38,7 @@ use super::compare::{
 };
 use super::engine::{BdemRun, SKIN_M};
 use super::network::{for_each_near_pair, max_angular_frequency, Spring};
-use super::{Frame, Trajectory, ValidateError};
+use super::{num, Frame, Trajectory, ValidateError};
 use crate::boundary::WallLayout;
 use crate::damping::{Damping, DampingModel};
 use crate::law::{ContactParams, RotationRule};
@@ -423,7 +423,7 @@ fn id_range(case: &Case, g: Group) -> String {
 }
 
 /// The LIGGGHTS data file of a sample case (3 atom types, positions, radii, velocities).
-pub fn sample_data_file(case: &Case, num: impl Fn(Real) -> String) -> String {
+pub fn sample_data_file(case: &Case) -> String {
     let (bx, by, bz) = super::liggghts::box_bounds(case);
     let mut s = String::new();
     let _ = writeln!(s, "LIGGGHTS data file written by bdem validate for case {}\n", case.name);
@@ -444,7 +444,7 @@ pub fn sample_data_file(case: &Case, num: impl Fn(Real) -> String) -> String {
 }
 
 /// The LIGGGHTS deck of a sample case.
-pub fn sample_deck(case: &Case, num: impl Fn(Real) -> String) -> String {
+pub fn sample_deck(case: &Case) -> String {
     use super::liggghts::DUMP_FILE;
     let def = sample_of(case);
     let l = &case.law;

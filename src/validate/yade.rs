@@ -57,7 +57,9 @@ use super::case::{Case, Peer, Quantity};
 use super::compare::{compare_case, CaseComparison, Check};
 use super::engine::{build_system, BdemRun};
 use super::liggghts::find_peer;
-use super::{report, write_peer_references, CaseResult, Frame, PeerInfo, ProvenanceText, Trajectory, ValidateError};
+use super::{
+    num, report, write_peer_references, CaseResult, Frame, PeerInfo, ProvenanceText, Trajectory, ValidateError,
+};
 use crate::damping::DampingModel;
 use crate::law::BreakMode;
 use crate::math::{Real, Vec2};
@@ -97,11 +99,6 @@ pub struct BreakEvent {
     pub j: usize,
     /// Tension or shear.
     pub mode: BreakMode,
-}
-
-/// Shortest round-trip text of a number (Rust's `{:e}`), a valid Python float literal.
-fn num(v: Real) -> String {
-    format!("{v:e}")
 }
 
 /// c_i (kg/s) of every particle in bdem (0 for driven ones and without damping).

@@ -42,7 +42,7 @@ use super::compare::{
 };
 use super::network::{self, for_each_near_pair, Spring};
 use super::yade::{Yade, ARGS, LOG_FILE, OUTPUT_FILE, SCRIPT_FILE, YADE};
-use super::{BdemRun, CaseResult, Frame, Trajectory, ValidateError};
+use super::{num, BdemRun, CaseResult, Frame, Trajectory, ValidateError};
 use crate::bond::{BondList, BondState};
 use crate::damping::DampingModel;
 use crate::deck::{Confinement, Deck};
@@ -522,11 +522,6 @@ pub fn run_bdem_bonded(case: &Case) -> Result<(BdemRun, Real), ValidateError> {
         }
     }
     Ok((BdemRun { trajectory: traj, bonds, rule: RotationRule::KeepNorm, models_part_at: None }, e0))
-}
-
-/// Shortest round-trip text of a number, a valid Python float literal.
-fn num(v: Real) -> String {
-    format!("{v:e}")
 }
 
 /// What a generated script does after the bonding evaluation.

@@ -12,6 +12,7 @@
 
 use super::case::{Case, Expect, Quantity};
 use super::engine::{energy, max_angular_frequency, overlap, BdemRun};
+use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
 use super::{Frame, Trajectory};
 use crate::math::{Real, Vec2};
 
@@ -714,77 +715,18 @@ pub fn compare_case(
     }
 
     if let (Some(st), Some((ra, rb))) = (&case.stability, &energies) {
-        let tau = case.dt();
-        let bound = case.bound();
-        let w = max_angular_frequency(case, &bdem.bonds);
-        let half = 0.5 * w * tau;
-        let crit = 2.0 / (w * bound.tau_max_s);
-        out.checks.push(Check::info(
-            name,
-            format!("dt / bdem bound (critical multiple {crit:.4})"),
-            tau / bound.tau_max_s,
-            tau / bound.tau_max_s,
-            0.0,
-        ));
-        let max_a =
-            ra.iter().cloned().fold(Real::NEG_INFINITY, |m, v| if v.is_nan() { Real::INFINITY } else { m.max(v) });
-        let max_b =
-            rb.iter().cloned().fold(Real::NEG_INFINITY, |m, v| if v.is_nan() { Real::INFINITY } else { m.max(v) });
-        match st.expect {
-            Expect::Bounded => {
-                if half >= 1.0 {
-                    out.checks
-                        .push(Check::failed(name, format!("case says bounded but omega_max tau / 2 = {half:.4} >= 1")));
-                } else {
-                    let lin = 1.0 / (1.0 - half * half);
-                    let b = lin * (1.0 + st.bound_slack);
-                    out.checks.push(Check::at_most(
-                        name,
-                        format!("max E/E0 (linear bound {lin:.6} x (1 + {:.0e}))", st.bound_slack),
-                        max_a,
-                        max_b,
-                        b,
-                    ));
-                }
-            }
-            Expect::Diverges => {
-                if half < 1.0 {
-                    out.checks
-                        .push(Check::failed(name, format!("case says diverges but omega_max tau / 2 = {half:.4} < 1")));
-                }
-                let first = |r: &[Real]| {
-                    r.iter()
-                        .position(|v| v.is_nan() || *v >= st.diverge_ratio)
-                        .map(|k| a_all[k].step as Real)
-                        .unwrap_or(Real::NAN)
-                };
-                out.checks.push(Check::at_least(name, "max E/E0 (diverges)".into(), max_a, max_b, st.diverge_ratio));
-                out.checks.push(Check::info(
-                    name,
-                    format!("first output step with E/E0 >= {:.0e}", st.diverge_ratio),
-                    first(ra),
-                    first(rb),
-                    0.0,
-                ));
-            }
-        }
-        let n = ra.len().min(rb.len());
-        let (pa, pb): (Vec<Real>, Vec<Real>) = if st.expect == Expect::Diverges {
-            (ra[..n].iter().map(|v| v.log10()).collect(), rb[..n].iter().map(|v| v.log10()).collect())
-        } else {
-            (ra[..n].to_vec(), rb[..n].to_vec())
+        let net = EnergyCheck {
+            omega_max: max_angular_frequency(case, &bdem.bonds),
+            dt: case.dt(),
+            tau_max: case.bound().tau_max_s,
+            network: "bonded network",
+            ratio: "E/E0",
         };
-        let all_steps: Vec<Real> = a_all[..n].iter().map(|f| f.step as Real).collect();
-        let y = if st.expect == Expect::Diverges { "log10(E / E0)" } else { "E / E0" };
-        out.plots.push(scalar_plot(
-            "energy.png".into(),
-            format!("{name}: energy relative to the start"),
-            y,
-            &all_steps,
-            pa,
-            pb,
-            peer,
-        ));
+        let n = ra.len().min(rb.len());
+        let steps: Vec<Real> = a_all[..n].iter().map(|f| f.step as Real).collect();
+        let trace = |ratio, stopped: &Option<String>| EnergyTrace { steps: &steps, ratio, stopped: stopped.is_some() };
+        let (ta, tb) = (trace(&ra[..n], &bdem.trajectory.stopped), trace(&rb[..n], &peer_traj.stopped));
+        push_energy_checks(&mut out, name, st, &net, ta, peer, tb);
     }
     out
 }

@@ -22,6 +22,7 @@ pub mod network;
 pub mod peer_bench;
 pub mod report;
 pub mod sample;
+pub mod stability;
 pub mod yade;
 pub mod yade_sample;
 

@@ -38,6 +38,7 @@ use super::compare::{
 };
 use super::engine::{BdemRun, SKIN_M};
 use super::network::{for_each_near_pair, max_angular_frequency, Spring};
+use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
 use super::{num, Frame, Trajectory, ValidateError};
 use crate::boundary::WallLayout;
 use crate::damping::{Damping, DampingModel};
@@ -772,45 +773,15 @@ pub fn compare_sample(case: &Case, bdem: &BdemRun, peer_traj: &Trajectory, peer:
     }
     if let Some(st) = &case.stability {
         let (ra, rb) = (energy_ratio(case, a), energy_ratio(case, b));
-        let omega = sample_max_angular_frequency(case);
-        let wt = omega * case.dt();
-        let crit = 2.0 / (omega * case.bound().tau_max_s);
-        out.notes.push(format!(
-            "contact network at the start: omega_max = {omega:.4e} rad/s, omega_max tau = {wt:.4}, critical multiple of the bound 2/(omega_max tau_max) = {crit:.3}"
-        ));
-        let max = |v: &[Real]| v.iter().fold(0.0, |m: Real, &x| if x.is_nan() { Real::INFINITY } else { m.max(x) });
-        match st.expect {
-            Expect::Bounded => {
-                let bound = if wt < 2.0 { (1.0 + st.bound_slack) / (1.0 - (0.5 * wt).powi(2)) } else { Real::NAN };
-                out.checks.push(Check::at_most(
-                    name,
-                    format!("max E_k / (E_k0 + W_top + W_g) over {} steps", case.steps),
-                    max(&ra),
-                    max(&rb),
-                    bound,
-                ));
-            }
-            Expect::Diverges => {
-                let stopped = |t: &Trajectory| t.stopped.is_some();
-                let big = |r: &[Real], t: &Trajectory| if stopped(t) { Real::INFINITY } else { max(r) };
-                out.checks.push(Check::at_least(
-                    name,
-                    "max E_k / (E_k0 + W_top + W_g), or the run stopped (inf)".into(),
-                    big(&ra, &bdem.trajectory),
-                    big(&rb, peer_traj),
-                    st.diverge_ratio,
-                ));
-            }
-        }
-        out.plots.push(two_code_plot(
-            "energy_ratio.png",
-            format!("{name}: E_k / energy put in"),
-            "step",
-            "E_k / (E_k0 + W)",
-            (&steps, ra),
-            peer,
-            (&steps, rb),
-        ));
+        let net = EnergyCheck {
+            omega_max: sample_max_angular_frequency(case),
+            dt: case.dt(),
+            tau_max: case.bound().tau_max_s,
+            network: "contact network",
+            ratio: "E_k / (E_k0 + W_top + W_g)",
+        };
+        let trace = |ratio, t: &Trajectory| EnergyTrace { steps: &steps, ratio, stopped: t.stopped.is_some() };
+        push_energy_checks(&mut out, name, st, &net, trace(&ra, &bdem.trajectory), peer, trace(&rb, peer_traj));
     }
     out
 }

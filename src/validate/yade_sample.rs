@@ -41,6 +41,7 @@ use super::compare::{
     component_info, norm_check, relative_error, two_code_plot, wall_row_check, CaseComparison, Check,
 };
 use super::network::{self, for_each_near_pair, Spring};
+use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
 use super::yade::{Yade, ARGS, LOG_FILE, OUTPUT_FILE, SCRIPT_FILE, YADE};
 use super::{num, BdemRun, CaseResult, Frame, Trajectory, ValidateError};
 use crate::bond::{BondList, BondState};
@@ -1043,45 +1044,15 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
     }
     if let Some(stab) = &case.stability {
         let (ra, rb) = (energy_ratio(case, e0, a), energy_ratio(case, e0, b));
-        let omega = max_angular_frequency(case);
-        let wt = omega * case.dt();
-        let crit = 2.0 / (omega * case.bound().tau_max_s);
-        out.notes.push(format!(
-            "bonded network at the start: omega_max = {omega:.4e} rad/s, omega_max tau = {wt:.4}, critical multiple of the bound 2/(omega_max tau_max) = {crit:.3}"
-        ));
-        let max = |v: &[Real]| v.iter().fold(0.0, |m: Real, &x| if x.is_nan() { Real::INFINITY } else { m.max(x) });
-        match stab.expect {
-            Expect::Bounded => {
-                let bound = if wt < 2.0 { (1.0 + stab.bound_slack) / (1.0 - (0.5 * wt).powi(2)) } else { Real::NAN };
-                out.checks.push(Check::at_most(
-                    name,
-                    format!("max E_k / (E_0 + W_top + W_g) over {} steps", case.steps),
-                    max(&ra),
-                    max(&rb),
-                    bound,
-                ));
-                out.checks.push(Check::at_most(name, "omega_max tau (< 2: stable)".into(), wt, wt, 2.0));
-            }
-            Expect::Diverges => {
-                out.checks.push(Check::at_least(
-                    name,
-                    "max E_k / (E_0 + W_top + W_g)".into(),
-                    max(&ra),
-                    max(&rb),
-                    stab.diverge_ratio,
-                ));
-                out.checks.push(Check::at_least(name, "omega_max tau (> 2: unstable)".into(), wt, wt, 2.0));
-            }
-        }
-        out.plots.push(two_code_plot(
-            "energy_ratio.png",
-            format!("{name}: E_k / energy put in"),
-            "step",
-            "E_k / (E_0 + W)",
-            (&steps, ra),
-            YADE,
-            (&steps, rb),
-        ));
+        let net = EnergyCheck {
+            omega_max: max_angular_frequency(case),
+            dt: case.dt(),
+            tau_max: case.bound().tau_max_s,
+            network: "bonded network",
+            ratio: "E_k / (E_0 + W_top + W_g)",
+        };
+        let trace = |ratio, t: &Trajectory| EnergyTrace { steps: &steps, ratio, stopped: t.stopped.is_some() };
+        push_energy_checks(&mut out, name, stab, &net, trace(&ra, bdem), YADE, trace(&rb, peer));
     }
     out
 }

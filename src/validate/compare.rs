@@ -431,6 +431,45 @@ pub fn orbit_rule_ratio(n: Real, theta: Real) -> Real {
     n * one_minus_cos / one_minus_cos_n
 }
 
+/// The frames of bdem's trajectory `a` and the peer's `b` that can be compared: notes
+/// why either run stopped, then returns how many leading frames they share, all at the
+/// same steps. A case that is not expected to diverge must have `steps / output_every +
+/// 1` frames in each code. `None` (with the failed check pushed onto `out`) when the frame
+/// counts or steps disagree, or there are no frames.
+pub fn common_frames(
+    out: &mut CaseComparison,
+    case: &Case,
+    a: &Trajectory,
+    b: &Trajectory,
+    peer: &str,
+) -> Option<usize> {
+    let name = case.name.as_str();
+    for s in [&a.stopped, &b.stopped].into_iter().flatten() {
+        out.notes.push(s.clone());
+    }
+    let (fa, fb) = (&a.frames, &b.frames);
+    let diverging = case.stability.as_ref().is_some_and(|s| s.expect == Expect::Diverges);
+    let expected = (case.steps / case.output_every + 1) as usize;
+    if !diverging && (fa.len() != expected || fb.len() != expected) {
+        out.checks.push(Check::failed(
+            name,
+            format!("frames: bdem {} and {peer} {}, expected {expected}", fa.len(), fb.len()),
+        ));
+        return None;
+    }
+    let common = fa.len().min(fb.len());
+    if common == 0 {
+        out.checks.push(Check::failed(name, format!("frames: bdem {} and {peer} {}", fa.len(), fb.len())));
+        return None;
+    }
+    if let Some(k) = (0..common).find(|&k| fa[k].step != fb[k].step) {
+        out.checks
+            .push(Check::failed(name, format!("frame {k}: bdem step {} but {peer} step {}", fa[k].step, fb[k].step)));
+        return None;
+    }
+    Some(common)
+}
+
 /// Compares bdem's run of a case with the peer's trajectory (`peer` names the peer in
 /// labels), and, for `rotation_rule_difference`, bdem's run with the other rotation rule.
 pub fn compare_case(
@@ -445,28 +484,10 @@ pub fn compare_case(
     }
     let name = case.name.as_str();
     let mut out = CaseComparison::default();
-    let a_all = &bdem.trajectory.frames;
-    let b_all = &peer_traj.frames;
-    for s in [&bdem.trajectory.stopped, &peer_traj.stopped].into_iter().flatten() {
-        out.notes.push(s.clone());
-    }
-    let expected = (case.steps / case.output_every + 1) as usize;
-    let diverging = case.stability.as_ref().is_some_and(|s| s.expect == Expect::Diverges);
-    if !diverging && (a_all.len() != expected || b_all.len() != expected) {
-        out.checks.push(Check::failed(
-            name,
-            format!("frames: bdem {} and {peer} {}, expected {expected}", a_all.len(), b_all.len()),
-        ));
+    let Some(mut common) = common_frames(&mut out, case, &bdem.trajectory, peer_traj, peer) else {
         return out;
-    }
-    let mut common = a_all.len().min(b_all.len());
-    if let Some(k) = (0..common).find(|&k| a_all[k].step != b_all[k].step) {
-        out.checks.push(Check::failed(
-            name,
-            format!("frame {k}: bdem step {} but {peer} step {}", a_all[k].step, b_all[k].step),
-        ));
-        return out;
-    }
+    };
+    let (a_all, b_all) = (&bdem.trajectory.frames, &peer_traj.frames);
     // Diverging cases: compare the trajectories only up to the first frame where either
     // code's energy has grown by the divergence ratio.
     let mut energies = None;

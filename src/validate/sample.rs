@@ -34,7 +34,7 @@
 
 use super::case::{Case, ParticleDef};
 use super::compare::{
-    component_info, max_norm_error, norm_check, two_code_plot, wall_row_check, CaseComparison, Check,
+    common_frames, component_info, max_norm_error, norm_check, two_code_plot, wall_row_check, CaseComparison, Check,
 };
 use super::engine::{BdemRun, SKIN_M};
 use super::network::{for_each_near_pair, max_angular_frequency, Spring};
@@ -600,31 +600,14 @@ fn energy_ratio(case: &Case, fr: &[Frame]) -> Vec<Real> {
 
 /// Compares bdem's run of a sample case with the peer's.
 pub fn compare_sample(case: &Case, bdem: &BdemRun, peer_traj: &Trajectory, peer: &str) -> CaseComparison {
-    use super::case::{Expect, Quantity};
+    use super::case::Quantity;
     let name = case.name.as_str();
     let def = sample_of(case);
     let mut out = CaseComparison::default();
-    for s in [&bdem.trajectory.stopped, &peer_traj.stopped].into_iter().flatten() {
-        out.notes.push(s.clone());
-    }
+    let Some(common) = common_frames(&mut out, case, &bdem.trajectory, peer_traj, peer) else {
+        return out;
+    };
     let (a_all, b_all) = (&bdem.trajectory.frames, &peer_traj.frames);
-    let diverging = case.stability.as_ref().is_some_and(|s| s.expect == Expect::Diverges);
-    let expected = (case.steps / case.output_every + 1) as usize;
-    if !diverging && (a_all.len() != expected || b_all.len() != expected) {
-        out.checks.push(Check::failed(
-            name,
-            format!("frames: bdem {} and {peer} {}, expected {expected}", a_all.len(), b_all.len()),
-        ));
-        return out;
-    }
-    let common = a_all.len().min(b_all.len());
-    if let Some(k) = (0..common).find(|&k| a_all[k].step != b_all[k].step) {
-        out.checks.push(Check::failed(
-            name,
-            format!("frame {k}: bdem step {} but {peer} step {}", a_all[k].step, b_all[k].step),
-        ));
-        return out;
-    }
     let (a, b) = (&a_all[..common], &b_all[..common]);
     let steps: Vec<Real> = a.iter().map(|f| f.step as Real).collect();
     let sel = |fr: &[Frame], r: std::ops::Range<usize>| -> Vec<Vec<Real>> {

@@ -38,7 +38,7 @@
 
 use super::case::{Case, Expect, Quantity};
 use super::compare::{
-    component_info, norm_check, relative_error, two_code_plot, wall_row_check, CaseComparison, Check,
+    common_frames, component_info, norm_check, relative_error, two_code_plot, wall_row_check, CaseComparison, Check,
 };
 use super::network::{self, for_each_near_pair, Spring};
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
@@ -902,22 +902,10 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
     let name = case.name.as_str();
     let st = state_of(case);
     let mut out = CaseComparison::default();
-    for s in [&bdem.stopped, &peer.stopped].into_iter().flatten() {
-        out.notes.push(s.clone());
-    }
-    let diverging = stop_ratio(case).is_some();
-    let expected = (case.steps / case.output_every + 1) as usize;
+    let Some(common) = common_frames(&mut out, case, bdem, peer, YADE) else {
+        return out;
+    };
     let (fa, fb) = (&bdem.frames, &peer.frames);
-    if !diverging && (fa.len() != expected || fb.len() != expected) {
-        out.checks
-            .push(Check::failed(name, format!("frames: bdem {} and YADE {}, expected {expected}", fa.len(), fb.len())));
-        return out;
-    }
-    let common = fa.len().min(fb.len());
-    if common == 0 || (0..common).any(|k| fa[k].step != fb[k].step) {
-        out.checks.push(Check::failed(name, "the two codes' frames are not at the same steps".into()));
-        return out;
-    }
     let (a, b) = (&fa[..common], &fb[..common]);
     let steps: Vec<Real> = a.iter().map(|f| f.step as Real).collect();
     let sel = |fr: &[Frame], r: std::ops::Range<usize>| -> Vec<Vec<Real>> {

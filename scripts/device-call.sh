@@ -15,42 +15,61 @@
 # printed as a `ROW` line into $OUT/check.txt as it ends, so a call cut short keeps them. To go on with shards an
 # earlier call left unfinished, put its shard-I-of-N.tar.gz files in .devstudy/ (ignored by
 # git), carry it too (carry [".devbin", ".devstudy"]) and set GPU_STUDY_RESUME=.devstudy.
+# A later call of the same session, after a call whose check of this very binary passed,
+# may give the study the whole call: GPU_CHECK=0 (no check; the batch size from STUDY_RATE,
+# particle-steps/s) and STUDY_N=4 STUDY_SHARDS=3 (one shard of 100 runs in one batch of
+# 100, about 390 s at the 2026-12-15 rate of a batch of 100; larger batches run faster).
 set -uo pipefail
 OUT="${OUT:-out/device-call}"
 mkdir -p "$OUT"
 T0=$(date +%s)
 nvidia-smi -L
 logs="$(mktemp -d /tmp/bdem-gpu-check-logs.XXXXXX)"
-OUT="$logs" GPU_CHECK_TIMEOUT="${GPU_CHECK_TIMEOUT:-120}" BDEM_BIN="${BDEM_BIN:-.devbin/bdem}" \
-    GPU_BENCH_ARGS="${GPU_BENCH_ARGS:---threads 1,16 --steps 5000 --gpu-batch 1,100,400 --gpu-steps 10000}" \
-    bash scripts/gpu-check.sh .devbin >"$OUT/check.txt" 2>&1
-rc=$?
-tar czf "$OUT/gpu-check-logs.tar.gz" -C "$logs" .
-tail -60 "$OUT/check.txt"
-echo "check rc=$rc after $(($(date +%s) - T0)) s"
+if [[ "${GPU_CHECK:-1}" == 0 ]]; then
+    # Only for a later call of a session whose earlier call checked this very binary.
+    echo "check skipped (GPU_CHECK=0): the study's batch size from STUDY_RATE"
+    rc=0
+else
+    OUT="$logs" GPU_CHECK_TIMEOUT="${GPU_CHECK_TIMEOUT:-120}" BDEM_BIN="${BDEM_BIN:-.devbin/bdem}" \
+        GPU_BENCH_ARGS="${GPU_BENCH_ARGS:---threads 1,16 --steps 5000 --gpu-batch 1,100,400 --gpu-steps 10000}" \
+        bash scripts/gpu-check.sh .devbin >"$OUT/check.txt" 2>&1
+    rc=$?
+    tar czf "$OUT/gpu-check-logs.tar.gz" -C "$logs" .
+    tail -60 "$OUT/check.txt"
+    echo "check rc=$rc after $(($(date +%s) - T0)) s"
+fi
 if [[ $rc -eq 0 && "${GPU_PROFILE:-0}" == 1 ]]; then
     # ncu sections and the tuning-macro variants of the benchmark (scripts/gpu-profile.sh)
     BDEM_BIN="${BDEM_BIN:-.devbin/bdem}" bash scripts/gpu-profile.sh "$OUT/profile.txt"
     echo "profile done after $(($(date +%s) - T0)) s"
 fi
 if [[ $rc -eq 0 && -n "${STUDY_SHARDS:-}" ]]; then
-    # BDEM_GPU_BATCH=auto (the default): the largest batch of 50, 25, 10, 5 whose shard
-    # (50 runs of 8 shards) fits the time left at the rate the benchmark measured for a
-    # batch of up to 100 (one paper run: 4000 x 1,565,564 material particle-steps), else
-    # the largest of which one batch fits (the shard goes on in a later call, with
-    # GPU_STUDY_RESUME): a batch cut by the deadline loses its runs.
+    # The paper's 400 runs in STUDY_N shards (default 8: 50 runs each; 4: 100 each, whose
+    # one batch of 100 runs faster than two of 50 but needs a call of its own). BDEM_GPU_BATCH=auto (the default): the largest batch of the shard's size, 50,
+    # 25, 10, 5 whose shard fits the time left at the rate the benchmark measured for a
+    # batch of up to 100 (STUDY_RATE when the check was skipped; default 1.75e9, the
+    # batch-100 rate of 2026-12-15) with one paper run 4000 x 1,565,564 material
+    # particle-steps, else the largest of which one batch fits (the shard goes on in a
+    # later call, with GPU_STUDY_RESUME): a batch cut by the deadline loses its runs.
+    study_n="${STUDY_N:-8}"
+    per=$(((400 + study_n - 1) / study_n))
     if [[ "${BDEM_GPU_BATCH:-auto}" == auto ]]; then
         left=$((T0 + ${DEADLINE:-560} - $(date +%s) - 30))
-        rate=$(awk '/^bdem bench --backend cuda/{g=1; next} g && $1 ~ /^[0-9]+$/ && $1 <= 100 {r=$4} END{print r+0}' "$logs/gpu-check/bench.log")
-        BDEM_GPU_BATCH=$(awk -v r="$rate" -v t="$left" 'BEGIN{
-            c = 4000 * 1565564; pick = 0
-            split("50 25 10 5", bs, " ")
-            if (r > 0) for (i = 1; i <= 4; i++) { b = bs[i]
-                n = int((50 + b - 1) / b); if (n * (b * c / r + 10) + 20 <= t) { pick = b; break } }
-            if (r > 0 && pick == 0) for (i = 1; i <= 4; i++) { b = bs[i]
+        if [[ -f "$logs/gpu-check/bench.log" ]]; then
+            rate=$(awk '/^bdem bench --backend cuda/{g=1; next} g && $1 ~ /^[0-9]+$/ && $1 <= 100 {r=$4} END{print r+0}' "$logs/gpu-check/bench.log")
+        else
+            rate="${STUDY_RATE:-1.75e9}"
+        fi
+        BDEM_GPU_BATCH=$(awk -v r="$rate" -v t="$left" -v per="$per" 'BEGIN{
+            c = 4000 * 1565564; pick = 0; nb = 0
+            if (per > 50) bs[++nb] = per
+            split("50 25 10 5", d, " "); for (i = 1; i <= 4; i++) if (d[i] <= per) bs[++nb] = d[i]
+            if (r > 0) for (i = 1; i <= nb; i++) { b = bs[i]
+                n = int((per + b - 1) / b); if (n * (b * c / r + 10) + 20 <= t) { pick = b; break } }
+            if (r > 0 && pick == 0) for (i = 1; i <= nb; i++) { b = bs[i]
                 if (b * c / r + 30 <= t) { pick = b; break } }
             print pick }')
-        echo "study: ${left} s left, benchmark rate ${rate} particle-steps/s -> batch ${BDEM_GPU_BATCH}"
+        echo "study: ${left} s left, rate ${rate} particle-steps/s, shards of ${per} -> batch ${BDEM_GPU_BATCH}"
     fi
     export BDEM_GPU_BATCH
     # The fastest step form and tuning of the profile just run (its BEST line), unless
@@ -66,7 +85,7 @@ if [[ $rc -eq 0 && -n "${STUDY_SHARDS:-}" ]]; then
     export BDEM_STUDY_CHECKPOINT_S="${BDEM_STUDY_CHECKPOINT_S:-100000}"
     if [[ "$BDEM_GPU_BATCH" -gt 0 ]]; then
         # shellcheck disable=SC2086
-        BDEM_BIN="${BDEM_BIN:-.devbin/bdem}" bash scripts/gpu-study.sh $((T0 + ${DEADLINE:-560})) 8 $STUDY_SHARDS -- ${STUDY_ARGS:-paper}
+        BDEM_BIN="${BDEM_BIN:-.devbin/bdem}" bash scripts/gpu-study.sh $((T0 + ${DEADLINE:-560})) "$study_n" $STUDY_SHARDS -- ${STUDY_ARGS:-paper}
     else
         echo "study: no shard fits the time left; none started"
     fi

@@ -20,6 +20,7 @@ pub mod neighbor;
 pub mod output;
 pub mod particles;
 pub mod protocol;
+pub mod run;
 pub mod study;
 pub mod system;
 pub mod timestep;

@@ -5,7 +5,6 @@ use anyhow::{bail, Context, Result};
 use bdem::bench::{engine_bytes_per_particle, peak_rss_bytes, time_steps};
 use bdem::deck::presets::{preset, PRESETS};
 use bdem::deck::Deck;
-use bdem::output::run_dir::write_run;
 use bdem::protocol::uniaxial::{Observer, RunOptions};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -320,7 +319,7 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 
 fn cmd_run(a: RunArgs) -> Result<()> {
     use bdem::checkpoint;
-    use bdem::protocol::uniaxial::RunError;
+    use bdem::run::{compress_to_folder, RunFailure, RunPlan};
     let opts = RunOptions { allow_unstable_dt: a.allow_unstable_dt };
     let pool = pool(a.threads)?;
     let backend = bdem::backend::resolve(a.backend).map_err(anyhow::Error::msg)?;
@@ -329,23 +328,19 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             eprintln!("--backend auto: using the CPU ({why})");
         }
     }
-    if backend.cuda {
-        for (flag, set) in [
-            ("--checkpoint-every", a.checkpoint_every > 0),
-            ("--vtk-every", a.vtk_every > 0),
-            ("--resume", a.resume.is_some()),
-        ] {
-            if set {
-                bail!("{flag} is not supported with the CUDA backend (it runs the compression without host stops): use --backend cpu");
-            }
-        }
-        if !a.quiet {
-            eprintln!("backend: {}", backend.name);
-        }
+    let plan = RunPlan {
+        out: a.resume.clone().unwrap_or_else(|| a.out.clone()),
+        checkpoint_every: a.checkpoint_every,
+        vtk_every: a.vtk_every,
+        resumed: a.resume.is_some(),
+    };
+    bdem::run::check_backend(&plan, &backend)?;
+    if backend.cuda && !a.quiet {
+        eprintln!("backend: {}", backend.name);
     }
     let t0 = Instant::now();
     let mut obs = Progress::new(a.quiet);
-    let (deck, mut comp, out) = match &a.resume {
+    let (deck, comp) = match &a.resume {
         Some(dir) => {
             let (deck, c) = checkpoint::read(&dir.join(checkpoint::FILE_NAME))?;
             if !a.quiet {
@@ -356,92 +351,24 @@ fn cmd_run(a: RunArgs) -> Result<()> {
                     c.records.last().map(|r| r.eps_yy).unwrap_or(0.0)
                 );
             }
-            (deck, c, dir.clone())
+            (deck, c)
         }
         None => {
             let deck = load_deck(&a.deck)?;
             deck.check_time_step(opts.allow_unstable_dt)?;
             let c = pool.install(|| bdem::protocol::uniaxial::start(&deck, &opts, &mut obs))?;
-            (deck, c, a.out.clone())
+            (deck, c)
         }
     };
-    let ck_path = out.join(checkpoint::FILE_NAME);
-    let every = a.checkpoint_every;
-    if every > 0 {
-        std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-        checkpoint::write(&ck_path, &deck, &comp).with_context(|| format!("cannot write {}", ck_path.display()))?;
-    }
-    let mut last = comp.steps.compression;
-    let vtk_dir = out.join("vtk");
-    let mut vtk = bdem::output::vtk::VtkSeries::existing(&vtk_dir);
-    let mut last_vtk = comp.steps.compression;
-    if a.vtk_every > 0 && a.resume.is_none() {
-        vtk.write_frame(&vtk_dir, &comp.system).with_context(|| format!("cannot write {}", vtk_dir.display()))?;
-    }
-    if !comp.done && backend.cuda {
-        let opts = bdem::backend::gpu_batch::GpuOptions::default();
-        let batch = pool
-            .install(|| bdem::backend::gpu_batch::compress_batch(vec![comp.clone()], &[&deck], &opts, &mut obs))
-            .map_err(anyhow::Error::msg)?;
-        match batch.results.into_iter().next().expect("one result per sample") {
-            Ok(c) => comp = c,
-            Err(RunError::Unstable { what, last_good }) => {
-                let mut msg = format!("{what}");
-                if let Some(good) = last_good {
-                    // The device stops at the failing record; its particles are those of
-                    // that record, so no checkpoint, but the curve before it is kept.
-                    msg.push_str(&write_partial(&out, &deck, &what, *good, &backend.name)?);
-                }
-                eprintln!("error: {msg}");
-                std::process::exit(3);
-            }
-            Err(e) => return Err(e.into()),
-        }
-    }
-    if !comp.done {
-        let r = pool.install(|| {
-            comp.run(&deck, &mut obs, &mut |c| {
-                if a.vtk_every > 0 && c.steps.compression - last_vtk >= a.vtk_every {
-                    vtk.write_frame(&vtk_dir, &c.system)
-                        .map_err(|source| RunError::Checkpoint { path: vtk_dir.display().to_string(), source })?;
-                    last_vtk = c.steps.compression;
-                }
-                if every > 0 && c.steps.compression - last >= every {
-                    checkpoint::write(&ck_path, &deck, c)
-                        .map_err(|source| RunError::Checkpoint { path: ck_path.display().to_string(), source })?;
-                    last = c.steps.compression;
-                }
-                Ok(true)
-            })
-        });
-        if let Err(RunError::Unstable { what, last_good }) = r {
-            let mut msg = format!("{what}");
-            if let Some(good) = last_good {
-                std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-                let p = out.join("last_good_checkpoint.bin");
-                checkpoint::write(&p, &deck, &good).with_context(|| format!("cannot write {}", p.display()))?;
-                msg.push_str(&format!(
-                    "\nthe last good state (step {}, eps {:.4}) is saved in {} (inspect it, or copy it to checkpoint.bin and --resume)",
-                    good.system.step,
-                    good.records.last().map(|r| r.eps_yy).unwrap_or(0.0),
-                    p.display()
-                ));
-                msg.push_str(&write_partial(&out, &deck, &what, *good, &backend.name)?);
-            }
-            eprintln!("error: {msg}");
+    let result = match pool.install(|| compress_to_folder(&deck, comp, &plan, &backend, &mut obs)) {
+        Ok(r) => r,
+        Err(RunFailure::Unstable { message }) => {
+            eprintln!("error: {message}");
             std::process::exit(3);
         }
-        r?;
-    }
-    if a.vtk_every > 0 && last_vtk != comp.steps.compression {
-        vtk.write_frame(&vtk_dir, &comp.system).with_context(|| format!("cannot write {}", vtk_dir.display()))?;
-    }
-    let mut result = comp.finish(&deck);
-    result.summary.backend = backend.name.clone();
-    write_run(&out, &result)?;
-    if every > 0 || a.resume.is_some() {
-        let _ = std::fs::remove_file(&ck_path);
-    }
+        Err(e) => return Err(e.into()),
+    };
+    let out = &plan.out;
     let s = &result.summary;
     if a.json {
         println!("{}", serde_json::to_string(s).expect("summary serialises"));
@@ -470,23 +397,6 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// Writes the curve of a compression stopped by the watchdog up to its last good record
-/// (`summary.json` names the cause in `stopped_by`); returns the sentence for the error
-/// message.
-fn write_partial(
-    out: &std::path::Path,
-    deck: &Deck,
-    what: &bdem::watchdog::Instability,
-    good: bdem::protocol::uniaxial::Compression,
-    backend: &str,
-) -> Result<String> {
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let mut partial = good.finish_stopped(deck, what);
-    partial.summary.backend = backend.to_string();
-    write_run(out, &partial)?;
-    Ok(format!("\nthe curve up to that state is written to {} (summary.json says stopped_by)", out.display()))
 }
 
 fn cmd_check(deck: String, set: Vec<String>) -> Result<()> {

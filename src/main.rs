@@ -410,17 +410,16 @@ fn cmd_check(deck: String, set: Vec<String>) -> Result<()> {
     print!("{}", d.to_toml());
     println!("\n# time step: {dt:.4e} s = {:.3} of the bound", dt / b.tau_max_s);
     println!("# bound: {}", b.explain());
-    let s = &d.sample;
-    let (r0, r1) = (s.r_min_m, s.r_max_m);
-    let area = s.n_particles as f64 * std::f64::consts::PI * (r0 * r0 + r0 * r1 + r1 * r1) / 3.0;
-    let h_est = area / (0.8 * s.box_width_m);
-    let comp = (d.loading.eps_max * h_est / (d.loading.wall_speed_m_per_s * dt)).ceil() as u64;
+    let est = d.step_estimate();
     println!(
-        "# estimated steps: settle <= {}, relax <= {}, compression ~ {comp} (h0 ~ {h_est:.4e} m at packing fraction 0.8); \
+        "# estimated steps: settle <= {}, relax <= {}, compression ~ {} (h0 ~ {:.4e} m at packing fraction {}); \
          ~ {:.3e} particle-steps",
-        d.packing.settle_max_steps,
-        d.packing.post_bond_max_steps,
-        (comp + d.packing.settle_max_steps + d.packing.post_bond_max_steps) as f64 * s.n_particles as f64
+        est.settle_max,
+        est.relax_max,
+        est.compression,
+        est.h0_m,
+        bdem::deck::ESTIMATE_PACKING_FRACTION,
+        est.particle_steps
     );
     if dt > b.tau_max_s {
         bail!(

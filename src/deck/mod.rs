@@ -493,6 +493,44 @@ impl Deck {
     }
 }
 
+/// A run's size before it runs (`bdem check`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepEstimate {
+    /// Most settling steps (`packing.settle_max_steps`).
+    pub settle_max: u64,
+    /// Most post-bonding relaxation steps (`packing.post_bond_max_steps`).
+    pub relax_max: u64,
+    /// Estimated compression steps, ceil(eps_max h0 / (v dt)).
+    pub compression: u64,
+    /// Estimated initial sample height h0 (m): the discs' total area over packing
+    /// fraction 0.8 in the box width.
+    pub h0_m: Real,
+    /// Particle-steps of the three phases: N (settle + relax + compression).
+    pub particle_steps: Real,
+}
+
+/// The packing fraction [`Deck::step_estimate`] assumes.
+pub const ESTIMATE_PACKING_FRACTION: Real = 0.8;
+
+impl Deck {
+    /// The run's size from the deck alone: h0 ~ N pi E[R^2] / (0.8 W) with E[R^2] =
+    /// (R_min^2 + R_min R_max + R_max^2) / 3 (radii uniform on [R_min, R_max]; N
+    /// particles, box width W), compression steps ceil(eps_max h0 / (v dt)) (v the wall
+    /// speed, dt [`Deck::time_step`]), settling and relaxation at their step caps. An
+    /// estimate: the real h0 is measured after packing.
+    pub fn step_estimate(&self) -> StepEstimate {
+        let s = &self.sample;
+        let (r0, r1) = (s.r_min_m, s.r_max_m);
+        let area = s.n_particles as Real * std::f64::consts::PI * (r0 * r0 + r0 * r1 + r1 * r1) / 3.0;
+        let h0_m = area / (ESTIMATE_PACKING_FRACTION * s.box_width_m);
+        let compression =
+            (self.loading.eps_max * h0_m / (self.loading.wall_speed_m_per_s * self.time_step())).ceil() as u64;
+        let (settle_max, relax_max) = (self.packing.settle_max_steps, self.packing.post_bond_max_steps);
+        let particle_steps = (compression + settle_max + relax_max) as Real * s.n_particles as Real;
+        StepEstimate { settle_max, relax_max, compression, h0_m, particle_steps }
+    }
+}
+
 impl fmt::Display for Deck {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&self.to_toml())
@@ -529,4 +567,26 @@ pub fn apply_override(root: &mut toml::Value, spec: &str) -> Result<(), DeckErro
         node = table.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Equal radii R: the discs' area is N pi R^2 exactly, so h0 = N pi R^2 / (0.8 W) and
+    /// the compression takes ceil(eps_max h0 / (v dt)) steps; the phases' caps are the
+    /// deck's own.
+    #[test]
+    fn step_estimate_of_equal_discs() {
+        let mut d = Deck::default();
+        let r = 10e-6;
+        (d.sample.r_min_m, d.sample.r_max_m, d.sample.n_particles, d.sample.box_width_m) = (r, r, 1000, 1e-3);
+        (d.loading.eps_max, d.loading.wall_speed_m_per_s, d.time.dt_s) = (0.1, 0.2, Some(1e-9));
+        let e = d.step_estimate();
+        let h0 = 1000.0 * std::f64::consts::PI * r * r / (0.8 * 1e-3);
+        assert!((e.h0_m - h0).abs() <= 1e-15 * h0, "{} vs {h0}", e.h0_m);
+        assert_eq!(e.compression, (0.1 * h0 / (0.2 * 1e-9)).ceil() as u64);
+        assert_eq!((e.settle_max, e.relax_max), (d.packing.settle_max_steps, d.packing.post_bond_max_steps));
+        assert_eq!(e.particle_steps, 1000.0 * (e.compression + e.settle_max + e.relax_max) as Real);
+    }
 }

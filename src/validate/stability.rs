@@ -170,36 +170,21 @@ mod tests {
         let net = EnergyCheck { omega_max: 1e6, dt: 1e-6, tau_max: 1e-6, network: "pair", ratio: "E/E0" };
         let steps = [0.0, 1.0, 2.0];
         let trace = |ratio: &'static [Real], stopped| EnergyTrace { steps: &steps, ratio, stopped };
-        let mut out = CaseComparison::default();
-        push_energy_checks(
-            &mut out,
-            "c",
-            &def(Expect::Bounded),
-            &net,
-            trace(&[1.0, 1.3], false),
-            "P",
-            trace(&[1.0, 1.33], false),
-        );
-        assert!(out.checks.iter().all(|c| c.pass), "{:?}", out.checks);
-        let mut out = CaseComparison::default();
-        push_energy_checks(
-            &mut out,
-            "c",
-            &def(Expect::Bounded),
-            &net,
-            trace(&[1.0, 1.34], false),
-            "P",
-            trace(&[1.0], false),
-        );
-        assert!(out.checks.iter().any(|c| !c.pass));
+        let checks = |expect, net: &EnergyCheck, a, b| {
+            let mut out = CaseComparison::default();
+            push_energy_checks(&mut out, "c", &def(expect), net, a, "P", b);
+            out.checks
+        };
+        let ok = checks(Expect::Bounded, &net, trace(&[1.0, 1.3], false), trace(&[1.0, 1.33], false));
+        assert!(ok.iter().all(|c| c.pass), "{ok:?}");
+        let over = checks(Expect::Bounded, &net, trace(&[1.0, 1.34], false), trace(&[1.0], false));
+        assert!(over.iter().any(|c| !c.pass), "{over:?}");
 
         let fast = EnergyCheck { dt: 3e-6, ..net };
-        let mut out = CaseComparison::default();
         let (a, b) = (trace(&[1.0, 10.0], true), trace(&[1.0, 1e3, Real::NAN], false));
-        push_energy_checks(&mut out, "c", &def(Expect::Diverges), &fast, a, "P", b);
-        assert!(out.checks.iter().all(|c| c.pass), "{:?}", out.checks);
-        let mut out = CaseComparison::default();
-        push_energy_checks(&mut out, "c", &def(Expect::Diverges), &net, a, "P", b);
-        assert!(out.checks.iter().any(|c| !c.pass));
+        let diverged = checks(Expect::Diverges, &fast, a, b);
+        assert!(diverged.iter().all(|c| c.pass), "{diverged:?}");
+        let inconsistent = checks(Expect::Diverges, &net, a, b);
+        assert!(inconsistent.iter().any(|c| !c.pass), "{inconsistent:?}");
     }
 }

@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 pub const LAST_GOOD_FILE_NAME: &str = "last_good_checkpoint.bin";
 
 /// How to run and where to write; `checkpoint_every` and `vtk_every` count compression
-/// steps (0: none; default none).
+/// steps (0: none).
 #[derive(Clone, Debug)]
 pub struct RunPlan {
     /// The run folder (created; every file in it written atomically).

@@ -736,17 +736,10 @@ pub fn compare_case(
     }
 
     if let (Some(st), Some((ra, rb))) = (&case.stability, &energies) {
-        let net = EnergyCheck {
-            omega_max: max_angular_frequency(case, &bdem.bonds),
-            dt: case.dt(),
-            tau_max: case.bound().tau_max_s,
-            network: "bonded network",
-            ratio: "E/E0",
-        };
-        let n = ra.len().min(rb.len());
-        let steps: Vec<Real> = a_all[..n].iter().map(|f| f.step as Real).collect();
-        let trace = |ratio, stopped: &Option<String>| EnergyTrace { steps: &steps, ratio, stopped: stopped.is_some() };
-        let (ta, tb) = (trace(&ra[..n], &bdem.trajectory.stopped), trace(&rb[..n], &peer_traj.stopped));
+        let net = EnergyCheck::of_case(case, max_angular_frequency(case, &bdem.bonds), "bonded network", "E/E0");
+        // Both ratios run over the same `common` frames.
+        let steps: Vec<Real> = a_all[..ra.len()].iter().map(|f| f.step as Real).collect();
+        let (ta, tb) = (EnergyTrace::of(&steps, ra, &bdem.trajectory), EnergyTrace::of(&steps, rb, peer_traj));
         push_energy_checks(&mut out, name, st, &net, ta, peer, tb);
     }
     out

@@ -756,15 +756,14 @@ pub fn compare_sample(case: &Case, bdem: &BdemRun, peer_traj: &Trajectory, peer:
     }
     if let Some(st) = &case.stability {
         let (ra, rb) = (energy_ratio(case, a), energy_ratio(case, b));
-        let net = EnergyCheck {
-            omega_max: sample_max_angular_frequency(case),
-            dt: case.dt(),
-            tau_max: case.bound().tau_max_s,
-            network: "contact network",
-            ratio: "E_k / (E_k0 + W_top + W_g)",
-        };
-        let trace = |ratio, t: &Trajectory| EnergyTrace { steps: &steps, ratio, stopped: t.stopped.is_some() };
-        push_energy_checks(&mut out, name, st, &net, trace(&ra, &bdem.trajectory), peer, trace(&rb, peer_traj));
+        let net = EnergyCheck::of_case(
+            case,
+            sample_max_angular_frequency(case),
+            "contact network",
+            "E_k / (E_k0 + W_top + W_g)",
+        );
+        let (ta, tb) = (EnergyTrace::of(&steps, &ra, &bdem.trajectory), EnergyTrace::of(&steps, &rb, peer_traj));
+        push_energy_checks(&mut out, name, st, &net, ta, peer, tb);
     }
     out
 }

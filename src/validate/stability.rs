@@ -15,8 +15,9 @@
 //! engine stopped as blown up before the ratio got there counts as infinite) and that
 //! omega_max tau > 2.
 
-use super::case::{Expect, StabilityDef};
+use super::case::{Case, Expect, StabilityDef};
 use super::compare::{two_code_plot, CaseComparison, Check};
+use super::Trajectory;
 use crate::math::Real;
 
 /// The case's network and step, and how its energy ratio is named in the report.
@@ -34,6 +35,14 @@ pub struct EnergyCheck<'a> {
     pub ratio: &'a str,
 }
 
+impl<'a> EnergyCheck<'a> {
+    /// The check of `case`: its time step and bdem's bound for it, with the network's
+    /// `omega_max` (rad/s) and the report's names.
+    pub fn of_case(case: &Case, omega_max: Real, network: &'a str, ratio: &'a str) -> Self {
+        EnergyCheck { omega_max, dt: case.dt(), tau_max: case.bound().tau_max_s, network, ratio }
+    }
+}
+
 /// One code's energy ratio at its output steps.
 #[derive(Clone, Copy, Debug)]
 pub struct EnergyTrace<'a> {
@@ -43,6 +52,13 @@ pub struct EnergyTrace<'a> {
     pub ratio: &'a [Real],
     /// Whether the run was stopped early as blown up.
     pub stopped: bool,
+}
+
+impl<'a> EnergyTrace<'a> {
+    /// The ratio of a code's run `traj` at `steps`, stopped if the run was.
+    pub fn of(steps: &'a [Real], ratio: &'a [Real], traj: &Trajectory) -> Self {
+        EnergyTrace { steps, ratio, stopped: traj.stopped.is_some() }
+    }
 }
 
 /// Pushes the stability note, rows and plot of case `name` onto `out`: the critical

@@ -1032,15 +1032,10 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
     }
     if let Some(stab) = &case.stability {
         let (ra, rb) = (energy_ratio(case, e0, a), energy_ratio(case, e0, b));
-        let net = EnergyCheck {
-            omega_max: max_angular_frequency(case),
-            dt: case.dt(),
-            tau_max: case.bound().tau_max_s,
-            network: "bonded network",
-            ratio: "E_k / (E_0 + W_top + W_g)",
-        };
-        let trace = |ratio, t: &Trajectory| EnergyTrace { steps: &steps, ratio, stopped: t.stopped.is_some() };
-        push_energy_checks(&mut out, name, stab, &net, trace(&ra, bdem), YADE, trace(&rb, peer));
+        let net =
+            EnergyCheck::of_case(case, max_angular_frequency(case), "bonded network", "E_k / (E_0 + W_top + W_g)");
+        let (ta, tb) = (EnergyTrace::of(&steps, &ra, bdem), EnergyTrace::of(&steps, &rb, peer));
+        push_energy_checks(&mut out, name, stab, &net, ta, YADE, tb);
     }
     out
 }

@@ -45,12 +45,13 @@ if [[ $rc -eq 0 && "${GPU_PROFILE:-0}" == 1 ]]; then
 fi
 if [[ $rc -eq 0 && -n "${STUDY_SHARDS:-}" ]]; then
     # The paper's 400 runs in STUDY_N shards (default 8: 50 runs each; 4: 100 each, whose
-    # one batch of 100 runs faster than two of 50 but needs a call of its own). BDEM_GPU_BATCH=auto (the default): the largest batch of the shard's size, 50,
-    # 25, 10, 5 whose shard fits the time left at the rate the benchmark measured for a
-    # batch of up to 100 (STUDY_RATE when the check was skipped; default 1.75e9, the
-    # batch-100 rate of 2026-12-15) with one paper run 4000 x 1,565,564 material
-    # particle-steps, else the largest of which one batch fits (the shard goes on in a
-    # later call, with GPU_STUDY_RESUME): a batch cut by the deadline loses its runs.
+    # one batch of 100 runs faster than two of 50 but needs a call of its own).
+    # BDEM_GPU_BATCH=auto (the default): the largest batch of the shard's size, 50, 25,
+    # 10, 5 whose shard fits the time left at the rate the benchmark measured for a batch
+    # of up to 100 (STUDY_RATE when the check was skipped; default 1.75e9, the batch-100
+    # rate of 2026-12-15) with one paper run 4000 x 1,565,564 material particle-steps,
+    # else the largest of which one batch fits (the shard goes on in a later call, with
+    # GPU_STUDY_RESUME): a batch cut by the deadline loses its runs.
     study_n="${STUDY_N:-8}"
     per=$(((400 + study_n - 1) / study_n))
     if [[ "${BDEM_GPU_BATCH:-auto}" == auto ]]; then

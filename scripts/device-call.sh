@@ -14,7 +14,10 @@
 # one). Each row is also
 # printed as a `ROW` line into $OUT/check.txt as it ends, so a call cut short keeps them. To go on with shards an
 # earlier call left unfinished, put its shard-I-of-N.tar.gz files in .devstudy/ (ignored by
-# git), carry it too (carry [".devbin", ".devstudy"]) and set GPU_STUDY_RESUME=.devstudy.
+# git), carry it too (carry [".devbin", ".devstudy"]) and set GPU_STUDY_RESUME=.devstudy;
+# or keep the archives in git (scripts/study-collect.sh puts them in docs/study/paper/shards,
+# which travels with the tree) and call with GPU_STUDY_RESUME=docs/study/paper/shards
+# STUDY_SHARDS=auto: every shard not yet done there, in order, while time is left.
 # A later call of the same session, after a call whose check of this very binary passed,
 # may give the study the whole call: GPU_CHECK=0 (no check; the batch size from STUDY_RATE,
 # particle-steps/s) and STUDY_N=4 STUDY_SHARDS=3 (one shard of 100 runs in one batch of
@@ -70,9 +73,16 @@ if [[ $rc -eq 0 && -n "${STUDY_SHARDS:-}" ]]; then
             if (r > 0 && pick == 0) for (i = 1; i <= nb; i++) { b = bs[i]
                 if (b * c / r + 30 <= t) { pick = b; break } }
             print pick }')
-        echo "study: ${left} s left, rate ${rate} particle-steps/s, shards of ${per} -> batch ${BDEM_GPU_BATCH}"
+        # A shard is started only with time for one batch (a batch cut by the deadline
+        # loses its runs): its estimate at this rate plus 30 s of preparation and packing.
+        export GPU_STUDY_MIN_S="${GPU_STUDY_MIN_S:-$(awk -v r="$rate" -v b="$BDEM_GPU_BATCH" \
+            'BEGIN{ if (r > 0 && b > 0) printf "%d", b * 4000 * 1565564 / r + 30; else print 30 }')}"
+        echo "study: ${left} s left, rate ${rate} particle-steps/s, shards of ${per} -> batch ${BDEM_GPU_BATCH} (a shard starts with ${GPU_STUDY_MIN_S} s left or more)"
     fi
     export BDEM_GPU_BATCH
+    # STUDY_SHARDS=auto: every shard in order; with GPU_STUDY_RESUME, those already done
+    # there are passed over (scripts/gpu-study.sh), so the call goes on where the study is.
+    [[ "$STUDY_SHARDS" == auto ]] && STUDY_SHARDS="$(seq -s ' ' 1 "$study_n")"
     # The fastest step form and tuning of the profile just run (its BEST line), unless
     # STUDY_FASTEST=0: every setting gives the same bits, so only the wall time changes.
     best="$(grep '^BEST ' "$OUT/profile.txt" 2>/dev/null | tail -1)"

@@ -10,7 +10,11 @@
 # A shard killed by the deadline keeps its finished runs (every run is stored when its
 # batch ends). To go on with it in a later call (a fresh machine), carry the archive back:
 # with GPU_STUDY_RESUME=DIR, a DIR/shard-I-of-N.tar.gz from an earlier call is unpacked
-# into the shard's folder first, and `bdem study run` skips the runs it already holds.
+# into the shard's folder first, and `bdem study run` skips the runs it already holds; a
+# shard whose archive there is complete is passed over (nothing run, nothing packed). The
+# archives kept in git (docs/study/paper/shards/, scripts/study-collect.sh) are such a DIR.
+# GPU_STUDY_MIN_S (default 30): a shard is started only with at least that many seconds
+# left (device-call.sh sets it to the time of one batch, which a kill would lose).
 #
 # Usage: BDEM_BIN=.devbin/bdem scripts/gpu-study.sh DEADLINE_UNIX_S N I [I ...] -- [study run args]
 # (GPU_STUDY_BACKEND=cpu runs the same flow on the CPU, to try it without a GPU)
@@ -31,20 +35,29 @@ done
 work="$(mktemp -d /tmp/bdem-gpu-study.XXXXXX)"
 rc=0
 for i in "${shards[@]}"; do
-    left=$((deadline - $(date +%s)))
-    if [[ $left -lt 30 ]]; then
-        echo "gpu-study: no time left for shard $i/$n"
-        rc=1
-        break
-    fi
     dir="$work/shard-$i-of-$n"
     mkdir -p "$dir"
-    echo "== shard $i/$n (${left} s left)"
     prev="${GPU_STUDY_RESUME:-}/shard-$i-of-$n.tar.gz"
     if [[ -n "${GPU_STUDY_RESUME:-}" && -f "$prev" ]]; then
         tar xzf "$prev" -C "$dir" || { echo "gpu-study: cannot unpack $prev" >&2; rc=1; continue; }
-        echo "   resuming from $prev ($(find "$dir/runs" -name result.json 2>/dev/null | wc -l) runs done)"
+        st="$("$BDEM" study status "$dir" --shard "$i/$n" 2>/dev/null | head -1)"
+        # "shard I/N: X of Y runs complete (P %), F failed, 0 pending": nothing left to run
+        # (a failed run stays failed: runs are deterministic).
+        if [[ "$st" =~ :\ ([0-9]+)\ of\ ([0-9]+)\ runs\ complete.*,\ 0\ pending ]]; then
+            echo "== shard $i/$n: done in $prev (${BASH_REMATCH[1]} of ${BASH_REMATCH[2]} runs complete), passed over"
+            rm -rf "$dir"
+            continue
+        fi
     fi
+    left=$((deadline - $(date +%s)))
+    if [[ $left -lt ${GPU_STUDY_MIN_S:-30} ]]; then
+        echo "gpu-study: ${left} s left, under the ${GPU_STUDY_MIN_S:-30} s a shard needs: shard $i/$n and those after it not started"
+        rc=1
+        break
+    fi
+    echo "== shard $i/$n (${left} s left)"
+    [[ -f "$prev" && -n "${GPU_STUDY_RESUME:-}" ]] &&
+        echo "   resuming from $prev ($(find "$dir/runs" -name result.json 2>/dev/null | wc -l) runs done)"
     t0=$(date +%s.%N)
     timeout --signal=KILL "$left" "$BDEM" study run "$@" --backend "${GPU_STUDY_BACKEND:-cuda}" --shard "$i/$n" --out "$dir" \
         >"$OUTDIR/shard-$i-of-$n.log" 2>&1

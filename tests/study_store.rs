@@ -1,6 +1,7 @@
 //! `bdem study` end to end on tiny studies: resume after SIGKILL (nothing lost, nothing
 //! run twice, the same numbers), shards merged to the same table as one run, the Slurm
-//! script's job files run by hand, refusals of bad input with their messages.
+//! script's job files run by hand, the device-call scripts (gpu-study.sh, study-collect.sh)
+//! over two "calls" on the CPU, refusals of bad input with their messages.
 //!
 //! The tiny study: the paper study at 200 particles, d_crit in {0.03, 0.07}, k_t = k_r,
 //! mu = 0, 4 realizations, compression to eps = 0.05: 8 runs of about 1.5 s each on one
@@ -292,6 +293,81 @@ fn slurm_script_job_files_run_the_study() {
     let o = Command::new("bash").arg(&script).args(["-n", "0", "--", "paper"]).env("PATH", &path).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("-n 0: need an integer >= 1"), "{}", text(&o.stderr));
+}
+
+/// `sh` (a script under scripts/) with `args`, the extra environment `env`, bdem as its binary.
+fn script(sh: &str, args: &[&str], env: &[(&str, &str)]) -> Output {
+    Command::new("bash")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts").join(sh))
+        .args(args)
+        .env("BDEM_BIN", env!("CARGO_BIN_EXE_bdem"))
+        .env("GPU_STUDY_BACKEND", "cpu")
+        .envs(env.iter().copied())
+        .output()
+        .unwrap()
+}
+
+/// The device-call flow on the CPU: scripts/gpu-study.sh runs shards into archives,
+/// scripts/study-collect.sh keeps them in a store, a second "call" resumes from the store
+/// (passing over the shard already done), and the collect of its archive merges the study
+/// to the same table as one uninterrupted run. Bad archives and a too-short deadline are
+/// refused without touching the store.
+#[test]
+fn device_call_scripts_run_the_study_over_calls() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |s: &str| d.path().join(s).to_str().unwrap().to_string();
+    let (store, bdem_bin) = (p("store/shards"), env!("CARGO_BIN_EXE_bdem"));
+    let deadline =
+        (std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs() + 900).to_string();
+    let study = |i: &[&str], out: &str, env: &[(&str, &str)]| {
+        let mut a = vec![deadline.as_str(), "2"];
+        a.extend_from_slice(i);
+        a.push("--");
+        a.extend_from_slice(TINY);
+        let mut e = vec![("OUT", out)];
+        e.extend_from_slice(env);
+        script("gpu-study.sh", &a, &e)
+    };
+    let collect = |from: &str| script("study-collect.sh", &["-s", &store, "-b", bdem_bin, from], &[]);
+
+    // No time for a shard: nothing is started.
+    let o = study(&["1"], &p("call0"), &[("GPU_STUDY_MIN_S", "100000")]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o.stdout).contains("shard 1/2 and those after it not started"), "{}", text(&o.stdout));
+    assert!(!d.path().join("call0/shard-1-of-2.tar.gz").exists());
+
+    let (call1, call2) = (p("call1"), p("call2"));
+    let o = study(&["1"], &call1, &[]);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    let o = collect(&call1);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    let out = text(&o.stdout);
+    assert!(out.contains("shard 1/2: stored from") && out.contains("(4 of 4 runs complete)"), "{out}");
+    assert!(out.contains("shard 2/2: not run") && out.contains("to run: shards 2 of 2"), "{out}");
+    assert!(!d.path().join("store/results.csv").exists(), "no merge before every shard is done");
+
+    // Refused: an archive that is not one, and one of another shard count.
+    let bad = p("bad");
+    std::fs::create_dir_all(&bad).unwrap();
+    std::fs::write(d.path().join("bad/shard-1-of-2.tar.gz"), b"not an archive").unwrap();
+    std::fs::copy(format!("{call1}/shard-1-of-2.tar.gz"), d.path().join("bad/shard-1-of-3.tar.gz")).unwrap();
+    let before = std::fs::read(format!("{store}/shard-1-of-2.tar.gz")).unwrap();
+    let o = collect(&bad);
+    assert_eq!(o.status.code(), Some(1));
+    let err = text(&o.stderr);
+    assert!(err.contains("shard-1-of-2.tar.gz: cannot be unpacked or is not shard 1/2"), "{err}");
+    assert!(err.contains("shard-1-of-3.tar.gz: shard count 3, but") && err.contains("holds shards of 2"), "{err}");
+    assert_eq!(std::fs::read(format!("{store}/shard-1-of-2.tar.gz")).unwrap(), before);
+
+    // The second call resumes from the store: shard 1 is passed over, shard 2 runs.
+    let o = study(&["1", "2"], &call2, &[("GPU_STUDY_RESUME", &store)]);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    assert!(text(&o.stdout).contains("shard 1/2: done in"), "{}", text(&o.stdout));
+    assert!(!d.path().join("call2/shard-1-of-2.tar.gz").exists());
+    let o = collect(&call2);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    assert!(text(&o.stdout).contains("8/8 runs complete (0 failed, 0 missing)"), "{}", text(&o.stdout));
+    assert_eq!(table_without_wall_time(&d.path().join("store")), table_without_wall_time(reference()));
 }
 
 fn refused(args: &[&str], want: &str) {

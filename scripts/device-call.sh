@@ -34,7 +34,7 @@ if [[ "${GPU_CHECK:-1}" == 0 ]]; then
     rc=0
 else
     OUT="$logs" GPU_CHECK_TIMEOUT="${GPU_CHECK_TIMEOUT:-120}" BDEM_BIN="${BDEM_BIN:-.devbin/bdem}" \
-        GPU_BENCH_ARGS="${GPU_BENCH_ARGS:---threads 1,16 --steps 5000 --gpu-batch 1,100,400 --gpu-steps 10000}" \
+        GPU_BENCH_ARGS="${GPU_BENCH_ARGS:---threads 1,16 --steps 5000 --gpu-batch 1,50,100,400 --gpu-steps 10000}" \
         bash scripts/gpu-check.sh .devbin >"$OUT/check.txt" 2>&1
     rc=$?
     tar czf "$OUT/gpu-check-logs.tar.gz" -C "$logs" .
@@ -49,34 +49,20 @@ fi
 if [[ $rc -eq 0 && -n "${STUDY_SHARDS:-}" ]]; then
     # The paper's 400 runs in STUDY_N shards (default 8: 50 runs each; 4: 100 each, whose
     # one batch of 100 runs faster than two of 50 but needs a call of its own).
-    # BDEM_GPU_BATCH=auto (the default): the largest batch of the shard's size, 50, 25,
-    # 10, 5 whose shard fits the time left at the rate the benchmark measured for a batch
-    # of up to 100 (STUDY_RATE when the check was skipped; default 1.75e9, the batch-100
-    # rate of 2026-12-15) with one paper run 4000 x 1,565,564 material particle-steps,
-    # else the largest of which one batch fits (the shard goes on in a later call, with
-    # GPU_STUDY_RESUME): a batch cut by the deadline loses its runs.
+    # BDEM_GPU_BATCH=auto (the default): the batch of scripts/study-batch.sh, from the rate
+    # the check's benchmark measured (it times 1, 50, 100 and 400 samples) for the largest
+    # batch up to the shard's size, or STUDY_RATE when the check was skipped (default
+    # 1.75e9, the batch-100 rate of 2026-12-15), and the time left.
     study_n="${STUDY_N:-8}"
     per=$(((400 + study_n - 1) / study_n))
     if [[ "${BDEM_GPU_BATCH:-auto}" == auto ]]; then
         left=$((T0 + ${DEADLINE:-560} - $(date +%s) - 30))
-        if [[ -f "$logs/gpu-check/bench.log" ]]; then
-            rate=$(awk '/^bdem bench --backend cuda/{g=1; next} g && $1 ~ /^[0-9]+$/ && $1 <= 100 {r=$4} END{print r+0}' "$logs/gpu-check/bench.log")
-        else
-            rate="${STUDY_RATE:-1.75e9}"
-        fi
-        BDEM_GPU_BATCH=$(awk -v r="$rate" -v t="$left" -v per="$per" 'BEGIN{
-            c = 4000 * 1565564; pick = 0; nb = 0
-            if (per > 50) bs[++nb] = per
-            split("50 25 10 5", d, " "); for (i = 1; i <= 4; i++) if (d[i] <= per) bs[++nb] = d[i]
-            if (r > 0) for (i = 1; i <= nb; i++) { b = bs[i]
-                n = int((per + b - 1) / b); if (n * (b * c / r + 10) + 20 <= t) { pick = b; break } }
-            if (r > 0 && pick == 0) for (i = 1; i <= nb; i++) { b = bs[i]
-                if (b * c / r + 30 <= t) { pick = b; break } }
-            print pick }')
+        bench=-
+        [[ -f "$logs/gpu-check/bench.log" ]] && bench="$logs/gpu-check/bench.log"
+        read -r rate BDEM_GPU_BATCH min_s < <(bash scripts/study-batch.sh "$bench" "$per" "$left")
         # A shard is started only with time for one batch (a batch cut by the deadline
-        # loses its runs): its estimate at this rate plus 30 s of preparation and packing.
-        export GPU_STUDY_MIN_S="${GPU_STUDY_MIN_S:-$(awk -v r="$rate" -v b="$BDEM_GPU_BATCH" \
-            'BEGIN{ if (r > 0 && b > 0) printf "%d", b * 4000 * 1565564 / r + 30; else print 30 }')}"
+        # loses its runs).
+        export GPU_STUDY_MIN_S="${GPU_STUDY_MIN_S:-$min_s}"
         echo "study: ${left} s left, rate ${rate} particle-steps/s, shards of ${per} -> batch ${BDEM_GPU_BATCH} (a shard starts with ${GPU_STUDY_MIN_S} s left or more)"
     fi
     export BDEM_GPU_BATCH

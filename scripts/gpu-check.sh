@@ -213,7 +213,7 @@ if [[ -x "$BDEM" ]]; then
         row "gpu repeat" FAIL "$secs" "runs failed or differ (see $LOGDIR/det*.log)"
         FAILED=1
     fi
-    echo "== bench: ${GPU_BENCH_ARGS:=--threads 1,4,16 --steps 20000 --gpu-batch 1,100,400 --gpu-steps 20000}"
+    echo "== bench: ${GPU_BENCH_ARGS:=--threads 1,4,16 --steps 20000 --gpu-batch 1,50,100,400 --gpu-steps 20000}"
     t0=$(date +%s.%N)
     # shellcheck disable=SC2086
     timeout "${GPU_CHECK_TIMEOUT:-300}" "$BDEM" bench $GPU_BENCH_ARGS >"$LOGDIR/bench.log" 2>&1

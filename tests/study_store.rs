@@ -370,6 +370,43 @@ fn device_call_scripts_run_the_study_over_calls() {
     assert_eq!(table_without_wall_time(&d.path().join("store")), table_without_wall_time(reference()));
 }
 
+/// scripts/study-batch.sh on the benchmark output of the 2026-12-15 device call (an H100:
+/// batch 1 at 2.2633e8, 100 at 1.7478e9, 400 at 1.9112e9 particle-steps/s; the CPU table,
+/// rows 1 and 16 threads, after it). With C = 4000 x 1,565,564 = 6.262256e9 particle-steps
+/// per run, a batch of b runs takes b C / rate:
+/// - shards of 100, 600 s: 100 C / 1.7478e9 = 358.3 s, one batch, 358.3 + 10 + 20 <= 600:
+///   batch 100, a shard starts with 388 s left;
+/// - shards of 50, 500 s: no batch of 50 or fewer but 1 was timed, so 2.2633e8: a shard
+///   in batches of 50, 25, 10, 5 takes 1,414, 1,444, 1,453, 1,504 s, none fits, and one
+///   batch of 10 (276.7 + 30 s) is the largest that does: batch 10, 306 s;
+/// - shards of 400, 600 s at 1.9112e9: the whole shard fits in no batch size (400: 1,340 s;
+///   batches of 50: 8 x 173.8 + 20 s), one batch of 50 does (163.8 + 30 s): batch 50, 193 s;
+/// - no benchmark (`-`), STUDY_RATE unset (1.75e9), shards of 50: 400 s: 178.9 + 30 s,
+///   batch 50, 208 s; 100 s: one batch of 10, 35.8 + 30 s, 65 s; 10 s: none, 0 and 30 s.
+/// The CPU table's rows (1 and 16 threads) must not be read as batches.
+#[test]
+fn study_batch_script_picks_the_batch_that_fits_the_time_left() {
+    let bench = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/device/2026-12-15/bench.txt");
+    let bench = bench.to_str().unwrap();
+    for (log, per, left, want) in [
+        (bench, "100", "600", "1747800000 100 388"),
+        (bench, "50", "500", "226330000 10 306"),
+        (bench, "400", "600", "1911200000 50 193"),
+        ("-", "50", "400", "1.75e9 50 208"),
+        ("-", "50", "100", "1.75e9 10 65"),
+        ("-", "50", "10", "1.75e9 0 30"),
+    ] {
+        let o = script("study-batch.sh", &[log, per, left], &[("STUDY_RATE", "")]);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        assert_eq!(text(&o.stdout).trim(), want, "{log} {per} {left}");
+    }
+    let o = script("study-batch.sh", &["-", "50", "400"], &[("STUDY_RATE", "2e9")]);
+    assert_eq!(text(&o.stdout).trim(), "2e9 50 186"); // 50 C / 2e9 = 156.6 s
+    let o = script("study-batch.sh", &["-", "0", "400"], &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("PER 0: need an integer >= 1"), "{}", text(&o.stderr));
+}
+
 fn refused(args: &[&str], want: &str) {
     let o = bdem().args(args).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o.stderr));

@@ -8,8 +8,10 @@
 #             files_at folder of a device call)
 #   -s STORE  where the archives are kept (default docs/study/paper/shards); a device call
 #             with GPU_STUDY_RESUME=STORE STUDY_SHARDS=auto goes on from there
-#   -m DIR    the study folder `bdem study merge` builds once every shard is done
-#             (default: STORE's parent, docs/study/paper)
+#   -m DIR    where the study goes once every shard is done: `bdem study merge` of all
+#             shards, of which DIR gets study.toml, results.csv, regression.json,
+#             report.md, figures/ and sessions/ (not the per-run folders, which STORE's
+#             archives hold; default: STORE's parent, docs/study/paper)
 #   -b BDEM   the bdem binary (default: $BDEM, else target/release/bdem)
 #
 # An archive from FROM replaces the one in STORE only if it holds at least as many complete
@@ -17,15 +19,15 @@
 # study status --shard I/N` first, and written to STORE through a temporary name, so a
 # bad or cut archive leaves STORE as it was. One shard count per STORE: an archive of
 # another N is refused (shard I of 4 holds the runs of shards I and I + 4 of 8). Then it
-# prints each shard's state and, when none has runs pending, merges all shards into DIR
-# (results.csv, figures, report.md); otherwise it prints the shards still to run.
+# prints each shard's state and, when none has runs pending, merges all shards and writes
+# the study into DIR; otherwise it prints the shards still to run.
 # Exit status: 0 (merged, or shards still to run), 1 (an archive was bad or refused, or the
 # merge failed), 2 (bad usage).
 set -uo pipefail
 STORE=docs/study/paper/shards
 MERGE=""
 BDEM="${BDEM:-target/release/bdem}"
-usage() { sed -n '4,13p' "$0" >&2; exit 2; }
+usage() { sed -n '4,15p' "$0" >&2; exit 2; }
 while [[ $# -gt 0 ]]; do
     case "$1" in
     -s) STORE="${2:?-s needs a folder}"; shift 2 ;;
@@ -116,5 +118,15 @@ if [[ ${#todo[@]} -gt 0 ]]; then
     echo "to run: shards ${todo[*]} of $n (a device call with GPU_STUDY_RESUME=$STORE STUDY_N=$n STUDY_SHARDS=auto)"
     exit $rc
 fi
-"$BDEM" study merge "$MERGE" "$work"/shard-*-of-"$n" || rc=1
+# Merged in a temporary folder; into DIR go the study's tables, figures, report and session
+# records, not the per-run folders (runs/, tens of MB at the paper size), which the
+# archives in STORE hold.
+"$BDEM" study merge "$work/merged" "$work"/shard-*-of-"$n" || exit 1
+mkdir -p "$MERGE"
+for x in study.toml results.csv regression.json report.md figures sessions; do
+    [[ -e "$work/merged/$x" ]] || continue
+    rm -rf "$MERGE/.$x.tmp" && cp -r "$work/merged/$x" "$MERGE/.$x.tmp" &&
+        rm -rf "${MERGE:?}/$x" && mv "$MERGE/.$x.tmp" "$MERGE/$x" || { echo "study-collect: cannot write $MERGE/$x" >&2; rc=1; }
+done
+echo "study written to $MERGE (results.csv, regression.json, report.md, figures/, sessions/; the runs stay in $STORE)"
 exit $rc

@@ -368,6 +368,9 @@ fn device_call_scripts_run_the_study_over_calls() {
     assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
     assert!(text(&o.stdout).contains("8/8 runs complete (0 failed, 0 missing)"), "{}", text(&o.stdout));
     assert_eq!(table_without_wall_time(&d.path().join("store")), table_without_wall_time(reference()));
+    let written = d.path().join("store");
+    assert!(written.join("report.md").exists() && written.join("figures/fig3a.png").exists());
+    assert!(!written.join("runs").exists(), "the per-run folders stay in the archives");
 }
 
 /// scripts/study-batch.sh on the benchmark output of the 2026-12-15 device call (an H100:

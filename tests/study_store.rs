@@ -386,6 +386,7 @@ fn device_call_scripts_run_the_study_over_calls() {
 ///   batches of 50: 8 x 173.8 + 20 s), one batch of 50 does (163.8 + 30 s): batch 50, 193 s;
 /// - no benchmark (`-`), STUDY_RATE unset (1.75e9), shards of 50: 400 s: 178.9 + 30 s,
 ///   batch 50, 208 s; 100 s: one batch of 10, 35.8 + 30 s, 65 s; 10 s: none, 0 and 30 s.
+///
 /// The CPU table's rows (1 and 16 threads) must not be read as batches.
 #[test]
 fn study_batch_script_picks_the_batch_that_fits_the_time_left() {

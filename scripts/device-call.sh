@@ -19,9 +19,11 @@
 # which travels with the tree) and call with GPU_STUDY_RESUME=docs/study/paper/shards
 # STUDY_SHARDS=auto: every shard not yet done there, in order, while time is left.
 # A later call of the same session, after a call whose check of this very binary passed,
-# may give the study the whole call: GPU_CHECK=0 (no check; the batch size from STUDY_RATE,
-# particle-steps/s) and STUDY_N=4 STUDY_SHARDS=3 (one shard of 100 runs in one batch of
-# 100, about 390 s at the 2026-12-15 rate of a batch of 100; larger batches run faster).
+# may give the study the whole call: GPU_CHECK=0 (no check; the batch size from the
+# benchmark output STUDY_BENCH of that call, e.g. docs/device/<date>/bench.txt, else from
+# STUDY_RATE, particle-steps/s) and STUDY_N=4 STUDY_SHARDS=3 (one shard of 100 runs in one
+# batch of 100, about 390 s at the 2026-12-15 rate of a batch of 100; larger batches run
+# faster).
 set -uo pipefail
 OUT="${OUT:-out/device-call}"
 mkdir -p "$OUT"
@@ -30,7 +32,7 @@ nvidia-smi -L
 logs="$(mktemp -d /tmp/bdem-gpu-check-logs.XXXXXX)"
 if [[ "${GPU_CHECK:-1}" == 0 ]]; then
     # Only for a later call of a session whose earlier call checked this very binary.
-    echo "check skipped (GPU_CHECK=0): the study's batch size from STUDY_RATE"
+    echo "check skipped (GPU_CHECK=0): the study's batch size from ${STUDY_BENCH:-STUDY_RATE}"
     rc=0
 else
     OUT="$logs" GPU_CHECK_TIMEOUT="${GPU_CHECK_TIMEOUT:-120}" BDEM_BIN="${BDEM_BIN:-.devbin/bdem}" \
@@ -51,13 +53,15 @@ if [[ $rc -eq 0 && -n "${STUDY_SHARDS:-}" ]]; then
     # one batch of 100 runs faster than two of 50 but needs a call of its own).
     # BDEM_GPU_BATCH=auto (the default): the batch of scripts/study-batch.sh, from the rate
     # the check's benchmark measured (it times 1, 50, 100 and 400 samples) for the largest
-    # batch up to the shard's size, or STUDY_RATE when the check was skipped (default
-    # 1.75e9, the batch-100 rate of 2026-12-15), and the time left.
+    # batch up to the shard's size (when the check was skipped: of STUDY_BENCH, else
+    # STUDY_RATE, default 1.75e9, the batch-100 rate of 2026-12-15), and the time left.
     study_n="${STUDY_N:-8}"
     per=$(((400 + study_n - 1) / study_n))
     if [[ "${BDEM_GPU_BATCH:-auto}" == auto ]]; then
         left=$((T0 + ${DEADLINE:-560} - $(date +%s) - 30))
-        bench=-
+        # the check's benchmark; else STUDY_BENCH (the benchmark output of an earlier call
+        # of the session, e.g. its docs/device/<date>/bench.txt); else STUDY_RATE
+        bench="${STUDY_BENCH:--}"
         [[ -f "$logs/gpu-check/bench.log" ]] && bench="$logs/gpu-check/bench.log"
         read -r rate BDEM_GPU_BATCH min_s < <(bash scripts/study-batch.sh "$bench" "$per" "$left")
         # A shard is started only with time for one batch (a batch cut by the deadline

@@ -40,6 +40,8 @@ else
         bash scripts/gpu-check.sh .devbin >"$OUT/check.txt" 2>&1
     rc=$?
     tar czf "$OUT/gpu-check-logs.tar.gz" -C "$logs" .
+    # the benchmark alone too: docs/device/<date>/bench.txt, STUDY_BENCH of later calls
+    [[ -f "$logs/gpu-check/bench.log" ]] && cp "$logs/gpu-check/bench.log" "$OUT/bench.txt"
     tail -60 "$OUT/check.txt"
     echo "check rc=$rc after $(($(date +%s) - T0)) s"
 fi

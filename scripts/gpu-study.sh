@@ -38,6 +38,7 @@ for i in "${shards[@]}"; do
     dir="$work/shard-$i-of-$n"
     mkdir -p "$dir"
     prev="${GPU_STUDY_RESUME:-}/shard-$i-of-$n.tar.gz"
+    resumed=""
     if [[ -n "${GPU_STUDY_RESUME:-}" && -f "$prev" ]]; then
         tar xzf "$prev" -C "$dir" || { echo "gpu-study: cannot unpack $prev" >&2; rc=1; continue; }
         st="$("$BDEM" study status "$dir" --shard "$i/$n" 2>/dev/null | head -1)"
@@ -48,6 +49,7 @@ for i in "${shards[@]}"; do
             rm -rf "$dir"
             continue
         fi
+        resumed="   resuming from $prev ($(find "$dir/runs" -name result.json 2>/dev/null | wc -l) runs done)"
     fi
     left=$((deadline - $(date +%s)))
     if [[ $left -lt ${GPU_STUDY_MIN_S:-30} ]]; then
@@ -56,8 +58,7 @@ for i in "${shards[@]}"; do
         break
     fi
     echo "== shard $i/$n (${left} s left)"
-    [[ -f "$prev" && -n "${GPU_STUDY_RESUME:-}" ]] &&
-        echo "   resuming from $prev ($(find "$dir/runs" -name result.json 2>/dev/null | wc -l) runs done)"
+    [[ -n "$resumed" ]] && echo "$resumed"
     t0=$(date +%s.%N)
     timeout --signal=KILL "$left" "$BDEM" study run "$@" --backend "${GPU_STUDY_BACKEND:-cuda}" --shard "$i/$n" --out "$dir" \
         >"$OUTDIR/shard-$i-of-$n.log" 2>&1

@@ -51,9 +51,10 @@ store_n() {
     find "$STORE" -maxdepth 1 -name 'shard-*-of-*.tar.gz' -printf '%f\n' |
         sed -E 's/^shard-[0-9]+-of-([0-9]+)\.tar\.gz$/\1/' | sort -u
 }
-# "X Y Q" (complete, planned, pending) of archive $1 as shard $2/$3, or nothing if unreadable.
+# "X Y Q" (complete, planned, pending) of archive $1 as shard $2/$3, unpacked into folder $4
+# (default: a scratch folder), or nothing if unreadable.
 counts() {
-    local d="$work/check"
+    local d="${4:-$work/check}"
     rm -rf "$d" && mkdir -p "$d"
     tar xzf "$1" -C "$d" 2>/dev/null || return 0
     "$BDEM" study status "$d" --shard "$2/$3" 2>/dev/null | head -1 |
@@ -108,11 +109,11 @@ for i in $(seq 1 "$n"); do
         todo+=("$i")
         continue
     fi
-    c="$(counts "$a" "$i" "$n")"
+    # unpacked where the merge reads it
+    c="$(counts "$a" "$i" "$n" "$work/shard-$i-of-$n")"
     read -r nc np nq <<<"${c:-0 ? ?}"
     echo "shard $i/$n: $nc of $np runs complete, $nq pending"
     [[ "$nq" == 0 ]] || todo+=("$i")
-    mkdir -p "$work/shard-$i-of-$n" && tar xzf "$a" -C "$work/shard-$i-of-$n"
 done
 if [[ ${#todo[@]} -gt 0 ]]; then
     echo "to run: shards ${todo[*]} of $n (a device call with GPU_STUDY_RESUME=$STORE STUDY_N=$n STUDY_SHARDS=auto)"

@@ -264,14 +264,9 @@ fn slurm_script_job_files_run_the_study() {
     Command::new("chmod").args(["+x", bin.join("sbatch").to_str().unwrap()]).status().unwrap();
     let out = d.path().join("slurm");
     let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/slurm-study.sh");
-    let o = Command::new("bash")
-        .arg(&script)
-        .args(["-n", "3", "-c", "1", "-o", out.to_str().unwrap(), "-b", env!("CARGO_BIN_EXE_bdem"), "--"])
-        .args(TINY)
-        .env("PATH", &path)
-        .output()
-        .unwrap();
+    let mut args = vec!["-n", "3", "-c", "1", "-o", out.to_str().unwrap(), "-b", env!("CARGO_BIN_EXE_bdem"), "--"];
+    args.extend_from_slice(TINY);
+    let o = script("slurm-study.sh", &args, &[("PATH", &path)]);
     assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
     assert!(text(&o.stdout).contains("submitted array job 4242 (3 shards)"), "{}", text(&o.stdout));
     let calls = std::fs::read_to_string(&log).unwrap();
@@ -290,12 +285,13 @@ fn slurm_script_job_files_run_the_study() {
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert_eq!(table_without_wall_time(&out.join("merged")), table_without_wall_time(reference()));
     // Bad input to the script.
-    let o = Command::new("bash").arg(&script).args(["-n", "0", "--", "paper"]).env("PATH", &path).output().unwrap();
+    let o = script("slurm-study.sh", &["-n", "0", "--", "paper"], &[("PATH", &path)]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("-n 0: need an integer >= 1"), "{}", text(&o.stderr));
 }
 
-/// `sh` (a script under scripts/) with `args`, the extra environment `env`, bdem as its binary.
+/// `sh` (a script under scripts/) with `args`, the extra environment `env`, bdem as its
+/// binary (BDEM_BIN) and the CPU as the backend of the GPU study script.
 fn script(sh: &str, args: &[&str], env: &[(&str, &str)]) -> Output {
     Command::new("bash")
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts").join(sh))

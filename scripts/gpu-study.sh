@@ -41,11 +41,11 @@ for i in "${shards[@]}"; do
     resumed=""
     if [[ -n "${GPU_STUDY_RESUME:-}" && -f "$prev" ]]; then
         tar xzf "$prev" -C "$dir" || { echo "gpu-study: cannot unpack $prev" >&2; rc=1; continue; }
-        st="$("$BDEM" study status "$dir" --shard "$i/$n" 2>/dev/null | head -1)"
-        # "shard I/N: X of Y runs complete (P %), F failed, 0 pending": nothing left to run
-        # (a failed run stays failed: runs are deterministic).
-        if [[ "$st" =~ :\ ([0-9]+)\ of\ ([0-9]+)\ runs\ complete.*,\ 0\ pending ]]; then
-            echo "== shard $i/$n: done in $prev (${BASH_REMATCH[1]} of ${BASH_REMATCH[2]} runs complete), passed over"
+        # complete, planned, failed, pending; none pending: nothing left to run (a failed
+        # run stays failed: runs are deterministic).
+        read -r nc np _ nq < <("$BDEM" study status "$dir" --shard "$i/$n" --counts 2>/dev/null)
+        if [[ "${nq:-}" == 0 ]]; then
+            echo "== shard $i/$n: done in $prev ($nc of $np runs complete), passed over"
             rm -rf "$dir"
             continue
         fi

@@ -57,8 +57,7 @@ counts() {
     local d="${4:-$work/check}"
     rm -rf "$d" && mkdir -p "$d"
     tar xzf "$1" -C "$d" 2>/dev/null || return 0
-    "$BDEM" study status "$d" --shard "$2/$3" 2>/dev/null | head -1 |
-        sed -nE 's/.*: ([0-9]+) of ([0-9]+) runs complete .*, ([0-9]+) pending.*/\1 \2 \3/p'
+    "$BDEM" study status "$d" --shard "$2/$3" --counts 2>/dev/null | awk 'NF == 4 {print $1, $2, $4}'
 }
 
 for from in "$@"; do

@@ -208,6 +208,11 @@ fn a_run_killed_mid_way_goes_on_from_its_checkpoint() {
     let o = bdem().args(["study", "status", out.to_str().unwrap()]).output().unwrap();
     let st = text(&o.stdout);
     assert!(st.contains(&format!("pending: {id} (checkpoint at compression step")), "{st}");
+    let o = bdem().args(["study", "status", out.to_str().unwrap(), "--counts"]).output().unwrap();
+    let n: Vec<usize> = text(&o.stdout).split_whitespace().map(|w| w.parse().unwrap()).collect();
+    assert_eq!(n.len(), 4, "{:?}", text(&o.stdout));
+    assert!(n[0] == complete_runs(&out).len() && n[1] == TINY_RUNS && n[2] == 0 && n[3] >= 1, "{n:?}");
+    assert_eq!(n[0] + n[3], TINY_RUNS);
 
     let o = bdem().args(["study", "run", "--out", out.to_str().unwrap(), "--threads", "2"]).output().unwrap();
     assert!(o.status.success(), "{}", text(&o.stderr));
@@ -237,6 +242,9 @@ fn shards_merge_to_the_whole_study() {
         assert!(!dir.join("results.csv").exists(), "a shard builds no table");
         let o = bdem().args(["study", "status", dir.to_str().unwrap(), "--shard", s]).output().unwrap();
         assert!(text(&o.stdout).contains("4 of 4 runs complete"), "{}", text(&o.stdout));
+        // The same counts for scripts: complete, planned, failed, pending.
+        let o = bdem().args(["study", "status", dir.to_str().unwrap(), "--shard", s, "--counts"]).output().unwrap();
+        assert_eq!(text(&o.stdout), "4 4 0 0\n");
     }
     let o = bdem()
         .args(["study", "merge", m.to_str().unwrap(), a.to_str().unwrap(), b.to_str().unwrap()])

@@ -36,6 +36,10 @@ pub enum StudyCommand {
         /// Only this shard's runs (I/N).
         #[arg(long, value_name = "I/N")]
         shard: Option<String>,
+        /// Print only the counts, for scripts: one line `COMPLETE PLANNED FAILED PENDING`
+        /// (runs, space-separated), nothing else.
+        #[arg(long)]
+        counts: bool,
     },
     /// Join shard folders into DIR (created from the first if needed), then build
     /// results.csv, the figures and report.md from every complete run.
@@ -150,7 +154,7 @@ pub struct RunArgs {
 pub fn run(a: StudyArgs) -> Result<()> {
     match a.command {
         StudyCommand::Run(r) => cmd_run(r),
-        StudyCommand::Status { dir, shard } => cmd_status(&dir, shard.as_deref()),
+        StudyCommand::Status { dir, shard, counts } => cmd_status(&dir, shard.as_deref(), counts),
         StudyCommand::Merge { dir, shards } => cmd_merge(&dir, &shards),
         StudyCommand::Report { dir } => cmd_report(&dir),
         StudyCommand::Show(s) => cmd_show(&s),
@@ -384,11 +388,15 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     Ok(())
 }
 
-fn cmd_status(dir: &Path, shard: Option<&str>) -> Result<()> {
+fn cmd_status(dir: &Path, shard: Option<&str>, counts: bool) -> Result<()> {
     let shard = shard.map(Shard::parse).transpose()?;
     let store = Store::open(dir)?;
     let runs: Vec<_> = store.spec.expand()?.into_iter().filter(|r| shard.is_none_or(|s| s.contains(r.index))).collect();
     let st = store.status(&runs);
+    if counts {
+        println!("{} {} {} {}", st.done, st.total, st.failed.len(), st.pending.len());
+        return Ok(());
+    }
     println!(
         "study {} in {}{}: {} of {} runs complete ({:.1} %), {} failed, {} pending; complete runs took {:.1} s in all",
         store.spec.name,

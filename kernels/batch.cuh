@@ -163,7 +163,9 @@ struct Batch {
     double* contrib;             // BDEM_CONTRIB doubles per particle, written at record steps
     DeviceRecord* records;
     BreakEvent* events;
-    vec2* pair_force;            // pair pass only: force on the lower end of the pair of a canonical slot (N)
+    // pair pass only: force on the lower end of the pair of a canonical slot (N), also
+    // stored in its twin slot with BDEM_PAIRS_TWIN (the default)
+    vec2* pair_force;
     PairGeom* pair_geom;         // pair pass only: its normal and overlap, written at record steps
     unsigned n_particles;        // particles of the whole batch
     unsigned m;                  // neighbour slots per particle

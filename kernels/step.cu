@@ -99,7 +99,9 @@ struct StepParticle {
 
 // The start of every kernel of the step for thread i: false when the thread has nothing
 // to do (no particle, or its sample has stopped). Inactive particles are left to the
-// caller.
+// caller. The pair pass reads `stop` in bdem_pairs and again in bdem_gather: both agree
+// only because no kernel between them (bdem_pairs itself included) sets it; a change that
+// stops a sample inside bdem_pairs must make bdem_gather skip it too.
 __device__ __forceinline__ bool bdem_step_begin(const Batch& b, unsigned i, StepParticle* p) {
     if (i >= b.n_particles) {
         return false;

@@ -224,7 +224,7 @@ pub struct BreakEvent {
     pub strain: Real,
 }
 
-/// Device addresses of every array of a batch (`Batch`, 280 bytes), passed by value to
+/// Device addresses of every array of a batch (`Batch`, 296 bytes), passed by value to
 /// each kernel. The field order is the CUDA struct's.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -291,9 +291,11 @@ pub struct BatchPointers {
     pub records: u64,
     /// Break events.
     pub events: u64,
-    /// Vec2 force of the pair of each canonical slot (the pair pass only).
+    /// Vec2 force of the pair of each canonical slot, and with twin stores
+    /// (`BDEM_PAIRS_TWIN=1`, the default) also of its twin slot (the pair pass only).
     pub pair_force: u64,
-    /// [`PairGeom`] of the pair of each canonical slot at a record step (the pair pass only).
+    /// [`PairGeom`] of the pair of each canonical slot (and its twin, as `pair_force`) at a
+    /// record step (the pair pass only).
     pub pair_geom: u64,
     /// Particles in the batch.
     pub n_particles: u32,
@@ -302,7 +304,8 @@ pub struct BatchPointers {
 }
 
 /// The normal and overlap of a pair at a record step, as `bdem_pairs` stores them in the
-/// pair's canonical slot for `bdem_gather` (the pair pass of kernels/step.cu).
+/// pair's canonical slot (and, with twin stores, its twin) for `bdem_gather` (the pair pass
+/// of kernels/step.cu).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PairGeom {

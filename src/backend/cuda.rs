@@ -102,32 +102,46 @@ pub const NVRTC_OPTIONS: &[&str] =
 pub const BLOCK_SIZE: u32 = 256;
 
 /// Environment variable of tuning macros for the kernels, for experiments on a device:
-/// space-separated `NAME=VALUE` pairs, each NAME starting with `BDEM_` and made of
-/// `A-Z`, `0-9` and `_`, VALUE of `0-9`, e.g. `BDEM_STEP_MIN_BLOCKS=6` (the occupancy
-/// hint of kernels/step.cu). Each becomes a `-D` option; the PTX cache key includes them.
-/// The macros change register allocation and scheduling only, never an arithmetic
-/// operation, so results are the same bits with any setting. Unset or empty: none.
+/// space-separated `NAME=VALUE` pairs of the macros in [`KERNEL_TUNING_MACROS`], e.g.
+/// `BDEM_STEP_MIN_BLOCKS=6` (the occupancy hint of kernels/step.cu). Each becomes a `-D`
+/// option; the PTX cache key includes them. These macros change register allocation,
+/// scheduling and where a value is stored only, never an arithmetic operation, so results
+/// are the same bits with any setting. Other macros of the kernels are not accepted: some
+/// (`BDEM_MAINT_THREADS`) must match the launch configuration of the Rust side. Unset or
+/// empty: none.
 pub const ENV_KERNEL_DEFINES: &str = "BDEM_KERNEL_DEFINES";
 
+/// The macros [`ENV_KERNEL_DEFINES`] may set, with the values allowed (inclusive; the
+/// built-in values are those of kernels/step.cu): the occupancy hints of the fused step and of the pair
+/// pass (blocks of 128 threads per SM; at most 16 fit the 2,048 threads of an SM), the
+/// fused step's prefetch of the next neighbour, and the pair pass's twin stores.
+pub const KERNEL_TUNING_MACROS: &[(&str, u32, u32)] = &[
+    ("BDEM_STEP_MIN_BLOCKS", 1, 16),
+    ("BDEM_PAIRS_MIN_BLOCKS", 1, 16),
+    ("BDEM_STEP_PREFETCH", 0, 1),
+    ("BDEM_PAIRS_TWIN", 0, 1),
+];
+
 /// The `-D` options of [`ENV_KERNEL_DEFINES`] parsed from `text`, or an error naming the
-/// variable, the offending entry and what is allowed.
+/// variable, the offending entry and what is allowed ([`KERNEL_TUNING_MACROS`]).
 pub fn parse_kernel_defines(text: &str) -> Result<Vec<String>, String> {
     text.split_whitespace()
         .map(|d| {
-            let ok = d.split_once('=').is_some_and(|(name, value)| {
-                name.len() > 5
-                    && name.starts_with("BDEM_")
-                    && name.bytes().all(|b| b.is_ascii_uppercase() || b.is_ascii_digit() || b == b'_')
-                    && !value.is_empty()
-                    && value.bytes().all(|b| b.is_ascii_digit())
+            let known = d.split_once('=').and_then(|(name, value)| {
+                let &(_, lo, hi) = KERNEL_TUNING_MACROS.iter().find(|m| m.0 == name)?;
+                let v: u32 = value.parse().ok().filter(|_| value.bytes().all(|b| b.is_ascii_digit()))?;
+                (lo..=hi).contains(&v).then_some(())
             });
-            if ok {
-                Ok(format!("-D{d}"))
-            } else {
-                Err(format!(
-                    "{ENV_KERNEL_DEFINES}: entry {d:?} is not allowed: expected NAME=VALUE with NAME of A-Z, 0-9 \
-                     and _ starting with BDEM_ and VALUE a non-negative integer (e.g. BDEM_STEP_MIN_BLOCKS=6)"
-                ))
+            match known {
+                Some(()) => Ok(format!("-D{d}")),
+                None => {
+                    let allowed: Vec<String> =
+                        KERNEL_TUNING_MACROS.iter().map(|(n, lo, hi)| format!("{n}={lo}..{hi}")).collect();
+                    Err(format!(
+                        "{ENV_KERNEL_DEFINES}: entry {d:?} is not allowed: expected NAME=VALUE, one of {}",
+                        allowed.join(", ")
+                    ))
+                }
             }
         })
         .collect()
@@ -937,12 +951,33 @@ mod tests {
     fn kernel_defines_are_checked() {
         assert_eq!(parse_kernel_defines("").unwrap(), Vec::<String>::new());
         assert_eq!(
-            parse_kernel_defines(" BDEM_STEP_MIN_BLOCKS=6  BDEM_X2=0 ").unwrap(),
-            ["-DBDEM_STEP_MIN_BLOCKS=6", "-DBDEM_X2=0"]
+            parse_kernel_defines(" BDEM_STEP_MIN_BLOCKS=6  BDEM_PAIRS_TWIN=0 BDEM_STEP_PREFETCH=1 ").unwrap(),
+            ["-DBDEM_STEP_MIN_BLOCKS=6", "-DBDEM_PAIRS_TWIN=0", "-DBDEM_STEP_PREFETCH=1"]
         );
-        for bad in ["STEP=1", "BDEM_=1", "BDEM_A", "BDEM_A=", "BDEM_a=1", "BDEM_A=1;rm", "BDEM_A=-1", "-DBDEM_A=1"] {
+        assert_eq!(parse_kernel_defines("BDEM_PAIRS_MIN_BLOCKS=16").unwrap(), ["-DBDEM_PAIRS_MIN_BLOCKS=16"]);
+        // each is a macro of the step kernels with a built-in default that a -D replaces
+        for (name, _, _) in KERNEL_TUNING_MACROS {
+            assert!(STEP_SOURCE.contains(&format!("#ifndef {name}\n#define {name} ")), "{name} in step.cu");
+        }
+        for bad in [
+            "STEP=1",
+            "BDEM_=1",
+            "BDEM_X2=0",
+            // must match the Rust side's launch of bdem_maintain: not a tuning macro
+            "BDEM_MAINT_THREADS=512",
+            "BDEM_STEP_MIN_BLOCKS",
+            "BDEM_STEP_MIN_BLOCKS=",
+            "BDEM_STEP_MIN_BLOCKS=0",
+            "BDEM_STEP_MIN_BLOCKS=17",
+            "BDEM_STEP_MIN_BLOCKS=+6",
+            "BDEM_STEP_MIN_BLOCKS=6;rm",
+            "BDEM_PAIRS_TWIN=2",
+            "BDEM_PAIRS_TWIN=-1",
+            "bdem_pairs_twin=1",
+            "-DBDEM_PAIRS_TWIN=1",
+        ] {
             let e = parse_kernel_defines(bad).unwrap_err();
-            assert!(e.contains(ENV_KERNEL_DEFINES) && e.contains(bad), "{e}");
+            assert!(e.contains(ENV_KERNEL_DEFINES) && e.contains(bad) && e.contains("BDEM_PAIRS_TWIN=0..1"), "{e}");
         }
     }
 

@@ -858,8 +858,9 @@ fn assemble(
             };
             // The last good state: the curve, the breaks and the step count up to the
             // record before the failing one, as the CPU's last good state has them (the
-            // particles stay those of the failing record: the device keeps no earlier
-            // snapshot).
+            // particles, pairs, system.step and system.time stay those of the failing
+            // record: the device keeps no earlier snapshot; so it is never checkpointed,
+            // RunError::Unstable).
             c.records.pop();
             let cut = unstable_cut.unwrap_or(0);
             c.steps.compression -= st.step - cut;

@@ -48,7 +48,11 @@ pub enum RunError {
     #[error(transparent)]
     Engine(#[from] EngineError),
     /// The run became unstable; `last_good` is the state at the last record that passed
-    /// the checks (compression phase only), saved by the caller.
+    /// the checks (compression phase only), saved by the caller. From the CUDA backend
+    /// only its curve, breaks and compression step count are those of the last good
+    /// record; its particles, pairs, `system.step` and `system.time` are those of the
+    /// failing record (the device keeps no earlier snapshot), so it is written out as a
+    /// curve but never as a checkpoint to resume from (`crate::run`).
     #[error("{what}")]
     Unstable {
         /// What was detected and the likely cause.

@@ -460,9 +460,7 @@ fn emulated_blocks_of_device_size_in_either_thread_order_follow_the_cpu() {
 /// run alone fused, bit for bit, over 20 record intervals.
 #[test]
 fn emulated_batch_of_unequal_samples_equals_each_alone_fused_and_paired() {
-    if kernels().is_none() {
-        return;
-    }
+    let Some(k) = kernels() else { return };
     let decks = [
         deck(&["sample.seed=21", "sample.n_particles=200"]),
         deck(&["sample.seed=22", "contact.d_crit_over_r_max=0.03", "contact.mu=0.3"]),
@@ -473,21 +471,22 @@ fn emulated_batch_of_unequal_samples_equals_each_alone_fused_and_paired() {
     let sizes: Vec<usize> = starts.iter().map(|c| c.system.particles.len()).collect();
     assert!(sizes[0] < sizes[1] && sizes[1] < sizes[2], "sizes {sizes:?}");
     let steps = 20 * starts.iter().map(|c| c.interval).max().unwrap();
-    for defines in [&[][..], &["BDEM_PAIRS_TWIN=0"][..]] {
-        let lib = build_with(1, defines).expect("the emulation builds");
-        let k = entry_points(&lib).expect("its entry points").kernels;
-        let alone: Vec<Compression> =
-            starts.iter().zip(&refs).map(|(c, d)| emulate(k, vec![c.clone()], &[*d], Some(steps)).remove(0)).collect();
-        for pair_pass in [false, true] {
-            let opts = GpuOptions { max_steps: Some(steps), pair_pass: Some(pair_pass), ..GpuOptions::default() };
-            let batch = emulate_with(k, starts.clone(), &refs, opts);
-            for (s, (b, a)) in batch.iter().zip(&alone).enumerate() {
-                let what = format!("sample {s} of {sizes:?}, {defines:?}, pair pass {pair_pass}: batch vs alone fused");
-                let b = b.as_ref().unwrap_or_else(|e| panic!("{what}: {e}"));
-                assert!(b.records.len() > 10, "{what}: {} records", b.records.len());
-                assert_same_state(b, a, &what);
-                assert_same_records(b, a, 0.0, &what);
-            }
+    let alone: Vec<Compression> =
+        starts.iter().zip(&refs).map(|(c, d)| emulate(k, vec![c.clone()], &[*d], Some(steps)).remove(0)).collect();
+    // The twin-store macro changes the pair pass only: the fused step is run once.
+    let twin_off = build_with(1, &["BDEM_PAIRS_TWIN=0"]).expect("the emulation builds");
+    let k_twin_off = entry_points(&twin_off).expect("its entry points").kernels;
+    for (k, pair_pass, what) in
+        [(k, false, "fused"), (k, true, "pair pass, twin stores"), (k_twin_off, true, "pair pass, BDEM_PAIRS_TWIN=0")]
+    {
+        let opts = GpuOptions { max_steps: Some(steps), pair_pass: Some(pair_pass), ..GpuOptions::default() };
+        let batch = emulate_with(k, starts.clone(), &refs, opts);
+        for (s, (b, a)) in batch.iter().zip(&alone).enumerate() {
+            let what = format!("sample {s} of {sizes:?}, {what}: batch vs alone fused");
+            let b = b.as_ref().unwrap_or_else(|e| panic!("{what}: {e}"));
+            assert!(b.records.len() > 10, "{what}: {} records", b.records.len());
+            assert_same_state(b, a, &what);
+            assert_same_records(b, a, 0.0, &what);
         }
     }
 }

@@ -112,9 +112,9 @@ pub const BLOCK_SIZE: u32 = 256;
 pub const ENV_KERNEL_DEFINES: &str = "BDEM_KERNEL_DEFINES";
 
 /// The macros [`ENV_KERNEL_DEFINES`] may set, with the values allowed (inclusive; the
-/// built-in values are those of kernels/step.cu): the occupancy hints of the fused step and of the pair
-/// pass (blocks of 128 threads per SM; at most 16 fit the 2,048 threads of an SM), the
-/// fused step's prefetch of the next neighbour, and the pair pass's twin stores.
+/// built-in values are those of kernels/step.cu): the occupancy hints of the fused step
+/// and of the pair pass (blocks of 128 threads per SM; at most 16 fit the 2,048 threads of
+/// an SM), the fused step's prefetch of the next neighbour, and the pair pass's twin stores.
 pub const KERNEL_TUNING_MACROS: &[(&str, u32, u32)] = &[
     ("BDEM_STEP_MIN_BLOCKS", 1, 16),
     ("BDEM_PAIRS_MIN_BLOCKS", 1, 16),
@@ -127,21 +127,22 @@ pub const KERNEL_TUNING_MACROS: &[(&str, u32, u32)] = &[
 pub fn parse_kernel_defines(text: &str) -> Result<Vec<String>, String> {
     text.split_whitespace()
         .map(|d| {
-            let known = d.split_once('=').and_then(|(name, value)| {
-                let &(_, lo, hi) = KERNEL_TUNING_MACROS.iter().find(|m| m.0 == name)?;
-                let v: u32 = value.parse().ok().filter(|_| value.bytes().all(|b| b.is_ascii_digit()))?;
-                (lo..=hi).contains(&v).then_some(())
+            // digits only: u32's parse also takes a leading '+'
+            let known = d.split_once('=').is_some_and(|(name, value)| {
+                value.bytes().all(|b| b.is_ascii_digit())
+                    && KERNEL_TUNING_MACROS
+                        .iter()
+                        .any(|&(n, lo, hi)| n == name && value.parse::<u32>().is_ok_and(|v| (lo..=hi).contains(&v)))
             });
-            match known {
-                Some(()) => Ok(format!("-D{d}")),
-                None => {
-                    let allowed: Vec<String> =
-                        KERNEL_TUNING_MACROS.iter().map(|(n, lo, hi)| format!("{n}={lo}..{hi}")).collect();
-                    Err(format!(
-                        "{ENV_KERNEL_DEFINES}: entry {d:?} is not allowed: expected NAME=VALUE, one of {}",
-                        allowed.join(", ")
-                    ))
-                }
+            if known {
+                Ok(format!("-D{d}"))
+            } else {
+                let allowed: Vec<String> =
+                    KERNEL_TUNING_MACROS.iter().map(|(n, lo, hi)| format!("{n}={lo}..{hi}")).collect();
+                Err(format!(
+                    "{ENV_KERNEL_DEFINES}: entry {d:?} is not allowed: expected NAME=VALUE, one of {}",
+                    allowed.join(", ")
+                ))
             }
         })
         .collect()

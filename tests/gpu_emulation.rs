@@ -490,3 +490,54 @@ fn emulated_batch_of_unequal_samples_equals_each_alone_fused_and_paired() {
         }
     }
 }
+
+/// A batch of three rebuild-heavy samples whose bonds break during the same run (weak
+/// bonds, d_crit = 0.01 R_max, so that each sample breaks several while the others run on):
+/// each sample, fused and through the pair pass, follows its own CPU run bit for bit
+/// (state, pair lists and histories, the break list), the records to 1e-12 relative (the
+/// tolerance of the single-sample comparisons above: the tree reduction of the stresses
+/// adds in another order). A break in one sample must leave the others' slots, histories
+/// and records untouched; the single-sample tests cannot show that.
+#[test]
+fn emulated_batch_with_breaks_in_every_sample_follows_each_cpu_run() {
+    let Some(k) = kernels() else { return };
+    let decks: Vec<Deck> = [("31", "0.3"), ("32", "0.0"), ("34", "0.5")]
+        .iter()
+        .map(|(seed, mu)| {
+            let (seed, mu) = (format!("sample.seed={seed}"), format!("contact.mu={mu}"));
+            deck(&[
+                "neighbor.skin_over_r_min=0.05",
+                "loading.wall_speed_m_per_s=2",
+                "contact.d_crit_over_r_max=0.01",
+                &seed,
+                &mu,
+            ])
+        })
+        .collect();
+    let refs: Vec<&Deck> = decks.iter().collect();
+    let starts: Vec<Compression> = decks.iter().map(started).collect();
+    let interval = starts[0].interval;
+    println!("intervals {:?}", starts.iter().map(|c| c.interval).collect::<Vec<_>>());
+    assert!(starts.iter().all(|c| c.interval == interval), "one record interval for all three");
+    let n = 120;
+    let cpus: Vec<Compression> = starts.iter().zip(&decks).map(|(c, d)| cpu_records(c.clone(), d, 1 + n)).collect();
+    for (s, (c0, cpu)) in starts.iter().zip(&cpus).enumerate() {
+        let broken = cpu.system.bonds.breaks.len() - c0.system.bonds.breaks.len();
+        println!("sample {s}: {broken} bonds broken, {} rebuilds (cpu)", cpu.system.neighbors.builds);
+        assert!(broken >= 2, "sample {s}: the interval must include bond breaks, {broken} broke");
+    }
+    let first_break = |c: &Compression| c.system.bonds.breaks.iter().map(|b| b.step).find(|&t| t > 0);
+    let firsts: Vec<Option<u64>> = cpus.iter().map(first_break).collect();
+    assert!(firsts[0] != firsts[1] || firsts[1] != firsts[2], "the samples' first breaks all at one step: {firsts:?}");
+    for pair_pass in [false, true] {
+        let opts =
+            GpuOptions { max_steps: Some(n as u64 * interval), pair_pass: Some(pair_pass), ..GpuOptions::default() };
+        let batch = emulate_with(k, starts.clone(), &refs, opts);
+        for (s, (b, cpu)) in batch.iter().zip(&cpus).enumerate() {
+            let what = format!("sample {s}, pair pass {pair_pass}: batch vs its cpu run");
+            let b = b.as_ref().unwrap_or_else(|e| panic!("{what}: {e}"));
+            assert_same_state(cpu, b, &what);
+            assert_same_records(cpu, b, 1e-12, &what);
+        }
+    }
+}

@@ -56,7 +56,10 @@ pub struct GpuBenchRow {
     pub pair_pass: bool,
     /// Upload, compilation and capture time (s).
     pub setup_seconds: f64,
-    /// particle_steps_per_s x BYTES_PER_PARTICLE_STEP (all particles) / H100_BANDWIDTH.
+    /// particle_steps_per_s x BYTES_PER_PARTICLE_STEP (all particles) / H100_BANDWIDTH: the
+    /// fraction of the model's bandwidth roofline reached. The count is the fused step's
+    /// for the pair pass too (which moves more bytes: the forces stored and read back), so
+    /// the rows of both forms compare the same work against the same bound.
     pub roofline_fraction: f64,
 }
 

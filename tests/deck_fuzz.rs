@@ -37,6 +37,7 @@ const KEYS: &[&str] = &[
     "walls.spacing_over_diameter",
     "walls.unconfined_margin_over_width",
     "packing.method",
+    "packing.particle_order",
     "packing.settle_max_steps",
     "packing.post_bond_max_steps",
     "packing.settle_rms_speed_m_per_s",
@@ -69,7 +70,8 @@ fn random_value(r: &mut ChaCha8Rng) -> String {
         8 => ["true", "false"][r.gen_range(0..2)].into(),
         9 => format!(
             "\"{}\"",
-            ["keep-norm", "project", "confined", "unconfined", "constant", "none", "x", ""][r.gen_range(0..8)]
+            ["keep-norm", "project", "confined", "unconfined", "constant", "none", "morton", "deposition", "x", ""]
+                [r.gen_range(0..10)]
         ),
         10 => "[1, 2, 3]".into(),
         11 => "{ a = 1 }".into(),

@@ -256,12 +256,40 @@ pub enum PackingMethod {
     Deposition,
 }
 
+/// Order of the material particles in memory, `packing.particle_order`
+/// (src/protocol/order.rs): a relabelling of the same sample, which changes only the
+/// order of floating-point sums.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ParticleOrder {
+    /// The order of deposition (default; every result made before the key existed).
+    #[default]
+    Deposition,
+    /// Z-order of square cells of side 2 R_max: neighbours close in memory, for wide
+    /// samples (1.6x faster steps at 10^6 particles on the CPU, docs/performance.md).
+    Morton,
+}
+
+impl ParticleOrder {
+    /// True for the default, which the resolved deck leaves out (so that the hash of
+    /// every deck written before the key existed, and of the study runs stored under it,
+    /// stays the same).
+    pub fn is_default(&self) -> bool {
+        *self == ParticleOrder::Deposition
+    }
+}
+
 /// `[packing]`: protocol steps (1)-(3) of MODEL.md §8.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Packing {
     /// Method (default "deposition").
     pub method: PackingMethod,
+    /// Order of the material particles in memory after deposition: "deposition"
+    /// (default) or "morton" (src/protocol/order.rs). Left out of the resolved deck when
+    /// it is the default.
+    #[serde(skip_serializing_if = "ParticleOrder::is_default")]
+    pub particle_order: ParticleOrder,
     /// Most steps of dynamic settling before bonding (default 20000).
     pub settle_max_steps: u64,
     /// Most steps of relaxation after bonding, before compression (default 40000).
@@ -275,6 +303,7 @@ impl Default for Packing {
     fn default() -> Self {
         Packing {
             method: PackingMethod::Deposition,
+            particle_order: ParticleOrder::Deposition,
             settle_max_steps: 20000,
             post_bond_max_steps: 40000,
             settle_rms_speed_m_per_s: 1.0e-3,

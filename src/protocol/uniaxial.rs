@@ -2,6 +2,7 @@
 
 use super::deposition::{deposit, DepositionBox, DepositionError, Disc};
 use super::generate::{draw_radii, sample_rng};
+use super::order;
 use crate::bond::BreakRecord;
 use crate::boundary::WallLayout;
 use crate::deck::{Confinement, Deck, DeckError, StressSource};
@@ -322,6 +323,8 @@ pub fn prepare(deck: &Deck, opts: &RunOptions, obs: &mut dyn Observer) -> Result
     obs.phase_start("deposition", s.n_particles as u64);
     let centres = deposit(&radii, &obstacles, &bx, &mut rng)?;
     obs.phase_end("deposition", s.n_particles as u64);
+    let origin = Vec2::new(bx.x_min, bx.y_floor);
+    let (radii, centres) = order::reorder(deck.packing.particle_order, radii, centres, origin, s.r_max_m);
 
     let mut specs: Vec<ParticleSpec> =
         centres.iter().zip(&radii).map(|(&c, &r)| ParticleSpec::material(c, r, s.density_kg_per_m3)).collect();

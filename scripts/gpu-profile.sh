@@ -14,7 +14,8 @@
 # BDEM_PAIRS_MIN_BLOCKS=5 and 6), each `bdem bench --gpu-batch PROFILE_BATCH --gpu-steps PROFILE_STEPS` (default
 # 4000); PROFILE_NCU=0 leaves ncu out (PROFILE_NCU_PAIR=0 only its run of the pair pass);
 # PROFILE_BASE_BIN=PATH also times another build of bdem first (the baseline of a change,
-# same machine).
+# same machine); PROFILE_DECK_SETS (default packing.particle_order=morton; empty: none)
+# times deck settings that change only the sample's memory order, after the BEST line.
 set -uo pipefail
 BDEM="${BDEM_BIN:-target/release/bdem}"
 out="${1:?usage: gpu-profile.sh OUTFILE}"
@@ -74,4 +75,18 @@ if [[ -s "$out.rates" ]]; then
     sort -g -r "$out.rates" | head -1 | awk '{d = ""; for (k = 3; k <= NF; k++) d = d (k > 3 ? " " : "") $k; print "BEST", $1, $2, d}' >>"$out"
     rm -f "$out.rates"
 fi
-grep -E '^==|^BEST|^ +[0-9]+ +[0-9]+ +[0-9.]+ +[0-9.e+]+' "$out" | tail -25
+# Deck settings that change the sample's memory layout, not its physics (PROFILE_DECK_SETS,
+# comma-separated `--set` values; default: the Morton particle order, src/protocol/order.rs),
+# each with the fused step and the pair pass at their built-in macros. Not candidates for
+# BEST: they renumber the particles, so the results differ by rounding (tests/particle_order.rs).
+IFS=',' read -r -a decksets <<<"${PROFILE_DECK_SETS-packing.particle_order=morton}"
+for d in "${decksets[@]}"; do
+    [[ -z "$d" ]] && continue
+    for pp in 0 1; do
+        echo "== deck --set $d, BDEM_GPU_PAIR_PASS=$pp" >>"$out"
+        BDEM_GPU_PAIR_PASS=$pp timeout 120 "$BDEM" bench --threads 1 --steps 10 --set "$d" \
+            --gpu-batch "$B" --gpu-steps "${PROFILE_STEPS:-4000}" >>"$out" 2>&1
+        echo "bench exit $?" >>"$out"
+    done
+done
+grep -E '^==|^BEST|^ +[0-9]+ +[0-9]+ +[0-9.]+ +[0-9.e+]+' "$out" | tail -30

@@ -15,9 +15,12 @@
 //! ~590 moves the stress by ~1e-3, and a break a step earlier or later fails the exact
 //! step comparison.
 
+mod common;
+
 use bdem::deck::{presets::preset, Deck, ParticleOrder};
 use bdem::particles::Group;
-use bdem::protocol::uniaxial::{prepare, run, Quiet, RunOptions};
+use bdem::protocol::uniaxial::{compress, prepare, Quiet, RunOptions};
+use common::rel;
 
 fn deck(order: &str) -> Deck {
     Deck::from_toml_with_overrides(
@@ -65,8 +68,8 @@ fn morton_order_is_a_relabelling_of_the_same_run() {
     assert_eq!(sorted(ra), sorted(rb), "the same radii");
     assert_eq!(pa.n_bonds, pb.n_bonds, "the same number of bonds");
 
-    let a = run(&dep, &opts, &mut Quiet).unwrap();
-    let b = run(&mor, &opts, &mut Quiet).unwrap();
+    let a = compress(pa, &dep, &mut Quiet).unwrap();
+    let b = compress(pb, &mor, &mut Quiet).unwrap();
     assert!(!a.breaks.is_empty(), "the case must break bonds");
     assert_eq!(a.records.len(), b.records.len());
     // Steps, bond counts and break counts exactly; the stresses to rounding.
@@ -103,7 +106,6 @@ fn morton_order_is_a_relabelling_of_the_same_run() {
     }
     println!("{} breaks, centres within {worst:.2e} m", ba.len());
     assert!(worst <= 1e-12, "break centres differ by {worst:e} m");
-    let rel = |x: f64, y: f64| (x - y).abs() / x.abs();
     let (sa, sb) = (&a.summary, &b.summary);
     assert!(rel(sa.sigma_c_pa, sb.sigma_c_pa) <= 1e-9, "sigma_c {} vs {}", sa.sigma_c_pa, sb.sigma_c_pa);
     let (ea, eb) = (sa.youngs_modulus_pa.unwrap(), sb.youngs_modulus_pa.unwrap());

@@ -23,7 +23,7 @@
 
 use crate::math::{Real, Vec2};
 
-pub use crate::deck::ParticleOrder;
+use crate::deck::ParticleOrder;
 
 /// Spreads the 32 bits of `v` to the even bit places of a u64 (bit b goes to bit 2b).
 fn spread_bits(v: u32) -> u64 {
@@ -156,7 +156,7 @@ mod tests {
         let pts: Vec<Vec2> =
             (0..20_000).map(|_| Vec2::new(400.0 * rng.gen::<Real>(), 10.0 * rng.gen::<Real>())).collect();
         let mean_gap = |p: &[Vec2]| {
-            let g = crate::protocol::order::tests::close_pairs(p, 0.3);
+            let g = close_pairs(p, 0.3);
             g.iter().map(|&(i, j)| i.abs_diff(j) as f64).sum::<f64>() / g.len() as f64
         };
         let before = mean_gap(&pts);

@@ -4,6 +4,7 @@
 //! bonded spherical particles moving in a plane, as specified in `docs/model.md` (the
 //! project's restatement of Chepelenkova & Lisitsa 2024). See ARCHITECTURE.md for the
 //! modules and the data flow of one step.
+#![deny(missing_docs)] // every public item carries its `///` doc (equation, units, default)
 
 pub mod backend;
 pub mod bench;

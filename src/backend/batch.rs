@@ -229,9 +229,9 @@ pub struct BreakEvent {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BatchPointers {
-    /// SampleParams[B].
+    /// `SampleParams[B]`.
     pub sp: u64,
-    /// SampleState[B].
+    /// `SampleState[B]`.
     pub st: u64,
     /// u32 sample of each particle.
     pub sample_of: u64,

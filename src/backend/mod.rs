@@ -192,7 +192,7 @@ pub enum BackendChoice {
 pub struct ResolvedBackend {
     /// True for CUDA.
     pub cuda: bool,
-    /// "cpu", or "cuda (<device name>)".
+    /// `"cpu"`, or `"cuda (<device name>)"`.
     pub name: String,
     /// Why `auto` chose the CPU (None otherwise).
     pub fallback_reason: Option<String>,

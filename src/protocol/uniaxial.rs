@@ -181,7 +181,7 @@ pub struct Summary {
     pub neighbor_builds: u64,
     /// Intact bonds found missing from the neighbour list at a rebuild (must be 0).
     pub lost_bonds: u64,
-    /// The engine that ran the compression: "cpu" or "cuda (<device>)".
+    /// The engine that ran the compression: `"cpu"` or `"cuda (<device>)"`.
     pub backend: String,
     /// Set when the run was stopped by the instability watchdog: what it found. The curve
     /// and the numbers are then those of the last state that passed its checks.

@@ -124,7 +124,7 @@ pub struct RunArgs {
     /// Which study.
     #[command(flatten)]
     pub spec: SpecArgs,
-    /// Study folder (default out/study/<name>). If it holds a study, that study is
+    /// Study folder (default out/study/NAME, NAME the study's name). If it holds a study, that study is
     /// resumed; the study and options given must then be the same (or none).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,

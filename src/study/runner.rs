@@ -26,7 +26,7 @@ pub enum StudyBackend {
         threads: usize,
     },
     /// The CUDA engine: batches of compressions on these devices (ordinals; one worker
-    /// per device, [`run_jobs_cuda`]). `--gpus` picks them; [0] without it.
+    /// per device, [`run_jobs_cuda`]). `--gpus` picks them; `[0]` without it.
     Cuda {
         /// Device ordinals, distinct.
         devices: Vec<usize>,

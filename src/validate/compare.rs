@@ -312,7 +312,7 @@ pub fn norm_check(
 }
 
 /// Information lines (no tolerance): each component `comps[q]` of two vector series
-/// against its own peak, labelled "`what` <comp> vs its own peak (worst step ..)".
+/// against its own peak, labelled `"<what> <comp> vs its own peak (worst step ..)"`.
 pub fn component_info(
     out: &mut CaseComparison,
     name: &str,

@@ -834,7 +834,14 @@ pub(crate) fn load_function(src: &str, name: &str) -> Result<CudaFunction, Strin
 
 /// [`load_function`] on device `ordinal` (a module is loaded per device).
 pub(crate) fn load_function_on(ordinal: usize, src: &str, name: &str) -> Result<CudaFunction, String> {
+    load_functions_on(ordinal, src, &[name]).map(|mut f| f.remove(0))
+}
+
+/// The kernels `names` of one module compiled from `src` (PTX cache on disk) and loaded
+/// once on device `ordinal`, in the order of `names`.
+pub(crate) fn load_functions_on(ordinal: usize, src: &str, names: &[&str]) -> Result<Vec<CudaFunction>, String> {
     let g = gpu(ordinal)?;
+    let what = names.join(", ");
     let mut errors = Vec::new();
     let mut ptx = None;
     for arch in arch_fallbacks(&g.info) {
@@ -846,7 +853,7 @@ pub(crate) fn load_function_on(ordinal: usize, src: &str, name: &str) -> Result<
             Err(e) => errors.push(format!("{arch}: {e}")),
         }
     }
-    let ptx = ptx.ok_or_else(|| format!("could not compile {name}:\n{}", errors.join("\n")))?;
+    let ptx = ptx.ok_or_else(|| format!("could not compile {what}:\n{}", errors.join("\n")))?;
     guarded("loading a kernel", || {
         let module = g.ctx.load_module(cudarc::nvrtc::Ptx::from_src(ptx)).map_err(|e| {
             format!(
@@ -857,7 +864,7 @@ pub(crate) fn load_function_on(ordinal: usize, src: &str, name: &str) -> Result<
                 (g.info.driver_version % 1000) / 10
             )
         })?;
-        module.load_function(name).map_err(|e| format!("{name} not in module: {e}"))
+        names.iter().map(|name| module.load_function(name).map_err(|e| format!("{name} not in module: {e}"))).collect()
     })
 }
 

@@ -530,11 +530,11 @@ pub fn compress_batch(
     let (ctx, info) = cuda::context_on(opts.device)?;
     let plan = plan(comps, decks, opts)?;
     let two_pass = plan.pair_pass;
-    // The fused step, or the pair pass's two kernels (the same module).
-    let step_name = if two_pass { "bdem_pairs" } else { "bdem_step" };
-    let step_fn = cuda::load_function_on(opts.device, cuda::STEP_SOURCE, step_name)?;
-    let gather_fn =
-        if two_pass { Some(cuda::load_function_on(opts.device, cuda::STEP_SOURCE, "bdem_gather")?) } else { None };
+    // The fused step, or the pair pass's two kernels (one module, loaded once).
+    let names: &[&str] = if two_pass { &["bdem_pairs", "bdem_gather"] } else { &["bdem_step"] };
+    let mut step_fns = cuda::load_functions_on(opts.device, cuda::STEP_SOURCE, names)?.into_iter();
+    let step_fn = step_fns.next().ok_or("the step module has no kernel")?;
+    let gather_fn = step_fns.next();
     let maint_fn = cuda::load_function_on(opts.device, cuda::MAINTAIN_SOURCE, "bdem_maintain")?;
     let mut stats = GpuRunStats {
         device: info.name.clone(),

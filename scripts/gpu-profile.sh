@@ -20,6 +20,13 @@ set -uo pipefail
 BDEM="${BDEM_BIN:-target/release/bdem}"
 out="${1:?usage: gpu-profile.sh OUTFILE}"
 B="${PROFILE_BATCH:-400}"
+# One timed row of the benchmark: binary $1 on the batch of B samples, further `bdem bench`
+# arguments after it (the step form and macros come from the environment).
+bench_batch() {
+    local bin="$1"
+    shift
+    timeout 120 "$bin" bench --threads 1 --steps 10 --gpu-batch "$B" --gpu-steps "${PROFILE_STEPS:-4000}" "$@"
+}
 : >"$out"
 if [[ "${PROFILE_NCU:-1}" != 0 ]]; then
     NCU="$(command -v ncu || ls /opt/nvidia/nsight-compute/*/ncu /usr/local/cuda/bin/ncu 2>/dev/null | head -1)"
@@ -47,8 +54,7 @@ fi
 if [[ -n "${PROFILE_BASE_BIN:-}" ]]; then
     # the same benchmark with another build (e.g. the commit before a change)
     echo "== base binary $PROFILE_BASE_BIN" >>"$out"
-    timeout 120 "$PROFILE_BASE_BIN" bench --threads 1 --steps 10 --gpu-batch "$B" \
-        --gpu-steps "${PROFILE_STEPS:-4000}" >>"$out" 2>&1
+    bench_batch "$PROFILE_BASE_BIN" >>"$out" 2>&1
     echo "bench exit $?" >>"$out"
 fi
 IFS=',' read -r -a variants <<<"${PROFILE_VARIANTS:-,BDEM_STEP_MIN_BLOCKS=5,BDEM_STEP_MIN_BLOCKS=6,BDEM_STEP_MIN_BLOCKS=8,BDEM_STEP_PREFETCH=0,pair:,pair:BDEM_PAIRS_TWIN=0,pair:BDEM_PAIRS_MIN_BLOCKS=5,pair:BDEM_PAIRS_MIN_BLOCKS=6}"
@@ -60,8 +66,7 @@ for v in "${variants[@]}"; do
     fi
     echo "== BDEM_GPU_PAIR_PASS=$pp BDEM_KERNEL_DEFINES=\"$v\"" >>"$out"
     one="$(mktemp)"
-    BDEM_GPU_PAIR_PASS=$pp BDEM_KERNEL_DEFINES="$v" timeout 120 "$BDEM" bench --threads 1 --steps 10 \
-        --gpu-batch "$B" --gpu-steps "${PROFILE_STEPS:-4000}" >"$one" 2>&1
+    BDEM_GPU_PAIR_PASS=$pp BDEM_KERNEL_DEFINES="$v" bench_batch "$BDEM" >"$one" 2>&1
     echo "bench exit $?" >>"$one"
     cat "$one" >>"$out"
     # the GPU row of the batch: samples, particles, steps, particle-steps/s, ...
@@ -84,8 +89,7 @@ for d in "${decksets[@]}"; do
     [[ -z "$d" ]] && continue
     for pp in 0 1; do
         echo "== deck --set $d, BDEM_GPU_PAIR_PASS=$pp" >>"$out"
-        BDEM_GPU_PAIR_PASS=$pp timeout 120 "$BDEM" bench --threads 1 --steps 10 --set "$d" \
-            --gpu-batch "$B" --gpu-steps "${PROFILE_STEPS:-4000}" >>"$out" 2>&1
+        BDEM_GPU_PAIR_PASS=$pp bench_batch "$BDEM" --set "$d" >>"$out" 2>&1
         echo "bench exit $?" >>"$out"
     done
 done

@@ -124,8 +124,8 @@ pub struct RunArgs {
     /// Which study.
     #[command(flatten)]
     pub spec: SpecArgs,
-    /// Study folder (default out/study/NAME, NAME the study's name). If it holds a study, that study is
-    /// resumed; the study and options given must then be the same (or none).
+    /// Study folder (default out/study/NAME, NAME the study's name). If it holds a study,
+    /// that study is resumed; the study and options given must then be the same (or none).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// cpu, cuda or auto (CUDA when a device is usable, else the CPU).

@@ -54,6 +54,20 @@ pub enum StudyCommand {
         /// The study folder.
         dir: PathBuf,
     },
+    /// Put readings of the experiment side by side on the unit-free criteria read from
+    /// the paper (src/study/compare.rs): interior peaks, the strength ratio of Fig. 3,
+    /// E_max / sigma_c_max of Fig. 4, the mu^2 term, the curvature in d_crit and k_t; over
+    /// the combinations every reading has and over all runs. Prints compare.md; with
+    /// --out also writes compare.md and compare.json there.
+    Compare {
+        /// Two or more readings, each `LABEL=DIR[,DIR...]` (folders pooled, same axes) or
+        /// `DIR[,DIR...]` (labelled by the first folder's name).
+        #[arg(required = true, num_args = 2..)]
+        readings: Vec<String>,
+        /// Folder for compare.md and compare.json.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// List the embedded studies, or print one resolved (with the options applied) and
     /// its number of runs.
     Show(SpecArgs),
@@ -158,6 +172,7 @@ pub fn run(a: StudyArgs) -> Result<()> {
         StudyCommand::Merge { dir, shards } => cmd_merge(&dir, &shards),
         StudyCommand::Report { dir } => cmd_report(&dir),
         StudyCommand::Show(s) => cmd_show(&s),
+        StudyCommand::Compare { readings, out } => cmd_compare(&readings, out.as_deref()),
     }
 }
 
@@ -484,6 +499,22 @@ fn cmd_report(dir: &Path) -> Result<()> {
         b.report.display(),
         b.figures.len()
     );
+    Ok(())
+}
+
+fn cmd_compare(readings: &[String], out: Option<&Path>) -> Result<()> {
+    let rs = readings.iter().map(|a| super::compare::open_reading(a)).collect::<Result<Vec<_>, _>>()?;
+    let mut labels: Vec<&str> = rs.iter().map(|r| r.label.as_str()).collect();
+    labels.sort_unstable();
+    if let Some(w) = labels.windows(2).find(|w| w[0] == w[1]) {
+        anyhow::bail!("study compare: the label `{}` is given twice; name each reading LABEL=DIR", w[0]);
+    }
+    let c = super::compare::compare(&rs);
+    print!("{}", super::compare::markdown(&c));
+    if let Some(dir) = out {
+        super::compare::write(&c, dir)?;
+        eprintln!("-> {}, {}", dir.join("compare.md").display(), dir.join("compare.json").display());
+    }
     Ok(())
 }
 

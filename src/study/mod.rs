@@ -15,9 +15,12 @@
 //!   and how many realizations would be needed.
 //! * [`figures`]: the paper's Fig. 2, 3 and 4.
 //! * [`report`]: `report.md`, each claim of the paper beside our number.
+//! * [`compare`]: readings of the experiment side by side on unit-free criteria from the
+//!   paper's figures (`bdem study compare`).
 //! * [`cli`]: the `bdem study` subcommands.
 
 pub mod cli;
+pub mod compare;
 pub mod figures;
 pub mod regression;
 pub mod report;

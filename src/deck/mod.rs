@@ -315,7 +315,8 @@ impl Default for Packing {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Confinement {
-    /// Side walls stay (default; the paper keeps all boundaries but the top fixed).
+    /// Side walls stay (the built-in default: the paper's text keeps all boundaries but
+    /// the top fixed; the `paper` preset is unconfined, docs/study/README.md).
     Confined,
     /// Side walls are removed after bonding.
     Unconfined,
@@ -325,7 +326,8 @@ pub enum Confinement {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Loading {
-    /// "confined" (default) or "unconfined".
+    /// "confined" (the built-in default) or "unconfined" (the `paper` preset's: the reading
+    /// of the boundary conditions that the paper's figures favour, docs/study/README.md).
     pub confinement: Confinement,
     /// Top-wall speed |v_top| (m/s, default 0.2: halving it changes sigma_c and E of the
     /// paper preset by about 1 %, docs/rate-study.md).

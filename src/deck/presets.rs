@@ -21,10 +21,14 @@ mod tests {
     use crate::deck::Deck;
 
     /// The paper preset spells out exactly the built-in defaults (so a partial deck and
-    /// the preset agree), and every preset is a valid deck.
+    /// the preset agree) but one: `loading.confinement`, unconfined in the preset (the
+    /// reading the paper's figures favour, docs/study/README.md) and confined by default
+    /// (every deck written before keeps its meaning and hash); every preset is a valid deck.
     #[test]
-    fn paper_preset_equals_defaults_and_all_presets_validate() {
-        let paper = Deck::from_toml(preset("paper").unwrap()).unwrap();
+    fn paper_preset_equals_defaults_but_confinement_and_all_presets_validate() {
+        let mut paper = Deck::from_toml(preset("paper").unwrap()).unwrap();
+        assert_eq!(paper.loading.confinement, crate::deck::Confinement::Unconfined);
+        paper.loading.confinement = crate::deck::Confinement::Confined;
         assert_eq!(paper, Deck::default());
         for (name, _, text) in PRESETS {
             Deck::from_toml(text).unwrap_or_else(|e| panic!("preset {name}: {e}"));

@@ -7,10 +7,76 @@
 //!   top walls, h0 its value when compression starts.
 //! * sigma_c = max over the curve of sigma_yy(eps_yy).
 //! * E = slope of the least-squares line through the points of the ascending branch
-//!   (before the peak) with sigma_c/4 < sigma < 3 sigma_c/4.
+//!   (before the peak) with sigma_c/4 < sigma < 3 sigma_c/4 (the "band" form, bdem's
+//!   reading since the start). Two more forms ([`EForms`]): the paper's set S taken
+//!   literally, every point of the whole curve with sigma_c/4 < sigma < 3 sigma_c/4
+//!   ("set"), and the initial tangent after seating, the least-squares slope over
+//!   [`INITIAL_WINDOW_STRAIN`] of strain from the first record whose stress reaches
+//!   [`SEATED_FRACTION`] sigma_c ("initial"). A slope that is not positive, or cannot be
+//!   fitted, is reported with the reason ([`Slope::note`]) and is not a modulus.
 
 use crate::math::Real;
 use serde::Serialize;
+
+/// The E band as fractions of sigma_c: sigma_c/4 < sigma < 3 sigma_c/4 (MODEL.md §7).
+pub const E_BAND: (Real, Real) = (0.25, 0.75);
+/// The curve is seated (the platen carries the sample) at the first record whose stress
+/// reaches this fraction of sigma_c (-, 0.01): the start of the initial tangent's window.
+pub const SEATED_FRACTION: Real = 0.01;
+/// Strain window of the initial tangent from the seating record (-, 0.005: 50 records at
+/// the default `loading.record_every_strain` of 1e-4, well inside the elastic branch of
+/// the paper preset, whose band starts near eps = 0.01).
+pub const INITIAL_WINDOW_STRAIN: Real = 0.005;
+
+/// One least-squares slope of the curve, with why it is not a modulus when it is not.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Slope {
+    /// The fitted slope (Pa), also when it is not positive; None when it cannot be fitted.
+    pub slope_pa: Option<Real>,
+    /// Points in the fit.
+    pub fit_points: usize,
+    /// None for a modulus (a positive slope); else the reason: "fewer than 2 points",
+    /// "negative slope" or "zero slope".
+    pub note: Option<&'static str>,
+}
+
+impl Slope {
+    /// The least-squares slope of y on x, judged.
+    pub fn fit(x: &[Real], y: &[Real]) -> Slope {
+        let fit = least_squares(x, y);
+        let note = match fit {
+            None => Some("fewer than 2 points"),
+            Some((b, _)) if b < 0.0 => Some("negative slope"),
+            Some((b, _)) if b <= 0.0 => Some("zero slope"),
+            Some(_) => None,
+        };
+        Slope { slope_pa: fit.map(|f| f.0), fit_points: x.len().min(y.len()), note }
+    }
+
+    /// The slope when it is a modulus (positive), else None: what a fit may use.
+    pub fn modulus_pa(&self) -> Option<Real> {
+        if self.note.is_none() {
+            self.slope_pa
+        } else {
+            None
+        }
+    }
+}
+
+/// E three ways (module doc): the band before the peak, the paper's set S over the whole
+/// curve, the initial tangent after seating.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct EForms {
+    /// The band sigma_c/4 < sigma < 3 sigma_c/4 on the ascending branch before the peak.
+    pub band: Slope,
+    /// The same band over the whole curve (the paper's S read literally).
+    pub set: Slope,
+    /// The initial tangent: [`INITIAL_WINDOW_STRAIN`] from the seating record, before the peak.
+    pub initial: Slope,
+    /// The initial tangent's window (eps from, eps to); None when no record reaches
+    /// [`SEATED_FRACTION`] sigma_c before the peak.
+    pub initial_window_eps: Option<(Real, Real)>,
+}
 
 /// Strength and modulus of one stress-strain curve.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -27,6 +93,8 @@ pub struct CurveProperties {
     pub fit_intercept_pa: Option<Real>,
     /// Number of points in the fit band.
     pub fit_points: usize,
+    /// E three ways ([`EForms`]); `band` is the fit above.
+    pub e_forms: EForms,
 }
 
 /// Least-squares slope and intercept of y on x; None for fewer than 2 distinct x.
@@ -61,15 +129,19 @@ pub fn curve_properties(eps: &[Real], sigma: &[Real]) -> Option<CurveProperties>
     }
     let pk = peak?;
     let sc = sigma[pk];
-    let (lo, hi) = (0.25 * sc, 0.75 * sc);
-    let (mut xs, mut ys) = (Vec::new(), Vec::new());
-    for k in 0..pk {
-        if sigma[k] > lo && sigma[k] < hi && eps[k].is_finite() {
-            xs.push(eps[k]);
-            ys.push(sigma[k]);
-        }
-    }
+    let (lo, hi) = (E_BAND.0 * sc, E_BAND.1 * sc);
+    let ok = |k: usize| sigma[k].is_finite() && eps[k].is_finite();
+    let in_band = |k: usize| ok(k) && sigma[k] > lo && sigma[k] < hi;
+    let pick = |ks: &mut dyn Iterator<Item = usize>| -> (Vec<Real>, Vec<Real>) { ks.map(|k| (eps[k], sigma[k])).unzip() };
+    let (xs, ys) = pick(&mut (0..pk).filter(|&k| in_band(k)));
     let fit = least_squares(&xs, &ys);
+    let (xs_set, ys_set) = pick(&mut (0..n).filter(|&k| in_band(k)));
+    let seated = (0..pk).find(|&k| ok(k) && sigma[k] >= SEATED_FRACTION * sc);
+    let window = seated.map(|k| (eps[k], eps[k] + INITIAL_WINDOW_STRAIN));
+    let (xs_i, ys_i) = match window {
+        Some((a, b)) => pick(&mut (0..pk).filter(|&k| ok(k) && eps[k] >= a && eps[k] <= b)),
+        None => (Vec::new(), Vec::new()),
+    };
     Some(CurveProperties {
         sigma_c_pa: sc,
         eps_at_peak: eps[pk],
@@ -77,6 +149,12 @@ pub fn curve_properties(eps: &[Real], sigma: &[Real]) -> Option<CurveProperties>
         youngs_modulus_pa: fit.map(|f| f.0),
         fit_intercept_pa: fit.map(|f| f.1),
         fit_points: xs.len(),
+        e_forms: EForms {
+            band: Slope::fit(&xs, &ys),
+            set: Slope::fit(&xs_set, &ys_set),
+            initial: Slope::fit(&xs_i, &ys_i),
+            initial_window_eps: window,
+        },
     })
 }
 
@@ -100,6 +178,53 @@ mod tests {
         assert!((p.sigma_c_pa - 5.01e8).abs() < 1.0);
         // Band sigma_c/4 .. 3 sigma_c/4 on the ascending branch: 50 points.
         assert_eq!(p.fit_points, 50);
+    }
+
+    /// E three ways on a curve with a seating toe, a linear branch, a peak and a second
+    /// rise into the band after it: the initial tangent is the linear branch's slope (the
+    /// window lies on it), the band before the peak is that slope too, the set S also
+    /// takes the post-peak points and so differs; a falling set is reported as negative,
+    /// not as a modulus. Closed forms to 1e-9 relative (least squares of exact lines).
+    #[test]
+    fn e_three_ways() {
+        // toe: sigma = 1e12 eps^2 up to eps 0.002 (4e6 Pa, above 1 % of the peak from
+        // eps 0.0021...), then 4e10 per unit strain to the peak at eps 0.03, a drop to 40 %
+        // of the peak and a second rise at 1e10 per unit strain.
+        let eps: Vec<Real> = (0..=600).map(|k| k as Real * 1e-4).collect();
+        let e1 = 4e10;
+        let s_toe = |e: Real| 1e12 * e * e;
+        let s_lin = |e: Real| s_toe(0.002) + e1 * (e - 0.002);
+        let peak = s_lin(0.03);
+        let sigma: Vec<Real> = eps
+            .iter()
+            .map(|&e| {
+                if e <= 0.002 {
+                    s_toe(e)
+                } else if e <= 0.03 + 1e-12 {
+                    s_lin(e)
+                } else {
+                    0.4 * peak + 1e10 * (e - 0.03)
+                }
+            })
+            .collect();
+        let p = curve_properties(&eps, &sigma).unwrap();
+        let f = p.e_forms;
+        assert_eq!(p.peak_index, 300);
+        let rel = |a: Real, b: Real| ((a - b) / b).abs();
+        assert!(rel(f.band.modulus_pa().unwrap(), e1) < 1e-9, "{f:?}");
+        assert_eq!(f.band.slope_pa, p.youngs_modulus_pa);
+        let (a, b) = f.initial_window_eps.unwrap();
+        assert!(a > 0.002 && (b - a - INITIAL_WINDOW_STRAIN).abs() < 1e-15);
+        assert!(rel(f.initial.modulus_pa().unwrap(), e1) < 1e-9, "{f:?}");
+        // the set S: the band's points before the peak and the post-peak points in it
+        let set = f.set.modulus_pa().unwrap();
+        assert!(f.set.fit_points > f.band.fit_points && rel(set, e1) > 0.1, "{f:?}");
+        // a curve that falls through the band after an early spike: negative, reported
+        let fall: Vec<Real> = eps.iter().map(|&e| if e < 0.0011 { 1e8 } else { 7e7 - 1e9 * e }).collect();
+        let q = curve_properties(&eps, &fall).unwrap().e_forms;
+        assert_eq!(q.set.note, Some("negative slope"));
+        assert!(q.set.slope_pa.unwrap() < 0.0 && q.set.modulus_pa().is_none());
+        assert_eq!(q.band.note, Some("fewer than 2 points"));
     }
 
     /// Degenerate curves give no modulus rather than a wrong number.

@@ -139,6 +139,10 @@ pub struct Summary {
     pub e_fit_points: usize,
     /// Intercept of the E line (Pa).
     pub e_fit_intercept_pa: Option<Real>,
+    /// E three ways (the band above, the paper's set S over the whole curve, the initial
+    /// tangent after seating; [`crate::measure::EForms`]), each with why it is not a
+    /// modulus when it is not.
+    pub e_forms: crate::measure::EForms,
     /// The same from the other stress measure, as a cross-check.
     pub cross_check: CurveProperties,
     /// Time step used (s).
@@ -629,6 +633,7 @@ impl Compression {
             stress_source: deck.measure.stress_source,
             e_fit_points: props.fit_points,
             e_fit_intercept_pa: props.fit_intercept_pa,
+            e_forms: props.e_forms,
             cross_check: cross,
             dt_s: dt,
             dt_bound: bound,

@@ -11,6 +11,8 @@
 //!   [`runner::StudyBackend`] and calls back as each finishes (CPU: parallel over cores;
 //!   CUDA: batches on the device, [`runner::run_jobs_cuda`]).
 //! * [`results`]: writes `results.csv`.
+//! * [`eforms`]: E three ways (band, the paper's set S, initial tangent) per run and in
+//!   the report.
 //! * [`regression`]: least squares with confidence intervals, R^2, mean relative error,
 //!   and how many realizations would be needed.
 //! * [`figures`]: the paper's Fig. 2, 3 and 4.
@@ -21,6 +23,7 @@
 
 pub mod cli;
 pub mod compare;
+pub mod eforms;
 pub mod figures;
 pub mod regression;
 pub mod report;

@@ -59,7 +59,8 @@ fn io(p: &Path) -> impl FnOnce(std::io::Error) -> String + '_ {
 pub fn build(store: &Store) -> Result<Built, String> {
     let spec = &store.spec;
     let runs = spec.expand().map_err(|e| e.to_string())?;
-    let rows = store.rows(&runs);
+    let mut rows = store.rows(&runs);
+    super::eforms::fill(store, &mut rows);
     let status = store.status(&runs);
     let dir = &store.dir;
     let p = dir.join("results.csv");
@@ -179,9 +180,16 @@ fn report_md(
     let mut o = String::new();
     let deck = spec.base_deck().ok();
     let _ = writeln!(o, "# Study `{}`: the paper's claims and our numbers\n", spec.name);
-    if !spec.description.is_empty() {
-        let _ = writeln!(o, "{}\n", spec.description);
-    }
+    // What ran, from the resolved study (the study file's description is the study as
+    // written, before --realizations, --particles or --subset).
+    let _ = writeln!(
+        o,
+        "As run: {} realizations of {} particles per sample, {} runs{}.\n",
+        spec.realizations,
+        deck.as_ref().map_or("?".to_string(), |d| d.sample.n_particles.to_string()),
+        status.total,
+        if spec.description.is_empty() { String::new() } else { format!("; the study file says: \"{}\"", spec.description) }
+    );
     let _ = writeln!(
         o,
         "Runs: {} of {} complete, {} failed, {} pending. Axes: {}. Realizations: {} (seeds {}..={}, the same \
@@ -444,6 +452,7 @@ fn report_md(
     }
 
     // Figures.
+    let _ = write!(o, "\n{}", super::eforms::section(spec, rows).trim_end());
     let _ = writeln!(o, "\n## Figures\n");
     if figs.is_empty() {
         let _ = writeln!(o, "No figure could be drawn yet.");

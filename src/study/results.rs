@@ -7,7 +7,10 @@
 //! broken_shear` (during compression), `broken_before_loading_tension,
 //! broken_before_loading_shear, final_eps_yy, stop` (eps_max, softened or
 //! validity_limit: [`RunRow::stop`]), `dt_s, wall_speed_m_per_s, steps_total, wall_s,
-//! backend, deck_hash`.
+//! backend, deck_hash`, then E the two other ways ([`super::eforms`]):
+//! `youngs_modulus_set_pa, youngs_modulus_initial_pa` (the slopes, also when not positive;
+//! empty when they cannot be fitted or the run's curve was not read) and `e_notes` (why a
+//! form is no modulus, `form: reason` joined by `; `; empty when all three are).
 
 use super::spec::StudySpec;
 use super::store::RunRow;
@@ -16,7 +19,8 @@ use std::fmt::Write;
 /// The fixed columns after the axes.
 pub const FIXED_COLUMNS: &str = "realization,seed,n_particles,youngs_modulus_pa,sigma_c_pa,eps_at_peak,\
 peak_at_end_of_curve,e_fit_points,n_bonds_formed,broken_tension,broken_shear,broken_before_loading_tension,\
-broken_before_loading_shear,final_eps_yy,stop,dt_s,wall_speed_m_per_s,steps_total,wall_s,backend,deck_hash";
+broken_before_loading_shear,final_eps_yy,stop,dt_s,wall_speed_m_per_s,steps_total,wall_s,backend,deck_hash,\
+youngs_modulus_set_pa,youngs_modulus_initial_pa,e_notes";
 
 /// The header of `results.csv` for a study.
 pub fn header(spec: &StudySpec) -> String {
@@ -42,7 +46,7 @@ pub fn results_csv(spec: &StudySpec, rows: &[RunRow]) -> String {
         let e = r.youngs_modulus_pa.map(|e| format!("{e:e}")).unwrap_or_default();
         let _ = writeln!(
             s,
-            ",{},{},{},{e},{:e},{:e},{},{},{},{},{},{},{},{:e},{},{:e},{:e},{},{:.3},{},{}",
+            ",{},{},{},{e},{:e},{:e},{},{},{},{},{},{},{},{:e},{},{:e},{:e},{},{:.3},{},{},{},{},{}",
             r.realization,
             r.seed,
             r.n_particles,
@@ -62,10 +66,27 @@ pub fn results_csv(spec: &StudySpec, rows: &[RunRow]) -> String {
             r.steps_total,
             r.wall_s,
             r.backend,
-            r.deck_hash
+            r.deck_hash,
+            other_slope(r, "set"),
+            other_slope(r, "initial"),
+            e_notes(r)
         );
     }
     s
+}
+
+/// The slope of a form (Pa, `{:e}`), empty when not fitted.
+fn other_slope(r: &RunRow, form: &str) -> String {
+    super::eforms::slope(r, form).and_then(|s| s.slope_pa).map(|e| format!("{e:e}")).unwrap_or_default()
+}
+
+/// `form: reason; ...` for the forms that are no modulus.
+fn e_notes(r: &RunRow) -> String {
+    super::eforms::FORMS
+        .iter()
+        .filter_map(|f| super::eforms::slope(r, f).and_then(|s| s.note).map(|n| format!("{f}: {n}")))
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 #[cfg(test)]
@@ -107,6 +128,7 @@ mod tests {
             deck_hash: "ab".into(),
             bdem_version: "0".into(),
             git_commit: None,
+            e_forms: None,
         };
         let t = results_csv(&spec, &[row]);
         let lines: Vec<&str> = t.lines().collect();

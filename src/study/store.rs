@@ -109,6 +109,11 @@ pub struct RunRow {
     pub bdem_version: String,
     /// git commit of the binary, if known.
     pub git_commit: Option<String>,
+    /// E three ways ([`crate::measure::EForms`]), not stored in `result.json` (whose bytes
+    /// stay as they were): `bdem study report` computes them from each run's curve
+    /// ([`super::eforms::fill`]), for runs stored before too.
+    #[serde(skip)]
+    pub e_forms: Option<crate::measure::EForms>,
 }
 
 impl RunRow {
@@ -149,6 +154,7 @@ impl RunRow {
             deck_hash: s.deck_hash.clone(),
             bdem_version: s.bdem_version.clone(),
             git_commit: s.git_commit.clone(),
+            e_forms: Some(s.e_forms),
         }
     }
 

@@ -395,6 +395,8 @@ fn decode(payload: &[u8]) -> DResult<(Deck, Compression)> {
         time: d.f64()?,
         current_strain: d.f64()?,
         times: PhaseTimes::default(),
+        // not stored: the deck's (set below)
+        local_damping: 0.0,
     };
     let walls = WallLayout { width: d.f64()?, height: d.f64()?, radius: d.f64()?, spacing: d.f64()?, margin: d.f64()? };
     let steps = PhaseSteps { settle: d.u64()?, post_bond: d.u64()?, compression: d.u64()? };
@@ -426,7 +428,7 @@ fn decode(payload: &[u8]) -> DResult<(Deck, Compression)> {
     if records.is_empty() || top >= n || bottom >= n {
         return Err("inconsistent loop state".into());
     }
-    let c = Compression {
+    let mut c = Compression {
         system,
         walls,
         steps,
@@ -442,6 +444,7 @@ fn decode(payload: &[u8]) -> DResult<(Deck, Compression)> {
         below_since,
         done,
     };
+    c.system.local_damping = deck.damping().local_alpha();
     Ok((deck, c))
 }
 

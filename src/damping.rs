@@ -8,8 +8,16 @@
 //! * `constant`: c_i = c (kg/s) for every particle, as LIGGGHTS' `fix viscous`;
 //! * `radius-proportional`: c_i = c_per_radius * R_i (kg/s), as YADE's `LinearDragEngine`
 //!   (F = -6 pi nu R v, i.e. c_per_radius = 6 pi nu).
+//!
+//! And one non-viscous form, `local` (Cundall's local damping, as PFC and the
+//! bonded-particle model of Potyondy & Cundall 2004 use it; the other reading of the
+//! paper's unitless gamma = 0.7): per component k, F_d,k = -alpha |F_k| sign(v_k), F the
+//! unbalanced force (contacts, bonds and gravity) and v = v^{n+1/2}, alpha = gamma,
+//! sign(0) = 0 ([`local_force`]). It takes the fraction alpha off the force that
+//! accelerates a particle and adds it to the one that decelerates it, whatever the
+//! particle's mass or the speed of the wall, and vanishes at equilibrium.
 
-use crate::math::Real;
+use crate::math::{Real, Vec2};
 use serde::{Deserialize, Serialize};
 
 /// Damping model of the deck (`[damping] model = ...`).
@@ -25,6 +33,8 @@ pub enum DampingModel {
     RadiusProportional,
     /// No damping.
     None,
+    /// Cundall's local damping, F_d,k = -gamma |F_k| sign(v_k) per component (gamma in [0, 1)).
+    Local,
 }
 
 /// The damping coefficients of a deck.
@@ -50,9 +60,39 @@ impl Damping {
             DampingModel::Dimensionless => self.gamma * (k_r * mass).sqrt(),
             DampingModel::Constant => self.c_kg_per_s,
             DampingModel::RadiusProportional => self.c_per_radius * radius,
-            DampingModel::None => 0.0,
+            DampingModel::None | DampingModel::Local => 0.0,
         }
     }
+
+    /// alpha of the local damping (-): gamma for `local`, 0 for the viscous forms.
+    pub fn local_alpha(&self) -> Real {
+        if self.model == DampingModel::Local {
+            self.gamma
+        } else {
+            0.0
+        }
+    }
+}
+
+/// sign(x) with sign(0) = 0 (and of NaN: NaN).
+#[inline(always)]
+fn sign0(x: Real) -> Real {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        x * 0.0
+    }
+}
+
+/// The local damping force on a particle (N): per component -alpha |f_k| sign(v_k), f the
+/// unbalanced force (N), v the half-step velocity (m/s), alpha (-). The acceleration is
+/// then (f + local_force(f, v, alpha)) / m. Written once in Rust and once in CUDA
+/// (`kernels/integrate.cuh`, `bdem_local_damping`), the same operations in the same order.
+#[inline(always)]
+pub fn local_force(f: Vec2, v: Vec2, alpha: Real) -> Vec2 {
+    Vec2::new(-(alpha * f.x.abs()) * sign0(v.x), -(alpha * f.y.abs()) * sign0(v.y))
 }
 
 #[cfg(test)]
@@ -69,5 +109,18 @@ mod tests {
         let r = Damping { model: DampingModel::RadiusProportional, c_per_radius: 3.0, ..d };
         assert_eq!(r.coefficient(2e-11, 1e-5, 1.28e6), 3.0 * 1e-5);
         assert_eq!(Damping::NONE.coefficient(1.0, 1.0, 1.0), 0.0);
+        let l = Damping { model: DampingModel::Local, gamma: 0.7, ..d };
+        assert_eq!((l.coefficient(2e-11, 1e-5, 1.28e6), l.local_alpha(), d.local_alpha()), (0.0, 0.7, 0.0));
+    }
+
+    /// The local force opposes the velocity component by component with alpha |f_k|, and
+    /// is zero where the velocity component is zero (exact: one product each).
+    #[test]
+    fn local_force_opposes_each_velocity_component() {
+        let f = Vec2::new(-2.0, 3.0);
+        assert_eq!(local_force(f, Vec2::new(1.0, -1.0), 0.5), Vec2::new(-1.0, 1.5));
+        assert_eq!(local_force(f, Vec2::new(-4.0, 2.0), 0.5), Vec2::new(1.0, -1.5));
+        let z = local_force(f, Vec2::new(0.0, 0.0), 0.5);
+        assert!(z.x == 0.0 && z.y == 0.0);
     }
 }

@@ -322,7 +322,17 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     use bdem::run::{compress_to_folder, RunFailure, RunPlan};
     let opts = RunOptions { allow_unstable_dt: a.allow_unstable_dt };
     let pool = pool(a.threads)?;
-    let backend = bdem::backend::resolve(a.backend).map_err(anyhow::Error::msg)?;
+    let resolved = bdem::backend::resolve(a.backend).map_err(anyhow::Error::msg)?;
+    // the deck first (a resumed run's from its checkpoint), to know whether CUDA can run it
+    let resumed = match &a.resume {
+        Some(dir) => Some(checkpoint::read(&dir.join(checkpoint::FILE_NAME))?),
+        None => None,
+    };
+    let deck = match &resumed {
+        Some((d, _)) => d.clone(),
+        None => load_deck(&a.deck)?,
+    };
+    let backend = bdem::backend::for_deck(resolved, a.backend, &deck).map_err(anyhow::Error::msg)?;
     if let Some(why) = &backend.fallback_reason {
         if !a.quiet {
             eprintln!("--backend auto: using the CPU ({why})");
@@ -340,9 +350,8 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     }
     let t0 = Instant::now();
     let mut obs = Progress::new(a.quiet);
-    let (deck, comp) = match &a.resume {
-        Some(dir) => {
-            let (deck, c) = checkpoint::read(&dir.join(checkpoint::FILE_NAME))?;
+    let (deck, comp) = match (resumed, &a.resume) {
+        (Some((deck, c)), Some(dir)) => {
             if !a.quiet {
                 eprintln!(
                     "resuming {} at step {} (eps {:.4})",
@@ -353,8 +362,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             }
             (deck, c)
         }
-        None => {
-            let deck = load_deck(&a.deck)?;
+        _ => {
             deck.check_time_step(opts.allow_unstable_dt)?;
             let c = pool.install(|| bdem::protocol::uniaxial::start(&deck, &opts, &mut obs))?;
             (deck, c)

@@ -13,7 +13,7 @@
 //! input gives the same bytes with 1 thread or 16.
 
 use crate::bond::BondList;
-use crate::damping::Damping;
+use crate::damping::{local_force, Damping};
 use crate::integrate::{final_kick, half_kick_drift, prescribed_drift};
 use crate::law::{evaluate_pair, BreakMode, ContactParams};
 use crate::math::{Real, Tensor2, Vec2};
@@ -78,6 +78,9 @@ pub struct System {
     pub current_strain: Real,
     /// Time spent per phase.
     pub times: PhaseTimes,
+    /// alpha of the local damping (-, 0: the viscous forms through `Particles::damping`);
+    /// set by [`System::set_damping`] ([`crate::damping::local_force`]).
+    pub local_damping: Real,
 }
 
 impl System {
@@ -95,6 +98,7 @@ impl System {
             time: 0.0,
             current_strain: 0.0,
             times: PhaseTimes::default(),
+            local_damping: 0.0,
         };
         s.rebuild()?;
         s.refresh_forces();
@@ -123,6 +127,7 @@ impl System {
                 0.0
             };
         }
+        self.local_damping = d.local_alpha();
         self.refresh_forces();
     }
 
@@ -282,6 +287,7 @@ impl System {
         let p = &mut self.particles;
         let (motion, active, mass, inv_mass, damping) = (&p.motion, &p.active, &p.mass, &p.inv_mass, &p.damping);
         let kick = if commit { tau } else { 0.0 };
+        let alpha = self.local_damping;
         p.acc
             .par_iter_mut()
             .zip(p.vel.par_iter_mut())
@@ -298,7 +304,12 @@ impl System {
                 }
                 *cf = f;
                 if motion[k] == Motion::Dynamic && active[k] {
-                    let total = f + g * mass[k] - *v * damping[k];
+                    let total = if alpha > 0.0 {
+                        let fg = f + g * mass[k];
+                        fg + local_force(fg, *v, alpha)
+                    } else {
+                        f + g * mass[k] - *v * damping[k]
+                    };
                     *a = total * inv_mass[k];
                     final_kick(v, *a, kick);
                 } else {

@@ -448,6 +448,9 @@ pub struct Readback {
 /// ([`crate::system::System::begin_step`]); then the batch of those still going.
 pub fn plan(comps: Vec<Compression>, decks: &[&Deck], opts: &GpuOptions) -> Result<BatchPlan, String> {
     assert_eq!(comps.len(), decks.len(), "one deck per compression");
+    for d in decks {
+        super::cuda_supports(d)?;
+    }
     let pair_pass = pair_pass(opts)?;
     let mut results: Vec<Option<Result<Compression, RunError>>> = Vec::with_capacity(comps.len());
     let mut running: Vec<(usize, Compression, u64, Real)> = Vec::new();

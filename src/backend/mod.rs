@@ -216,6 +216,35 @@ pub fn resolve(choice: BackendChoice) -> Result<ResolvedBackend, String> {
     }
 }
 
+/// Whether the CUDA kernels can run this deck: everything but `damping.model = "local"`
+/// (Cundall's local damping is in the CPU engine only so far, src/damping.rs). `Err` says
+/// why, in words for the user.
+pub fn cuda_supports(deck: &crate::deck::Deck) -> Result<(), String> {
+    if deck.damping.model == crate::damping::DampingModel::Local {
+        return Err("damping.model = \"local\" runs on the CPU backend only for now (the CUDA kernels have the \
+                    viscous forms): use --backend cpu"
+            .into());
+    }
+    Ok(())
+}
+
+/// The backend for one deck: a CUDA backend that cannot run it ([`cuda_supports`]) falls
+/// back to the CPU, with the reason, when the choice was `auto`, and is an `Err` when it
+/// was `cuda`.
+pub fn for_deck(
+    resolved: ResolvedBackend,
+    choice: BackendChoice,
+    deck: &crate::deck::Deck,
+) -> Result<ResolvedBackend, String> {
+    match (resolved.cuda, cuda_supports(deck)) {
+        (true, Err(why)) if choice == BackendChoice::Auto => {
+            Ok(ResolvedBackend { cuda: false, name: "cpu".into(), fallback_reason: Some(why) })
+        }
+        (true, Err(why)) => Err(format!("--backend cuda: {why}")),
+        _ => Ok(resolved),
+    }
+}
+
 /// Opens CUDA device `ordinal` and compiles and loads the step kernels there; the
 /// device's name, or why it cannot be used.
 pub fn probe_device(ordinal: usize) -> Result<String, String> {

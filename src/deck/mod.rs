@@ -167,9 +167,10 @@ impl Default for Contact {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DampingSection {
-    /// "dimensionless" (default: c_i = gamma sqrt(k_r m_i)), "constant" (c), "radius-proportional" (c_per_radius R_i) or "none".
+    /// "dimensionless" (default: c_i = gamma sqrt(k_r m_i)), "constant" (c), "radius-proportional" (c_per_radius R_i),
+    /// "local" (Cundall's local damping, F_d = -gamma |F| sign(v) per component, [`crate::damping::local_force`]) or "none".
     pub model: DampingModel,
-    /// gamma (-, default 0.7), used by "dimensionless".
+    /// gamma (-, default 0.7), used by "dimensionless" and, as alpha in [0, 1), by "local".
     pub gamma: Real,
     /// c (kg/s, default 0), used by "constant".
     pub c_kg_per_s: Real,

@@ -121,6 +121,14 @@ impl Deck {
         }
         let d = &self.damping;
         c.non_negative("damping.gamma", d.gamma);
+        if d.model == crate::damping::DampingModel::Local {
+            c.range(
+                "damping.gamma",
+                d.gamma,
+                (0.0..1.0).contains(&d.gamma),
+                "a number from 0 up to (not including) 1 with damping.model = \"local\" (the fraction of the force taken off)",
+            );
+        }
         c.non_negative("damping.c_kg_per_s", d.c_kg_per_s);
         c.non_negative("damping.c_per_radius_kg_per_s_m", d.c_per_radius_kg_per_s_m);
         c.range("gravity.g_m_per_s2", self.gravity.g_m_per_s2, true, "a finite number");

@@ -206,7 +206,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         Some(n) => n,
         None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     };
-    let backend = match (a.backend, &a.gpus) {
+    let mut backend = match (a.backend, &a.gpus) {
         (BackendArg::Cpu, Some(g)) => {
             bail!("--gpus {g} needs the CUDA backend: give --backend cuda (or auto), or leave --gpus out")
         }
@@ -231,6 +231,19 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     };
     let store = open_for_run(&a)?;
     let spec = &store.spec;
+    // Decks the kernels cannot run (crate::backend::cuda_supports) go to the CPU under
+    // auto and are refused under cuda, before any run (a run failed for it would be kept).
+    if matches!(backend, StudyBackend::Cuda { .. }) {
+        if let Err(why) = crate::backend::cuda_supports(&spec.base_deck()?) {
+            if a.backend != BackendArg::Auto || a.gpus.is_some() {
+                bail!("--backend cuda: {why}");
+            }
+            if !a.quiet {
+                eprintln!("backend auto: running on the CPU ({why})");
+            }
+            backend = StudyBackend::Cpu { threads };
+        }
+    }
     let runs = spec.expand()?;
     let fig2 = figure2_run(spec).map(|x| x.0);
     let mine: Vec<_> = runs.iter().filter(|r| shard.is_none_or(|s| s.contains(r.index))).collect();

@@ -137,7 +137,7 @@ for bin in "${BINS[@]}"; do
     rc=$?
     t1=$(date +%s.%N)
     secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
-    grep -E '^(test |test result|device|NVRTC|bitwise identical|result:|accepted:|GPU evaluation|skipped|not run here|cpu vs gpu|sample [0-9]|sigma_c|curve|paper preset|[0-9]+ steps)' "$log" | sed 's/^/   /'
+    grep -E '^(test |test result|device|NVRTC|bitwise identical|result:|accepted:|GPU evaluation|SKIPPED |not run here|cpu vs gpu|sample [0-9]|sigma_c|curve|paper preset|[0-9]+ steps)' "$log" | sed 's/^/   /'
     note="$(grep -E '^test result' "$log" | tail -1 | sed -E 's/^test result: //; s/; [0-9]+ measured.*//')"
     bits="$(grep -E '^bitwise identical' "$log" | sed -E 's/^bitwise identical: ([0-9]+\/[0-9]+) pairs.*max relative difference: (.*)$/\1 bitwise, max rel \2/' | paste -sd ' ' -)"
     [[ -n "$bits" ]] && note="$note; $bits"
@@ -145,7 +145,8 @@ for bin in "${BINS[@]}"; do
         row "$name" FAIL "$secs" "rc=$rc; $note (see $log)"
         FAILED=1
         grep -E -A12 '^---- .* stdout ----|panicked at' "$log" | head -60
-    elif grep -q '^skipped' "$log"; then
+    # A skip (tests/common/skip.rs), except the several-GPU test on a one-GPU host.
+    elif grep -E '^SKIPPED ' "$log" | grep -vq ': not run here: '; then
         row "$name" SKIP "$secs" "$note"
         FAILED=1
     else

@@ -2,7 +2,38 @@
 # The whole test suite (unit, analytic, determinism, decks, CLI). Used by .ci/run.
 # First the API documentation, with every rustdoc warning an error (broken intra-doc
 # links, stray HTML in doc comments); src/lib.rs denies public items without a doc.
+#
+# Then the tests. A test that finds no CUDA device, no NVRTC or no peer code passes
+# without checking anything; it appends `SKIPPED <binary>::<test>: <reason>` to the file
+# named by BDEM_SKIP_LOG (tests/common/skip.rs), and the last line printed here counts
+# them: "N of M passed tests only skipped: <reason> (<tests>); ...", or "none of M passed
+# tests skipped". A failing test still fails the script (its exit status is cargo's).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --locked --quiet
-cargo test --release --locked "$@"
+
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+export BDEM_SKIP_LOG="$work/skipped.log"
+: >"$BDEM_SKIP_LOG"
+status=0
+# stdout through tee for the "test result:" lines; stderr (cargo's own lines) untouched.
+cargo test --release --locked "$@" | tee "$work/stdout.log" || status=$?
+
+passed="$(awk '/^test result:/ { for (i = 1; i < NF; i++) if ($(i + 1) ~ /^passed;?$/) n += $i } END { print n + 0 }' \
+    "$work/stdout.log")"
+# One line per skipped test (a test records one skip), grouped by reason.
+sort -u "$BDEM_SKIP_LOG" | awk -v passed="$passed" '
+    /^SKIPPED / {
+        rest = substr($0, 9); i = index(rest, ": ")
+        name = substr(rest, 1, i - 1); why = substr(rest, i + 2)
+        if (!(why in tests)) { order[++k] = why; tests[why] = name } else tests[why] = tests[why] ", " name
+        n++
+    }
+    END {
+        if (n == 0) { printf "none of %d passed tests skipped\n", passed; exit }
+        line = sprintf("%d of %d passed tests only skipped: ", n, passed)
+        for (j = 1; j <= k; j++) line = line (j > 1 ? "; " : "") order[j] " (" tests[order[j]] ")"
+        print line
+    }'
+exit "$status"

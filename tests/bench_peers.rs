@@ -3,6 +3,9 @@
 //! every bond, bdem's masses and time step), and, where the peers are installed, they run
 //! and report their timing lines.
 
+#[path = "common/skip.rs"]
+mod skip;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -52,8 +55,7 @@ fn peer_inputs_run_in_the_peers() {
     };
     if !(have("liggghts") && have("yade")) {
         assert!(std::env::var_os("CI").is_none(), "CI is set: liggghts and yade must be installed");
-        eprintln!("SKIPPED peer_inputs_run_in_the_peers: liggghts or yade not installed");
-        return;
+        return skip::skip("liggghts or yade not installed");
     }
     let d = tempfile::tempdir().unwrap();
     let json: serde_json::Value = serde_json::from_str(&bench_with_peer_inputs(d.path())).unwrap();

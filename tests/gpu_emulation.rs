@@ -14,12 +14,14 @@
 //! on the device.
 //!
 //! Needs a C++ compiler (`g++`, or `CXX`): without one the test fails in CI (`CI` set) and
-//! prints "skipped" elsewhere.
+//! records a skip elsewhere (`SKIPPED <test>: ...`, tests/common/skip.rs); a compiler that
+//! refuses the kernels is a failure everywhere.
 
 #[path = "common/parity.rs"]
 mod parity;
+#[path = "common/skip.rs"]
+mod skip;
 
-use bdem::backend::batch::BatchPointers;
 use bdem::backend::gpu_batch::{finish, plan, run_on_host, GpuOptions, HostKernels};
 use bdem::deck::Deck;
 use bdem::protocol::uniaxial::{Compression, Quiet, RunError};
@@ -43,14 +45,16 @@ struct Emu {
     barriers: unsafe extern "C" fn() -> u64,
 }
 
-/// Builds tests/emu/emu.cpp with `threads` threads per maintain block and loads it.
-fn build(threads: u32) -> Option<libloading::Library> {
+/// Builds tests/emu/emu.cpp with `threads` threads per maintain block and loads it; `Err`
+/// with the reason to skip when there is no C++ compiler.
+fn build(threads: u32) -> Result<libloading::Library, String> {
     build_with(threads, &[])
 }
 
 /// [`build`] with the tuning macros `defines` (`NAME=VALUE`, as BDEM_KERNEL_DEFINES gives
-/// them to NVRTC) set.
-fn build_with(threads: u32, defines: &[&str]) -> Option<libloading::Library> {
+/// them to NVRTC) set. No compiler: a failure with `CI` set, else `Err` (a skip). A
+/// compiler that refuses the kernels: a failure everywhere (that is what the test checks).
+fn build_with(threads: u32, defines: &[&str]) -> Result<libloading::Library, String> {
     let cxx = std::env::var("CXX").unwrap_or_else(|_| "g++".into());
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let tag: String = defines.iter().map(|d| format!("-{}", d.replace('=', "_"))).collect();
@@ -71,50 +75,57 @@ fn build_with(threads: u32, defines: &[&str]) -> Option<libloading::Library> {
             // matter (the fibers' stacks are allocated at load).
             let lib = unsafe { libloading::Library::new(&out) }.expect("load the emulation library");
             let _ = std::fs::remove_file(&out);
-            Some(lib)
+            Ok(lib)
         }
-        other => {
-            let msg = format!("cannot build the kernel emulation with {cxx}: {other:?}");
+        Ok(s) => panic!("{cxx} refused the kernel emulation ({s}; defines {defines:?}): see its messages above"),
+        Err(e) => {
             if std::env::var_os("CI").is_some() {
-                panic!("{msg}");
+                panic!("cannot run the C++ compiler {cxx} for the kernel emulation (CI is set): {e}");
             }
-            println!("skipped: {msg}");
-            None
+            println!("cannot run the C++ compiler {cxx}: {e}");
+            Err("no C++ compiler for the kernel emulation (g++, or CXX)".into())
         }
     }
 }
 
-fn entry_points(lib: &libloading::Library) -> Option<Emu> {
-    // SAFETY: the symbols of tests/emu/emu.cpp, with these exact C signatures
-    // (`Batch` passed by value is `BatchPointers`, layout-checked against batch.cuh).
-    unsafe {
-        let step = *lib.get::<unsafe extern "C" fn(BatchPointers, u32, u32, u32)>(b"emu_step\0").ok()?;
-        let pairs = *lib.get::<unsafe extern "C" fn(BatchPointers, u32, u32, u32)>(b"emu_pairs\0").ok()?;
-        let gather = *lib.get::<unsafe extern "C" fn(BatchPointers, u32, u32, u32)>(b"emu_gather\0").ok()?;
-        let maintain = *lib.get::<unsafe extern "C" fn(BatchPointers, u32, u32)>(b"emu_maintain\0").ok()?;
-        Some(Emu {
-            kernels: HostKernels { step, pairs, gather, maintain },
-            set_reversed: *lib.get(b"emu_set_reversed\0").ok()?,
-            maintain_threads: *lib.get(b"emu_maintain_threads\0").ok()?,
-            barriers: *lib.get(b"emu_barriers\0").ok()?,
-        })
+/// The entry points of an emulation library; a missing one is a failure (the library is
+/// built from this crate's tests/emu/emu.cpp).
+fn entry_points(lib: &libloading::Library) -> Emu {
+    fn sym<T: Copy>(lib: &libloading::Library, name: &[u8]) -> T {
+        // SAFETY: the symbols of tests/emu/emu.cpp, with these exact C signatures (`Batch`
+        // passed by value is `BatchPointers`, layout-checked against batch.cuh); each call
+        // below gives `T` as the field's function type.
+        unsafe {
+            *lib.get::<T>(name).unwrap_or_else(|e| panic!("emulation symbol {:?}: {e}", String::from_utf8_lossy(name)))
+        }
+    }
+    Emu {
+        kernels: HostKernels {
+            step: sym(lib, b"emu_step\0"),
+            pairs: sym(lib, b"emu_pairs\0"),
+            gather: sym(lib, b"emu_gather\0"),
+            maintain: sym(lib, b"emu_maintain\0"),
+        },
+        set_reversed: sym(lib, b"emu_set_reversed\0"),
+        maintain_threads: sym(lib, b"emu_maintain_threads\0"),
+        barriers: sym(lib, b"emu_barriers\0"),
     }
 }
 
 /// The emulation with one thread per maintain block (exact sequential sums), built once
 /// per test process.
-fn kernels() -> Option<HostKernels> {
-    static LIB: OnceLock<Option<libloading::Library>> = OnceLock::new();
-    entry_points(LIB.get_or_init(|| build(1)).as_ref()?).map(|e| e.kernels)
+fn kernels() -> Result<HostKernels, String> {
+    static LIB: OnceLock<Result<libloading::Library, String>> = OnceLock::new();
+    LIB.get_or_init(|| build(1)).as_ref().map(|l| entry_points(l).kernels).map_err(Clone::clone)
 }
 
 /// The emulation with the device's maintain block (`BDEM_MAINT_THREADS` of
 /// kernels/reduce.cuh, 256): the tree reductions, the scan of the binning and the strided
 /// loops of the rebuild run as on the GPU, every thread a fiber meeting the others at
 /// each `__syncthreads`.
-fn block_kernels() -> Option<Emu> {
-    static LIB: OnceLock<Option<libloading::Library>> = OnceLock::new();
-    entry_points(LIB.get_or_init(|| build(DEVICE_MAINT_THREADS)).as_ref()?)
+fn block_kernels() -> Result<Emu, String> {
+    static LIB: OnceLock<Result<libloading::Library, String>> = OnceLock::new();
+    LIB.get_or_init(|| build(DEVICE_MAINT_THREADS)).as_ref().map(entry_points).map_err(Clone::clone)
 }
 
 /// Threads per bdem_maintain block on the device (kernels/reduce.cuh).
@@ -161,7 +172,7 @@ fn emulate_with(
 
 #[test]
 fn emulated_kernels_follow_the_cpu_bit_for_bit() {
-    let Some(k) = kernels() else { return };
+    let Some(k) = skip::or_skip(kernels()) else { return };
     let d = deck(&[]);
     let c0 = started(&d);
     // 400 record intervals (~177,000 steps, to eps ~0.04): the first bond breaks at eps
@@ -204,8 +215,8 @@ fn emulated_kernels_without_prefetch_follow_the_cpu_bit_for_bit() {
 /// macros `defines`, fused or with the pair pass: state bit for bit the CPU's, records to
 /// 1e-12 (what a setting of the tuning macros must keep).
 fn tuned_kernels_follow_the_cpu(defines: &[&str], pair_pass: bool, what: &str) {
-    let Some(lib) = build_with(1, defines) else { return };
-    let Some(k) = entry_points(&lib).map(|e| e.kernels) else { return };
+    let Some(lib) = skip::or_skip(build_with(1, defines)) else { return };
+    let k = entry_points(&lib).kernels;
     let n = 200;
     let (d, c0, cpu) = rebuild_heavy_cpu_run(n);
     let opts =
@@ -221,7 +232,7 @@ fn tuned_kernels_follow_the_cpu(defines: &[&str], pair_pass: bool, what: &str) {
 /// records: the same operations in the same order, only split over two launches.
 #[test]
 fn emulated_pair_pass_follows_the_cpu_bit_for_bit() {
-    let Some(k) = kernels() else { return };
+    let Some(k) = skip::or_skip(kernels()) else { return };
     let n = 200;
     let (d, c0, cpu) = rebuild_heavy_cpu_run(n);
     let max_steps = Some(n as u64 * c0.interval);
@@ -247,7 +258,7 @@ fn emulated_pair_pass_without_twin_stores_follows_the_cpu_bit_for_bit() {
 
 #[test]
 fn emulated_full_run_stops_where_the_cpu_stops() {
-    let Some(k) = kernels() else { return };
+    let Some(k) = skip::or_skip(kernels()) else { return };
     // Unconfined, so that the early stop after the peak ends the run (the CPU's rule,
     // applied on the device by kernels/reduce.cuh).
     let d = deck(&["loading.confinement=unconfined"]);
@@ -270,7 +281,7 @@ fn emulated_full_run_stops_where_the_cpu_stops() {
 
 #[test]
 fn emulated_batch_equals_each_sample_alone() {
-    let Some(k) = kernels() else { return };
+    let Some(k) = skip::or_skip(kernels()) else { return };
     let decks = batch_decks();
     let refs: Vec<&Deck> = decks.iter().collect();
     let starts: Vec<Compression> = decks.iter().map(started).collect();
@@ -291,7 +302,7 @@ fn emulated_batch_equals_each_sample_alone() {
 /// the records before the one at which the overlap first exceeds the limit).
 #[test]
 fn emulated_validity_limit_keeps_the_cpus_last_good_curve() {
-    let Some(k) = kernels() else { return };
+    let Some(k) = skip::or_skip(kernels()) else { return };
     let v = validity_limit_case();
     let (what, good) =
         stopped_at_validity_limit(emulate_results(k, vec![v.start], &[&v.deck], None).remove(0), "the emulated run");
@@ -322,7 +333,7 @@ fn emulated_validity_limit_keeps_the_cpus_last_good_curve() {
 #[test]
 fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
     use bdem::study::runner::{run_in_segments, run_job_cpu, run_jobs_batched, BatchTiming, Job};
-    let Some(k) = kernels() else { return };
+    let Some(k) = skip::or_skip(kernels()) else { return };
     let ck = std::env::temp_dir().join(format!("bdem-emu-ck-{}", std::process::id()));
     std::fs::create_dir_all(&ck).unwrap();
     let decks: Vec<Deck> = (0..5)
@@ -400,7 +411,7 @@ fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
 /// is tests/gpu_step_parity.rs `many_rebuilds_match_the_cpu_bit_for_bit`.
 #[test]
 fn emulated_blocks_of_device_size_in_either_thread_order_follow_the_cpu() {
-    let Some(emu) = block_kernels() else { return };
+    let Some(emu) = skip::or_skip(block_kernels()) else { return };
     // SAFETY: entry points of the library built from tests/emu/emu.cpp.
     assert_eq!(unsafe { (emu.maintain_threads)() }, DEVICE_MAINT_THREADS);
     let d = rebuild_heavy_deck();
@@ -460,7 +471,7 @@ fn emulated_blocks_of_device_size_in_either_thread_order_follow_the_cpu() {
 /// run alone fused, bit for bit, over 20 record intervals.
 #[test]
 fn emulated_batch_of_unequal_samples_equals_each_alone_fused_and_paired() {
-    let Some(k) = kernels() else { return };
+    let Some(k) = skip::or_skip(kernels()) else { return };
     let decks = [
         deck(&["sample.seed=21", "sample.n_particles=200"]),
         deck(&["sample.seed=22", "contact.d_crit_over_r_max=0.03", "contact.mu=0.3"]),
@@ -475,7 +486,7 @@ fn emulated_batch_of_unequal_samples_equals_each_alone_fused_and_paired() {
         starts.iter().zip(&refs).map(|(c, d)| emulate(k, vec![c.clone()], &[*d], Some(steps)).remove(0)).collect();
     // The twin-store macro changes the pair pass only: the fused step is run once.
     let twin_off = build_with(1, &["BDEM_PAIRS_TWIN=0"]).expect("the emulation builds");
-    let k_twin_off = entry_points(&twin_off).expect("its entry points").kernels;
+    let k_twin_off = entry_points(&twin_off).kernels;
     for (k, pair_pass, what) in
         [(k, false, "fused"), (k, true, "pair pass, twin stores"), (k_twin_off, true, "pair pass, BDEM_PAIRS_TWIN=0")]
     {
@@ -500,7 +511,7 @@ fn emulated_batch_of_unequal_samples_equals_each_alone_fused_and_paired() {
 /// and records untouched; the single-sample tests cannot show that.
 #[test]
 fn emulated_batch_with_breaks_in_every_sample_follows_each_cpu_run() {
-    let Some(k) = kernels() else { return };
+    let Some(k) = skip::or_skip(kernels()) else { return };
     let decks: Vec<Deck> = [("31", "0.3"), ("32", "0.0"), ("34", "0.5")]
         .iter()
         .map(|(seed, mu)| {

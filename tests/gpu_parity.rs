@@ -15,8 +15,11 @@
 //! difference. It fails on any differing bit; with `BDEM_PARITY_ALLOW_ROUNDING=1` it
 //! accepts a relative difference <= 1e-12 instead, break decisions still identical.
 //!
-//! Without a usable CUDA device the GPU part prints "skipped: no CUDA device" and passes,
-//! unless `BDEM_REQUIRE_GPU=1`, which makes it fail.
+//! Without a usable CUDA device the GPU part prints `SKIPPED <test>: no CUDA device`
+//! (tests/common/skip.rs) and passes, unless `BDEM_REQUIRE_GPU=1`, which makes it fail.
+
+#[path = "common/skip.rs"]
+mod skip;
 
 use bdem::backend::cuda;
 use bdem::backend::{KernelPairOutcome, PairInput};
@@ -219,7 +222,7 @@ fn the_random_cases_cover_every_branch_of_the_law() {
     assert!(out.iter().all(|o| o.force.is_finite() && o.f_n.is_finite()), "non-finite CPU result");
 }
 
-/// Whether a CUDA device is there; prints why not, and fails if one is required.
+/// Whether a CUDA device is there; records a skip if not, and fails if one is required.
 fn gpu_or_skip() -> bool {
     match cuda::device() {
         Ok(d) => {
@@ -241,7 +244,8 @@ fn gpu_or_skip() -> bool {
             if std::env::var("BDEM_REQUIRE_GPU").is_ok_and(|v| v == "1") {
                 panic!("BDEM_REQUIRE_GPU=1 but no usable CUDA device:\n{e}");
             }
-            println!("skipped: no CUDA device ({})", e.lines().next().unwrap_or("").trim_end_matches(':'));
+            println!("no CUDA device: {}", e.lines().next().unwrap_or("").trim_end_matches(':'));
+            skip::skip("no CUDA device");
             false
         }
     }

@@ -20,11 +20,14 @@
 //! with the pair pass (`GpuOptions::pair_pass`): each bit for bit the CPU's, their records
 //! identical.
 //!
-//! Without a usable CUDA device each test prints "skipped: no CUDA device" and passes,
-//! unless `BDEM_REQUIRE_GPU=1`, which makes it fail (scripts/gpu-check.sh sets it).
+//! Without a usable CUDA device each test prints `SKIPPED <test>: no CUDA device`
+//! (tests/common/skip.rs) and passes, unless `BDEM_REQUIRE_GPU=1`, which makes it fail
+//! (scripts/gpu-check.sh sets it).
 
 #[path = "common/parity.rs"]
 mod parity;
+#[path = "common/skip.rs"]
+mod skip;
 
 use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
 use bdem::deck::presets::preset;
@@ -46,7 +49,8 @@ fn gpu_or_skip() -> bool {
             if std::env::var("BDEM_REQUIRE_GPU").is_ok_and(|v| v == "1") {
                 panic!("BDEM_REQUIRE_GPU=1 but {e}");
             }
-            println!("skipped: no CUDA device ({})", e.lines().next().unwrap_or(""));
+            println!("no CUDA device: {}", e.lines().next().unwrap_or(""));
+            skip::skip("no CUDA device");
             false
         }
     }
@@ -246,10 +250,10 @@ fn every_device_gives_the_same_results_alone_and_at_once() {
     }
     let n = bdem::backend::cuda::device_count().unwrap();
     if n < 2 {
-        // Not "skipped": scripts/gpu-check.sh fails a row with a skipped test, and one GPU
-        // is a complete machine for every other test.
-        println!("not run here: {n} CUDA device (this test needs two or more)");
-        return;
+        // Counted as a skip by scripts/test.sh (nothing was checked), but the reason starts
+        // with "not run here": scripts/gpu-check.sh fails a row with a skipped test, and
+        // one GPU is a complete machine for every other test.
+        return skip::skip(&format!("not run here: {n} CUDA device (this test needs two or more)"));
     }
     println!("{n} CUDA devices");
     let decks = batch_decks();

@@ -10,8 +10,14 @@
 //! (`$BDEM_KERNELS_DIR`, the crate's folder at build time, or `./kernels`), and that the
 //! PTX has no fused multiply-add.
 
+#[path = "common/skip.rs"]
+mod skip;
+
 use bdem::backend::cuda::{self, KERNEL_SOURCES, LAW_HEADER, NVRTC_INSTALL_HINT};
 use std::path::PathBuf;
+
+/// The reason every NVRTC test gives when it skips.
+const NO_NVRTC: &str = "no NVRTC";
 
 const ARCHS: [&str; 2] = ["compute_80", "compute_90"];
 
@@ -33,8 +39,7 @@ fn kernels_dir() -> Option<PathBuf> {
 #[test]
 fn embedded_kernels_are_the_kernels_folder() {
     let Some(dir) = kernels_dir() else {
-        println!("kernels/ folder not found here: checking the embedded sources only");
-        return;
+        return skip::skip("no kernels/ folder to compare the embedded sources with");
     };
     let on_disk: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
@@ -70,8 +75,8 @@ fn every_kernel_compiles_for_compute_80_and_90_without_warnings() {
             if nvrtc_required() {
                 panic!("libnvrtc not found, and CI / BDEM_REQUIRE_GPU requires it: {NVRTC_INSTALL_HINT}\n{e}");
             }
-            println!("skipped: libnvrtc not found (pip install nvidia-cuda-nvrtc-cu12)\n{e}");
-            return;
+            println!("libnvrtc not found ({NVRTC_INSTALL_HINT}): {e}");
+            return skip::skip(NO_NVRTC);
         }
     };
     println!(
@@ -120,8 +125,7 @@ fn every_kernel_compiles_for_compute_80_and_90_without_warnings() {
 #[test]
 fn warnings_and_broken_layout_asserts_are_rejected() {
     if cuda::nvrtc().is_err() {
-        println!("skipped: libnvrtc not found (pip install nvidia-cuda-nvrtc-cu12)");
-        return;
+        return skip::skip(NO_NVRTC);
     }
     let warn = "extern \"C\" __global__ void k(int* p) { int unused_variable; p[0] = 1; }";
     let e = cuda::compile_ptx(warn, "compute_90").expect_err("a warning must fail the compilation");
@@ -135,8 +139,7 @@ fn warnings_and_broken_layout_asserts_are_rejected() {
 #[test]
 fn cached_compilation_returns_the_same_ptx() {
     if cuda::nvrtc().is_err() {
-        println!("skipped: libnvrtc not found (pip install nvidia-cuda-nvrtc-cu12)");
-        return;
+        return skip::skip(NO_NVRTC);
     }
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("bdem").join("ptx");

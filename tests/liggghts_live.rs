@@ -8,6 +8,9 @@
 //! the slow one (`sample_curve`, 127000 steps, about 13 s in both codes) runs with
 //! `cargo test --release --test liggghts_live -- --ignored`.
 
+#[path = "common/skip.rs"]
+mod skip;
+
 use bdem::validate::liggghts::{parse_dump, Liggghts, DATA_FILE, DECK_FILE, DUMP_FILE, LOG_FILE};
 use bdem::validate::sample;
 use bdem::validate::{load_cases, report, validate_liggghts, DEFAULT_CASES_DIR, DEFAULT_REFERENCES_DIR, LIGGGHTS};
@@ -37,8 +40,8 @@ fn run_live(slow: bool) {
             panic!("{e} (CI is set: a missing LIGGGHTS is a failure, never a skip)")
         }
         Err(e) => {
-            eprintln!("SKIPPED bdem_matches_liggghts_run_now: {e}");
-            return;
+            println!("{e}");
+            return skip::skip("liggghts not installed");
         }
     };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));

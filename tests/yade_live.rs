@@ -7,6 +7,9 @@
 //! cases, the bonded samples without breakage and the time-step cases) take about 30 s
 //! (YADE's start-up is about 1.5 s of each); the slow ones run with `--ignored`.
 
+#[path = "common/skip.rs"]
+mod skip;
+
 use bdem::validate::yade::{
     parse_output, validate_yade, Yade, OUTPUT_FILE, SCRIPT_FILE, YADE, YADE_CASES_DIR, YADE_REFERENCES_DIR,
 };
@@ -38,8 +41,8 @@ fn run_live(slow: bool) {
             panic!("{e} (CI is set: a missing YADE is a failure, never a skip)")
         }
         Err(e) => {
-            eprintln!("SKIPPED bdem_matches_yade_run_now: {e}");
-            return;
+            println!("{e}");
+            return skip::skip("yade not installed");
         }
     };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));

@@ -48,6 +48,59 @@ fn bad_decks_are_refused_with_the_key_value_and_range() {
     }
 }
 
+/// No refusal speaks of Rust: no type names (`usize`, `f64`, `bool`, `String`, a
+/// `struct`), no serde words (field, variant), no `(top level)` key; a `--set` of the
+/// wrong type says what the key takes too.
+#[test]
+fn bad_deck_errors_speak_of_keys_and_values_not_rust_types() {
+    let rust = [
+        "usize",
+        "isize",
+        "u8",
+        "u16",
+        "u32",
+        "u64",
+        "i8",
+        "i16",
+        "i32",
+        "i64",
+        "f32",
+        "f64",
+        "bool",
+        "String",
+        "struct",
+        "enum",
+        "field",
+        "variant",
+        "map",
+        "sequence",
+        "top level",
+    ];
+    let check = |name: &str, err: &str| {
+        // The deck's own words (quoted) may be anything: only the rest is checked.
+        let unquoted: String = err.split('`').step_by(2).collect::<Vec<_>>().join(" ");
+        for w in unquoted.split(|c: char| !c.is_alphanumeric()).filter(|w| !w.is_empty()) {
+            assert!(!rust.contains(&w), "{name}: `{w}` in\n  {err}");
+        }
+        assert!(!unquoted.contains("top level"), "{name}: {err}");
+    };
+    for (name, text) in decks("bad") {
+        if let Err(e) = Deck::from_toml(&text) {
+            check(&name, &e.to_string());
+        }
+    }
+    for (spec, says) in [
+        ("sample.n_particles=-1", "expected a non-negative integer"),
+        ("sample.seed=1.5", "expected a non-negative integer"),
+        ("contact.mu=lots", "expected a number"),
+        ("loading.confinement=3", "one of the names this key allows"),
+    ] {
+        let e = Deck::from_toml_with_overrides("version = 1\n", &[spec.into()]).unwrap_err().to_string();
+        check(spec, &e);
+        assert!(e.contains(says), "--set {spec}: {e}");
+    }
+}
+
 /// `--set` overrides any key, creates missing sections and is refused for unknown keys.
 #[test]
 fn overrides_set_keys_and_refuse_unknown_ones() {
@@ -57,7 +110,7 @@ fn overrides_set_keys_and_refuse_unknown_ones() {
     assert_eq!(d.contact.mu, 0.3);
     assert_eq!(d.loading.confinement, bdem::deck::Confinement::Unconfined);
     let e = Deck::from_toml_with_overrides(base, &["contact.muu=0.3".into()]).unwrap_err().to_string();
-    assert!(e.contains("unknown field `muu`"), "{e}");
+    assert!(e.contains("unknown key `muu`"), "{e}");
     let e = Deck::from_toml_with_overrides(base, &["contact.mu".into()]).unwrap_err().to_string();
     assert!(e.contains("--set contact.mu: expected key=value"), "{e}");
     let e = Deck::from_toml_with_overrides(base, &["version.x=1".into()]).unwrap_err().to_string();

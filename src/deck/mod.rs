@@ -423,11 +423,10 @@ impl Deck {
         }
         let deck: Deck = serde_path_to_error::deserialize(value).map_err(|e| {
             let path = e.path().to_string();
-            let key = if path == "." { "(top level)".to_string() } else { path };
             // toml appends "in `section`" on a new line; the key already says where.
             let message = e.into_inner().to_string();
-            let message = message.split("\nin `").next().unwrap_or_default().trim().to_string();
-            DeckError::Schema { key, message }
+            let message = message.split("\nin `").next().unwrap_or_default().trim();
+            schema_error(&path, message)
         })?;
         deck.validate()?;
         Ok(deck)
@@ -564,6 +563,104 @@ impl fmt::Display for Deck {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&self.to_toml())
     }
+}
+
+/// The error for a deck that does not fit the schema: `path` is serde's dotted path of
+/// the offending value (`.` for the top level), `message` serde's text, put in the deck's
+/// words (no Rust types: "a non-negative integer", "a number", "true or false", ...).
+fn schema_error(path: &str, message: &str) -> DeckError {
+    let top = path == "." || path.is_empty();
+    if let Some(field) = message.strip_prefix("missing field `").and_then(|m| m.strip_suffix('`')) {
+        let key = if top { field.to_string() } else { format!("{path}.{field}") };
+        return DeckError::MissingKey { key };
+    }
+    // toml's words for a number or a boolean given to a key that takes a name.
+    let message = match message {
+        "invalid type: unit variant, expected string only" => {
+            "invalid type: not a string, expected one of the names this key allows, as a string".to_string()
+        }
+        m => in_deck_words(m),
+    };
+    if top {
+        DeckError::TopLevel { message }
+    } else {
+        DeckError::Schema { key: path.to_string(), message }
+    }
+}
+
+/// serde's words for types and fields, in the words of a deck: `expected u64` becomes
+/// `expected a non-negative integer`, `f64` "a number", `i64` "an integer", "a boolean"
+/// "true or false", `struct X` "a section (a table of keys)", "map" "a table", "sequence"
+/// "an array", "field" "key", "variant" "value".
+fn in_deck_words(message: &str) -> String {
+    const WORDS: &[(&str, &str)] = &[
+        ("usize", "a non-negative integer"),
+        ("u128", "a non-negative integer"),
+        ("u64", "a non-negative integer"),
+        ("u32", "a non-negative integer"),
+        ("u16", "a non-negative integer"),
+        ("u8", "a non-negative integer"),
+        ("isize", "an integer"),
+        ("i128", "an integer"),
+        ("i64", "an integer"),
+        ("i32", "an integer"),
+        ("i16", "an integer"),
+        ("i8", "an integer"),
+        ("f64", "a number"),
+        ("f32", "a number"),
+        ("a boolean", "true or false"),
+        ("bool", "true or false"),
+        ("a string", "a string"),
+        ("String", "a string"),
+        ("char", "a single character"),
+        ("option", "a value"),
+        ("map", "a table"),
+        ("sequence", "an array"),
+    ];
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while !rest.is_empty() {
+        // Words inside backquotes or double quotes are the user's text: kept as they are.
+        if let Some(q @ ('`' | '"')) = rest.chars().next() {
+            let end = rest[1..].find(q).map_or(rest.len(), |k| k + 2);
+            out.push_str(&rest[..end]);
+            rest = &rest[end..];
+            continue;
+        }
+        let word_start = out.chars().last().is_none_or(|c| !c.is_alphanumeric() && c != '_');
+        let hit = word_start
+            .then(|| {
+                WORDS.iter().find(|(w, _)| {
+                    rest.starts_with(w)
+                        && rest[w.len()..].chars().next().is_none_or(|c| !c.is_alphanumeric() && c != '_')
+                })
+            })
+            .flatten();
+        if let Some((w, plain)) = hit {
+            out.push_str(plain);
+            rest = &rest[w.len()..];
+        } else if let Some(r) = rest.strip_prefix("struct ").filter(|_| word_start) {
+            // `struct Sample`: a section.
+            let n = r.find(|c: char| !c.is_alphanumeric() && c != '_').unwrap_or(r.len());
+            out.push_str("a section (a table of keys)");
+            rest = &r[n..];
+        } else if let Some(r) = rest.strip_prefix("enum ").filter(|_| word_start) {
+            let n = r.find(|c: char| !c.is_alphanumeric() && c != '_').unwrap_or(r.len());
+            out.push_str("one of its names (a string)");
+            rest = &r[n..];
+        } else if let Some(r) = rest.strip_prefix("unknown field ").filter(|_| word_start) {
+            out.push_str("unknown key ");
+            rest = r;
+        } else if let Some(r) = rest.strip_prefix("unknown variant ").filter(|_| word_start) {
+            out.push_str("unknown value ");
+            rest = r;
+        } else {
+            let c = rest.chars().next().expect("not empty");
+            out.push(c);
+            rest = &rest[c.len_utf8()..];
+        }
+    }
+    out
 }
 
 /// Applies one `key=value` override to a parsed TOML tree. The value is read as a TOML

@@ -22,6 +22,18 @@ pub enum DeckError {
         /// What is wrong.
         message: String,
     },
+    /// A required key is missing (today only `version`).
+    #[error("the deck has no `{key}` key{}", missing_key_hint(key))]
+    MissingKey {
+        /// Dotted key.
+        key: String,
+    },
+    /// Valid TOML whose top level does not fit the schema (an unknown section or key).
+    #[error("deck: {message}")]
+    TopLevel {
+        /// What is wrong.
+        message: String,
+    },
     /// A value out of its range.
     #[error("deck key `{key}` = {value} is out of range: allowed {allowed}")]
     Range {
@@ -58,6 +70,14 @@ pub enum DeckError {
     /// Several problems at once.
     #[error("{}", .0.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("\n"))]
     Many(Vec<DeckError>),
+}
+
+/// What to write for a missing key, where there is one obvious value.
+fn missing_key_hint(key: &str) -> String {
+    match key {
+        "version" => format!(" (a deck starts with `version = {}`, the format this bdem reads)", super::DECK_VERSION),
+        _ => String::new(),
+    }
 }
 
 struct Checker {

@@ -44,8 +44,10 @@ enum Command {
     Render {
         /// The run folder.
         run: PathBuf,
-        /// Strain eps_yy of the frame to draw (the closest recorded frame is used).
-        #[arg(long, default_value_t = 0.0)]
+        /// Strain eps_yy of the frame to draw: the closest recorded frame is drawn, and
+        /// the files are named after its strain (beyond the last frame: the last one,
+        /// with a note). Negative values are accepted: --strain -0.001, --strain -1e-4.
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
         strain: f64,
         /// Picture width in pixels.
         #[arg(long, default_value_t = 900)]
@@ -641,8 +643,13 @@ fn main() {
         Command::Check { deck, set } => cmd_check(deck, set),
         Command::Bench(a) => cmd_bench(a),
         Command::Render { run, strain, width } => bdem::output::render::render_at_strain(&run, strain, width)
-            .map(|(png, svg, eps)| println!("frame at eps = {eps:.4} -> {} and {}", png.display(), svg.display()))
-            .map_err(anyhow::Error::msg),
+            .map(|r| {
+                if let Some(note) = r.outside() {
+                    eprintln!("note: {note}");
+                }
+                println!("frame at eps = {:.4} -> {} and {}", r.frame_strain, r.png.display(), r.svg.display())
+            })
+            .map_err(anyhow::Error::from),
         Command::Validate(a) => cmd_validate(a),
         Command::Study(a) => bdem::study::cli::run(a),
     };

@@ -142,7 +142,8 @@ pub fn figure2(store: &Store, out: &Path) -> Result<Option<Drawn>, String> {
     let mut files = Vec::new();
     let mut used = Vec::new();
     for &e in &f.strains {
-        let (png, svg, eps) = crate::output::render::render_at_strain(&run, e, 900)?;
+        let r = crate::output::render::render_at_strain(&run, e, 900).map_err(|err| err.to_string())?;
+        let (png, svg, eps) = (r.png, r.svg, r.frame_strain);
         let stem = format!("fig2_eps_{e:.3}");
         for (from, ext) in [(png, "png"), (svg, "svg")] {
             let to = out.join(format!("{stem}.{ext}"));

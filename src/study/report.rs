@@ -9,6 +9,7 @@
 //! beside the number.
 
 use super::figures::{self, Drawn};
+use super::regression::panel::{self, build_panel, DataSet, Panel, PanelFit};
 use super::regression::{fit_terms, marginal_means, poly_fit, pooled_cv, realizations_for_precision, Fit};
 use super::results::results_csv;
 use super::spec::{fmt_value, Quantity};
@@ -18,8 +19,8 @@ use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
-/// The paper's error of its sigma_c regression (%).
-pub const PAPER_REGRESSION_ERROR_PERCENT: f64 = 4.83;
+/// The paper's error of its sigma_c regression (%), which it does not define.
+pub const PAPER_REGRESSION_ERROR_PERCENT: f64 = panel::PAPER_ERROR_PERCENT;
 
 /// Relative half-width of the 95 % interval of a combination's mean used to say how many
 /// realizations would pin it down.
@@ -32,22 +33,36 @@ pub struct Built {
     pub rows: Vec<RunRow>,
     /// Status of the whole study.
     pub status: Status,
-    /// The sigma_c and E fits (None where they could not be made, with the reason).
+    /// The headline sigma_c and E fits, on the runs without the censored ones (Err where
+    /// they could not be made, with the reason).
     pub sigma_c_fit: Result<Fit, String>,
     /// See above.
     pub e_fit: Result<Fit, String>,
+    /// Every model of `[regression]` side by side.
+    pub panel: Panel,
     /// Figures drawn.
     pub figures: Vec<Drawn>,
     /// `report.md`.
     pub report: PathBuf,
 }
 
+/// `regression.json`: the headline fits (on the runs, censored runs out) as before the
+/// panel, and the whole panel.
 #[derive(Serialize)]
 struct RegressionJson<'a> {
     sigma_c: Option<&'a Fit>,
     sigma_c_error: Option<&'a str>,
     e: Option<&'a Fit>,
     e_error: Option<&'a str>,
+    panel: &'a Panel,
+}
+
+fn fit_result(p: &Panel, q: Quantity) -> Result<Fit, String> {
+    match p.headline(q, DataSet::Runs, false) {
+        Some(PanelFit { fit: Some(f), .. }) => Ok(f.clone()),
+        Some(PanelFit { error: Some(e), .. }) => Err(e.clone()),
+        _ => Err("no headline fit".into()),
+    }
 }
 
 fn io(p: &Path) -> impl FnOnce(std::io::Error) -> String + '_ {
@@ -65,14 +80,15 @@ pub fn build(store: &Store) -> Result<Built, String> {
     let p = dir.join("results.csv");
     write_atomic(&p, results_csv(spec, &rows).as_bytes()).map_err(io(&p))?;
 
-    let terms = spec.regression_terms();
-    let sigma_c_fit = fit_terms(spec, &rows, Quantity::SigmaC, &terms.sigma_c);
-    let e_fit = fit_terms(spec, &rows, Quantity::E, &terms.e);
+    let panel = build_panel(spec, &rows);
+    let sigma_c_fit = fit_result(&panel, Quantity::SigmaC);
+    let e_fit = fit_result(&panel, Quantity::E);
     let rj = RegressionJson {
         sigma_c: sigma_c_fit.as_ref().ok(),
         sigma_c_error: sigma_c_fit.as_ref().err().map(String::as_str),
         e: e_fit.as_ref().ok(),
         e_error: e_fit.as_ref().err().map(String::as_str),
+        panel: &panel,
     };
     let p = dir.join("regression.json");
     let mut j = serde_json::to_string_pretty(&rj).expect("serialises");
@@ -97,10 +113,10 @@ pub fn build(store: &Store) -> Result<Built, String> {
         Err(e) => fig_errors.push(format!("fig4: {e}")),
     }
 
-    let md = report_md(store, &rows, &status, &sigma_c_fit, &e_fit, &figs, &fig_errors);
+    let md = report_md(store, &rows, &status, &sigma_c_fit, &e_fit, &panel, &figs, &fig_errors);
     let report = dir.join("report.md");
     write_atomic(&report, md.as_bytes()).map_err(io(&report))?;
-    Ok(Built { rows, status, sigma_c_fit, e_fit, figures: figs, report })
+    Ok(Built { rows, status, sigma_c_fit, e_fit, panel, figures: figs, report })
 }
 
 fn f4(x: f64) -> String {
@@ -166,16 +182,20 @@ fn curvature(store: &Store, rows: &[RunRow], q: Quantity, base: &[String], axis:
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn report_md(
     store: &Store,
     rows: &[RunRow],
     status: &Status,
     sfit: &Result<Fit, String>,
     efit: &Result<Fit, String>,
+    panel: &Panel,
     figs: &[Drawn],
     fig_errors: &[String],
 ) -> String {
     let spec = &store.spec;
+    // The sigma_c claims read the runs the headline sigma_c fit uses: without the censored.
+    let uncensored: Vec<RunRow> = rows.iter().filter(|r| !panel::is_censored(r)).cloned().collect();
     let mut o = String::new();
     let deck = spec.base_deck().ok();
     let _ = writeln!(o, "# Study `{}`: the paper's claims and our numbers\n", spec.name);
@@ -235,7 +255,8 @@ fn report_md(
         let _ = writeln!(
             o,
             "\n**Note:** in {at_end} of {} complete runs the stress was still rising at the end of the run: their \
-             sigma_c is the last stress, a lower bound of the strength, not a peak.",
+             sigma_c is the last stress, a lower bound of the strength, not a peak: the sigma_c fits leave them out as \
+             censored (the headline fit is also shown with them, see the panel).",
             rows.len()
         );
     }
@@ -248,8 +269,9 @@ fn report_md(
             o,
             "\n{} run(s) ended at the contact law's validity limit (an overlap beyond `watchdog.max_overlap_over_r_min` \
              R_min in a quasi-static state: one particle carrying the load; not a numerical blow-up) at eps {:.4} - \
-             {:.4}; their curves up to the last good record are kept and they are in the fits; in {before_peak} of them \
-             the stress was still rising there (sigma_c a lower bound). Runs: {}.",
+             {:.4}; their curves up to the last good record are kept; their sigma_c may be below the strength (the curve \
+             ended early; in {before_peak} of them the stress was still rising there), so the sigma_c fits leave them out \
+             as censored (the headline fit is also shown with them, see the panel); the E fits keep them. Runs: {}.",
             limited.len(),
             eps[0],
             eps[eps.len() - 1],
@@ -266,9 +288,12 @@ fn report_md(
     let _ = writeln!(o, "\n## The paper's claims beside ours\n");
     let _ = writeln!(
         o,
-        "Fits: ordinary least squares over the runs (one observation per run), sigma_c in MPa, E in GPa, the axes \
-         as the deck has them (d_crit in R_max, k_t in k_r). Brackets: 95 % confidence intervals (Student's t). \
-         Marginal means: the mean over all runs at each value of the axis.\n"
+        "Fits: the headline models (`[regression]`), ordinary least squares over the runs (one observation per run), \
+         sigma_c in MPa, E in GPa, the axes as the deck has them (d_crit in R_max, k_t in k_r); the sigma_c claims \
+         without the {} censored run(s) (peak at the end of the curve or stopped at the validity limit). Brackets: \
+         95 % confidence intervals (Student's t). Marginal means: the mean over those runs at each value of the axis. \
+         The other models: the regression panel below.\n",
+        rows.len() - uncensored.len()
     );
     let _ = writeln!(o, "| claim of the paper | paper | ours | verdict |\n|---|---|---|---|");
     let terms = spec.regression_terms();
@@ -280,7 +305,7 @@ fn report_md(
             if !has(axis) {
                 continue;
             }
-            let m = marginal_means(rows, axis, Quantity::SigmaC);
+            let m = marginal_means(&uncensored, axis, Quantity::SigmaC);
             let pts: Vec<(f64, f64)> = m.iter().map(|x| (x.0, x.1)).collect();
             let line = poly_fit(&pts, 1, spec.realizations)
                 .map(|l| {
@@ -296,12 +321,12 @@ fn report_md(
                 "| {what} | linear increase (Fig. 4) | slope {} MPa per unit; {line}; marginal means {}; {} | {} |",
                 coef_txt(f, axis),
                 means_txt(&m),
-                curvature(store, rows, Quantity::SigmaC, &terms.sigma_c, axis),
+                curvature(store, &uncensored, Quantity::SigmaC, &terms.sigma_c, axis),
                 direction(f, axis)
             );
         }
         if has("mu") {
-            let m = marginal_means(rows, "mu", Quantity::SigmaC);
+            let m = marginal_means(&uncensored, "mu", Quantity::SigmaC);
             let pts: Vec<(f64, f64)> = m.iter().map(|x| (x.0, x.1)).collect();
             let r2s = match (poly_fit(&pts, 1, 1), poly_fit(&pts, 2, 1)) {
                 (Some(a), Some(b)) => format!("R^2 of the marginal means: linear {:.4}, quadratic {:.4}", a.r2, b.r2),
@@ -322,13 +347,32 @@ fn report_md(
                 direction(f, "mu")
             );
         }
+        let pct = |x: Option<f64>| x.map(|v| format!("{:.2} %", 100.0 * v)).unwrap_or("n/a".into());
+        let with = panel.headline(Quantity::SigmaC, DataSet::Runs, true).and_then(|f| f.measures.as_ref());
+        let means = panel.headline(Quantity::SigmaC, DataSet::Means, false).and_then(|f| f.measures.as_ref());
+        let best = panel.best(Quantity::SigmaC).map(|b| {
+            format!(
+                "; the best model of the panel (`{}`, lowest LOO-CV MAPE on the runs): LOO-CV MAPE {}, MAPE on the runs {}",
+                b.model,
+                pct(b.measures.as_ref().map(|m| m.loo_mape)),
+                pct(b.measures.as_ref().map(|m| m.mape_runs))
+            )
+        });
+        let floor = panel.noise_floor.iter().find(|n| n.quantity == Quantity::SigmaC && !n.censored_included);
         let _ = writeln!(
             o,
-            "| the sigma_c regression's error | {PAPER_REGRESSION_ERROR_PERCENT} % | mean relative error {:.2} %, \
-             R^2 = {:.4}, n = {} | {} |",
+            "| the sigma_c regression's error | {PAPER_REGRESSION_ERROR_PERCENT} % | the paper does not define its \
+             measure; ours: MAPE on the runs (mean \\|y - yhat\\| / y) of the headline model, {:.2} %, R^2 = {:.4}, \
+             n = {} (censored runs out; with them {}); fitted on the combination means, MAPE on the means {}{}; noise \
+             floor (each run predicted by its combination's mean) {}; every measure of every model: the regression \
+             panel below | {} |",
             100.0 * f.mean_relative_error,
             f.r2,
             f.n,
+            pct(with.map(|m| m.mape_runs)),
+            pct(means.map(|m| m.mape_means)),
+            best.unwrap_or_default(),
+            pct(floor.map(|n| n.mape_runs)),
             if 100.0 * f.mean_relative_error <= PAPER_REGRESSION_ERROR_PERCENT {
                 "at or below the paper's"
             } else {
@@ -353,12 +397,17 @@ fn report_md(
                     direction(f, axis)
                 );
             }
-            let need: Vec<String> = f
+            // The realizations needed are read from the best-fitting E model of the panel.
+            let (bf, bname) = match panel.best(Quantity::E) {
+                Some(PanelFit { fit: Some(b), model, .. }) => (b, model.as_str()),
+                _ => (f, panel::HEADLINE),
+            };
+            let need: Vec<String> = bf
                 .coefficients
                 .iter()
                 .filter_map(|c| c.realizations_for_significance.map(|n| format!("{}: {n}", c.term)))
                 .collect();
-            let worst = f.coefficients.iter().filter_map(|c| c.realizations_for_significance).max();
+            let worst = bf.coefficients.iter().filter_map(|c| c.realizations_for_significance).max();
             let prec = pooled_cv(spec, rows, Quantity::E)
                 .map(|(cv, k)| {
                     format!(
@@ -375,7 +424,9 @@ fn report_md(
             let _ = writeln!(
                 o,
                 "| 5 realizations do not establish the dependence of E | not enough | realizations per combination at \
-                 which each E coefficient's 95 % CI would exclude 0 (R (t SE / b)^2): {}; {prec} | {} |",
+                 which each E coefficient's 95 % CI would exclude 0 (R (t SE / b)^2), in the best-fitting E model \
+                 (`{bname}`, {}): {}; {prec} | {} |",
+                panel::BEST_RULE,
                 need.join(", "),
                 match worst {
                     Some(n) if n <= u64::from(spec.realizations) => {
@@ -443,6 +494,8 @@ fn report_md(
         }
     }
 
+    panel_md(&mut o, panel);
+
     // Figures.
     let _ = writeln!(o, "\n## Figures\n");
     if figs.is_empty() {
@@ -495,6 +548,161 @@ fn report_md(
     }
     let _ = writeln!(o, "\nTables: `results.csv` (one row per run), `regression.json` (the fits).");
     o
+}
+
+fn pc(x: f64) -> String {
+    if x.is_finite() {
+        format!("{:.2} %", 100.0 * x)
+    } else {
+        "n/a".into()
+    }
+}
+
+/// The regression panel: one table per quantity (a row per model x data set), the noise
+/// floor, the best model, which measures land near the paper's 4.83 %, and every fit's
+/// coefficients.
+fn panel_md(o: &mut String, p: &Panel) {
+    let _ = writeln!(o, "\n## Regression panel\n");
+    let _ = writeln!(
+        o,
+        "Every model of `[regression]` (`headline`: its `sigma_c` and `e` terms, the paper's wording in the paper \
+         study; then the `[[regression.panel]]` models), each fitted by least squares on the runs (one observation \
+         per run) and on the combination means (the mean over the realizations of each combination as one \
+         observation). sigma_c fits leave out the censored runs (peak at the end of the curve or stopped at the \
+         validity limit: sigma_c a lower bound); the headline sigma_c model is also fitted with them. E fits use \
+         every run with an E. A log model fits ln y; runs with y <= 0 cannot be and are counted. Measures, all on y \
+         itself (sigma_c in MPa, E in GPa; for a log model {}): R^2 on y; MAPE = mean \\|y - yhat\\| / \\|y\\| over \
+         the runs and over the combination means, whichever data the model was fitted on; RMS / mean and RMS / range \
+         of the residuals over the fit's own observations; 1 - R^2; LOO-CV MAPE: each of the fit's observations \
+         predicted by the fit without it (closed form, e_i / (1 - h_ii) on the fitted scale).\n",
+        p.retransformation
+    );
+    for q in [Quantity::SigmaC, Quantity::E] {
+        let _ = writeln!(o, "### {}\n", q.label());
+        let _ = writeln!(
+            o,
+            "| model | response | data | censored | n | left out (censored, y <= 0, missing) | R^2 | MAPE runs | \
+             MAPE means | RMS / mean | RMS / range | 1 - R^2 | LOO-CV MAPE |"
+        );
+        let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for f in p.fits.iter().filter(|f| f.quantity == q) {
+            let head = format!(
+                "| {} | {} | {} | {} | {} | {}, {}, {} |",
+                f.model,
+                match f.response {
+                    crate::study::spec::ResponseScale::Linear => "y",
+                    crate::study::spec::ResponseScale::Log => "ln y",
+                },
+                match f.data {
+                    DataSet::Runs => "runs",
+                    DataSet::Means => "means",
+                },
+                if f.censored_included { "in" } else { "out" },
+                f.n(),
+                f.excluded_censored,
+                f.excluded_nonpositive,
+                f.excluded_missing
+            );
+            match &f.measures {
+                Some(m) => {
+                    let errs: Vec<String> = m.errors().iter().map(|e| pc(e.1)).collect();
+                    let _ = writeln!(o, "{head} {:.4} | {} |", m.r2, errs.join(" | "));
+                }
+                None => {
+                    let _ = writeln!(
+                        o,
+                        "{head} no fit: {} | | | | | | |",
+                        f.error.as_deref().unwrap_or("").replace('|', "/")
+                    );
+                }
+            }
+        }
+        for n in p.noise_floor.iter().filter(|n| n.quantity == q) {
+            let _ = writeln!(
+                o,
+                "\nNoise floor{}: each run predicted by its combination's mean, MAPE {} over {} runs of {} \
+                 combinations with at least 2 runs.",
+                match (q, n.censored_included) {
+                    (Quantity::SigmaC, false) => " (censored runs out)",
+                    (Quantity::SigmaC, true) => " (censored runs in)",
+                    _ => "",
+                },
+                pc(n.mape_runs),
+                n.runs,
+                n.combinations
+            );
+        }
+        match p.best.iter().find(|b| b.quantity == q) {
+            Some(b) => {
+                let _ = writeln!(
+                    o,
+                    "\nBest model ({}): `{}`, LOO-CV MAPE {}; the realizations-needed estimates of the claims \
+                     table are read from it.",
+                    p.best_rule,
+                    b.model,
+                    pc(b.loo_mape)
+                );
+            }
+            None => {
+                let _ = writeln!(o, "\nBest model: none (no fit on the runs has a LOO-CV MAPE).");
+            }
+        }
+        let _ = writeln!(o);
+    }
+    let _ = writeln!(
+        o,
+        "The paper gives its regression's error as {} % without saying what it measures. Our measures within a \
+         factor {} of it ([{:.2} %, {:.3} %]): {}.\n",
+        p.paper_error_percent,
+        panel::NEAR_FACTOR,
+        p.paper_band_percent.0,
+        p.paper_band_percent.1,
+        if p.near_paper.is_empty() {
+            "none".to_string()
+        } else {
+            p.near_paper
+                .iter()
+                .map(|n| format!("{} {} {} = {:.2} %", n.quantity.label(), n.what, n.measure, n.percent))
+                .collect::<Vec<_>>()
+                .join("; ")
+        }
+    );
+    let _ = writeln!(o, "### Coefficients of the panel\n");
+    for f in &p.fits {
+        let Some(fit) = &f.fit else { continue };
+        let _ = writeln!(
+            o,
+            "**{} {}** ({} = intercept + {}; n = {}, df = {}, R^2 of the fitted scale {:.4}):\n",
+            f.quantity.label(),
+            panel::describe(f),
+            fit.response,
+            fit.coefficients[1..].iter().map(|c| c.term.as_str()).collect::<Vec<_>>().join(" + "),
+            fit.n,
+            fit.df,
+            fit.r2
+        );
+        let _ = writeln!(
+            o,
+            "| term | estimate | std. error | 95 % CI | p | realizations for a CI excluding 0 |\n|---|---|---|---|---|---|"
+        );
+        for c in &fit.coefficients {
+            let _ = writeln!(
+                o,
+                "| {} | {} | {} | [{}, {}] | {:.4} | {} |",
+                c.term,
+                f4(c.estimate),
+                f4(c.std_error),
+                f4(c.ci95.0),
+                f4(c.ci95.1),
+                c.p_value,
+                c.realizations_for_significance.map(|n| n.to_string()).unwrap_or("-".into())
+            );
+        }
+        for (t, why) in &fit.dropped {
+            let _ = writeln!(o, "\nTerm `{t}` left out: {why}.");
+        }
+        let _ = writeln!(o);
+    }
 }
 
 /// "Where the time goes" from the sessions' batch timings (batched backends): per worker,

@@ -36,10 +36,25 @@
 //! y = "sigma_c"             # or "E"
 //! color = "k_t"
 //!
-//! [regression]              # terms: axis names, or `name^2`
+//! [regression]              # the headline models: linear response, one list of terms each
 //! sigma_c = ["d_crit", "k_t", "mu", "mu^2"]
 //! e = ["d_crit", "k_t", "mu"]
+//!
+//! [[regression.panel]]      # optional: further models, fitted beside the headline ones
+//! name = "log-linear"       # unique among the panel's models of its quantity; not "headline"
+//! quantity = "sigma_c"      # or "E" ("e" is accepted too)
+//! response = "log"          # "linear" (default): y on the terms; "log": ln y on the terms
+//! terms = ["ln(d_crit)", "ln(k_t)", "mu", "mu^2"]
 //! ```
+//!
+//! A regression term is an axis name, `name^2`, `ln(name)` (every value of the axis must be
+//! positive), or a product of those joined by `*` (`d_crit*k_t`, `k_t*mu^2`, `d_crit*k_t*mu`);
+//! the intercept is always included. Every model (the headline ones and the panel's) is
+//! fitted on the runs (one observation per run) and on the combination means (the mean
+//! over realizations of each combination as one observation), without the censored runs
+//! for sigma_c (peak at the end of the curve or stopped at the validity limit: sigma_c is
+//! a lower bound there), and the headline sigma_c model also with them
+//! ([`crate::study::regression::panel`]).
 //!
 //! **Common random numbers**: realization r has the same seed in every combination, so
 //! combinations are compared on the same samples (the same radii and deposition) and the
@@ -258,8 +273,8 @@ pub enum Quantity {
     /// Compressive strength sigma_c (MPa in figures and regressions).
     #[serde(rename = "sigma_c")]
     SigmaC,
-    /// Young's modulus E (GPa in figures and regressions).
-    #[serde(rename = "E")]
+    /// Young's modulus E (GPa in figures and regressions); "e" is read as "E".
+    #[serde(rename = "E", alias = "e")]
     E,
 }
 
@@ -287,15 +302,50 @@ pub struct Figure4Spec {
     pub color: String,
 }
 
-/// `[regression]`: the terms of each model (an intercept is always included). A term
-/// is an axis name (linear) or `name^2`.
+/// `[regression]`: the terms of each headline model (an intercept is always included),
+/// and further models fitted side by side. A term is an axis name, `name^2`, `ln(name)` or
+/// a product of those joined by `*` ([`crate::study::regression::terms`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RegressionSpec {
-    /// Terms of the sigma_c model (MPa).
+    /// Terms of the headline sigma_c model (MPa, linear response).
     pub sigma_c: Vec<String>,
-    /// Terms of the E model (GPa).
+    /// Terms of the headline E model (GPa, linear response).
     pub e: Vec<String>,
+    /// `[[regression.panel]]`: further models, in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub panel: Vec<ModelSpec>,
+}
+
+/// The scale a model fits its response on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ResponseScale {
+    /// y = b0 + sum_k b_k term_k.
+    #[default]
+    Linear,
+    /// ln y = b0 + sum_k b_k term_k (runs with y <= 0 left out, counted).
+    Log,
+}
+
+/// `[[regression.panel]]`: one model of the panel.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSpec {
+    /// Name in the tables (non-empty, not `headline`, unique among the panel's models of its
+    /// quantity).
+    pub name: String,
+    /// "sigma_c" or "E".
+    pub quantity: Quantity,
+    /// "linear" (default) or "log".
+    #[serde(default, skip_serializing_if = "is_linear")]
+    pub response: ResponseScale,
+    /// The terms (an intercept is always included).
+    pub terms: Vec<String>,
+}
+
+fn is_linear(r: &ResponseScale) -> bool {
+    *r == ResponseScale::Linear
 }
 
 /// A run of the study: its place in the expansion and its resolved deck.
@@ -626,9 +676,51 @@ impl StudySpec {
         }
         if let Some(r) = &self.regression {
             for (what, terms) in [("sigma_c", &r.sigma_c), ("e", &r.e)] {
-                for (j, t) in terms.iter().enumerate() {
-                    let name = t.strip_suffix("^2").unwrap_or(t);
-                    self.axis(name, &format!("regression.{what}[{j}]"))?;
+                self.check_terms(terms, &format!("regression.{what}"))?;
+            }
+            for (k, m) in r.panel.iter().enumerate() {
+                let key = format!("regression.panel[{k}]");
+                if m.name.trim().is_empty() || m.name == "headline" {
+                    return Err(StudyError::value(
+                        format!("{key}.name"),
+                        &m.name,
+                        "a non-empty name other than `headline` (the name of the sigma_c and e models)",
+                    ));
+                }
+                if r.panel[..k].iter().any(|o| o.name == m.name && o.quantity == m.quantity) {
+                    return Err(StudyError::value(
+                        format!("{key}.name"),
+                        &m.name,
+                        "a name no other panel model of the same quantity has",
+                    ));
+                }
+                self.check_terms(&m.terms, &format!("{key}.terms"))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the regression terms at `key`: their syntax, their axes, and that the axis of
+    /// each `ln(name)` has only values > 0.
+    fn check_terms(&self, terms: &[String], key: &str) -> Result<(), StudyError> {
+        use crate::study::regression::terms::{Factor, Term, TERM_GRAMMAR};
+        for (j, t) in terms.iter().enumerate() {
+            let key = format!("{key}[{j}]");
+            let term = Term::parse(t).map_err(|why| StudyError::value(&key, t, format!("{TERM_GRAMMAR} ({why})")))?;
+            for f in &term.factors {
+                let axis = self.axis(f.axis(), &key)?;
+                if let Factor::Ln(name) = f {
+                    if let Some(&v) = axis.values.iter().find(|&&v| !(v > 0.0)) {
+                        return Err(StudyError::value(
+                            &key,
+                            t,
+                            format!(
+                                "ln(AXIS) only of an axis whose values are all > 0, and axis `{name}` has the value \
+                                 {}; use `{name}` or `{name}^2` instead",
+                                fmt_value(v)
+                            ),
+                        ));
+                    }
                 }
             }
         }
@@ -768,7 +860,7 @@ impl StudySpec {
     pub fn regression_terms(&self) -> RegressionSpec {
         self.regression.clone().unwrap_or_else(|| {
             let all: Vec<String> = self.axes.iter().map(|a| a.name.clone()).collect();
-            RegressionSpec { sigma_c: all.clone(), e: all }
+            RegressionSpec { sigma_c: all.clone(), e: all, panel: Vec::new() }
         })
     }
 }

@@ -1,14 +1,7 @@
-//! The regressions of the study: ordinary least squares (nalgebra, by SVD) with 95 %
-//! confidence intervals from Student's t (statrs), R^2 and the mean relative error, and
-//! how many realizations a study would need.
-//!
-//! Units: sigma_c in MPa, E in GPa, the axes as the deck has them (d_crit in R_max, k_t in
-//! k_r, mu). The paper fits sigma_c as linear in d_crit and k_t and quadratic in mu and
-//! gives its error as 4.83 %; we read that error as the mean relative error
-//! mean_i |y_i - yhat_i| / |y_i| over the runs (the paper does not define it).
+//! Ordinary least squares (nalgebra, by SVD) with 95 % confidence intervals from
+//! Student's t (statrs), R^2, the mean relative error, and the diagonal of the hat matrix
+//! (for leave-one-out cross-validation in closed form).
 
-use super::spec::{same_value, Quantity, StudySpec};
-use super::store::RunRow;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, StudentsT};
@@ -67,6 +60,13 @@ pub struct Fit {
     pub t_crit: f64,
     /// Terms asked for but left out, with the reason (an axis with too few values).
     pub dropped: Vec<(String, String)>,
+    /// Fitted values of the observations, in their order (not serialised).
+    #[serde(skip)]
+    pub fitted: Vec<f64>,
+    /// Diagonal h_ii of the hat matrix X (X^T X)^-1 X^T, the leverage of each observation
+    /// (not serialised): the leave-one-out residual is e_i / (1 - h_ii).
+    #[serde(skip)]
+    pub leverage: Vec<f64>,
 }
 
 impl Fit {
@@ -151,76 +151,13 @@ pub fn ols(
         mean_relative_error: if rel.is_empty() { f64::NAN } else { rel.iter().sum::<f64>() / rel.len() as f64 },
         t_crit,
         dropped: Vec::new(),
+        fitted: fitted.iter().copied().collect(),
+        // H = U U^T for the thin SVD of a full-rank X, so h_ii = sum_k U_ik^2.
+        leverage: {
+            let u = svd.u.as_ref().expect("computed");
+            (0..n).map(|i| (0..p).map(|k| u[(i, k)] * u[(i, k)]).sum()).collect()
+        },
     })
-}
-
-/// The response of a row in the regression's units: sigma_c in MPa, E in GPa (None when
-/// the run has no E).
-pub fn response(row: &RunRow, q: Quantity) -> Option<f64> {
-    match q {
-        Quantity::SigmaC => Some(row.sigma_c_pa / 1e6),
-        Quantity::E => row.youngs_modulus_pa.map(|e| e / 1e9),
-    }
-}
-
-/// Distinct values of an axis among the rows, ascending.
-pub fn distinct(rows: &[RunRow], axis: &str) -> Vec<f64> {
-    let mut v: Vec<f64> = Vec::new();
-    for r in rows {
-        let x = r.value(axis);
-        if x.is_finite() && !v.iter().any(|&w| same_value(w, x)) {
-            v.push(x);
-        }
-    }
-    v.sort_by(f64::total_cmp);
-    v
-}
-
-/// Fits `q` on `terms` (axis names or `name^2`) over the rows that have it. A linear term
-/// needs 2 distinct values of its axis in the data and a square 3; others are dropped and
-/// listed in [`Fit::dropped`].
-pub fn fit_terms(spec: &StudySpec, rows: &[RunRow], q: Quantity, terms: &[String]) -> Result<Fit, String> {
-    let use_rows: Vec<&RunRow> = rows.iter().filter(|r| response(r, q).is_some_and(f64::is_finite)).collect();
-    let y: Vec<f64> = use_rows.iter().map(|r| response(r, q).expect("filtered")).collect();
-    let mut names = Vec::new();
-    let mut cols = Vec::new();
-    let mut dropped = Vec::new();
-    let owned: Vec<RunRow> = use_rows.iter().map(|r| (*r).clone()).collect();
-    for t in terms {
-        let (axis, square) = match t.strip_suffix("^2") {
-            Some(a) => (a, true),
-            None => (t.as_str(), false),
-        };
-        let k = distinct(&owned, axis).len();
-        let need = if square { 3 } else { 2 };
-        if k < need {
-            dropped.push((t.clone(), format!("{axis} has {k} distinct value(s) in the data, the term needs {need}")));
-            continue;
-        }
-        names.push(t.clone());
-        cols.push(use_rows.iter().map(|r| if square { r.value(axis).powi(2) } else { r.value(axis) }).collect());
-    }
-    let label = match q {
-        Quantity::SigmaC => "sigma_c (MPa)",
-        Quantity::E => "E (GPa)",
-    };
-    let mut f = ols(label, &names, &cols, &y, spec.realizations)?;
-    f.dropped = dropped;
-    Ok(f)
-}
-
-/// Mean of `q` at each value of `axis`, over all other axes and realizations:
-/// (value, mean, runs), ascending in value.
-pub fn marginal_means(rows: &[RunRow], axis: &str, q: Quantity) -> Vec<(f64, f64, usize)> {
-    distinct(rows, axis)
-        .into_iter()
-        .map(|v| {
-            let ys: Vec<f64> =
-                rows.iter().filter(|r| same_value(r.value(axis), v)).filter_map(|r| response(r, q)).collect();
-            let m = if ys.is_empty() { f64::NAN } else { ys.iter().sum::<f64>() / ys.len() as f64 };
-            (v, m, ys.len())
-        })
-        .collect()
 }
 
 /// Polynomial of `degree` through points (x, y): the fit, or None with too few points.
@@ -229,39 +166,6 @@ pub fn poly_fit(points: &[(f64, f64)], degree: usize, realizations: u32) -> Opti
     let cols: Vec<Vec<f64>> = (1..=degree).map(|d| points.iter().map(|p| p.0.powi(d as i32)).collect()).collect();
     let y: Vec<f64> = points.iter().map(|p| p.1).collect();
     ols("y", &names, &cols, &y, realizations).ok()
-}
-
-/// Scatter between realizations of one combination: the root mean square over the
-/// combinations (with at least 2 runs) of their coefficient of variation s / |mean|, and
-/// the number of such combinations. None when no combination has 2 runs.
-pub fn pooled_cv(spec: &StudySpec, rows: &[RunRow], q: Quantity) -> Option<(f64, usize)> {
-    let mut groups: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
-    for r in rows {
-        if let Some(y) = response(r, q) {
-            let key: Vec<String> = spec.axes.iter().map(|a| format!("{}", r.value(&a.name))).collect();
-            groups.entry(key.join(",")).or_default().push(y);
-        }
-    }
-    let cvs: Vec<f64> = groups
-        .values()
-        .filter(|g| g.len() >= 2)
-        .filter_map(|g| {
-            let m = g.iter().sum::<f64>() / g.len() as f64;
-            let var = g.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (g.len() - 1) as f64;
-            (m != 0.0).then(|| var.sqrt() / m.abs())
-        })
-        .collect();
-    if cvs.is_empty() {
-        return None;
-    }
-    Some(((cvs.iter().map(|c| c * c).sum::<f64>() / cvs.len() as f64).sqrt(), cvs.len()))
-}
-
-/// Smallest number of realizations n (2 ..= 100000) for which the 95 % interval of a
-/// combination's mean is within `rel` of the mean, for a coefficient of variation `cv`:
-/// t(0.975, n - 1) cv / sqrt(n) <= rel.
-pub fn realizations_for_precision(cv: f64, rel: f64) -> Option<u64> {
-    (2..=100_000u64).find(|&n| t_quantile(n as usize - 1) * cv / (n as f64).sqrt() <= rel)
 }
 
 #[cfg(test)]
@@ -310,12 +214,5 @@ mod tests {
         assert!(e.contains("collinear"), "{e}");
         let e = ols("y", &["a".into()], &[vec![1.0, 2.0]], &[1.0, 2.0], 1).unwrap_err();
         assert!(e.contains("cannot fit"), "{e}");
-    }
-
-    /// t(0.975, n - 1) 0.1 / sqrt(n) <= 0.05 first at n = 18 (t(0.975, 17) = 2.110,
-    /// 2.110 * 0.1 / 4.243 = 0.0497; n = 17: 2.120 * 0.1 / 4.123 = 0.0514).
-    #[test]
-    fn realizations_for_a_five_percent_interval() {
-        assert_eq!(realizations_for_precision(0.1, 0.05), Some(18));
     }
 }

@@ -12,7 +12,8 @@
 //!   CUDA: batches on the device, [`runner::run_jobs_cuda`]).
 //! * [`results`]: writes `results.csv`.
 //! * [`regression`]: least squares with confidence intervals, R^2, mean relative error,
-//!   and how many realizations would be needed.
+//!   and how many realizations would be needed; the panel of models fitted side by side
+//!   on the runs and on the combination means, with their error measures.
 //! * [`figures`]: the paper's Fig. 2, 3 and 4.
 //! * [`report`]: `report.md`, each claim of the paper beside our number.
 //! * [`cli`]: the `bdem study` subcommands.

@@ -6,7 +6,9 @@
 //! linearly with d_crit and with k_t and quadratically with mu; E grows with every
 //! parameter; the regression of sigma_c has an error of 4.83 %; the realizations used (5)
 //! do not establish the dependence of E. How each is tested is written in the report
-//! beside the number.
+//! beside the number. The paper does not define its 4.83 %: the report's regression
+//! panel ([`super::regression::panel`]) gives every model of `[regression]` with several
+//! error measures and says which of them land within a factor 1.5 of it.
 
 use super::figures::{self, Drawn};
 use super::regression::panel::{self, build_panel, DataSet, Panel, PanelFit};
@@ -460,8 +462,10 @@ fn report_md(
             Ok(f) => {
                 let _ = writeln!(
                     o,
-                    "{} = intercept + sum of the terms; n = {}, df = {}, R^2 = {:.4}, adjusted R^2 = {:.4}, rms \
-                     residual {}, mean relative error {:.2} %, t(0.975, df) = {:.4}.\n",
+                    "{} = intercept + sum of the terms (the headline model, on the runs; sigma_c without the censored \
+                     runs); n = {}, df = {}, R^2 = {:.4}, adjusted R^2 = {:.4}, rms residual {}, mean relative error \
+                     (MAPE on the runs) {:.2} %, t(0.975, df) = {:.4}. Other models and measures: the regression \
+                     panel.\n",
                     f.response,
                     f.n,
                     f.df,
@@ -574,7 +578,10 @@ fn panel_md(o: &mut String, p: &Panel) {
          itself (sigma_c in MPa, E in GPa; for a log model {}): R^2 on y; MAPE = mean \\|y - yhat\\| / \\|y\\| over \
          the runs and over the combination means, whichever data the model was fitted on; RMS / mean and RMS / range \
          of the residuals over the fit's own observations; 1 - R^2; LOO-CV MAPE: each of the fit's observations \
-         predicted by the fit without it (closed form, e_i / (1 - h_ii) on the fitted scale).\n",
+         predicted by the fit without it (closed form, e_i / (1 - h_ii) on the fitted scale). Where every \
+         combination has the same number of runs (a balanced design), least squares on the runs and on the means give \
+         the same coefficients, so their MAPE columns agree; R^2, the RMS ratios and LOO-CV are over each fit's own \
+         observations and differ.\n",
         p.retransformation
     );
     for q in [Quantity::SigmaC, Quantity::E] {

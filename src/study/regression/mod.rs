@@ -1,6 +1,6 @@
 //! The regressions of the study, and how many realizations a study would need.
 //!
-//! * [`ols`]: ordinary least squares (nalgebra, by SVD) with 95 % confidence intervals
+//! * [`mod@ols`]: ordinary least squares (nalgebra, by SVD) with 95 % confidence intervals
 //!   from Student's t (statrs), R^2, the mean relative error and the leverages;
 //! * [`terms`]: the terms of a model (axes, squares, logarithms and their products);
 //! * [`panel`]: the models of `[regression]` fitted side by side, on the runs and on the

@@ -14,7 +14,8 @@
 //! * [`eforms`]: E three ways (band, the paper's set S, initial tangent) per run and in
 //!   the report.
 //! * [`regression`]: least squares with confidence intervals, R^2, mean relative error,
-//!   and how many realizations would be needed.
+//!   and how many realizations would be needed; the panel of models fitted side by side
+//!   on the runs and on the combination means, with their error measures.
 //! * [`figures`]: the paper's Fig. 2, 3 and 4.
 //! * [`report`]: `report.md`, each claim of the paper beside our number.
 //! * [`compare`]: readings of the experiment side by side on unit-free criteria from the

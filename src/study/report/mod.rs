@@ -6,9 +6,14 @@
 //! linearly with d_crit and with k_t and quadratically with mu; E grows with every
 //! parameter; the regression of sigma_c has an error of 4.83 %; the realizations used (5)
 //! do not establish the dependence of E. How each is tested is written in the report
-//! beside the number.
+//! beside the number. The paper does not define its 4.83 %: the report's regression
+//! panel ([`super::regression::panel`]) gives every model of `[regression]` with several
+//! error measures and says which of them land within a factor 1.5 of it.
+
+mod panel_md;
 
 use super::figures::{self, Drawn};
+use super::regression::panel::{self, build_panel, DataSet, Panel, PanelFit};
 use super::regression::{fit_terms, marginal_means, poly_fit, pooled_cv, realizations_for_precision, Fit};
 use super::results::results_csv;
 use super::spec::{fmt_value, Quantity};
@@ -18,8 +23,8 @@ use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
-/// The paper's error of its sigma_c regression (%).
-pub const PAPER_REGRESSION_ERROR_PERCENT: f64 = 4.83;
+/// The paper's error of its sigma_c regression (%), which it does not define.
+pub const PAPER_REGRESSION_ERROR_PERCENT: f64 = panel::PAPER_ERROR_PERCENT;
 
 /// Relative half-width of the 95 % interval of a combination's mean used to say how many
 /// realizations would pin it down.
@@ -32,22 +37,36 @@ pub struct Built {
     pub rows: Vec<RunRow>,
     /// Status of the whole study.
     pub status: Status,
-    /// The sigma_c and E fits (None where they could not be made, with the reason).
+    /// The headline sigma_c and E fits, on the runs without the censored ones (Err where
+    /// they could not be made, with the reason).
     pub sigma_c_fit: Result<Fit, String>,
     /// See above.
     pub e_fit: Result<Fit, String>,
+    /// Every model of `[regression]` side by side.
+    pub panel: Panel,
     /// Figures drawn.
     pub figures: Vec<Drawn>,
     /// `report.md`.
     pub report: PathBuf,
 }
 
+/// `regression.json`: the headline fits (on the runs, censored runs out) as before the
+/// panel, and the whole panel.
 #[derive(Serialize)]
 struct RegressionJson<'a> {
     sigma_c: Option<&'a Fit>,
     sigma_c_error: Option<&'a str>,
     e: Option<&'a Fit>,
     e_error: Option<&'a str>,
+    panel: &'a Panel,
+}
+
+fn fit_result(p: &Panel, q: Quantity) -> Result<Fit, String> {
+    match p.headline(q, DataSet::Runs, false) {
+        Some(PanelFit { fit: Some(f), .. }) => Ok(f.clone()),
+        Some(PanelFit { error: Some(e), .. }) => Err(e.clone()),
+        _ => Err("no headline fit".into()),
+    }
 }
 
 fn io(p: &Path) -> impl FnOnce(std::io::Error) -> String + '_ {
@@ -66,14 +85,15 @@ pub fn build(store: &Store) -> Result<Built, String> {
     let p = dir.join("results.csv");
     write_atomic(&p, results_csv(spec, &rows).as_bytes()).map_err(io(&p))?;
 
-    let terms = spec.regression_terms();
-    let sigma_c_fit = fit_terms(spec, &rows, Quantity::SigmaC, &terms.sigma_c);
-    let e_fit = fit_terms(spec, &rows, Quantity::E, &terms.e);
+    let panel = build_panel(spec, &rows);
+    let sigma_c_fit = fit_result(&panel, Quantity::SigmaC);
+    let e_fit = fit_result(&panel, Quantity::E);
     let rj = RegressionJson {
         sigma_c: sigma_c_fit.as_ref().ok(),
         sigma_c_error: sigma_c_fit.as_ref().err().map(String::as_str),
         e: e_fit.as_ref().ok(),
         e_error: e_fit.as_ref().err().map(String::as_str),
+        panel: &panel,
     };
     let p = dir.join("regression.json");
     let mut j = serde_json::to_string_pretty(&rj).expect("serialises");
@@ -98,10 +118,10 @@ pub fn build(store: &Store) -> Result<Built, String> {
         Err(e) => fig_errors.push(format!("fig4: {e}")),
     }
 
-    let md = report_md(store, &rows, &status, &sigma_c_fit, &e_fit, &figs, &fig_errors);
+    let md = report_md(store, &rows, &status, &sigma_c_fit, &e_fit, &panel, &figs, &fig_errors);
     let report = dir.join("report.md");
     write_atomic(&report, md.as_bytes()).map_err(io(&report))?;
-    Ok(Built { rows, status, sigma_c_fit, e_fit, figures: figs, report })
+    Ok(Built { rows, status, sigma_c_fit, e_fit, panel, figures: figs, report })
 }
 
 fn f4(x: f64) -> String {
@@ -167,16 +187,20 @@ fn curvature(store: &Store, rows: &[RunRow], q: Quantity, base: &[String], axis:
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn report_md(
     store: &Store,
     rows: &[RunRow],
     status: &Status,
     sfit: &Result<Fit, String>,
     efit: &Result<Fit, String>,
+    panel: &Panel,
     figs: &[Drawn],
     fig_errors: &[String],
 ) -> String {
     let spec = &store.spec;
+    // The sigma_c claims read the runs the headline sigma_c fit uses: without the censored.
+    let uncensored: Vec<RunRow> = rows.iter().filter(|r| !panel::is_censored(r)).cloned().collect();
     let mut o = String::new();
     let deck = spec.base_deck().ok();
     let _ = writeln!(o, "# Study `{}`: the paper's claims and our numbers\n", spec.name);
@@ -243,7 +267,8 @@ fn report_md(
         let _ = writeln!(
             o,
             "\n**Note:** in {at_end} of {} complete runs the stress was still rising at the end of the run: their \
-             sigma_c is the last stress, a lower bound of the strength, not a peak.",
+             sigma_c is the last stress, a lower bound of the strength, not a peak: the sigma_c fits leave them out as \
+             censored (the headline fit is also shown with them, see the panel).",
             rows.len()
         );
     }
@@ -256,8 +281,9 @@ fn report_md(
             o,
             "\n{} run(s) ended at the contact law's validity limit (an overlap beyond `watchdog.max_overlap_over_r_min` \
              R_min in a quasi-static state: one particle carrying the load; not a numerical blow-up) at eps {:.4} - \
-             {:.4}; their curves up to the last good record are kept and they are in the fits; in {before_peak} of them \
-             the stress was still rising there (sigma_c a lower bound). Runs: {}.",
+             {:.4}; their curves up to the last good record are kept; their sigma_c may be below the strength (the curve \
+             ended early; in {before_peak} of them the stress was still rising there), so the sigma_c fits leave them out \
+             as censored (the headline fit is also shown with them, see the panel); the E fits keep them. Runs: {}.",
             limited.len(),
             eps[0],
             eps[eps.len() - 1],
@@ -274,9 +300,12 @@ fn report_md(
     let _ = writeln!(o, "\n## The paper's claims beside ours\n");
     let _ = writeln!(
         o,
-        "Fits: ordinary least squares over the runs (one observation per run), sigma_c in MPa, E in GPa, the axes \
-         as the deck has them (d_crit in R_max, k_t in k_r). Brackets: 95 % confidence intervals (Student's t). \
-         Marginal means: the mean over all runs at each value of the axis.\n"
+        "Fits: the headline models (`[regression]`), ordinary least squares over the runs (one observation per run), \
+         sigma_c in MPa, E in GPa, the axes as the deck has them (d_crit in R_max, k_t in k_r); the sigma_c claims \
+         without the {} censored run(s) (peak at the end of the curve or stopped at the validity limit). Brackets: \
+         95 % confidence intervals (Student's t). Marginal means: the mean over those runs at each value of the axis. \
+         The other models: the regression panel below.\n",
+        rows.len() - uncensored.len()
     );
     let _ = writeln!(o, "| claim of the paper | paper | ours | verdict |\n|---|---|---|---|");
     let terms = spec.regression_terms();
@@ -288,7 +317,7 @@ fn report_md(
             if !has(axis) {
                 continue;
             }
-            let m = marginal_means(rows, axis, Quantity::SigmaC);
+            let m = marginal_means(&uncensored, axis, Quantity::SigmaC);
             let pts: Vec<(f64, f64)> = m.iter().map(|x| (x.0, x.1)).collect();
             let line = poly_fit(&pts, 1, spec.realizations)
                 .map(|l| {
@@ -304,12 +333,12 @@ fn report_md(
                 "| {what} | linear increase (Fig. 4) | slope {} MPa per unit; {line}; marginal means {}; {} | {} |",
                 coef_txt(f, axis),
                 means_txt(&m),
-                curvature(store, rows, Quantity::SigmaC, &terms.sigma_c, axis),
+                curvature(store, &uncensored, Quantity::SigmaC, &terms.sigma_c, axis),
                 direction(f, axis)
             );
         }
         if has("mu") {
-            let m = marginal_means(rows, "mu", Quantity::SigmaC);
+            let m = marginal_means(&uncensored, "mu", Quantity::SigmaC);
             let pts: Vec<(f64, f64)> = m.iter().map(|x| (x.0, x.1)).collect();
             let r2s = match (poly_fit(&pts, 1, 1), poly_fit(&pts, 2, 1)) {
                 (Some(a), Some(b)) => format!("R^2 of the marginal means: linear {:.4}, quadratic {:.4}", a.r2, b.r2),
@@ -330,13 +359,32 @@ fn report_md(
                 direction(f, "mu")
             );
         }
+        let pct = |x: Option<f64>| x.map(|v| format!("{:.2} %", 100.0 * v)).unwrap_or("n/a".into());
+        let with = panel.headline(Quantity::SigmaC, DataSet::Runs, true).and_then(|f| f.measures.as_ref());
+        let means = panel.headline(Quantity::SigmaC, DataSet::Means, false).and_then(|f| f.measures.as_ref());
+        let best = panel.best(Quantity::SigmaC).map(|b| {
+            format!(
+                "; the best model of the panel (`{}`, lowest LOO-CV MAPE on the runs): LOO-CV MAPE {}, MAPE on the runs {}",
+                b.model,
+                pct(b.measures.as_ref().map(|m| m.loo_mape)),
+                pct(b.measures.as_ref().map(|m| m.mape_runs))
+            )
+        });
+        let floor = panel.noise_floor.iter().find(|n| n.quantity == Quantity::SigmaC && !n.censored_included);
         let _ = writeln!(
             o,
-            "| the sigma_c regression's error | {PAPER_REGRESSION_ERROR_PERCENT} % | mean relative error {:.2} %, \
-             R^2 = {:.4}, n = {} | {} |",
+            "| the sigma_c regression's error | {PAPER_REGRESSION_ERROR_PERCENT} % | the paper does not define its \
+             measure; ours: MAPE on the runs (mean \\|y - yhat\\| / y) of the headline model, {:.2} %, R^2 = {:.4}, \
+             n = {} (censored runs out; with them {}); fitted on the combination means, MAPE on the means {}{}; noise \
+             floor (each run predicted by its combination's mean) {}; every measure of every model: the regression \
+             panel below | {} |",
             100.0 * f.mean_relative_error,
             f.r2,
             f.n,
+            pct(with.map(|m| m.mape_runs)),
+            pct(means.map(|m| m.mape_means)),
+            best.unwrap_or_default(),
+            pct(floor.map(|n| n.mape_runs)),
             if 100.0 * f.mean_relative_error <= PAPER_REGRESSION_ERROR_PERCENT {
                 "at or below the paper's"
             } else {
@@ -361,12 +409,17 @@ fn report_md(
                     direction(f, axis)
                 );
             }
-            let need: Vec<String> = f
+            // The realizations needed are read from the best-fitting E model of the panel.
+            let (bf, bname) = match panel.best(Quantity::E) {
+                Some(PanelFit { fit: Some(b), model, .. }) => (b, model.as_str()),
+                _ => (f, panel::HEADLINE),
+            };
+            let need: Vec<String> = bf
                 .coefficients
                 .iter()
                 .filter_map(|c| c.realizations_for_significance.map(|n| format!("{}: {n}", c.term)))
                 .collect();
-            let worst = f.coefficients.iter().filter_map(|c| c.realizations_for_significance).max();
+            let worst = bf.coefficients.iter().filter_map(|c| c.realizations_for_significance).max();
             let prec = pooled_cv(spec, rows, Quantity::E)
                 .map(|(cv, k)| {
                     format!(
@@ -383,7 +436,9 @@ fn report_md(
             let _ = writeln!(
                 o,
                 "| 5 realizations do not establish the dependence of E | not enough | realizations per combination at \
-                 which each E coefficient's 95 % CI would exclude 0 (R (t SE / b)^2): {}; {prec} | {} |",
+                 which each E coefficient's 95 % CI would exclude 0 (R (t SE / b)^2), in the best-fitting E model \
+                 (`{bname}`, {}): {}; {prec} | {} |",
+                panel::BEST_RULE,
                 need.join(", "),
                 match worst {
                     Some(n) if n <= u64::from(spec.realizations) => {
@@ -417,8 +472,10 @@ fn report_md(
             Ok(f) => {
                 let _ = writeln!(
                     o,
-                    "{} = intercept + sum of the terms; n = {}, df = {}, R^2 = {:.4}, adjusted R^2 = {:.4}, rms \
-                     residual {}, mean relative error {:.2} %, t(0.975, df) = {:.4}.\n",
+                    "{} = intercept + sum of the terms (the headline model, on the runs; sigma_c without the censored \
+                     runs); n = {}, df = {}, R^2 = {:.4}, adjusted R^2 = {:.4}, rms residual {}, mean relative error \
+                     (MAPE on the runs) {:.2} %, t(0.975, df) = {:.4}. Other models and measures: the regression \
+                     panel.\n",
                     f.response,
                     f.n,
                     f.df,
@@ -450,6 +507,8 @@ fn report_md(
             }
         }
     }
+
+    panel_md::panel_md(&mut o, panel);
 
     // Figures.
     let _ = write!(o, "\n{}", super::eforms::section(spec, rows).trim_end());

@@ -40,6 +40,19 @@ pub fn slope<'a>(r: &'a RunRow, form: &str) -> Option<&'a Slope> {
     }
 }
 
+/// The rows as the study's analysis sees them: `youngs_modulus_pa` replaced by the form
+/// `form` where it is a modulus (a positive slope), None where it is not; rows without
+/// forms (their curve was not read) keep their band E only if it is positive.
+pub fn analysis_rows(form: super::spec::EForm, mut rows: Vec<RunRow>) -> Vec<RunRow> {
+    for r in &mut rows {
+        r.youngs_modulus_pa = match &r.e_forms {
+            Some(_) => modulus_gpa(r, form.name()).map(|e| e * 1e9),
+            None => r.youngs_modulus_pa.filter(|e| *e > 0.0),
+        };
+    }
+    rows
+}
+
 /// E (GPa) of a row under a form, only when it is a modulus (a positive slope).
 pub fn modulus_gpa(r: &RunRow, form: &str) -> Option<f64> {
     slope(r, form).and_then(Slope::modulus_pa).map(|e| e / 1e9)
@@ -52,11 +65,11 @@ pub fn section(spec: &super::spec::StudySpec, rows: &[RunRow]) -> String {
         o,
         "The paper defines E as the least-squares slope over S = {{(eps, sigma): sigma_c/4 < sigma < 3 sigma_c/4}}, \
          without restricting S to the branch before the peak. **band**: S on the ascending branch before the peak \
-         (bdem's E, `youngs_modulus_pa`, used by the claims, the E regression and Fig. 4d); **set**: S over the whole \
-         curve, as the paper words it; **initial**: the initial tangent, the slope over {INITIAL_WINDOW_STRAIN} of \
+         (bdem's E, `youngs_modulus_pa`); **set**: S over the whole curve, as the paper words it; **initial**: the initial tangent, the slope over {INITIAL_WINDOW_STRAIN} of \
          strain from the first record whose stress reaches {SEATED_FRACTION} sigma_c (seating), before the peak. A \
          slope that is not positive, or cannot be fitted, is no modulus: it is counted here with its reason and left \
-         out of every mean and fit.\n"
+         out of every mean and fit. The claims, the E regression and the figures use **{}** (the study's `e_form`).\n",
+        spec.e_form.name()
     );
     let with: Vec<&RunRow> = rows.iter().filter(|r| r.e_forms.is_some()).collect();
     if with.is_empty() {

@@ -9,6 +9,10 @@
 //! name = "paper"
 //! realizations = 5          # samples per combination (different radii and positions)
 //! seed_base = 1             # realization r (1-based) uses sample.seed = seed_base + r - 1
+//! e_form = "band"           # which E the claims, the E fits and the figures use: "band"
+//!                           # (before the peak, default), "set" (the paper's S over the
+//!                           # whole curve) or "initial" (the tangent after seating); a
+//!                           # slope that is not positive is never a modulus
 //!
 //! [base]                    # the deck every run starts from
 //! preset = "paper"          # an embedded preset, or `file = "deck.toml"` (relative to the study)
@@ -148,6 +152,35 @@ impl StudyError {
     }
 }
 
+/// Which of the three E of each run ([`crate::measure::EForms`]) a study analyses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EForm {
+    /// The band sigma_c/4 < sigma < 3 sigma_c/4 before the peak (bdem's E, default).
+    #[default]
+    Band,
+    /// The same band over the whole curve (the paper's set S read literally).
+    Set,
+    /// The initial tangent after seating.
+    Initial,
+}
+
+impl EForm {
+    /// True for the default.
+    pub fn is_band(&self) -> bool {
+        *self == EForm::Band
+    }
+
+    /// The name of [`super::eforms::FORMS`].
+    pub fn name(&self) -> &'static str {
+        match self {
+            EForm::Band => "band",
+            EForm::Set => "set",
+            EForm::Initial => "initial",
+        }
+    }
+}
+
 /// A whole study file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -164,6 +197,10 @@ pub struct StudySpec {
     /// Realization r (1-based) uses `sample.seed = seed_base + r - 1` (default 1).
     #[serde(default = "one")]
     pub seed_base: u64,
+    /// Which E the claims, the E regression and the figures use ([`EForm`], default
+    /// "band"; left out of the resolved study when default, so older folders match).
+    #[serde(default, skip_serializing_if = "EForm::is_band")]
+    pub e_form: EForm,
     /// The deck every run starts from.
     pub base: Base,
     /// The varied parameters, outermost first (at least one).
@@ -902,6 +939,23 @@ mod tests {
 
     /// The paper study is the experiment of MODEL.md §8: 4 x 5 x 4 combinations, 5
     /// realizations, 400 runs with distinct ids, seeds 1..=5 shared by every combination.
+    /// `e_form` takes the three forms, refuses others naming the key, and is left out of
+    /// the resolved study when it is the default (older folders' study.toml still match).
+    #[test]
+    fn e_form_is_a_study_key_omitted_when_default() {
+        let base = paper().to_toml();
+        assert!(!base.contains("e_form"));
+        for (v, want) in [("band", EForm::Band), ("set", EForm::Set), ("initial", EForm::Initial)] {
+            let t = base.replacen("seed_base = 1", &format!("seed_base = 1\ne_form = \"{v}\""), 1);
+            let s = StudySpec::from_toml(&t, "test", None).unwrap();
+            assert_eq!(s.e_form, want);
+            assert_eq!(s.to_toml().contains("e_form"), want != EForm::Band);
+        }
+        let t = base.replacen("seed_base = 1", "seed_base = 1\ne_form = \"slope\"", 1);
+        let e = StudySpec::from_toml(&t, "test", None).unwrap_err().to_string();
+        assert!(e.contains("e_form") && e.contains("slope"), "{e}");
+    }
+
     #[test]
     fn paper_study_expands_to_400_runs() {
         let s = paper();

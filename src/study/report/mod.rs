@@ -84,6 +84,10 @@ pub fn build(store: &Store) -> Result<Built, String> {
     let dir = &store.dir;
     let p = dir.join("results.csv");
     write_atomic(&p, results_csv(spec, &rows).as_bytes()).map_err(io(&p))?;
+    // From here on E is the study's form (`e_form`), and only where it is a modulus: a
+    // slope that is not positive, or not fitted, is never fed into a fit or a figure.
+    let all_rows = rows.clone();
+    let rows = super::eforms::analysis_rows(spec.e_form, rows);
 
     let panel = build_panel(spec, &rows);
     let sigma_c_fit = fit_result(&panel, Quantity::SigmaC);
@@ -118,7 +122,7 @@ pub fn build(store: &Store) -> Result<Built, String> {
         Err(e) => fig_errors.push(format!("fig4: {e}")),
     }
 
-    let md = report_md(store, &rows, &status, &sigma_c_fit, &e_fit, &panel, &figs, &fig_errors);
+    let md = report_md(store, &rows, &all_rows, &status, &sigma_c_fit, &e_fit, &panel, &figs, &fig_errors);
     let report = dir.join("report.md");
     write_atomic(&report, md.as_bytes()).map_err(io(&report))?;
     Ok(Built { rows, status, sigma_c_fit, e_fit, panel, figures: figs, report })
@@ -188,9 +192,11 @@ fn curvature(store: &Store, rows: &[RunRow], q: Quantity, base: &[String], axis:
 }
 
 #[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)]
 fn report_md(
     store: &Store,
     rows: &[RunRow],
+    all_rows: &[RunRow],
     status: &Status,
     sfit: &Result<Fit, String>,
     efit: &Result<Fit, String>,
@@ -511,7 +517,7 @@ fn report_md(
     panel_md::panel_md(&mut o, panel);
 
     // Figures.
-    let _ = write!(o, "\n{}", super::eforms::section(spec, rows).trim_end());
+    let _ = write!(o, "\n{}", super::eforms::section(spec, all_rows).trim_end());
     let _ = writeln!(o, "\n## Figures\n");
     if figs.is_empty() {
         let _ = writeln!(o, "No figure could be drawn yet.");

@@ -98,9 +98,12 @@ fn mutate_text(r: &mut ChaCha8Rng, text: &str) -> String {
     b.into_iter().collect()
 }
 
-/// A refusal must say what it refuses.
+/// A refusal must say what it refuses (a missing `version` is named as that key).
 fn names_the_problem(msg: &str) -> bool {
-    msg.contains("deck key `") || msg.contains("deck is not valid TOML") || msg.contains("--set ")
+    msg.contains("deck key `")
+        || msg.contains("deck is not valid TOML")
+        || msg.contains("--set ")
+        || msg.contains("the deck has no `version` key")
 }
 
 #[test]

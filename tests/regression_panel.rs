@@ -45,6 +45,7 @@ fn row(index: usize, d: f64, k: f64, mu: f64, sigma_mpa: f64, e_gpa: f64) -> Run
         deck_hash: String::new(),
         bdem_version: String::new(),
         git_commit: None,
+        e_forms: None,
     }
 }
 

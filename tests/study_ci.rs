@@ -155,6 +155,21 @@ fn small_study_reproduces_the_papers_directions() {
         let c = reg["sigma_c"]["coefficients"].as_array().unwrap().iter().find(|c| c["term"] == term).unwrap();
         assert!(c["ci95"][0].as_f64().unwrap() > 0.0, "sigma_c slope of {term}: {c}");
     }
+    // ... and so does the best-fitting model of the panel (lowest leave-one-out error):
+    // its d_crit and k_t terms (the axis itself or its logarithm) have 95 % intervals above 0.
+    let best = reg["panel"]["best"].as_array().unwrap().iter().find(|b| b["quantity"] == "sigma_c").unwrap();
+    let fit = &reg["panel"]["fits"][best["fit"].as_u64().unwrap() as usize];
+    eprintln!("best sigma_c model: {} (LOO-CV MAPE {})", best["model"], best["loo_mape"]);
+    for axis in ["d_crit", "k_t"] {
+        let forms = [axis.to_string(), format!("ln({axis})")];
+        let c = fit["fit"]["coefficients"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| forms.iter().any(|f| c["term"] == f.as_str()))
+            .unwrap_or_else(|| panic!("best model {} has no {axis} or ln({axis}) term: {fit}", best["model"]));
+        assert!(c["ci95"][0].as_f64().unwrap() > 0.0, "best model's {axis} term: {c}");
+    }
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     for want in
         ["| sigma_c grows linearly with d_crit |", "| the sigma_c regression's error | 4.83 % |", "16 of 16 complete"]

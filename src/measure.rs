@@ -18,7 +18,8 @@
 use crate::math::Real;
 use serde::Serialize;
 
-/// The E band as fractions of sigma_c: sigma_c/4 < sigma < 3 sigma_c/4 (MODEL.md §7).
+/// The E band as fractions of sigma_c: sigma_c/4 < sigma < 3 sigma_c/4 (docs/model.md,
+/// "Measurements").
 pub const E_BAND: (Real, Real) = (0.25, 0.75);
 /// The curve is seated (the platen carries the sample) at the first record whose stress
 /// reaches this fraction of sigma_c (-, 0.01): the start of the initial tangent's window.
@@ -132,7 +133,8 @@ pub fn curve_properties(eps: &[Real], sigma: &[Real]) -> Option<CurveProperties>
     let (lo, hi) = (E_BAND.0 * sc, E_BAND.1 * sc);
     let ok = |k: usize| sigma[k].is_finite() && eps[k].is_finite();
     let in_band = |k: usize| ok(k) && sigma[k] > lo && sigma[k] < hi;
-    let pick = |ks: &mut dyn Iterator<Item = usize>| -> (Vec<Real>, Vec<Real>) { ks.map(|k| (eps[k], sigma[k])).unzip() };
+    let pick =
+        |ks: &mut dyn Iterator<Item = usize>| -> (Vec<Real>, Vec<Real>) { ks.map(|k| (eps[k], sigma[k])).unzip() };
     let (xs, ys) = pick(&mut (0..pk).filter(|&k| in_band(k)));
     let fit = least_squares(&xs, &ys);
     let (xs_set, ys_set) = pick(&mut (0..n).filter(|&k| in_band(k)));

@@ -21,8 +21,8 @@
 //!    linear, so not significant).
 
 use super::figures::read_curve;
-use super::regression::{distinct, ols, response, Coefficient};
-use super::spec::{Quantity, StudyError};
+use super::regression::{design, estimable, ols, parse_terms, response, Coefficient};
+use super::spec::{same_value, Quantity, StudyError};
 use super::store::{RunRow, Store};
 use serde::Serialize;
 use std::collections::BTreeSet;
@@ -125,8 +125,9 @@ pub fn open_reading(arg: &str) -> Result<Reading, StudyError> {
             Some(_) => {}
         }
         let deck = store.spec.base_deck()?;
-        protocol = format!("{:?}, damping {:?} gamma {}", deck.loading.confinement, deck.damping.model, deck.damping.gamma)
-            .to_lowercase();
+        protocol =
+            format!("{:?}, damping {:?} gamma {}", deck.loading.confinement, deck.damping.model, deck.damping.gamma)
+                .to_lowercase();
         let source = deck.measure.stress_source;
         for row in store.rows(&store.spec.expand()?) {
             let interior = read_curve(&store.run_dir(&row.id), source).ok().map(|(_, s)| interior_peak(&s));
@@ -157,10 +158,11 @@ fn combination(id: &str) -> &str {
 }
 
 fn mean_sigma_at(rows: &[&RunRow], d_crit: f64, k_t: f64, mu: f64) -> Option<f64> {
-    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1.0);
     let v: Vec<f64> = rows
         .iter()
-        .filter(|r| close(r.value("d_crit"), d_crit) && close(r.value("k_t"), k_t) && close(r.value("mu"), mu))
+        .filter(|r| {
+            same_value(r.value("d_crit"), d_crit) && same_value(r.value("k_t"), k_t) && same_value(r.value("mu"), mu)
+        })
         .map(|r| r.sigma_c_pa / 1e6)
         .collect();
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
@@ -170,26 +172,14 @@ fn mean_sigma_at(rows: &[&RunRow], d_crit: f64, k_t: f64, mu: f64) -> Option<f64
 /// data cannot identify it (too few distinct values) or the fit fails.
 fn sigma_term(rows: &[&RunRow], extra: Option<&str>, want: &str) -> Option<Coefficient> {
     let mut terms: Vec<String> = vec!["d_crit".into(), "k_t".into(), "mu".into(), "mu^2".into()];
-    if let Some(e) = extra {
-        terms.push(e.into());
-    }
-    let owned: Vec<RunRow> = rows.iter().map(|r| (*r).clone()).collect();
-    terms.retain(|t| {
-        let (axis, sq) = t.strip_suffix("^2").map_or((t.as_str(), false), |a| (a, true));
-        distinct(&owned, axis).len() >= if sq { 3 } else { 2 }
-    });
-    if !terms.iter().any(|t| t == want) {
+    terms.extend(extra.map(String::from));
+    let (kept, _) = estimable(&parse_terms(&terms).ok()?, rows);
+    let (names, cols) = design(&kept, rows);
+    if !names.iter().any(|t| t == want) {
         return None;
     }
-    let cols: Vec<Vec<f64>> = terms
-        .iter()
-        .map(|t| {
-            let (axis, sq) = t.strip_suffix("^2").map_or((t.as_str(), false), |a| (a, true));
-            rows.iter().map(|r| if sq { r.value(axis).powi(2) } else { r.value(axis) }).collect()
-        })
-        .collect();
     let y: Vec<f64> = rows.iter().filter_map(|r| response(r, Quantity::SigmaC)).collect();
-    let f = ols("sigma_c (MPa)", &terms, &cols, &y, 1).ok()?;
+    let f = ols("sigma_c (MPa)", &names, &cols, &y, 1).ok()?;
     f.coef(want).cloned()
 }
 
@@ -229,7 +219,9 @@ pub fn compare(readings: &[Reading]) -> Comparison {
         shared_combinations: shared.len(),
         shared: readings
             .iter()
-            .map(|r| criteria(&r.runs.iter().filter(|(row, _)| shared.contains(combination(&row.id))).collect::<Vec<_>>()))
+            .map(|r| {
+                criteria(&r.runs.iter().filter(|(row, _)| shared.contains(combination(&row.id))).collect::<Vec<_>>())
+            })
             .collect(),
     }
 }
@@ -253,13 +245,12 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 }
 
 /// Which readings do best on each criterion over `set`: the labels, or "none".
-fn winners(c: &Comparison, set: &[Criteria]) -> Vec<(String, Vec<usize>)> {
+fn winners(set: &[Criteria]) -> Vec<(String, Vec<usize>)> {
     let best_by = |score: &dyn Fn(&Criteria) -> Option<f64>| -> Vec<usize> {
         let s: Vec<Option<f64>> = set.iter().map(score).collect();
         let best = s.iter().flatten().copied().fold(f64::INFINITY, f64::min);
         (0..set.len()).filter(|&i| s[i].is_some_and(|v| v <= best + 1e-12)).collect()
     };
-    let _ = c;
     let sig = |x: &Option<Coefficient>, want: bool| x.as_ref().map(|k| if k.significant() == want { 0.0 } else { 1.0 });
     vec![
         (
@@ -291,11 +282,11 @@ fn table(out: &mut String, c: &Comparison, set: &[Criteria]) {
     row(out, "interior peak (falls >= 10 % after the maximum)", "every curve (Fig. 3)", &|k| {
         format!("{} / {}", k.interior_peaks, k.curves_read)
     });
-    row(out, "sigma_c(d_crit 0.07) / sigma_c(d_crit 0.01), k_t = 1, mu = 0.1", "about 7 (5 - 8)", &|k| {
-        match k.strength_pair_mpa {
-            Some((a, b)) => format!("{} ({a:.0} / {b:.0} MPa)", opt(k.strength_ratio, 2)),
-            None => "n/a".into(),
-        }
+    row(out, "sigma_c(d_crit 0.07) / sigma_c(d_crit 0.01), k_t = 1, mu = 0.1", "about 7 (5 - 8)", &|k| match k
+        .strength_pair_mpa
+    {
+        Some((a, b)) => format!("{} ({a:.0} / {b:.0} MPa)", opt(k.strength_ratio, 2)),
+        None => "n/a".into(),
     });
     row(out, "E_max / sigma_c_max", "about 14", &|k| opt(k.e_over_sigma, 1));
     row(out, "mu^2 of sigma_c ~ d_crit + k_t + mu + mu^2 (MPa)", "quadratic", &|k| coef_text(&k.mu2));
@@ -305,7 +296,9 @@ fn table(out: &mut String, c: &Comparison, set: &[Criteria]) {
     let mut score = vec![0usize; c.labels.len()];
     let _ = writeln!(out, "Closest to the paper on each criterion:");
     let _ = writeln!(out);
-    for (name, w) in winners(c, set) {
+    let criteria = winners(set);
+    let n = criteria.len();
+    for (name, w) in criteria {
         for &i in &w {
             score[i] += 1;
         }
@@ -326,7 +319,6 @@ fn table(out: &mut String, c: &Comparison, set: &[Criteria]) {
         );
     }
     if let Some(&best) = peaked.iter().max_by_key(|&&i| (score[i], std::cmp::Reverse(i))) {
-        let n = winners(c, set).len();
         let tied = peaked.iter().filter(|&&i| score[i] == score[best]).count() > 1;
         let _ = if peaked.len() == 1 {
             writeln!(
@@ -335,7 +327,11 @@ fn table(out: &mut String, c: &Comparison, set: &[Criteria]) {
                 c.labels[best], score[best]
             )
         } else if tied {
-            writeln!(out, "\nAmong the readings whose curves peak (at least half of them): a tie at {} of {n} criteria.", score[best])
+            writeln!(
+                out,
+                "\nAmong the readings whose curves peak (at least half of them): a tie at {} of {n} criteria.",
+                score[best]
+            )
         } else {
             writeln!(
                 out,

@@ -6,6 +6,7 @@
 
 use super::figures::read_curve;
 use super::regression::{distinct, ols};
+use super::spec::same_value;
 use super::store::{RunRow, Store};
 use crate::measure::{curve_properties, Slope, INITIAL_WINDOW_STRAIN, SEATED_FRACTION};
 use std::fmt::Write as _;
@@ -105,7 +106,12 @@ pub fn section(spec: &super::spec::StudySpec, rows: &[RunRow]) -> String {
     );
     for a in &spec.axes {
         let values = distinct(rows, &a.name);
-        let _ = writeln!(o, "| {} | {} | slope (GPa per unit) | grows? |", a.name, values.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(" | "));
+        let _ = writeln!(
+            o,
+            "| {} | {} | slope (GPa per unit) | grows? |",
+            a.name,
+            values.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(" | ")
+        );
         let _ = writeln!(o, "|---|{}---|---|", "---|".repeat(values.len()));
         for form in FORMS {
             let pts: Vec<(f64, f64)> =
@@ -113,7 +119,7 @@ pub fn section(spec: &super::spec::StudySpec, rows: &[RunRow]) -> String {
             let cells: Vec<String> = values
                 .iter()
                 .map(|v| {
-                    let at: Vec<f64> = pts.iter().filter(|p| (p.0 - v).abs() <= 1e-12 * v.abs().max(1.0)).map(|p| p.1).collect();
+                    let at: Vec<f64> = pts.iter().filter(|p| same_value(p.0, *v)).map(|p| p.1).collect();
                     if at.is_empty() {
                         "n/a".into()
                     } else {

@@ -128,6 +128,33 @@ pub fn build(store: &Store) -> Result<Built, String> {
     Ok(Built { rows, status, sigma_c_fit, e_fit, panel, figures: figs, report })
 }
 
+/// The table of a fit's coefficients (term, estimate, standard error, 95 % CI, p), with a
+/// last column of [`super::regression::Coefficient::realizations_for_significance`] when
+/// `realizations`.
+fn coefficient_table(o: &mut String, f: &Fit, realizations: bool) {
+    let (extra_head, extra_rule) =
+        if realizations { (" realizations for a CI excluding 0 |", "---|") } else { ("", "") };
+    let _ =
+        writeln!(o, "| term | estimate | std. error | 95 % CI | p |{extra_head}\n|---|---|---|---|---|{extra_rule}");
+    for c in &f.coefficients {
+        let extra = if realizations {
+            format!(" {} |", c.realizations_for_significance.map(|n| n.to_string()).unwrap_or("-".into()))
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            o,
+            "| {} | {} | {} | [{}, {}] | {:.4} |{extra}",
+            c.term,
+            f4(c.estimate),
+            f4(c.std_error),
+            f4(c.ci95.0),
+            f4(c.ci95.1),
+            c.p_value
+        );
+    }
+}
+
 fn f4(x: f64) -> String {
     if !x.is_finite() {
         return "n/a".into();
@@ -218,7 +245,11 @@ fn report_md(
         spec.realizations,
         deck.as_ref().map_or("?".to_string(), |d| d.sample.n_particles.to_string()),
         status.total,
-        if spec.description.is_empty() { String::new() } else { format!("; the study file says: \"{}\"", spec.description) }
+        if spec.description.is_empty() {
+            String::new()
+        } else {
+            format!("; the study file says: \"{}\"", spec.description)
+        }
     );
     let _ = writeln!(
         o,
@@ -491,19 +522,7 @@ fn report_md(
                     100.0 * f.mean_relative_error,
                     f.t_crit
                 );
-                let _ = writeln!(o, "| term | estimate | std. error | 95 % CI | p |\n|---|---|---|---|---|");
-                for c in &f.coefficients {
-                    let _ = writeln!(
-                        o,
-                        "| {} | {} | {} | [{}, {}] | {:.4} |",
-                        c.term,
-                        f4(c.estimate),
-                        f4(c.std_error),
-                        f4(c.ci95.0),
-                        f4(c.ci95.1),
-                        c.p_value
-                    );
-                }
+                coefficient_table(&mut o, f, false);
                 for (t, why) in &f.dropped {
                     let _ = writeln!(o, "\nTerm `{t}` left out: {why}.");
                 }

@@ -2,7 +2,6 @@
 //! x data set, every error measure), the noise floor, the best model, the measures near
 //! the paper's 4.83 %, and every fit's coefficients.
 
-use super::f4;
 use crate::study::regression::panel::{self, DataSet, Panel};
 use crate::study::spec::{Quantity, ResponseScale};
 use std::fmt::Write;
@@ -141,27 +140,10 @@ pub(super) fn panel_md(o: &mut String, p: &Panel) {
             fit.df,
             fit.r2
         );
-        let _ = writeln!(
-            o,
-            "| term | estimate | std. error | 95 % CI | p | realizations for a CI excluding 0 |\n|---|---|---|---|---|---|"
-        );
-        for c in &fit.coefficients {
-            let _ = writeln!(
-                o,
-                "| {} | {} | {} | [{}, {}] | {:.4} | {} |",
-                c.term,
-                f4(c.estimate),
-                f4(c.std_error),
-                f4(c.ci95.0),
-                f4(c.ci95.1),
-                c.p_value,
-                c.realizations_for_significance.map(|n| n.to_string()).unwrap_or("-".into())
-            );
-        }
+        super::coefficient_table(o, fit, true);
         for (t, why) in &fit.dropped {
             let _ = writeln!(o, "\nTerm `{t}` left out: {why}.");
         }
         let _ = writeln!(o);
     }
 }
-

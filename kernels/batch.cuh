@@ -22,6 +22,7 @@
 #define BDEM_FLAG_ACTIVE 4u   // takes part in the simulation
 #define BDEM_FLAG_MATERIAL 8u // group Material (enters the stress and the kinetic energy)
 #define BDEM_FLAG_TOP 16u     // group Top (enters the wall force)
+#define BDEM_FLAG_BOTTOM 32u  // group Bottom (enters the bottom wall's force)
 
 // No bond on this pair (Rust: neighbor::NO_BOND).
 #define BDEM_NO_BOND 0xffffffffu
@@ -108,6 +109,7 @@ struct DeviceRecord {
     double kinetic_energy;  // of the material (J)
     double rms_speed;       // of the dynamic particles (m/s)
     double max_overlap;     // largest overlap of a listed pair (m)
+    double sigma_bottom;    // bottom-row -F_y / (w t) (Pa): the quasi-static indicator with sigma_wall
     unsigned long long step; // compression steps done at the record
     unsigned broken_tension, broken_shear;
 };
@@ -182,7 +184,7 @@ __device__ __forceinline__ unsigned bdem_slot_stride(const SampleParams* sp) { r
 
 static_assert(sizeof(SampleParams) == 288, "SampleParams layout");
 static_assert(sizeof(SampleState) == 96, "SampleState layout");
-static_assert(sizeof(DeviceRecord) == 80, "DeviceRecord layout");
+static_assert(sizeof(DeviceRecord) == 88, "DeviceRecord layout");
 static_assert(sizeof(BreakEvent) == 48, "BreakEvent layout");
 static_assert(sizeof(PairGeom) == 24, "PairGeom layout");
 static_assert(sizeof(Batch) == 296, "Batch layout");

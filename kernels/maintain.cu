@@ -14,7 +14,7 @@ extern "C" __global__ void __launch_bounds__(BDEM_MAINT_THREADS) bdem_maintain(c
     SampleState* st = &b.st[s];
     const SampleParams* sp = &b.sp[s];
     __shared__ unsigned go, rebuild;
-    __shared__ double sum[BDEM_CONTRIB];
+    __shared__ double sum[BDEM_RECORD_SUMS];
     const unsigned t = threadIdx.x;
     if (t == 0) {
         go = st->stop == BDEM_STOP_RUNNING;

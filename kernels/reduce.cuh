@@ -14,14 +14,19 @@
 #define BDEM_MAINT_THREADS 256
 #endif
 
-// Sums (max for the last term) the record terms of the sample's particles into out[] on
-// thread 0. Every thread of the block must call it.
+// Doubles of a sample's record sums: the BDEM_CONTRIB terms of step.cu, then the bottom
+// row's force -F_y, summed here from the forces the step kept at the record (snap_force).
+#define BDEM_RECORD_SUMS (BDEM_CONTRIB + 1)
+
+// Sums (max for the last contribution term) the record terms of the sample's particles
+// into out[BDEM_RECORD_SUMS] on thread 0. Every thread of the block must call it.
 __device__ void bdem_reduce_record(const Batch& b, const SampleParams* sp, double* out) {
-    __shared__ double red[BDEM_CONTRIB][BDEM_MAINT_THREADS];
+    __shared__ double red[BDEM_RECORD_SUMS][BDEM_MAINT_THREADS];
     const unsigned t = threadIdx.x;
-    double acc[BDEM_CONTRIB] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -BDEM_INF};
+    double acc[BDEM_RECORD_SUMS] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -BDEM_INF, 0.0};
     for (unsigned p = sp->p0 + t; p < sp->p1; p += BDEM_MAINT_THREADS) {
-        if (!(b.flags[p] & BDEM_FLAG_ACTIVE)) {
+        const unsigned fl = b.flags[p];
+        if (!(fl & BDEM_FLAG_ACTIVE)) {
             continue;
         }
         const double* c = b.contrib + (size_t)p * BDEM_CONTRIB;
@@ -29,22 +34,28 @@ __device__ void bdem_reduce_record(const Batch& b, const SampleParams* sp, doubl
             acc[k] += c[k];
         }
         acc[BDEM_CONTRIB - 1] = fmax(acc[BDEM_CONTRIB - 1], c[BDEM_CONTRIB - 1]);
+        if (fl & BDEM_FLAG_BOTTOM) {
+            acc[BDEM_CONTRIB] -= b.snap_force[p].y;
+        }
     }
-    for (int k = 0; k < BDEM_CONTRIB; ++k) {
+    for (int k = 0; k < BDEM_RECORD_SUMS; ++k) {
         red[k][t] = acc[k];
     }
     __syncthreads();
     for (unsigned w = BDEM_MAINT_THREADS / 2; w > 0; w /= 2) {
         if (t < w) {
-            for (int k = 0; k < BDEM_CONTRIB - 1; ++k) {
-                red[k][t] += red[k][t + w];
+            for (int k = 0; k < BDEM_RECORD_SUMS; ++k) {
+                if (k == BDEM_CONTRIB - 1) {
+                    red[k][t] = fmax(red[k][t], red[k][t + w]);
+                } else {
+                    red[k][t] += red[k][t + w];
+                }
             }
-            red[BDEM_CONTRIB - 1][t] = fmax(red[BDEM_CONTRIB - 1][t], red[BDEM_CONTRIB - 1][t + w]);
         }
         __syncthreads();
     }
     if (t == 0) {
-        for (int k = 0; k < BDEM_CONTRIB; ++k) {
+        for (int k = 0; k < BDEM_RECORD_SUMS; ++k) {
             out[k] = red[k][0];
         }
     }
@@ -67,6 +78,7 @@ __device__ void bdem_take_record(const Batch& b, const SampleParams* sp, SampleS
     r.kinetic_energy = sum[5];
     r.rms_speed = sp->n_dynamic > 0 ? sqrt(sum[6] / (double)sp->n_dynamic) : 0.0;
     r.max_overlap = sum[7];
+    r.sigma_bottom = sum[BDEM_CONTRIB] / (sp->width * sp->thickness);
     r.step = step;
     r.broken_tension = st->broken_tension;
     r.broken_shear = st->broken_shear;

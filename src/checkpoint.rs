@@ -29,8 +29,12 @@ use std::path::Path;
 
 /// File magic.
 pub const MAGIC: &[u8; 8] = b"BDEMCKPT";
-/// Format version written by this build (and the only one it reads).
-pub const FORMAT_VERSION: u32 = 1;
+/// Format version written by this build. 2 keeps each record's bottom-wall stress
+/// (`Record::sigma_yy_bottom_wall_pa`); this build also reads version 1, whose records
+/// did not have it (read as NaN: the indicator is then undefined for those records).
+pub const FORMAT_VERSION: u32 = 2;
+/// The oldest format version this build reads.
+pub const OLDEST_VERSION: u32 = 1;
 /// File name of the checkpoint in a run folder.
 pub const FILE_NAME: &str = "checkpoint.bin";
 
@@ -49,7 +53,7 @@ pub enum CheckpointError {
     #[error("{0} is not a bdem checkpoint (no BDEMCKPT header)")]
     Foreign(String),
     /// Another format version.
-    #[error("{path} is a checkpoint of format version {found}; this bdem reads version {FORMAT_VERSION}")]
+    #[error("{path} is a checkpoint of format version {found}; this bdem reads versions {OLDEST_VERSION} to {FORMAT_VERSION}")]
     Version {
         /// The file.
         path: String,
@@ -305,6 +309,7 @@ fn encode(deck: &Deck, c: &Compression) -> Vec<u8> {
         e.f64(r.kinetic_energy_j);
         e.u64(r.step);
         e.f64(r.time_s);
+        e.f64(r.sigma_yy_bottom_wall_pa);
     }
     e.f64(c.peak);
     match c.below_since {
@@ -318,7 +323,7 @@ fn encode(deck: &Deck, c: &Compression) -> Vec<u8> {
     e.0
 }
 
-fn decode(payload: &[u8]) -> DResult<(Deck, Compression)> {
+fn decode(payload: &[u8], version: u32) -> DResult<(Deck, Compression)> {
     let mut d = Dec { b: payload, at: 0 };
     let text = String::from_utf8(d.bytes()?).map_err(|_| "deck is not UTF-8")?;
     let deck = Deck::from_toml(&text).map_err(|e| format!("stored deck: {e}"))?;
@@ -417,6 +422,7 @@ fn decode(payload: &[u8]) -> DResult<(Deck, Compression)> {
             kinetic_energy_j: d.f64()?,
             step: d.u64()?,
             time_s: d.f64()?,
+            sigma_yy_bottom_wall_pa: if version >= 2 { d.f64()? } else { Real::NAN },
         })
     })?;
     let peak = d.f64()?;
@@ -470,7 +476,7 @@ pub fn from_bytes(bytes: &[u8], name: &str) -> Result<(Deck, Compression), Check
         return Err(CheckpointError::Truncated { path: name.to_string(), expected: 52, got: bytes.len() as u64 });
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-    if version != FORMAT_VERSION {
+    if !(OLDEST_VERSION..=FORMAT_VERSION).contains(&version) {
         return Err(CheckpointError::Version { path: name.to_string(), found: version });
     }
     let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
@@ -482,7 +488,7 @@ pub fn from_bytes(bytes: &[u8], name: &str) -> Result<(Deck, Compression), Check
     if Sha256::digest(&bytes[..body]).as_slice() != &bytes[body..] {
         return Err(CheckpointError::Corrupt(name.to_string()));
     }
-    decode(&bytes[20..body]).map_err(|message| CheckpointError::Decode { path: name.to_string(), message })
+    decode(&bytes[20..body], version).map_err(|message| CheckpointError::Decode { path: name.to_string(), message })
 }
 
 /// Writes a checkpoint atomically to `path`.

@@ -14,6 +14,12 @@
 //!   [`INITIAL_WINDOW_STRAIN`] of strain from the first record whose stress reaches
 //!   [`SEATED_FRACTION`] sigma_c ("initial"). A slope that is not positive, or cannot be
 //!   fitted, is reported with the reason ([`Slope::note`]) and is not a modulus.
+//! * The quasi-static indicator ([`wall_imbalance`]): |F_top - F_bottom| / F_top, the
+//!   walls' vertical reactions at one record; a sample in quasi-static equilibrium
+//!   carries the same load through both platens (up to its weight and, confined, the
+//!   friction of the side walls), so a large value says the inertia or the damping of
+//!   the material carries part of the load. Runs above [`QUASI_STATIC_LIMIT`] at the peak
+//!   are flagged by the study report.
 
 use crate::math::Real;
 use serde::Serialize;
@@ -28,6 +34,21 @@ pub const SEATED_FRACTION: Real = 0.01;
 /// the default `loading.record_every_strain` of 1e-4, well inside the elastic branch of
 /// the paper preset, whose band starts near eps = 0.01).
 pub const INITIAL_WINDOW_STRAIN: Real = 0.005;
+
+/// The quasi-static limit of [`wall_imbalance`] at the peak (-, 0.05): a run above it is
+/// flagged as not quasi-static (the 5 % of the faithful-reproduction issue, a stress
+/// difference across the sample of the order of the scatter of sigma_c between
+/// realizations at the paper's size).
+pub const QUASI_STATIC_LIMIT: Real = 0.05;
+
+/// The quasi-static indicator |sigma_top - sigma_bottom| / sigma_top (-) of the top and
+/// bottom walls' stresses sigma = F_y / (w t) (Pa, compression > 0, so the ratio is that
+/// of the forces); None when the top wall carries no load (sigma_top <= 0) or either
+/// value is not finite (a run recorded before the bottom wall's force was).
+pub fn wall_imbalance(sigma_top_pa: Real, sigma_bottom_pa: Real) -> Option<Real> {
+    (sigma_top_pa > 0.0 && sigma_top_pa.is_finite() && sigma_bottom_pa.is_finite())
+        .then(|| (sigma_top_pa - sigma_bottom_pa).abs() / sigma_top_pa)
+}
 
 /// One least-squares slope of the curve, with why it is not a modulus when it is not.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -227,6 +248,17 @@ mod tests {
         assert_eq!(q.set.note, Some("negative slope"));
         assert!(q.set.slope_pa.unwrap() < 0.0 && q.set.modulus_pa().is_none());
         assert_eq!(q.band.note, Some("fewer than 2 points"));
+    }
+
+    /// The indicator is the relative difference of the two walls' loads; undefined
+    /// without a load on the top wall or without a bottom record.
+    #[test]
+    fn wall_imbalance_closed_form() {
+        assert_eq!(wall_imbalance(2e6, 1.9e6), Some(0.1e6 / 2e6));
+        assert_eq!(wall_imbalance(2e6, 2.1e6), Some(0.1e6 / 2e6));
+        assert_eq!(wall_imbalance(0.0, 1e6), None);
+        assert_eq!(wall_imbalance(-1e6, 1e6), None);
+        assert_eq!(wall_imbalance(1e6, Real::NAN), None);
     }
 
     /// Degenerate curves give no modulus rather than a wrong number.

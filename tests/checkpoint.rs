@@ -109,10 +109,10 @@ fn bad_checkpoints_are_refused() {
     let e = err(b"PK\x03\x04 not a checkpoint at all");
     assert!(e.to_string().contains("is not a bdem checkpoint"), "{e}");
 
-    let mut v2 = good.clone();
-    v2[8..12].copy_from_slice(&2u32.to_le_bytes());
-    let e = err(&v2);
-    assert!(e.to_string().contains("format version 2; this bdem reads version 1"), "{e}");
+    let mut v3 = good.clone();
+    v3[8..12].copy_from_slice(&3u32.to_le_bytes());
+    let e = err(&v3);
+    assert!(e.to_string().contains("format version 3; this bdem reads versions 1 to 2"), "{e}");
 
     let e = checkpoint::read(Path::new("/nonexistent/checkpoint.bin")).err().unwrap();
     assert!(e.to_string().contains("cannot read checkpoint /nonexistent/checkpoint.bin"), "{e}");

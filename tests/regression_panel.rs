@@ -46,6 +46,8 @@ fn row(index: usize, d: f64, k: f64, mu: f64, sigma_mpa: f64, e_gpa: f64) -> Run
         bdem_version: String::new(),
         git_commit: None,
         e_forms: None,
+        wall_imbalance: None,
+        bottom_wall_recorded: false,
     }
 }
 

@@ -38,6 +38,8 @@ pub const FLAG_ACTIVE: u32 = 4;
 pub const FLAG_MATERIAL: u32 = 8;
 /// Particle flag: group Top (enters the wall force).
 pub const FLAG_TOP: u32 = 16;
+/// Particle flag: group Bottom (enters the bottom wall's force, the quasi-static indicator).
+pub const FLAG_BOTTOM: u32 = 32;
 
 /// `SampleState::stop`: still running.
 pub const STOP_RUNNING: u32 = 0;
@@ -176,7 +178,7 @@ pub struct SampleState {
     pub _pad: u32,
 }
 
-/// One record as the device writes it (`DeviceRecord`, 80 bytes).
+/// One record as the device writes it (`DeviceRecord`, 88 bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DeviceRecord {
@@ -196,6 +198,8 @@ pub struct DeviceRecord {
     pub rms_speed: Real,
     /// Largest overlap (m).
     pub max_overlap: Real,
+    /// Bottom-row stress -F_y / (w t) (Pa).
+    pub sigma_bottom: Real,
     /// Device steps done.
     pub step: u64,
     /// Bonds broken in tension, in total.
@@ -432,6 +436,9 @@ fn flags_of(c: &Compression, k: usize) -> u32 {
     }
     if p.group[k] == Group::Top {
         f |= FLAG_TOP;
+    }
+    if p.group[k] == Group::Bottom {
+        f |= FLAG_BOTTOM;
     }
     f
 }

@@ -823,6 +823,7 @@ fn assemble(
             eps_yy: r.eps_yy,
             sigma_yy_contacts_pa: r.sigma_yy,
             sigma_yy_wall_pa: r.sigma_wall,
+            sigma_yy_bottom_wall_pa: r.sigma_bottom,
             sigma_xx_contacts_pa: r.sigma_xx,
             sigma_xy_contacts_pa: r.sigma_xy,
             bonds_intact: n_bonds - broken,

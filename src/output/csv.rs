@@ -11,7 +11,7 @@ use std::fmt::Write;
 /// Header of `stress_strain.csv` (units in the names).
 pub const STRESS_STRAIN_HEADER: &str =
     "eps_yy,sigma_yy_contacts_pa,sigma_yy_wall_pa,sigma_xx_contacts_pa,sigma_xy_contacts_pa,\
-bonds_intact,broken_tension,broken_shear,kinetic_energy_j,step,time_s";
+bonds_intact,broken_tension,broken_shear,kinetic_energy_j,step,time_s,sigma_yy_bottom_wall_pa";
 
 /// Header of `breaks.csv`.
 pub const BREAKS_HEADER: &str = "step,time_s,eps_yy,i,j,mode,x_m,y_m";
@@ -24,7 +24,7 @@ pub fn stress_strain_csv(records: &[Record]) -> String {
     for r in records {
         let _ = writeln!(
             s,
-            "{:e},{:e},{:e},{:e},{:e},{},{},{},{:e},{},{:e}",
+            "{:e},{:e},{:e},{:e},{:e},{},{},{},{:e},{},{:e},{:e}",
             r.eps_yy,
             r.sigma_yy_contacts_pa,
             r.sigma_yy_wall_pa,
@@ -35,7 +35,8 @@ pub fn stress_strain_csv(records: &[Record]) -> String {
             r.broken_shear,
             r.kinetic_energy_j,
             r.step,
-            r.time_s
+            r.time_s,
+            r.sigma_yy_bottom_wall_pa
         );
     }
     s

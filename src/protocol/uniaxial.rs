@@ -83,6 +83,10 @@ pub struct Record {
     pub sigma_yy_contacts_pa: Real,
     /// sigma_yy from the top wall's reaction, F_y / (w t) (Pa).
     pub sigma_yy_wall_pa: Real,
+    /// sigma_yy from the bottom wall's reaction, -F_y / (w t) (Pa, compression > 0): with
+    /// the top wall's, the quasi-static indicator [`crate::measure::wall_imbalance`].
+    /// NaN in records read from a checkpoint of format 1, which did not keep it.
+    pub sigma_yy_bottom_wall_pa: Real,
     /// sigma_xx from contacts (Pa).
     pub sigma_xx_contacts_pa: Real,
     /// sigma_xy from contacts (Pa), symmetrised.
@@ -143,6 +147,11 @@ pub struct Summary {
     /// tangent after seating; [`crate::measure::EForms`]), each with why it is not a
     /// modulus when it is not.
     pub e_forms: crate::measure::EForms,
+    /// The quasi-static indicator at the peak, |F_top - F_bottom| / F_top of the walls'
+    /// reactions at the record of sigma_c ([`crate::measure::wall_imbalance`], -); None
+    /// when the top wall carries no load there. Above
+    /// [`crate::measure::QUASI_STATIC_LIMIT`] (0.05) the study report flags the run.
+    pub wall_imbalance_at_peak: Option<Real>,
     /// The same from the other stress measure, as a cross-check.
     pub cross_check: CurveProperties,
     /// Time step used (s).
@@ -499,6 +508,8 @@ impl Compression {
             eps_yy: (self.h0 - h) / self.h0,
             sigma_yy_contacts_pa: st.yy,
             sigma_yy_wall_pa: sys.group_force(Group::Top).y / (w * t),
+            // 0 - F_y, not -F_y: an unloaded wall gives +0 as on the device (whose sum starts at 0).
+            sigma_yy_bottom_wall_pa: (0.0 - sys.group_force(Group::Bottom).y) / (w * t),
             sigma_xx_contacts_pa: st.xx,
             sigma_xy_contacts_pa: st.xy,
             bonds_intact: sys.bonds.intact(),
@@ -634,6 +645,9 @@ impl Compression {
             e_fit_points: props.fit_points,
             e_fit_intercept_pa: props.fit_intercept_pa,
             e_forms: props.e_forms,
+            wall_imbalance_at_peak: records
+                .get(props.peak_index)
+                .and_then(|r| crate::measure::wall_imbalance(r.sigma_yy_wall_pa, r.sigma_yy_bottom_wall_pa)),
             cross_check: cross,
             dt_s: dt,
             dt_bound: bound,

@@ -79,27 +79,52 @@ pub fn figure2_run(spec: &StudySpec) -> Option<(String, String)> {
     Some((format!("{}__r{r}", parts.join("__")), notes.join(", ")))
 }
 
-/// Reads eps_yy and sigma_yy (MPa, the deck's stress source) from a run's
-/// `stress_strain.csv`.
-pub fn read_curve(run_dir: &Path, source: StressSource) -> Result<(Vec<f64>, Vec<f64>), String> {
+/// The columns of a run's `stress_strain.csv` the study reads: the strain, the stress
+/// `source` (MPa, as the figures draw it), both walls' stresses (Pa); the bottom wall's
+/// is None for runs recorded before bdem kept it (their file has no such column).
+pub struct RunCurve {
+    /// eps_yy (-).
+    pub eps: Vec<f64>,
+    /// The study's stress (MPa).
+    pub stress_mpa: Vec<f64>,
+    /// sigma_yy of the top wall (Pa).
+    pub top_wall_pa: Vec<f64>,
+    /// sigma_yy of the bottom wall (Pa), if recorded.
+    pub bottom_wall_pa: Option<Vec<f64>>,
+}
+
+/// Reads [`RunCurve`] from `run_dir/stress_strain.csv`, columns by header name.
+pub fn read_run_curve(run_dir: &Path, source: StressSource) -> Result<RunCurve, String> {
     let p = run_dir.join("stress_strain.csv");
     let text = std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).ok_or(format!("{} has no column {n}", p.display()));
+    let find = |n: &str| header.iter().position(|h| *h == n);
+    let col = |n: &str| find(n).ok_or(format!("{} has no column {n}", p.display()));
     let ce = col("eps_yy")?;
     let cs = col(match source {
         StressSource::Contacts => "sigma_yy_contacts_pa",
         StressSource::Wall => "sigma_yy_wall_pa",
     })?;
-    let (mut e, mut s) = (Vec::new(), Vec::new());
+    let ct = col("sigma_yy_wall_pa")?;
+    let cb = find("sigma_yy_bottom_wall_pa");
+    let mut c = RunCurve { eps: Vec::new(), stress_mpa: Vec::new(), top_wall_pa: Vec::new(), bottom_wall_pa: cb.map(|_| Vec::new()) };
     for l in lines {
         let f: Vec<&str> = l.split(',').collect();
         let num = |k: usize| f.get(k).and_then(|x| x.parse::<f64>().ok()).ok_or(format!("bad row in {}", p.display()));
-        e.push(num(ce)?);
-        s.push(num(cs)? / 1e6);
+        c.eps.push(num(ce)?);
+        c.stress_mpa.push(num(cs)? / 1e6);
+        c.top_wall_pa.push(num(ct)?);
+        if let (Some(k), Some(b)) = (cb, c.bottom_wall_pa.as_mut()) {
+            b.push(num(k)?);
+        }
     }
-    Ok((e, s))
+    Ok(c)
+}
+
+/// (eps, the stress `source` in MPa) of a run's curve ([`read_run_curve`]).
+pub fn read_curve(run_dir: &Path, source: StressSource) -> Result<(Vec<f64>, Vec<f64>), String> {
+    read_run_curve(run_dir, source).map(|c| (c.eps, c.stress_mpa))
 }
 
 /// Linear interpolation of (x ascending, y) at `x0`.

@@ -26,6 +26,7 @@ pub mod cli;
 pub mod compare;
 pub mod eforms;
 pub mod figures;
+pub mod quasistatic;
 pub mod regression;
 pub mod report;
 pub mod results;

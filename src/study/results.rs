@@ -10,7 +10,9 @@
 //! backend, deck_hash`, then E the two other ways ([`super::eforms`]):
 //! `youngs_modulus_set_pa, youngs_modulus_initial_pa` (the slopes, also when not positive;
 //! empty when they cannot be fitted or the run's curve was not read) and `e_notes` (why a
-//! form is no modulus, `form: reason` joined by `; `; empty when all three are).
+//! form is no modulus, `form: reason` joined by `; `; empty when all three are), then
+//! `wall_imbalance_at_peak` (the quasi-static indicator |F_top - F_bottom| / F_top at the
+//! peak, [`super::quasistatic`]; empty when undefined or not recorded).
 
 use super::spec::StudySpec;
 use super::store::RunRow;
@@ -20,7 +22,7 @@ use std::fmt::Write;
 pub const FIXED_COLUMNS: &str = "realization,seed,n_particles,youngs_modulus_pa,sigma_c_pa,eps_at_peak,\
 peak_at_end_of_curve,e_fit_points,n_bonds_formed,broken_tension,broken_shear,broken_before_loading_tension,\
 broken_before_loading_shear,final_eps_yy,stop,dt_s,wall_speed_m_per_s,steps_total,wall_s,backend,deck_hash,\
-youngs_modulus_set_pa,youngs_modulus_initial_pa,e_notes";
+youngs_modulus_set_pa,youngs_modulus_initial_pa,e_notes,wall_imbalance_at_peak";
 
 /// The header of `results.csv` for a study.
 pub fn header(spec: &StudySpec) -> String {
@@ -46,7 +48,7 @@ pub fn results_csv(spec: &StudySpec, rows: &[RunRow]) -> String {
         let e = r.youngs_modulus_pa.map(|e| format!("{e:e}")).unwrap_or_default();
         let _ = writeln!(
             s,
-            ",{},{},{},{e},{:e},{:e},{},{},{},{},{},{},{},{:e},{},{:e},{:e},{},{:.3},{},{},{},{},{}",
+            ",{},{},{},{e},{:e},{:e},{},{},{},{},{},{},{},{:e},{},{:e},{:e},{},{:.3},{},{},{},{},{},{}",
             r.realization,
             r.seed,
             r.n_particles,
@@ -69,7 +71,8 @@ pub fn results_csv(spec: &StudySpec, rows: &[RunRow]) -> String {
             r.deck_hash,
             other_slope(r, "set"),
             other_slope(r, "initial"),
-            e_notes(r)
+            e_notes(r),
+            r.wall_imbalance.map(|x| format!("{x:e}")).unwrap_or_default()
         );
     }
     s
@@ -129,6 +132,8 @@ mod tests {
             bdem_version: "0".into(),
             git_commit: None,
             e_forms: None,
+            wall_imbalance: None,
+            bottom_wall_recorded: false,
         };
         let t = results_csv(&spec, &[row]);
         let lines: Vec<&str> = t.lines().collect();

@@ -114,6 +114,15 @@ pub struct RunRow {
     /// ([`super::eforms::fill`]), for runs stored before too.
     #[serde(skip)]
     pub e_forms: Option<crate::measure::EForms>,
+    /// The quasi-static indicator at the peak ([`crate::measure::wall_imbalance`], -), not
+    /// stored in `result.json` either: from the run's summary, or from its curve at report
+    /// time ([`super::quasistatic::fill`]); None when undefined or not recorded.
+    #[serde(skip)]
+    pub wall_imbalance: Option<f64>,
+    /// Whether the run's curve has the bottom wall's stress (runs stored before bdem
+    /// recorded it have not).
+    #[serde(skip)]
+    pub bottom_wall_recorded: bool,
 }
 
 impl RunRow {
@@ -155,6 +164,8 @@ impl RunRow {
             bdem_version: s.bdem_version.clone(),
             git_commit: s.git_commit.clone(),
             e_forms: Some(s.e_forms),
+            wall_imbalance: s.wall_imbalance_at_peak,
+            bottom_wall_recorded: true,
         }
     }
 

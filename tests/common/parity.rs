@@ -99,6 +99,7 @@ pub fn assert_same_record_series(a: &[Record], b: &[Record], tol: Real, what: &s
             ("sigma_xx", x.sigma_xx_contacts_pa, y.sigma_xx_contacts_pa, s_yy),
             ("sigma_xy", x.sigma_xy_contacts_pa, y.sigma_xy_contacts_pa, s_yy),
             ("sigma_wall", x.sigma_yy_wall_pa, y.sigma_yy_wall_pa, s_w),
+            ("sigma_bottom", x.sigma_yy_bottom_wall_pa, y.sigma_yy_bottom_wall_pa, s_w),
             ("kinetic energy", x.kinetic_energy_j, y.kinetic_energy_j, ke),
         ] {
             let e = (p - q).abs() / sc;

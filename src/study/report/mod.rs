@@ -80,6 +80,7 @@ pub fn build(store: &Store) -> Result<Built, String> {
     let runs = spec.expand().map_err(|e| e.to_string())?;
     let mut rows = store.rows(&runs);
     super::eforms::fill(store, &mut rows);
+    super::quasistatic::fill(store, &mut rows);
     let status = store.status(&runs);
     let dir = &store.dir;
     let p = dir.join("results.csv");
@@ -537,6 +538,7 @@ fn report_md(
 
     // Figures.
     let _ = write!(o, "\n{}", super::eforms::section(spec, all_rows).trim_end());
+    let _ = write!(o, "\n\n{}", super::quasistatic::section(all_rows).trim_end());
     let _ = writeln!(o, "\n## Figures\n");
     if figs.is_empty() {
         let _ = writeln!(o, "No figure could be drawn yet.");

@@ -6,14 +6,15 @@
 //! * Fig. 3 (`[[figure3]]`): stress-strain curves, a thin line per realization, a thick
 //!   mean (the realizations interpolated on a common strain grid, up to the smallest final
 //!   strain among them), a dot at the mean peak (mean eps at peak, mean sigma_c);
-//! * Fig. 4 (`[[figure4]]`): sigma_c or E against an axis, one point per run, coloured by
-//!   another axis.
+//! * Fig. 4 (`[[figure4]]`): sigma_c or E against an axis, one point per run (or per
+//!   combination: the mean of its realizations, `points = "means"`), coloured by another
+//!   axis, in one panel or one per value of a third (`per`).
 //!
 //! Where a figure asks for an axis value the study does not have (a `--subset`), the
 //! nearest value present is used and the caption says so.
 
 use super::regression::{distinct, response};
-use super::spec::{fmt_value, same_value, Quantity, StudySpec};
+use super::spec::{fmt_value, same_value, Figure4Spec, Points, Quantity, StudySpec};
 use super::store::{RunRow, Store};
 use crate::deck::StressSource;
 use crate::output::plot::{render, Figure, Marker, Series};
@@ -293,52 +294,86 @@ pub fn figure3(store: &Store, rows: &[RunRow], out: &Path) -> Result<Vec<Drawn>,
     Ok(drawn)
 }
 
+/// The points of one Fig. 4 panel: (x, y, colour value), one per run or, with
+/// `points = "means"`, one per combination of the axes (the mean of its realizations'
+/// values; runs without a value, an E that is no modulus, left out).
+pub fn figure4_points(f: &Figure4Spec, rows: &[&RunRow]) -> Vec<(f64, f64, f64)> {
+    let per_run = rows.iter().filter_map(|r| response(r, f.y).map(|y| (r, y)));
+    match f.points {
+        Points::Runs => per_run.map(|(r, y)| (r.value(&f.x), y, r.value(&f.color))).collect(),
+        Points::Means => {
+            let mut groups: BTreeMap<String, (f64, f64, f64, usize)> = BTreeMap::new();
+            for (r, y) in per_run {
+                let key: Vec<String> = r.values.iter().map(|(k, v)| format!("{k}={v}")).collect();
+                let g = groups.entry(key.join(",")).or_insert((r.value(&f.x), 0.0, r.value(&f.color), 0));
+                g.1 += y;
+                g.3 += 1;
+            }
+            groups.into_values().map(|(x, sum, c, n)| (x, sum / n as f64, c)).collect()
+        }
+    }
+}
+
 /// Fig. 4 panels.
 pub fn figure4(spec: &StudySpec, rows: &[RunRow], out: &Path) -> Result<Vec<Drawn>, String> {
     let mut drawn = Vec::new();
     for f in &spec.figure4 {
         let x = spec.axis_named(&f.x).ok_or("unknown axis")?;
         let c = spec.axis_named(&f.color).ok_or("unknown axis")?;
-        let mut markers = Vec::new();
-        for (k, cv) in c.values.iter().enumerate() {
-            let color = PALETTE[k % PALETTE.len()];
-            let pts: Vec<(f64, f64)> = rows
-                .iter()
-                .filter(|r| same_value(r.value(&c.name), *cv))
-                .filter_map(|r| response(r, f.y).map(|y| (r.value(&x.name), y)))
-                .collect();
-            if pts.is_empty() {
+        // The panels: one, or one per value of `per` present in the rows.
+        let panels: Vec<Option<(String, f64)>> = match &f.per {
+            None => vec![None],
+            Some(p) => distinct(rows, p).into_iter().map(|v| Some((p.clone(), v))).collect(),
+        };
+        for panel in panels {
+            let sel: Vec<&RunRow> =
+                rows.iter().filter(|r| panel.as_ref().is_none_or(|(p, v)| same_value(r.value(p), *v))).collect();
+            let pts = figure4_points(f, &sel);
+            let mut markers = Vec::new();
+            for (k, cv) in c.values.iter().enumerate() {
+                let color = PALETTE[k % PALETTE.len()];
+                let at: Vec<&(f64, f64, f64)> = pts.iter().filter(|p| same_value(p.2, *cv)).collect();
+                if at.is_empty() {
+                    continue;
+                }
+                // The legend entry (not drawn: NaN position), then the points.
+                markers.push(Marker {
+                    label: format!("{} = {}", c.label(), fmt_value(*cv)),
+                    x: f64::NAN,
+                    y: f64::NAN,
+                    color,
+                });
+                markers.extend(at.into_iter().map(|&(px, py, _)| Marker { label: String::new(), x: px, y: py, color }));
+            }
+            if markers.is_empty() {
                 continue;
             }
-            // The legend entry (not drawn: NaN position), then the points.
-            markers.push(Marker {
-                label: format!("{} = {}", c.label(), fmt_value(*cv)),
-                x: f64::NAN,
-                y: f64::NAN,
-                color,
-            });
-            markers.extend(pts.into_iter().map(|(px, py)| Marker { label: String::new(), x: px, y: py, color }));
+            let what = match f.y {
+                Quantity::SigmaC => "sigma_c",
+                Quantity::E => "E",
+            };
+            let each = match f.points {
+                Points::Runs => "one point per run",
+                Points::Means => "one point per combination (mean of its realizations)",
+            };
+            let (name, at) = match &panel {
+                None => (f.name.clone(), String::new()),
+                Some((p, v)) => (format!("{}_{p}_{}", f.name, fmt_value(*v)), format!(" at {p} = {}", fmt_value(*v))),
+            };
+            let title = format!("{}: {what} versus {}{at}, {each}", f.name, x.name);
+            let fig = Figure {
+                title: title.clone(),
+                x_label: x.label().to_string(),
+                y_label: f.y.label().into(),
+                series: Vec::new(),
+                markers,
+                lines: Vec::new(),
+                x_range: None,
+                y_range: None,
+            };
+            let files = draw(&fig, out, &name)?;
+            drawn.push(Drawn { name, caption: format!("{title}, coloured by {}", c.name), files });
         }
-        if markers.is_empty() {
-            continue;
-        }
-        let what = match f.y {
-            Quantity::SigmaC => "sigma_c",
-            Quantity::E => "E",
-        };
-        let title = format!("{}: {what} versus {}, one point per run", f.name, x.name);
-        let fig = Figure {
-            title: title.clone(),
-            x_label: x.label().to_string(),
-            y_label: f.y.label().into(),
-            series: Vec::new(),
-            markers,
-            lines: Vec::new(),
-            x_range: None,
-            y_range: None,
-        };
-        let files = draw(&fig, out, &f.name)?;
-        drawn.push(Drawn { name: f.name.clone(), caption: format!("{title}, coloured by {}", c.name), files });
     }
     Ok(drawn)
 }
@@ -346,6 +381,49 @@ pub fn figure4(spec: &StudySpec, rows: &[RunRow], out: &Path) -> Result<Vec<Draw
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Per run, each run is a point; as means, one point per combination, the mean of
+    /// its realizations' values, a run without a value (no E) left out of its mean.
+    #[test]
+    fn figure4_points_runs_and_means() {
+        let row = |mu: f64, k_t: f64, r: u32, sc: f64, e: Option<f64>| {
+            let mut row: RunRow = serde_json::from_value(serde_json::json!({
+                "id": format!("mu={mu}__k_t={k_t}__r{r}"), "index": 0, "realization": r, "seed": r,
+                "values": {"mu": mu, "k_t": k_t}, "n_particles": 10, "youngs_modulus_pa": null,
+                "sigma_c_pa": sc * 1e6, "eps_at_peak": 0.05, "peak_at_end_of_curve": false, "e_fit_points": 5,
+                "n_bonds_formed": 1, "broken_tension": 0, "broken_shear": 0, "broken_before_loading_tension": 0,
+                "broken_before_loading_shear": 0, "final_eps_yy": 0.1, "dt_s": 1e-9, "wall_speed_m_per_s": 0.2,
+                "steps_total": 1, "wall_s": 1.0, "backend": "cpu", "deck_hash": "", "bdem_version": "", "git_commit": null
+            }))
+            .unwrap();
+            row.youngs_modulus_pa = e.map(|x| x * 1e9);
+            row
+        };
+        let rows = [
+            row(0.0, 1.0, 1, 10.0, Some(2.0)),
+            row(0.0, 1.0, 2, 20.0, None),
+            row(0.5, 1.0, 1, 30.0, Some(4.0)),
+            row(0.5, 0.1, 1, 5.0, Some(1.0)),
+        ];
+        let refs: Vec<&RunRow> = rows.iter().collect();
+        let mut f = Figure4Spec {
+            name: "f".into(),
+            x: "mu".into(),
+            y: Quantity::SigmaC,
+            color: "k_t".into(),
+            per: None,
+            points: Points::Runs,
+        };
+        assert_eq!(figure4_points(&f, &refs).len(), 4);
+        f.points = Points::Means;
+        let mut m = figure4_points(&f, &refs);
+        m.sort_by(|a, b| (a.0, a.2).partial_cmp(&(b.0, b.2)).unwrap());
+        assert_eq!(m, vec![(0.0, 15.0, 1.0), (0.5, 5.0, 0.1), (0.5, 30.0, 1.0)]);
+        f.y = Quantity::E;
+        let mut m = figure4_points(&f, &refs);
+        m.sort_by(|a, b| (a.0, a.2).partial_cmp(&(b.0, b.2)).unwrap());
+        assert_eq!(m, vec![(0.0, 2.0, 1.0), (0.5, 1.0, 0.1), (0.5, 4.0, 1.0)]);
+    }
 
     #[test]
     fn interpolation_and_nearest() {

@@ -39,6 +39,8 @@
 //! x = "d_crit"
 //! y = "sigma_c"             # or "E"
 //! color = "k_t"
+//! per = "d_crit"            # optional: one panel per value of this axis
+//! points = "means"          # optional: one point per combination (default "runs")
 //!
 //! [regression]              # the headline models: linear response, one list of terms each
 //! sigma_c = ["d_crit", "k_t", "mu", "mu^2"]
@@ -337,6 +339,32 @@ pub struct Figure4Spec {
     pub y: Quantity,
     /// Axis whose value gives the colour.
     pub color: String,
+    /// An axis to split by: one panel per value of it (files `NAME_AXIS_VALUE`), so that
+    /// the points of one value are not hidden by another's; none (the default): one panel.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub per: Option<String>,
+    /// What a point is: "runs" (the default: one per run) or "means" (one per combination
+    /// of the axes: the mean of its realizations' values, runs without a value left out).
+    #[serde(default, skip_serializing_if = "Points::is_runs")]
+    pub points: Points,
+}
+
+/// `[[figure4]].points`: one point per run or per combination.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Points {
+    /// One point per run.
+    #[default]
+    Runs,
+    /// One point per combination: the mean over its realizations.
+    Means,
+}
+
+impl Points {
+    /// True for the default (skipped when a spec is written).
+    pub fn is_runs(&self) -> bool {
+        *self == Points::Runs
+    }
 }
 
 /// `[regression]`: the terms of each headline model (an intercept is always included),
@@ -710,6 +738,16 @@ impl StudySpec {
             check_file_stem(&f.name, &format!("figure4[{k}].name"))?;
             self.axis(&f.x, &format!("figure4[{k}].x"))?;
             self.axis(&f.color, &format!("figure4[{k}].color"))?;
+            if let Some(p) = &f.per {
+                self.axis(p, &format!("figure4[{k}].per"))?;
+                if *p == f.x {
+                    return Err(StudyError::value(
+                        &format!("figure4[{k}].per"),
+                        p,
+                        "an axis other than the figure's `x` (one panel per value of it)",
+                    ));
+                }
+            }
         }
         if let Some(r) = &self.regression {
             for (what, terms) in [("sigma_c", &r.sigma_c), ("e", &r.e)] {

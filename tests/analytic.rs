@@ -8,6 +8,7 @@ use bdem::law::{evaluate_pair, BreakMode, PairState, RotationRule};
 use bdem::math::{Real, Vec2};
 use bdem::particles::{sphere_mass, Motion};
 use bdem::timestep::{TimeStepBound, PAIR_STABILITY_MULTIPLE};
+use common::tol::{assert_rel, rel_to_expected};
 use common::*;
 use std::f64::consts::PI;
 
@@ -60,16 +61,16 @@ fn normal_oscillation_period_and_bounded_energy() {
             crossings.push(t_prev + dt * (-prev) / (d - prev));
         }
         prev = d;
-        *dk = rel(pair_energy(&s), e0);
+        *dk = rel_to_expected(pair_energy(&s), e0);
     }
     assert!(crossings.len() > 51, "only {} crossings", crossings.len());
     let t_meas = (crossings[50] - crossings[0]) / 50.0;
-    assert!(rel(t_meas, t_expect) < 1e-3, "period {t_meas:e} vs closed form {t_expect:e}");
+    assert_rel(t_meas, t_expect, 1e-3, "period against the closed form");
     let max_dev = dev.iter().cloned().fold(0.0, Real::max);
     assert!(max_dev < 1e-4, "energy deviation {max_dev:e}");
     let first = dev[..n / 10].iter().cloned().fold(0.0, Real::max);
     let last = dev[n - n / 10..].iter().cloned().fold(0.0, Real::max);
-    assert!((last - first).abs() < 1e-7, "energy drift: {first:e} then {last:e}");
+    assert!(approx::abs_diff_eq!(last, first, epsilon = 1e-7), "energy drift: {first:e} then {last:e}");
     assert_eq!(s.bonds.intact(), 1);
 }
 
@@ -132,7 +133,7 @@ fn bond_breaks_at_d_crit_in_tension() {
             None if d > 0.0 => K * d,
             None => l.k_a * d,
         };
-        assert!((f - expect).abs() <= tol, "step {k}: delta {d:e}, force {f:e}, law {expect:e}");
+        assert!(approx::abs_diff_eq!(f, expect, epsilon = tol), "step {k}: delta {d:e}, force {f:e}, law {expect:e}");
         steps = k;
     }
     let b = broke_at.expect("bond must break");
@@ -178,16 +179,11 @@ fn bond_breaks_at_d_crit_in_shear_then_slides() {
         if broke_at.is_none() {
             let y = p.pos[1].y;
             let expect = -k_t * d0 * (y / d0).asinh();
-            assert!(rel(ft, expect) < 1e-6, "step {k}: f_t {ft:e}, closed form {expect:e}");
+            assert_rel(ft, expect, 1e-6, format_args!("step {k}: f_t against the closed form"));
         } else {
             let fn_expect = K * delta01(&s);
-            assert!(rel(f.dot(n), fn_expect) < 1e-9);
-            assert!(
-                rel(ft.abs(), mu * fn_expect) < 1e-9,
-                "step {k}: sliding |f_t| {:e} vs mu f_n {:e}",
-                ft.abs(),
-                mu * fn_expect
-            );
+            assert_rel(f.dot(n), fn_expect, 1e-9, format_args!("step {k}: f_n against k_r delta"));
+            assert_rel(ft.abs(), mu * fn_expect, 1e-9, format_args!("step {k}: sliding |f_t| against mu f_n"));
             assert!(ft < 0.0, "friction opposes the motion");
         }
     }
@@ -231,7 +227,7 @@ fn orbit_follows_the_rotation_rules() {
                     r * theta.sin() * one_minus_cos_n / one_minus_cos
                 }
             };
-            assert!(rel(st.xi.norm(), expect) < 1e-12, "{rule:?} theta {theta}: |xi| {:e} vs {expect:e}", st.xi.norm());
+            assert_rel(st.xi.norm(), expect, 1e-12, format_args!("{rule:?} theta {theta}: |xi|"));
         }
     }
 }
@@ -254,10 +250,10 @@ fn orbit_through_the_engine_keeps_the_norm() {
     }
     let xi = s.neighbors.pairs[0].state.xi.norm();
     let expect = n_steps as Real * r * theta.sin();
-    assert!(rel(xi, expect) < 1e-9, "|xi| {xi:e} vs {expect:e}");
+    assert_rel(xi, expect, 1e-9, "|xi|");
     let p = &s.particles;
     let n = (p.pos[1] - p.pos[0]) / (p.pos[1] - p.pos[0]).norm();
-    assert!(rel(p.contact_force[1].dot(n.perp()).abs(), K * expect) < 1e-9);
+    assert_rel(p.contact_force[1].dot(n.perp()).abs(), K * expect, 1e-9, "|f_t| against k_t |xi|");
     assert_eq!(p.motion[1], Motion::Prescribed);
 }
 
@@ -312,5 +308,5 @@ fn damping_reaches_terminal_velocity() {
     let steps = (40.0 * m / c / tau) as u64;
     s.run(steps).unwrap();
     let v_term = -m * 9.81 / c;
-    assert!(rel(s.particles.vel[0].y, v_term) < 1e-9, "v {:e} vs {v_term:e}", s.particles.vel[0].y);
+    assert_rel(s.particles.vel[0].y, v_term, 1e-9, "v against the terminal velocity");
 }

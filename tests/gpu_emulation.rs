@@ -19,6 +19,8 @@
 
 #[path = "common/parity.rs"]
 mod parity;
+#[path = "common/tol.rs"]
+mod tol;
 #[path = "common/skip.rs"]
 mod skip;
 
@@ -392,8 +394,12 @@ fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
         assert_same_record_series(&cpu.records, &resumed.records, 1e-12, &format!("job {i}: cpu vs resumed"));
         // sigma_c is a record's stress: the same rounding bound, on the series' scale.
         let scale = cpu.records.iter().map(|x| x.sigma_yy_contacts_pa.abs()).fold(0.0, f64::max);
-        let rel = (r.summary.sigma_c_pa - cpu.summary.sigma_c_pa).abs() / scale;
-        assert!(rel <= 1e-12, "job {i}: sigma_c {rel:e}");
+        assert!(
+            approx::abs_diff_eq!(r.summary.sigma_c_pa, cpu.summary.sigma_c_pa, epsilon = 1e-12 * scale),
+            "job {i}: sigma_c {:e} vs {:e} (1e-12 of the series' largest |sigma_yy| {scale:e})",
+            r.summary.sigma_c_pa,
+            cpu.summary.sigma_c_pa
+        );
         assert!(cpu.summary.final_eps_yy >= 0.008 && cpu.summary.sigma_c_pa > 1e6, "job {i}: the sample was loaded");
     }
     let _ = std::fs::remove_dir_all(&ck);

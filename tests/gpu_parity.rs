@@ -20,6 +20,8 @@
 
 #[path = "common/skip.rs"]
 mod skip;
+#[path = "common/tol.rs"]
+mod tol;
 
 use bdem::backend::cuda;
 use bdem::backend::{KernelPairOutcome, PairInput};
@@ -261,16 +263,6 @@ struct Diff {
     first: Vec<String>,
 }
 
-fn rel(a: Real, b: Real) -> Real {
-    if a.to_bits() == b.to_bits() {
-        0.0
-    } else if a.is_finite() && b.is_finite() {
-        (a - b).abs() / a.abs().max(b.abs())
-    } else {
-        Real::INFINITY
-    }
-}
-
 fn compare(
     cpu: &[KernelPairOutcome],
     gpu: &[KernelPairOutcome],
@@ -298,7 +290,7 @@ fn compare(
         if a.broke != b.broke || sa.bonded != sb.bonded {
             diff.decisions_differ += 1;
         }
-        let r = fa.iter().zip(&fb).map(|(x, y)| rel(*x, *y)).fold(0.0, Real::max);
+        let r = fa.iter().zip(&fb).map(|(x, y)| tol::rel_to_larger(*x, *y)).fold(0.0, Real::max);
         diff.max_rel = diff.max_rel.max(r);
         if diff.first.len() < 5 {
             diff.first.push(format!("{label} pair {k}:\n  cpu {a:?} {sa:?}\n  gpu {b:?} {sb:?}"));

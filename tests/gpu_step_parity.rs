@@ -26,9 +26,12 @@
 
 #[path = "common/parity.rs"]
 mod parity;
+#[path = "common/tol.rs"]
+mod tol;
 #[path = "common/skip.rs"]
 mod skip;
 
+use approx::assert_relative_eq;
 use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
@@ -36,7 +39,7 @@ use bdem::math::Real;
 use bdem::protocol::uniaxial::{Compression, Quiet};
 use parity::{
     assert_same_record_series, assert_same_records, assert_same_state, batch_decks, cpu_records, deck,
-    rebuild_heavy_deck, rel, started, stopped_at_validity_limit, validity_limit_case,
+    rebuild_heavy_deck, started, stopped_at_validity_limit, validity_limit_case,
 };
 
 fn gpu_or_skip() -> bool {
@@ -148,8 +151,9 @@ fn full_run_matches_the_cpu() {
         rc.records.len(),
         rg.records.len()
     );
-    assert!(rel(sc.sigma_c_pa, sg.sigma_c_pa) <= 0.02, "sigma_c within 2 %");
-    assert!(rel(sc.youngs_modulus_pa.unwrap(), sg.youngs_modulus_pa.unwrap()) <= 0.02, "E within 2 %");
+    // sigma_c and E within 2 % of the larger of the two runs' values.
+    assert_relative_eq!(sc.sigma_c_pa, sg.sigma_c_pa, epsilon = 0.0, max_relative = 0.02);
+    assert_relative_eq!(sc.youngs_modulus_pa.unwrap(), sg.youngs_modulus_pa.unwrap(), epsilon = 0.0, max_relative = 0.02);
     assert_eq!(rc.breaks.len(), rg.breaks.len(), "broken bonds");
     let peak = rc.records.iter().position(|r| r.sigma_yy_contacts_pa == sc.sigma_c_pa).unwrap_or(rc.records.len() - 1);
     let mut worst: Real = 0.0;
@@ -217,8 +221,8 @@ fn paper_preset_full_run_matches_the_cpu() {
         rg.breaks.len(),
         rayon::current_num_threads()
     );
-    assert!(rel(sc.sigma_c_pa, sg.sigma_c_pa) <= 0.02);
-    assert!(rel(sc.youngs_modulus_pa.unwrap(), sg.youngs_modulus_pa.unwrap()) <= 0.02);
+    assert_relative_eq!(sc.sigma_c_pa, sg.sigma_c_pa, epsilon = 0.0, max_relative = 0.02);
+    assert_relative_eq!(sc.youngs_modulus_pa.unwrap(), sg.youngs_modulus_pa.unwrap(), epsilon = 0.0, max_relative = 0.02);
     assert!(worst <= 0.01);
 }
 

@@ -19,6 +19,7 @@ mod common;
 use bdem::damping::{Damping, DampingModel};
 use bdem::math::{Real, Vec2};
 use bdem::particles::ParticleSpec;
+use common::tol::{assert_rel, rel_to_expected};
 use common::*;
 
 /// Uniaxial strain eps_yy = -1e-4 (compression) imposed on the outer ring of a 24 x 24
@@ -32,11 +33,12 @@ fn hexagonal_lattice_modulus_and_poisson_ratio() {
         let (e, nu, e_cf, nu_cf) = lattice_constants(kt_ratio);
         eprintln!(
             "k_t/k_n = {kt_ratio}: E = {e:e} (closed form {e_cf:e}, rel. error {:e}), nu = {nu} (closed form {nu_cf})",
-            rel(e, e_cf)
+            rel_to_expected(e, e_cf)
         );
-        assert!(rel(e, e_cf) < 0.01, "k_t/k_n = {kt_ratio}: E = {e:e}, closed form {e_cf:e}");
+        assert_rel(e, e_cf, 0.01, format_args!("k_t/k_n = {kt_ratio}: E against the closed form"));
+        // 1 % of the closed form, of at least 0.05 (nu_cf may be near 0).
         assert!(
-            (nu - nu_cf).abs() < 0.01 * nu_cf.abs().max(0.05),
+            approx::abs_diff_eq!(nu, nu_cf, epsilon = 0.01 * nu_cf.abs().max(0.05)),
             "k_t/k_n = {kt_ratio}: nu = {nu}, closed form {nu_cf}"
         );
     }

@@ -5,6 +5,7 @@ mod common;
 use bdem::damping::{Damping, DampingModel};
 use bdem::math::{Real, Vec2};
 use bdem::timestep::TimeStepBound;
+use common::tol::assert_rel;
 use common::*;
 
 fn local(alpha: Real) -> Damping {
@@ -27,7 +28,7 @@ fn constant_force_from_rest_accelerates_at_one_minus_alpha() {
     s.run(n).unwrap();
     let want = (1.0 - alpha) * g * n as Real * tau + alpha * g * tau / 2.0;
     let v = s.particles.vel[0];
-    assert!(rel(v.y, want) < 1e-12, "v {:e} vs {want:e}", v.y);
+    assert_rel(v.y, want, 1e-12, "v_y against the closed form");
     assert_eq!(v.x, 0.0);
 }
 
@@ -67,7 +68,7 @@ fn oscillator_amplitude_falls_by_the_closed_form_factor_per_half_cycle() {
         for w in extrema.windows(2) {
             let ratio = (w[1] / w[0]).abs();
             assert!(w[1] * w[0] < 0.0, "extrema alternate sides: {extrema:?}");
-            assert!(rel(ratio, want) < 1e-5, "alpha {alpha}: ratio {ratio} vs {want} ({extrema:?})");
+            assert_rel(ratio, want, 1e-5, format_args!("alpha {alpha}: half-cycle ratio ({extrema:?})"));
         }
     }
 }

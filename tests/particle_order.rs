@@ -20,7 +20,7 @@ mod common;
 use bdem::deck::{presets::preset, Deck, ParticleOrder};
 use bdem::particles::Group;
 use bdem::protocol::uniaxial::{compress, prepare, Quiet, RunOptions};
-use common::rel;
+use common::tol::{assert_rel, rel_to_expected};
 
 fn deck(order: &str) -> Deck {
     Deck::from_toml_with_overrides(
@@ -107,10 +107,11 @@ fn morton_order_is_a_relabelling_of_the_same_run() {
     println!("{} breaks, centres within {worst:.2e} m", ba.len());
     assert!(worst <= 1e-12, "break centres differ by {worst:e} m");
     let (sa, sb) = (&a.summary, &b.summary);
-    assert!(rel(sa.sigma_c_pa, sb.sigma_c_pa) <= 1e-9, "sigma_c {} vs {}", sa.sigma_c_pa, sb.sigma_c_pa);
+    // Relative to the Morton-order run's value (the denominator this test has used).
+    assert_rel(sa.sigma_c_pa, sb.sigma_c_pa, 1e-9, "sigma_c, deposition order against Morton order");
     let (ea, eb) = (sa.youngs_modulus_pa.unwrap(), sb.youngs_modulus_pa.unwrap());
-    assert!(rel(ea, eb) <= 1e-9, "E {ea} vs {eb}");
-    println!("sigma_c {:.2e}, E {:.2e} relative", rel(sa.sigma_c_pa, sb.sigma_c_pa), rel(ea, eb));
+    assert_rel(ea, eb, 1e-9, "E, deposition order against Morton order");
+    println!("sigma_c {:.2e}, E {:.2e} relative", rel_to_expected(sa.sigma_c_pa, sb.sigma_c_pa), rel_to_expected(ea, eb));
 }
 
 /// A value off the list is refused with the key and the allowed values; the default is

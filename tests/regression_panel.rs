@@ -4,6 +4,10 @@
 //! censored and non-positive runs kept out and counted, and the `[regression]` syntax
 //! (old files, `ln` of an axis with a 0, unknown keys).
 
+#[path = "common/tol.rs"]
+mod tol;
+
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use bdem::study::regression::panel::{build_panel, fit_model, select, DataSet, Panel, PanelFit};
 use bdem::study::regression::{design, estimable, ols, parse_terms};
 use bdem::study::spec::{ModelSpec, Quantity, ResponseScale};
@@ -130,7 +134,7 @@ fn exact_multiplicative_data_make_the_log_linear_model_exact_and_best() {
     let m = f.measures.as_ref().unwrap();
     // exp of a fit exact to ~1e-13 on ln y: relative errors ~1e-13; 1e-10 leaves room.
     for (name, v) in m.errors() {
-        assert!(v.abs() < 1e-10, "{name} = {v}");
+        assert!(abs_diff_eq!(v, 0.0, epsilon = 1e-10), "{name} = {v}");
     }
     assert_eq!(p.best(Quantity::SigmaC).unwrap().model, "log-linear");
     let h = find(&p, "headline", Quantity::SigmaC, DataSet::Runs);
@@ -153,15 +157,17 @@ fn exact_additive_data_give_the_coefficients_and_zero_errors() {
         // ~1e-13 relative; 1e-10 of each coefficient is the brief's bound.
         for (term, v) in truth {
             let b = fit.coef(term).unwrap().estimate;
-            assert!((b - v).abs() <= 1e-10 * v.abs(), "{data_set:?} {term}: {b} vs {v}");
+            tol::assert_rel(b, v, 1e-10, format_args!("{data_set:?} {term}"));
         }
         let m = f.measures.as_ref().unwrap();
-        assert!((m.r2 - 1.0).abs() < 1e-12, "{}", m.r2);
+        assert_abs_diff_eq!(m.r2, 1.0, epsilon = 1e-12);
         for (name, v) in m.errors() {
-            assert!(v.abs() < 1e-10, "{data_set:?} {name} = {v}");
+            assert!(abs_diff_eq!(v, 0.0, epsilon = 1e-10), "{data_set:?} {name} = {v}");
         }
     }
-    assert!(p.noise_floor.iter().all(|n| n.mape_runs.abs() < 1e-15));
+    for n in &p.noise_floor {
+        assert_abs_diff_eq!(n.mape_runs, 0.0, epsilon = 1e-15);
+    }
 }
 
 /// Exactly bilinear data y = 1 + 2 d + 3 k + 500 d k: the `additive + d_crit*k_t` model
@@ -178,7 +184,7 @@ fn interaction_term_recovers_a_bilinear_truth() {
         [("intercept", 1.0), ("d_crit", 2.0), ("k_t", 3.0), ("mu", 0.0), ("mu^2", 0.0), ("d_crit*k_t", 500.0)]
     {
         let b = fit.coef(term).unwrap().estimate;
-        assert!((b - v).abs() < 1e-9, "{term}: {b} vs {v}");
+        assert!(abs_diff_eq!(b, v, epsilon = 1e-9), "{term}: {b} vs {v}");
     }
     assert!(f.measures.as_ref().unwrap().mape_runs < 1e-10);
     let h = find(&p, "headline", Quantity::SigmaC, DataSet::Runs);
@@ -194,7 +200,7 @@ fn leave_one_out_in_closed_form_equals_the_refit() {
     let y = [1.0, 3.0, 2.0, 5.0, 4.0];
     let f = ols("y", &["x".into()], &[x.to_vec()], &y, 1).unwrap();
     for (h, want) in f.leverage.iter().zip([0.6, 0.3, 0.2, 0.3, 0.6]) {
-        assert!((h - want).abs() < 1e-12, "{h} vs {want}");
+        assert_abs_diff_eq!(*h, want, epsilon = 1e-12);
     }
     for i in 0..5 {
         let xs: Vec<f64> = (0..5).filter(|&j| j != i).map(|j| x[j]).collect();
@@ -202,12 +208,12 @@ fn leave_one_out_in_closed_form_equals_the_refit() {
         let g = ols("y", &["x".into()], &[xs], &ys, 1).unwrap();
         let refit = g.coefficients[0].estimate + g.coefficients[1].estimate * x[i];
         let closed = y[i] - (y[i] - f.fitted[i]) / (1.0 - f.leverage[i]);
-        assert!((refit - closed).abs() < 1e-12, "point {i}: refit {refit}, closed form {closed}");
+        assert!(abs_diff_eq!(refit, closed, epsilon = 1e-12), "point {i}: refit {refit}, closed form {closed}");
     }
     // By hand for point 1 (x = 1): the line through (2,3) (3,2) (4,5) (5,4) has slope
     // Sxy / Sxx = 3 / 5 = 0.6 and intercept 3.5 - 0.6 * 3.5 = 1.4, so it predicts 2.0 at
     // x = 1; the full fit has yhat_1 = 1.4, e_1 = -0.4, h_11 = 0.6: 1 + 0.4 / 0.4 = 2.0.
-    assert!((y[0] - (y[0] - f.fitted[0]) / (1.0 - f.leverage[0]) - 2.0).abs() < 1e-12);
+    assert_abs_diff_eq!(y[0] - (y[0] - f.fitted[0]) / (1.0 - f.leverage[0]), 2.0, epsilon = 1e-12);
 }
 
 /// The panel's LOO-CV MAPE of a log model on the means (12 combinations) equals the
@@ -246,7 +252,7 @@ fn panel_loo_of_a_log_model_equals_brute_force() {
         sum += ((y - pred.exp()) / y).abs();
     }
     let brute = sum / reps.len() as f64;
-    assert!((loo - brute).abs() < 1e-12, "closed form {loo}, brute force {brute}");
+    assert!(abs_diff_eq!(loo, brute, epsilon = 1e-12), "closed form {loo}, brute force {brute}");
 }
 
 /// Censored runs (peak at the end, validity-limit stop) are out of the sigma_c fits and

@@ -9,6 +9,9 @@
 //! Unconfined, nothing pushes on the sides, so sigma_xx = 0 (|sigma_xx| < 1 % of
 //! sigma_yy); confined, the side walls push back and sigma_xx is a sizeable fraction.
 
+#[path = "common/tol.rs"]
+mod tol;
+
 use bdem::deck::{presets::preset, Deck};
 use bdem::math::Vec2;
 use bdem::particles::Group;
@@ -60,10 +63,11 @@ fn loaded_state(confinement: &str) -> (f64, f64, f64, f64) {
 fn contact_stress_equals_wall_stress_when_quasi_static() {
     for c in ["confined", "unconfined"] {
         let (contacts, wall, bottom, sxx) = loaded_state(c);
-        let err = (contacts - wall).abs() / wall;
+        let err = tol::rel_to_expected(contacts, wall);
         eprintln!("{c}: sigma_yy contacts {contacts:e} Pa, wall {wall:e} Pa (rel. diff {err:e}), bottom {bottom:e}, sigma_xx {sxx:e}");
         assert!(wall > 1e6, "{c}: the sample must be loaded: sigma_wall = {wall:e} Pa");
-        assert!(err < 0.01, "{c}: sigma_yy contacts {contacts:e} vs wall {wall:e}: {err:e}");
-        assert!((bottom - wall).abs() / wall < 0.01, "{c}: bottom {bottom:e} vs top {wall:e}");
+        // Relative to the wall stress (the reference measure).
+        tol::assert_rel(contacts, wall, 0.01, format_args!("{c}: sigma_yy from the contacts against the wall's"));
+        tol::assert_rel(bottom, wall, 0.01, format_args!("{c}: bottom wall stress against the top's"));
     }
 }

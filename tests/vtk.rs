@@ -114,7 +114,7 @@ fn render_draws_the_closest_frame_named_after_its_strain_and_explains_missing_fr
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(o.stderr.is_empty(), "no note inside the frames: {}", String::from_utf8_lossy(&o.stderr));
     let eps = drawn_strain(&o);
-    assert!((eps.parse::<f64>().unwrap() - 0.0021).abs() < 0.001, "frame at eps {eps}");
+    assert!(approx::abs_diff_eq!(eps.parse::<f64>().unwrap(), 0.0021, epsilon = 0.001), "frame at eps {eps}");
     assert_ne!(eps, "0.0021", "the frames of this run are not at 0.0021 (pick another request)");
     let png = std::fs::read(run.join(format!("render_eps_{eps}.png"))).unwrap();
     assert_eq!(&png[1..4], b"PNG");

@@ -1,5 +1,8 @@
-//! Builders shared by the analytic tests: small systems made by hand.
+//! Builders shared by the analytic tests: small systems made by hand; `tol`, the
+//! tolerance conventions every test uses.
 #![allow(dead_code)]
+
+pub mod tol;
 
 use bdem::damping::Damping;
 use bdem::law::{ContactParams, RotationRule};
@@ -49,9 +52,4 @@ pub fn system(specs: &[ParticleSpec], p: SimParams) -> System {
 pub fn delta01(s: &System) -> Real {
     let p = &s.particles;
     p.radius[0] + p.radius[1] - (p.pos[0] - p.pos[1]).norm()
-}
-
-/// Relative error |a - b| / |b|.
-pub fn rel(a: Real, b: Real) -> Real {
-    (a - b).abs() / b.abs()
 }

@@ -1,7 +1,7 @@
 //! What the GPU parity tests share: the `small` preset decks, started compressions, the
 //! CPU reference run, and the comparisons (bit for bit for states, to a tolerance for the
 //! record sums). Used by tests/gpu_step_parity.rs (on a GPU) and tests/gpu_emulation.rs
-//! (the kernels compiled for the host).
+//! (the kernels compiled for the host), which include `common/tol.rs` as `tol` beside it.
 #![allow(dead_code)]
 
 use bdem::deck::presets::preset;
@@ -9,6 +9,7 @@ use bdem::deck::Deck;
 use bdem::math::{Real, Vec2};
 use bdem::protocol::uniaxial::{prepare, Compression, Quiet, Record, RunError, RunOptions};
 use bdem::watchdog::Instability;
+use crate::tol::rel_to_larger;
 
 pub fn deck(overrides: &[&str]) -> Deck {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -33,14 +34,6 @@ pub fn cpu_records(mut c: Compression, d: &Deck, records: usize) -> Compression 
     c
 }
 
-pub fn rel(a: Real, b: Real) -> Real {
-    if a == b {
-        0.0
-    } else {
-        (a - b).abs() / a.abs().max(b.abs())
-    }
-}
-
 pub fn bits(v: &[Vec2]) -> Vec<(u64, u64)> {
     v.iter().map(|x| (x.x.to_bits(), x.y.to_bits())).collect()
 }
@@ -56,7 +49,7 @@ pub fn assert_same_state(a: &Compression, b: &Compression, what: &str) {
     ] {
         let (bx, by) = (bits(x), bits(y));
         let differ = bx.iter().zip(&by).filter(|(p, q)| p != q).count();
-        let worst = x.iter().zip(y.iter()).map(|(p, q)| rel(p.x, q.x).max(rel(p.y, q.y))).fold(0.0, Real::max);
+        let worst = x.iter().zip(y.iter()).map(|(p, q)| rel_to_larger(p.x, q.x).max(rel_to_larger(p.y, q.y))).fold(0.0, Real::max);
         println!("{what}: {name}: {differ} of {} differ, largest relative difference {worst:.3e}", x.len());
         assert_eq!(differ, 0, "{what}: {name} differ");
     }

@@ -8,8 +8,15 @@
 # named by BDEM_SKIP_LOG (tests/common/skip.rs), and the last line printed here counts
 # them: "N of M passed tests only skipped: <reason> (<tests>); ...", or "none of M passed
 # tests skipped". A failing test still fails the script (its exit status is cargo's).
+#
+# Golden outputs are insta snapshots (tests/snapshots/*.snap). INSTA_UPDATE defaults to
+# `no` here: a changed or missing snapshot fails the test and nothing is written (so CI,
+# through .ci/run, fails on it). To accept a change on purpose, run the test with
+# INSTA_UPDATE=always (rewrites the .snap files; review them with `git diff`) or
+# INSTA_UPDATE=new (writes .snap.new files for `cargo insta review`); README "Snapshots".
 set -euo pipefail
 cd "$(dirname "$0")/.."
+export INSTA_UPDATE="${INSTA_UPDATE:-no}"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --locked --quiet
 
 work="$(mktemp -d)"

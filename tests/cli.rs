@@ -1,4 +1,6 @@
-//! The `bdem` command end to end: exit codes, messages, output files.
+//! The `bdem` command end to end: exit codes, messages, output files. The whole output of
+//! `bdem presets` and of `bdem check` is kept as insta snapshots (`tests/snapshots/cli__*.snap`,
+//! README "Snapshots"): a changed table or deck fails until its snapshot is reviewed.
 
 use std::path::Path;
 use std::process::Command;
@@ -17,8 +19,10 @@ fn presets_are_listed_and_printed() {
     assert!(o.status.success());
     let s = text(&o.stdout);
     assert!(s.contains("paper") && s.contains("small"), "{s}");
+    insta::assert_snapshot!("presets", s);
     let o = bdem(&["presets", "paper"]);
     assert!(text(&o.stdout).contains("n_particles = 4000"));
+    insta::assert_snapshot!("presets_paper", text(&o.stdout));
     let o = bdem(&["presets", "nope"]);
     assert!(!o.status.success());
     assert!(text(&o.stderr).contains("unknown preset `nope`"));
@@ -32,6 +36,7 @@ fn check_prints_the_resolved_deck_and_the_bound() {
     assert!(s.contains("mu = 0.3"), "{s}");
     assert!(s.contains("tau_max = 0.2 D_min / V_p = 8.1086e-10 s"), "{s}");
     assert!(s.contains("estimated steps"), "{s}");
+    insta::assert_snapshot!("check_small_mu_0_3", s);
 }
 
 #[test]

@@ -1,6 +1,9 @@
 //! Good and bad decks (tests/decks/): every good deck is accepted; every bad deck is
 //! refused before any work with the text given in its `# expect:` lines (the key, the
-//! value and the allowed range). Adding a case adds a file, not a test.
+//! value and the allowed range). Adding a case adds a file, not a test. Every bad deck's
+//! whole message is also kept as an insta snapshot (`tests/snapshots/decks__bad_deck_messages.snap`):
+//! a message that changes, on purpose or not, fails the test until the snapshot is
+//! reviewed (README, "Snapshots").
 
 use bdem::deck::Deck;
 use std::path::Path;
@@ -29,9 +32,11 @@ fn good_decks_are_accepted() {
     }
 }
 
-/// Each bad deck is refused with every expected message.
+/// Each bad deck is refused with every expected message; all the messages, whole, equal
+/// their snapshot.
 #[test]
 fn bad_decks_are_refused_with_the_key_value_and_range() {
+    let mut messages = String::new();
     for (name, text) in decks("bad") {
         let expects: Vec<&str> = text.lines().filter_map(|l| l.strip_prefix("# expect: ")).collect();
         assert!(!expects.is_empty(), "{name} has no `# expect:` line");
@@ -45,7 +50,9 @@ fn bad_decks_are_refused_with_the_key_value_and_range() {
         for e in expects {
             assert!(err.contains(e), "{name}: error\n  {err}\ndoes not contain\n  {e}");
         }
+        messages += &format!("{name}:\n{err}\n\n");
     }
+    insta::assert_snapshot!("bad_deck_messages", messages);
 }
 
 /// No refusal speaks of Rust: no type names (`usize`, `f64`, `bool`, `String`, a

@@ -7,7 +7,11 @@
 //! check with the tolerance its case file states and justifies (1e-9 relative on forces
 //! and velocities for the contact and bond cases). The deck and data file bdem generates
 //! now must equal the stored ones byte for byte (else the references are stale), and
-//! every stored file must match its sha256 in `PROVENANCE.md`.
+//! every stored file must match its sha256 in `PROVENANCE.md`. Beside those references,
+//! the deck and data file generated for each two-particle and cluster case are insta
+//! snapshots (`tests/snapshots/liggghts_reference__*.snap`, README "Snapshots"), so that a
+//! change of the generator shows as a reviewable diff; the granular samples' inputs
+//! (30-90 kB each) are checked by the byte comparison with the references only.
 
 use bdem::validate::{
     compare_with_references, find_check, load_cases, report, verify_provenance, DEFAULT_CASES_DIR,
@@ -46,6 +50,19 @@ fn bdem_matches_the_stored_liggghts_outputs() {
             r.comparison.checks.iter().filter(|c| c.criterion != bdem::validate::compare::Criterion::Info).count();
         assert!(asserted > 0, "case {} asserts nothing", r.case.name);
     }
+    // The generated inputs of the small cases, as snapshots (the byte comparison with
+    // reference_inputs/ above stays the check against what LIGGGHTS ran).
+    let mut snapshots = 0;
+    for r in results.iter().filter(|r| r.case.sample.is_none()) {
+        let name = &r.case.name;
+        insta::assert_snapshot!(format!("{name}_in_liggghts"), bdem::validate::liggghts::deck(&r.case, &r.bdem.bonds));
+        insta::assert_snapshot!(
+            format!("{name}_data_liggghts"),
+            bdem::validate::liggghts::data_file(&r.case, &r.bdem.bonds)
+        );
+        snapshots += 1;
+    }
+    assert!(snapshots >= 12, "only {snapshots} cases have snapshots of their inputs");
 }
 
 /// The statements, read from the comparison: the orbit with the projection rule

@@ -30,6 +30,12 @@
 //! with mu at this size; unconfined it rises, 1.9 -> 7.4 GPa from mu 0 to 0.3, measured
 //! 2026-12-15.) sigma_c versus mu is not asserted: the paper's claim there is a quadratic
 //! shape, which two values of mu cannot show.
+//!
+//! The claim table of this study's report.md (the section "The paper's claims beside
+//! ours", to the next section) is an insta snapshot
+//! (`tests/snapshots/study_ci__claim_table.snap`, README "Snapshots"): the engine and the
+//! study are deterministic, so any change of a number or a word there shows as a diff to
+//! review. It holds no path, timing or date (those are in other sections).
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -79,6 +85,14 @@ fn paired(t: &Table, axis: &str, q: &str) -> (f64, f64, f64, f64, usize) {
     let lo = pairs.iter().map(|p| p.0).sum::<f64>() / n;
     let hi = pairs.iter().map(|p| p.1).sum::<f64>() / n;
     (mean, sd / n.sqrt(), lo, hi, pairs.len())
+}
+
+/// The claims section of a report.md: from its heading to the next `## ` heading.
+fn claim_section(report: &str) -> &str {
+    let start = report.find("## The paper's claims beside ours").expect("report.md has the claim table");
+    let rest = &report[start..];
+    let end = rest[3..].find("\n## ").map_or(rest.len(), |i| i + 3);
+    rest[..end].trim_end()
 }
 
 #[test]
@@ -176,6 +190,7 @@ fn small_study_reproduces_the_papers_directions() {
     {
         assert!(report.contains(want), "report.md lacks `{want}`");
     }
+    insta::assert_snapshot!("claim_table", claim_section(&report));
     // Every figure, PNG and SVG (the Fig. 2 run is d_crit = 0.07, k_t = 1, mu = 0, the
     // nearest to the paper's in this subset).
     let figs =

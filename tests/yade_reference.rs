@@ -6,7 +6,11 @@
 //! YADE's stored output by the same comparison code as `bdem validate yade`, each check
 //! with the tolerance its case file states and justifies. The script bdem generates now
 //! must equal the stored one byte for byte (else the references are stale), and every
-//! stored file must match its sha256 in `PROVENANCE.md`.
+//! stored file must match its sha256 in `PROVENANCE.md`. Beside those references, the
+//! script generated for each two-particle case is an insta snapshot
+//! (`tests/snapshots/yade_reference__*.snap`, README "Snapshots"), so that a change of the
+//! generator shows as a reviewable diff; the bonded samples' scripts (130 kB each) are
+//! checked by the byte comparison with the references only.
 
 use bdem::validate::compare::Criterion;
 use bdem::validate::yade::{compare_with_yade_references, REFERENCE_FILES, YADE, YADE_CASES_DIR, YADE_REFERENCES_DIR};
@@ -44,6 +48,15 @@ fn bdem_matches_the_stored_yade_outputs() {
         let asserted = r.comparison.checks.iter().filter(|c| c.criterion != Criterion::Info).count();
         assert!(asserted > 0, "case {} asserts nothing", r.case.name);
     }
+    // The generated scripts of the two-particle cases, as snapshots (the byte comparison
+    // with reference_inputs/ above stays the check against what YADE ran).
+    let mut snapshots = 0;
+    for r in results.iter().filter(|r| r.case.bonded_sample.is_none()) {
+        let name = &r.case.name;
+        insta::assert_snapshot!(format!("{name}_script_py"), bdem::validate::yade::script(&r.case, &r.bdem.bonds));
+        snapshots += 1;
+    }
+    assert!(snapshots >= 6, "only {snapshots} cases have snapshots of their scripts");
 }
 
 /// The statements, read from the comparison: the tension cases break on the same

@@ -17,9 +17,13 @@
 # Example: scripts/slurm-study.sh -n 20 -o /scratch/paper -- paper
 #          scripts/slurm-study.sh -n 4 -- paper --particles 1000 --realizations 2
 #
-# A task that is killed (time limit, preemption) loses only its run in progress:
-# resubmitting the same command resumes every shard where it stopped (finished runs are
-# skipped). `bdem study status DIR/shard-I` tells what a shard has done.
+# A task that is killed (scancel, time limit, preemption) loses only its run in progress
+# (back to its last checkpoint, BDEM_STUDY_CHECKPOINT_S). The merge job runs anyway, says
+# which shards are incomplete and exits 3. Resubmitting the same command (-t, -c, -p, -g
+# may change; the study, its options and -n may not) submits only the shards with runs
+# pending, each resuming where it stopped, and the merge again. It refuses while a job of
+# the folder's last submission is still queued or running. `bdem study status DIR/shard-I`
+# tells what a shard has done; logs: DIR/slurm/shard-I.log (appended), DIR/slurm/merge.log.
 set -euo pipefail
 
 shards=8
@@ -30,7 +34,11 @@ cpus=16
 gpu=0
 dry=0
 bdem="${BDEM:-}"
+command_line="$(printf '%q ' "$0" "$@")"
 while [ $# -gt 0 ]; do
+  case "$1" in
+    -n|-o|-p|-t|-c|-b) [ $# -ge 2 ] || { echo "slurm-study.sh: $1 needs a value (see --help)" >&2; exit 2; } ;;
+  esac
   case "$1" in
     -n) shards="$2"; shift 2 ;;
     -o) out="$2"; shift 2 ;;
@@ -41,7 +49,7 @@ while [ $# -gt 0 ]; do
     -b) bdem="$2"; shift 2 ;;
     --dry-run) dry=1; shift ;;
     --) shift; break ;;
-    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
     *) echo "slurm-study.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -56,6 +64,9 @@ if [ "$shards" -lt 1 ]; then
   echo "slurm-study.sh: -n $shards: need an integer >= 1" >&2
   exit 2
 fi
+case "$cpus" in
+  ''|*[!0-9]*|0) echo "slurm-study.sh: -c $cpus: need an integer >= 1" >&2; exit 2 ;;
+esac
 if [ -z "$bdem" ]; then
   bdem="$(cd "$(dirname "$0")/.." && pwd)/target/release/bdem"
 fi
@@ -63,6 +74,7 @@ if [ ! -x "$bdem" ]; then
   echo "slurm-study.sh: $bdem is not an executable (cargo build --release, or -b / \$BDEM)" >&2
   exit 2
 fi
+bdem="$(cd "$(dirname "$bdem")" && pwd)/$(basename "$bdem")"
 command -v sbatch >/dev/null || { echo "slurm-study.sh: sbatch not found (is this a Slurm login node?)" >&2; exit 2; }
 
 # Refuse a bad study or bad options now, not in every task.
@@ -71,50 +83,147 @@ command -v sbatch >/dev/null || { echo "slurm-study.sh: sbatch not found (is thi
 mkdir -p "$out/slurm"
 out="$(cd "$out" && pwd)"
 study_args="$(printf '%q ' "$@")"
+q_bdem="$(printf '%q' "$bdem")"
+q_out="$(printf '%q' "$out")"
+
+# A folder holds one study in one shard count: a resubmission must name the same.
+if [ -f "$out/slurm/study" ]; then
+  was="$(cat "$out/slurm/study")"
+  now="$(printf 'shards=%s\nstudy=%s\n' "$shards" "$study_args")"
+  if [ "$was" != "$now" ]; then
+    echo "slurm-study.sh: $out was submitted as" >&2
+    sed 's/^/  /' "$out/slurm/study" >&2
+    echo "  and this command gives shards=$shards study=$study_args" >&2
+    echo "  (resubmit with the same -n and study, or give another -o)" >&2
+    exit 2
+  fi
+fi
+
+# Not while the last submission's jobs are queued or running (two tasks in one shard).
+if [ -f "$out/slurm/jobs" ] && [ "$dry" -eq 0 ]; then
+  last="$(tr -s ' ' '\n' <"$out/slurm/jobs" | grep -E '^[0-9]+$' | paste -sd, || true)"
+  live=""
+  [ -z "$last" ] || live="$(squeue -h -j "$last" -o '%i %T' 2>/dev/null || true)"
+  if [ -n "$live" ]; then
+    echo "slurm-study.sh: jobs of the last submission of $out are still queued or running:" >&2
+    echo "$live" | sed 's/^/  /' >&2
+    echo "  wait for them to end (squeue -j $last), or scancel ${last//,/ }, then submit again" >&2
+    exit 2
+  fi
+fi
+
+# The shards that still have runs to do (all of them the first time).
+todo=()
+done_list=()
+for i in $(seq 1 "$shards"); do
+  if [ -f "$out/shard-$i/study.toml" ]; then
+    counts="$("$bdem" study status "$out/shard-$i" --shard "$i/$shards" --counts)" || {
+      echo "slurm-study.sh: $out/shard-$i: bdem study status failed (see above)" >&2
+      exit 2
+    }
+    read -r _ _ _ pending <<<"$counts"
+    if [ "$pending" -eq 0 ]; then done_list+=("$i"); continue; fi
+  fi
+  todo+=("$i")
+done
+
 backend="--backend cpu"
 gres=""
+gpu_note=""
 if [ "$gpu" -eq 1 ]; then
   backend="--backend cuda"
   gres="#SBATCH --gres=gpu:1"
+  gpu_note=", CUDA_VISIBLE_DEVICES=\${CUDA_VISIBLE_DEVICES:-unset}"
 fi
 part=""
 [ -n "$partition" ] && part="#SBATCH --partition=$partition"
+array="$(IFS=,; echo "${todo[*]:-}")"
+[ "${#todo[@]}" -ne "$shards" ] || array="1-$shards"
 
 cat > "$out/slurm/shard.sbatch" <<EOF
 #!/usr/bin/env bash
 #SBATCH --job-name=bdem-study
-#SBATCH --array=1-$shards
+#SBATCH --array=$array
 #SBATCH --cpus-per-task=$cpus
 #SBATCH --time=$time_limit
 #SBATCH --output=$out/slurm/shard-%a.log
+#SBATCH --open-mode=append
 $part
 $gres
 set -euo pipefail
 i="\$SLURM_ARRAY_TASK_ID"
-exec $(printf '%q' "$bdem") study run $study_args --out "$out/shard-\$i" --shard "\$i/$shards" --threads $cpus $backend
+echo "== shard \$i of $shards: job \${SLURM_JOB_ID:-?} (array \${SLURM_ARRAY_JOB_ID:-?}) on \$(hostname) at \$(date -u +%FT%TZ)$gpu_note"
+exec $q_bdem study run $study_args --out $q_out/shard-"\$i" --shard "\$i/$shards" --threads $cpus $backend
 EOF
 
 cat > "$out/slurm/merge.sbatch" <<EOF
 #!/usr/bin/env bash
 #SBATCH --job-name=bdem-study-merge
-#SBATCH --cpus-per-task=2
+#SBATCH --cpus-per-task=1
 #SBATCH --time=00:30:00
 #SBATCH --output=$out/slurm/merge.log
 $part
-set -euo pipefail
+# Merges every shard that has started, says which shards are incomplete and then exits 3
+# (a complete study exits 0).
+set -uo pipefail
+echo "== merge: job \${SLURM_JOB_ID:-?} on \$(hostname) at \$(date -u +%FT%TZ)"
 shards=()
+incomplete=()
 for i in \$(seq 1 $shards); do
-  [ -f "$out/shard-\$i/study.toml" ] && shards+=("$out/shard-\$i")
+  d=$q_out/shard-"\$i"
+  if [ ! -f "\$d/study.toml" ]; then
+    echo "shard \$i of $shards: incomplete: not started (log: $out/slurm/shard-\$i.log)"
+    incomplete+=("\$i")
+    continue
+  fi
+  shards+=("\$d")
+  if ! read -r c p f pend < <($q_bdem study status "\$d" --shard "\$i/$shards" --counts); then
+    echo "shard \$i of $shards: incomplete: bdem study status failed"
+    incomplete+=("\$i")
+  elif [ "\$pend" -gt 0 ]; then
+    echo "shard \$i of $shards: incomplete: \$c of \$p runs complete, \$f failed, \$pend pending (log: $out/slurm/shard-\$i.log)"
+    incomplete+=("\$i")
+  else
+    echo "shard \$i of $shards: complete: \$c of \$p runs, \$f failed"
+  fi
 done
-exec $(printf '%q' "$bdem") study merge "$out/merged" "\${shards[@]}"
+if [ "\${#shards[@]}" -eq 0 ]; then
+  echo "no shard has started: nothing to merge"
+  exit 3
+fi
+$q_bdem study merge $q_out/merged "\${shards[@]}" || exit
+if [ "\${#incomplete[@]}" -gt 0 ]; then
+  echo "INCOMPLETE: shards \${incomplete[*]} of $shards have runs pending; resubmit the same command to run only those and merge again:"
+  echo "  $command_line"
+  exit 3
+fi
+echo "COMPLETE: all $shards shards merged into $out/merged"
 EOF
 
+printf 'shards=%s\nstudy=%s\n' "$shards" "$study_args" > "$out/slurm/study"
+if [ "${#todo[@]}" -eq 0 ]; then
+  what="every shard is complete"
+else
+  what="$(IFS=,; echo "${todo[*]}")"
+  if [ "$shards" -eq 1 ] && [ "${#todo[@]}" -eq 1 ]; then what="1 shard"
+  elif [ "${#todo[@]}" -eq "$shards" ]; then what="$shards shards"
+  else what="shards $what of $shards; the others are complete"; fi
+fi
 if [ "$dry" -eq 1 ]; then
-  echo "sbatch --parsable $out/slurm/shard.sbatch"
+  [ "${#todo[@]}" -eq 0 ] || echo "sbatch --parsable $out/slurm/shard.sbatch"
   echo "sbatch --dependency=afterany:JOBID $out/slurm/merge.sbatch"
+  exit 0
+fi
+if [ "${#todo[@]}" -eq 0 ]; then
+  merge="$(sbatch --parsable "$out/slurm/merge.sbatch")"
+  merge="${merge%%;*}"
+  echo "- $merge" > "$out/slurm/jobs"
+  echo "$what: submitted the merge job $merge alone; results in $out/merged"
   exit 0
 fi
 jobid="$(sbatch --parsable "$out/slurm/shard.sbatch")"
 jobid="${jobid%%;*}"
 merge="$(sbatch --parsable --dependency="afterany:$jobid" "$out/slurm/merge.sbatch")"
-echo "submitted array job $jobid ($shards shards) and merge job ${merge%%;*}; results in $out/merged"
+merge="${merge%%;*}"
+echo "$jobid $merge" > "$out/slurm/jobs"
+echo "submitted array job $jobid ($what) and merge job $merge; results in $out/merged"

@@ -260,7 +260,8 @@ fn shards_merge_to_the_whole_study() {
 }
 
 /// scripts/slurm-study.sh with a stand-in `sbatch`: the array job file, run by hand for
-/// each task as Slurm would, and the merge job file give the whole study.
+/// each task as Slurm would, and the merge job file give the whole study; submitted again,
+/// only the merge goes.
 #[test]
 fn slurm_script_job_files_run_the_study() {
     let d = tempfile::tempdir().unwrap();
@@ -269,7 +270,12 @@ fn slurm_script_job_files_run_the_study() {
     let log = d.path().join("sbatch.log");
     let fake = format!("#!/usr/bin/env bash\necho \"$@\" >> {}\necho 4242\n", log.display());
     std::fs::write(bin.join("sbatch"), fake).unwrap();
-    Command::new("chmod").args(["+x", bin.join("sbatch").to_str().unwrap()]).status().unwrap();
+    // And a stand-in `squeue` that finds no job queued (the resubmission asks).
+    std::fs::write(bin.join("squeue"), "#!/usr/bin/env bash\nexit 0\n").unwrap();
+    Command::new("chmod")
+        .args(["+x", bin.join("sbatch").to_str().unwrap(), bin.join("squeue").to_str().unwrap()])
+        .status()
+        .unwrap();
     let out = d.path().join("slurm");
     let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
     let mut args = vec!["-n", "3", "-c", "1", "-o", out.to_str().unwrap(), "-b", env!("CARGO_BIN_EXE_bdem"), "--"];
@@ -292,6 +298,18 @@ fn slurm_script_job_files_run_the_study() {
     let o = Command::new("bash").arg(out.join("slurm/merge.sbatch")).output().unwrap();
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert_eq!(table_without_wall_time(&out.join("merged")), table_without_wall_time(reference()));
+    // The same command again: every shard is complete, so only the merge is submitted; another
+    // shard count for the folder is refused (tests/slurm_live.rs does the rest on Slurm).
+    let o = script("slurm-study.sh", &args, &[("PATH", &path)]);
+    assert!(
+        text(&o.stdout).contains("every shard is complete: submitted the merge job 4242 alone"),
+        "{}",
+        text(&o.stdout)
+    );
+    args[1] = "2";
+    let o = script("slurm-study.sh", &args, &[("PATH", &path)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("resubmit with the same -n and study, or give another -o"), "{}", text(&o.stderr));
     // Bad input to the script.
     let o = script("slurm-study.sh", &["-n", "0", "--", "paper"], &[("PATH", &path)]);
     assert_eq!(o.status.code(), Some(2));

@@ -223,7 +223,12 @@ if [ "${#todo[@]}" -eq 0 ]; then
 fi
 jobid="$(sbatch --parsable "$out/slurm/shard.sbatch")"
 jobid="${jobid%%;*}"
-merge="$(sbatch --parsable --dependency="afterany:$jobid" "$out/slurm/merge.sbatch")"
+echo "$jobid -" > "$out/slurm/jobs"
+merge="$(sbatch --parsable --dependency="afterany:$jobid" "$out/slurm/merge.sbatch")" || {
+  echo "slurm-study.sh: array job $jobid is submitted, but not the merge job (sbatch's error above);" >&2
+  echo "  submit it with: sbatch --dependency=afterany:$jobid $out/slurm/merge.sbatch" >&2
+  exit 1
+}
 merge="${merge%%;*}"
 echo "$jobid $merge" > "$out/slurm/jobs"
 echo "submitted array job $jobid ($what) and merge job $merge; results in $out/merged"

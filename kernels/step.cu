@@ -79,9 +79,12 @@ __device__ __forceinline__ void bdem_pair_contrib(double* c, bool material, vec2
 // end in the upper end's list), so that bdem_gather reads only i's own slots, a row of
 // consecutive slots per warp and no index; 0: stored once, in the canonical slot, which
 // bdem_gather finds through nb_twin for the pairs j < i (one dependent, scattered load).
-// A tuning knob like the ones above: the same values summed in the same order.
+// A tuning knob like the ones above: the same values summed in the same order. 0 is the
+// default since the H100 hold of 2026-12-21 evening (docs/performance.md): the pair pass
+// without twin stores ran at 2.98e9 particle-steps/s at 400 samples, with them at 2.51e9
+// (the noon hold), the fused step at 2.68e9: the stores saved outweigh the scattered loads.
 #ifndef BDEM_PAIRS_TWIN
-#define BDEM_PAIRS_TWIN 1
+#define BDEM_PAIRS_TWIN 0
 #endif
 
 // What every kernel of the step knows of particle i, read once at its start.

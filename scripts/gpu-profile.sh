@@ -10,7 +10,7 @@
 # BDEM_KERNEL_DEFINES to time, a setting starting with `pair:` with the pair pass
 # (BDEM_GPU_PAIR_PASS=1, src/backend/gpu_batch.rs) and the defines after the colon
 # (default: none, i.e. the built-in values, then BDEM_STEP_MIN_BLOCKS=5, 6 and 8,
-# BDEM_STEP_PREFETCH=0, and the pair pass with the built-in values, BDEM_PAIRS_TWIN=0,
+# BDEM_STEP_PREFETCH=0, and the pair pass with the built-in values, BDEM_PAIRS_TWIN=1,
 # BDEM_PAIRS_MIN_BLOCKS=5 and 6), each `bdem bench --gpu-batch PROFILE_BATCH --gpu-steps PROFILE_STEPS` (default
 # 4000); PROFILE_NCU=0 leaves ncu out (PROFILE_NCU_PAIR=0 only its run of the pair pass);
 # PROFILE_BASE_BIN=PATH also times another build of bdem first (the baseline of a change,
@@ -57,7 +57,7 @@ if [[ -n "${PROFILE_BASE_BIN:-}" ]]; then
     bench_batch "$PROFILE_BASE_BIN" >>"$out" 2>&1
     echo "bench exit $?" >>"$out"
 fi
-IFS=',' read -r -a variants <<<"${PROFILE_VARIANTS:-,BDEM_STEP_MIN_BLOCKS=5,BDEM_STEP_MIN_BLOCKS=6,BDEM_STEP_MIN_BLOCKS=8,BDEM_STEP_PREFETCH=0,pair:,pair:BDEM_PAIRS_TWIN=0,pair:BDEM_PAIRS_MIN_BLOCKS=5,pair:BDEM_PAIRS_MIN_BLOCKS=6}"
+IFS=',' read -r -a variants <<<"${PROFILE_VARIANTS:-,BDEM_STEP_MIN_BLOCKS=5,BDEM_STEP_MIN_BLOCKS=6,BDEM_STEP_MIN_BLOCKS=8,BDEM_STEP_PREFETCH=0,pair:,pair:BDEM_PAIRS_TWIN=1,pair:BDEM_PAIRS_MIN_BLOCKS=5,pair:BDEM_PAIRS_MIN_BLOCKS=6}"
 for v in "${variants[@]}"; do
     pp=0
     if [[ "$v" == pair:* ]]; then

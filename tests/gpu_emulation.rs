@@ -249,13 +249,13 @@ fn emulated_pair_pass_follows_the_cpu_bit_for_bit() {
     assert_same_records(&fused, &two, 0.0, "fused vs pair pass");
 }
 
-/// The pair pass with each force stored once, in the pair's canonical slot, and found by
-/// bdem_gather through nb_twin (BDEM_PAIRS_TWIN=0, the other setting of the tuning knob
-/// the device benchmark times) follows the CPU bit for bit too, rebuilds and breaks
-/// included.
+/// The pair pass with each force stored twice, in the pair's canonical slot and its twin,
+/// so that bdem_gather reads only i's own slots (BDEM_PAIRS_TWIN=1, the other setting of
+/// the tuning knob the device benchmark times; the default, 0, stores it once and finds
+/// it through nb_twin) follows the CPU bit for bit too, rebuilds and breaks included.
 #[test]
-fn emulated_pair_pass_without_twin_stores_follows_the_cpu_bit_for_bit() {
-    tuned_kernels_follow_the_cpu(&["BDEM_PAIRS_TWIN=0"], true, "emulated pair pass without twin stores");
+fn emulated_pair_pass_with_twin_stores_follows_the_cpu_bit_for_bit() {
+    tuned_kernels_follow_the_cpu(&["BDEM_PAIRS_TWIN=1"], true, "emulated pair pass with twin stores");
 }
 
 #[test]
@@ -491,10 +491,10 @@ fn emulated_batch_of_unequal_samples_equals_each_alone_fused_and_paired() {
     let alone: Vec<Compression> =
         starts.iter().zip(&refs).map(|(c, d)| emulate(k, vec![c.clone()], &[*d], Some(steps)).remove(0)).collect();
     // The twin-store macro changes the pair pass only: the fused step is run once.
-    let twin_off = build_with(1, &["BDEM_PAIRS_TWIN=0"]).expect("the emulation builds");
-    let k_twin_off = entry_points(&twin_off).kernels;
+    let twin_on = build_with(1, &["BDEM_PAIRS_TWIN=1"]).expect("the emulation builds");
+    let k_twin_on = entry_points(&twin_on).kernels;
     for (k, pair_pass, what) in
-        [(k, false, "fused"), (k, true, "pair pass, twin stores"), (k_twin_off, true, "pair pass, BDEM_PAIRS_TWIN=0")]
+        [(k, false, "fused"), (k, true, "pair pass, no twin stores (the default)"), (k_twin_on, true, "pair pass, BDEM_PAIRS_TWIN=1")]
     {
         let opts = GpuOptions { max_steps: Some(steps), pair_pass: Some(pair_pass), ..GpuOptions::default() };
         let batch = emulate_with(k, starts.clone(), &refs, opts);

@@ -296,7 +296,7 @@ pub struct BatchPointers {
     /// Break events.
     pub events: u64,
     /// Vec2 force of the pair of each canonical slot, and with twin stores
-    /// (`BDEM_PAIRS_TWIN=1`, the default) also of its twin slot (the pair pass only).
+    /// (`BDEM_PAIRS_TWIN=1`; the default is 0) also of its twin slot (the pair pass only).
     pub pair_force: u64,
     /// [`PairGeom`] of the pair of each canonical slot (and its twin, as `pair_force`) at a
     /// record step (the pair pass only).

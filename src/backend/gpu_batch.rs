@@ -100,8 +100,10 @@ pub struct GpuOptions {
     /// evaluated once, at its lower end, its force kept in its slot, 16 bytes per slot and
     /// 24 more for the record terms) instead of the fused `bdem_step` (every pair evaluated
     /// at both ends). The same operations in the same order, so the same bits; which is
-    /// faster is the device's to say (`scripts/gpu-profile.sh`). `None` (the default): the
-    /// environment's `BDEM_GPU_PAIR_PASS` (`1`: the pair pass; unset or `0`: fused).
+    /// faster is the device's to say (`scripts/gpu-profile.sh`): on the H100 of
+    /// 2026-12-21 the pair pass (without twin stores, kernels/step.cu) is, 2.98e9
+    /// particle-steps/s at 400 samples against 2.68e9 fused. `None` (the default): the
+    /// environment's `BDEM_GPU_PAIR_PASS` (unset, empty or `1`: the pair pass; `0`: fused).
     pub pair_pass: Option<bool>,
 }
 
@@ -110,8 +112,8 @@ pub struct GpuOptions {
 pub const PAIR_PASS_ENV: &str = "BDEM_GPU_PAIR_PASS";
 
 /// Whether a run uses the pair pass: `opts.pair_pass`, else `BDEM_GPU_PAIR_PASS` (unset,
-/// empty or `0`: no; `1`: yes; anything else is an error naming the variable, its value and
-/// the values allowed).
+/// empty or `1`: yes, the default; `0`: the fused step; anything else is an error naming
+/// the variable, its value and the values allowed).
 pub fn pair_pass(opts: &GpuOptions) -> Result<bool, String> {
     if let Some(p) = opts.pair_pass {
         return Ok(p);
@@ -121,8 +123,8 @@ pub fn pair_pass(opts: &GpuOptions) -> Result<bool, String> {
 
 fn parse_pair_pass(v: Option<&str>) -> Result<bool, String> {
     match v.map(str::trim) {
-        None | Some("") | Some("0") => Ok(false),
-        Some("1") => Ok(true),
+        Some("0") => Ok(false),
+        None | Some("") | Some("1") => Ok(true),
         Some(other) => Err(format!("{PAIR_PASS_ENV} = {other:?}: allowed values are 0 (fused step) and 1 (pair pass)")),
     }
 }
@@ -895,13 +897,13 @@ fn assemble(
 mod tests {
     use super::*;
 
-    /// BDEM_GPU_PAIR_PASS: unset, empty or 0 is the fused step, 1 the pair pass; any
+    /// BDEM_GPU_PAIR_PASS: unset, empty or 1 is the pair pass (the default), 0 the fused step; any
     /// other value is an error naming the variable, the value and the values allowed; an
     /// explicit `GpuOptions::pair_pass` wins over the environment.
     #[test]
     fn pair_pass_setting_is_parsed_strictly() {
-        assert_eq!(parse_pair_pass(None), Ok(false));
-        assert_eq!(parse_pair_pass(Some("")), Ok(false));
+        assert_eq!(parse_pair_pass(None), Ok(true));
+        assert_eq!(parse_pair_pass(Some("")), Ok(true));
         assert_eq!(parse_pair_pass(Some("0")), Ok(false));
         assert_eq!(parse_pair_pass(Some(" 1 ")), Ok(true));
         let e = parse_pair_pass(Some("yes")).unwrap_err();

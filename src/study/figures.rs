@@ -352,9 +352,9 @@ pub fn figure4(spec: &StudySpec, rows: &[RunRow], out: &Path) -> Result<Vec<Draw
                 Quantity::SigmaC => "sigma_c",
                 Quantity::E => "E",
             };
-            let each = match f.points {
-                Points::Runs => "one point per run",
-                Points::Means => "one point per combination (mean of its realizations)",
+            let (each, detail) = match f.points {
+                Points::Runs => ("one point per run", ""),
+                Points::Means => ("combination means", " (one point per combination: the mean of its realizations)"),
             };
             let (name, at) = match &panel {
                 None => (f.name.clone(), String::new()),
@@ -372,7 +372,7 @@ pub fn figure4(spec: &StudySpec, rows: &[RunRow], out: &Path) -> Result<Vec<Draw
                 y_range: None,
             };
             let files = draw(&fig, out, &name)?;
-            drawn.push(Drawn { name, caption: format!("{title}, coloured by {}", c.name), files });
+            drawn.push(Drawn { name, caption: format!("{title}{detail}, coloured by {}", c.name), files });
         }
     }
     Ok(drawn)

@@ -66,6 +66,7 @@ struct SampleParams {
     double stop_window;       // ... for this much strain
     double max_overlap;       // watchdog: largest overlap allowed at a record (m)
     double max_rms;           // watchdog: largest rms speed allowed at a record (m/s)
+    double local_alpha;       // alpha of Cundall's local damping (0: the viscous forms, b.damping)
     unsigned long long interval;  // steps between records
     unsigned long long max_steps; // steps of compression at most (this run)
     unsigned p0, p1;          // particle range [p0, p1)
@@ -182,7 +183,7 @@ __device__ __forceinline__ unsigned bdem_slot_first(const SampleParams* sp, unsi
 }
 __device__ __forceinline__ unsigned bdem_slot_stride(const SampleParams* sp) { return sp->p1 - sp->p0; }
 
-static_assert(sizeof(SampleParams) == 288, "SampleParams layout");
+static_assert(sizeof(SampleParams) == 296, "SampleParams layout");
 static_assert(sizeof(SampleState) == 96, "SampleState layout");
 static_assert(sizeof(DeviceRecord) == 88, "DeviceRecord layout");
 static_assert(sizeof(BreakEvent) == 48, "BreakEvent layout");

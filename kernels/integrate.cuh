@@ -20,6 +20,25 @@ __device__ __forceinline__ void bdem_final_kick(vec2* v, vec2 a, double tau) {
     *v = bdem_add(*v, bdem_scale(a, 0.5 * tau));
 }
 
+// sign(x) with sign(0) = 0 (src/damping.rs `sign0`).
+__device__ __forceinline__ double bdem_sign0(double x) {
+    return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : x * 0.0);
+}
+
+// Cundall's local damping force (src/damping.rs `local_force`): per component
+// -alpha |f_k| sign(v_k), f the unbalanced force (N), v the half-step velocity (m/s).
+__device__ __forceinline__ vec2 bdem_local_damping(vec2 f, vec2 v, double alpha) {
+    return bdem_vec2(-(alpha * fabs(f.x)) * bdem_sign0(v.x), -(alpha * fabs(f.y)) * bdem_sign0(v.y));
+}
+
+// The acceleration of a dynamic particle under local damping (src/system.rs `evaluate`):
+// fg = f + g m, a = (fg + local(fg, v, alpha)) * (1/m).
+__device__ __forceinline__ vec2 bdem_acceleration_local(vec2 f, vec2 g, double m, vec2 v, double alpha,
+                                                        double inv_m) {
+    const vec2 fg = bdem_add(f, bdem_scale(g, m));
+    return bdem_scale(bdem_add(fg, bdem_local_damping(fg, v, alpha)), inv_m);
+}
+
 // The acceleration of a dynamic particle from its contact and bond force f, gravity g and
 // the viscous damping -c v (src/system.rs `evaluate`): a = ((f + g m) - v c) / m, as
 // ((f + g m) - v c) * (1/m).

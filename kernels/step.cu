@@ -182,7 +182,9 @@ __device__ __forceinline__ void bdem_step_finish(const Batch& b, const StepParti
     const bool dynamic = (fl & BDEM_FLAG_DYNAMIC) != 0;
     vec2 a = bdem_zero();
     if (dynamic) {
-        a = bdem_acceleration(f, sp->gravity, b.mass[i], vi, b.damping[i], b.inv_mass[i]);
+        a = sp->local_alpha > 0.0
+                ? bdem_acceleration_local(f, sp->gravity, b.mass[i], vi, sp->local_alpha, b.inv_mass[i])
+                : bdem_acceleration(f, sp->gravity, b.mass[i], vi, b.damping[i], b.inv_mass[i]);
         bdem_final_kick(&vi, a, tau);
     }
     if (p.rec) {

@@ -205,6 +205,27 @@ fn rebuild_heavy_cpu_run(n: usize) -> (Deck, Compression, Compression) {
     (d, c0, cpu)
 }
 
+/// Cundall's local damping (`damping.model = "local"`, alpha = 0.7: kernels/integrate.cuh
+/// `bdem_acceleration_local`, the transcription of src/damping.rs `local_force` and
+/// src/system.rs `evaluate`) follows the CPU bit for bit, fused and with the pair pass,
+/// over 200 record intervals of the small preset (bond breaks included).
+#[test]
+fn emulated_local_damping_follows_the_cpu_bit_for_bit() {
+    let Some(k) = skip::or_skip(kernels()) else { return };
+    let d = deck(&["damping.model=local", "damping.gamma=0.7"]);
+    let c0 = started(&d);
+    assert_eq!(c0.system.local_damping, 0.7);
+    let n = 200;
+    let cpu = cpu_records(c0.clone(), &d, 1 + n);
+    for pair_pass in [false, true] {
+        let opts = GpuOptions { max_steps: Some(n as u64 * c0.interval), pair_pass: Some(pair_pass), ..GpuOptions::default() };
+        let e = emulate_with(k, vec![c0.clone()], &[&d], opts).remove(0).unwrap();
+        let what = if pair_pass { "cpu vs emulated pair pass, local damping" } else { "cpu vs emulated kernels, local damping" };
+        assert_same_state(&cpu, &e, what);
+        assert_same_records(&cpu, &e, 1e-12, what);
+    }
+}
+
 /// The neighbour loops of bdem_step without the prefetch of the next slot
 /// (BDEM_STEP_PREFETCH=0, the other setting of the tuning knob the device benchmark
 /// times) follow the CPU bit for bit too, rebuilds and breaks included.

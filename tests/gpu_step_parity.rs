@@ -102,6 +102,24 @@ fn trajectory_matches_the_cpu_bit_for_bit() {
     assert_same_records(&g, &two, 0.0, "gpu fused vs pair pass");
 }
 
+/// Cundall's local damping on the device: 200 record intervals of the small preset with
+/// `damping.model = "local"` (alpha = 0.7), both step forms bit for bit the CPU's.
+#[test]
+fn local_damping_matches_the_cpu_bit_for_bit() {
+    if !gpu_or_skip() {
+        return;
+    }
+    let d = deck(&["damping.model=local", "damping.gamma=0.7"]);
+    let c0 = started(&d);
+    let k = 200;
+    let cpu = cpu_records(c0.clone(), &d, 1 + k);
+    let [g, two] = both_step_forms(&c0, &d, k as u64 * c0.interval);
+    assert_same_state(&cpu, &g, "cpu vs gpu, local damping");
+    assert_same_records(&cpu, &g, 1e-12, "cpu vs gpu, local damping");
+    assert_same_state(&cpu, &two, "cpu vs gpu pair pass, local damping");
+    assert_same_records(&g, &two, 0.0, "gpu fused vs pair pass, local damping");
+}
+
 /// A short run with many rebuilds (`rebuild_heavy_deck`: 200 record intervals, 8800 steps,
 /// 54 rebuilds, 4 bond breaks on the CPU): the multi-thread maintain block (binning, scan,
 /// list rebuild with history, the record's tree) as on the device, bit for bit the CPU's

@@ -88,5 +88,7 @@ fn local_damping_gamma_must_be_a_fraction() {
     )
     .unwrap();
     assert_eq!(ok.damping().local_alpha(), 0.7);
-    assert!(bdem::backend::cuda_supports(&ok).unwrap_err().contains("--backend cpu"));
+    // The kernels have it too (kernels/integrate.cuh, bdem_acceleration_local;
+    // tests/gpu_emulation.rs and tests/gpu_step_parity.rs prove them the CPU's bits).
+    assert!(bdem::backend::cuda_supports(&ok).is_ok());
 }

@@ -108,6 +108,9 @@ pub struct SampleParams {
     pub max_overlap: Real,
     /// Largest rms speed allowed at a record (m/s).
     pub max_rms: Real,
+    /// alpha of Cundall's local damping (-; `damping.model = "local"`, else 0 and the
+    /// viscous coefficients of `Batch::damping` apply).
+    pub local_alpha: Real,
     /// Steps between records.
     pub interval: u64,
     /// Steps at most in this run.
@@ -573,6 +576,7 @@ pub fn build(comps: &[&Compression], setups: &[SampleSetup]) -> Result<HostBatch
             stop_window: setup.stop_window,
             max_overlap: setup.limits.0,
             max_rms: setup.limits.1,
+            local_alpha: sys.local_damping,
             interval: c.interval,
             max_steps: setup.max_steps,
             p0: p0 as u32,

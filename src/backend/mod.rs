@@ -216,15 +216,12 @@ pub fn resolve(choice: BackendChoice) -> Result<ResolvedBackend, String> {
     }
 }
 
-/// Whether the CUDA kernels can run this deck: everything but `damping.model = "local"`
-/// (Cundall's local damping is in the CPU engine only so far, src/damping.rs). `Err` says
-/// why, in words for the user.
-pub fn cuda_supports(deck: &crate::deck::Deck) -> Result<(), String> {
-    if deck.damping.model == crate::damping::DampingModel::Local {
-        return Err("damping.model = \"local\" runs on the CPU backend only for now (the CUDA kernels have the \
-                    viscous forms): use --backend cpu"
-            .into());
-    }
+/// Whether the CUDA kernels can run this deck. Today every deck the CPU engine runs:
+/// the last form they lacked, Cundall's local damping (`damping.model = "local"`), joined
+/// them on 2026-12-21 (kernels/integrate.cuh `bdem_acceleration_local`). The one place a
+/// form the kernels do not have must be refused: `Err` says why, in words for the user, and
+/// [`for_deck`] then falls back to the CPU under `--backend auto`.
+pub fn cuda_supports(_deck: &crate::deck::Deck) -> Result<(), String> {
     Ok(())
 }
 

@@ -538,7 +538,7 @@ fn report_md(
 
     // Figures.
     let _ = write!(o, "\n{}", super::eforms::section(spec, all_rows).trim_end());
-    let _ = write!(o, "\n\n{}", super::quasistatic::section(all_rows).trim_end());
+    let _ = write!(o, "\n\n{}\n", super::quasistatic::section(all_rows).trim_end());
     let _ = writeln!(o, "\n## Figures\n");
     if figs.is_empty() {
         let _ = writeln!(o, "No figure could be drawn yet.");

@@ -2,8 +2,8 @@
 //! code (nothing is copied from LIGGGHTS' examples), the run of the `liggghts` binary in
 //! a work folder, and the parser of its dump at full precision.
 //!
-//! How the deck makes LIGGGHTS-PUBLIC 3.8.0 compute bdem's law (measured, see the
-//! project notes `liggghts.md`):
+//! How the deck makes LIGGGHTS-PUBLIC 3.8.0 compute bdem's law (measured; see
+//! validation/README.md, "How LIGGGHTS computes bdem's law"):
 //!
 //! * `pair_style gran model hooke/stiffness tangential history tangential_damping off`
 //!   with `kn`, `kt` absolute (N/m), `gamman = gammat = 0` (no damping) and

@@ -3,8 +3,8 @@
 //! same positions, radii, walls and bonds (our own generators; nothing is copied from the
 //! peers).
 //!
-//! * LIGGGHTS, in its harmonic-bond form (the project notes `liggghts.md`, sections 3, 4
-//!   and 7): `atom_style hybrid granular molecular`, the bonds as `bond_style harmonic`
+//! * LIGGGHTS, in its harmonic-bond form (validation/README.md, "How LIGGGHTS computes
+//!   bdem's law" and "The peers in the side-by-side benchmark"): `atom_style hybrid granular molecular`, the bonds as `bond_style harmonic`
 //!   with K = k_n / 2 and r0 = R_i + R_j (one bond type per distinct r0), the sample in
 //!   molecule 1 with `neigh_modify exclude molecule free` (LIGGGHTS' bonded sample has no
 //!   granular pairs inside the molecule and no bond tangential spring or breakage), the

@@ -3,7 +3,7 @@
 //! and the parser of the output file it writes at full precision (Python `repr`).
 //!
 //! How the script makes YADE 2023.02a (Debian `yade`) compute bdem's bonded law
-//! (measured, see the project notes `yade.md`):
+//! (measured; validation/README.md, "How YADE computes bdem's law"):
 //!
 //! * One `CohFrictMat` per particle with `young = k_n / R` and `poisson = k_t / k_n`:
 //!   `Ip2_CohFrictMat_CohFrictMat_CohFrictPhys` then gives every contact kn = k_n and

@@ -1,4 +1,4 @@
-// bdem: velocity Verlet of eq. (2), MODEL.md §4, as device functions: the transcription of
+// bdem: velocity Verlet of eq. (2), docs/model.md §4, as device functions: the transcription of
 // src/integrate.rs (same operations, same order, so that with --fmad=false every double
 // rounds as on the CPU).
 #pragma once

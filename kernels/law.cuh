@@ -1,4 +1,4 @@
-// bdem: the contact and bond law of MODEL.md §3 as a CUDA device function.
+// bdem: the contact and bond law of docs/model.md §3 as a CUDA device function.
 //
 // This is a line-by-line transcription of `evaluate_pair` in src/law/pair.rs, with
 // `rotate_spring` and `coulomb_limit` of src/law/tangential.rs and the checks of
@@ -197,7 +197,7 @@ __device__ __forceinline__ void bdem_set_outcome(PairOutcome* out, vec2 force, d
 
 // ---- src/law/pair.rs: evaluate_pair ----
 
-// Evaluates the law of MODEL.md §3 for one pair in one step and updates its history `st`.
+// Evaluates the law of docs/model.md §3 for one pair in one step and updates its history `st`.
 // d = r_i - r_j (m), radius_sum = R_i + R_j (m), v_rel = v_i - v_j (m/s), tau the time
 // step (s). See the Rust documentation of `evaluate_pair` for the order of the checks.
 __device__ __forceinline__ void bdem_evaluate_pair(const ContactParams* p, vec2 d, double radius_sum,

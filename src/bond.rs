@@ -1,4 +1,4 @@
-//! The bond list (MODEL.md §3): bonds are created once, after packing, and only ever
+//! The bond list (docs/model.md §3.4): bonds are created once, after packing, and only ever
 //! break afterwards.
 //!
 //! A bond is formed for every pair of bondable (material) particles with

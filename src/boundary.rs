@@ -1,4 +1,4 @@
-//! Wall particles (MODEL.md §5).
+//! Wall particles (docs/model.md §5).
 //!
 //! The box is [0, w] x [0, H] between the walls' inner surfaces. Walls are rows of
 //! fixed particles of radius R_w (default R_min) spaced s = `spacing_over_diameter` x 2 R_w

@@ -1,4 +1,4 @@
-//! Global viscous damping, the term -c_i v_i of eq. (1) (MODEL.md §2).
+//! Global viscous damping, the term -c_i v_i of eq. (1) (docs/model.md §2.3).
 //!
 //! Three forms, all evaluated with the half-step velocity v^{n+1/2} (as YADE and
 //! LIGGGHTS do):

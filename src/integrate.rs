@@ -1,4 +1,4 @@
-//! Velocity Verlet, eq. (2) of MODEL.md §4, with forces evaluated as f(r, v):
+//! Velocity Verlet, eq. (2) of docs/model.md §4, with forces evaluated as f(r, v):
 //!
 //! ```text
 //! r^{n+1}   = r^n + tau v^n + tau^2/2 f^n/m        (= r^n + tau v^{n+1/2})
@@ -8,7 +8,8 @@
 //! ```
 //! Every velocity-dependent term (damping, the tangential increment v_t tau) sees
 //! v^{n+1/2}. For position-only forces this is the same trajectory as YADE's leapfrog and
-//! LIGGGHTS' `fix nve` (see the project notes).
+//! LIGGGHTS' `fix nve` (validation/README.md, "How LIGGGHTS computes bdem's law" and "How
+//! YADE computes bdem's law").
 //!
 //! Prescribed particles (walls) move as r += tau v with their velocity held fixed.
 

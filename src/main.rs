@@ -57,7 +57,7 @@ enum Command {
     /// (LIGGGHTS and YADE). Prints the table, writes the report, exits 1 if a check fails.
     Validate(ValidateArgs),
     /// Parameter studies: `bdem study run paper` runs the paper's 400-run experiment
-    /// (MODEL.md §8), resumable and shardable; status, merge, report, show.
+    /// (docs/model.md §8), resumable and shardable; status, merge, report, show.
     Study(bdem::study::cli::StudyArgs),
 }
 

@@ -1,7 +1,7 @@
 //! Scalar and vector types used everywhere in the engine.
 //!
 //! The rest of the code never spells the precision or the dimension: it uses [`Real`]
-//! and [`Vec2`]. bdem is two-dimensional (MODEL.md §2: particles move in the x-y plane),
+//! and [`Vec2`]. bdem is two-dimensional (docs/model.md §2: particles move in the x-y plane),
 //! in double precision.
 
 use serde::{Deserialize, Serialize};

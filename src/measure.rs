@@ -1,4 +1,4 @@
-//! Measurements of MODEL.md §7: strain, the derived strength sigma_c and Young's modulus E.
+//! Measurements of docs/model.md §7: strain, the derived strength sigma_c and Young's modulus E.
 //!
 //! The stress tensors themselves come from [`crate::system::System::material_stress`]
 //! (Potyondy & Cundall average over the sample) and the top-wall reaction.

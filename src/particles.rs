@@ -1,7 +1,7 @@
 //! Particle storage: structure-of-arrays, material particles first, then wall particles.
 //!
-//! A particle is a disc-centred sphere (MODEL.md §2): it moves in the x-y plane, does not
-//! rotate, and has the 3D mass m = 4/3 pi R^3 rho. Wall particles (MODEL.md §5) are not
+//! A particle is a disc-centred sphere (docs/model.md §2): it moves in the x-y plane, does not
+//! rotate, and has the 3D mass m = 4/3 pi R^3 rho. Wall particles (docs/model.md §5) are not
 //! integrated: their velocity is prescribed (zero for fixed walls, (0, -v_top) for the
 //! top wall) and they are never bonded.
 
@@ -9,7 +9,7 @@ use crate::math::{Real, Vec2};
 use std::f64::consts::PI;
 
 /// Which group a particle belongs to. Material particles are [`Group::Material`]; the
-/// others are the four walls of the box (MODEL.md §5).
+/// others are the four walls of the box (docs/model.md §5).
 #[repr(u8)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Group {
@@ -48,7 +48,7 @@ pub struct ParticleSpec {
     pub mass: Real,
     /// How it moves.
     pub motion: Motion,
-    /// Whether it can hold bonds (material particles: yes; walls: never, MODEL.md §3).
+    /// Whether it can hold bonds (material particles: yes; walls: never, docs/model.md §3).
     pub bondable: bool,
     /// Its group.
     pub group: Group,
@@ -81,7 +81,7 @@ impl ParticleSpec {
     }
 }
 
-/// Mass of a sphere, 4/3 pi R^3 rho (kg), MODEL.md §2.
+/// Mass of a sphere, 4/3 pi R^3 rho (kg), docs/model.md §2.
 pub fn sphere_mass(radius: Real, density: Real) -> Real {
     4.0 / 3.0 * PI * radius * radius * radius * density
 }

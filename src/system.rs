@@ -1,4 +1,4 @@
-//! The simulated system and one time step (MODEL.md §2-§5 put together).
+//! The simulated system and one time step (docs/model.md §2-§5 put together).
 //!
 //! Data flow of [`System::step`]:
 //! 1. half kick and drift of every dynamic particle, drift of prescribed ones (eq. 2);
@@ -318,7 +318,7 @@ impl System {
             });
     }
 
-    /// Forms the bonds of MODEL.md §3 once: every listed pair of two bondable particles
+    /// Forms the bonds of docs/model.md §3 once: every listed pair of two bondable particles
     /// with delta > -d_crit gets a bond with xi = 0. Returns the number formed.
     ///
     /// Panics if bonds were already formed (they are formed once, never again).
@@ -373,7 +373,7 @@ impl System {
     }
 
     /// The Potyondy & Cundall sum S = -sum_p sum_c sym[(x^c - x^p) (x) f^c] over the
-    /// particles p selected by `include` (MODEL.md §7), in N m; the average stress is
+    /// particles p selected by `include` (docs/model.md §7), in N m; the average stress is
     /// S / V. Compression is positive. The contact point x^c is the middle of the overlap
     /// (or gap) on the line of centres: x^c = r_i - (R_i - delta/2) n_ij.
     pub fn pc_stress_sum(&self, include: impl Fn(usize) -> bool) -> Tensor2 {

@@ -1,4 +1,4 @@
-//! The time-step bound of MODEL.md §4 (Hardy et al. 2009, eq. (3)).
+//! The time-step bound of docs/model.md §4 (Hardy et al. 2009, eq. (3)).
 //!
 //! tau < 0.2 D_min / V_p with V_p = sqrt(E / rho) and, as the project reads the paper's
 //! one-dimensional view, E = k_max / D_min (a spring k_max across a cell of side D_min).
@@ -57,7 +57,7 @@ impl TimeStepBound {
     pub fn explain(&self) -> String {
         format!(
             "tau_max = 0.2 D_min / V_p = {:.4e} s, with D_min = 2 R_min = {:.4e} m, V_p = sqrt(E/rho) = {:.4e} m/s, \
-             E = k_max / D_min = {:.4e} Pa (k_max = {:.4e} N/m), rho = {} kg/m^3 (MODEL.md §4, eq. 3)",
+             E = k_max / D_min = {:.4e} Pa (k_max = {:.4e} N/m), rho = {} kg/m^3 (docs/model.md §4, eq. 3)",
             self.tau_max_s,
             self.d_min_m,
             self.p_wave_speed_m_per_s,

@@ -5,10 +5,10 @@
 //!
 //! * a non-finite position or velocity (NaN or infinity);
 //! * an overlap delta > `watchdog.max_overlap_over_r_min` x R_min (default 0.5): the
-//!   method assumes overlaps much smaller than the radii (MODEL.md §2);
+//!   method assumes overlaps much smaller than the radii (docs/model.md §2.4);
 //! * runaway kinetic energy: the rms speed of the material particles above
 //!   `watchdog.max_rms_speed_over_p_wave` x V_p (default 0.05; V_p = sqrt(E/rho) of
-//!   MODEL.md §4, about 4900 m/s for the paper preset, while a quasi-static test moves at
+//!   docs/model.md §4, about 4900 m/s for the paper preset, while a quasi-static test moves at
 //!   m/s), or the kinetic energy growing more than tenfold at each of 5 successive checks
 //!   while the rms speed exceeds 10 m/s (growth without input: a bond-break snap raises
 //!   the kinetic energy for a few checks, to an rms speed of about 4 m/s in the paper

@@ -3,7 +3,7 @@
 //! the same radii, the same bonds, the same breaks at the same steps and the same curve.
 //!
 //! Reference: the deposition-order run itself (a closed-form statement: a permutation of
-//! the particles leaves every equation of MODEL.md unchanged). Only the order of each
+//! the particles leaves every equation of docs/model.md unchanged). Only the order of each
 //! particle's force sum differs, i.e. rounding, of relative size ~1e-16 per step, which
 //! the dynamics carries over the ~1e5 steps of settling, relaxation and compression.
 //! Measured on this case (2026-12-20; the `small` preset to eps = 0.03, 9 breaks): stress

@@ -82,7 +82,7 @@ impl Default for Deck {
     }
 }
 
-/// `[sample]`: particles and box (MODEL.md §2, §8, Table 1).
+/// `[sample]`: particles and box (docs/model.md §2, §8.1: Table 1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Sample {
@@ -127,7 +127,7 @@ impl Sample {
     }
 }
 
-/// `[contact]`: the law of MODEL.md §3.
+/// `[contact]`: the law of docs/model.md §3.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Contact {
@@ -198,7 +198,7 @@ impl Default for Gravity {
     }
 }
 
-/// `[time]`: the time step (MODEL.md §4).
+/// `[time]`: the time step (docs/model.md §4).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Time {
@@ -215,7 +215,7 @@ impl Default for Time {
     }
 }
 
-/// `[neighbor]`: the Verlet list (MODEL.md §6).
+/// `[neighbor]`: the Verlet list (docs/model.md §6).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Neighbor {
@@ -229,7 +229,7 @@ impl Default for Neighbor {
     }
 }
 
-/// `[walls]`: the wall particles (MODEL.md §5).
+/// `[walls]`: the wall particles (docs/model.md §5).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Walls {
@@ -280,7 +280,7 @@ impl ParticleOrder {
     }
 }
 
-/// `[packing]`: protocol steps (1)-(3) of MODEL.md §8.
+/// `[packing]`: protocol steps 1-3 of docs/model.md §8.2.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Packing {
@@ -312,7 +312,7 @@ impl Default for Packing {
     }
 }
 
-/// Confinement of the compression test (MODEL.md §5).
+/// Confinement of the compression test (docs/model.md §5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Confinement {
@@ -337,7 +337,7 @@ pub struct Loading {
     pub eps_max: Real,
     /// If > 0, compression also stops once the stress has fallen below this fraction of
     /// the highest stress so far: "until the stress has dropped well past the peak"
-    /// (MODEL.md §8, step 5). 0 runs to eps_max (-, default 0.6).
+    /// (docs/model.md §8.2, step 5). 0 runs to eps_max (-, default 0.6).
     pub stop_below_peak_fraction: Real,
     /// Strain over which the stress must stay below `stop_below_peak_fraction` x peak
     /// before compression stops, so a transient dip (a snap after a few bonds break) does
@@ -364,7 +364,7 @@ impl Default for Loading {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum StressSource {
-    /// The P&C average stress from contacts (default, MODEL.md §7).
+    /// The P&C average stress from contacts (default, docs/model.md §7).
     Contacts,
     /// The top wall's reaction over w t.
     Wall,
@@ -393,7 +393,7 @@ pub struct WatchdogSection {
     /// Largest allowed overlap as a fraction of R_min (-, default 0.5).
     pub max_overlap_over_r_min: Real,
     /// Largest allowed rms speed of the material as a fraction of the P-wave speed of
-    /// MODEL.md §4 (-, default 0.05).
+    /// docs/model.md §4 (-, default 0.05).
     pub max_rms_speed_over_p_wave: Real,
 }
 

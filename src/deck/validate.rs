@@ -52,7 +52,7 @@ pub enum DeckError {
         /// What is wrong.
         message: String,
     },
-    /// The configured time step exceeds the bound of MODEL.md §4.
+    /// The configured time step exceeds the bound of docs/model.md §4.
     #[error(
         "deck key `{key}` gives a time step tau = {dt:.4e} s above the stability bound {bound:.4e} s; {explain}. \
          Lower it, or pass --allow-unstable-dt to run anyway"

@@ -1,4 +1,4 @@
-//! The contact and bond law of MODEL.md §3, as pure functions over plain parameters.
+//! The contact and bond law of docs/model.md §3, as pure functions over plain parameters.
 //!
 //! * [`normal`]: the normal force f_n(delta) with k_r, k_a and the bond length d_crit.
 //! * [`tangential`]: the tangential spring xi, its rotation into the new contact plane and

@@ -1,4 +1,4 @@
-//! Normal force of MODEL.md §3.
+//! Normal force of docs/model.md §3.
 //!
 //! With delta = R_i + R_j - |r_i - r_j| (m; > 0 overlap, < 0 gap):
 //!
@@ -33,7 +33,7 @@ pub fn bonded_normal_force(delta: Real, k_r: Real, k_a: Real) -> Real {
     }
 }
 
-/// True when a bond breaks in tension: delta <= -d_crit (MODEL.md §3; the comparison is
+/// True when a bond breaks in tension: delta <= -d_crit (docs/model.md §3; the comparison is
 /// non-strict, as the model states).
 #[inline(always)]
 pub fn bond_breaks_in_tension(delta: Real, d_crit: Real) -> bool {

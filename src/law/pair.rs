@@ -1,4 +1,4 @@
-//! The pair evaluator: one pair, one time step, MODEL.md §3 in full.
+//! The pair evaluator: one pair, one time step, docs/model.md §3 in full.
 //!
 //! This is the one function both backends implement (Rust here, CUDA in
 //! `kernels/law.cuh`); the parity test feeds both the same random states.
@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum RotationRule {
-    /// Project onto the new plane and rescale to the old length (MODEL.md §3, the
+    /// Project onto the new plane and rescale to the old length (docs/model.md §3, the
     /// paper's rule; default).
     #[default]
     KeepNorm = 0,
@@ -90,7 +90,7 @@ pub struct PairOutcome {
     pub broke: Option<BreakMode>,
 }
 
-/// Evaluates the law of MODEL.md §3 for one pair in one step, updating its history.
+/// Evaluates the law of docs/model.md §3 for one pair in one step, updating its history.
 ///
 /// Inputs: `d = r_i - r_j` (m), `radius_sum = R_i + R_j` (m), `v_rel = v_i - v_j` (m/s,
 /// the half-step velocities v^{n+1/2} of eq. (2)), `tau` the time step (s; 0 evaluates the

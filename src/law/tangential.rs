@@ -1,4 +1,4 @@
-//! Tangential spring of MODEL.md §3 (Luding 2008).
+//! Tangential spring of docs/model.md §3 (Luding 2008).
 //!
 //! The spring xi (m) lives in the contact plane. Each step it is first turned into the
 //! plane of the new normal n, then incremented by the tangential relative velocity:
@@ -67,7 +67,7 @@ pub fn coulomb_limit(xi: Vec2, k_t: Real, mu: Real, f_n: Real) -> Coulomb {
     Coulomb { force: f_t, xi: f_t * (-1.0 / k_t), sliding: true }
 }
 
-/// True when a bond breaks in shear: |xi| >= d_crit (MODEL.md §3; non-strict).
+/// True when a bond breaks in shear: |xi| >= d_crit (docs/model.md §3; non-strict).
 #[inline(always)]
 pub fn bond_breaks_in_shear(xi: Vec2, d_crit: Real) -> bool {
     xi.norm2() >= d_crit * d_crit

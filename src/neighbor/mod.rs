@@ -1,4 +1,4 @@
-//! Neighbour search (MODEL.md §6): a cell grid and a Verlet pair list with a skin.
+//! Neighbour search (docs/model.md §6): a cell grid and a Verlet pair list with a skin.
 //!
 //! * [`grid`]: square cells of side h = 2 R_max + d_crit + skin, filled by a parallel sort
 //!   of (cell, particle) keys: no serial first fill, no data race.

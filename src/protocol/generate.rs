@@ -1,4 +1,4 @@
-//! Radii of the sample (MODEL.md §2): R_i uniform in [R_min, R_max].
+//! Radii of the sample (docs/model.md §2): R_i uniform in [R_min, R_max].
 //!
 //! The random stream is ChaCha8 seeded with the deck's seed (rand_chacha's stream is
 //! fixed across platforms and versions of the crate), so a seed names one sample.

@@ -1,4 +1,4 @@
-//! The numerical experiment of MODEL.md §8, step by step.
+//! The numerical experiment of docs/model.md §8, step by step.
 //!
 //! 1. draw radii uniform in [R_min, R_max] ([`generate`]);
 //! 2. place them densely by sequential drop-and-roll deposition ([`deposition`]), put them

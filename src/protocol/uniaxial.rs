@@ -1,4 +1,4 @@
-//! The uniaxial compression test of MODEL.md §8, from a deck to a stress-strain curve.
+//! The uniaxial compression test of docs/model.md §8, from a deck to a stress-strain curve.
 
 use super::deposition::{deposit, DepositionBox, DepositionError, Disc};
 use super::generate::{draw_radii, sample_rng};

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-/// `bdem study`: the numerical experiment of MODEL.md §8 (and any other study file).
+/// `bdem study`: the numerical experiment of docs/model.md §8 (and any other study file).
 #[derive(Args, Debug)]
 pub struct StudyArgs {
     /// What to do.

@@ -1,4 +1,4 @@
-//! `bdem study`: the paper's numerical experiment (MODEL.md §8) and any other parameter
+//! `bdem study`: the paper's numerical experiment (docs/model.md §8) and any other parameter
 //! study, as a resumable, shardable set of runs.
 //!
 //! * [`spec`]: study files (base deck, axes, realizations, figures, regressions), the

@@ -88,7 +88,7 @@ pub const MAX_RUNS: usize = 1_000_000;
 /// (name, description, TOML text) of every embedded study.
 pub const STUDIES: &[(&str, &str, &str)] = &[(
     "paper",
-    "the numerical experiment of MODEL.md §8: 80 combinations of d_crit, k_t/k_r and mu, 5 realizations each \
+    "the numerical experiment of docs/model.md §8: 80 combinations of d_crit, k_t/k_r and mu, 5 realizations each \
      (400 runs of the paper preset, 4000 particles)",
     include_str!("studies/paper.toml"),
 )];
@@ -975,7 +975,7 @@ mod tests {
         StudySpec::load("paper").unwrap()
     }
 
-    /// The paper study is the experiment of MODEL.md §8: 4 x 5 x 4 combinations, 5
+    /// The paper study is the experiment of docs/model.md §8: 4 x 5 x 4 combinations, 5
     /// realizations, 400 runs with distinct ids, seeds 1..=5 shared by every combination.
     /// `e_form` takes the three forms, refuses others naming the key, and is left out of
     /// the resolved study when it is the default (older folders' study.toml still match).

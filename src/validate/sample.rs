@@ -367,7 +367,7 @@ pub fn run_bdem_sample(case: &Case) -> Result<BdemRun, ValidateError> {
 /// spring (and its contact flag, so `fix contact/history` carries it over neighbour-list
 /// builds), and if it closes again it resumes from that spring plus v_t tau
 /// (`pair_gran_base.h` L356-420, `tangential_model_history.h` `surfacesClose`). bdem
-/// clears the spring when a contact opens (MODEL.md §3). With f > 1 the spring is zeroed
+/// clears the spring when a contact opens (docs/model.md §3). With f > 1 the spring is zeroed
 /// at the first step the pair is open, as in bdem, provided that step's gap is inside the
 /// band: gap <= |v_rel| tau < (f - 1)(R_i + R_j). f = 1.01 gives a band of 0.2 um for the
 /// smallest pair of 10 um particles, which a gap opening in one step (tau ~ 1e-9 s) reaches

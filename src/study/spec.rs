@@ -191,7 +191,7 @@ pub struct StudySpec {
     pub version: u32,
     /// Name of the study (default output folder `out/study/<name>`).
     pub name: String,
-    /// Free text.
+    /// Free text; not part of the experiment ([`StudySpec::same_experiment`]).
     #[serde(default)]
     pub description: String,
     /// Realizations per combination (1 ..= 10000).
@@ -521,6 +521,14 @@ fn deck_from_table(t: &toml::Table, context: &str) -> Result<Deck, StudyError> {
 }
 
 impl StudySpec {
+    /// Whether `other` is the same experiment: every key equal but the free-text
+    /// `description` (a study folder stays resumable when only the words about it
+    /// change).
+    pub fn same_experiment(&self, other: &StudySpec) -> bool {
+        let strip = |s: &StudySpec| StudySpec { description: String::new(), ..s.clone() };
+        strip(self) == strip(other)
+    }
+
     /// Parses and validates a study; `dir` is where a `base.file` is looked up.
     pub fn from_toml(text: &str, origin: &str, dir: Option<&Path>) -> Result<StudySpec, StudyError> {
         let value: toml::Value = toml::from_str(text)
@@ -970,6 +978,18 @@ fn axis_value(base: &toml::Table, key: &str, v: f64) -> Result<toml::Value, Stri
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The description is words about the study, not the study: two specs that differ only
+    /// there are the same experiment (a folder stays resumable); any other key differs.
+    #[test]
+    fn same_experiment_ignores_only_the_description() {
+        let a = StudySpec::load("paper").unwrap();
+        let mut b = a.clone();
+        b.description = "other words".into();
+        assert!(a.same_experiment(&b) && a != b);
+        b.realizations += 1;
+        assert!(!a.same_experiment(&b));
+    }
 
     fn paper() -> StudySpec {
         StudySpec::load("paper").unwrap()

@@ -279,7 +279,7 @@ impl Store {
         let p = dir.join(STUDY_FILE);
         if p.exists() {
             let stored = Store::open(dir)?;
-            if stored.spec != resolved {
+            if !stored.spec.same_experiment(&resolved) {
                 let a = stored.spec.to_toml();
                 let b = resolved.to_toml();
                 let diff = a
@@ -418,7 +418,7 @@ impl Store {
     /// Returns (runs copied, runs already here).
     pub fn merge_from(&self, src: &Path, runs: &[RunSpec]) -> Result<(usize, usize), StudyError> {
         let other = Store::open(src)?;
-        if other.spec != self.spec {
+        if !other.spec.same_experiment(&self.spec) {
             return Err(StudyError::Other(format!(
                 "{} holds another study than {} (their study.toml differ): only shards of one study can be merged",
                 src.display(),

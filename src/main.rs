@@ -657,7 +657,19 @@ fn cmd_validate(a: ValidateArgs) -> Result<()> {
     Ok(())
 }
 
+/// A closed stdout (`bdem study status DIR | head`) ends the process quietly, as it does
+/// any Unix filter, instead of panicking in `println!`: the default action of SIGPIPE,
+/// which Rust's runtime sets to "ignore" before `main`.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: signal(2) with a valid signal number and SIG_DFL, before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() {
+    restore_sigpipe();
     let cli = Cli::parse();
     let r = match cli.command {
         Command::Run(a) => cmd_run(a),

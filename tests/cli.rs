@@ -216,3 +216,24 @@ fn study_gpus_option_is_checked_before_anything_runs() {
     assert!(!e.contains("panicked"), "{e}");
     assert!(!out.join("results.csv").exists());
 }
+
+/// A reader that stops reading (`bdem presets | head -0`) ends bdem quietly, as any Unix
+/// filter: killed by SIGPIPE (or done, if it wrote all before the pipe closed), never a
+/// panic of `println!` on stderr.
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_ends_bdem_without_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_bdem"))
+        .args(["study", "show", "paper"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("bdem runs");
+    drop(child.stdout.take()); // the reader is gone before bdem writes
+    let out = child.wait_with_output().expect("bdem ends");
+    let err = text(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.status.success() || out.status.signal() == Some(13), "{:?}: {err}", out.status);
+}

@@ -4,7 +4,7 @@
 //! report's section: how many runs each form gives a modulus for, why the others do not,
 //! and whether E grows with each axis under each form.
 
-use super::figures::read_curve;
+use super::figures::read_run_curve;
 use super::regression::{distinct, ols};
 use super::spec::same_value;
 use super::store::{RunRow, Store};
@@ -16,16 +16,21 @@ pub const FORMS: [&str; 3] = ["band", "set", "initial"];
 
 /// Fills each row's [`RunRow::e_forms`] from its `stress_strain.csv` (the forms of runs
 /// stored before these columns existed, and a check of those stored since: the curve's
-/// reals round-trip, so the numbers are the run's). Rows whose curve cannot be read keep
-/// what they have.
+/// reals round-trip, so the numbers are the run's), and from the same read of the curve
+/// its quasi-static indicator ([`RunRow::wall_imbalance`] at the peak found for the forms,
+/// [`super::quasistatic::at`]; [`RunRow::bottom_wall_recorded`]). Rows whose curve
+/// cannot be read keep what they have.
 pub fn fill(store: &Store, rows: &mut [RunRow]) {
     let source = store.spec.base_deck().map(|d| d.measure.stress_source).unwrap_or(crate::deck::StressSource::Contacts);
     for r in rows.iter_mut() {
-        if let Ok((eps, mpa)) = read_curve(&store.run_dir(&r.id), source) {
-            let pa: Vec<f64> = mpa.iter().map(|s| s * 1e6).collect();
-            if let Some(p) = curve_properties(&eps, &pa) {
+        if let Ok(c) = read_run_curve(&store.run_dir(&r.id), source) {
+            r.bottom_wall_recorded = c.bottom_wall_pa.is_some();
+            let pa: Vec<f64> = c.stress_mpa.iter().map(|s| s * 1e6).collect();
+            let p = curve_properties(&c.eps, &pa);
+            if let Some(p) = &p {
                 r.e_forms = Some(p.e_forms);
             }
+            r.wall_imbalance = p.and_then(|p| super::quasistatic::at(&c, p.peak_index));
         }
     }
 }

@@ -9,29 +9,17 @@
 //! partly a rate effect. Runs recorded before bdem kept the bottom wall's force have no
 //! indicator: the section counts them and says so.
 
-use super::figures::{read_run_curve, RunCurve};
-use super::store::{RunRow, Store};
-use crate::measure::{curve_properties, wall_imbalance, QUASI_STATIC_LIMIT};
+use super::figures::RunCurve;
+use super::store::RunRow;
+use crate::measure::{wall_imbalance, QUASI_STATIC_LIMIT};
 use std::fmt::Write as _;
 
-/// The indicator at the curve's peak (of the study's stress), None when undefined.
-pub fn at_peak(c: &RunCurve) -> Option<f64> {
+/// The indicator at record `peak` of a curve (the study stress's maximum,
+/// [`crate::measure::CurveProperties::peak_index`]), None when undefined. Each row's is set
+/// by [`super::eforms::fill`], which reads every curve once for both.
+pub fn at(c: &RunCurve, peak: usize) -> Option<f64> {
     let bottom = c.bottom_wall_pa.as_ref()?;
-    let pa: Vec<f64> = c.stress_mpa.iter().map(|s| s * 1e6).collect();
-    let pk = curve_properties(&c.eps, &pa)?.peak_index;
-    wall_imbalance(*c.top_wall_pa.get(pk)?, *bottom.get(pk)?)
-}
-
-/// Sets each row's [`RunRow::wall_imbalance`] and [`RunRow::bottom_wall_recorded`] from
-/// its curve (rows whose curve cannot be read keep what they have).
-pub fn fill(store: &Store, rows: &mut [RunRow]) {
-    let source = store.spec.base_deck().map(|d| d.measure.stress_source).unwrap_or(crate::deck::StressSource::Contacts);
-    for r in rows.iter_mut() {
-        if let Ok(c) = read_run_curve(&store.run_dir(&r.id), source) {
-            r.bottom_wall_recorded = c.bottom_wall_pa.is_some();
-            r.wall_imbalance = at_peak(&c);
-        }
-    }
+    wall_imbalance(*c.top_wall_pa.get(peak)?, *bottom.get(peak)?)
 }
 
 /// The runs above the limit, largest first.
@@ -112,7 +100,10 @@ mod tests {
     #[test]
     fn at_the_peak_record() {
         let c = curve(Some(vec![0.0, 5e6, 1.8e7, 0.0]));
-        assert_eq!(at_peak(&c), Some(0.2e7 / 2e7));
-        assert_eq!(at_peak(&curve(None)), None);
+        let pa: Vec<f64> = c.stress_mpa.iter().map(|s| s * 1e6).collect();
+        let pk = crate::measure::curve_properties(&c.eps, &pa).unwrap().peak_index;
+        assert_eq!(pk, 2);
+        assert_eq!(at(&c, pk), Some(0.2e7 / 2e7));
+        assert_eq!(at(&curve(None), pk), None);
     }
 }

@@ -116,7 +116,7 @@ pub struct RunRow {
     pub e_forms: Option<crate::measure::EForms>,
     /// The quasi-static indicator at the peak ([`crate::measure::wall_imbalance`], -), not
     /// stored in `result.json` either: from the run's summary, or from its curve at report
-    /// time ([`super::quasistatic::fill`]); None when undefined or not recorded.
+    /// time ([`super::eforms::fill`]); None when undefined or not recorded.
     #[serde(skip)]
     pub wall_imbalance: Option<f64>,
     /// Whether the run's curve has the bottom wall's stress (runs stored before bdem

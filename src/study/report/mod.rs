@@ -80,7 +80,6 @@ pub fn build(store: &Store) -> Result<Built, String> {
     let runs = spec.expand().map_err(|e| e.to_string())?;
     let mut rows = store.rows(&runs);
     super::eforms::fill(store, &mut rows);
-    super::quasistatic::fill(store, &mut rows);
     let status = store.status(&runs);
     let dir = &store.dir;
     let p = dir.join("results.csv");

@@ -20,11 +20,15 @@
 //!    CUDA-less node the task fails at once with bdem's CUDA error, exit code 2.
 //!
 //! Without Slurm installed: with env CI set the test fails (`.ci/run` installs it);
-//! otherwise it records a skip (tests/common/skip.rs) and passes. About 3 minutes on 2
-//! cores, most of it the one-minute time limit (slurmctld checks limits every 30 s).
+//! otherwise it records a skip (tests/common/skip.rs) and passes. About 45 s on 2 cores;
+//! with BDEM_SLURM_TIME_LIMIT=1 (the time-limit phase, flaky for now: see phase 3) about 3
+//! minutes, most of it the one-minute limit (slurmctld checks limits every 30 s).
 
 #[path = "common/skip.rs"]
 mod skip;
+#[path = "common/study_dir.rs"]
+mod study_dir;
+use study_dir::complete_runs;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -223,18 +227,6 @@ fn tail(p: &Path, n: usize) -> String {
 
 fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
-
-fn complete_runs(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir.join("runs"))
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter(|e| e.path().join("result.json").exists())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// results.csv without its wall_s column, and report.md up to its wall-time section: the

@@ -7,6 +7,10 @@
 //! mu = 0, 4 realizations, compression to eps = 0.05: 8 runs of about 1.5 s each on one
 //! core.
 
+#[path = "common/study_dir.rs"]
+mod study_dir;
+use study_dir::complete_runs;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
@@ -61,18 +65,6 @@ fn table_without_wall_time(dir: &Path) -> Vec<Vec<String>> {
             row
         })
         .collect()
-}
-
-fn complete_runs(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir.join("runs"))
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter(|e| e.path().join("result.json").exists())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// The tiny study run once, uninterrupted, with 2 threads.

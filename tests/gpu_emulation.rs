@@ -19,10 +19,10 @@
 
 #[path = "common/parity.rs"]
 mod parity;
-#[path = "common/tol.rs"]
-mod tol;
 #[path = "common/skip.rs"]
 mod skip;
+#[path = "common/tol.rs"]
+mod tol;
 
 use bdem::backend::gpu_batch::{finish, plan, run_on_host, GpuOptions, HostKernels};
 use bdem::deck::Deck;
@@ -218,9 +218,14 @@ fn emulated_local_damping_follows_the_cpu_bit_for_bit() {
     let n = 200;
     let cpu = cpu_records(c0.clone(), &d, 1 + n);
     for pair_pass in [false, true] {
-        let opts = GpuOptions { max_steps: Some(n as u64 * c0.interval), pair_pass: Some(pair_pass), ..GpuOptions::default() };
+        let opts =
+            GpuOptions { max_steps: Some(n as u64 * c0.interval), pair_pass: Some(pair_pass), ..GpuOptions::default() };
         let e = emulate_with(k, vec![c0.clone()], &[&d], opts).remove(0).unwrap();
-        let what = if pair_pass { "cpu vs emulated pair pass, local damping" } else { "cpu vs emulated kernels, local damping" };
+        let what = if pair_pass {
+            "cpu vs emulated pair pass, local damping"
+        } else {
+            "cpu vs emulated kernels, local damping"
+        };
         assert_same_state(&cpu, &e, what);
         assert_same_records(&cpu, &e, 1e-12, what);
     }
@@ -514,9 +519,11 @@ fn emulated_batch_of_unequal_samples_equals_each_alone_fused_and_paired() {
     // The twin-store macro changes the pair pass only: the fused step is run once.
     let twin_on = build_with(1, &["BDEM_PAIRS_TWIN=1"]).expect("the emulation builds");
     let k_twin_on = entry_points(&twin_on).kernels;
-    for (k, pair_pass, what) in
-        [(k, false, "fused"), (k, true, "pair pass, no twin stores (the default)"), (k_twin_on, true, "pair pass, BDEM_PAIRS_TWIN=1")]
-    {
+    for (k, pair_pass, what) in [
+        (k, false, "fused"),
+        (k, true, "pair pass, no twin stores (the default)"),
+        (k_twin_on, true, "pair pass, BDEM_PAIRS_TWIN=1"),
+    ] {
         let opts = GpuOptions { max_steps: Some(steps), pair_pass: Some(pair_pass), ..GpuOptions::default() };
         let batch = emulate_with(k, starts.clone(), &refs, opts);
         for (s, (b, a)) in batch.iter().zip(&alone).enumerate() {

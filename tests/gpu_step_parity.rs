@@ -26,10 +26,10 @@
 
 #[path = "common/parity.rs"]
 mod parity;
-#[path = "common/tol.rs"]
-mod tol;
 #[path = "common/skip.rs"]
 mod skip;
+#[path = "common/tol.rs"]
+mod tol;
 
 use approx::assert_relative_eq;
 use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
@@ -171,7 +171,12 @@ fn full_run_matches_the_cpu() {
     );
     // sigma_c and E within 2 % of the larger of the two runs' values.
     assert_relative_eq!(sc.sigma_c_pa, sg.sigma_c_pa, epsilon = 0.0, max_relative = 0.02);
-    assert_relative_eq!(sc.youngs_modulus_pa.unwrap(), sg.youngs_modulus_pa.unwrap(), epsilon = 0.0, max_relative = 0.02);
+    assert_relative_eq!(
+        sc.youngs_modulus_pa.unwrap(),
+        sg.youngs_modulus_pa.unwrap(),
+        epsilon = 0.0,
+        max_relative = 0.02
+    );
     assert_eq!(rc.breaks.len(), rg.breaks.len(), "broken bonds");
     let peak = rc.records.iter().position(|r| r.sigma_yy_contacts_pa == sc.sigma_c_pa).unwrap_or(rc.records.len() - 1);
     let mut worst: Real = 0.0;
@@ -240,7 +245,12 @@ fn paper_preset_full_run_matches_the_cpu() {
         rayon::current_num_threads()
     );
     assert_relative_eq!(sc.sigma_c_pa, sg.sigma_c_pa, epsilon = 0.0, max_relative = 0.02);
-    assert_relative_eq!(sc.youngs_modulus_pa.unwrap(), sg.youngs_modulus_pa.unwrap(), epsilon = 0.0, max_relative = 0.02);
+    assert_relative_eq!(
+        sc.youngs_modulus_pa.unwrap(),
+        sg.youngs_modulus_pa.unwrap(),
+        epsilon = 0.0,
+        max_relative = 0.02
+    );
     assert!(worst <= 0.01);
 }
 

@@ -111,7 +111,11 @@ fn morton_order_is_a_relabelling_of_the_same_run() {
     assert_rel(sa.sigma_c_pa, sb.sigma_c_pa, 1e-9, "sigma_c, deposition order against Morton order");
     let (ea, eb) = (sa.youngs_modulus_pa.unwrap(), sb.youngs_modulus_pa.unwrap());
     assert_rel(ea, eb, 1e-9, "E, deposition order against Morton order");
-    println!("sigma_c {:.2e}, E {:.2e} relative", rel_to_expected(sa.sigma_c_pa, sb.sigma_c_pa), rel_to_expected(ea, eb));
+    println!(
+        "sigma_c {:.2e}, E {:.2e} relative",
+        rel_to_expected(sa.sigma_c_pa, sb.sigma_c_pa),
+        rel_to_expected(ea, eb)
+    );
 }
 
 /// A value off the list is refused with the key and the allowed values; the default is

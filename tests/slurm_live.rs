@@ -467,7 +467,11 @@ fn slurm_study_on_a_local_cluster() {
     // No run may have failed: a run cut by the limit is pending, not failed (a failed run
     // is kept failed, so the resubmission would find nothing to do; seen once in a CI
     // clone run, cause not yet known: the shard's log says).
-    assert!(mlog.contains(" 0 failed,"), "runs failed in the shard killed at its limit: {mlog}\n{}", tail(&c_dir.join("slurm/shard-1.log"), 30));
+    assert!(
+        mlog.contains(" 0 failed,"),
+        "runs failed in the shard killed at its limit: {mlog}\n{}",
+        tail(&c_dir.join("slurm/shard-1.log"), 30)
+    );
     let done_first = complete_runs(&shard).len();
     // Runs cut at the limit with a checkpoint go on from it.
     let with_ck: Vec<String> = std::fs::read_dir(shard.join("runs"))

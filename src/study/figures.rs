@@ -109,7 +109,12 @@ pub fn read_run_curve(run_dir: &Path, source: StressSource) -> Result<RunCurve, 
     })?;
     let ct = col("sigma_yy_wall_pa")?;
     let cb = find("sigma_yy_bottom_wall_pa");
-    let mut c = RunCurve { eps: Vec::new(), stress_mpa: Vec::new(), top_wall_pa: Vec::new(), bottom_wall_pa: cb.map(|_| Vec::new()) };
+    let mut c = RunCurve {
+        eps: Vec::new(),
+        stress_mpa: Vec::new(),
+        top_wall_pa: Vec::new(),
+        bottom_wall_pa: cb.map(|_| Vec::new()),
+    };
     for l in lines {
         let f: Vec<&str> = l.split(',').collect();
         let num = |k: usize| f.get(k).and_then(|x| x.parse::<f64>().ok()).ok_or(format!("bad row in {}", p.display()));

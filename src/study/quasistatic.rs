@@ -24,7 +24,8 @@ pub fn at(c: &RunCurve, peak: usize) -> Option<f64> {
 
 /// The runs above the limit, largest first.
 pub fn flagged(rows: &[RunRow]) -> Vec<&RunRow> {
-    let mut f: Vec<&RunRow> = rows.iter().filter(|r| r.wall_imbalance.is_some_and(|x| x > QUASI_STATIC_LIMIT)).collect();
+    let mut f: Vec<&RunRow> =
+        rows.iter().filter(|r| r.wall_imbalance.is_some_and(|x| x > QUASI_STATIC_LIMIT)).collect();
     f.sort_by(|a, b| b.wall_imbalance.unwrap_or(0.0).total_cmp(&a.wall_imbalance.unwrap_or(0.0)));
     f
 }
@@ -75,7 +76,8 @@ pub fn section(rows: &[RunRow]) -> String {
     let _ = writeln!(o, "| run | sigma_c (MPa) | indicator (%) |");
     let _ = writeln!(o, "|---|---|---|");
     for r in f.iter().take(LISTED) {
-        let _ = writeln!(o, "| {} | {:.2} | {:.2} |", r.id, r.sigma_c_pa / 1e6, 100.0 * r.wall_imbalance.unwrap_or(0.0));
+        let _ =
+            writeln!(o, "| {} | {:.2} | {:.2} |", r.id, r.sigma_c_pa / 1e6, 100.0 * r.wall_imbalance.unwrap_or(0.0));
     }
     if f.len() > LISTED {
         let _ = writeln!(o, "\nand {} more (results.csv, column `wall_imbalance_at_peak`).", f.len() - LISTED);

@@ -4,12 +4,12 @@
 //! (the kernels compiled for the host), which include `common/tol.rs` as `tol` beside it.
 #![allow(dead_code)]
 
+use crate::tol::rel_to_larger;
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
 use bdem::math::{Real, Vec2};
 use bdem::protocol::uniaxial::{prepare, Compression, Quiet, Record, RunError, RunOptions};
 use bdem::watchdog::Instability;
-use crate::tol::rel_to_larger;
 
 pub fn deck(overrides: &[&str]) -> Deck {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -49,7 +49,11 @@ pub fn assert_same_state(a: &Compression, b: &Compression, what: &str) {
     ] {
         let (bx, by) = (bits(x), bits(y));
         let differ = bx.iter().zip(&by).filter(|(p, q)| p != q).count();
-        let worst = x.iter().zip(y.iter()).map(|(p, q)| rel_to_larger(p.x, q.x).max(rel_to_larger(p.y, q.y))).fold(0.0, Real::max);
+        let worst = x
+            .iter()
+            .zip(y.iter())
+            .map(|(p, q)| rel_to_larger(p.x, q.x).max(rel_to_larger(p.y, q.y)))
+            .fold(0.0, Real::max);
         println!("{what}: {name}: {differ} of {} differ, largest relative difference {worst:.3e}", x.len());
         assert_eq!(differ, 0, "{what}: {name} differ");
     }

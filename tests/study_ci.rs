@@ -193,8 +193,18 @@ fn small_study_reproduces_the_papers_directions() {
     insta::assert_snapshot!("claim_table", claim_section(&report));
     // Every figure, PNG and SVG (the Fig. 2 run is d_crit = 0.07, k_t = 1, mu = 0, the
     // nearest to the paper's in this subset).
-    let figs =
-        ["fig2_eps_0.000", "fig2_eps_0.040", "fig2_eps_0.070", "fig3a", "fig3b", "fig4a", "fig4b", "fig4c", "fig4d"];
+    let figs = [
+        "fig2_eps_0.000",
+        "fig2_eps_0.040",
+        "fig2_eps_0.070",
+        "fig2_eps_0.100",
+        "fig3a",
+        "fig3b",
+        "fig4a",
+        "fig4b",
+        "fig4c",
+        "fig4d",
+    ];
     for f in figs {
         let png =
             std::fs::read(out.join("figures").join(format!("{f}.png"))).unwrap_or_else(|e| panic!("{f}.png: {e}"));

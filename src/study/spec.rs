@@ -27,7 +27,7 @@
 //!
 //! [figure2]                 # the sample drawn at some strains (paper Fig. 2)
 //! at = { d_crit = 0.05, k_t = 1.0, mu = 0.1 }
-//! strains = [0.0, 0.04, 0.07]
+//! strains = [0.0, 0.04, 0.07, 0.1]
 //!
 //! [[figure3]]               # stress-strain curves of one axis, the others fixed
 //! name = "fig3a"

@@ -64,6 +64,24 @@ impl Damping {
         }
     }
 
+    /// The reading in words, for reports: which law and its coefficient, e.g. "viscous,
+    /// c_i = gamma sqrt(k_r m_i) on absolute velocities, gamma = 0.7".
+    pub fn describe(&self) -> String {
+        match self.model {
+            DampingModel::Dimensionless => {
+                format!("viscous, c_i = gamma sqrt(k_r m_i) on absolute velocities, gamma = {}", self.gamma)
+            }
+            DampingModel::Constant => format!("viscous, c_i = c = {} kg/s", self.c_kg_per_s),
+            DampingModel::RadiusProportional => {
+                format!("viscous, c_i = c_per_radius R_i, c_per_radius = {} kg/(s m)", self.c_per_radius)
+            }
+            DampingModel::None => "none".to_string(),
+            DampingModel::Local => {
+                format!("local (Cundall), F_d = -gamma |F| sign(v) per component, gamma = {}", self.gamma)
+            }
+        }
+    }
+
     /// alpha of the local damping (-): gamma for `local`, 0 for the viscous forms.
     pub fn local_alpha(&self) -> Real {
         if self.model == DampingModel::Local {
@@ -98,6 +116,16 @@ pub fn local_force(f: Vec2, v: Vec2, alpha: Real) -> Vec2 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each reading names its law and coefficient.
+    #[test]
+    fn describe_names_the_law_and_its_coefficient() {
+        let d = Damping { model: DampingModel::Dimensionless, gamma: 0.7, c_kg_per_s: 0.0, c_per_radius: 0.0 };
+        assert_eq!(d.describe(), "viscous, c_i = gamma sqrt(k_r m_i) on absolute velocities, gamma = 0.7");
+        let l = Damping { model: DampingModel::Local, ..d };
+        assert_eq!(l.describe(), "local (Cundall), F_d = -gamma |F| sign(v) per component, gamma = 0.7");
+        assert_eq!(Damping::NONE.describe(), "none");
+    }
 
     /// The three forms give their closed forms.
     #[test]

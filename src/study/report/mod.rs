@@ -276,8 +276,8 @@ fn report_md(
     if let Some(d) = &deck {
         let _ = writeln!(
             o,
-            "\nBase deck: {} particles, box {:.1} x {:.1} um, {}, wall speed {} m/s, eps_max {}, {}, stress source \
-             {:?}; deck hash {}.",
+            "\nBase deck: {} particles, box {:.1} x {:.1} um, {}, wall speed {} m/s, eps_max {}, {}, damping {}, \
+             stress source {:?}; deck hash {}.",
             d.sample.n_particles,
             d.sample.box_width_m * 1e6,
             d.sample.box_height_m * 1e6,
@@ -295,6 +295,7 @@ fn report_md(
             } else {
                 "no early stop (every curve to eps_max)".to_string()
             },
+            d.damping().describe(),
             d.measure.stress_source,
             &d.hash()[..12]
         );

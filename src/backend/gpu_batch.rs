@@ -156,10 +156,40 @@ pub struct GpuRunStats {
     pub particle_steps: u64,
     /// Time from the first graph launch to the last sample's stop.
     pub run_time: Duration,
-    /// Time to build, upload, compile and capture.
+    /// Time to build, upload, compile and capture (the sum of `setup_split`).
     pub setup_time: Duration,
+    /// The setup's parts.
+    pub setup_split: SetupSplit,
     /// Time to download and assemble the results.
     pub finish_time: Duration,
+}
+
+/// The parts of a batch's device setup (s), in their order in [`compress_batch`]: a batch
+/// whose setup is slow says where.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SetupSplit {
+    /// The device's context (created once per process, then retained).
+    pub context_s: f64,
+    /// The host plan: the batch's arrays built from the compressions on the CPU.
+    pub plan_s: f64,
+    /// The step and maintenance modules: NVRTC or the PTX cache, then the driver's load
+    /// (its JIT from PTX, or its own cache).
+    pub load_s: f64,
+    /// Device allocation and upload of the batch's arrays.
+    pub upload_s: f64,
+    /// Capture, instantiation and upload of the step graph.
+    pub graph_s: f64,
+}
+
+impl SetupSplit {
+    /// Part by part sum (a batch run in segments sums its segments' setups).
+    pub fn add(&mut self, o: &SetupSplit) {
+        self.context_s += o.context_s;
+        self.plan_s += o.plan_s;
+        self.load_s += o.load_s;
+        self.upload_s += o.upload_s;
+        self.graph_s += o.graph_s;
+    }
 }
 
 /// What a device run gives back: one result per compression handed in, in order, and the
@@ -532,8 +562,16 @@ pub fn compress_batch(
 ) -> Result<BatchOutcome, String> {
     assert!(opts.graph_steps >= 2 && opts.graph_steps % 2 == 0, "graph_steps must be even and >= 2");
     let t_setup = Instant::now();
+    let mut split = SetupSplit::default();
+    let mut lap = Instant::now();
+    let mut mark = |part: &mut f64| {
+        *part = lap.elapsed().as_secs_f64();
+        lap = Instant::now();
+    };
     let (ctx, info) = cuda::context_on(opts.device)?;
+    mark(&mut split.context_s);
     let plan = plan(comps, decks, opts)?;
+    mark(&mut split.plan_s);
     let two_pass = plan.pair_pass;
     // The fused step, or the pair pass's two kernels (one module, loaded once).
     let names: &[&str] = if two_pass { &["bdem_pairs", "bdem_gather"] } else { &["bdem_step"] };
@@ -541,6 +579,7 @@ pub fn compress_batch(
     let step_fn = step_fns.next().ok_or("the step module has no kernel")?;
     let gather_fn = step_fns.next();
     let maint_fn = cuda::load_function_on(opts.device, cuda::MAINTAIN_SOURCE, "bdem_maintain")?;
+    mark(&mut split.load_s);
     let mut stats = GpuRunStats {
         device: info.name.clone(),
         samples: plan.running.len(),
@@ -562,6 +601,7 @@ pub fn compress_batch(
     stats.device_bytes = dev.bytes();
     let bp = dev.pointers(&on_device, n, hb.m);
     stream.synchronize().map_err(derr("uploading the batch"))?;
+    mark(&mut split.upload_s);
     let step_cfg = LaunchConfig {
         grid_dim: ((n as u32).div_ceil(STEP_BLOCK), 1, 1),
         block_dim: (STEP_BLOCK, 1, 1),
@@ -600,7 +640,9 @@ pub fn compress_batch(
     let graph = graph.ok_or("the captured step graph is empty")?;
     graph.upload().map_err(derr("uploading the step graph"))?;
     stream.synchronize().map_err(derr("preparing the step graph"))?;
+    mark(&mut split.graph_s);
     stats.setup_time = t_setup.elapsed();
+    stats.setup_split = split;
 
     let max_launches = longest_run(hb).div_ceil(opts.graph_steps as u64) + 1;
     obs.phase_start("compression (cuda)", longest_run(hb));

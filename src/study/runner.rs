@@ -171,6 +171,9 @@ pub struct BatchTiming {
     pub prep_s: f64,
     /// Device setup (s): build, upload, compile (or PTX cache), graph capture.
     pub setup_s: f64,
+    /// The setup's parts (s; absent in sessions written before 2026-12-23).
+    #[serde(default)]
+    pub setup_split: crate::backend::gpu_batch::SetupSplit,
     /// Device run (s): from the first graph launch to the last sample's stop.
     pub run_s: f64,
     /// Download and assembly of the results (s).
@@ -244,6 +247,7 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone, on_batch
                     let timing = BatchTiming {
                         particles: st.particles,
                         setup_s: st.setup_time.as_secs_f64(),
+                        setup_split: st.setup_split,
                         run_s: st.run_time.as_secs_f64(),
                         finish_s: st.finish_time.as_secs_f64(),
                         device_bytes: st.device_bytes,
@@ -303,6 +307,7 @@ pub fn run_in_segments(
         total.particles = total.particles.max(t.particles);
         total.device_bytes = total.device_bytes.max(t.device_bytes);
         total.setup_s += t.setup_s;
+        total.setup_split.add(&t.setup_split);
         total.run_s += t.run_s;
         total.finish_s += t.finish_s;
         for ((k, r), &(step0, material)) in idx.into_iter().zip(out).zip(&before) {

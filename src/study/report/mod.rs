@@ -635,6 +635,28 @@ fn time_use(o: &mut String, sessions: &[Session]) {
          session, which the devices waited for.",
         workers.len()
     );
+    // The setup's parts, where the sessions recorded them (since 2026-12-23).
+    let split = |b: &BatchTiming| {
+        let t = &b.setup_split;
+        [t.context_s, t.plan_s, t.load_s, t.upload_s, t.graph_s]
+    };
+    if batches.iter().any(|b| split(b).iter().any(|&x| x > 0.0)) {
+        let _ = writeln!(
+            o,
+            "\nDevice setup by part (s), batch by batch in the order they ended: context, host plan, module load \
+             (NVRTC or the PTX cache, then the driver), upload, step graph.\n"
+        );
+        let _ = writeln!(o, "| worker | samples | context | host plan | module load | upload | step graph |");
+        let _ = writeln!(o, "|---|---|---|---|---|---|---|");
+        for b in batches.iter().filter(|b| split(b).iter().any(|&x| x > 0.0)) {
+            let p = split(b);
+            let _ = writeln!(
+                o,
+                "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+                b.worker, b.samples, p[0], p[1], p[2], p[3], p[4]
+            );
+        }
+    }
 }
 
 fn session_row(s: &Session) -> String {
@@ -685,6 +707,7 @@ mod tests {
             run_s,
             finish_s: 0.3,
             device_bytes: bytes,
+            ..BatchTiming::default()
         }
     }
 
@@ -708,5 +731,26 @@ mod tests {
         let gpu1 = o.lines().find(|l| l.starts_with("| gpu1 |")).unwrap();
         assert_eq!(gpu1, "| gpu1 | 1 | 2 | 2.0 | 0.5 | 5.0 | 0.3 | 5.000e5 | 1.000e5 | 1 |");
         assert!(o.contains("busy (setup, run, finish) 27.4 s in all, over 2 worker(s), in sessions of 50.0 s"), "{o}");
+        // Sessions without the setup's parts (before 2026-12-23): no parts table.
+        assert!(!o.contains("Device setup by part"), "{o}");
+    }
+
+    /// Batches that recorded the setup's parts get one row each, in the batches' order.
+    #[test]
+    fn time_use_lists_the_setup_parts_per_batch() {
+        use crate::backend::gpu_batch::SetupSplit;
+        let mut b1 = batch("gpu0", 2, 10.0, 1_000_000, 1 << 20);
+        b1.setup_split = SetupSplit { context_s: 0.25, plan_s: 1.5, load_s: 12.0, upload_s: 0.125, graph_s: 0.5 };
+        let mut b2 = batch("gpu0", 2, 10.0, 1_000_000, 1 << 20);
+        b2.setup_split = SetupSplit { plan_s: 1.25, load_s: 0.75, ..SetupSplit::default() };
+        let mut o = String::new();
+        time_use(&mut o, &[session("a", 30.0, vec![b1, b2])]);
+        assert!(o.contains("Device setup by part (s)"), "{o}");
+        let parts = &o[o.find("Device setup by part").unwrap()..];
+        let rows: Vec<&str> = parts.lines().filter(|l| l.starts_with("| gpu0 |")).collect();
+        assert_eq!(
+            rows,
+            ["| gpu0 | 2 | 0.25 | 1.50 | 12.00 | 0.12 | 0.50 |", "| gpu0 | 2 | 0.00 | 1.25 | 0.75 | 0.00 | 0.00 |"]
+        );
     }
 }

@@ -337,14 +337,14 @@ fn read_results_csv(path: &std::path::Path) -> Vec<RunRow> {
         .collect()
 }
 
-/// The panel of the 1000-particle CPU study (docs/study/cpu-1000, 160 runs), computed
+/// The panel of the 1000-particle CPU study (docs/study/cpu-1000/unconfined, 160 runs), computed
 /// from its results.csv (the folder keeps no runs/, which `bdem study report` reads)
 /// with the paper study's models. Printed with `--nocapture`; asserted: the additive
 /// headline misses sigma_c by far (MAPE on the runs above 50 %), the log-linear model
 /// is the best by LOO-CV and within a factor 2.5 of the noise floor on the runs.
 #[test]
 fn cpu_1000_study_panel_from_results_csv() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/study/cpu-1000");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/study/cpu-1000/unconfined");
     let mut spec = StudySpec::from_toml(&std::fs::read_to_string(dir.join("study.toml")).unwrap(), "t", None).unwrap();
     spec.regression = paper().regression;
     let data = read_results_csv(&dir.join("results.csv"));

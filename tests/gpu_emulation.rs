@@ -349,23 +349,28 @@ fn emulated_validity_limit_keeps_the_cpus_last_good_curve() {
     assert_eq!(good.system.bonds.breaks, v.cpu_good.system.bonds.breaks, "validity limit: breaks");
 }
 
-/// The study's batch scheduler (`runner::run_jobs_batched`, what `run_jobs_cuda` runs on
-/// the devices) over the emulated kernels, with two workers and batches of two, each batch
-/// run in segments of one record interval (`runner::run_in_segments` with
-/// `BDEM_STUDY_CHECKPOINT_S` = 0, as `run_jobs_cuda` runs them) that write each run's
-/// checkpoint: every job is reported exactly once, labelled with the worker that ran it,
-/// and its curve is the CPU run's (`runner::run_job_cpu` without a checkpoint) bit for bit
-/// in strains and steps, stresses to 1e-12. Each job's last checkpoint (the state before
-/// its last segment, as a study killed then would have left it) taken up by the CPU
-/// (`run_job_cpu` resumes from it) gives the same curve again.
+/// The study's device queue (`device_queue::run_jobs_queued`, what `run_jobs_cuda` runs
+/// on the devices) over the emulated kernels, with two workers holding two compressions
+/// each, chunks of one, and segments of one record interval (`every` = 0, as with
+/// `BDEM_STUDY_CHECKPOINT_S` = 0) that write each run's checkpoint. The runs have unequal
+/// lengths (eps_max 0.004 to 0.008), so the workers take up new runs while others go on:
+/// every job is reported exactly once, labelled with the worker that ran it, and its curve
+/// is the CPU run's (`runner::run_job_cpu` without a checkpoint) bit for bit in strains
+/// and steps, stresses to 1e-12, whatever shared its segments. Each job's last checkpoint
+/// (the state before its last segment, as a study killed then would have left it) taken
+/// up by the CPU (`run_job_cpu` resumes from it) gives the same curve again.
 #[test]
-fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
-    use bdem::study::runner::{run_in_segments, run_job_cpu, run_jobs_batched, BatchTiming, Job};
+fn study_queue_over_two_emulated_workers_matches_the_cpu() {
+    use bdem::study::device_queue::{run_jobs_queued, QueueShape};
+    use bdem::study::runner::{run_job_cpu, BatchTiming, Job};
     let Some(k) = skip::or_skip(kernels()) else { return };
     let ck = std::env::temp_dir().join(format!("bdem-emu-ck-{}", std::process::id()));
     std::fs::create_dir_all(&ck).unwrap();
     let decks: Vec<Deck> = (0..5)
-        .map(|s| deck(&[&format!("sample.seed={}", 21 + s), "loading.eps_max=0.008", "contact.mu=0.3"]))
+        .map(|s| {
+            let eps_max = format!("loading.eps_max={}", [0.008, 0.004, 0.006, 0.005, 0.007][s]);
+            deck(&[&format!("sample.seed={}", 21 + s), &eps_max, "contact.mu=0.3"])
+        })
         .collect();
     let jobs: Vec<Job> = decks
         .iter()
@@ -381,36 +386,38 @@ fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
     let workers = vec!["emu-a".to_string(), "emu-b".to_string()];
     let got = std::sync::Mutex::new(Vec::new());
     let timings = std::sync::Mutex::new(Vec::new());
-    run_jobs_batched(
+    let shape = QueueShape { capacity: 2, chunk: 1, every: std::time::Duration::ZERO };
+    run_jobs_queued(
         &jobs,
         &workers,
-        2,
+        shape,
         &|job, r, _wall| got.lock().unwrap().push((job.index, r.map_err(|e| e.to_string()))),
         &|t| timings.lock().unwrap().push(t),
-        &|_w, comps, going| {
-            run_in_segments(comps, going, std::time::Duration::ZERO, &|cs, ds, pause| {
-                let t0 = std::time::Instant::now();
-                let r = emulate_paused(k, cs, ds, None, pause);
-                Ok((r, BatchTiming { run_s: t0.elapsed().as_secs_f64(), ..BatchTiming::default() }))
-            })
+        &|_w, cs, ds, pause| {
+            let t0 = std::time::Instant::now();
+            let r = emulate_paused(k, cs, ds, None, pause);
+            Ok((r, BatchTiming { run_s: t0.elapsed().as_secs_f64(), ..BatchTiming::default() }))
         },
     );
-    // One timing per batch (2 + 2 + 1 samples), labelled by its worker, with the
-    // scheduler's preparation time and the engine's run time.
-    let mut timings = timings.into_inner().unwrap();
-    timings.sort_by_key(|t| std::cmp::Reverse(t.samples));
-    assert_eq!(timings.iter().map(|t| t.samples).collect::<Vec<_>>(), vec![2, 2, 1]);
+    // One timing per segment, labelled by its worker, never above the capacity; every
+    // chunk's preparation counted once (five chunks of one); segments of two, so the
+    // workers held two runs at once.
+    let timings = timings.into_inner().unwrap();
     for t in &timings {
-        assert!(workers.contains(&t.worker) && t.prep_s > 0.0 && t.run_s > 0.0, "{t:?}");
+        assert!(workers.contains(&t.worker) && t.run_s > 0.0 && (1..=2).contains(&t.samples), "{t:?}");
     }
+    assert_eq!(timings.iter().filter(|t| t.prep_s > 0.0).count(), 5, "each chunk's preparation once");
+    assert!(timings.iter().any(|t| t.samples == 2), "the workers held two runs at once");
     let mut got = got.into_inner().unwrap();
     got.sort_by_key(|g| g.0);
     assert_eq!(got.iter().map(|g| g.0).collect::<Vec<_>>(), vec![0, 1, 2, 3, 4], "each job once");
+    let mut steps = 0;
     for (i, r) in got {
         let r = r.unwrap_or_else(|e| panic!("job {i}: {e}"));
         assert!(workers.contains(&r.summary.backend), "{}", r.summary.backend);
         let cpu = run_job_cpu(&Job { checkpoint: None, ..jobs[i].clone() }).unwrap();
-        assert_same_record_series(&cpu.records, &r.records, 1e-12, &format!("job {i}: cpu vs scheduled emulation"));
+        assert_same_record_series(&cpu.records, &r.records, 1e-12, &format!("job {i}: cpu vs queued emulation"));
+        assert_eq!(cpu.summary.final_eps_yy, r.summary.final_eps_yy, "job {i}: final strain");
         let (_, last) = bdem::checkpoint::read(jobs[i].checkpoint.as_ref().unwrap()).unwrap();
         assert!(
             last.records.len() + 1 == cpu.records.len(),
@@ -426,8 +433,12 @@ fn study_scheduler_over_two_emulated_workers_matches_the_cpu() {
             r.summary.sigma_c_pa,
             cpu.summary.sigma_c_pa
         );
-        assert!(cpu.summary.final_eps_yy >= 0.008 && cpu.summary.sigma_c_pa > 1e6, "job {i}: the sample was loaded");
+        assert!(cpu.summary.final_eps_yy >= 0.004 && cpu.summary.sigma_c_pa > 1e6, "job {i}: the sample was loaded");
+        steps += cpu.records.len();
     }
+    // Segments of one record interval: as many sample-segments as records after the first.
+    let sample_segments: usize = timings.iter().map(|t| t.samples).sum();
+    assert_eq!(sample_segments + 5, steps, "one segment per record interval and run");
     let _ = std::fs::remove_dir_all(&ck);
 }
 

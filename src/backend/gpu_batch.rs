@@ -91,7 +91,7 @@ pub struct GpuOptions {
     /// Pause every sample at its last record step within this many steps (a multiple of
     /// its record interval, at least one interval), so that the compression handed back
     /// can go on from there exactly as if it had not stopped: on the device again or on
-    /// the CPU, after a checkpoint (`study::runner::run_in_segments`). `None`: no pause.
+    /// the CPU, after a checkpoint (`study::device_queue`). `None`: no pause.
     pub pause_after: Option<u64>,
     /// CUDA device ordinal (default 0); a study on several GPUs runs one batch per device
     /// at a time.

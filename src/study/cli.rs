@@ -366,15 +366,16 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         let mut s = session.lock().expect("session lock");
         if !a.quiet {
             eprintln!(
-                "batch of {} on {}: preparation {:.1} s, device setup {:.1} s, run {:.1} s ({:.3e} particle-steps/s), \
-                 finish {:.1} s",
+                "segment of {} on {}: preparation {:.1} s, device setup {:.1} s, run {:.1} s ({:.3e} particle-steps/s), \
+                 finish {:.1} s, checkpoints {:.1} s",
                 t.samples,
                 t.worker,
                 t.prep_s,
                 t.setup_s,
                 t.run_s,
                 t.material_particle_steps as f64 / t.run_s.max(1e-9),
-                t.finish_s
+                t.finish_s,
+                t.checkpoint_s
             );
         }
         s.batches.push(t);

@@ -9,7 +9,9 @@
 //!   last marks it complete), resume, status, merge of shard folders, session records.
 //! * [`runner`]: the seam to the engines: [`runner::run_jobs`] runs jobs on a
 //!   [`runner::StudyBackend`] and calls back as each finishes (CPU: parallel over cores;
-//!   CUDA: batches on the device, [`runner::run_jobs_cuda`]).
+//!   CUDA: the device queue, [`runner::run_jobs_cuda`]).
+//! * [`device_queue`]: the GPU scheduler: runs stream through each device in segments,
+//!   topped up from the runs prepared on the CPU cores as samples end.
 //! * [`results`]: writes `results.csv`.
 //! * [`eforms`]: E three ways (band, the paper's set S, initial tangent) per run and in
 //!   the report.
@@ -24,6 +26,7 @@
 
 pub mod cli;
 pub mod compare;
+pub mod device_queue;
 pub mod eforms;
 pub mod figures;
 pub mod quasistatic;

@@ -107,7 +107,7 @@ pub struct Job {
     pub frames: Option<FrameRequest>,
     /// Where the run keeps its checkpoint while it runs (`runs/<id>/checkpoint.bin`):
     /// written atomically every [`checkpoint_every`] on the CPU and at the end of every
-    /// device segment ([`run_in_segments`]); a job whose checkpoint is there, of the same
+    /// device segment ([`super::device_queue`]); a job whose checkpoint is there, of the same
     /// deck, goes on from it instead of starting again ([`start_or_resume`]). None: no
     /// checkpoints (the Fig. 2 run, whose frames are not in a checkpoint).
     pub checkpoint: Option<PathBuf>,
@@ -142,7 +142,7 @@ pub fn start_or_resume(job: &Job) -> Result<(Compression, Option<u64>), RunError
 }
 
 /// Writes `c` as the job's checkpoint (when it has a path).
-fn write_checkpoint(job: &Job, c: &Compression) -> Result<(), RunError> {
+pub(crate) fn write_checkpoint(job: &Job, c: &Compression) -> Result<(), RunError> {
     let Some(p) = &job.checkpoint else { return Ok(()) };
     let err = |source| RunError::Checkpoint { path: p.display().to_string(), source };
     if let Some(dir) = p.parent() {
@@ -178,6 +178,10 @@ pub struct BatchTiming {
     pub run_s: f64,
     /// Download and assembly of the results (s).
     pub finish_s: f64,
+    /// Writing the checkpoints of the runs still going after a segment (s; absent in
+    /// sessions written before 2026-12-23).
+    #[serde(default)]
+    pub checkpoint_s: f64,
     /// Device memory of the batch's arrays (bytes).
     pub device_bytes: usize,
 }
@@ -199,29 +203,23 @@ pub fn run_jobs(jobs: &[Job], backend: &StudyBackend, on_done: &OnDone, on_batch
     }
 }
 
-/// Samples per GPU batch in a study (`BDEM_GPU_BATCH` overrides): large enough to fill the
-/// device, small enough that a killed study loses at most one batch of work.
-pub const DEFAULT_GPU_BATCH: usize = 100;
-
-/// The CUDA batch runner: the jobs are prepared on the CPU cores (deposition, settling,
-/// bonding, relaxation, in parallel), their compressions run together as one batch on a
-/// device ([`crate::backend::gpu_batch::compress_batch`]), `BDEM_GPU_BATCH` (default
-/// [`DEFAULT_GPU_BATCH`]) at a time; each run's result goes to `on_done` when its batch
-/// ends, with the batch's preparation plus device time as its wall time. One thread
-/// prepares the next batches while the devices run the current ones (at most one
-/// prepared batch waiting per device), so the CPU work overlaps the GPU work. The job
-/// with `frames` (the Fig. 2 run) runs on the CPU beside the batches ([`run_job_cpu`]).
+/// The CUDA runner: the jobs stream through the devices in segments, topped up from the
+/// runs prepared on the CPU cores as samples end (the study's device queue,
+/// [`super::device_queue`]); `BDEM_GPU_BATCH` compressions held at once per device (default
+/// [`super::device_queue::DEFAULT_GPU_CAPACITY`]), segments of about
+/// [`checkpoint_every`] of device time with every run still going checkpointed between
+/// them. Each run's result goes to `on_done` as soon as its segment ends. The job with
+/// `frames` (the Fig. 2 run) runs on the CPU beside them ([`run_job_cpu`]).
 ///
-/// With several `devices`, one worker per device takes the next prepared batch (in job
-/// order) from a shared queue ([`run_jobs_batched`]): every device runs batches until none
-/// is left, and the batch size is at most jobs / devices (rounded up) so that each device
-/// gets work. A run
-/// is deterministic whatever its batch and device (tests/gpu_step_parity.rs: a sample in
-/// a batch runs as alone), so the result files are the same as on one device.
+/// With several `devices`, one worker per device takes the next prepared chunk (in job
+/// order). A run is deterministic whatever its companions, segments and device
+/// (tests/gpu_step_parity.rs: a sample in a batch runs as alone), so the result files are
+/// the same as on one device and as on the CPU.
 ///
 /// `Err` only when a device is not usable (then no job was started); a device failure
-/// during a batch is reported as each of its jobs' `Err(RunError::Gpu)`.
+/// during a segment is reported as each of its jobs' `Err(RunError::Gpu)`.
 pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone, on_batch: &OnBatch) -> Result<(), String> {
+    use super::device_queue::{run_jobs_queued, QueueShape, DEFAULT_GPU_CAPACITY, DEFAULT_GPU_CHUNK};
     use crate::backend::gpu_batch::{compress_batch, GpuOptions};
     if devices.is_empty() {
         return Err("no CUDA device given".to_string());
@@ -232,206 +230,32 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone, on_batch
             crate::backend::probe_device(d).map_err(|e| format!("--backend cuda: no usable CUDA device {d}: {e}"))
         })
         .collect::<Result<_, _>>()?;
-    let batch = std::env::var("BDEM_GPU_BATCH")
+    let capacity = std::env::var("BDEM_GPU_BATCH")
         .ok()
         .and_then(|v| v.parse::<usize>().ok())
         .filter(|&b| b > 0)
-        .unwrap_or(DEFAULT_GPU_BATCH);
+        .unwrap_or(DEFAULT_GPU_CAPACITY);
     let labels: Vec<String> = devices.iter().zip(&names).map(|(d, n)| format!("cuda ({n}, device {d})")).collect();
-    run_jobs_batched(jobs, &labels, batch, on_done, on_batch, &|w, comps, going| {
-        run_in_segments(comps, going, checkpoint_every(), &|comps, decks, pause_after| {
-            let opts = GpuOptions { device: devices[w], pause_after, ..GpuOptions::default() };
-            compress_batch(comps, decks, &opts, &mut Quiet)
-                .map(|out| {
-                    let st = &out.stats;
-                    let timing = BatchTiming {
-                        particles: st.particles,
-                        setup_s: st.setup_time.as_secs_f64(),
-                        setup_split: st.setup_split,
-                        run_s: st.run_time.as_secs_f64(),
-                        finish_s: st.finish_time.as_secs_f64(),
-                        device_bytes: st.device_bytes,
-                        ..BatchTiming::default()
-                    };
-                    (out.results, timing)
-                })
-                .map_err(|e| format!("device {}: {e}", devices[w]))
-        })
+    let shape = QueueShape { capacity, chunk: DEFAULT_GPU_CHUNK, every: checkpoint_every() };
+    run_jobs_queued(jobs, &labels, shape, on_done, on_batch, &|w, comps, decks, pause_after| {
+        let opts = GpuOptions { device: devices[w], pause_after, ..GpuOptions::default() };
+        compress_batch(comps, decks, &opts, &mut Quiet)
+            .map(|out| {
+                let st = &out.stats;
+                let timing = BatchTiming {
+                    particles: st.particles,
+                    setup_s: st.setup_time.as_secs_f64(),
+                    setup_split: st.setup_split,
+                    run_s: st.run_time.as_secs_f64(),
+                    finish_s: st.finish_time.as_secs_f64(),
+                    device_bytes: st.device_bytes,
+                    ..BatchTiming::default()
+                };
+                (out.results, timing)
+            })
+            .map_err(|e| format!("device {}: {e}", devices[w]))
     });
     Ok(())
-}
-
-/// One batch's results, one per compression in order, and where its time went (the
-/// engine fills the device part of the timing; the scheduler the worker, sample count and
-/// preparation time).
-pub type BatchResults = (Vec<Result<Compression, RunError>>, BatchTiming);
-
-/// Runs a batch of compressions on worker `w`, or `Err` when the worker's engine failed as
-/// a whole.
-pub type BatchEngine<'a> = dyn Fn(usize, Vec<Compression>, &[&Job]) -> Result<BatchResults, String> + Sync + 'a;
-
-/// Runs one segment of a batch: the compressions (in order, with their decks), each paused
-/// at its last record within `pause_after` steps when that is `Some` (the device's
-/// `GpuOptions::pause_after`), with the segment's device timing (its particle-steps are
-/// counted by [`run_in_segments`]).
-pub type SegmentEngine<'a> =
-    dyn Fn(Vec<Compression>, &[&Deck], Option<u64>) -> Result<BatchResults, String> + Sync + 'a;
-
-/// A batch run as segments of about `every` of engine time each: after each segment the
-/// compressions still running are written to their jobs' checkpoints (a study killed
-/// mid-batch goes on from there, [`start_or_resume`]) and run on in the next segment;
-/// those that ended leave the batch. The first segment is 20,000 steps; each next one is
-/// sized from the rate of the one before. Pausing at records and going on is exact (the
-/// device takes a compression at a record step as the CPU leaves it), so the results are
-/// those of one unbroken batch (tests/gpu_emulation.rs). The timing is the segments'
-/// sum, with the material particle-steps the segments advanced the compressions by.
-/// `every` = 0: one record interval per segment.
-pub fn run_in_segments(
-    comps: Vec<Compression>,
-    jobs: &[&Job],
-    every: Duration,
-    engine: &SegmentEngine,
-) -> Result<BatchResults, String> {
-    let n = comps.len();
-    let mut results: Vec<Option<Result<Compression, RunError>>> = (0..n).map(|_| None).collect();
-    let mut live: Vec<(usize, Compression)> = comps.into_iter().enumerate().collect();
-    let mut total = BatchTiming::default();
-    let mut segment: u64 = if every.is_zero() { 1 } else { 20_000 };
-    while !live.is_empty() {
-        let (idx, comps): (Vec<usize>, Vec<Compression>) = live.drain(..).unzip();
-        // Each compression's step and material particles before the segment.
-        let before: Vec<(u64, u64)> =
-            comps.iter().map(|c| (c.steps.compression, material_particles(c) as u64)).collect();
-        let decks: Vec<&Deck> = idx.iter().map(|&k| &jobs[k].deck).collect();
-        let (out, t) = engine(comps, &decks, Some(segment))?;
-        total.particles = total.particles.max(t.particles);
-        total.device_bytes = total.device_bytes.max(t.device_bytes);
-        total.setup_s += t.setup_s;
-        total.setup_split.add(&t.setup_split);
-        total.run_s += t.run_s;
-        total.finish_s += t.finish_s;
-        for ((k, r), &(step0, material)) in idx.into_iter().zip(out).zip(&before) {
-            let reached = match &r {
-                Ok(c) => c.steps.compression,
-                Err(RunError::Unstable { last_good: Some(g), .. }) => g.steps.compression,
-                Err(_) => step0,
-            };
-            total.material_particle_steps += reached.saturating_sub(step0) * material;
-            match r {
-                Ok(c) if !c.done && c.steps.compression <= step0 => {
-                    results[k] = Some(Err(RunError::Gpu(format!(
-                        "a device segment made no progress (compression step {})",
-                        c.steps.compression
-                    ))));
-                }
-                Ok(c) if !c.done => {
-                    if let Err(e) = write_checkpoint(jobs[k], &c) {
-                        results[k] = Some(Err(e));
-                    } else {
-                        live.push((k, c));
-                    }
-                }
-                other => results[k] = Some(other),
-            }
-        }
-        if !every.is_zero() && t.run_s > 0.0 {
-            let per_step = t.run_s / segment as f64;
-            segment = ((every.as_secs_f64() / per_step) as u64).clamp(1_000, 100_000_000);
-        }
-    }
-    Ok((results.into_iter().map(|r| r.expect("every compression has a result")).collect(), total))
-}
-
-/// The batch scheduler of [`run_jobs_cuda`], over any engine: `workers.len()` workers
-/// (their labels go to each run's `summary.backend`), batches of at most `batch` jobs (and
-/// at most jobs / workers, rounded up, so that every worker gets work), prepared in job
-/// order by one thread while the workers run the previous ones (at most one prepared
-/// batch waiting per worker); the job with `frames` runs on the CPU beside them (on
-/// cores / 4 threads, 1 to 4). Each run's wall time is its batch's preparation plus
-/// engine time; each batch's timing goes to `on_batch` after its runs went to `on_done`.
-pub fn run_jobs_batched(
-    jobs: &[Job],
-    workers: &[String],
-    batch: usize,
-    on_done: &OnDone,
-    on_batch: &OnBatch,
-    engine: &BatchEngine,
-) {
-    use rayon::prelude::*;
-    let (framed, plain): (Vec<&Job>, Vec<&Job>) = jobs.iter().partition(|j| j.frames.is_some());
-    let batch = batch.max(1).min(plain.len().div_ceil(workers.len().max(1)).max(1));
-    struct Prepared<'j> {
-        going: Vec<&'j Job>,
-        comps: Vec<Compression>,
-        resumed: Vec<Option<u64>>,
-        prep: Duration,
-    }
-    let (tx, rx) = std::sync::mpsc::sync_channel::<Prepared>(workers.len().max(1));
-    let rx = std::sync::Mutex::new(rx);
-    std::thread::scope(|s| {
-        s.spawn(|| {
-            // The frames need host stops, so this run stays on the CPU; a few threads keep
-            // it from outlasting the batches (its result is the same whatever the count).
-            let threads = std::thread::available_parallelism().map(|n| n.get() / 4).unwrap_or(1).clamp(1, 4);
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a rayon pool");
-            for job in &framed {
-                let t0 = Instant::now();
-                let r = pool.install(|| run_job_cpu(job));
-                on_done(job, r, t0.elapsed());
-            }
-        });
-        let plain = &plain;
-        s.spawn(move || {
-            for chunk in plain.chunks(batch) {
-                let t0 = Instant::now();
-                let started: Vec<Result<(Compression, Option<u64>), RunError>> =
-                    chunk.par_iter().map(|job| start_or_resume(job)).collect();
-                let (mut comps, mut going, mut resumed) = (Vec::new(), Vec::<&Job>::new(), Vec::new());
-                for (job, r) in chunk.iter().zip(started) {
-                    match r {
-                        Ok((c, at)) => {
-                            comps.push(c);
-                            going.push(job);
-                            resumed.push(at);
-                        }
-                        Err(e) => on_done(job, Err(e), t0.elapsed()),
-                    }
-                }
-                if tx.send(Prepared { going, comps, resumed, prep: t0.elapsed() }).is_err() {
-                    break;
-                }
-            }
-        });
-        for (w, label) in workers.iter().enumerate() {
-            let rx = &rx;
-            s.spawn(move || loop {
-                let next = rx.lock().unwrap_or_else(|e| e.into_inner()).recv();
-                let Ok(Prepared { going, comps, resumed, prep }) = next else { break };
-                let t0 = Instant::now();
-                let samples = comps.len();
-                match engine(w, comps, &going) {
-                    Ok((results, timing)) => {
-                        let wall = prep + t0.elapsed();
-                        for ((job, r), at) in going.iter().zip(results).zip(&resumed) {
-                            let r = r.map(|c| {
-                                let mut rr = c.finish(&job.deck);
-                                rr.summary.backend = label.clone();
-                                rr.summary.resumed_from_step = *at;
-                                rr
-                            });
-                            on_done(job, r, wall);
-                        }
-                        on_batch(BatchTiming { worker: label.clone(), samples, prep_s: prep.as_secs_f64(), ..timing });
-                    }
-                    Err(e) => {
-                        for job in &going {
-                            on_done(job, Err(RunError::Gpu(e.clone())), prep + t0.elapsed());
-                        }
-                    }
-                }
-            });
-        }
-    });
 }
 
 /// Runs jobs in parallel on the CPU: `threads` threads in all, split into
@@ -508,9 +332,4 @@ pub fn run_job_cpu(job: &Job) -> Result<RunResult, RunError> {
         series.write_frame(&fr.dir, &comp.system).map_err(werr)?;
     }
     Ok(comp.finish(deck))
-}
-
-/// Material particles of a compression (the count of particle-steps excludes the walls).
-fn material_particles(c: &Compression) -> usize {
-    c.system.particles.group.iter().filter(|&&g| g == crate::particles::Group::Material).count()
 }

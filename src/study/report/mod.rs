@@ -606,23 +606,25 @@ fn time_use(o: &mut String, sessions: &[Session]) {
     let _ = writeln!(o, "\n### Where the time goes (batches)\n");
     let _ = writeln!(
         o,
-        "| worker | batches | samples | CPU preparation (s) | device setup (s) | device run (s) | finish (s) | \
-         material particle-steps | particle-steps/s in the run | largest batch's device memory (MiB) |"
+        "| worker | segments | most samples at once | CPU preparation (s) | device setup (s) | device run (s) | \
+         finish (s) | checkpoints (s) | material particle-steps | particle-steps/s in the run | largest segment's \
+         device memory (MiB) |"
     );
-    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|");
     let sum = |v: &[&BatchTiming], f: &dyn Fn(&BatchTiming) -> f64| v.iter().map(|b| f(b)).sum::<f64>();
     let mut busy = 0.0;
     for w in &workers {
         let v: Vec<&BatchTiming> = batches.iter().copied().filter(|b| b.worker == *w).collect();
         let (prep, setup, run, fin) =
             (sum(&v, &|b| b.prep_s), sum(&v, &|b| b.setup_s), sum(&v, &|b| b.run_s), sum(&v, &|b| b.finish_s));
+        let ck = sum(&v, &|b| b.checkpoint_s);
         let ps = sum(&v, &|b| b.material_particle_steps as f64);
         busy += setup + run + fin;
         let _ = writeln!(
             o,
-            "| {w} | {} | {} | {prep:.1} | {setup:.1} | {run:.1} | {fin:.1} | {ps:.3e} | {:.3e} | {:.0} |",
+            "| {w} | {} | {} | {prep:.1} | {setup:.1} | {run:.1} | {fin:.1} | {ck:.1} | {ps:.3e} | {:.3e} | {:.0} |",
             v.len(),
-            v.iter().map(|b| b.samples).sum::<usize>(),
+            v.iter().map(|b| b.samples).max().unwrap_or(0),
             ps / run.max(1e-9),
             v.iter().map(|b| b.device_bytes).max().unwrap_or(0) as f64 / (1024.0 * 1024.0)
         );
@@ -631,8 +633,9 @@ fn time_use(o: &mut String, sessions: &[Session]) {
     let _ = writeln!(
         o,
         "\nThe devices were busy (setup, run, finish) {busy:.1} s in all, over {} worker(s), in sessions of {wall:.1} s \
-         wall together; the preparation ran on the CPU cores beside the devices, except the first batch's of each \
-         session, which the devices waited for.",
+         wall together; the preparation ran on the CPU cores beside the devices, except the first chunk's of each \
+         session, which the devices waited for. A row counts the device's segments (sessions before 2026-12-23: its \
+         batches, each the sum of its segments).",
         workers.len()
     );
     // The setup's parts, where the sessions recorded them (since 2026-12-23).
@@ -711,9 +714,9 @@ mod tests {
         }
     }
 
-    /// The batch table sums per worker over the sessions: batches, samples, times, the
-    /// rate during the run (steps / run time), the largest batch's memory; and the busy
-    /// total. No batches (a CPU study): no section.
+    /// The batch table sums per worker over the sessions: segments, the most samples at
+    /// once, times, the rate during the run (steps / run time), the largest segment's
+    /// memory; and the busy total. No batches (a CPU study): no section.
     #[test]
     fn time_use_sums_the_batches_per_worker() {
         let mut o = String::new();
@@ -727,9 +730,9 @@ mod tests {
         let b = session("b", 20.0, vec![batch("gpu0", 1, 10.0, 1_000_000, 1 << 20)]);
         time_use(&mut o, &[a, b]);
         let gpu0 = o.lines().find(|l| l.starts_with("| gpu0 |")).unwrap();
-        assert_eq!(gpu0, "| gpu0 | 2 | 3 | 4.0 | 1.0 | 20.0 | 0.6 | 2.000e6 | 1.000e5 | 3 |");
+        assert_eq!(gpu0, "| gpu0 | 2 | 2 | 4.0 | 1.0 | 20.0 | 0.6 | 0.0 | 2.000e6 | 1.000e5 | 3 |");
         let gpu1 = o.lines().find(|l| l.starts_with("| gpu1 |")).unwrap();
-        assert_eq!(gpu1, "| gpu1 | 1 | 2 | 2.0 | 0.5 | 5.0 | 0.3 | 5.000e5 | 1.000e5 | 1 |");
+        assert_eq!(gpu1, "| gpu1 | 1 | 2 | 2.0 | 0.5 | 5.0 | 0.3 | 0.0 | 5.000e5 | 1.000e5 | 1 |");
         assert!(o.contains("busy (setup, run, finish) 27.4 s in all, over 2 worker(s), in sessions of 50.0 s"), "{o}");
         // Sessions without the setup's parts (before 2026-12-23): no parts table.
         assert!(!o.contains("Device setup by part"), "{o}");

@@ -1,0 +1,269 @@
+//! The study's GPU scheduler: runs go through a device as a stream, not as fixed batches.
+//!
+//! One thread prepares the runs on the CPU cores (deposition, settling, bonding,
+//! relaxation, seating: [`super::runner::start_or_resume`]), [`DEFAULT_GPU_CHUNK`] at a
+//! time in job order, while the devices run. Each device has one worker that runs its
+//! compressions in **segments** of about [`super::runner::checkpoint_every`] of device time
+//! (the first 20,000 steps, each next one sized from the rate of the one before). Between
+//! two segments the worker
+//!
+//! 1. hands every run that ended to `on_done` at once (its wall time: its chunk's
+//!    preparation plus the time from its first segment to its last),
+//! 2. writes a checkpoint for every run still going (a killed study goes on from there),
+//! 3. takes prepared chunks from the queue while it holds fewer than `capacity`
+//!    compressions ([`DEFAULT_GPU_CAPACITY`], `BDEM_GPU_BATCH`), so the device stays full
+//!    as samples end: a run that ends early is replaced at the next segment, and no batch
+//!    waits for its longest sample with the rest of the device idle.
+//!
+//! A worker with nothing to run waits for the next chunk; with several devices the chunks
+//! go to whichever worker asks first, and a chunk is at most jobs / devices (rounded up)
+//! so that each device gets work. A run's result does not depend on which compressions
+//! share its segments, nor on where the segments fall (a sample in a batch runs as alone,
+//! tests/gpu_step_parity.rs; pausing at a record and going on is exact,
+//! tests/gpu_emulation.rs), so the result files are those of the CPU and of any other
+//! capacity, chunk or device count.
+
+use super::runner::{write_checkpoint, BatchTiming, Job, OnBatch, OnDone};
+use crate::deck::Deck;
+use crate::protocol::uniaxial::{Compression, RunError};
+use std::collections::VecDeque;
+use std::sync::{Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+/// Compressions a device holds at once in a study (`BDEM_GPU_BATCH` overrides; a soft
+/// bound: a chunk is taken while fewer are held, so up to capacity + chunk - 1): 400
+/// samples of the paper's 4000 particles run 12 % faster per particle-step than 100 on an
+/// H200 (docs/performance.md) and take about 6 GB of device memory.
+pub const DEFAULT_GPU_CAPACITY: usize = 400;
+
+/// Runs prepared together on the CPU cores and handed to a device as one chunk: small
+/// enough that the first segment starts soon (50 paper samples take about 15 s on 16
+/// cores) and that a device tops up finely.
+pub const DEFAULT_GPU_CHUNK: usize = 50;
+
+/// One segment on worker `w`: the compressions (in order, with their decks), each paused
+/// at its last record within `pause_after` steps when that is `Some` (the device's
+/// `GpuOptions::pause_after`), with the device's part of the timing (setup, run, finish,
+/// memory); the scheduler fills in the rest.
+pub type SegmentEngine<'a> =
+    dyn Fn(usize, Vec<Compression>, &[&Deck], Option<u64>) -> Result<SegmentResults, String> + Sync + 'a;
+
+/// A segment's results, one per compression in order, and its device timing.
+pub type SegmentResults = (Vec<Result<Compression, RunError>>, BatchTiming);
+
+/// How a worker's device is kept busy: compressions held at once, runs per prepared
+/// chunk, target device time of a segment (zero: one record interval per segment).
+#[derive(Clone, Copy, Debug)]
+pub struct QueueShape {
+    /// Compressions a worker holds at once (soft bound, see [`DEFAULT_GPU_CAPACITY`]).
+    pub capacity: usize,
+    /// Runs prepared and handed over together.
+    pub chunk: usize,
+    /// Target device time of one segment.
+    pub every: Duration,
+}
+
+/// A prepared chunk: its jobs, their compressions (fresh or from a checkpoint, with the
+/// step it resumed from), and how long the preparation took.
+struct Chunk<'j> {
+    jobs: Vec<&'j Job>,
+    comps: Vec<(Compression, Option<u64>)>,
+    prep: Duration,
+}
+
+/// The queue between the preparing thread and the workers: chunks in job order, bounded so
+/// that preparation stays at most about one device's capacity ahead.
+struct Queue<'j> {
+    state: Mutex<(VecDeque<Chunk<'j>>, bool)>,
+    changed: Condvar,
+    bound: usize,
+}
+
+impl<'j> Queue<'j> {
+    fn push(&self, c: Chunk<'j>) {
+        let mut g = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        while g.0.len() >= self.bound {
+            g = self.changed.wait(g).unwrap_or_else(|e| e.into_inner());
+        }
+        g.0.push_back(c);
+        self.changed.notify_all();
+    }
+
+    fn close(&self) {
+        self.state.lock().unwrap_or_else(|e| e.into_inner()).1 = true;
+        self.changed.notify_all();
+    }
+
+    /// The next chunk; with `wait`, blocks until there is one or the queue is closed.
+    fn pop(&self, wait: bool) -> Option<Chunk<'j>> {
+        let mut g = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        loop {
+            if let Some(c) = g.0.pop_front() {
+                self.changed.notify_all();
+                return Some(c);
+            }
+            if !wait || g.1 {
+                return None;
+            }
+            g = self.changed.wait(g).unwrap_or_else(|e| e.into_inner());
+        }
+    }
+}
+
+/// A compression a worker holds: its job, where it resumed from, when its chunk's
+/// preparation ended and how long it took.
+struct Held<'j> {
+    job: &'j Job,
+    comp: Compression,
+    resumed: Option<u64>,
+    since: Instant,
+    prep: Duration,
+}
+
+/// Runs `jobs` through `workers.len()` devices as described in the module docs; the job
+/// with `frames` (the Fig. 2 run) runs on the CPU beside them (on cores / 4 threads, 1 to
+/// 4: [`super::runner::run_job_cpu`]). `on_batch` gets each segment's timing (its
+/// compressions, their material particle-steps, the preparation of the chunks it took
+/// up, the device's setup, run and finish, the checkpoints' writing).
+pub fn run_jobs_queued(
+    jobs: &[Job],
+    workers: &[String],
+    shape: QueueShape,
+    on_done: &OnDone,
+    on_batch: &OnBatch,
+    engine: &SegmentEngine,
+) {
+    use rayon::prelude::*;
+    let (framed, plain): (Vec<&Job>, Vec<&Job>) = jobs.iter().partition(|j| j.frames.is_some());
+    let capacity = shape.capacity.max(1);
+    let chunk = shape.chunk.max(1).min(capacity).min(plain.len().div_ceil(workers.len().max(1)).max(1));
+    let queue =
+        Queue { state: Mutex::new((VecDeque::new(), false)), changed: Condvar::new(), bound: capacity.div_ceil(chunk) };
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            // The frames need host stops, so this run stays on the CPU; a few threads keep
+            // it from outlasting the device (its result is the same whatever the count).
+            let threads = std::thread::available_parallelism().map(|n| n.get() / 4).unwrap_or(1).clamp(1, 4);
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a rayon pool");
+            for job in &framed {
+                let t0 = Instant::now();
+                let r = pool.install(|| super::runner::run_job_cpu(job));
+                on_done(job, r, t0.elapsed());
+            }
+        });
+        let (plain, queue) = (&plain, &queue);
+        s.spawn(move || {
+            for part in plain.chunks(chunk) {
+                let t0 = Instant::now();
+                let started: Vec<_> = part.par_iter().map(|job| super::runner::start_or_resume(job)).collect();
+                let mut c = Chunk { jobs: Vec::new(), comps: Vec::new(), prep: Duration::ZERO };
+                for (job, r) in part.iter().zip(started) {
+                    match r {
+                        Ok(x) => {
+                            c.jobs.push(*job);
+                            c.comps.push(x);
+                        }
+                        Err(e) => on_done(job, Err(e), t0.elapsed()),
+                    }
+                }
+                c.prep = t0.elapsed();
+                queue.push(c);
+            }
+            queue.close();
+        });
+        for (w, label) in workers.iter().enumerate() {
+            s.spawn(move || work(w, label, capacity, shape.every, queue, on_done, on_batch, engine));
+        }
+    });
+}
+
+/// One device's worker: segments until the queue is closed and nothing is held.
+#[allow(clippy::too_many_arguments)]
+fn work<'j>(
+    w: usize,
+    label: &str,
+    capacity: usize,
+    every: Duration,
+    queue: &Queue<'j>,
+    on_done: &OnDone,
+    on_batch: &OnBatch,
+    engine: &SegmentEngine,
+) {
+    let mut held: Vec<Held<'j>> = Vec::new();
+    let mut segment: u64 = if every.is_zero() { 1 } else { 20_000 };
+    loop {
+        // Top up: wait only when nothing is held.
+        let mut prep = Duration::ZERO;
+        while held.len() < capacity {
+            let Some(c) = queue.pop(held.is_empty()) else { break };
+            prep += c.prep;
+            let since = Instant::now();
+            for (job, (comp, resumed)) in c.jobs.into_iter().zip(c.comps) {
+                held.push(Held { job, comp, resumed, since, prep: c.prep });
+            }
+        }
+        if held.is_empty() {
+            return;
+        }
+        let samples = held.len();
+        let mut meta = Vec::with_capacity(samples);
+        let mut comps = Vec::with_capacity(samples);
+        for h in held.drain(..) {
+            comps.push(h.comp);
+            meta.push((h.job, h.resumed, h.since, h.prep));
+        }
+        let before: Vec<(u64, u64)> = comps.iter().map(|c| (c.steps.compression, material_particles(c))).collect();
+        let decks: Vec<&Deck> = meta.iter().map(|m| &m.0.deck).collect();
+        let (out, t) = match engine(w, comps, &decks, Some(segment)) {
+            Ok(x) => x,
+            Err(e) => {
+                for (job, _, since, p) in meta {
+                    on_done(job, Err(RunError::Gpu(e.clone())), p + since.elapsed());
+                }
+                continue;
+            }
+        };
+        let mut timing = BatchTiming { worker: label.to_string(), samples, prep_s: prep.as_secs_f64(), ..t };
+        timing.material_particle_steps = 0;
+        let t_ck = Instant::now();
+        for ((r, (job, resumed, since, p)), &(step0, material)) in out.into_iter().zip(meta).zip(&before) {
+            let reached = match &r {
+                Ok(c) => c.steps.compression,
+                Err(RunError::Unstable { last_good: Some(g), .. }) => g.steps.compression,
+                Err(_) => step0,
+            };
+            timing.material_particle_steps += reached.saturating_sub(step0) * material;
+            let done = |r: Result<Compression, RunError>| {
+                let r = r.map(|c| {
+                    let mut rr = c.finish(&job.deck);
+                    rr.summary.backend = label.to_string();
+                    rr.summary.resumed_from_step = resumed;
+                    rr
+                });
+                on_done(job, r, p + since.elapsed());
+            };
+            match r {
+                Ok(c) if !c.done && c.steps.compression <= step0 => done(Err(RunError::Gpu(format!(
+                    "a device segment made no progress (compression step {})",
+                    c.steps.compression
+                )))),
+                Ok(c) if !c.done => match write_checkpoint(job, &c) {
+                    Ok(()) => held.push(Held { job, comp: c, resumed, since, prep: p }),
+                    Err(e) => done(Err(e)),
+                },
+                other => done(other),
+            }
+        }
+        timing.checkpoint_s = t_ck.elapsed().as_secs_f64();
+        if !every.is_zero() && timing.run_s > 0.0 {
+            let per_step = timing.run_s / segment as f64;
+            segment = ((every.as_secs_f64() / per_step) as u64).clamp(1_000, 100_000_000);
+        }
+        on_batch(timing);
+    }
+}
+
+/// Material particles of a compression (the count of particle-steps excludes the walls).
+fn material_particles(c: &Compression) -> u64 {
+    c.system.particles.group.iter().filter(|&&g| g == crate::particles::Group::Material).count() as u64
+}

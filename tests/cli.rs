@@ -120,7 +120,7 @@ fn run_writes_every_output_and_no_temp_file() {
     assert!(csv.starts_with(
         "eps_yy,sigma_yy_contacts_pa,sigma_yy_wall_pa,sigma_xx_contacts_pa,sigma_xy_contacts_pa,bonds_intact"
     ));
-    assert!(csv.lines().count() > 10);
+    assert!(bdem::output::csv::read_stress_strain(&out).unwrap().len() >= 10);
     // The written deck runs again as is.
     let o = bdem(&["check", out.join("deck.toml").to_str().unwrap()]);
     assert!(o.status.success());

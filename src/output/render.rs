@@ -9,6 +9,7 @@
 //! more than half the strain between two frames) draws the nearest end frame and
 //! [`Rendered::outside`] says so; `bdem render` prints it as a note.
 
+use super::csv::{read_table, StressStrainRow};
 use super::plot::{render_discs, Disc, Segment};
 use super::vtk::{Frame, VtkSeries, KIND_BOND_SHEAR, KIND_BOND_TENSION};
 use std::path::{Path, PathBuf};
@@ -99,18 +100,8 @@ fn strain_table(run: &Path) -> Result<Vec<(f64, f64)>, RenderError> {
     let p = run.join("stress_strain.csv");
     let read = |message: String| RenderError::Read { path: p.clone(), message };
     let text = std::fs::read_to_string(&p).map_err(|e| read(format!("cannot read: {e}")))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).ok_or_else(|| read(format!("no column {n}")));
-    let (ce, ct) = (col("eps_yy")?, col("time_s")?);
-    lines
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            let num =
-                |k: usize| f.get(k).and_then(|x| x.parse::<f64>().ok()).ok_or_else(|| read(format!("bad row: {l}")));
-            Ok((num(ct)?, num(ce)?))
-        })
-        .collect()
+    let rows: Vec<StressStrainRow> = read_table(&text).map_err(read)?;
+    Ok(rows.iter().map(|r| (r.time_s, r.eps_yy)).collect())
 }
 
 /// Draws the frame of `run` closest in strain to `strain` into

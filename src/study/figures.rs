@@ -17,6 +17,7 @@ use super::regression::{distinct, response};
 use super::spec::{fmt_value, same_value, Figure4Spec, Points, Quantity, StudySpec};
 use super::store::{RunRow, Store};
 use crate::deck::StressSource;
+use crate::output::csv::{read_stress_strain, StressStrainRow};
 use crate::output::plot::{render, Figure, Marker, Series};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -94,38 +95,20 @@ pub struct RunCurve {
     pub bottom_wall_pa: Option<Vec<f64>>,
 }
 
-/// Reads [`RunCurve`] from `run_dir/stress_strain.csv`, columns by header name.
+/// Reads [`RunCurve`] from `run_dir/stress_strain.csv` ([`read_stress_strain`]: columns
+/// by header name).
 pub fn read_run_curve(run_dir: &Path, source: StressSource) -> Result<RunCurve, String> {
-    let p = run_dir.join("stress_strain.csv");
-    let text = std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let find = |n: &str| header.iter().position(|h| *h == n);
-    let col = |n: &str| find(n).ok_or(format!("{} has no column {n}", p.display()));
-    let ce = col("eps_yy")?;
-    let cs = col(match source {
-        StressSource::Contacts => "sigma_yy_contacts_pa",
-        StressSource::Wall => "sigma_yy_wall_pa",
-    })?;
-    let ct = col("sigma_yy_wall_pa")?;
-    let cb = find("sigma_yy_bottom_wall_pa");
-    let mut c = RunCurve {
-        eps: Vec::new(),
-        stress_mpa: Vec::new(),
-        top_wall_pa: Vec::new(),
-        bottom_wall_pa: cb.map(|_| Vec::new()),
+    let rows = read_stress_strain(run_dir)?;
+    let stress = |r: &StressStrainRow| match source {
+        StressSource::Contacts => r.sigma_yy_contacts_pa,
+        StressSource::Wall => r.sigma_yy_wall_pa,
     };
-    for l in lines {
-        let f: Vec<&str> = l.split(',').collect();
-        let num = |k: usize| f.get(k).and_then(|x| x.parse::<f64>().ok()).ok_or(format!("bad row in {}", p.display()));
-        c.eps.push(num(ce)?);
-        c.stress_mpa.push(num(cs)? / 1e6);
-        c.top_wall_pa.push(num(ct)?);
-        if let (Some(k), Some(b)) = (cb, c.bottom_wall_pa.as_mut()) {
-            b.push(num(k)?);
-        }
-    }
-    Ok(c)
+    Ok(RunCurve {
+        eps: rows.iter().map(|r| r.eps_yy).collect(),
+        stress_mpa: rows.iter().map(|r| stress(r) / 1e6).collect(),
+        top_wall_pa: rows.iter().map(|r| r.sigma_yy_wall_pa).collect(),
+        bottom_wall_pa: rows.iter().map(|r| r.sigma_yy_bottom_wall_pa).collect(),
+    })
 }
 
 /// (eps, the stress `source` in MPa) of a run's curve ([`read_run_curve`]).

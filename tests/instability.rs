@@ -3,7 +3,9 @@
 //! state is kept (and saved by the command line).
 
 use bdem::deck::{presets::preset, Deck};
+use bdem::output::csv::read_stress_strain;
 use bdem::protocol::uniaxial::{prepare, Compression, Quiet, RunError, RunOptions};
+use bdem::study::results::ResultsTable;
 use bdem::watchdog::Symptom;
 use std::process::Command;
 
@@ -80,8 +82,8 @@ fn overlap_limit_in_compression_is_named_and_the_curve_kept() {
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert!(s["stopped_by"].as_str().is_some_and(|t| t.contains("overlap")), "{s}");
-    let csv = std::fs::read_to_string(out.join("stress_strain.csv")).unwrap();
-    assert!(csv.lines().count() > 10, "the curve up to the stop is written");
+    let rows = read_stress_strain(&out).unwrap();
+    assert!(rows.len() >= 10, "the curve up to the stop is written: {} rows", rows.len());
 }
 
 /// In a study, a run that reaches the contact law's validity limit is a result, not a
@@ -116,16 +118,13 @@ fn a_study_keeps_a_run_that_reached_the_validity_limit() {
         .unwrap();
     let e = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(0), "{e}");
-    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
-    let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines.len(), 2, "{csv}");
-    let h: Vec<&str> = lines[0].split(',').collect();
-    let v: Vec<&str> = lines[1].split(',').collect();
-    let col = |n: &str| v[h.iter().position(|x| *x == n).unwrap()];
-    assert_eq!(col("stop"), "validity_limit", "{csv}");
-    let eps: f64 = col("final_eps_yy").parse().unwrap();
+    let t = ResultsTable::read(&out.join("results.csv")).unwrap();
+    assert_eq!(t.rows.len(), 1, "{t:?}");
+    let row = &t.rows[0];
+    assert_eq!(row.stop, "validity_limit", "{row:?}");
+    let eps = row.final_eps_yy;
     assert!(eps > 0.0 && eps < 0.1, "stopped inside the test: {eps}");
-    let id = col("run_id");
+    let id = row.run_id.as_str();
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("runs").join(id).join("summary.json")).unwrap())
             .unwrap();

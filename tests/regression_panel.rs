@@ -10,6 +10,7 @@ mod tol;
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use bdem::study::regression::panel::{build_panel, fit_model, select, DataSet, Panel, PanelFit};
 use bdem::study::regression::{design, estimable, ols, parse_terms};
+use bdem::study::results::ResultsTable;
 use bdem::study::spec::{ModelSpec, Quantity, ResponseScale};
 use bdem::study::store::RunRow;
 use bdem::study::StudySpec;
@@ -316,22 +317,19 @@ fn regression_syntax_old_and_new() {
     assert!(e.contains("`regression.e[0]` = ln(mu)") && e.contains("has the value 0"), "{e}");
 }
 
-/// Rows of a `results.csv` (the columns of `bdem::study::results`), enough for the panel.
+/// Rows of a `results.csv` ([`ResultsTable::read`]), enough for the panel.
 fn read_results_csv(path: &std::path::Path) -> Vec<RunRow> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
-    lines
+    let t = ResultsTable::read(path).unwrap_or_else(|e| panic!("{e}"));
+    t.rows
+        .iter()
         .enumerate()
-        .map(|(i, l)| {
-            let v: Vec<&str> = l.split(',').collect();
-            let num = |name: &str| v[col(name)].parse::<f64>().unwrap();
-            let mut r = row(i, num("d_crit"), num("k_t"), num("mu"), num("sigma_c_pa") / 1e6, 0.0);
-            r.id = v[col("run_id")].to_string();
-            r.youngs_modulus_pa = v[col("youngs_modulus_pa")].parse().ok();
-            r.peak_at_end_of_curve = v[col("peak_at_end_of_curve")] == "true";
-            r.stop = v[col("stop")].to_string();
+        .map(|(i, v)| {
+            let axis = |name: &str| v.axis(name).unwrap_or_else(|| panic!("no column {name}"));
+            let mut r = row(i, axis("d_crit"), axis("k_t"), axis("mu"), v.sigma_c_pa / 1e6, 0.0);
+            r.id = v.run_id.clone();
+            r.youngs_modulus_pa = v.youngs_modulus_pa;
+            r.peak_at_end_of_curve = v.peak_at_end_of_curve;
+            r.stop = v.stop.clone();
             r
         })
         .collect()

@@ -30,6 +30,8 @@ mod skip;
 mod study_dir;
 use study_dir::complete_runs;
 
+use bdem::study::results::ResultsTable;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -229,22 +231,17 @@ fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
-/// results.csv without its wall_s column, and report.md up to its wall-time section: the
-/// parts of a study's tables that do not depend on when and where its runs ran.
+/// results.csv with its wall_s column zeroed (read and written back through its record),
+/// and report.md up to its wall-time section: the parts of a study's tables that do not
+/// depend on when and where its runs ran.
 fn tables(dir: &Path) -> (String, String) {
-    let csv = read(&dir.join("results.csv"));
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
-    let w = header.iter().position(|h| *h == "wall_s").expect("a wall_s column");
-    let drop_w = |l: &str| {
-        let mut f: Vec<&str> = l.split(',').collect();
-        f.remove(w);
-        f.join(",")
-    };
-    let csv: String = csv.lines().map(|l| drop_w(l) + "\n").collect();
+    let mut t = ResultsTable::read(&dir.join("results.csv")).unwrap_or_else(|e| panic!("{e}"));
+    for r in &mut t.rows {
+        r.wall_s = 0.0;
+    }
     let report = read(&dir.join("report.md"));
     let cut = report.find("\n## Wall time, backend, device").expect("the report's wall-time section");
-    (csv, report[..cut].to_string())
+    (t.to_csv(), report[..cut].to_string())
 }
 
 fn assert_same_tables(got: &Path, want: &Path, what: &str) {
@@ -307,9 +304,8 @@ fn slurm_study_on_a_local_cluster() {
     finish(reference(&tiny, &ref_tiny, 2), "the reference study");
     assert_same_tables(&a_dir.join("merged"), &ref_tiny, "4 shards on Slurm");
     // The time of one run with both cores busy, for the time-limit case below.
-    let csv = read(&ref_tiny.join("results.csv"));
-    let wcol = csv.lines().next().unwrap().split(',').position(|h| h == "wall_s").unwrap();
-    let walls: Vec<f64> = csv.lines().skip(1).map(|l| l.split(',').nth(wcol).unwrap().parse().unwrap()).collect();
+    let walls: Vec<f64> =
+        ResultsTable::read(&ref_tiny.join("results.csv")).unwrap().rows.iter().map(|r| r.wall_s).collect();
     let t_run = walls.iter().sum::<f64>() / walls.len() as f64;
     eprintln!(
         "1. 4 shards and the merge on Slurm, and the reference: {:.1} s (a run: {t_run:.2} s)",
@@ -348,7 +344,7 @@ fn slurm_study_on_a_local_cluster() {
         "{mlog}"
     );
     assert!(mlog.contains("INCOMPLETE: shards 1 of 2 have runs pending; resubmit the same command"), "{mlog}");
-    assert!(read(&b_dir.join("merged/results.csv")).lines().count() == 1 + TINY_RUNS / 2 + before.len());
+    assert!(ResultsTable::read(&b_dir.join("merged/results.csv")).unwrap().rows.len() == TINY_RUNS / 2 + before.len());
     // Another -n for this folder is refused.
     let o = c.submit(&["-n", "3", "-c", "1"], &b_dir, &tiny, &[]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));

@@ -37,45 +37,32 @@
 //! study are deterministic, so any change of a number or a word there shows as a diff to
 //! review. It holds no path, timing or date (those are in other sections).
 
+use bdem::study::results::{ResultsRow, ResultsTable};
 use std::collections::HashMap;
-use std::path::Path;
 use std::process::Command;
 
-struct Table {
-    header: Vec<String>,
-    rows: Vec<Vec<String>>,
-}
-
-impl Table {
-    fn read(p: &Path) -> Table {
-        let t = std::fs::read_to_string(p).expect("results.csv");
-        let mut lines = t.lines();
-        let header = lines.next().unwrap().split(',').map(str::to_string).collect();
-        let rows = lines.map(|l| l.split(',').map(str::to_string).collect()).collect();
-        Table { header, rows }
-    }
-    fn col(&self, name: &str) -> usize {
-        self.header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"))
-    }
-    fn num(&self, row: &[String], name: &str) -> f64 {
-        let v = &row[self.col(name)];
-        v.parse().unwrap_or_else(|_| panic!("column {name}: `{v}` is not a number"))
+/// The value of `axis`, or of the seed, in a row of results.csv.
+fn key_value(r: &ResultsRow, axis: &str) -> f64 {
+    if axis == "seed" {
+        r.seed as f64
+    } else {
+        r.axis(axis).unwrap_or_else(|| panic!("no axis {axis}"))
     }
 }
 
 /// (mean paired difference, its standard error, mean at low, mean at high) of `q` between
 /// the two values of `axis`, pairing runs equal in every other axis and the seed.
-fn paired(t: &Table, axis: &str, q: &str) -> (f64, f64, f64, f64, usize) {
+fn paired(t: &ResultsTable, axis: &str, q: fn(&ResultsRow) -> f64) -> (f64, f64, f64, f64, usize) {
     let others: Vec<&str> = ["d_crit", "k_t", "mu", "seed"].into_iter().filter(|a| *a != axis).collect();
-    let mut values: Vec<f64> = t.rows.iter().map(|r| t.num(r, axis)).collect();
+    let mut values: Vec<f64> = t.rows.iter().map(|r| key_value(r, axis)).collect();
     values.sort_by(f64::total_cmp);
     values.dedup();
     assert_eq!(values.len(), 2, "{axis}: two values");
     let mut by_key: HashMap<String, [Option<f64>; 2]> = HashMap::new();
     for r in &t.rows {
-        let key: Vec<String> = others.iter().map(|a| r[t.col(a)].clone()).collect();
-        let k = if t.num(r, axis) == values[0] { 0 } else { 1 };
-        by_key.entry(key.join(",")).or_default()[k] = Some(t.num(r, q));
+        let key: Vec<String> = others.iter().map(|a| key_value(r, a).to_string()).collect();
+        let k = if key_value(r, axis) == values[0] { 0 } else { 1 };
+        by_key.entry(key.join(",")).or_default()[k] = Some(q(r));
     }
     let pairs: Vec<(f64, f64)> = by_key.values().map(|p| (p[0].expect("low run"), p[1].expect("high run"))).collect();
     let n = pairs.len() as f64;
@@ -85,6 +72,16 @@ fn paired(t: &Table, axis: &str, q: &str) -> (f64, f64, f64, f64, usize) {
     let lo = pairs.iter().map(|p| p.0).sum::<f64>() / n;
     let hi = pairs.iter().map(|p| p.1).sum::<f64>() / n;
     (mean, sd / n.sqrt(), lo, hi, pairs.len())
+}
+
+/// sigma_c (Pa) of a row.
+fn sigma_c(r: &ResultsRow) -> f64 {
+    r.sigma_c_pa
+}
+
+/// E (Pa) of a row; every run of this study has one.
+fn youngs_modulus(r: &ResultsRow) -> f64 {
+    r.youngs_modulus_pa.unwrap_or_else(|| panic!("{}: no E", r.run_id))
 }
 
 /// The claims section of a report.md: from its heading to the next `## ` heading.
@@ -110,16 +107,16 @@ fn small_study_reproduces_the_papers_directions() {
     assert!(o.status.success(), "{err}");
     eprintln!("CI study: 16 runs in {:.1} s", t0.elapsed().as_secs_f64());
 
-    let t = Table::read(&out.join("results.csv"));
+    let t = ResultsTable::read(&out.join("results.csv")).unwrap();
     assert_eq!(t.rows.len(), 16, "one row per run");
     for r in &t.rows {
-        assert_eq!(t.num(r, "n_particles"), 300.0);
-        assert!(!r[t.col("youngs_modulus_pa")].is_empty(), "every run has an E: {}", r[0]);
-        assert_eq!(r[t.col("backend")], "cpu");
+        assert_eq!(r.n_particles, 300);
+        assert!(r.youngs_modulus_pa.is_some(), "every run has an E: {}", r.run_id);
+        assert_eq!(r.backend, "cpu");
     }
 
     for axis in ["d_crit", "k_t"] {
-        let (m, se, lo, hi, n) = paired(&t, axis, "sigma_c_pa");
+        let (m, se, lo, hi, n) = paired(&t, axis, sigma_c);
         assert_eq!(n, 8);
         eprintln!(
             "sigma_c vs {axis}: mean {:.1} -> {:.1} MPa, paired difference {:.1} +- {:.1} MPa",
@@ -131,7 +128,7 @@ fn small_study_reproduces_the_papers_directions() {
         assert!(m > 2.0 * se, "sigma_c does not increase with {axis} beyond 2 SE: {m:.4e} vs SE {se:.4e}");
         assert!(hi >= 1.2 * lo, "sigma_c rises less than 20 % with {axis}: {lo:.4e} -> {hi:.4e} Pa");
 
-        let (m, se, lo, hi, _) = paired(&t, axis, "youngs_modulus_pa");
+        let (m, se, lo, hi, _) = paired(&t, axis, youngs_modulus);
         eprintln!(
             "E vs {axis}: mean {:.2} -> {:.2} GPa, paired difference {:.2} +- {:.2} GPa",
             lo / 1e9,
@@ -143,7 +140,7 @@ fn small_study_reproduces_the_papers_directions() {
         assert!(hi >= 0.9 * lo, "E falls by more than 10 % with {axis}: {lo:.4e} -> {hi:.4e} Pa");
     }
 
-    let (m, se, lo, hi, n) = paired(&t, "mu", "youngs_modulus_pa");
+    let (m, se, lo, hi, n) = paired(&t, "mu", youngs_modulus);
     assert_eq!(n, 8);
     eprintln!(
         "E vs mu: mean {:.2} -> {:.2} GPa, paired difference {:.2} +- {:.2} GPa",
@@ -154,7 +151,7 @@ fn small_study_reproduces_the_papers_directions() {
     );
     assert!(m >= -2.0 * se, "E decreases with mu beyond 2 SE: {m:.4e} vs SE {se:.4e}");
     assert!(hi >= 0.9 * lo, "E falls by more than 10 % with mu: {lo:.4e} -> {hi:.4e} Pa");
-    let stops: Vec<&str> = t.rows.iter().map(|r| r[t.col("stop")].as_str()).collect();
+    let stops: Vec<&str> = t.rows.iter().map(|r| r.stop.as_str()).collect();
     eprintln!(
         "stops: {} eps_max, {} validity_limit",
         stops.iter().filter(|s| **s == "eps_max").count(),

@@ -11,6 +11,8 @@
 mod study_dir;
 use study_dir::complete_runs;
 
+use bdem::study::results::ResultsTable;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
@@ -51,20 +53,15 @@ fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
 
-/// results.csv without the wall_s column (the only column that differs between two
-/// executions of the same runs).
-fn table_without_wall_time(dir: &Path) -> Vec<Vec<String>> {
-    let t = std::fs::read_to_string(dir.join("results.csv")).expect("results.csv");
-    let mut lines = t.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let w = header.iter().position(|h| *h == "wall_s").expect("wall_s column");
-    std::iter::once(header.iter().map(|s| s.to_string()).collect::<Vec<_>>())
-        .chain(lines.map(|l| l.split(',').map(str::to_string).collect()))
-        .map(|mut row: Vec<String>| {
-            row.remove(w);
-            row
-        })
-        .collect()
+/// results.csv with its wall_s column zeroed (the only column that differs between two
+/// executions of the same runs), read and written back through its record: the text
+/// compares the other columns byte for byte.
+fn table_without_wall_time(dir: &Path) -> String {
+    let mut t = ResultsTable::read(&dir.join("results.csv")).expect("results.csv");
+    for r in &mut t.rows {
+        r.wall_s = 0.0;
+    }
+    t.to_csv()
 }
 
 /// The tiny study run once, uninterrupted, with 2 threads.
@@ -482,8 +479,8 @@ fn bad_input_is_refused_with_key_value_and_range() {
         assert!(complete_runs(&o2).is_empty());
     } else {
         assert!(r.status.success(), "{}", text(&r.stderr));
-        let t = std::fs::read_to_string(o2.join("results.csv")).unwrap();
-        assert!(t.lines().nth(1).unwrap().contains(",cuda,"), "{t}");
+        let t = ResultsTable::read(&o2.join("results.csv")).unwrap();
+        assert_eq!(t.rows[0].backend, "cuda", "{t:?}");
     }
 
     // A folder holding one study refuses another.

@@ -10,7 +10,7 @@
 //! * [`runner`]: the seam to the engines: [`runner::run_jobs`] runs jobs on a
 //!   [`runner::StudyBackend`] and calls back as each finishes (CPU: parallel over cores;
 //!   CUDA: batches on the device, [`runner::run_jobs_cuda`]).
-//! * [`results`]: writes `results.csv`.
+//! * [`results`]: `results.csv`, written and read through its record [`results::ResultsRow`].
 //! * [`eforms`]: E three ways (band, the paper's set S, initial tangent) per run and in
 //!   the report.
 //! * [`regression`]: least squares with confidence intervals, R^2, mean relative error,

@@ -14,28 +14,57 @@
 
 use super::compare::{Check, PlotData};
 use super::{CaseResult, Trajectory, ValidateError};
+use crate::math::Real;
+use crate::output::csv::{columns, sci, write_table};
 use crate::output::plot::{render, Figure, Series};
 use crate::output::write_atomic;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// Header of the per-code frame CSV files.
-pub const FRAMES_HEADER: &str = "step,particle,x_m,y_m,vx_m_per_s,vy_m_per_s,fx_n,fy_n";
+/// One row of a code's frame table (`bdem.csv`, `liggghts.csv`, `yade.csv`): a particle
+/// at an output step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FrameRow {
+    /// `step`: the output step.
+    pub step: u64,
+    /// `particle`: the particle (index in the case).
+    pub particle: usize,
+    /// `x_m`: centre x (m).
+    #[serde(serialize_with = "sci")]
+    pub x_m: Real,
+    /// `y_m`: centre y (m).
+    #[serde(serialize_with = "sci")]
+    pub y_m: Real,
+    /// `vx_m_per_s`: velocity x at the end of the step (m/s).
+    #[serde(serialize_with = "sci")]
+    pub vx_m_per_s: Real,
+    /// `vy_m_per_s`: velocity y (m/s).
+    #[serde(serialize_with = "sci")]
+    pub vy_m_per_s: Real,
+    /// `fx_n`: net contact and bond force x of the step (N).
+    #[serde(serialize_with = "sci")]
+    pub fx_n: Real,
+    /// `fy_n`: net force y (N).
+    #[serde(serialize_with = "sci")]
+    pub fy_n: Real,
+}
 
-/// Frames as CSV (shortest round-trip numbers), one row per particle and output step.
+/// Frames as CSV ([`FrameRow`]), one row per particle and output step.
 pub fn frames_csv(t: &Trajectory) -> String {
-    let mut s = String::from(FRAMES_HEADER);
-    s.push('\n');
-    for f in &t.frames {
-        for p in 0..f.pos.len() {
-            let _ = writeln!(
-                s,
-                "{},{p},{:e},{:e},{:e},{:e},{:e},{:e}",
-                f.step, f.pos[p].x, f.pos[p].y, f.vel[p].x, f.vel[p].y, f.force[p].x, f.force[p].y
-            );
-        }
-    }
-    s
+    let rows = t.frames.iter().flat_map(|f| {
+        (0..f.pos.len()).map(move |p| FrameRow {
+            step: f.step,
+            particle: p,
+            x_m: f.pos[p].x,
+            y_m: f.pos[p].y,
+            vx_m_per_s: f.vel[p].x,
+            vy_m_per_s: f.vel[p].y,
+            fx_n: f.force[p].x,
+            fy_n: f.force[p].y,
+        })
+    });
+    write_table(columns::<FrameRow>(), rows)
 }
 
 /// The table of checks with its header (`peer` names the peer column).
@@ -49,37 +78,56 @@ pub fn table(checks: &[Check], peer: &str) -> String {
     s
 }
 
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
+/// One row of a validation's `results.csv`: a check.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CheckRow {
+    /// `case`: the case's name.
+    pub case: String,
+    /// `quantity`: what was compared (quoted when it holds a comma).
+    pub quantity: String,
+    /// `bdem`: bdem's value (the quantity's unit).
+    #[serde(serialize_with = "sci")]
+    pub bdem: Real,
+    /// `peer`: the peer's value (the quantity's unit).
+    #[serde(serialize_with = "sci")]
+    pub peer: Real,
+    /// `error`: the relative error (-), or for bound checks the worse of the two values.
+    #[serde(serialize_with = "sci")]
+    pub error: Real,
+    /// `criterion`: `relative`, `at_most`, `at_least` or `info`.
+    pub criterion: String,
+    /// `limit`: the tolerance (-), the bound or the threshold; `NaN` for `info`.
+    #[serde(serialize_with = "sci")]
+    pub limit: Real,
+    /// `pass`: `true` when the check holds.
+    pub pass: bool,
 }
 
-/// The table as CSV: case, quantity, bdem, peer, error, criterion, limit, pass.
-pub fn results_csv(checks: &[Check]) -> String {
-    use super::compare::Criterion;
-    let mut s = String::from("case,quantity,bdem,peer,error,criterion,limit,pass\n");
-    for c in checks {
-        let (kind, limit) = match c.criterion {
+impl From<&Check> for CheckRow {
+    fn from(c: &Check) -> CheckRow {
+        use super::compare::Criterion;
+        let (criterion, limit) = match c.criterion {
             Criterion::Relative { tolerance } => ("relative", tolerance),
             Criterion::AtMost { bound } => ("at_most", bound),
             Criterion::AtLeast { threshold } => ("at_least", threshold),
             Criterion::Info => ("info", f64::NAN),
         };
-        let _ = writeln!(
-            s,
-            "{},{},{:e},{:e},{:e},{kind},{limit:e},{}",
-            csv_field(&c.case),
-            csv_field(&c.quantity),
-            c.bdem,
-            c.peer,
-            c.error,
-            c.pass
-        );
+        CheckRow {
+            case: c.case.clone(),
+            quantity: c.quantity.clone(),
+            bdem: c.bdem,
+            peer: c.peer,
+            error: c.error,
+            criterion: criterion.into(),
+            limit,
+            pass: c.pass,
+        }
     }
-    s
+}
+
+/// The table as CSV ([`CheckRow`]): case, quantity, bdem, peer, error, criterion, limit, pass.
+pub fn results_csv(checks: &[Check]) -> String {
+    write_table(columns::<CheckRow>(), checks.iter().map(CheckRow::from))
 }
 
 /// Renders one plot (PNG, 1000 x 640 px).
@@ -179,3 +227,6 @@ pub fn write_summary(dir: &Path, results: &[CaseResult], peer: &str, header: &st
     write(&dir.join("results.csv"), results_csv(&checks).as_bytes())?;
     Ok(text)
 }
+
+#[cfg(test)]
+mod tests;

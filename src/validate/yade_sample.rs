@@ -51,6 +51,7 @@ use crate::law::{ContactParams, RotationRule};
 use crate::math::{Real, Vec2};
 use crate::measure::curve_properties;
 use crate::neighbor::NeighborList;
+use crate::output::csv::{sci_seq, write_table};
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
 use crate::protocol::uniaxial::{prepare, Compression, Quiet, RunOptions};
 use crate::system::{SimParams, System};
@@ -1107,16 +1108,29 @@ pub fn compare_stored(case: &Case, dir: &Path) -> Result<CaseResult, ValidateErr
     Ok(CaseResult { case: case.clone(), bdem, peer, comparison, bdem_seconds: secs, peer_seconds: None })
 }
 
+/// One row of a bonded-sample case's series table (`bdem_series.csv`, `yade_series.csv`):
+/// an output step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SeriesRow<'a> {
+    /// `step`: the output step.
+    pub step: u64,
+    /// One column per name of [`SERIES`], `{:e}`: the walls' forces (N), the virial (N m),
+    /// `ke` (J), `y_cm` (m), `bonds_intact` (count), `step_seconds` (s).
+    #[serde(serialize_with = "sci_seq")]
+    pub series: &'a [Real],
+}
+
+/// The series of a code's frames as CSV ([`SeriesRow`]), one row per output step.
+pub fn series_csv(t: &Trajectory) -> String {
+    let rows = t.frames.iter().map(|f| SeriesRow { step: f.step, series: &f.series });
+    write_table(std::iter::once("step").chain(SERIES), rows)
+}
+
 /// Writes both codes' series of a bonded-sample case as `bdem_series.csv` and
-/// `yade_series.csv` in `dir` (step, then the [`SERIES`] columns).
+/// `yade_series.csv` in `dir` ([`SeriesRow`]: step, then the [`SERIES`] columns).
 pub fn write_series(dir: &Path, r: &CaseResult) -> Result<(), ValidateError> {
     for (file, t) in [("bdem_series.csv", &r.bdem.trajectory), ("yade_series.csv", &r.peer)] {
-        let mut s = format!("step,{}\n", SERIES.join(","));
-        for f in &t.frames {
-            let vals: Vec<String> = f.series.iter().map(|v| format!("{v:e}")).collect();
-            let _ = writeln!(s, "{},{}", f.step, vals.join(","));
-        }
-        crate::output::write_atomic(&dir.join(file), s.as_bytes())
+        crate::output::write_atomic(&dir.join(file), series_csv(t).as_bytes())
             .map_err(|e| ValidateError::Io { path: dir.join(file).display().to_string(), message: e.to_string() })?;
     }
     Ok(())
@@ -1182,6 +1196,32 @@ why = "test"
         let (run, _) = run_bdem_bonded(&c).unwrap();
         assert_eq!(run.trajectory.frames.iter().map(|f| f.step).collect::<Vec<_>>(), vec![0, 10, 20]);
         assert!(run.trajectory.frames.iter().all(|f| f.series.len() == SERIES.len()));
+    }
+
+    /// The series table through `csv` keeps the bytes of the hand-written format it
+    /// replaces (commit fb742aa: `step`, then `{:e}` of each series value).
+    #[test]
+    fn series_table_keeps_the_hand_written_bytes() {
+        let old = |t: &Trajectory| {
+            let mut s = format!("step,{}\n", SERIES.join(","));
+            for f in &t.frames {
+                let vals: Vec<String> = f.series.iter().map(|v| format!("{v:e}")).collect();
+                let _ = writeln!(s, "{},{}", f.step, vals.join(","));
+            }
+            s
+        };
+        let reals = [0.0, -0.0, 1e-3, -2.5e9, 587.0, 5e-324, f64::MAX, f64::NAN, f64::INFINITY];
+        let frame = |step: u64| Frame {
+            step,
+            pos: vec![],
+            vel: vec![],
+            force: vec![],
+            series: (0..SERIES.len()).map(|k| reals[(k + step as usize) % reals.len()]).collect(),
+        };
+        let mut t = Trajectory::default();
+        assert_eq!(series_csv(&t), old(&t));
+        t.frames = (0..20).map(frame).collect();
+        assert_eq!(series_csv(&t), old(&t));
     }
 
     /// The output parser reads full-precision rows and the stop line, and refuses an

@@ -12,7 +12,7 @@
 //!   CUDA: the device queue, [`runner::run_jobs_cuda`]).
 //! * [`device_queue`]: the GPU scheduler: runs stream through each device in segments,
 //!   topped up from the runs prepared on the CPU cores as samples end.
-//! * [`results`]: writes `results.csv`.
+//! * [`results`]: `results.csv`, written and read through its record [`results::ResultsRow`].
 //! * [`eforms`]: E three ways (band, the paper's set S, initial tangent) per run and in
 //!   the report.
 //! * [`regression`]: least squares with confidence intervals, R^2, mean relative error,

@@ -158,13 +158,24 @@ fn one_row_per_run_with_the_axis_columns() {
 /// of studies stored before the last four columns existed read with them empty.
 #[test]
 fn committed_tables_read_back_to_their_bytes() {
+    fn find(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                find(&p, out);
+            } else if p.file_name().is_some_and(|n| n == "results.csv") {
+                out.push(p);
+            }
+        }
+    }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs");
-    let tables = ["study/cpu-1000", "study/full-size/confined", "study/full-size/unconfined"]
-        .into_iter()
-        .chain(["device/2026-12-15/ci-study-gpu", "device/2026-12-21/hold3/unconf07"]);
+    let mut tables = Vec::new();
+    find(&root, &mut tables);
+    tables.sort();
+    assert!(tables.len() >= 6, "the committed study tables: {tables:?}");
     let later = ",youngs_modulus_set_pa,youngs_modulus_initial_pa,e_notes,wall_imbalance_at_peak";
-    for dir in tables {
-        let p = root.join(dir).join("results.csv");
+    for p in &tables {
+        let dir = p.parent().unwrap().strip_prefix(&root).unwrap().display().to_string();
         let text = std::fs::read_to_string(&p).unwrap();
         let t = ResultsTable::read(&p).unwrap();
         assert_eq!(t.axes, ["d_crit", "k_t", "mu"], "{dir}");

@@ -678,26 +678,11 @@ pub fn compile_ptx_cached_in(dir: Option<&Path>, src: &str, arch: &str) -> Resul
     }
     let ptx = compile_ptx_with_defines(src, arch, HEADERS, &defines)?;
     if let Some(p) = &path {
-        let _ = write_atomically(p, ptx.as_bytes());
+        // A cache that cannot be written only costs the next compile.
+        let _ = p.parent().map(std::fs::create_dir_all);
+        let _ = crate::output::write_atomic(p, ptx.as_bytes());
     }
     Ok(ptx)
-}
-
-/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
-fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().ok_or_else(|| std::io::Error::other("no parent folder"))?;
-    std::fs::create_dir_all(dir)?;
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0);
-    let tmp = dir.join(format!(
-        ".{}.{}.{nanos}.tmp",
-        path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
-        std::process::id()
-    ));
-    let r = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
-    if r.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    r
 }
 
 // ---------------------------------------------------------------------------------------
@@ -987,16 +972,6 @@ mod tests {
             let e = parse_kernel_defines(bad).unwrap_err();
             assert!(e.contains(ENV_KERNEL_DEFINES) && e.contains(bad) && e.contains("BDEM_PAIRS_TWIN=0..1"), "{e}");
         }
-    }
-
-    #[test]
-    fn atomic_write_replaces_the_file() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("sub").join("k.ptx");
-        write_atomically(&p, b"one").unwrap();
-        write_atomically(&p, b"two").unwrap();
-        assert_eq!(std::fs::read(&p).unwrap(), b"two");
-        assert_eq!(std::fs::read_dir(p.parent().unwrap()).unwrap().count(), 1, "no temporary left behind");
     }
 
     #[test]

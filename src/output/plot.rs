@@ -14,13 +14,11 @@
 //! repaired instead of causing a panic, and anything unexpected inside
 //! plotters is reported as a [`PlotError`].
 
-use std::ffi::OsString;
 use std::fmt;
 use std::fs;
 use std::io::Write;
 use std::panic::{self, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::OnceLock;
 
 use plotters::chart::SeriesAnno;
@@ -384,24 +382,6 @@ fn guard<T>(f: impl FnOnce() -> Result<T, PlotError>) -> Result<T, PlotError> {
     }
 }
 
-/// A hidden, unique temporary name next to `path`, ending in `.tmp.<ext>`.
-fn temp_path(path: &Path, format: Format) -> Result<PathBuf, PlotError> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let stem = path
-        .file_stem()
-        .filter(|_| path.file_name().is_some())
-        .ok_or_else(|| PlotError::InvalidPath(path.to_path_buf()))?;
-    let parent = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let mut name = OsString::from(".");
-    name.push(stem);
-    name.push(format!(".{}-{}.tmp.{}", std::process::id(), n, format.extension()));
-    Ok(parent.join(name))
-}
-
 /// Something that can draw itself on any plotters backend.
 trait Painter {
     /// Draws on `root`, whose size is the output size times `ss`.
@@ -466,7 +446,10 @@ fn write_atomically<P: Painter>(
             format!("output folder {} does not exist", parent.display()),
         )));
     }
-    let tmp = temp_path(path, format)?;
+    if path.file_stem().is_none() || path.file_name().is_none() {
+        return Err(PlotError::InvalidPath(path.to_path_buf()));
+    }
+    let tmp = super::temp_path_with_extension(path, format.extension());
     let result = guard(|| {
         match format {
             Format::Png if ss > 1 => {
@@ -501,9 +484,8 @@ fn write_atomically<P: Painter>(
                 file.write_all(svg.as_bytes())?;
             }
         }
-        // Make the content durable before it becomes visible under `path`.
-        fs::File::open(&tmp)?.sync_all()?;
-        fs::rename(&tmp, path)?;
+        // Durable, then visible under `path` (the crate's one atomic commit).
+        super::commit_temp(&tmp, path)?;
         Ok(())
     });
     if result.is_err() {

@@ -3,7 +3,7 @@
 # "GPU: the step pipeline"): Nsight Compute (ncu) sections of the step's kernels
 # (`bdem_step` and `bdem_maintain`, then `bdem_pairs`, `bdem_gather` and `bdem_maintain`
 # of the pair pass) on the benchmark's batch, then the benchmark once per setting of the
-# kernels' tuning macros (BDEM_KERNEL_DEFINES, src/backend/cuda.rs), everything into one
+# kernels' tuning macros (BDEM_KERNEL_DEFINES, src/backend/cuda/mod.rs), everything into one
 # text file. Usage (repository root, bdem built elsewhere):
 #   BDEM_BIN=.devbin/bdem bash scripts/gpu-profile.sh OUTFILE
 # PROFILE_BATCH (default 400) samples; PROFILE_VARIANTS: comma-separated settings of

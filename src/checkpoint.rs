@@ -435,6 +435,7 @@ fn decode(payload: &[u8], version: u32) -> DResult<(Deck, Compression)> {
         return Err("inconsistent loop state".into());
     }
     let mut c = Compression {
+        plan: crate::protocol::uniaxial::LoadingPlan::of(&deck),
         system,
         walls,
         steps,

@@ -111,7 +111,7 @@ pub fn compress_to_folder(
     }
     let (mut last_ck, mut last_vtk) = (comp.steps.compression, comp.steps.compression);
     if !comp.done && backend.cuda {
-        let batch = compress_batch(vec![comp.clone()], &[deck], &GpuOptions::default(), obs).map_err(RunError::Gpu)?;
+        let batch = compress_batch(vec![comp.clone()], &GpuOptions::default(), obs).map_err(RunError::Gpu)?;
         match batch.results.into_iter().next().expect("one result per sample") {
             Ok(c) => comp = c,
             Err(RunError::Unstable { what, last_good }) => {
@@ -119,7 +119,7 @@ pub fn compress_to_folder(
                 if let Some(good) = last_good {
                     // The device stops at the failing record; its particles are those of
                     // that record, so no checkpoint, but the curve before it is kept.
-                    message.push_str(&write_partial(out, deck, &what, *good, &backend.name)?);
+                    message.push_str(&write_partial(out, &what, *good, &backend.name)?);
                 }
                 return Err(RunFailure::Unstable { message });
             }
@@ -127,7 +127,7 @@ pub fn compress_to_folder(
         }
     }
     if !comp.done {
-        let r = comp.run(deck, obs, &mut |c| {
+        let r = comp.run(obs, &mut |c| {
             if plan.vtk_every > 0 && c.steps.compression - last_vtk >= plan.vtk_every {
                 vtk.write_frame(&vtk_dir, &c.system).map_err(io_at(&vtk_dir))?;
                 last_vtk = c.steps.compression;
@@ -150,7 +150,7 @@ pub fn compress_to_folder(
                     good.records.last().map(|r| r.eps_yy).unwrap_or(0.0),
                     p.display()
                 ));
-                message.push_str(&write_partial(out, deck, &what, *good, &backend.name)?);
+                message.push_str(&write_partial(out, &what, *good, &backend.name)?);
             }
             return Err(RunFailure::Unstable { message });
         }
@@ -159,7 +159,7 @@ pub fn compress_to_folder(
     if plan.vtk_every > 0 && last_vtk != comp.steps.compression {
         vtk.write_frame(&vtk_dir, &comp.system).map_err(io_at(&vtk_dir))?;
     }
-    let mut result = comp.finish(deck);
+    let mut result = comp.finish();
     result.summary.backend = backend.name.clone();
     write_run(out, &result)?;
     if plan.checkpoint_every > 0 || plan.resumed {
@@ -170,15 +170,9 @@ pub fn compress_to_folder(
 
 /// Writes the curve of a compression stopped by the watchdog up to its last good record
 /// (`summary.json` names the cause in `stopped_by`); returns the sentence for the message.
-fn write_partial(
-    out: &Path,
-    deck: &Deck,
-    what: &Instability,
-    good: Compression,
-    backend: &str,
-) -> Result<String, RunFailure> {
+fn write_partial(out: &Path, what: &Instability, good: Compression, backend: &str) -> Result<String, RunFailure> {
     std::fs::create_dir_all(out).map_err(io_at(out))?;
-    let mut partial = good.finish_stopped(deck, what);
+    let mut partial = good.finish_stopped(what);
     partial.summary.backend = backend.to_string();
     write_run(out, &partial)?;
     Ok(format!("\nthe curve up to that state is written to {} (summary.json says stopped_by)", out.display()))

@@ -32,13 +32,13 @@ fn resumed_run_is_byte_identical() {
     let resumed = tempfile::tempdir().unwrap();
 
     let mut c = Compression::start(prepare(&d, &RunOptions::default(), &mut Quiet).unwrap(), &d).unwrap();
-    c.run(&d, &mut Quiet, &mut |_| Ok(true)).unwrap();
-    let r = c.finish(&d);
+    c.run(&mut Quiet, &mut |_| Ok(true)).unwrap();
+    let r = c.finish();
     assert!(r.summary.broken_shear + r.summary.broken_tension > 0);
     write_run(whole.path(), &r).unwrap();
 
     let mut c = Compression::start(prepare(&d, &RunOptions::default(), &mut Quiet).unwrap(), &d).unwrap();
-    c.run(&d, &mut Quiet, &mut |c| Ok(c.records.len() < 20)).unwrap();
+    c.run(&mut Quiet, &mut |c| Ok(c.records.len() < 20)).unwrap();
     assert!(!c.done);
     let bytes = checkpoint::to_bytes(&d, &c);
     drop(c);
@@ -47,8 +47,8 @@ fn resumed_run_is_byte_identical() {
     assert_eq!(c2.records.len(), 20);
     // Saving the restored state gives the same bytes again.
     assert!(checkpoint::to_bytes(&d2, &c2) == bytes);
-    c2.run(&d2, &mut Quiet, &mut |_| Ok(true)).unwrap();
-    write_run(resumed.path(), &c2.finish(&d2)).unwrap();
+    c2.run(&mut Quiet, &mut |_| Ok(true)).unwrap();
+    write_run(resumed.path(), &c2.finish()).unwrap();
     same_files(whole.path(), resumed.path());
 }
 

@@ -133,43 +133,32 @@ fn block_kernels() -> Result<Emu, String> {
 /// Threads per bdem_maintain block on the device (kernels/reduce.cuh).
 const DEVICE_MAINT_THREADS: u32 = 256;
 
-fn emulate(k: HostKernels, cs: Vec<Compression>, decks: &[&Deck], max_steps: Option<u64>) -> Vec<Compression> {
-    emulate_results(k, cs, decks, max_steps).into_iter().map(|r| r.unwrap()).collect()
+fn emulate(k: HostKernels, cs: Vec<Compression>, max_steps: Option<u64>) -> Vec<Compression> {
+    emulate_results(k, cs, max_steps).into_iter().map(|r| r.unwrap()).collect()
 }
 
-fn emulate_results(
-    k: HostKernels,
-    cs: Vec<Compression>,
-    decks: &[&Deck],
-    max_steps: Option<u64>,
-) -> Vec<Result<Compression, RunError>> {
-    emulate_paused(k, cs, decks, max_steps, None)
+fn emulate_results(k: HostKernels, cs: Vec<Compression>, max_steps: Option<u64>) -> Vec<Result<Compression, RunError>> {
+    emulate_paused(k, cs, max_steps, None)
 }
 
 /// [`emulate_results`] with `GpuOptions::pause_after`.
 fn emulate_paused(
     k: HostKernels,
     cs: Vec<Compression>,
-    decks: &[&Deck],
     max_steps: Option<u64>,
     pause_after: Option<u64>,
 ) -> Vec<Result<Compression, RunError>> {
-    emulate_with(k, cs, decks, GpuOptions { max_steps, pause_after, pair_pass: Some(false), ..GpuOptions::default() })
+    emulate_with(k, cs, GpuOptions { max_steps, pause_after, pair_pass: Some(false), ..GpuOptions::default() })
 }
 
 /// The emulated device run with options `opts` (fused or the pair pass, pauses, limits).
-fn emulate_with(
-    k: HostKernels,
-    cs: Vec<Compression>,
-    decks: &[&Deck],
-    opts: GpuOptions,
-) -> Vec<Result<Compression, RunError>> {
+fn emulate_with(k: HostKernels, cs: Vec<Compression>, opts: GpuOptions) -> Vec<Result<Compression, RunError>> {
     let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let max_steps = opts.max_steps;
-    let p = plan(cs, decks, &opts).unwrap();
+    let p = plan(cs, &opts).unwrap();
     // SAFETY: `k` comes from tests/emu/emu.cpp built from this crate's kernels.
     let rb = unsafe { run_on_host(&p, k, max_steps.unwrap_or(u64::MAX)) };
-    finish(p, rb, decks)
+    finish(p, rb)
 }
 
 #[test]
@@ -180,8 +169,8 @@ fn emulated_kernels_follow_the_cpu_bit_for_bit() {
     // 400 record intervals (~177,000 steps, to eps ~0.04): the first bond breaks at eps
     // 0.0137, ten have broken by eps 0.037.
     let n = 400;
-    let cpu = cpu_records(c0.clone(), &d, 1 + n);
-    let e = emulate(k, vec![c0.clone()], &[&d], Some(n as u64 * c0.interval)).remove(0);
+    let cpu = cpu_records(c0.clone(), 1 + n);
+    let e = emulate(k, vec![c0.clone()], Some(n as u64 * c0.interval)).remove(0);
     println!(
         "{} steps, {} bonds broken, {} rebuilds",
         cpu.steps.compression,
@@ -199,7 +188,7 @@ fn emulated_kernels_follow_the_cpu_bit_for_bit() {
 fn rebuild_heavy_cpu_run(n: usize) -> (Deck, Compression, Compression) {
     let d = rebuild_heavy_deck();
     let c0 = started(&d);
-    let cpu = cpu_records(c0.clone(), &d, 1 + n);
+    let cpu = cpu_records(c0.clone(), 1 + n);
     assert!(cpu.system.neighbors.builds > c0.system.neighbors.builds + 4, "the interval must include rebuilds");
     assert!(cpu.system.bonds.breaks.len() >= 2, "and bond breaks");
     (d, c0, cpu)
@@ -216,11 +205,11 @@ fn emulated_local_damping_follows_the_cpu_bit_for_bit() {
     let c0 = started(&d);
     assert_eq!(c0.system.local_damping, 0.7);
     let n = 200;
-    let cpu = cpu_records(c0.clone(), &d, 1 + n);
+    let cpu = cpu_records(c0.clone(), 1 + n);
     for pair_pass in [false, true] {
         let opts =
             GpuOptions { max_steps: Some(n as u64 * c0.interval), pair_pass: Some(pair_pass), ..GpuOptions::default() };
-        let e = emulate_with(k, vec![c0.clone()], &[&d], opts).remove(0).unwrap();
+        let e = emulate_with(k, vec![c0.clone()], opts).remove(0).unwrap();
         let what = if pair_pass {
             "cpu vs emulated pair pass, local damping"
         } else {
@@ -246,10 +235,10 @@ fn tuned_kernels_follow_the_cpu(defines: &[&str], pair_pass: bool, what: &str) {
     let Some(lib) = skip::or_skip(build_with(1, defines)) else { return };
     let k = entry_points(&lib).kernels;
     let n = 200;
-    let (d, c0, cpu) = rebuild_heavy_cpu_run(n);
+    let (_, c0, cpu) = rebuild_heavy_cpu_run(n);
     let opts =
         GpuOptions { max_steps: Some(n as u64 * c0.interval), pair_pass: Some(pair_pass), ..GpuOptions::default() };
-    let e = emulate_with(k, vec![c0.clone()], &[&d], opts).remove(0).unwrap();
+    let e = emulate_with(k, vec![c0.clone()], opts).remove(0).unwrap();
     assert_same_state(&cpu, &e, &format!("cpu vs {what}"));
     assert_same_records(&cpu, &e, 1e-12, &format!("cpu vs {what}"));
 }
@@ -262,11 +251,11 @@ fn tuned_kernels_follow_the_cpu(defines: &[&str], pair_pass: bool, what: &str) {
 fn emulated_pair_pass_follows_the_cpu_bit_for_bit() {
     let Some(k) = skip::or_skip(kernels()) else { return };
     let n = 200;
-    let (d, c0, cpu) = rebuild_heavy_cpu_run(n);
+    let (_, c0, cpu) = rebuild_heavy_cpu_run(n);
     let max_steps = Some(n as u64 * c0.interval);
     let run = |pair_pass| {
         let opts = GpuOptions { max_steps, pair_pass: Some(pair_pass), ..GpuOptions::default() };
-        emulate_with(k, vec![c0.clone()], &[&d], opts).remove(0).unwrap()
+        emulate_with(k, vec![c0.clone()], opts).remove(0).unwrap()
     };
     let (two, fused) = (run(true), run(false));
     assert_same_state(&cpu, &two, "cpu vs emulated pair pass");
@@ -292,8 +281,8 @@ fn emulated_full_run_stops_where_the_cpu_stops() {
     let d = deck(&["loading.confinement=unconfined"]);
     let c0 = started(&d);
     let mut cpu = c0.clone();
-    cpu.run(&d, &mut Quiet, &mut |_| Ok(true)).unwrap();
-    let e = emulate(k, vec![c0], &[&d], None).remove(0);
+    cpu.run(&mut Quiet, &mut |_| Ok(true)).unwrap();
+    let e = emulate(k, vec![c0], None).remove(0);
     assert!(cpu.done && e.done);
     println!(
         "stopped at eps {:.5} after {} steps (cpu) / eps {:.5} after {} steps (emulated)",
@@ -311,12 +300,11 @@ fn emulated_full_run_stops_where_the_cpu_stops() {
 fn emulated_batch_equals_each_sample_alone() {
     let Some(k) = skip::or_skip(kernels()) else { return };
     let decks = batch_decks();
-    let refs: Vec<&Deck> = decks.iter().collect();
     let starts: Vec<Compression> = decks.iter().map(started).collect();
     let steps = 6 * starts.iter().map(|c| c.interval).max().unwrap();
-    let batch = emulate(k, starts.clone(), &refs, Some(steps));
+    let batch = emulate(k, starts.clone(), Some(steps));
     for (s, c) in starts.iter().enumerate() {
-        let alone = emulate(k, vec![c.clone()], &[refs[s]], Some(steps)).remove(0);
+        let alone = emulate(k, vec![c.clone()], Some(steps)).remove(0);
         assert_same_state(&batch[s], &alone, &format!("sample {s}: batch vs alone"));
         assert_same_records(&batch[s], &alone, 0.0, &format!("sample {s}: batch vs alone"));
     }
@@ -332,8 +320,7 @@ fn emulated_batch_equals_each_sample_alone() {
 fn emulated_validity_limit_keeps_the_cpus_last_good_curve() {
     let Some(k) = skip::or_skip(kernels()) else { return };
     let v = validity_limit_case();
-    let (what, good) =
-        stopped_at_validity_limit(emulate_results(k, vec![v.start], &[&v.deck], None).remove(0), "the emulated run");
+    let (what, good) = stopped_at_validity_limit(emulate_results(k, vec![v.start], None).remove(0), "the emulated run");
     println!(
         "validity limit at step {} (cpu) / {} (emulated); {} good records each",
         v.cpu_what.step,
@@ -393,9 +380,9 @@ fn study_queue_over_two_emulated_workers_matches_the_cpu() {
         shape,
         &|job, r, _wall| got.lock().unwrap().push((job.index, r.map_err(|e| e.to_string()))),
         &|t| timings.lock().unwrap().push(t),
-        &|_w, cs, ds, pause| {
+        &|_w, cs, pause| {
             let t0 = std::time::Instant::now();
-            let r = emulate_paused(k, cs, ds, None, pause);
+            let r = emulate_paused(k, cs, None, pause);
             Ok((r, BatchTiming { run_s: t0.elapsed().as_secs_f64(), ..BatchTiming::default() }))
         },
     );
@@ -460,7 +447,7 @@ fn emulated_blocks_of_device_size_in_either_thread_order_follow_the_cpu() {
     let d = rebuild_heavy_deck();
     let c0 = started(&d);
     let n = 200;
-    let cpu = cpu_records(c0.clone(), &d, 1 + n);
+    let cpu = cpu_records(c0.clone(), 1 + n);
     let rebuilds = cpu.system.neighbors.builds - c0.system.neighbors.builds;
     println!(
         "{} steps, {} bonds broken, {rebuilds} rebuilds (cpu)",
@@ -483,11 +470,11 @@ fn emulated_blocks_of_device_size_in_either_thread_order_follow_the_cpu() {
                 pair_pass: Some(pair_pass),
                 ..GpuOptions::default()
             };
-            let p = plan(vec![c0.clone()], &[&d], &opts).unwrap();
+            let p = plan(vec![c0.clone()], &opts).unwrap();
             // SAFETY: the kernels of tests/emu/emu.cpp built from this crate's kernels/.
             let rb = unsafe { run_on_host(&p, emu.kernels, n as u64 * c0.interval) };
             unsafe { (emu.set_reversed)(0) };
-            finish(p, rb, &[&d]).remove(0).unwrap()
+            finish(p, rb).remove(0).unwrap()
         };
         let barriers = unsafe { (emu.barriers)() } - b0;
         println!(
@@ -520,13 +507,11 @@ fn emulated_batch_of_unequal_samples_equals_each_alone_fused_and_paired() {
         deck(&["sample.seed=22", "contact.d_crit_over_r_max=0.03", "contact.mu=0.3"]),
         deck(&["sample.seed=23", "sample.n_particles=350", "contact.k_t_over_k_r=0.1", "contact.mu=0.0"]),
     ];
-    let refs: Vec<&Deck> = decks.iter().collect();
     let starts: Vec<Compression> = decks.iter().map(started).collect();
     let sizes: Vec<usize> = starts.iter().map(|c| c.system.particles.len()).collect();
     assert!(sizes[0] < sizes[1] && sizes[1] < sizes[2], "sizes {sizes:?}");
     let steps = 20 * starts.iter().map(|c| c.interval).max().unwrap();
-    let alone: Vec<Compression> =
-        starts.iter().zip(&refs).map(|(c, d)| emulate(k, vec![c.clone()], &[*d], Some(steps)).remove(0)).collect();
+    let alone: Vec<Compression> = starts.iter().map(|c| emulate(k, vec![c.clone()], Some(steps)).remove(0)).collect();
     // The twin-store macro changes the pair pass only: the fused step is run once.
     let twin_on = build_with(1, &["BDEM_PAIRS_TWIN=1"]).expect("the emulation builds");
     let k_twin_on = entry_points(&twin_on).kernels;
@@ -536,7 +521,7 @@ fn emulated_batch_of_unequal_samples_equals_each_alone_fused_and_paired() {
         (k_twin_on, true, "pair pass, BDEM_PAIRS_TWIN=1"),
     ] {
         let opts = GpuOptions { max_steps: Some(steps), pair_pass: Some(pair_pass), ..GpuOptions::default() };
-        let batch = emulate_with(k, starts.clone(), &refs, opts);
+        let batch = emulate_with(k, starts.clone(), opts);
         for (s, (b, a)) in batch.iter().zip(&alone).enumerate() {
             let what = format!("sample {s} of {sizes:?}, {what}: batch vs alone fused");
             let b = b.as_ref().unwrap_or_else(|e| panic!("{what}: {e}"));
@@ -570,13 +555,12 @@ fn emulated_batch_with_breaks_in_every_sample_follows_each_cpu_run() {
             ])
         })
         .collect();
-    let refs: Vec<&Deck> = decks.iter().collect();
     let starts: Vec<Compression> = decks.iter().map(started).collect();
     let interval = starts[0].interval;
     println!("intervals {:?}", starts.iter().map(|c| c.interval).collect::<Vec<_>>());
     assert!(starts.iter().all(|c| c.interval == interval), "one record interval for all three");
     let n = 120;
-    let cpus: Vec<Compression> = starts.iter().zip(&decks).map(|(c, d)| cpu_records(c.clone(), d, 1 + n)).collect();
+    let cpus: Vec<Compression> = starts.iter().map(|c| cpu_records(c.clone(), 1 + n)).collect();
     for (s, (c0, cpu)) in starts.iter().zip(&cpus).enumerate() {
         let broken = cpu.system.bonds.breaks.len() - c0.system.bonds.breaks.len();
         println!("sample {s}: {broken} bonds broken, {} rebuilds (cpu)", cpu.system.neighbors.builds);
@@ -588,7 +572,7 @@ fn emulated_batch_with_breaks_in_every_sample_follows_each_cpu_run() {
     for pair_pass in [false, true] {
         let opts =
             GpuOptions { max_steps: Some(n as u64 * interval), pair_pass: Some(pair_pass), ..GpuOptions::default() };
-        let batch = emulate_with(k, starts.clone(), &refs, opts);
+        let batch = emulate_with(k, starts.clone(), opts);
         for (s, (b, cpu)) in batch.iter().zip(&cpus).enumerate() {
             let what = format!("sample {s}, pair pass {pair_pass}: batch vs its cpu run");
             let b = b.as_ref().unwrap_or_else(|e| panic!("{what}: {e}"));

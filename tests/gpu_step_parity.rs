@@ -59,21 +59,21 @@ fn gpu_or_skip() -> bool {
     }
 }
 
-fn gpu(cs: Vec<Compression>, decks: &[&Deck], max_steps: Option<u64>) -> Vec<Compression> {
-    gpu_with(cs, decks, GpuOptions { max_steps, ..GpuOptions::default() })
+fn gpu(cs: Vec<Compression>, max_steps: Option<u64>) -> Vec<Compression> {
+    gpu_with(cs, GpuOptions { max_steps, ..GpuOptions::default() })
 }
 
-fn gpu_with(cs: Vec<Compression>, decks: &[&Deck], opts: GpuOptions) -> Vec<Compression> {
-    let out = compress_batch(cs, decks, &opts, &mut Quiet).unwrap();
+fn gpu_with(cs: Vec<Compression>, opts: GpuOptions) -> Vec<Compression> {
+    let out = compress_batch(cs, &opts, &mut Quiet).unwrap();
     out.results.into_iter().map(|r| r.unwrap()).collect()
 }
 
 /// The same run fused and with the pair pass (`GpuOptions::pair_pass`): each must be the
 /// CPU's trajectory bit for bit, and their records identical (the same operations).
-fn both_step_forms(c0: &Compression, d: &Deck, max_steps: u64) -> [Compression; 2] {
+fn both_step_forms(c0: &Compression, max_steps: u64) -> [Compression; 2] {
     [false, true].map(|pair_pass| {
         let opts = GpuOptions { max_steps: Some(max_steps), pair_pass: Some(pair_pass), ..GpuOptions::default() };
-        gpu_with(vec![c0.clone()], &[d], opts).remove(0)
+        gpu_with(vec![c0.clone()], opts).remove(0)
     })
 }
 
@@ -87,8 +87,8 @@ fn trajectory_matches_the_cpu_bit_for_bit() {
     // 400 record intervals (~177,000 steps, to eps ~0.04): the first bond breaks at eps
     // 0.0137, ten have broken by eps 0.037.
     let k = 400;
-    let cpu = cpu_records(c0.clone(), &d, 1 + k);
-    let [g, two] = both_step_forms(&c0, &d, k as u64 * c0.interval);
+    let cpu = cpu_records(c0.clone(), 1 + k);
+    let [g, two] = both_step_forms(&c0, k as u64 * c0.interval);
     println!(
         "{} steps, {} bonds broken, {} rebuilds",
         cpu.steps.compression,
@@ -112,8 +112,8 @@ fn local_damping_matches_the_cpu_bit_for_bit() {
     let d = deck(&["damping.model=local", "damping.gamma=0.7"]);
     let c0 = started(&d);
     let k = 200;
-    let cpu = cpu_records(c0.clone(), &d, 1 + k);
-    let [g, two] = both_step_forms(&c0, &d, k as u64 * c0.interval);
+    let cpu = cpu_records(c0.clone(), 1 + k);
+    let [g, two] = both_step_forms(&c0, k as u64 * c0.interval);
     assert_same_state(&cpu, &g, "cpu vs gpu, local damping");
     assert_same_records(&cpu, &g, 1e-12, "cpu vs gpu, local damping");
     assert_same_state(&cpu, &two, "cpu vs gpu pair pass, local damping");
@@ -133,8 +133,8 @@ fn many_rebuilds_match_the_cpu_bit_for_bit() {
     let d = rebuild_heavy_deck();
     let c0 = started(&d);
     let k: usize = std::env::var("BDEM_PARITY_INTERVALS").ok().and_then(|v| v.parse().ok()).unwrap_or(200);
-    let cpu = cpu_records(c0.clone(), &d, 1 + k);
-    let [g, two] = both_step_forms(&c0, &d, k as u64 * c0.interval);
+    let cpu = cpu_records(c0.clone(), 1 + k);
+    let [g, two] = both_step_forms(&c0, k as u64 * c0.interval);
     let rebuilds = cpu.system.neighbors.builds - c0.system.neighbors.builds;
     println!("{} steps, {} bonds broken, {rebuilds} rebuilds", cpu.steps.compression, cpu.system.bonds.breaks.len());
     assert!(rebuilds >= 1, "the interval must include rebuilds");
@@ -152,11 +152,11 @@ fn full_run_matches_the_cpu() {
     let d = deck(&[]);
     let c0 = started(&d);
     let mut cpu = c0.clone();
-    cpu.run(&d, &mut Quiet, &mut |_| Ok(true)).unwrap();
-    let g = gpu(vec![c0], &[&d], None).remove(0);
+    cpu.run(&mut Quiet, &mut |_| Ok(true)).unwrap();
+    let g = gpu(vec![c0], None).remove(0);
     assert!(g.done);
-    let rc = cpu.finish(&d);
-    let rg = g.finish(&d);
+    let rc = cpu.finish();
+    let rg = g.finish();
     let (sc, sg) = (&rc.summary, &rg.summary);
     println!(
         "sigma_c cpu {:.6e} gpu {:.6e}; E cpu {:?} gpu {:?}; breaks {} / {}; records {} / {}",
@@ -193,13 +193,12 @@ fn batch_is_deterministic_and_each_sample_runs_as_alone() {
         return;
     }
     let decks = batch_decks();
-    let refs: Vec<&Deck> = decks.iter().collect();
     let starts: Vec<Compression> = decks.iter().map(started).collect();
     let steps = 12 * starts.iter().map(|c| c.interval).max().unwrap();
-    let first = gpu(starts.clone(), &refs, Some(steps));
-    let again = gpu(starts.clone(), &refs, Some(steps));
+    let first = gpu(starts.clone(), Some(steps));
+    let again = gpu(starts.clone(), Some(steps));
     for (s, c) in starts.iter().enumerate() {
-        let alone = gpu(vec![c.clone()], &[refs[s]], Some(steps)).remove(0);
+        let alone = gpu(vec![c.clone()], Some(steps)).remove(0);
         assert_same_state(&first[s], &again[s], &format!("sample {s}: batch vs batch again"));
         assert_same_records(&first[s], &again[s], 0.0, &format!("sample {s}: batch vs batch again"));
         assert_same_state(&first[s], &alone, &format!("sample {s}: batch vs alone"));
@@ -219,14 +218,14 @@ fn paper_preset_full_run_matches_the_cpu() {
     let d = Deck::from_toml_with_overrides(preset("paper").unwrap(), &[]).unwrap();
     let c0 = started(&d);
     let t0 = std::time::Instant::now();
-    let g = gpu(vec![c0.clone()], &[&d], None).remove(0);
+    let g = gpu(vec![c0.clone()], None).remove(0);
     let t_gpu = t0.elapsed().as_secs_f64();
     let t0 = std::time::Instant::now();
     let mut cpu = c0;
-    cpu.run(&d, &mut Quiet, &mut |_| Ok(true)).unwrap();
+    cpu.run(&mut Quiet, &mut |_| Ok(true)).unwrap();
     let t_cpu = t0.elapsed().as_secs_f64();
-    let rc = cpu.finish(&d);
-    let rg = g.finish(&d);
+    let rc = cpu.finish();
+    let rg = g.finish();
     let (sc, sg) = (&rc.summary, &rg.summary);
     let peak = rc.records.iter().position(|r| r.sigma_yy_contacts_pa == sc.sigma_c_pa).unwrap_or(rc.records.len() - 1);
     let mut worst: Real = 0.0;
@@ -263,7 +262,7 @@ fn validity_limit_keeps_the_cpus_last_good_curve() {
         return;
     }
     let v = validity_limit_case();
-    let out = compress_batch(vec![v.start], &[&v.deck], &GpuOptions::default(), &mut Quiet).unwrap();
+    let out = compress_batch(vec![v.start], &GpuOptions::default(), &mut Quiet).unwrap();
     let (_, good) = stopped_at_validity_limit(out.results.into_iter().next().unwrap(), "the device run");
     println!("validity limit: {} good records (cpu) / {} (gpu)", v.cpu_good.records.len(), good.records.len());
     assert_same_record_series(&v.cpu_good.records, &good.records, 1e-12, "validity limit: cpu vs gpu");
@@ -289,12 +288,11 @@ fn every_device_gives_the_same_results_alone_and_at_once() {
     }
     println!("{n} CUDA devices");
     let decks = batch_decks();
-    let refs: Vec<&Deck> = decks.iter().collect();
     let starts: Vec<Compression> = decks.iter().map(started).collect();
     let steps = 6 * starts.iter().map(|c| c.interval).max().unwrap();
     let on = |device: usize| -> Vec<Compression> {
         let opts = GpuOptions { max_steps: Some(steps), device, ..GpuOptions::default() };
-        let out = compress_batch(starts.clone(), &refs, &opts, &mut Quiet).unwrap();
+        let out = compress_batch(starts.clone(), &opts, &mut Quiet).unwrap();
         out.results.into_iter().map(|r| r.unwrap()).collect()
     };
     let base = on(0);

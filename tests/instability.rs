@@ -45,7 +45,7 @@ fn compression_instability_keeps_the_last_good_state() {
     let mut c = Compression::start(prepare(&deck, &RunOptions::default(), &mut Quiet).unwrap(), &deck).unwrap();
     let good_step = c.system.step;
     c.system.params.dt *= 10.0;
-    let err = c.run(&deck, &mut Quiet, &mut |_| Ok(true)).unwrap_err();
+    let err = c.run(&mut Quiet, &mut |_| Ok(true)).unwrap_err();
     match err {
         RunError::Unstable { what, last_good } => {
             assert!(what.step <= good_step + 100, "caught at step {} (started at {good_step})", what.step);

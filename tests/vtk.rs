@@ -31,7 +31,7 @@ fn frames_parse_back_with_the_right_counts() {
     let mut series = VtkSeries::new();
     let mut c = Compression::start(prepare(&deck, &RunOptions::default(), &mut Quiet).unwrap(), &deck).unwrap();
     series.write_frame(dir.path(), &c.system).unwrap();
-    c.run(&deck, &mut Quiet, &mut |_| Ok(true)).unwrap();
+    c.run(&mut Quiet, &mut |_| Ok(true)).unwrap();
     series.write_frame(dir.path(), &c.system).unwrap();
     let s = &c.system;
     assert!(s.bonds.broken_tension + s.bonds.broken_shear > 0, "the case must break bonds");

@@ -36,7 +36,7 @@ use super::batch::{
     STOP_ERROR, STOP_MAX_STEPS, STOP_RUNNING, STOP_SOFTENED,
 };
 use super::cuda;
-use crate::deck::{Deck, StressSource};
+use crate::deck::StressSource;
 use crate::law::{BreakMode, PairState};
 use crate::math::{Real, Vec2};
 use crate::protocol::uniaxial::{Compression, Observer, Record, RunError};
@@ -427,16 +427,17 @@ impl<K: ArrayKind> BatchArrays<K> {
     }
 }
 
-/// The setup of one compression for the device (deck values and watchdog limits).
-fn setup_of(c: &Compression, deck: &Deck, opts: &GpuOptions) -> SampleSetup {
-    let est = c.total_estimate(deck);
+/// The setup of one compression for the device (its loading plan and watchdog limits).
+fn setup_of(c: &Compression, opts: &GpuOptions) -> SampleSetup {
+    let est = c.total_estimate();
+    let plan = &c.plan;
     SampleSetup {
-        eps_max: deck.loading.eps_max,
-        stop_fraction: deck.loading.stop_below_peak_fraction,
-        stop_window: deck.loading.stop_window_strain,
-        stress_wall: deck.measure.stress_source == StressSource::Wall,
-        thickness: deck.sample.thickness(),
-        limits: deck.watchdog().limits(),
+        eps_max: plan.eps_max,
+        stop_fraction: plan.stop_below_peak_fraction,
+        stop_window: plan.stop_window_strain,
+        stress_wall: plan.stress_source == StressSource::Wall,
+        thickness: plan.thickness_m,
+        limits: plan.watchdog.limits(),
         max_steps: opts
             .max_steps
             .unwrap_or(u64::MAX)
@@ -478,18 +479,17 @@ pub struct Readback {
 /// Steps 1 of the device run on the host: for each compression the CPU loop's top (the
 /// stop test, the strain of the break records) and the first half kick, drift and rebuild
 /// ([`crate::system::System::begin_step`]); then the batch of those still going.
-pub fn plan(comps: Vec<Compression>, decks: &[&Deck], opts: &GpuOptions) -> Result<BatchPlan, String> {
-    assert_eq!(comps.len(), decks.len(), "one deck per compression");
-    for d in decks {
-        super::cuda_supports(d)?;
-    }
+///
+/// Whether the kernels can run a compression's deck is decided where the backend is
+/// chosen ([`super::for_deck`], [`super::cuda_supports`]), not here: this code reads only
+/// each compression's [`crate::protocol::uniaxial::LoadingPlan`].
+pub fn plan(comps: Vec<Compression>, opts: &GpuOptions) -> Result<BatchPlan, String> {
     let pair_pass = pair_pass(opts)?;
     let mut results: Vec<Option<Result<Compression, RunError>>> = Vec::with_capacity(comps.len());
     let mut running: Vec<(usize, Compression, u64, Real)> = Vec::new();
     let mut setups = Vec::new();
     for (k, mut c) in comps.into_iter().enumerate() {
-        let deck = decks[k];
-        if c.done || c.should_stop(deck) {
+        if c.done || c.should_stop() {
             c.done = true;
             results.push(Some(Ok(c)));
             continue;
@@ -505,7 +505,7 @@ pub fn plan(comps: Vec<Compression>, decks: &[&Deck], opts: &GpuOptions) -> Resu
             )))));
             continue;
         }
-        let setup = setup_of(&c, deck, opts);
+        let setup = setup_of(&c, opts);
         let (step0, time0) = (c.system.step, c.system.time);
         c.system.current_strain = (c.h0 - c.height()) / c.h0;
         if let Err(e) = c.system.begin_step() {
@@ -528,7 +528,7 @@ pub fn plan(comps: Vec<Compression>, decks: &[&Deck], opts: &GpuOptions) -> Resu
 /// The last part of a run on the host: each sample's readback written into its
 /// compression ([`Compression`] as `Compression::run` leaves it), one result per
 /// compression handed to [`plan`], in order.
-pub fn finish(plan: BatchPlan, rb: Readback, decks: &[&Deck]) -> Vec<Result<Compression, RunError>> {
+pub fn finish(plan: BatchPlan, rb: Readback) -> Vec<Result<Compression, RunError>> {
     let BatchPlan { mut results, running, batch, .. } = plan;
     if let Some(mut hb) = batch {
         hb.state = rb.state;
@@ -542,7 +542,7 @@ pub fn finish(plan: BatchPlan, rb: Readback, decks: &[&Deck]) -> Vec<Result<Comp
         hb.nb_j = nb_j;
         hb.bond_id = bond_id;
         for (s, (k, c, step0, time0)) in running.into_iter().enumerate() {
-            let r = assemble(&hb, s, c, step0, time0, &rb.hist, &acc, &force, &rb.records, &rb.events, decks[k]);
+            let r = assemble(&hb, s, c, step0, time0, &rb.hist, &acc, &force, &rb.records, &rb.events);
             results[k] = Some(r);
         }
     }
@@ -556,7 +556,6 @@ pub fn finish(plan: BatchPlan, rb: Readback, decks: &[&Deck]) -> Vec<Result<Comp
 /// instability, a capacity exceeded) is that sample's `Err` in the outcome.
 pub fn compress_batch(
     comps: Vec<Compression>,
-    decks: &[&Deck],
     opts: &GpuOptions,
     obs: &mut dyn Observer,
 ) -> Result<BatchOutcome, String> {
@@ -570,7 +569,7 @@ pub fn compress_batch(
     };
     let (ctx, info) = cuda::context_on(opts.device)?;
     mark(&mut split.context_s);
-    let plan = plan(comps, decks, opts)?;
+    let plan = plan(comps, opts)?;
     mark(&mut split.plan_s);
     let two_pass = plan.pair_pass;
     // The fused step, or the pair pass's two kernels (one module, loaded once).
@@ -587,7 +586,7 @@ pub fn compress_batch(
         ..Default::default()
     };
     let Some(hb) = &plan.batch else {
-        let results = finish(plan, Readback::empty(), decks);
+        let results = finish(plan, Readback::empty());
         return Ok(BatchOutcome { results, stats });
     };
     let n = hb.sample_of.len();
@@ -695,7 +694,7 @@ pub fn compress_batch(
     stream.synchronize().map_err(derr("reading the results"))?;
     drop(graph);
     drop(dev);
-    let results = finish(plan, rb, decks);
+    let results = finish(plan, rb);
     stats.finish_time = t_fin.elapsed();
     Ok(BatchOutcome { results, stats })
 }
@@ -793,7 +792,6 @@ fn assemble(
     force: &[Vec2],
     records: &[DeviceRecord],
     events: &[BreakEvent],
-    deck: &Deck,
 ) -> Result<Compression, RunError> {
     let sp = &hb.params[s];
     let st = &hb.state[s];
@@ -888,7 +886,7 @@ fn assemble(
             // The device checks at every record (the CPU every `watchdog.check_every`
             // steps): the failing record is the last one stored. The symptom is named by
             // the CPU's watchdog on the state at that record.
-            let mut dog = deck.watchdog();
+            let mut dog = c.plan.watchdog.clone();
             dog.mark_checked();
             let what = match dog.check(&c.system) {
                 Err(what) => what,

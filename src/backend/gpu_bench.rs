@@ -18,7 +18,6 @@
 //! roughly 9e9 particle-steps/s. [`GpuBenchRow::roofline_fraction`] uses that count.
 
 use super::gpu_batch::{compress_batch, GpuOptions};
-use crate::deck::Deck;
 use crate::particles::Group;
 use crate::protocol::uniaxial::{Compression, Quiet};
 use serde::Serialize;
@@ -64,11 +63,10 @@ pub struct GpuBenchRow {
 }
 
 /// Times `steps` GPU steps of `samples` copies of the started compression `base`.
-pub fn time_batch(base: &Compression, deck: &Deck, samples: usize, steps: u64) -> Result<GpuBenchRow, String> {
+pub fn time_batch(base: &Compression, samples: usize, steps: u64) -> Result<GpuBenchRow, String> {
     let comps: Vec<Compression> = (0..samples).map(|_| base.clone()).collect();
-    let decks: Vec<&Deck> = vec![deck; samples];
     let opts = GpuOptions { max_steps: Some(steps), ..GpuOptions::default() };
-    let out = compress_batch(comps, &decks, &opts, &mut Quiet)?;
+    let out = compress_batch(comps, &opts, &mut Quiet)?;
     if let Some(Err(e)) = out.results.iter().find(|r| r.is_err()) {
         return Err(format!("a benchmark sample failed: {e}"));
     }

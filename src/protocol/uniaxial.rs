@@ -403,10 +403,54 @@ fn inner_height(sys: &System, top: usize, bottom: usize, rw: Real) -> Real {
     (sys.particles.pos[top].y - rw) - (sys.particles.pos[bottom].y + rw)
 }
 
+/// The compression's settings, resolved once from the deck ([`LoadingPlan::of`], at
+/// [`Compression::start`] and when a checkpoint is read): what the loop, its records, its
+/// stop test and the GPU backend read, so no method of [`Compression`] takes a deck.
+#[derive(Clone, Debug)]
+pub struct LoadingPlan {
+    /// Strain at which compression ends, eps_max (-; deck `loading.eps_max`).
+    pub eps_max: Real,
+    /// Early stop: the stress below this fraction of the peak (-; 0 = off;
+    /// `loading.stop_below_peak_fraction`)...
+    pub stop_below_peak_fraction: Real,
+    /// ... for this much strain (-; `loading.stop_window_strain`).
+    pub stop_window_strain: Real,
+    /// Top wall speed (m/s; `loading.wall_speed_m_per_s`).
+    pub wall_speed_m_per_s: Real,
+    /// Which stress is the curve's sigma_yy (`measure.stress_source`).
+    pub stress_source: StressSource,
+    /// Out-of-plane thickness of the 2D sample (m; [`crate::deck::SampleSection::thickness`]).
+    pub thickness_m: Real,
+    /// The compression phase's watchdog, unused (each [`Compression::run`] starts a copy).
+    pub watchdog: Watchdog,
+    /// The deck it was resolved from: the run's record (its hash, seed, time-step bound and
+    /// the whole deck go into the summary).
+    pub deck: Deck,
+}
+
+impl LoadingPlan {
+    /// The settings of `deck`'s compression phase.
+    pub fn of(deck: &Deck) -> LoadingPlan {
+        LoadingPlan {
+            eps_max: deck.loading.eps_max,
+            stop_below_peak_fraction: deck.loading.stop_below_peak_fraction,
+            stop_window_strain: deck.loading.stop_window_strain,
+            wall_speed_m_per_s: deck.loading.wall_speed_m_per_s,
+            stress_source: deck.measure.stress_source,
+            thickness_m: deck.sample.thickness(),
+            watchdog: deck.watchdog(),
+            deck: deck.clone(),
+        }
+    }
+}
+
 /// The compression phase in progress: the system and every piece of bookkeeping the loop
-/// needs, so that it can be checkpointed and resumed exactly ([`crate::checkpoint`]).
+/// needs, so that it can be checkpointed and resumed exactly ([`crate::checkpoint`]), and
+/// its settings ([`LoadingPlan`]).
 #[derive(Clone, Debug)]
 pub struct Compression {
+    /// The settings, resolved from the deck once.
+    pub plan: LoadingPlan,
     /// The system.
     pub system: System,
     /// Wall layout.
@@ -471,6 +515,7 @@ impl Compression {
         let h0 = inner_height(&sys, top[0], bottom, rw);
         let interval = ((deck.loading.record_every_strain * h0 / (speed * sys.params.dt)).round() as u64).max(1);
         let mut c = Compression {
+            plan: LoadingPlan::of(deck),
             system: sys,
             walls,
             steps,
@@ -486,22 +531,22 @@ impl Compression {
             below_since: None,
             done: false,
         };
-        let r = c.record(deck);
+        let r = c.record();
         c.records.push(r);
         Ok(c)
     }
 
-    fn stress_of(&self, r: &Record, deck: &Deck) -> Real {
-        match deck.measure.stress_source {
+    fn stress_of(&self, r: &Record) -> Real {
+        match self.plan.stress_source {
             StressSource::Wall => r.sigma_yy_wall_pa,
             StressSource::Contacts => r.sigma_yy_contacts_pa,
         }
     }
 
     /// The current row of stress_strain.csv.
-    pub fn record(&self, deck: &Deck) -> Record {
+    pub fn record(&self) -> Record {
         let sys = &self.system;
-        let (w, t) = (self.walls.width, deck.sample.thickness());
+        let (w, t) = (self.walls.width, self.plan.thickness_m);
         let h = height_of(self);
         let st = sys.material_stress(w * h * t);
         Record {
@@ -531,19 +576,19 @@ impl Compression {
     /// (sigma_yy_wall > 0): before the wall has touched, the stress is the sample's
     /// residual stress from bonding, which decays and would otherwise trigger the stop
     /// before any loading.
-    pub fn should_stop(&mut self, deck: &Deck) -> bool {
+    pub fn should_stop(&mut self) -> bool {
         let last = *self.records.last().expect("start takes the first record");
-        let s_now = self.stress_of(&last, deck);
+        let s_now = self.stress_of(&last);
         if last.sigma_yy_wall_pa > 0.0 {
             self.peak = self.peak.max(s_now);
         }
-        if last.eps_yy >= deck.loading.eps_max {
+        if last.eps_yy >= self.plan.eps_max {
             return true;
         }
-        let f = deck.loading.stop_below_peak_fraction;
+        let f = self.plan.stop_below_peak_fraction;
         if f > 0.0 && self.peak > 0.0 && s_now < f * self.peak {
             let since = *self.below_since.get_or_insert(last.eps_yy);
-            if last.eps_yy - since >= deck.loading.stop_window_strain {
+            if last.eps_yy - since >= self.plan.stop_window_strain {
                 return true;
             }
         } else {
@@ -558,8 +603,8 @@ impl Compression {
     }
 
     /// Step count budget of the phase (an estimate for progress bars).
-    pub fn total_estimate(&self, deck: &Deck) -> u64 {
-        (deck.loading.eps_max * self.h0 / (deck.loading.wall_speed_m_per_s * self.system.params.dt)).ceil() as u64
+    pub fn total_estimate(&self) -> u64 {
+        (self.plan.eps_max * self.h0 / (self.plan.wall_speed_m_per_s * self.system.params.dt)).ceil() as u64
     }
 
     /// Protocol step (5): compresses until eps_max or the early stop, taking a record
@@ -568,15 +613,14 @@ impl Compression {
     /// leaving `done` unset, and can be resumed by calling `run` again.
     pub fn run(
         &mut self,
-        deck: &Deck,
         obs: &mut dyn Observer,
         after_record: &mut dyn FnMut(&Compression) -> Result<bool, RunError>,
     ) -> Result<(), RunError> {
-        obs.phase_start("compression", self.total_estimate(deck));
-        let mut dog = deck.watchdog();
+        obs.phase_start("compression", self.total_estimate());
+        let mut dog = self.plan.watchdog.clone();
         let mut last_good = Box::new(self.clone());
         loop {
-            if self.should_stop(deck) {
+            if self.should_stop() {
                 break;
             }
             for k in 1..=self.interval {
@@ -589,10 +633,10 @@ impl Compression {
                 }
             }
             self.steps.compression += self.interval;
-            let r = self.record(deck);
+            let r = self.record();
             obs.progress(
                 self.steps.compression,
-                &format!("eps {:.4} sigma_yy {:.3e} Pa", r.eps_yy, self.stress_of(&r, deck)),
+                &format!("eps {:.4} sigma_yy {:.3e} Pa", r.eps_yy, self.stress_of(&r)),
             );
             self.records.push(r);
             if dog.params.check_every > 0 {
@@ -610,16 +654,17 @@ impl Compression {
 
     /// The outputs of a compression the watchdog stopped (`self` its last good state):
     /// [`Compression::finish`] with `summary.stopped_by` naming `what`.
-    pub fn finish_stopped(self, deck: &Deck, what: &crate::watchdog::Instability) -> RunResult {
-        let mut r = self.finish(deck);
+    pub fn finish_stopped(self, what: &crate::watchdog::Instability) -> RunResult {
+        let mut r = self.finish();
         r.summary.stopped_by = Some(what.to_string());
         r
     }
 
     /// The outputs of the finished test.
-    pub fn finish(self, deck: &Deck) -> RunResult {
-        let Compression { system: sys, walls, steps, n_bonds, broken_before, area, h0, records, .. } = self;
-        let use_wall = deck.measure.stress_source == StressSource::Wall;
+    pub fn finish(self) -> RunResult {
+        let Compression { plan, system: sys, walls, steps, n_bonds, broken_before, area, h0, records, .. } = self;
+        let deck = &plan.deck;
+        let use_wall = plan.stress_source == StressSource::Wall;
         let eps: Vec<Real> = records.iter().map(|r| r.eps_yy).collect();
         let s_c: Vec<Real> = records.iter().map(|r| r.sigma_yy_contacts_pa).collect();
         let s_w: Vec<Real> = records.iter().map(|r| r.sigma_yy_wall_pa).collect();
@@ -652,8 +697,8 @@ impl Compression {
             dt_s: dt,
             dt_bound: bound,
             dt_fraction_of_bound: dt / bound.tau_max_s,
-            wall_speed_m_per_s: deck.loading.wall_speed_m_per_s,
-            thickness_m: deck.sample.thickness(),
+            wall_speed_m_per_s: plan.wall_speed_m_per_s,
+            thickness_m: plan.thickness_m,
             width_m: w,
             h0_m: h0,
             packing_fraction: area / (w * h0),
@@ -672,7 +717,7 @@ impl Compression {
             backend: "cpu".to_string(),
             stopped_by: None,
             resumed_from_step: None,
-            deck: deck.clone(),
+            deck: plan.deck.clone(),
         };
         RunResult { records, breaks: sys.bonds.breaks.clone(), summary, system: sys }
     }
@@ -681,8 +726,8 @@ impl Compression {
 /// Protocol steps (4)-(5): top wall to the packing, compression at constant speed.
 pub fn compress(prep: Prepared, deck: &Deck, obs: &mut dyn Observer) -> Result<RunResult, RunError> {
     let mut c = Compression::start(prep, deck)?;
-    c.run(deck, obs, &mut |_| Ok(true))?;
-    Ok(c.finish(deck))
+    c.run(obs, &mut |_| Ok(true))?;
+    Ok(c.finish())
 }
 
 /// Kinetic energy of the active material particles (J).

@@ -316,7 +316,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         // to the last good record, `stop` = validity_limit), not a failure.
         let res = match res {
             Err(RunError::Unstable { what, last_good: Some(good) }) if what.validity_limit => {
-                Ok(good.finish_stopped(&job.deck, &what))
+                Ok(good.finish_stopped(&what))
             }
             other => other,
         };

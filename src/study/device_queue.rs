@@ -24,7 +24,6 @@
 //! capacity, chunk or device count.
 
 use super::runner::{write_checkpoint, BatchTiming, Job, OnBatch, OnDone};
-use crate::deck::Deck;
 use crate::protocol::uniaxial::{Compression, RunError};
 use std::collections::VecDeque;
 use std::sync::{Condvar, Mutex};
@@ -41,12 +40,11 @@ pub const DEFAULT_GPU_CAPACITY: usize = 400;
 /// cores) and that a device tops up finely.
 pub const DEFAULT_GPU_CHUNK: usize = 50;
 
-/// One segment on worker `w`: the compressions (in order, with their decks), each paused
+/// One segment on worker `w`: the compressions (in order), each paused
 /// at its last record within `pause_after` steps when that is `Some` (the device's
 /// `GpuOptions::pause_after`), with the device's part of the timing (setup, run, finish,
 /// memory); the scheduler fills in the rest.
-pub type SegmentEngine<'a> =
-    dyn Fn(usize, Vec<Compression>, &[&Deck], Option<u64>) -> Result<SegmentResults, String> + Sync + 'a;
+pub type SegmentEngine<'a> = dyn Fn(usize, Vec<Compression>, Option<u64>) -> Result<SegmentResults, String> + Sync + 'a;
 
 /// A segment's results, one per compression in order, and its device timing.
 pub type SegmentResults = (Vec<Result<Compression, RunError>>, BatchTiming);
@@ -213,8 +211,7 @@ fn work<'j>(
             meta.push((h.job, h.resumed, h.since, h.prep));
         }
         let before: Vec<(u64, u64)> = comps.iter().map(|c| (c.steps.compression, material_particles(c))).collect();
-        let decks: Vec<&Deck> = meta.iter().map(|m| &m.0.deck).collect();
-        let (out, t) = match engine(w, comps, &decks, Some(segment)) {
+        let (out, t) = match engine(w, comps, Some(segment)) {
             Ok(x) => x,
             Err(e) => {
                 for (job, _, since, p) in meta {
@@ -235,7 +232,7 @@ fn work<'j>(
             timing.material_particle_steps += reached.saturating_sub(step0) * material;
             let done = |r: Result<Compression, RunError>| {
                 let r = r.map(|c| {
-                    let mut rr = c.finish(&job.deck);
+                    let mut rr = c.finish();
                     rr.summary.backend = label.to_string();
                     rr.summary.resumed_from_step = resumed;
                     rr

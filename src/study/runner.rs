@@ -237,9 +237,9 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone, on_batch
         .unwrap_or(DEFAULT_GPU_CAPACITY);
     let labels: Vec<String> = devices.iter().zip(&names).map(|(d, n)| format!("cuda ({n}, device {d})")).collect();
     let shape = QueueShape { capacity, chunk: DEFAULT_GPU_CHUNK, every: checkpoint_every() };
-    run_jobs_queued(jobs, &labels, shape, on_done, on_batch, &|w, comps, decks, pause_after| {
+    run_jobs_queued(jobs, &labels, shape, on_done, on_batch, &|w, comps, pause_after| {
         let opts = GpuOptions { device: devices[w], pause_after, ..GpuOptions::default() };
-        compress_batch(comps, decks, &opts, &mut Quiet)
+        compress_batch(comps, &opts, &mut Quiet)
             .map(|out| {
                 let st = &out.stats;
                 let timing = BatchTiming {
@@ -294,14 +294,14 @@ pub fn run_job_cpu(job: &Job) -> Result<RunResult, RunError> {
         let (mut comp, resumed) = start_or_resume(job)?;
         let every = checkpoint_every();
         let mut last = Instant::now();
-        comp.run(deck, &mut Quiet, &mut |c| {
+        comp.run(&mut Quiet, &mut |c| {
             if last.elapsed() >= every {
                 write_checkpoint(job, c)?;
                 last = Instant::now();
             }
             Ok(true)
         })?;
-        let mut r = comp.finish(deck);
+        let mut r = comp.finish();
         r.summary.resumed_from_step = resumed;
         return Ok(r);
     };
@@ -319,7 +319,7 @@ pub fn run_job_cpu(job: &Job) -> Result<RunResult, RunError> {
         written_at = Some(comp.system.step);
         pending.retain(|&e| e > eps0);
     }
-    comp.run(deck, &mut Quiet, &mut |c| {
+    comp.run(&mut Quiet, &mut |c| {
         let eps = c.records.last().map(|r| r.eps_yy).unwrap_or(0.0);
         if pending.first().is_some_and(|&e| e <= eps) {
             series.write_frame(&fr.dir, &c.system).map_err(werr)?;
@@ -331,5 +331,5 @@ pub fn run_job_cpu(job: &Job) -> Result<RunResult, RunError> {
     if !pending.is_empty() && written_at != Some(comp.system.step) {
         series.write_frame(&fr.dir, &comp.system).map_err(werr)?;
     }
-    Ok(comp.finish(deck))
+    Ok(comp.finish())
 }

@@ -29,8 +29,8 @@ pub fn started(d: &Deck) -> Compression {
 }
 
 /// Runs `c` on the CPU until it has `records` records (or its stop).
-pub fn cpu_records(mut c: Compression, d: &Deck, records: usize) -> Compression {
-    c.run(d, &mut Quiet, &mut |c| Ok(c.records.len() < records)).unwrap();
+pub fn cpu_records(mut c: Compression, records: usize) -> Compression {
+    c.run(&mut Quiet, &mut |c| Ok(c.records.len() < records)).unwrap();
     c
 }
 
@@ -140,7 +140,7 @@ pub fn validity_limit_case() -> ValidityLimitCase {
     let start = started(&deck);
     deck.watchdog.check_every_steps = start.interval;
     let mut cpu = start.clone();
-    let (cpu_what, cpu_good) = stopped_at_validity_limit(cpu.run(&deck, &mut Quiet, &mut |_| Ok(true)), "the CPU run");
+    let (cpu_what, cpu_good) = stopped_at_validity_limit(cpu.run(&mut Quiet, &mut |_| Ok(true)), "the CPU run");
     ValidityLimitCase { deck, start, cpu_what, cpu_good }
 }
 

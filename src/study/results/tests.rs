@@ -176,8 +176,8 @@ fn committed_tables_read_back_to_their_bytes() {
     let later = ",youngs_modulus_set_pa,youngs_modulus_initial_pa,e_notes,wall_imbalance_at_peak";
     for p in &tables {
         let dir = p.parent().unwrap().strip_prefix(&root).unwrap().display().to_string();
-        let text = std::fs::read_to_string(&p).unwrap();
-        let t = ResultsTable::read(&p).unwrap();
+        let text = std::fs::read_to_string(p).unwrap();
+        let t = ResultsTable::read(p).unwrap();
         assert_eq!(t.axes, ["d_crit", "k_t", "mu"], "{dir}");
         assert_eq!(t.rows.len(), text.lines().count() - 1, "{dir}");
         let want = if text.lines().next().unwrap().ends_with(later) {

@@ -419,7 +419,7 @@ pub struct LoadingPlan {
     pub wall_speed_m_per_s: Real,
     /// Which stress is the curve's sigma_yy (`measure.stress_source`).
     pub stress_source: StressSource,
-    /// Out-of-plane thickness of the 2D sample (m; [`crate::deck::SampleSection::thickness`]).
+    /// Out-of-plane thickness of the 2D sample (m; [`crate::deck::Sample::thickness`]).
     pub thickness_m: Real,
     /// The compression phase's watchdog, unused (each [`Compression::run`] starts a copy).
     pub watchdog: Watchdog,

@@ -3,16 +3,13 @@
 //! linearised stiffness behind the stability bound).
 
 use super::case::Case;
+use super::setup::SKIN_M;
 use super::{Frame, Trajectory, ValidateError};
 use crate::damping::Damping;
 use crate::law::RotationRule;
 use crate::math::{Real, Vec2};
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
 use crate::system::{SimParams, System};
-
-/// Verlet skin of the case runs (m); LIGGGHTS gets the same `neighbor` skin. It changes
-/// when lists are rebuilt, never a force.
-pub const SKIN_M: Real = 2e-6;
 
 /// What bdem produced for a case.
 #[derive(Clone, Debug)]

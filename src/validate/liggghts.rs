@@ -25,7 +25,7 @@
 //!   forces of that step (the dump comes after the final integration).
 
 use super::case::Case;
-use super::engine::SKIN_M;
+use super::setup::SKIN_M;
 use super::{num, Frame, Trajectory, ValidateError};
 use crate::math::{Real, Vec2};
 use std::fmt::Write as _;

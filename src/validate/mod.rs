@@ -22,6 +22,7 @@ pub mod network;
 pub mod peer_bench;
 pub mod report;
 pub mod sample;
+pub mod setup;
 pub mod stability;
 pub mod yade;
 pub mod yade_sample;
@@ -161,7 +162,8 @@ impl CaseResult {
 }
 
 /// Loads the cases: with no names every `*.toml` of `dir` (sorted by name), otherwise
-/// each name as `dir/NAME.toml`, or as a path when it ends in `.toml`.
+/// each name as `dir/NAME.toml`, or as a path when it ends in `.toml`; each case is
+/// parsed, then its state built ([`setup::prepare`]).
 pub fn load_cases(dir: &Path, names: &[String]) -> Result<Vec<Case>, ValidateError> {
     let mut paths: Vec<PathBuf> = Vec::new();
     if names.is_empty() {
@@ -196,7 +198,13 @@ pub fn load_cases(dir: &Path, names: &[String]) -> Result<Vec<Case>, ValidateErr
             paths.push(p);
         }
     }
-    paths.iter().map(|p| Case::load(p).map_err(ValidateError::from)).collect()
+    paths
+        .iter()
+        .map(|p| {
+            let case = Case::load(p)?;
+            setup::prepare(case).map_err(|e| CaseError { file: p.display().to_string(), message: e.to_string() }.into())
+        })
+        .collect()
 }
 
 /// bdem's runs of a case: with the case's rule and, for `rotation_rule_difference`, with

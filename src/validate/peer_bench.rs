@@ -20,7 +20,8 @@
 //! start it with every spring at 0. The cost of a step does not depend on that.
 
 use super::num;
-use super::yade_sample::{script, BondedState, Mode};
+use super::setup::BondedState;
+use super::yade_sample::{script, Mode};
 use crate::deck::Deck;
 use crate::math::Real;
 use crate::particles::Group;

@@ -3,9 +3,10 @@
 //! speed), with gravity and constant viscous damping, run in both codes from the same
 //! initial state.
 //!
-//! The state is built by bdem's own protocol pieces, never read from a peer: radii drawn
-//! with [`draw_radii`], the walls of [`WallLayout`] (touching wall particles of radius
-//! R_min), the geometric "drop and roll" [`deposit`] (a mechanically stable packing with
+//! The state is built by bdem's own protocol pieces ([`crate::validate::setup::build_sample`]),
+//! never read from a peer: radii drawn with [`crate::protocol::generate::draw_radii`], the
+//! walls of [`crate::boundary::WallLayout`] (touching wall particles of radius R_min), the
+//! geometric "drop and roll" [`crate::protocol::deposition::deposit`] (a mechanically stable packing with
 //! every contact at delta = 0 to rounding, so no settling is needed) and the top row put
 //! on the highest particle, as `protocol::uniaxial::compress` does. The positions and radii
 //! are written to the LIGGGHTS data file with the shortest round-trip decimal, so both codes
@@ -32,187 +33,20 @@
 //! trajectories part), within 2 % up to eps = 0.02, its peak and plateau within 5 %
 //! (`sample_curve`; validation/README.md has the measurements).
 
-use super::case::{Case, ParticleDef};
+use super::case::{Case, SampleDef};
 use super::compare::{
     common_frames, component_info, max_norm_error, norm_check, two_code_plot, wall_row_check, CaseComparison, Check,
 };
-use super::engine::{BdemRun, SKIN_M};
+use super::engine::BdemRun;
 use super::network::{for_each_near_pair, max_angular_frequency, Spring};
+use super::setup::SKIN_M;
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
 use super::{num, Frame, Trajectory, ValidateError};
-use crate::boundary::WallLayout;
-use crate::damping::{Damping, DampingModel};
-use crate::law::{ContactParams, RotationRule};
+use crate::law::RotationRule;
 use crate::math::{Real, Vec2};
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
-use crate::protocol::deposition::{deposit, DepositionBox, Disc};
-use crate::protocol::generate::{draw_radii, sample_rng};
 use crate::system::{SimParams, System};
-use crate::timestep::{TimeStepBound, DEFAULT_FRACTION_OF_BOUND};
-use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
-
-/// `[sample]` of a case file: the sample built by bdem (its particles replace the
-/// `[[particle]]` list) and the loading shared by both codes.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct SampleDef {
-    /// Number of sample particles.
-    pub n_particles: usize,
-    /// Smallest radius R_min (m); also the wall particle radius.
-    pub r_min_m: Real,
-    /// Largest radius R_max (m); radii uniform in [R_min, R_max].
-    pub r_max_m: Real,
-    /// Inner width w of the box (m).
-    pub box_width_m: Real,
-    /// Inner height of the box for the deposition (m); the top row is then put on the
-    /// highest particle.
-    pub box_height_m: Real,
-    /// Seed of radii and deposition.
-    pub seed: u64,
-    /// Speed of the top row, downwards (m/s).
-    pub wall_speed_m_per_s: Real,
-    /// Gravity g along -y (m/s^2), on the sample particles.
-    pub gravity_m_per_s2: Real,
-    /// Constant viscous damping c (kg/s): bdem `damping.model = "constant"`, LIGGGHTS
-    /// `fix viscous`; both with the half-step velocity.
-    pub damping_c_kg_per_s: Real,
-    /// Out-of-plane thickness t for sigma_yy = F / (w t) (m); default R_min + R_max.
-    #[serde(default)]
-    pub thickness_m: Option<Real>,
-    /// Steps of settling in bdem before the case starts (gravity, damping, the case's
-    /// law, 0.8 x the time-step bound, top row away): the deposited contacts sit at
-    /// delta = 0 to rounding, where the two codes' contact tests (bdem R_i + R_j - r > 0,
-    /// LIGGGHTS r^2 < (R_i + R_j)^2) may disagree; gravity loads them to finite overlaps.
-    pub settle_steps: u64,
-    /// Start of the plateau (strain) for `plateau_stress`: the mean of sigma_yy over the
-    /// records at eps >= this; default 0.002 (after the impact of the top row).
-    #[serde(default)]
-    pub plateau_from_eps: Option<Real>,
-}
-
-/// The generated sample: particles in bdem's order (sample, then bottom, top, left,
-/// right walls) and their groups.
-#[derive(Clone, Debug)]
-pub struct SampleState {
-    /// The particles (walls are driven; the top row moves at `-wall_speed` in y).
-    pub particles: Vec<ParticleDef>,
-    /// The group of each particle.
-    pub groups: Vec<Group>,
-    /// Initial inner height h0 between the bottom and top rows' surfaces (m).
-    pub h0_m: Real,
-}
-
-impl SampleDef {
-    /// The thickness t (m).
-    pub fn thickness(&self) -> Real {
-        self.thickness_m.unwrap_or(self.r_min_m + self.r_max_m)
-    }
-
-    /// Builds the sample (see the module documentation): deposition, `settle_steps` of
-    /// bdem dynamics with `law`, then the top row lowered onto the sample (its first
-    /// contact at gap 0, as `seat_on_bottom` does for the bottom).
-    pub fn build(&self, density: Real, law: &ContactParams) -> Result<SampleState, String> {
-        let rw = self.r_min_m;
-        let walls = WallLayout {
-            width: self.box_width_m,
-            height: self.box_height_m,
-            radius: rw,
-            spacing: 2.0 * rw,
-            margin: 0.0,
-        };
-        let wall_specs = walls.particles(density);
-        let mut rng = sample_rng(self.seed);
-        let radii = draw_radii(&mut rng, self.n_particles, self.r_min_m, self.r_max_m);
-        let obstacles: Vec<Disc> = wall_specs
-            .iter()
-            .filter(|w| w.group != Group::Top)
-            .map(|w| Disc { centre: w.pos, radius: w.radius })
-            .collect();
-        let bx = DepositionBox { x_min: 0.0, x_max: self.box_width_m, y_floor: -rw, y_ceiling: self.box_height_m };
-        let centres = deposit(&radii, &obstacles, &bx, &mut rng).map_err(|e| format!("sample deposition: {e:?}"))?;
-        // Settle without the top row (bdem's own walls and dynamics).
-        let mut specs: Vec<ParticleSpec> =
-            centres.iter().zip(&radii).map(|(&c, &r)| ParticleSpec::material(c, r, density)).collect();
-        specs.extend(wall_specs.iter().filter(|w| w.group != Group::Top).copied());
-        let dt = DEFAULT_FRACTION_OF_BOUND * TimeStepBound::new(self.r_min_m, density, law.k_r.max(law.k_t)).tau_max_s;
-        let params =
-            SimParams { material: *law, wall: *law, gravity: Vec2::new(0.0, -self.gravity_m_per_s2), dt, skin: SKIN_M };
-        let mut sys = System::new(Particles::from_specs(&specs), params).map_err(|e| format!("settling: {e}"))?;
-        sys.set_damping(&self.damping());
-        sys.run(self.settle_steps).map_err(|e| format!("settling: {e}"))?;
-        let n = self.n_particles;
-        let (pos, vel) = (&sys.particles.pos[..n], &sys.particles.vel[..n]);
-        // The top row comes down from above: it first touches where a sample particle's
-        // contact height under a top-row particle is highest.
-        let tops: Vec<Real> = wall_specs.iter().filter(|w| w.group == Group::Top).map(|w| w.pos.x).collect();
-        let mut y_row = Real::NEG_INFINITY;
-        for i in 0..n {
-            for &x in &tops {
-                let (dx, rs) = (pos[i].x - x, radii[i] + rw);
-                if dx.abs() < rs {
-                    y_row = y_row.max(pos[i].y + (rs * rs - dx * dx).sqrt());
-                }
-            }
-        }
-        if !y_row.is_finite() {
-            return Err("sample: no particle under the top row".into());
-        }
-        let y_top = y_row - rw;
-        let mut particles: Vec<ParticleDef> = (0..n)
-            .map(|i| ParticleDef {
-                radius_m: radii[i],
-                position_m: [pos[i].x, pos[i].y],
-                velocity_m_per_s: [vel[i].x, vel[i].y],
-                driven: false,
-                orbit: None,
-            })
-            .collect();
-        let mut groups = vec![Group::Material; particles.len()];
-        for w in &wall_specs {
-            let top = w.group == Group::Top;
-            particles.push(ParticleDef {
-                radius_m: w.radius,
-                position_m: [w.pos.x, if top { y_top + rw } else { w.pos.y }],
-                velocity_m_per_s: [0.0, if top { -self.wall_speed_m_per_s } else { 0.0 }],
-                driven: true,
-                orbit: None,
-            });
-            groups.push(w.group);
-        }
-        // Bottom row centres at -R_w: the inner height is (y_top + R_w - R_w) - 0.
-        Ok(SampleState { particles, groups, h0_m: y_top })
-    }
-
-    /// The damping of both codes: constant c (kg/s).
-    pub fn damping(&self) -> Damping {
-        Damping { model: DampingModel::Constant, gamma: 0.0, c_kg_per_s: self.damping_c_kg_per_s, c_per_radius: 0.0 }
-    }
-
-    /// Checks the numbers.
-    pub fn check(&self) -> Result<(), String> {
-        for (k, v) in [
-            ("r_min_m", self.r_min_m),
-            ("r_max_m", self.r_max_m),
-            ("box_width_m", self.box_width_m),
-            ("box_height_m", self.box_height_m),
-            ("wall_speed_m_per_s", self.wall_speed_m_per_s),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("`sample.{k}` = {v} must be finite and > 0"));
-            }
-        }
-        for (k, v) in [("gravity_m_per_s2", self.gravity_m_per_s2), ("damping_c_kg_per_s", self.damping_c_kg_per_s)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("`sample.{k}` = {v} must be finite and >= 0"));
-            }
-        }
-        if self.r_max_m < self.r_min_m || self.n_particles < 2 {
-            return Err("`sample`: needs r_max_m >= r_min_m and n_particles >= 2".into());
-        }
-        Ok(())
-    }
-}
 
 /// Names of the per-step outputs of a sample case, in [`Frame::series`] order.
 pub const SERIES: [&str; 14] = [

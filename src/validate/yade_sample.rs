@@ -3,7 +3,8 @@
 //! radii, walls and bond list into a YADE script written by our code, and run in both codes
 //! from the same state.
 //!
-//! The state ([`BondedState`]) is taken from bdem's [`Compression::start`] system; both
+//! The state ([`BondedState`], built by [`setup::bonded_state`]) is taken from bdem's
+//! [`crate::protocol::uniaxial::Compression::start`] system; both
 //! codes then start from it (bdem: a fresh
 //! [`System`] with the bond list and the tangential springs xi set,
 //! [`BondedState::to_system`]; YADE: the bonding evaluation of `yade.rs` with the bond list,
@@ -36,316 +37,24 @@
 //! The same generator writes the benchmark script of `scripts/bench-vs-peers.sh`
 //! ([`Mode::Bench`]): the prepared paper sample, timed over a number of steps.
 
-use super::case::{Case, Expect, Quantity};
+use super::case::{BondedSampleDef, Case, Expect, Quantity};
 use super::compare::{
     common_frames, component_info, norm_check, relative_error, two_code_plot, wall_row_check, CaseComparison, Check,
 };
 use super::network::{self, for_each_near_pair, Spring};
+use super::setup::{self, BondedState};
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
 use super::yade::{Yade, ARGS, LOG_FILE, OUTPUT_FILE, SCRIPT_FILE, YADE};
 use super::{num, BdemRun, CaseResult, Frame, Trajectory, ValidateError};
-use crate::bond::{BondList, BondState};
-use crate::damping::DampingModel;
-use crate::deck::{Confinement, Deck};
 use crate::law::{ContactParams, RotationRule};
 use crate::math::{Real, Vec2};
 use crate::measure::curve_properties;
-use crate::neighbor::NeighborList;
 use crate::output::csv::{sci_seq, write_table};
-use crate::particles::{Group, Motion, ParticleSpec, Particles};
-use crate::protocol::uniaxial::{prepare, Compression, Quiet, RunOptions};
-use crate::system::{SimParams, System};
-use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use crate::particles::Group;
+use crate::system::System;
+use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
-use std::sync::{Arc, Mutex, OnceLock};
-
-/// A bonded sample as both codes start from it: particles (sample first, then walls),
-/// the intact bonds, the laws and the loading.
-#[derive(Clone, Debug)]
-pub struct BondedState {
-    /// Centres (m).
-    pub pos: Vec<Vec2>,
-    /// Velocities (m/s): 0 for the sample and the fixed walls, (0, -v) for the top row.
-    pub vel: Vec<Vec2>,
-    /// Radii (m).
-    pub radius: Vec<Real>,
-    /// Masses 4/3 pi R^3 rho (kg).
-    pub mass: Vec<Real>,
-    /// Group of each particle (walls are driven).
-    pub group: Vec<Group>,
-    /// Viscous damping coefficient c_i (kg/s) of each particle (0 for walls).
-    pub damping: Vec<Real>,
-    /// Intact bonds (i < j) in bdem's order.
-    pub bonds: Vec<(usize, usize)>,
-    /// The tangential springs xi (m) of the listed pairs (i < j) that carry one: the
-    /// prepared sample is in equilibrium with them, so both codes start from them (YADE
-    /// gets the shear force they give).
-    pub springs: Vec<((usize, usize), Vec2)>,
-    /// Law between sample particles (d_crit: the bonding distance of the preparation).
-    pub material: ContactParams,
-    /// Law between sample and wall particles (never bonded).
-    pub wall: ContactParams,
-    /// Gravity g along -y (m/s^2).
-    pub gravity: Real,
-    /// Time step of the preparation (s).
-    pub dt: Real,
-    /// Verlet skin (m).
-    pub skin: Real,
-    /// Inner width w of the box (m), for sigma_yy = F_top,y / (w t).
-    pub width: Real,
-    /// Out-of-plane thickness t (m).
-    pub thickness: Real,
-    /// Inner height h0 at the start (m).
-    pub h0: Real,
-    /// Speed of the top row, downwards (m/s).
-    pub wall_speed: Real,
-    /// Density (kg/m^3).
-    pub density: Real,
-}
-
-impl BondedState {
-    /// The state of a compression that has just started: the active particles of its
-    /// system (renumbered in order), the intact bonds, the sample at rest and the top row
-    /// moving; the tangential springs are not carried (both codes start them at 0).
-    pub fn from_compression(c: &Compression, deck: &Deck) -> BondedState {
-        BondedState::from_system(&c.system, deck)
-    }
-
-    /// [`BondedState::from_compression`] from the system alone (h0 from the top and
-    /// bottom rows).
-    pub fn from_system(s: &System, deck: &Deck) -> BondedState {
-        let p = &s.particles;
-        let keep: Vec<usize> = (0..p.len()).filter(|&i| p.active[i]).collect();
-        let mut new_index = vec![usize::MAX; p.len()];
-        for (k, &i) in keep.iter().enumerate() {
-            new_index[i] = k;
-        }
-        let bonds: Vec<(usize, usize)> = s
-            .bonds
-            .bonds
-            .iter()
-            .filter(|b| b.state == BondState::Intact)
-            .map(|b| {
-                let (i, j) = (new_index[b.i as usize], new_index[b.j as usize]);
-                (i.min(j), i.max(j))
-            })
-            .collect();
-        let speed = deck.loading.wall_speed_m_per_s;
-        let springs: Vec<((usize, usize), Vec2)> = s
-            .neighbors
-            .pairs
-            .iter()
-            .filter(|pr| pr.state.xi != Vec2::ZERO && p.active[pr.i as usize] && p.active[pr.j as usize])
-            .map(|pr| ((new_index[pr.i as usize], new_index[pr.j as usize]), pr.state.xi))
-            .collect();
-        BondedState {
-            springs,
-            pos: keep.iter().map(|&i| p.pos[i]).collect(),
-            vel: keep
-                .iter()
-                .map(|&i| if p.group[i] == Group::Top { Vec2::new(0.0, -speed) } else { Vec2::ZERO })
-                .collect(),
-            radius: keep.iter().map(|&i| p.radius[i]).collect(),
-            mass: keep.iter().map(|&i| p.mass[i]).collect(),
-            group: keep.iter().map(|&i| p.group[i]).collect(),
-            damping: keep.iter().map(|&i| p.damping[i]).collect(),
-            bonds,
-            material: s.params.material,
-            wall: s.params.wall,
-            gravity: -s.params.gravity.y,
-            dt: s.params.dt,
-            skin: s.params.skin,
-            width: deck.sample.box_width_m,
-            thickness: deck.sample.thickness(),
-            h0: {
-                let y = |g: Group| (0..p.len()).find(|&i| p.group[i] == g).map(|i| (p.pos[i].y, p.radius[i]));
-                match (y(Group::Top), y(Group::Bottom)) {
-                    (Some((yt, rt)), Some((yb, rb))) => (yt - rt) - (yb + rb),
-                    _ => Real::NAN,
-                }
-            },
-            wall_speed: speed,
-            density: deck.sample.density_kg_per_m3,
-        }
-    }
-
-    /// Number of particles (sample and walls).
-    pub fn len(&self) -> usize {
-        self.pos.len()
-    }
-
-    /// True when there are no particles.
-    pub fn is_empty(&self) -> bool {
-        self.pos.is_empty()
-    }
-
-    /// Number of sample (material) particles.
-    pub fn n_material(&self) -> usize {
-        self.group.iter().filter(|g| **g == Group::Material).count()
-    }
-
-    /// Largest gap R_i + R_j - |r_i - r_j| < 0 of a bond, as a positive distance (m; 0 if
-    /// every bond overlaps).
-    pub fn max_bond_gap(&self) -> Real {
-        self.bonds
-            .iter()
-            .map(|&(i, j)| (self.pos[i] - self.pos[j]).norm() - self.radius[i] - self.radius[j])
-            .fold(0.0, Real::max)
-    }
-
-    /// bdem's system of this state with the given laws and time step: the sample dynamic,
-    /// walls prescribed, the damping coefficients of the state, the bond list and
-    /// the springs of the state set, and the forces of step 0 evaluated.
-    pub fn to_system(&self, material: ContactParams, wall: ContactParams, dt: Real) -> Result<System, String> {
-        let specs: Vec<ParticleSpec> = (0..self.len())
-            .map(|k| ParticleSpec {
-                pos: self.pos[k],
-                vel: self.vel[k],
-                radius: self.radius[k],
-                mass: self.mass[k],
-                motion: if self.group[k] == Group::Material { Motion::Dynamic } else { Motion::Prescribed },
-                bondable: self.group[k] == Group::Material,
-                group: self.group[k],
-            })
-            .collect();
-        let params = SimParams { material, wall, gravity: Vec2::new(0.0, -self.gravity), dt, skin: self.skin };
-        let mut s = System::new(Particles::from_specs(&specs), params).map_err(|e| e.to_string())?;
-        s.particles.damping.clone_from(&self.damping);
-        let ij: Vec<(u32, u32)> = self.bonds.iter().map(|&(i, j)| (i as u32, j as u32)).collect();
-        s.bonds = BondList::from_pairs(self.len(), &ij);
-        // A fresh list: every pair is new, so the rebuild looks its bond up (bonded, xi = 0).
-        s.neighbors = NeighborList::new(params.skin, material.d_crit.max(wall.d_crit));
-        s.rebuild().map_err(|e| e.to_string())?;
-        let xi: HashMap<(u32, u32), Vec2> = self.springs.iter().map(|&((i, j), x)| ((i as u32, j as u32), x)).collect();
-        let mut set = 0;
-        for pr in s.neighbors.pairs.iter_mut() {
-            if let Some(x) = xi.get(&(pr.i, pr.j)) {
-                pr.state.xi = *x;
-                set += 1;
-            }
-        }
-        if set != xi.len() {
-            return Err(format!("{} of {} tangential springs are within the neighbour list's reach", set, xi.len()));
-        }
-        s.refresh_forces();
-        let listed = s.neighbors.pairs.iter().filter(|p| p.state.bonded == 1).count();
-        if listed != self.bonds.len() {
-            return Err(format!("{} of {} bonds are within the neighbour list's reach", listed, self.bonds.len()));
-        }
-        Ok(s)
-    }
-}
-
-/// `[bonded_sample]` of a YADE case: the sample bdem prepares (the paper preset's protocol
-/// with these values) and the loading of both codes.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct BondedSampleDef {
-    /// Number of sample particles.
-    pub n_particles: usize,
-    /// Smallest radius R_min (m); also the wall particle radius.
-    pub r_min_m: Real,
-    /// Largest radius R_max (m).
-    pub r_max_m: Real,
-    /// Inner width of the box (m).
-    pub box_width_m: Real,
-    /// Inner height of the box for the deposition (m).
-    pub box_height_m: Real,
-    /// Seed of radii and deposition.
-    pub seed: u64,
-    /// `confined` (side walls kept) or `unconfined` (removed after bonding).
-    pub confinement: Confinement,
-    /// Speed of the top row, downwards (m/s).
-    pub wall_speed_m_per_s: Real,
-    /// Gravity g along -y (m/s^2).
-    pub gravity_m_per_s2: Real,
-    /// Damping c_i = c_per_radius R_i (kg/(s m)) in the preparation and in both codes
-    /// (bdem `radius-proportional`, YADE `LinearDragEngine` nu = c_per_radius / (6 pi)).
-    pub damping_c_per_radius_kg_per_s_m: Real,
-    /// Bond length d_crit of the preparation (m): the bonds are the pairs with
-    /// delta > -d_crit at bonding; default `law.d_crit_m`. The case's `law.d_crit_m` is
-    /// the break threshold of the run (a large value: no breakage).
-    #[serde(default)]
-    pub bonding_d_crit_m: Option<Real>,
-}
-
-impl BondedSampleDef {
-    /// Checks the numbers.
-    pub fn check(&self) -> Result<(), String> {
-        for (k, v) in [
-            ("r_min_m", self.r_min_m),
-            ("r_max_m", self.r_max_m),
-            ("box_width_m", self.box_width_m),
-            ("box_height_m", self.box_height_m),
-            ("wall_speed_m_per_s", self.wall_speed_m_per_s),
-            ("damping_c_per_radius_kg_per_s_m", self.damping_c_per_radius_kg_per_s_m),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("`bonded_sample.{k}` = {v} must be finite and > 0"));
-            }
-        }
-        if !(self.gravity_m_per_s2.is_finite() && self.gravity_m_per_s2 >= 0.0) {
-            return Err("`bonded_sample.gravity_m_per_s2` must be finite and >= 0".into());
-        }
-        if let Some(d) = self.bonding_d_crit_m {
-            if !(d.is_finite() && d > 0.0) {
-                return Err("`bonded_sample.bonding_d_crit_m` must be finite and > 0".into());
-            }
-        }
-        if self.r_max_m < self.r_min_m || self.n_particles < 2 {
-            return Err("`bonded_sample`: needs r_max_m >= r_min_m and n_particles >= 2".into());
-        }
-        Ok(())
-    }
-
-    /// The deck of the preparation: the paper preset with this sample, the case's law
-    /// (k_r = k_a = k_n, k_t, mu, the bonding d_crit, keep-norm) and damping.
-    pub fn deck(&self, case: &Case) -> Result<Deck, String> {
-        let text = crate::deck::presets::preset("paper").expect("the paper preset");
-        let mut d = Deck::from_toml(text).map_err(|e| e.to_string())?;
-        let l = &case.law;
-        d.sample.n_particles = self.n_particles;
-        d.sample.r_min_m = self.r_min_m;
-        d.sample.r_max_m = self.r_max_m;
-        d.sample.box_width_m = self.box_width_m;
-        d.sample.box_height_m = self.box_height_m;
-        d.sample.seed = self.seed;
-        d.sample.density_kg_per_m3 = case.density_kg_per_m3;
-        d.contact.k_r_n_per_m = l.k_n_n_per_m;
-        d.contact.k_a_n_per_m = l.k_n_n_per_m;
-        d.contact.k_t_over_k_r = l.k_t_n_per_m / l.k_n_n_per_m;
-        d.contact.d_crit_over_r_max = self.bonding_d_crit_m.unwrap_or(l.d_crit_m) / self.r_max_m;
-        d.contact.mu = l.mu;
-        d.contact.mu_wall = None;
-        d.contact.tangential_rotation = RotationRule::KeepNorm;
-        d.damping.model = DampingModel::RadiusProportional;
-        d.damping.c_per_radius_kg_per_s_m = self.damping_c_per_radius_kg_per_s_m;
-        d.gravity.g_m_per_s2 = self.gravity_m_per_s2;
-        d.loading.confinement = self.confinement;
-        d.loading.wall_speed_m_per_s = self.wall_speed_m_per_s;
-        d.validate().map_err(|e| format!("bonded_sample: {e}"))?;
-        Ok(d)
-    }
-
-    /// Prepares the sample (cached per definition and law: every case of a sample shares
-    /// one preparation within a process).
-    pub fn build(&self, case: &Case) -> Result<Arc<BondedState>, String> {
-        static CACHE: OnceLock<Mutex<HashMap<String, Arc<BondedState>>>> = OnceLock::new();
-        let deck = self.deck(case)?;
-        let key = deck.hash();
-        let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
-        if let Some(s) = cache.lock().expect("cache").get(&key) {
-            return Ok(s.clone());
-        }
-        let prep = prepare(&deck, &RunOptions::default(), &mut Quiet).map_err(|e| format!("bonded_sample: {e}"))?;
-        let c = Compression::start(prep, &deck).map_err(|e| format!("bonded_sample: {e}"))?;
-        let st = Arc::new(BondedState::from_compression(&c, &deck));
-        cache.lock().expect("cache").insert(key, st.clone());
-        Ok(st)
-    }
-}
 
 /// Names of the per-step outputs of a bonded-sample case, in [`Frame::series`] order.
 /// The virial is bdem's [`System::pair_virial`] (YADE: minus `getStress(1.0)`).
@@ -379,8 +88,10 @@ fn group_code(g: Group) -> u8 {
     ROWS.iter().find(|r| r.0 == g).map_or(0, |r| r.2)
 }
 
-fn state_of(case: &Case) -> &BondedState {
-    case.bonded_state.as_deref().expect("a bonded-sample case")
+/// The prepared state of a bonded-sample case (built by [`setup::prepare`] when the case
+/// was loaded, then taken from its cache).
+fn state_of(case: &Case) -> std::sync::Arc<BondedState> {
+    setup::bonded_state(case).expect("a bonded-sample case prepared by setup::prepare")
 }
 
 /// The laws of a bonded-sample case: k_r = k_a = k_n, k_t, mu, the case's d_crit (the
@@ -870,7 +581,7 @@ pub fn case_script(case: &Case, e0: Real) -> String {
     let (m, w) = case_laws(case);
     let mode = Mode::Case { steps: case.steps, output_every: case.output_every, stop_ratio: stop_ratio(case), e0 };
     let title = format!("bdem validate yade: case validation/cases/yade/{}.toml", case.name);
-    script(st, &m, &w, case.dt(), mode, &title)
+    script(&st, &m, &w, case.dt(), mode, &title)
 }
 
 // Two curves and their labels: one argument per plot field reads best at the call sites.
@@ -1177,8 +888,8 @@ why = "test"
     /// prepared system's), and the script carries every particle, bond and spring.
     #[test]
     fn bonded_sample_case_carries_the_prepared_state() {
-        let c = Case::from_toml("small", SMALL).unwrap();
-        let st = c.bonded_state.as_deref().unwrap();
+        let c = setup::prepare(Case::from_toml("small", SMALL).unwrap()).unwrap();
+        let st = setup::bonded_state(&c).unwrap();
         assert_eq!(st.n_material(), 60);
         assert_eq!(c.particles.len(), st.len());
         assert!(c.particles.iter().zip(&st.group).all(|(p, g)| p.driven == (*g != Group::Material)));

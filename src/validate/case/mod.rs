@@ -31,15 +31,18 @@
 //! why = "..."
 //! ```
 
-use super::sample::SampleDef;
-use super::yade_sample::{BondedSampleDef, BondedState};
+mod compares;
+mod samples;
+
+pub use compares::{CompareDef, Expect, Quantity, StabilityDef};
+pub use samples::{BondedSampleDef, SampleDef};
+
 use crate::law::{ContactParams, RotationRule};
 use crate::math::{Real, Vec2};
 use crate::particles::{sphere_mass, Group};
 use crate::timestep::TimeStepBound;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::sync::Arc;
 
 /// A case as read from its TOML file (see the module documentation for the layout).
 #[derive(Clone, Debug, Deserialize)]
@@ -67,14 +70,16 @@ pub struct Case {
     /// The contact (and bond) law.
     pub law: LawDef,
     /// The particles, in order (LIGGGHTS atom id = index + 1). A sample case gives none:
-    /// they are generated from `[sample]`.
+    /// [`crate::validate::setup::prepare`] generates them from `[sample]` or
+    /// `[bonded_sample]`.
     #[serde(rename = "particle", default)]
     pub particles: Vec<ParticleDef>,
     /// A granular sample built by bdem (replaces `[[particle]]`, see
     /// [`crate::validate::sample`]).
     #[serde(default)]
     pub sample: Option<SampleDef>,
-    /// The group of each particle: all [`Group::Material`] except the walls of a sample.
+    /// The group of each particle: all [`Group::Material`] except the walls of a sample
+    /// (empty for a sample until [`crate::validate::setup::prepare`]).
     #[serde(skip)]
     pub groups: Vec<Group>,
     /// The comparisons between the two codes.
@@ -92,16 +97,25 @@ pub struct Case {
     #[serde(default)]
     pub damping: Option<DampingDef>,
     /// A bonded sample prepared by bdem's protocol (YADE cases; replaces `[[particle]]`,
-    /// see [`crate::validate::yade_sample`]).
+    /// see [`crate::validate::yade_sample`]; its state: [`crate::validate::setup`]).
     #[serde(default)]
     pub bonded_sample: Option<BondedSampleDef>,
-    /// The prepared state of `bonded_sample` (positions, radii, walls, bonds).
-    #[serde(skip)]
-    pub bonded_state: Option<Arc<BondedState>>,
     /// A long case: `tests/yade_live.rs` runs it only with `--ignored`; `bdem validate`
     /// and the stored-reference test run it always (default false).
     #[serde(default)]
     pub slow: bool,
+}
+
+/// What a case is made of, which decides how its state is built
+/// ([`crate::validate::setup`]) and how it is compared.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CaseKind {
+    /// Particles given one by one (`[[particle]]`): pairs, clusters.
+    Pair,
+    /// An unbonded granular sample generated from `[sample]`.
+    Sample,
+    /// A bonded sample prepared from `[bonded_sample]`.
+    BondedSample,
 }
 
 /// The peer code a case is written for.
@@ -205,150 +219,6 @@ pub struct OrbitDef {
     pub rad_per_step: Real,
 }
 
-/// A quantity compared between the codes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Quantity {
-    /// Net contact/bond force on every particle (vector), every output step.
-    Force,
-    /// Velocity of every free particle (vector), every output step.
-    Velocity,
-    /// Displacement r - r0 of every free particle (vector), every output step.
-    Displacement,
-    /// Overlap delta = R_0 + R_1 - |r_0 - r_1| of the pair (two-particle cases).
-    Overlap,
-    /// Normal force on particle 0, f . n_01 (two-particle cases).
-    NormalForce,
-    /// Tangential force on particle 0, f . t with t = n_01 turned by +90 degrees.
-    TangentialForce,
-    /// |f_t| / (mu f_n) of the pair while in contact: < 1 sticking, 1 sliding.
-    FrictionRatio,
-    /// Final velocity of every free particle (vector), pointwise relative.
-    ExitVelocity,
-    /// Energy E = kinetic + bond/contact potential, relative to its start.
-    Energy,
-    /// bdem with the other rotation rule (keep-norm) against the peer on an orbit: the
-    /// difference is reported, and the ratio of the tangential forces at the last step
-    /// is checked against the closed form N (1 - cos theta) / (1 - cos^N theta).
-    RotationRuleDifference,
-    /// Sample cases: contact force sums of the top, bottom, left and right wall rows
-    /// (vectors), every output step.
-    WallForces,
-    /// Sample cases: the contact virial (xx, yy, xy) summed over pairs, every output step.
-    Virial,
-    /// Sample cases: sigma_yy = F_top,y / (w t) against eps_yy = v t / h0.
-    StressStrain,
-    /// Sample cases: the largest sigma_yy of the run, pointwise relative.
-    PeakStress,
-    /// Sample cases: the plateau, the mean of sigma_yy over the records with eps >=
-    /// `sample.plateau_from_eps` (after the top row's impact), pointwise relative.
-    PlateauStress,
-    /// YADE cases: the step at which each bond breaks, and how (tension or shear); the
-    /// error is the difference in steps (tolerance 0.5: the same step).
-    BreakStep,
-    /// Bonded-sample cases: Young's modulus E of the sigma_yy(eps) curve
-    /// ([`crate::measure::curve_properties`]), pointwise relative.
-    YoungsModulus,
-    /// Bonded-sample cases: the number of broken bonds at the peer's peak and at the end,
-    /// pointwise relative.
-    BrokenBonds,
-}
-
-impl Quantity {
-    /// The name used in case files and reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            Quantity::Force => "force",
-            Quantity::Velocity => "velocity",
-            Quantity::Displacement => "displacement",
-            Quantity::Overlap => "overlap",
-            Quantity::NormalForce => "normal_force",
-            Quantity::TangentialForce => "tangential_force",
-            Quantity::FrictionRatio => "friction_ratio",
-            Quantity::ExitVelocity => "exit_velocity",
-            Quantity::Energy => "energy",
-            Quantity::RotationRuleDifference => "rotation_rule_difference",
-            Quantity::WallForces => "wall_forces",
-            Quantity::Virial => "virial",
-            Quantity::StressStrain => "stress_strain",
-            Quantity::PeakStress => "peak_stress",
-            Quantity::PlateauStress => "plateau_stress",
-            Quantity::BreakStep => "break_step",
-            Quantity::YoungsModulus => "youngs_modulus",
-            Quantity::BrokenBonds => "broken_bonds",
-        }
-    }
-
-    /// True for the quantities of sample cases.
-    pub fn is_sample_quantity(self) -> bool {
-        matches!(
-            self,
-            Quantity::WallForces
-                | Quantity::Virial
-                | Quantity::StressStrain
-                | Quantity::PeakStress
-                | Quantity::PlateauStress
-                | Quantity::YoungsModulus
-                | Quantity::BrokenBonds
-        )
-    }
-
-    /// True for quantities defined on the pair of a two-particle case.
-    pub fn is_pair_quantity(self) -> bool {
-        matches!(
-            self,
-            Quantity::Overlap
-                | Quantity::NormalForce
-                | Quantity::TangentialForce
-                | Quantity::FrictionRatio
-                | Quantity::RotationRuleDifference
-        )
-    }
-}
-
-/// One comparison of a case and its tolerance.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct CompareDef {
-    /// What is compared.
-    pub quantity: Quantity,
-    /// Largest accepted error (relative; see [`crate::validate::compare`] for the norm).
-    pub tolerance: Real,
-    /// Why this tolerance: where the remaining difference comes from and its size.
-    pub why: String,
-}
-
-/// What the time-step cases expect of the energy.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Expect {
-    /// E_k / E_0 stays below 1 / (1 - (omega_max tau / 2)^2) (times 1 + `bound_slack`).
-    Bounded,
-    /// E_k / E_0 exceeds `diverge_ratio` within the run.
-    Diverges,
-}
-
-/// The energy check of a time-step case.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct StabilityDef {
-    /// Bounded or diverging.
-    pub expect: Expect,
-    /// Relative slack on the linear bound for `bounded` (geometric non-linearity),
-    /// default 0.
-    #[serde(default)]
-    pub bound_slack: Real,
-    /// Energy ratio that counts as divergence for `diverges` (default 1e6).
-    #[serde(default = "default_diverge_ratio")]
-    pub diverge_ratio: Real,
-    /// Why the bound and the expectation hold.
-    pub why: String,
-}
-
-fn default_diverge_ratio() -> Real {
-    1e6
-}
-
 /// Errors of reading or checking a case, with the file and the key.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("case {file}: {message}")]
@@ -369,7 +239,8 @@ impl Case {
         Case::from_toml(&name, &text).map_err(|message| CaseError { file, message })
     }
 
-    /// Parses and checks a case from TOML text.
+    /// Parses and checks a case from TOML text; runs nothing (a generated sample's
+    /// particles are built by [`crate::validate::setup::prepare`]).
     pub fn from_toml(name: &str, text: &str) -> Result<Case, String> {
         let value: toml::Value = toml::from_str(text).map_err(|e| format!("TOML syntax: {e}"))?;
         let mut case: Case = serde_path_to_error::deserialize(value).map_err(|e| {
@@ -380,6 +251,9 @@ impl Case {
         })?;
         case.name = name.to_string();
         if let Some(def) = &case.sample {
+            if case.bonded_sample.is_some() {
+                return Err("give `[sample]` or `[bonded_sample]`, not both".into());
+            }
             if !case.particles.is_empty() {
                 return Err("a case with `[sample]` gives no `[[particle]]`: they are generated".into());
             }
@@ -393,10 +267,7 @@ impl Case {
                         .into(),
                 );
             }
-            let st = def.build(case.density_kg_per_m3, &case.contact_params(RotationRule::Project))?;
-            case.particles = st.particles;
-            case.groups = st.groups;
-        } else if let Some(def) = case.bonded_sample.clone() {
+        } else if let Some(def) = &case.bonded_sample {
             if !case.particles.is_empty() {
                 return Err("a case with `[bonded_sample]` gives no `[[particle]]`: they are generated".into());
             }
@@ -404,18 +275,6 @@ impl Case {
                 return Err("`[bonded_sample]` is for YADE cases with `law.bonded = true`".into());
             }
             def.check()?;
-            let st = def.build(&case)?;
-            case.particles = (0..st.len())
-                .map(|k| ParticleDef {
-                    radius_m: st.radius[k],
-                    position_m: [st.pos[k].x, st.pos[k].y],
-                    velocity_m_per_s: [st.vel[k].x, st.vel[k].y],
-                    driven: st.group[k] != Group::Material,
-                    orbit: None,
-                })
-                .collect();
-            case.groups = st.group.clone();
-            case.bonded_state = Some(st);
         } else {
             case.groups = vec![Group::Material; case.particles.len()];
         }
@@ -480,7 +339,9 @@ impl Case {
         } else if l.d_crit_m != 0.0 {
             return Err("`law.d_crit_m` is only for bonded cases (`law.bonded = true`)".into());
         }
-        if self.particles.len() < 2 {
+        // The particles of a generated sample are checked by their generator.
+        let pair = self.kind() == CaseKind::Pair;
+        if pair && self.particles.len() < 2 {
             return Err("a case needs at least two `[[particle]]`".into());
         }
         for (k, p) in self.particles.iter().enumerate() {
@@ -507,7 +368,8 @@ impl Case {
                 }
             }
         }
-        if self.particles.iter().all(|p| p.driven)
+        if pair
+            && self.particles.iter().all(|p| p.driven)
             && self
                 .compares
                 .iter()
@@ -569,7 +431,7 @@ impl Case {
             if s.why.trim().is_empty() {
                 return Err("`stability.why` must say why the bound holds".into());
             }
-            if self.particles.iter().all(|p| p.driven) {
+            if pair && self.particles.iter().all(|p| p.driven) {
                 return Err("`[stability]` needs a free particle".into());
             }
         }
@@ -614,6 +476,15 @@ impl Case {
             }
         }
         Ok(())
+    }
+
+    /// What the case is made of: given particles, `[sample]` or `[bonded_sample]`.
+    pub fn kind(&self) -> CaseKind {
+        match (&self.sample, &self.bonded_sample) {
+            (Some(_), _) => CaseKind::Sample,
+            (None, Some(_)) => CaseKind::BondedSample,
+            (None, None) => CaseKind::Pair,
+        }
     }
 
     /// Masses m = 4/3 pi R^3 rho (kg), in particle order.

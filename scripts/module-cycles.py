@@ -54,21 +54,20 @@ def group_names(s):
         elif depth >= 1:
             cur += ch
     out.append(cur)
-    return [re.split(r"::|\s", n.strip())[0] for n in out if n.strip()]
+    # the path of each entry up to a nested group or a rename: `b::c` of `b::c::{d, e}`
+    return [re.split(r"::\{|\s", n.strip())[0].rstrip(":") for n in out if n.strip()]
 
 edges = set()
 for m, f in mods.items():
     src = code(f)
     is_dir_mod = f.endswith("mod.rs")
     parent = m.rsplit("::", 1)[0] if "::" in m else None
-    own = m if is_dir_mod else parent  # the module `self::`/children resolve against
-    sup = parent if is_dir_mod else (parent.rsplit("::", 1)[0] if parent and "::" in parent else None)
-    # for a file module m = a::b (file a/b.rs), `super` is a; for a/b/mod.rs, also a.
+    # `super` of a::b is a, whether it is the file a/b.rs or a/b/mod.rs
     sup = parent
     targets = []
     for mt in re.finditer(r"\bsuper::(\{[^;]*?\}(?=\s*;)|[A-Za-z_][A-Za-z0-9_]*(?:::[A-Za-z_][A-Za-z0-9_]*)*)", src):
         t = mt.group(1)
-        names = group_names(t) if t.startswith("{") else [t.split("::")[0]]
+        names = group_names(t) if t.startswith("{") else [t]
         for n in names:
             if n == "self":
                 targets.append(sup)
@@ -84,7 +83,6 @@ for m, f in mods.items():
                 targets.append(c)
     for t in targets:
         if t and t != m and t in mods:
-            # a child's items reached through its parent count as the parent
             edges.add((m, t))
 
 for a, b in sorted(edges):

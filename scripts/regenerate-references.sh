@@ -13,7 +13,7 @@
 #   bash scripts/regenerate-references.sh yade bond_shear # one peer, only these cases (others kept)
 #   bash scripts/regenerate-references.sh orbit           # LIGGGHTS cases (as before: no peer named)
 #
-# Run it when a case file or a generator (src/validate/liggghts.rs, src/validate/yade.rs)
+# Run it when a case file or a generator (src/validate/peer/liggghts.rs, src/validate/peer/yade.rs)
 # changes: tests/liggghts_reference.rs and tests/yade_reference.rs fail on stale
 # references. Exits non-zero if a comparison fails (the references are written all the
 # same: they are the peer's outputs).

@@ -83,7 +83,7 @@ struct YadeArgs {
     /// Cases to run: names in the cases folder or paths to .toml files (default: all).
     cases: Vec<String>,
     /// Folder of the case files.
-    #[arg(long, value_name = "DIR", default_value = bdem::validate::yade::YADE_CASES_DIR)]
+    #[arg(long, value_name = "DIR", default_value = bdem::validate::peer::yade::CASES_DIR)]
     cases_dir: PathBuf,
     /// The YADE binary (default: env BDEM_YADE, else `yade` on PATH).
     #[arg(long, value_name = "PATH")]
@@ -101,7 +101,7 @@ impl Default for YadeArgs {
     fn default() -> Self {
         YadeArgs {
             cases: Vec::new(),
-            cases_dir: bdem::validate::yade::YADE_CASES_DIR.into(),
+            cases_dir: bdem::validate::peer::yade::CASES_DIR.into(),
             yade: None,
             write_references: None,
             references: None,
@@ -114,7 +114,7 @@ struct LiggghtsArgs {
     /// Cases to run: names in the cases folder or paths to .toml files (default: all).
     cases: Vec<String>,
     /// Folder of the case files.
-    #[arg(long, value_name = "DIR", default_value = bdem::validate::DEFAULT_CASES_DIR)]
+    #[arg(long, value_name = "DIR", default_value = bdem::validate::peer::liggghts::CASES_DIR)]
     cases_dir: PathBuf,
     /// The LIGGGHTS binary (default: env BDEM_LIGGGHTS, else `liggghts` on PATH).
     #[arg(long, value_name = "PATH")]
@@ -568,86 +568,87 @@ fn print_gpu_rows(gpu: &[bdem::backend::gpu_bench::GpuBenchRow], cpu: &[bdem::be
     }
 }
 
-/// `bdem validate liggghts`: Ok(true) when every check passed.
-fn cmd_validate_liggghts(a: &LiggghtsArgs, report: &std::path::Path) -> Result<bool> {
-    use bdem::validate::{self as v, liggghts::Liggghts};
-    let cases = v::load_cases(&a.cases_dir, &a.cases)?;
-    let dir = report.join("liggghts");
-    let (results, peer_line) = match &a.references {
-        Some(refs) => {
-            let n = v::verify_provenance(refs)?;
-            let results = v::compare_with_references(&cases, refs, Some(&dir))?;
-            (results, format!("stored LIGGGHTS outputs in {} ({n} files, sha256 checked)", refs.display()))
-        }
-        None => {
-            let lig = Liggghts::find(a.liggghts.as_deref()).map_err(|e| {
-                let ci = std::env::var_os("CI").is_some();
-                anyhow::anyhow!(
-                    "{e}{}",
-                    if ci { " (CI is set: a missing peer is a failure, never a skip)" } else { "" }
-                )
-            })?;
-            let banner = lig.banner()?;
-            let results = v::validate_liggghts(&cases, &lig, &dir)?;
-            if let Some(refs) = &a.write_references {
-                let package = v::liggghts::debian_package_version();
-                let info = v::PeerInfo { banner: banner.clone(), package, binary: lig.binary.clone() };
-                v::write_references(&results, &dir, refs, &a.cases_dir, &info)?;
-                eprintln!("references written to {}", refs.display());
-            }
-            (results, format!("{banner} ({})", lig.binary.display()))
-        }
-    };
-    let text = v::report::write_summary(&dir, &results, v::LIGGGHTS, &v::report_header(&peer_line))?;
-    print!("{text}");
-    Ok(results.iter().all(|r| r.passed()))
+/// What `bdem validate <peer>` is given, the same for every peer.
+struct PeerArgs<'a> {
+    cases: &'a [String],
+    cases_dir: &'a std::path::Path,
+    binary: Option<&'a std::path::Path>,
+    write_references: Option<&'a std::path::Path>,
+    references: Option<&'a std::path::Path>,
 }
 
-/// `bdem validate yade`: Ok(true) when every check passed.
-fn cmd_validate_yade(a: &YadeArgs, report: &std::path::Path) -> Result<bool> {
-    use bdem::validate::{self as v, yade as y};
-    let cases = v::load_cases(&a.cases_dir, &a.cases)?;
-    let dir = report.join("yade");
-    let (results, peer_line) = match &a.references {
+impl<'a> From<&'a LiggghtsArgs> for PeerArgs<'a> {
+    fn from(a: &'a LiggghtsArgs) -> Self {
+        PeerArgs {
+            cases: &a.cases,
+            cases_dir: &a.cases_dir,
+            binary: a.liggghts.as_deref(),
+            write_references: a.write_references.as_deref(),
+            references: a.references.as_deref(),
+        }
+    }
+}
+
+impl<'a> From<&'a YadeArgs> for PeerArgs<'a> {
+    fn from(a: &'a YadeArgs) -> Self {
+        PeerArgs {
+            cases: &a.cases,
+            cases_dir: &a.cases_dir,
+            binary: a.yade.as_deref(),
+            write_references: a.write_references.as_deref(),
+            references: a.references.as_deref(),
+        }
+    }
+}
+
+/// `bdem validate <peer>`: Ok(true) when every check passed.
+fn cmd_validate_peer(peer: &dyn bdem::validate::peer::Peer, a: PeerArgs, report: &std::path::Path) -> Result<bool> {
+    use bdem::validate as v;
+    let cases = v::load_cases(a.cases_dir, a.cases)?;
+    let dir = report.join(peer.subcommand());
+    let (results, peer_line) = match a.references {
         Some(refs) => {
             let n = v::verify_provenance(refs)?;
-            let results = y::compare_with_yade_references(&cases, refs, Some(&dir))?;
-            (results, format!("stored YADE outputs in {} ({n} files, sha256 checked)", refs.display()))
+            let results = v::compare_stored(peer, &cases, refs, Some(&dir))?;
+            (results, format!("stored {} outputs in {} ({n} files, sha256 checked)", peer.name(), refs.display()))
         }
         None => {
-            let yade = y::Yade::find(a.yade.as_deref()).map_err(|e| {
+            let binary = peer.find(a.binary).map_err(|e| {
                 let ci = std::env::var_os("CI").is_some();
                 anyhow::anyhow!(
                     "{e}{}",
                     if ci { " (CI is set: a missing peer is a failure, never a skip)" } else { "" }
                 )
             })?;
-            let banner = yade.version()?;
-            let results = y::validate_yade(&cases, &yade, &dir)?;
-            if let Some(refs) = &a.write_references {
-                std::fs::create_dir_all(refs)?;
-                let package = y::debian_package_version();
-                let info = v::PeerInfo { banner: banner.clone(), package, binary: yade.binary.clone() };
-                y::write_yade_references(&results, &dir, refs, &a.cases_dir, &info)?;
+            let banner = peer.version(&binary)?;
+            let results = v::validate_live(peer, &binary, &cases, &dir)?;
+            if let Some(refs) = a.write_references {
+                let info =
+                    v::PeerInfo { banner: banner.clone(), package: peer.package_version(), binary: binary.clone() };
+                v::write_references(peer, &results, &dir, refs, a.cases_dir, &info)?;
                 eprintln!("references written to {}", refs.display());
             }
-            (results, format!("{banner} ({})", yade.binary.display()))
+            (results, format!("{banner} ({})", binary.display()))
         }
     };
-    let text = v::report::write_summary(&dir, &results, y::YADE, &v::report_header(&peer_line))?;
+    let text = v::report::write_summary(&dir, &results, peer.name(), &v::report_header(&peer_line))?;
     print!("{text}");
     Ok(results.iter().all(|r| r.passed()))
 }
 
 fn cmd_validate(a: ValidateArgs) -> Result<()> {
+    use bdem::validate::peer::{
+        liggghts::{self, Liggghts},
+        yade::Yade,
+    };
     let ok = match &a.peer {
-        Some(PeerCommand::Liggghts(l)) => cmd_validate_liggghts(l, &a.report)?,
-        Some(PeerCommand::Yade(y)) => cmd_validate_yade(y, &a.report)?,
+        Some(PeerCommand::Liggghts(l)) => cmd_validate_peer(&Liggghts, l.into(), &a.report)?,
+        Some(PeerCommand::Yade(y)) => cmd_validate_peer(&Yade, y.into(), &a.report)?,
         // Every peer bdem knows (LIGGGHTS, then YADE), each with all its cases.
         None => {
-            let all = LiggghtsArgs { cases_dir: bdem::validate::DEFAULT_CASES_DIR.into(), ..Default::default() };
-            let lig = cmd_validate_liggghts(&all, &a.report)?;
-            let yade = cmd_validate_yade(&YadeArgs::default(), &a.report)?;
+            let all = LiggghtsArgs { cases_dir: liggghts::CASES_DIR.into(), ..Default::default() };
+            let lig = cmd_validate_peer(&Liggghts, (&all).into(), &a.report)?;
+            let yade = cmd_validate_peer(&Yade, (&YadeArgs::default()).into(), &a.report)?;
             lig && yade
         }
     };

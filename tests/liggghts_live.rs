@@ -11,9 +11,12 @@
 #[path = "common/skip.rs"]
 mod skip;
 
-use bdem::validate::liggghts::{parse_dump, Liggghts, DATA_FILE, DECK_FILE, DUMP_FILE, LOG_FILE};
+use bdem::validate::peer::liggghts::{
+    parse_dump, Liggghts, CASES_DIR, DATA_FILE, DECK_FILE, DUMP_FILE, LIGGGHTS, LOG_FILE, REFERENCES_DIR,
+};
+use bdem::validate::peer::Peer;
 use bdem::validate::sample;
-use bdem::validate::{load_cases, report, validate_liggghts, DEFAULT_CASES_DIR, DEFAULT_REFERENCES_DIR, LIGGGHTS};
+use bdem::validate::{load_cases, report, validate_live};
 use std::path::PathBuf;
 
 /// Every case passes against LIGGGHTS run now; the generated decks equal the stored
@@ -34,7 +37,7 @@ fn bdem_matches_liggghts_run_now_long_cases() {
 }
 
 fn run_live(slow: bool) {
-    let lig = match Liggghts::find(None) {
+    let lig = match Liggghts.find(None) {
         Ok(l) => l,
         Err(e) if std::env::var_os("CI").is_some() => {
             panic!("{e} (CI is set: a missing LIGGGHTS is a failure, never a skip)")
@@ -46,16 +49,16 @@ fn run_live(slow: bool) {
     };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let cases: Vec<_> =
-        load_cases(&root.join(DEFAULT_CASES_DIR), &[]).expect("cases").into_iter().filter(|c| c.slow == slow).collect();
+        load_cases(&root.join(CASES_DIR), &[]).expect("cases").into_iter().filter(|c| c.slow == slow).collect();
     let work = tempfile::tempdir().unwrap();
     let t0 = std::time::Instant::now();
-    let results = validate_liggghts(&cases, &lig, work.path()).expect("validation runs");
+    let results = validate_live(&Liggghts, &lig, &cases, work.path()).expect("validation runs");
     eprintln!("{} cases in bdem and LIGGGHTS in {:.1} s", results.len(), t0.elapsed().as_secs_f64());
     let checks: Vec<_> = results.iter().flat_map(|r| r.comparison.checks.iter().cloned()).collect();
     let failed: Vec<_> = checks.iter().filter(|c| !c.pass).cloned().collect();
     assert!(failed.is_empty(), "failed checks:\n{}", report::table(&failed, LIGGGHTS));
 
-    let refs = root.join(DEFAULT_REFERENCES_DIR);
+    let refs = root.join(REFERENCES_DIR);
     for case in &cases {
         let (live, stored) = (work.path().join(&case.name), refs.join(&case.name));
         for f in [DECK_FILE, DATA_FILE] {

@@ -13,10 +13,8 @@
 //! change of the generator shows as a reviewable diff; the granular samples' inputs
 //! (30-90 kB each) are checked by the byte comparison with the references only.
 
-use bdem::validate::{
-    compare_with_references, find_check, load_cases, report, verify_provenance, DEFAULT_CASES_DIR,
-    DEFAULT_REFERENCES_DIR, LIGGGHTS, REFERENCE_FILES,
-};
+use bdem::validate::peer::liggghts::{Liggghts, CASES_DIR, LIGGGHTS, REFERENCES_DIR, REFERENCE_FILES};
+use bdem::validate::{compare_stored, find_check, load_cases, report, verify_provenance};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -28,9 +26,9 @@ fn root() -> PathBuf {
 /// files (deck, data, dump, log).
 #[test]
 fn references_are_complete_and_match_their_sha256() {
-    let refs = root().join(DEFAULT_REFERENCES_DIR);
+    let refs = root().join(REFERENCES_DIR);
     let n = verify_provenance(&refs).expect("provenance");
-    let cases = load_cases(&root().join(DEFAULT_CASES_DIR), &[]).expect("cases");
+    let cases = load_cases(&root().join(CASES_DIR), &[]).expect("cases");
     assert_eq!(n, cases.len() * REFERENCE_FILES.len(), "every case has its {} files", REFERENCE_FILES.len());
     let prov = std::fs::read_to_string(refs.join("PROVENANCE.md")).unwrap();
     assert!(prov.contains("LIGGGHTS-PUBLIC 3.8.0"), "the provenance names the LIGGGHTS version");
@@ -40,8 +38,8 @@ fn references_are_complete_and_match_their_sha256() {
 /// Every check of every case passes against the stored LIGGGHTS outputs.
 #[test]
 fn bdem_matches_the_stored_liggghts_outputs() {
-    let cases = load_cases(&root().join(DEFAULT_CASES_DIR), &[]).expect("cases");
-    let results = compare_with_references(&cases, &root().join(DEFAULT_REFERENCES_DIR), None).expect("references");
+    let cases = load_cases(&root().join(CASES_DIR), &[]).expect("cases");
+    let results = compare_stored(&Liggghts, &cases, &root().join(REFERENCES_DIR), None).expect("references");
     let checks: Vec<_> = results.iter().flat_map(|r| r.comparison.checks.iter().cloned()).collect();
     let failed: Vec<_> = checks.iter().filter(|c| !c.pass).cloned().collect();
     assert!(failed.is_empty(), "failed checks:\n{}", report::table(&failed, LIGGGHTS));
@@ -55,10 +53,13 @@ fn bdem_matches_the_stored_liggghts_outputs() {
     let mut snapshots = 0;
     for r in results.iter().filter(|r| r.case.sample.is_none()) {
         let name = &r.case.name;
-        insta::assert_snapshot!(format!("{name}_in_liggghts"), bdem::validate::liggghts::deck(&r.case, &r.bdem.bonds));
+        insta::assert_snapshot!(
+            format!("{name}_in_liggghts"),
+            bdem::validate::peer::liggghts::deck(&r.case, &r.bdem.bonds)
+        );
         insta::assert_snapshot!(
             format!("{name}_data_liggghts"),
-            bdem::validate::liggghts::data_file(&r.case, &r.bdem.bonds)
+            bdem::validate::peer::liggghts::data_file(&r.case, &r.bdem.bonds)
         );
         snapshots += 1;
     }
@@ -72,8 +73,8 @@ fn bdem_matches_the_stored_liggghts_outputs() {
 #[test]
 fn rotation_rules_and_time_step_statements_hold() {
     let names: Vec<String> = ["orbit", "pair_dt_5x", "cluster_dt_5x"].iter().map(|s| s.to_string()).collect();
-    let cases = load_cases(&root().join(DEFAULT_CASES_DIR), &names).unwrap();
-    let results = compare_with_references(&cases, &root().join(DEFAULT_REFERENCES_DIR), None).unwrap();
+    let cases = load_cases(&root().join(CASES_DIR), &names).unwrap();
+    let results = compare_stored(&Liggghts, &cases, &root().join(REFERENCES_DIR), None).unwrap();
     let find =
         |case: &str, q: &str| find_check(&results, case, q).unwrap_or_else(|| panic!("{case}: no check `{q}`")).clone();
     let ft = find("orbit", "tangential force");
@@ -94,8 +95,8 @@ fn rotation_rules_and_time_step_statements_hold() {
 #[test]
 fn granular_sample_statements_hold() {
     let names: Vec<String> = ["sample_early", "sample_curve"].iter().map(|s| s.to_string()).collect();
-    let cases = load_cases(&root().join(DEFAULT_CASES_DIR), &names).unwrap();
-    let results = compare_with_references(&cases, &root().join(DEFAULT_REFERENCES_DIR), None).unwrap();
+    let cases = load_cases(&root().join(CASES_DIR), &names).unwrap();
+    let results = compare_stored(&Liggghts, &cases, &root().join(REFERENCES_DIR), None).unwrap();
     let find =
         |case: &str, q: &str| find_check(&results, case, q).unwrap_or_else(|| panic!("{case}: no check `{q}`")).clone();
     for q in ["top row force", "bottom row force", "contact virial"] {
@@ -134,7 +135,7 @@ fn cli_compares_against_the_references_and_writes_the_report() {
             "head_on",
             "orbit",
             "--references",
-            DEFAULT_REFERENCES_DIR,
+            REFERENCES_DIR,
             "--report",
             rep.to_str().unwrap(),
         ],
@@ -188,7 +189,7 @@ fn missing_liggghts_binary_is_an_error() {
 #[test]
 fn bad_case_file_is_refused() {
     let d = tempfile::tempdir().unwrap();
-    let src = std::fs::read_to_string(root().join(DEFAULT_CASES_DIR).join("head_on.toml")).unwrap();
+    let src = std::fs::read_to_string(root().join(CASES_DIR).join("head_on.toml")).unwrap();
     let bad = d.path().join("bad.toml");
     std::fs::write(&bad, src.replace("steps = 40", "steps = 40\nstep_count = 3")).unwrap();
     let rep = d.path().join("rep");
@@ -198,7 +199,7 @@ fn bad_case_file_is_refused() {
             "liggghts",
             bad.to_str().unwrap(),
             "--references",
-            DEFAULT_REFERENCES_DIR,
+            REFERENCES_DIR,
             "--report",
             rep.to_str().unwrap(),
         ],
@@ -207,4 +208,43 @@ fn bad_case_file_is_refused() {
     assert_eq!(o.status.code(), Some(2));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("unknown field `step_count`"), "{e}");
+}
+
+/// The live loop (`validate_live`: inputs written, binary run, outputs parsed, report
+/// written), with a stand-in binary that replays the stored dump and log: every check
+/// passes, as against the stored outputs, and the inputs it wrote are the stored ones.
+#[test]
+fn live_loop_with_a_replaying_binary_matches_the_references() {
+    use bdem::validate::peer::Peer;
+    let d = tempfile::tempdir().unwrap();
+    let refs = root().join(REFERENCES_DIR);
+    let fake = d.path().join("liggghts");
+    std::fs::write(
+        &fake,
+        format!(
+            "#!/bin/sh\ncase \"$*\" in *\" -h\"*) echo 'LIGGGHTS (stand-in)'; exit 0;; esac\n\
+             c=$(basename \"$PWD\"); cp '{0}'/$c/dump.liggghts '{0}'/$c/log.liggghts .\n",
+            refs.display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&fake, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let binary = Liggghts.find(Some(&fake)).unwrap();
+    assert_eq!(Liggghts.version(&binary).unwrap(), "LIGGGHTS (stand-in)");
+    let names: Vec<String> = ["head_on", "orbit", "bond_oscillation"].iter().map(|s| s.to_string()).collect();
+    let cases = load_cases(&root().join(CASES_DIR), &names).unwrap();
+    let work = d.path().join("work");
+    let results = bdem::validate::validate_live(&Liggghts, &binary, &cases, &work).unwrap();
+    let stored = compare_stored(&Liggghts, &cases, &refs, None).unwrap();
+    assert_eq!(results.len(), 3);
+    for (live, st) in results.iter().zip(&stored) {
+        assert!(live.passed() && live.peer_seconds.is_some(), "{}", report::table(&live.comparison.checks, LIGGGHTS));
+        let lines = |r: &bdem::validate::CaseResult| r.comparison.checks.iter().map(|c| c.line()).collect::<Vec<_>>();
+        assert_eq!(lines(live), lines(st), "{}", live.case.name);
+        for f in ["in.liggghts", "data.liggghts"] {
+            let (a, b) = (work.join(&live.case.name).join(f), refs.join(&live.case.name).join(f));
+            assert_eq!(std::fs::read(a).unwrap(), std::fs::read(b).unwrap(), "{}/{f}", live.case.name);
+        }
+        assert!(work.join(&live.case.name).join("checks.txt").is_file());
+    }
 }

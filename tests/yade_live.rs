@@ -10,10 +10,9 @@
 #[path = "common/skip.rs"]
 mod skip;
 
-use bdem::validate::yade::{
-    parse_output, validate_yade, Yade, OUTPUT_FILE, SCRIPT_FILE, YADE, YADE_CASES_DIR, YADE_REFERENCES_DIR,
-};
-use bdem::validate::{load_cases, report, yade_sample};
+use bdem::validate::peer::yade::{parse_output, Yade, CASES_DIR, OUTPUT_FILE, REFERENCES_DIR, SCRIPT_FILE, YADE};
+use bdem::validate::peer::Peer;
+use bdem::validate::{load_cases, report, validate_live, yade_sample};
 use std::path::PathBuf;
 
 /// Every case not marked `slow` passes against YADE run now; the generated scripts equal the stored
@@ -35,7 +34,7 @@ fn bdem_matches_yade_run_now_long_cases() {
 }
 
 fn run_live(slow: bool) {
-    let yade = match Yade::find(None) {
+    let yade = match Yade.find(None) {
         Ok(y) => y,
         Err(e) if std::env::var_os("CI").is_some() => {
             panic!("{e} (CI is set: a missing YADE is a failure, never a skip)")
@@ -47,16 +46,16 @@ fn run_live(slow: bool) {
     };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let cases: Vec<_> =
-        load_cases(&root.join(YADE_CASES_DIR), &[]).expect("cases").into_iter().filter(|c| c.slow == slow).collect();
+        load_cases(&root.join(CASES_DIR), &[]).expect("cases").into_iter().filter(|c| c.slow == slow).collect();
     let work = tempfile::tempdir().unwrap();
     let t0 = std::time::Instant::now();
-    let results = validate_yade(&cases, &yade, work.path()).expect("validation runs");
+    let results = validate_live(&Yade, &yade, &cases, work.path()).expect("validation runs");
     eprintln!("{} cases in bdem and YADE in {:.1} s", results.len(), t0.elapsed().as_secs_f64());
     let checks: Vec<_> = results.iter().flat_map(|r| r.comparison.checks.iter().cloned()).collect();
     let failed: Vec<_> = checks.iter().filter(|c| !c.pass).cloned().collect();
     assert!(failed.is_empty(), "failed checks:\n{}", report::table(&failed, YADE));
 
-    let refs = root.join(YADE_REFERENCES_DIR);
+    let refs = root.join(REFERENCES_DIR);
     for case in &cases {
         let (live, stored) = (work.path().join(&case.name), refs.join(&case.name));
         assert_eq!(

@@ -13,8 +13,8 @@
 //! checked by the byte comparison with the references only.
 
 use bdem::validate::compare::Criterion;
-use bdem::validate::yade::{compare_with_yade_references, REFERENCE_FILES, YADE, YADE_CASES_DIR, YADE_REFERENCES_DIR};
-use bdem::validate::{find_check, load_cases, report, verify_provenance};
+use bdem::validate::peer::yade::{Yade, CASES_DIR, REFERENCES_DIR, REFERENCE_FILES, YADE};
+use bdem::validate::{compare_stored, find_check, load_cases, report, verify_provenance};
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -26,9 +26,9 @@ fn root() -> PathBuf {
 /// package versions, and every case has its three files (script, output, log).
 #[test]
 fn yade_references_are_complete_and_match_their_sha256() {
-    let refs = root().join(YADE_REFERENCES_DIR);
+    let refs = root().join(REFERENCES_DIR);
     let n = verify_provenance(&refs).expect("provenance");
-    let cases = load_cases(&root().join(YADE_CASES_DIR), &[]).expect("cases");
+    let cases = load_cases(&root().join(CASES_DIR), &[]).expect("cases");
     assert_eq!(n, cases.len() * REFERENCE_FILES.len(), "every case has its {} files", REFERENCE_FILES.len());
     let prov = std::fs::read_to_string(refs.join("PROVENANCE.md")).unwrap();
     assert!(prov.contains("Yade version: 2023.02a"), "the provenance names the YADE version");
@@ -39,8 +39,8 @@ fn yade_references_are_complete_and_match_their_sha256() {
 /// asserts something.
 #[test]
 fn bdem_matches_the_stored_yade_outputs() {
-    let cases = load_cases(&root().join(YADE_CASES_DIR), &[]).expect("cases");
-    let results = compare_with_yade_references(&cases, &root().join(YADE_REFERENCES_DIR), None).expect("references");
+    let cases = load_cases(&root().join(CASES_DIR), &[]).expect("cases");
+    let results = compare_stored(&Yade, &cases, &root().join(REFERENCES_DIR), None).expect("references");
     let checks: Vec<_> = results.iter().flat_map(|r| r.comparison.checks.iter().cloned()).collect();
     let failed: Vec<_> = checks.iter().filter(|c| !c.pass).cloned().collect();
     assert!(failed.is_empty(), "failed checks:\n{}", report::table(&failed, YADE));
@@ -53,7 +53,10 @@ fn bdem_matches_the_stored_yade_outputs() {
     let mut snapshots = 0;
     for r in results.iter().filter(|r| r.case.bonded_sample.is_none()) {
         let name = &r.case.name;
-        insta::assert_snapshot!(format!("{name}_script_py"), bdem::validate::yade::script(&r.case, &r.bdem.bonds));
+        insta::assert_snapshot!(
+            format!("{name}_script_py"),
+            bdem::validate::peer::yade::script(&r.case, &r.bdem.bonds)
+        );
         snapshots += 1;
     }
     assert!(snapshots >= 6, "only {snapshots} cases have snapshots of their scripts");
@@ -67,8 +70,8 @@ fn bdem_matches_the_stored_yade_outputs() {
 fn break_steps_and_rotation_bound_hold() {
     let names: Vec<String> =
         ["bond_tension_overlap", "bond_tension_gap", "bond_shear"].iter().map(|s| s.to_string()).collect();
-    let cases = load_cases(&root().join(YADE_CASES_DIR), &names).unwrap();
-    let results = compare_with_yade_references(&cases, &root().join(YADE_REFERENCES_DIR), None).unwrap();
+    let cases = load_cases(&root().join(CASES_DIR), &names).unwrap();
+    let results = compare_stored(&Yade, &cases, &root().join(REFERENCES_DIR), None).unwrap();
     let find =
         |case: &str, q: &str| find_check(&results, case, q).unwrap_or_else(|| panic!("{case}: no check `{q}`")).clone();
     for (case, step) in [("bond_tension_overlap", 401.0), ("bond_tension_gap", 101.0), ("bond_shear", 1001.0)] {
@@ -99,7 +102,7 @@ fn cli_compares_against_the_yade_references_and_writes_the_report() {
             "yade",
             "bond_tension_gap",
             "--references",
-            YADE_REFERENCES_DIR,
+            REFERENCES_DIR,
             "--report",
             rep.to_str().unwrap(),
         ])
@@ -149,8 +152,8 @@ fn bonded_sample_statements_hold() {
     .iter()
     .map(|s| s.to_string())
     .collect();
-    let cases = load_cases(&root().join(YADE_CASES_DIR), &names).unwrap();
-    let results = compare_with_yade_references(&cases, &root().join(YADE_REFERENCES_DIR), None).unwrap();
+    let cases = load_cases(&root().join(CASES_DIR), &names).unwrap();
+    let results = compare_stored(&Yade, &cases, &root().join(REFERENCES_DIR), None).unwrap();
     let checks = |case: &str, q: &str| -> Vec<bdem::validate::compare::Check> {
         let r = results.iter().find(|r| r.case.name == case).unwrap();
         let v: Vec<_> = r.comparison.checks.iter().filter(|c| c.quantity.starts_with(q)).cloned().collect();
@@ -177,4 +180,45 @@ fn bonded_sample_statements_hold() {
     assert!(bounded.pass && bounded.bdem <= 1.2 && bounded.peer <= 1.2, "{}", bounded.line());
     let diverged = &checks("sample_dt_3p3x", "max E_k")[0];
     assert!(diverged.pass && diverged.bdem >= 10.0 && diverged.peer >= 10.0, "{}", diverged.line());
+}
+
+/// The live loop (`validate_live`) with a stand-in binary that replays the stored output
+/// and log: every check passes, as against the stored outputs (a pair with a break and a
+/// bonded sample), and the scripts it wrote are the stored ones.
+#[test]
+fn live_loop_with_a_replaying_binary_matches_the_references() {
+    use bdem::validate::peer::Peer;
+    let d = tempfile::tempdir().unwrap();
+    let refs = root().join(REFERENCES_DIR);
+    let fake = d.path().join("yade");
+    std::fs::write(
+        &fake,
+        format!(
+            "#!/bin/sh\ncase \"$*\" in *--version*) echo 'Yade version: stand-in'; exit 0;; esac\n\
+             c=$(basename \"$PWD\"); cp '{0}'/$c/yade_out.txt .; cat '{0}'/$c/log.yade\n",
+            refs.display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&fake, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let binary = Yade.find(Some(&fake)).unwrap();
+    assert_eq!(Yade.version(&binary).unwrap(), "Yade version: stand-in");
+    let names: Vec<String> = ["bond_shear", "sample_elastic_confined"].iter().map(|s| s.to_string()).collect();
+    let cases = load_cases(&root().join(CASES_DIR), &names).unwrap();
+    let work = d.path().join("work");
+    let results = bdem::validate::validate_live(&Yade, &binary, &cases, &work).unwrap();
+    let stored = compare_stored(&Yade, &cases, &refs, None).unwrap();
+    assert_eq!(results.len(), 2);
+    for (live, st) in results.iter().zip(&stored) {
+        assert!(live.passed() && live.peer_seconds.is_some(), "{}", report::table(&live.comparison.checks, YADE));
+        let lines = |r: &bdem::validate::CaseResult| r.comparison.checks.iter().map(|c| c.line()).collect::<Vec<_>>();
+        assert_eq!(lines(live), lines(st), "{}", live.case.name);
+        let (a, b) = (work.join(&live.case.name).join("script.py"), refs.join(&live.case.name).join("script.py"));
+        assert_eq!(std::fs::read(a).unwrap(), std::fs::read(b).unwrap(), "{}/script.py", live.case.name);
+        assert_eq!(
+            std::fs::read(work.join(&live.case.name).join("log.yade")).unwrap(),
+            std::fs::read(refs.join(&live.case.name).join("log.yade")).unwrap()
+        );
+    }
+    assert!(work.join("sample_elastic_confined/yade_series.csv").is_file(), "the bonded sample's series table");
 }

@@ -13,7 +13,7 @@
 use super::case::{Case, Expect, Quantity};
 use super::engine::{energy, max_angular_frequency, overlap, BdemRun};
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
-use super::{Frame, Trajectory};
+use super::trajectory::{Frame, Trajectory};
 use crate::math::{Real, Vec2};
 
 /// What a check asserts.

@@ -3,9 +3,11 @@
 //! linearised stiffness behind the stability bound).
 
 use super::case::Case;
+use super::error::ValidateError;
 use super::setup::SKIN_M;
-use super::{Frame, Trajectory, ValidateError};
+use super::trajectory::{Frame, Trajectory};
 use crate::damping::Damping;
+use crate::law::BreakMode;
 use crate::law::RotationRule;
 use crate::math::{Real, Vec2};
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
@@ -255,6 +257,51 @@ pub fn largest_eigenvalue(a: &mut [Real], n: usize) -> Real {
         }
     }
     (0..n).map(|k| a[k * n + k]).fold(Real::NEG_INFINITY, Real::max)
+}
+
+/// A bond break: step, pair (i < j) and mode.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BreakEvent {
+    /// Step at which the bond broke (its force is already that of the broken pair).
+    pub step: u64,
+    /// First particle.
+    pub i: usize,
+    /// Second particle.
+    pub j: usize,
+    /// Tension or shear.
+    pub mode: BreakMode,
+}
+
+/// bdem's run of a YADE case: the system of [`build_system`] with the case's damping,
+/// breaks allowed (recorded with their step and mode).
+pub fn run_bdem_yade(case: &Case) -> Result<(BdemRun, Vec<BreakEvent>), ValidateError> {
+    let rule = case.law.tangential_rotation;
+    let (mut s, bonds) = build_system(case, rule)?;
+    if let Some(d) = &case.damping {
+        s.set_damping(&d.damping());
+        s.refresh_forces();
+    }
+    let frame = |s: &System| Frame {
+        step: s.step,
+        pos: s.particles.pos.clone(),
+        vel: s.particles.vel.clone(),
+        force: s.particles.contact_force.clone(),
+        series: Vec::new(),
+    };
+    let mut traj = Trajectory { frames: vec![frame(&s)], stopped: None };
+    for k in 1..=case.steps {
+        s.step().map_err(|e| ValidateError::Engine { case: case.name.clone(), message: e.to_string() })?;
+        if k % case.output_every == 0 {
+            traj.frames.push(frame(&s));
+        }
+    }
+    let breaks = s
+        .bonds
+        .breaks
+        .iter()
+        .map(|b| BreakEvent { step: b.step, i: b.i.min(b.j) as usize, j: b.i.max(b.j) as usize, mode: b.mode })
+        .collect();
+    Ok((BdemRun { trajectory: traj, bonds, rule, models_part_at: None }, breaks))
 }
 
 #[cfg(test)]

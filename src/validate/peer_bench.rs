@@ -19,8 +19,8 @@
 //! bdem's benchmark starts from the prepared state with its tangential springs; the peers
 //! start it with every spring at 0. The cost of a step does not depend on that.
 
-use super::num;
 use super::setup::BondedState;
+use super::trajectory::num;
 use super::yade_sample::{script, Mode};
 use crate::deck::Deck;
 use crate::math::Real;

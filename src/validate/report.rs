@@ -13,7 +13,10 @@
 //! ```
 
 use super::compare::{Check, PlotData};
-use super::{CaseResult, Trajectory, ValidateError};
+use super::error::ValidateError;
+use super::references::utc_now;
+use super::result::CaseResult;
+use super::trajectory::Trajectory;
 use crate::math::Real;
 use crate::output::csv::{columns, sci, write_table};
 use crate::output::plot::{render, Figure, Series};
@@ -226,6 +229,11 @@ pub fn write_summary(dir: &Path, results: &[CaseResult], peer: &str, header: &st
     write(&dir.join("report.txt"), text.as_bytes())?;
     write(&dir.join("results.csv"), results_csv(&checks).as_bytes())?;
     Ok(text)
+}
+
+/// The table header block of a report: peer version, binary and date.
+pub fn report_header(peer_line: &str) -> String {
+    format!("bdem validate: bdem {} against {peer_line}, {}\n", env!("CARGO_PKG_VERSION"), utc_now())
 }
 
 #[cfg(test)]

@@ -38,10 +38,11 @@ use super::compare::{
     common_frames, component_info, max_norm_error, norm_check, two_code_plot, wall_row_check, CaseComparison, Check,
 };
 use super::engine::BdemRun;
+use super::error::ValidateError;
 use super::network::{for_each_near_pair, max_angular_frequency, Spring};
 use super::setup::SKIN_M;
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
-use super::{num, Frame, Trajectory, ValidateError};
+use super::trajectory::{num, Frame, Trajectory};
 use crate::law::RotationRule;
 use crate::math::{Real, Vec2};
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
@@ -259,12 +260,12 @@ fn id_range(case: &Case, g: Group) -> String {
 
 /// The LIGGGHTS data file of a sample case (3 atom types, positions, radii, velocities).
 pub fn sample_data_file(case: &Case) -> String {
-    let (bx, by, bz) = super::liggghts::box_bounds(case);
+    let (bx, by, bz) = super::peer::liggghts::box_bounds(case);
     let mut s = String::new();
     let _ = writeln!(s, "LIGGGHTS data file written by bdem validate for case {}\n", case.name);
     let _ = writeln!(s, "{} atoms", case.particles.len());
     let _ = writeln!(s, "3 atom types");
-    super::liggghts::box_and_atoms_heading(&mut s, (bx, by, bz), &num);
+    super::peer::liggghts::box_and_atoms_heading(&mut s, (bx, by, bz), &num);
     let rho = num(case.density_kg_per_m3);
     for (k, p) in case.particles.iter().enumerate() {
         let (d, x, y) = (num(2.0 * p.radius_m), num(p.position_m[0]), num(p.position_m[1]));
@@ -280,10 +281,10 @@ pub fn sample_data_file(case: &Case) -> String {
 
 /// The LIGGGHTS deck of a sample case.
 pub fn sample_deck(case: &Case) -> String {
-    use super::liggghts::DUMP_FILE;
+    use super::peer::liggghts::DUMP_FILE;
     let def = sample_of(case);
     let l = &case.law;
-    let mut s = super::liggghts::deck_header(case, "granular");
+    let mut s = super::peer::liggghts::deck_header(case, "granular");
     let _ = writeln!(s, "# type 1 sample, 2 fixed walls, 3 top row; no wall-wall pairs (bdem lists none)");
     let _ = writeln!(
         s,

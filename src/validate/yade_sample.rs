@@ -13,7 +13,7 @@
 //! spring at 0 instead releases the shear forces that hold the relaxed sample: net forces
 //! of ~2e-2 N per particle at step 0, a shock of up to 10 m/s.)
 //!
-//! How YADE computes the sample (on top of the two-particle recipe of [`super::yade`]):
+//! How YADE computes the sample (on top of the two-particle recipe of [`crate::validate::peer::yade`]):
 //!
 //! * walls are `fixed` spheres (`'xyzXYZ'`, the top row with `state.vel`), sample spheres
 //!   `'zXYZ'`; `groupMask` 3 for walls and 1 for the sample with the collider's
@@ -41,11 +41,14 @@ use super::case::{BondedSampleDef, Case, Expect, Quantity};
 use super::compare::{
     common_frames, component_info, norm_check, relative_error, two_code_plot, wall_row_check, CaseComparison, Check,
 };
+use super::engine::BdemRun;
+use super::error::ValidateError;
 use super::network::{self, for_each_near_pair, Spring};
+use super::peer::yade::{ARGS, YADE};
+use super::result::CaseResult;
 use super::setup::{self, BondedState};
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
-use super::yade::{Yade, ARGS, LOG_FILE, OUTPUT_FILE, SCRIPT_FILE, YADE};
-use super::{num, BdemRun, CaseResult, Frame, Trajectory, ValidateError};
+use super::trajectory::{num, Frame, Trajectory};
 use crate::law::{ContactParams, RotationRule};
 use crate::math::{Real, Vec2};
 use crate::measure::curve_properties;
@@ -750,73 +753,6 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
         push_energy_checks(&mut out, name, stab, &net, ta, YADE, tb);
     }
     out
-}
-
-/// Runs a bonded-sample case live: bdem, then YADE in `dir`; the comparison.
-pub fn validate_live(case: &Case, yade: &Yade, dir: &Path) -> Result<CaseResult, ValidateError> {
-    let io = |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
-    let t0 = std::time::Instant::now();
-    let (bdem, e0) = match run_bdem_bonded(case) {
-        Ok(r) => r,
-        Err(e @ ValidateError::Engine { .. }) => {
-            return Ok(super::failed_result(case, super::empty_run(case), 0.0, e.to_string()))
-        }
-        Err(e) => return Err(e),
-    };
-    let secs = t0.elapsed().as_secs_f64();
-    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
-    for f in [OUTPUT_FILE, LOG_FILE] {
-        let _ = std::fs::remove_file(dir.join(f));
-    }
-    std::fs::write(dir.join(SCRIPT_FILE), case_script(case, e0)).map_err(|e| io(&dir.join(SCRIPT_FILE), e))?;
-    let t1 = std::time::Instant::now();
-    let o = std::process::Command::new(&yade.binary)
-        .args(ARGS)
-        .current_dir(dir)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .map_err(|e| io(&yade.binary, e))?;
-    let peer_s = t1.elapsed().as_secs_f64();
-    let log = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
-    std::fs::write(dir.join(LOG_FILE), &log).map_err(|e| io(&dir.join(LOG_FILE), e))?;
-    let text = std::fs::read_to_string(dir.join(OUTPUT_FILE)).unwrap_or_default();
-    if !o.status.success() || !text.contains("\nend\n") {
-        let tail: Vec<&str> = log.lines().rev().take(8).collect();
-        let msg = format!(
-            "yade exited with {} in {} without finishing: {}",
-            o.status,
-            dir.display(),
-            tail.into_iter().rev().collect::<Vec<_>>().join(" | ")
-        );
-        return Ok(super::failed_result(case, bdem, secs, msg));
-    }
-    let peer = parse_output(&text)
-        .map_err(|message| ValidateError::Parse { path: dir.join(OUTPUT_FILE).display().to_string(), message })?;
-    let comparison = compare_bonded(case, &bdem.trajectory, &peer, e0);
-    Ok(CaseResult { case: case.clone(), bdem, peer, comparison, bdem_seconds: secs, peer_seconds: Some(peer_s) })
-}
-
-/// Compares a bonded-sample case with YADE's stored output in `dir` (the script bdem
-/// writes now must equal the stored one).
-pub fn compare_stored(case: &Case, dir: &Path) -> Result<CaseResult, ValidateError> {
-    let io = |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
-    let t0 = std::time::Instant::now();
-    let (bdem, e0) = run_bdem_bonded(case)?;
-    let secs = t0.elapsed().as_secs_f64();
-    let stored = std::fs::read_to_string(dir.join(SCRIPT_FILE)).map_err(|e| io(&dir.join(SCRIPT_FILE), e))?;
-    if stored != case_script(case, e0) {
-        return Err(ValidateError::Reference(format!(
-            "{} differs from what bdem generates for case {} now: the references are stale \
-             (run scripts/regenerate-references.sh yade with YADE installed)",
-            dir.join(SCRIPT_FILE).display(),
-            case.name
-        )));
-    }
-    let text = std::fs::read_to_string(dir.join(OUTPUT_FILE)).map_err(|e| io(&dir.join(OUTPUT_FILE), e))?;
-    let peer = parse_output(&text)
-        .map_err(|message| ValidateError::Parse { path: dir.join(OUTPUT_FILE).display().to_string(), message })?;
-    let comparison = compare_bonded(case, &bdem.trajectory, &peer, e0);
-    Ok(CaseResult { case: case.clone(), bdem, peer, comparison, bdem_seconds: secs, peer_seconds: None })
 }
 
 /// One row of a bonded-sample case's series table (`bdem_series.csv`, `yade_series.csv`):

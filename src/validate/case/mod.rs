@@ -92,7 +92,7 @@ pub struct Case {
     /// `validation/cases/yade/` and may use what only YADE computes (bond breaking,
     /// bonded k_t, viscous damping, keep-norm rule).
     #[serde(default)]
-    pub peer: Peer,
+    pub peer: PeerName,
     /// Viscous damping -c_i v_i of the free particles (YADE cases only; default none).
     #[serde(default)]
     pub damping: Option<DampingDef>,
@@ -121,11 +121,11 @@ pub enum CaseKind {
 /// The peer code a case is written for.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Peer {
-    /// LIGGGHTS-PUBLIC 3.8.0 (`src/validate/liggghts.rs`).
+pub enum PeerName {
+    /// LIGGGHTS-PUBLIC 3.8.0 (`src/validate/peer/liggghts.rs`).
     #[default]
     Liggghts,
-    /// YADE 2023.02a (`src/validate/yade.rs`).
+    /// YADE 2023.02a (`src/validate/peer/yade.rs`).
     Yade,
 }
 
@@ -271,7 +271,7 @@ impl Case {
             if !case.particles.is_empty() {
                 return Err("a case with `[bonded_sample]` gives no `[[particle]]`: they are generated".into());
             }
-            if case.peer != Peer::Yade || !case.law.bonded {
+            if case.peer != PeerName::Yade || !case.law.bonded {
                 return Err("`[bonded_sample]` is for YADE cases with `law.bonded = true`".into());
             }
             def.check()?;
@@ -317,7 +317,7 @@ impl Case {
         nonneg("law.k_t_n_per_m", l.k_t_n_per_m)?;
         nonneg("law.mu", l.mu)?;
         nonneg("law.d_crit_m", l.d_crit_m)?;
-        let yade = self.peer == Peer::Yade;
+        let yade = self.peer == PeerName::Yade;
         if yade {
             self.check_yade()?;
         } else if self.damping.is_some() {

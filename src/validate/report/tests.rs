@@ -2,7 +2,7 @@
 //! replace (kept below as the reference), quoting included.
 
 use super::super::compare::Criterion;
-use super::super::Frame;
+use super::super::trajectory::Frame;
 use super::*;
 use crate::math::Vec2;
 use std::fmt::Write;

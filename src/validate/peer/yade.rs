@@ -53,25 +53,27 @@
 //!   (normalForce + shearForce) on the body, i.e. the contact and bond force without the
 //!   damping, as bdem's `contact_force`; one line `break step i j mode` per broken bond.
 
-use super::case::{Case, Peer, Quantity};
-use super::compare::{compare_case, CaseComparison, Check};
-use super::engine::{build_system, BdemRun};
-use super::liggghts::find_peer;
-use super::{
-    num, report, write_peer_references, CaseResult, Frame, PeerInfo, ProvenanceText, Trajectory, ValidateError,
-};
+use super::{debian_package_version, find_peer, Peer, PeerOutput};
 use crate::damping::DampingModel;
 use crate::law::BreakMode;
 use crate::math::{Real, Vec2};
-use crate::system::System;
+use crate::validate::bdem::BdemSide;
+use crate::validate::case::{Case, CaseError, CaseKind, PeerName, Quantity};
+use crate::validate::compare::{compare_case, pair_forces, CaseComparison, Check};
+use crate::validate::engine::{BdemRun, BreakEvent};
+use crate::validate::error::{io_err, ValidateError};
+use crate::validate::references::ProvenanceText;
+use crate::validate::result::CaseResult;
+use crate::validate::trajectory::{num, Frame};
+use crate::validate::yade_sample;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Where the YADE cases live, relative to the repository root.
-pub const YADE_CASES_DIR: &str = "validation/cases/yade";
+pub const CASES_DIR: &str = "validation/cases/yade";
 /// Where the YADE reference outputs live, relative to the repository root.
-pub const YADE_REFERENCES_DIR: &str = "reference_inputs/yade";
+pub const REFERENCES_DIR: &str = "reference_inputs/yade";
 /// File name of the generated script.
 pub const SCRIPT_FILE: &str = "script.py";
 /// File name of the output the script writes.
@@ -87,19 +89,6 @@ pub const ARGS: [&str; 4] = ["-j1", "-n", "-x", SCRIPT_FILE];
 pub const DEBIAN_PACKAGE: &str = "yade";
 /// Name of the peer in tables and file names.
 pub const YADE: &str = "YADE";
-
-/// A bond break: step, pair (i < j) and mode.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BreakEvent {
-    /// Step at which the bond broke (its force is already that of the broken pair).
-    pub step: u64,
-    /// First particle.
-    pub i: usize,
-    /// Second particle.
-    pub j: usize,
-    /// Tension or shear.
-    pub mode: BreakMode,
-}
 
 /// c_i (kg/s) of every particle in bdem (0 for driven ones and without damping).
 fn damping_coefficients(case: &Case) -> Vec<Real> {
@@ -289,19 +278,10 @@ out.write('end\n')
 out.close()
 "#;
 
-/// What YADE's output file holds.
-#[derive(Clone, Debug, Default)]
-pub struct YadeOutput {
-    /// The frames (step 0 and every `output_every` steps).
-    pub trajectory: Trajectory,
-    /// The bond breaks in step order.
-    pub breaks: Vec<BreakEvent>,
-}
-
 /// Parses the output file of the script: `step id x y vx vy fx fy` rows, `break step i j
 /// mode` rows and a final `end` (a file without it is an unfinished run).
-pub fn parse_output(text: &str, n: usize) -> Result<YadeOutput, String> {
-    let mut out = YadeOutput::default();
+pub fn parse_output(text: &str, n: usize) -> Result<PeerOutput, String> {
+    let mut out = PeerOutput::default();
     let mut ended = false;
     for (ln, line) in text.lines().enumerate() {
         let v: Vec<&str> = line.split_whitespace().collect();
@@ -354,38 +334,6 @@ pub fn parse_output(text: &str, n: usize) -> Result<YadeOutput, String> {
     Ok(out)
 }
 
-/// bdem's run of a YADE case: the system of [`build_system`] with the case's damping,
-/// breaks allowed (recorded with their step and mode).
-pub fn run_bdem_yade(case: &Case) -> Result<(BdemRun, Vec<BreakEvent>), ValidateError> {
-    let rule = case.law.tangential_rotation;
-    let (mut s, bonds) = build_system(case, rule)?;
-    if let Some(d) = &case.damping {
-        s.set_damping(&d.damping());
-        s.refresh_forces();
-    }
-    let frame = |s: &System| Frame {
-        step: s.step,
-        pos: s.particles.pos.clone(),
-        vel: s.particles.vel.clone(),
-        force: s.particles.contact_force.clone(),
-        series: Vec::new(),
-    };
-    let mut traj = Trajectory { frames: vec![frame(&s)], stopped: None };
-    for k in 1..=case.steps {
-        s.step().map_err(|e| ValidateError::Engine { case: case.name.clone(), message: e.to_string() })?;
-        if k % case.output_every == 0 {
-            traj.frames.push(frame(&s));
-        }
-    }
-    let breaks = s
-        .bonds
-        .breaks
-        .iter()
-        .map(|b| BreakEvent { step: b.step, i: b.i.min(b.j) as usize, j: b.i.max(b.j) as usize, mode: b.mode })
-        .collect();
-    Ok((BdemRun { trajectory: traj, bonds, rule, models_part_at: None }, breaks))
-}
-
 /// Sum of theta_k^2 / 2, theta_k the turn of the pair's normal in step k, over the steps
 /// where the tangential spring is elastic in bdem (the bond intact, or a contact with
 /// 0 < |f_t| < mu f_n): the bound on the relative excess of YADE's first-order rotated
@@ -401,7 +349,7 @@ pub fn rotation_bound(case: &Case, bdem: &BdemRun, breaks: &[BreakEvent]) -> Opt
     let mut sum = 0.0;
     for w in f.windows(2) {
         let (a, b) = (w[0].pos[0] - w[0].pos[1], w[1].pos[0] - w[1].pos[1]);
-        let (_, fn_, ft) = super::compare::pair_forces(case, &w[1]);
+        let (_, fn_, ft) = pair_forces(case, &w[1]);
         let bonded = case.law.bonded && w[1].step < broke_at;
         let sticking = fn_ > 0.0 && ft != 0.0 && ft.abs() < case.law.mu * fn_ * (1.0 - 1e-6);
         if bonded || sticking {
@@ -437,7 +385,7 @@ pub fn break_checks(case: &Case, tol: Real, bdem: &[BreakEvent], yade: &[BreakEv
 /// Compares bdem with YADE on a case: the shared comparison ([`compare_case`]), the
 /// break checks and, for a pair with k_t > 0, the rotation bound against the force
 /// tolerances.
-pub fn compare_yade_case(case: &Case, bdem: &BdemRun, bdem_breaks: &[BreakEvent], peer: &YadeOutput) -> CaseComparison {
+pub fn compare_yade_case(case: &Case, bdem: &BdemRun, bdem_breaks: &[BreakEvent], peer: &PeerOutput) -> CaseComparison {
     let mut out = compare_case(case, bdem, &peer.trajectory, YADE, None);
     for c in &case.compares {
         if c.quantity == Quantity::BreakStep {
@@ -466,17 +414,53 @@ pub fn compare_yade_case(case: &Case, bdem: &BdemRun, bdem_breaks: &[BreakEvent]
     out
 }
 
-/// The `yade` binary to run.
-#[derive(Clone, Debug)]
-pub struct Yade {
-    /// Path of the executable.
-    pub binary: PathBuf,
-}
+/// The YADE peer ([`Peer`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Yade;
 
-impl Yade {
-    /// Finds the binary: `explicit` (a path or a name), else env `BDEM_YADE`, else `yade`
-    /// on PATH. A missing binary is [`ValidateError::PeerMissing`] with the install hint.
-    pub fn find(explicit: Option<&Path>) -> Result<Yade, ValidateError> {
+impl Peer for Yade {
+    fn name(&self) -> &'static str {
+        YADE
+    }
+
+    fn subcommand(&self) -> &'static str {
+        "yade"
+    }
+
+    fn cases_dir(&self) -> &'static str {
+        CASES_DIR
+    }
+
+    fn references_dir(&self) -> &'static str {
+        REFERENCES_DIR
+    }
+
+    fn reference_files(&self) -> &'static [&'static str] {
+        &REFERENCE_FILES
+    }
+
+    fn provenance(&self) -> ProvenanceText<'static> {
+        ProvenanceText {
+            peer: "YADE",
+            subcommand: "yade",
+            files: &REFERENCE_FILES,
+            contents: format!(
+                "Each folder holds, for one case of `validation/cases/yade/`, the Python script generated by bdem \
+                 (`{SCRIPT_FILE}`),\nthe output it made YADE write (`{OUTPUT_FILE}`) and YADE's screen output (`{LOG_FILE}`)."
+            ),
+            test: "tests/yade_reference.rs",
+            debian_package: DEBIAN_PACKAGE,
+            command: format!("`yade {}` (stdout and stderr captured as `{LOG_FILE}`)", ARGS.join(" ")),
+            compared: "the script is",
+        }
+    }
+
+    fn package_version(&self) -> Option<String> {
+        debian_package_version(DEBIAN_PACKAGE)
+    }
+
+    /// `explicit`, else env `BDEM_YADE`, else `yade` on PATH.
+    fn find(&self, explicit: Option<&Path>) -> Result<PathBuf, ValidateError> {
         find_peer(
             explicit,
             "BDEM_YADE",
@@ -485,47 +469,61 @@ impl Yade {
             "install it with `apt-get install --no-install-recommends yade` (Debian/Ubuntu, YADE 2023.02a), \
              or give its path with --yade PATH or env BDEM_YADE",
         )
-        .map(|binary| Yade { binary })
     }
 
     /// The version line, e.g. `Yade version: 2023.02a`, from `yade --version`.
-    pub fn version(&self) -> Result<String, ValidateError> {
-        let o = Command::new(&self.binary)
+    fn version(&self, binary: &Path) -> Result<String, ValidateError> {
+        let o = Command::new(binary)
             .arg("--version")
             .stdin(std::process::Stdio::null())
             .output()
-            .map_err(|e| ValidateError::Io { path: self.binary.display().to_string(), message: e.to_string() })?;
+            .map_err(|e| ValidateError::Io { path: binary.display().to_string(), message: e.to_string() })?;
         let text = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
         text.lines().find(|l| l.contains("Yade version")).map(|l| l.trim().to_string()).ok_or_else(|| {
             ValidateError::PeerFailed {
                 case: "-".into(),
-                message: format!("`{} --version` printed no version", self.binary.display()),
+                message: format!("`{} --version` printed no version", binary.display()),
             }
         })
     }
 
-    /// Writes the script of `case` into `dir`, runs YADE there and parses its output.
-    /// Returns the output and the wall time (s).
-    pub fn run_case(
-        &self,
-        case: &Case,
-        bonds: &[(usize, usize)],
-        dir: &Path,
-    ) -> Result<(YadeOutput, f64), ValidateError> {
+    /// A case run against YADE needs `peer = "yade"`.
+    fn accepts(&self, case: &Case) -> Result<(), ValidateError> {
+        if case.peer != PeerName::Yade {
+            return Err(ValidateError::Case(CaseError {
+                file: case.name.clone(),
+                message: "a case run against YADE needs `peer = \"yade\"`".into(),
+            }));
+        }
+        Ok(())
+    }
+
+    /// The script: of the pair with bdem's bond list, or of the bonded sample with its
+    /// energy at step 0.
+    fn inputs(&self, case: &Case, bdem: &BdemSide) -> Vec<(&'static str, String)> {
+        let text = match case.kind() {
+            CaseKind::BondedSample => yade_sample::case_script(case, bdem.e0),
+            _ => script(case, &bdem.run.bonds),
+        };
+        vec![(SCRIPT_FILE, text)]
+    }
+
+    /// Runs YADE in `dir` (its screen output kept as the log) and parses its output; a
+    /// run that exits with an error or without finishing the output file is
+    /// [`ValidateError::PeerFailed`].
+    fn run(&self, binary: &Path, case: &Case, dir: &Path) -> Result<(PeerOutput, f64), ValidateError> {
         let io =
             |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
-        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
         for f in [OUTPUT_FILE, LOG_FILE] {
             let _ = std::fs::remove_file(dir.join(f));
         }
-        std::fs::write(dir.join(SCRIPT_FILE), script(case, bonds)).map_err(|e| io(&dir.join(SCRIPT_FILE), e))?;
         let t0 = std::time::Instant::now();
-        let o = Command::new(&self.binary)
+        let o = Command::new(binary)
             .args(ARGS)
             .current_dir(dir)
             .stdin(std::process::Stdio::null())
             .output()
-            .map_err(|e| io(&self.binary, e))?;
+            .map_err(|e| io(binary, e))?;
         let seconds = t0.elapsed().as_secs_f64();
         let log = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
         std::fs::write(dir.join(LOG_FILE), &log).map_err(|e| io(&dir.join(LOG_FILE), e))?;
@@ -542,163 +540,44 @@ impl Yade {
                 ),
             });
         }
-        let out = parse_output(&text, case.particles.len())
-            .map_err(|message| ValidateError::Parse { path: dir.join(OUTPUT_FILE).display().to_string(), message })?;
-        Ok((out, seconds))
+        Ok((parse(case, &text, &dir.join(OUTPUT_FILE))?, seconds))
+    }
+
+    fn parse_stored(&self, case: &Case, dir: &Path) -> Result<PeerOutput, ValidateError> {
+        let path = dir.join(OUTPUT_FILE);
+        let text = std::fs::read_to_string(&path).map_err(|e| io_err(&path, e))?;
+        parse(case, &text, &path)
+    }
+
+    /// Pairs: the shared comparison, the break checks and the rotation bound
+    /// ([`compare_yade_case`]); bonded samples: [`yade_sample::compare_bonded`].
+    fn compare(&self, case: &Case, bdem: &BdemSide, peer: &PeerOutput) -> CaseComparison {
+        match case.kind() {
+            CaseKind::BondedSample => {
+                yade_sample::compare_bonded(case, &bdem.run.trajectory, &peer.trajectory, bdem.e0)
+            }
+            _ => compare_yade_case(case, &bdem.run, &bdem.breaks, peer),
+        }
+    }
+
+    /// The series tables of a bonded sample (`bdem_series.csv`, `yade_series.csv`).
+    fn write_extras(&self, dir: &Path, r: &CaseResult) -> Result<(), ValidateError> {
+        if r.case.kind() == CaseKind::BondedSample {
+            yade_sample::write_series(dir, r)?;
+        }
+        Ok(())
     }
 }
 
-/// The installed Debian package version of `yade` (`dpkg-query`), if any.
-pub fn debian_package_version() -> Option<String> {
-    let o = Command::new("dpkg-query").args(["-W", "-f=${Version}", DEBIAN_PACKAGE]).output().ok()?;
-    let v = String::from_utf8_lossy(&o.stdout).trim().to_string();
-    (o.status.success() && !v.is_empty()).then_some(v)
-}
-
-fn check_peer(case: &Case) -> Result<(), ValidateError> {
-    if case.peer != Peer::Yade {
-        return Err(ValidateError::Case(super::case::CaseError {
-            file: case.name.clone(),
-            message: "a case run against YADE needs `peer = \"yade\"`".into(),
-        }));
+/// The output file `text` (read from `path`) of a case's script.
+fn parse(case: &Case, text: &str, path: &Path) -> Result<PeerOutput, ValidateError> {
+    let parse_error = |message| ValidateError::Parse { path: path.display().to_string(), message };
+    match case.kind() {
+        CaseKind::BondedSample => yade_sample::parse_output(text)
+            .map(|trajectory| PeerOutput { trajectory, breaks: Vec::new() })
+            .map_err(parse_error),
+        _ => parse_output(text, case.particles.len()).map_err(parse_error),
     }
-    Ok(())
-}
-
-fn failed(case: &Case, bdem: Option<BdemRun>, secs: f64, message: String) -> CaseResult {
-    let bdem = bdem.unwrap_or_else(|| super::empty_run(case));
-    super::failed_result(case, bdem, secs, message)
-}
-
-/// Runs every case in bdem and in YADE (work folder `report_dir/<case>`), compares them
-/// and writes each case's report files. A case whose bdem side or YADE run fails gets a
-/// failed check; the others still run.
-pub fn validate_yade(cases: &[Case], yade: &Yade, report_dir: &Path) -> Result<Vec<CaseResult>, ValidateError> {
-    let mut results = Vec::new();
-    for case in cases {
-        check_peer(case)?;
-        if case.bonded_sample.is_some() {
-            let dir = report_dir.join(&case.name);
-            let r = super::yade_sample::validate_live(case, yade, &dir)?;
-            report::write_case(&dir, &r, YADE)?;
-            super::yade_sample::write_series(&dir, &r)?;
-            results.push(r);
-            continue;
-        }
-        let t0 = std::time::Instant::now();
-        let (bdem, breaks) = match run_bdem_yade(case) {
-            Ok(r) => r,
-            Err(e @ ValidateError::Engine { .. }) => {
-                results.push(failed(case, None, 0.0, e.to_string()));
-                continue;
-            }
-            Err(e) => return Err(e),
-        };
-        let secs = t0.elapsed().as_secs_f64();
-        let dir = report_dir.join(&case.name);
-        let r = match yade.run_case(case, &bdem.bonds, &dir) {
-            Ok((out, peer_s)) => {
-                let comparison = compare_yade_case(case, &bdem, &breaks, &out);
-                CaseResult {
-                    case: case.clone(),
-                    bdem,
-                    peer: out.trajectory,
-                    comparison,
-                    bdem_seconds: secs,
-                    peer_seconds: Some(peer_s),
-                }
-            }
-            Err(e @ (ValidateError::PeerFailed { .. } | ValidateError::Parse { .. })) => {
-                failed(case, Some(bdem), secs, e.to_string())
-            }
-            Err(e) => return Err(e),
-        };
-        report::write_case(&dir, &r, YADE)?;
-        results.push(r);
-    }
-    Ok(results)
-}
-
-/// Compares bdem against stored YADE outputs (no YADE needed). The script bdem generates
-/// now must equal the stored one byte for byte (otherwise the references are stale:
-/// regenerate them); the stored output is then compared. With a report folder, the report
-/// is written there (the stored files copied in).
-pub fn compare_with_yade_references(
-    cases: &[Case],
-    ref_dir: &Path,
-    report_dir: Option<&Path>,
-) -> Result<Vec<CaseResult>, ValidateError> {
-    let io = |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
-    let mut results = Vec::new();
-    for case in cases {
-        check_peer(case)?;
-        let dir = ref_dir.join(&case.name);
-        if case.bonded_sample.is_some() {
-            let r = super::yade_sample::compare_stored(case, &dir)?;
-            if let Some(rd) = report_dir {
-                let o = report::write_stored_case(rd.join(&case.name), &dir, &REFERENCE_FILES, &r, YADE)?;
-                super::yade_sample::write_series(&o, &r)?;
-            }
-            results.push(r);
-            continue;
-        }
-        let t0 = std::time::Instant::now();
-        let (bdem, breaks) = run_bdem_yade(case)?;
-        let secs = t0.elapsed().as_secs_f64();
-        let stored = std::fs::read_to_string(dir.join(SCRIPT_FILE)).map_err(|e| io(&dir.join(SCRIPT_FILE), e))?;
-        if stored != script(case, &bdem.bonds) {
-            return Err(ValidateError::Reference(format!(
-                "{} differs from what bdem generates for case {} now: the references are stale \
-                 (run scripts/regenerate-references.sh with YADE installed)",
-                dir.join(SCRIPT_FILE).display(),
-                case.name
-            )));
-        }
-        let text = std::fs::read_to_string(dir.join(OUTPUT_FILE)).map_err(|e| io(&dir.join(OUTPUT_FILE), e))?;
-        let out = parse_output(&text, case.particles.len())
-            .map_err(|message| ValidateError::Parse { path: dir.join(OUTPUT_FILE).display().to_string(), message })?;
-        let comparison = compare_yade_case(case, &bdem, &breaks, &out);
-        let r = CaseResult {
-            case: case.clone(),
-            bdem,
-            peer: out.trajectory,
-            comparison,
-            bdem_seconds: secs,
-            peer_seconds: None,
-        };
-        if let Some(rd) = report_dir {
-            report::write_stored_case(rd.join(&case.name), &dir, &REFERENCE_FILES, &r, YADE)?;
-        }
-        results.push(r);
-    }
-    Ok(results)
-}
-
-/// Copies each case's script, output and log from `run_dir/<case>` into `ref_dir/<case>`
-/// and writes `ref_dir/PROVENANCE.md` (YADE version, Debian package version, command,
-/// date, sha256 of every file; `super::write_peer_references`). Cases not run are kept,
-/// and listed again.
-pub fn write_yade_references(
-    results: &[CaseResult],
-    run_dir: &Path,
-    ref_dir: &Path,
-    cases_dir: &Path,
-    info: &PeerInfo,
-) -> Result<(), ValidateError> {
-    let text = ProvenanceText {
-        peer: "YADE",
-        subcommand: "yade",
-        files: &REFERENCE_FILES,
-        contents: format!(
-            "Each folder holds, for one case of `validation/cases/yade/`, the Python script generated by bdem \
-             (`{SCRIPT_FILE}`),\nthe output it made YADE write (`{OUTPUT_FILE}`) and YADE's screen output (`{LOG_FILE}`)."
-        ),
-        test: "tests/yade_reference.rs",
-        debian_package: DEBIAN_PACKAGE,
-        command: format!("`yade {}` (stdout and stderr captured as `{LOG_FILE}`)", ARGS.join(" ")),
-        compared: "the script is",
-    };
-    write_peer_references(results, run_dir, ref_dir, cases_dir, info, &text)
 }
 
 #[cfg(test)]

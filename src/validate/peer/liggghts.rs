@@ -1,6 +1,7 @@
 //! LIGGGHTS as a peer: the input deck and data file written from a case by our own
 //! code (nothing is copied from LIGGGHTS' examples), the run of the `liggghts` binary in
-//! a work folder, and the parser of its dump at full precision.
+//! a work folder, and the parser of its dump at full precision ([`Liggghts`], the
+//! [`Peer`] of `bdem validate liggghts`).
 //!
 //! How the deck makes LIGGGHTS-PUBLIC 3.8.0 compute bdem's law (measured; see
 //! validation/README.md, "How LIGGGHTS computes bdem's law"):
@@ -24,10 +25,15 @@
 //!   `%.17g` (round-trip exact), sorted by id. The forces of a dump are the pair and bond
 //!   forces of that step (the dump comes after the final integration).
 
-use super::case::Case;
-use super::setup::SKIN_M;
-use super::{num, Frame, Trajectory, ValidateError};
+use super::{debian_package_version, find_on_path, find_peer, Peer, PeerOutput};
 use crate::math::{Real, Vec2};
+use crate::validate::bdem::BdemSide;
+use crate::validate::case::{Case, Expect};
+use crate::validate::compare::{compare_case, CaseComparison};
+use crate::validate::error::{io_err, ValidateError};
+use crate::validate::references::ProvenanceText;
+use crate::validate::setup::SKIN_M;
+use crate::validate::trajectory::{num, Frame, Trajectory};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -113,7 +119,7 @@ pub fn box_and_atoms_heading(
 /// and, for bonded cases, the bonds that bdem formed.
 pub fn data_file(case: &Case, bonds: &[(usize, usize)]) -> String {
     if case.sample.is_some() {
-        return super::sample::sample_data_file(case);
+        return crate::validate::sample::sample_data_file(case);
     }
     let (bx, by, bz) = box_bounds(case);
     let types = bond_types(case, bonds);
@@ -186,7 +192,7 @@ pub(crate) fn deck_header(case: &Case, atom_style: &str) -> String {
 /// The LIGGGHTS input deck of a case (see the module documentation for each block).
 pub fn deck(case: &Case, bonds: &[(usize, usize)]) -> String {
     if case.sample.is_some() {
-        return super::sample::sample_deck(case);
+        return crate::validate::sample::sample_deck(case);
     }
     let l = &case.law;
     let dt = case.dt();
@@ -339,41 +345,78 @@ pub fn parse_dump(text: &str, n: usize) -> Result<Trajectory, String> {
 }
 
 /// The frames of a case from LIGGGHTS' dump and, for a sample case, its log (the
-/// thermo series, [`super::sample::parse_sample_outputs`]).
+/// thermo series, [`crate::validate::sample::parse_sample_outputs`]).
 pub fn parse_outputs(case: &Case, dump: &str, log: &str) -> Result<Trajectory, String> {
     let atoms = parse_dump(dump, case.particles.len());
     if case.sample.is_some() {
         // A diverging run may stop before its last dump: keep what the log has.
         let atoms = atoms.unwrap_or_default();
-        super::sample::parse_sample_outputs(log, &atoms)
+        crate::validate::sample::parse_sample_outputs(log, &atoms)
     } else {
         atoms
     }
 }
 
-/// The `liggghts` binary to run.
-#[derive(Clone, Debug)]
-pub struct Liggghts {
-    /// Path of the executable.
-    pub binary: PathBuf,
-}
+/// The LIGGGHTS peer ([`Peer`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Liggghts;
 
-/// How one LIGGGHTS run went.
-#[derive(Clone, Debug)]
-pub struct PeerRun {
-    /// The frames of its dump (possibly fewer than asked if it stopped early).
-    pub trajectory: Trajectory,
-    /// Exit status success.
-    pub success: bool,
-    /// Wall time of the run (s).
-    pub seconds: f64,
-}
+/// Name of the peer in tables and file names.
+pub const LIGGGHTS: &str = "LIGGGHTS";
+/// Where the LIGGGHTS cases live, relative to the repository root.
+pub const CASES_DIR: &str = "validation/cases/liggghts";
+/// Where the LIGGGHTS reference outputs live, relative to the repository root.
+pub const REFERENCES_DIR: &str = "reference_inputs/liggghts";
+/// The files stored per case in a reference folder.
+pub const REFERENCE_FILES: [&str; 4] = [DECK_FILE, DATA_FILE, DUMP_FILE, LOG_FILE];
 
-impl Liggghts {
-    /// Finds the binary: `explicit` (a path or a name), else env `BDEM_LIGGGHTS`, else
-    /// `liggghts` on PATH. A missing binary is [`ValidateError::PeerMissing`] with the
-    /// install hint.
-    pub fn find(explicit: Option<&Path>) -> Result<Liggghts, ValidateError> {
+impl Peer for Liggghts {
+    fn name(&self) -> &'static str {
+        LIGGGHTS
+    }
+
+    fn subcommand(&self) -> &'static str {
+        "liggghts"
+    }
+
+    fn cases_dir(&self) -> &'static str {
+        CASES_DIR
+    }
+
+    fn references_dir(&self) -> &'static str {
+        REFERENCES_DIR
+    }
+
+    fn reference_files(&self) -> &'static [&'static str] {
+        &REFERENCE_FILES
+    }
+
+    fn provenance(&self) -> ProvenanceText<'static> {
+        ProvenanceText {
+            peer: "LIGGGHTS",
+            subcommand: "liggghts",
+            files: &REFERENCE_FILES,
+            contents: format!(
+                "Each folder holds, for one case of `validation/cases/liggghts/`, the input deck and data file generated by\n\
+                 bdem (`{DECK_FILE}`, `{DATA_FILE}`) and LIGGGHTS' outputs (`{DUMP_FILE}`, `{LOG_FILE}`)."
+            ),
+            test: "tests/liggghts_reference.rs",
+            debian_package: DEBIAN_PACKAGE,
+            command: format!(
+                "`liggghts {}` (under `stdbuf -oL -eL` where coreutils has it, so that an ERROR before an MPI abort \
+                 reaches the captured screen output)",
+                ARGS.join(" ")
+            ),
+            compared: "the deck and data file are",
+        }
+    }
+
+    fn package_version(&self) -> Option<String> {
+        debian_package_version(DEBIAN_PACKAGE)
+    }
+
+    /// `explicit`, else env `BDEM_LIGGGHTS`, else `liggghts` on PATH.
+    fn find(&self, explicit: Option<&Path>) -> Result<PathBuf, ValidateError> {
         find_peer(
             explicit,
             "BDEM_LIGGGHTS",
@@ -382,55 +425,52 @@ impl Liggghts {
             "install it with `apt-get install liggghts` (Debian/Ubuntu, LIGGGHTS-PUBLIC 3.8.0), \
              or give its path with --liggghts PATH or env BDEM_LIGGGHTS",
         )
-        .map(|binary| Liggghts { binary })
     }
 
     /// The version banner, the first line LIGGGHTS prints, e.g.
     /// `LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0, compiled ... )`, from `liggghts -log none
     /// -h` (which writes no log file).
-    pub fn banner(&self) -> Result<String, ValidateError> {
-        let o = Command::new(&self.binary)
+    fn version(&self, binary: &Path) -> Result<String, ValidateError> {
+        let o = Command::new(binary)
             .args(["-log", "none", "-h"])
             .stdin(std::process::Stdio::null())
             .output()
-            .map_err(|e| ValidateError::Io { path: self.binary.display().to_string(), message: e.to_string() })?;
+            .map_err(|e| ValidateError::Io { path: binary.display().to_string(), message: e.to_string() })?;
         let text = String::from_utf8_lossy(&o.stdout);
         text.lines().find(|l| l.starts_with("LIGGGHTS")).map(|l| l.trim().to_string()).ok_or_else(|| {
             ValidateError::PeerFailed {
                 case: "-".into(),
-                message: format!("`{} -h` printed no LIGGGHTS banner", self.binary.display()),
+                message: format!("`{} -h` printed no LIGGGHTS banner", binary.display()),
             }
         })
     }
 
-    /// Writes the deck and data file of `case` into `dir`, runs LIGGGHTS there and
-    /// parses its dump. A run that fails is an error unless the case expects its energy
-    /// to diverge (then the frames it wrote are returned with `success = false`).
-    pub fn run_case(&self, case: &Case, bonds: &[(usize, usize)], dir: &Path) -> Result<PeerRun, ValidateError> {
+    /// The deck and the data file, with bdem's bond list.
+    fn inputs(&self, case: &Case, bdem: &BdemSide) -> Vec<(&'static str, String)> {
+        vec![(DECK_FILE, deck(case, &bdem.run.bonds)), (DATA_FILE, data_file(case, &bdem.run.bonds))]
+    }
+
+    /// Runs LIGGGHTS in `dir` and parses its dump (and log). A run that fails is an error
+    /// unless the case expects its energy to diverge (then the frames it wrote are
+    /// returned, `stopped` saying why).
+    fn run(&self, binary: &Path, case: &Case, dir: &Path) -> Result<(PeerOutput, f64), ValidateError> {
         let io =
             |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
-        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
         for f in [DUMP_FILE, LOG_FILE] {
             let _ = std::fs::remove_file(dir.join(f));
         }
-        std::fs::write(dir.join(DECK_FILE), deck(case, bonds)).map_err(|e| io(&dir.join(DECK_FILE), e))?;
-        std::fs::write(dir.join(DATA_FILE), data_file(case, bonds)).map_err(|e| io(&dir.join(DATA_FILE), e))?;
         let t0 = std::time::Instant::now();
         let stdbuf = find_on_path(Path::new("stdbuf"));
         let mut cmd = match &stdbuf {
             Some(sb) => {
                 let mut c = Command::new(sb);
-                c.arg("-oL").arg("-eL").arg(&self.binary);
+                c.arg("-oL").arg("-eL").arg(binary);
                 c
             }
-            None => Command::new(&self.binary),
+            None => Command::new(binary),
         };
-        let out = cmd
-            .args(ARGS)
-            .current_dir(dir)
-            .stdin(std::process::Stdio::null())
-            .output()
-            .map_err(|e| io(&self.binary, e))?;
+        let out =
+            cmd.args(ARGS).current_dir(dir).stdin(std::process::Stdio::null()).output().map_err(|e| io(binary, e))?;
         let seconds = t0.elapsed().as_secs_f64();
         let log = std::fs::read_to_string(dir.join(LOG_FILE)).unwrap_or_default();
         let dump = std::fs::read_to_string(dir.join(DUMP_FILE)).unwrap_or_default();
@@ -439,7 +479,7 @@ impl Liggghts {
         let mut errors: Vec<&str> =
             log.lines().chain(stdout.lines()).chain(stderr.lines()).filter(|l| l.contains("ERROR")).collect();
         errors.dedup();
-        let diverging = case.stability.as_ref().is_some_and(|s| s.expect == super::case::Expect::Diverges);
+        let diverging = case.stability.as_ref().is_some_and(|s| s.expect == Expect::Diverges);
         let failed = !out.status.success() || !errors.is_empty();
         if failed && !diverging {
             return Err(ValidateError::PeerFailed {
@@ -454,44 +494,25 @@ impl Liggghts {
         if failed {
             trajectory.stopped = Some(format!("LIGGGHTS stopped: {}", errors.join(" | ")));
         }
-        Ok(PeerRun { trajectory, success: !failed, seconds })
+        Ok((PeerOutput { trajectory, breaks: Vec::new() }, seconds))
     }
-}
 
-/// A peer code's binary: `explicit` (a path or a name), else env `env_var`, else
-/// `default_name`, looked up with [`find_on_path`]. Not found: [`ValidateError::PeerMissing`]
-/// naming the peer, the binary looked for and `hint` (how to install it or point to it).
-pub fn find_peer(
-    explicit: Option<&Path>,
-    env_var: &str,
-    default_name: &str,
-    peer: &str,
-    hint: &str,
-) -> Result<PathBuf, ValidateError> {
-    let wanted: PathBuf = match explicit {
-        Some(p) => p.to_path_buf(),
-        None => std::env::var_os(env_var).map(PathBuf::from).unwrap_or_else(|| PathBuf::from(default_name)),
-    };
-    find_on_path(&wanted).ok_or_else(|| ValidateError::PeerMissing {
-        peer: peer.into(),
-        binary: wanted.display().to_string(),
-        hint: hint.into(),
-    })
-}
-
-/// `name` itself when it is a path to a file, else the first `PATH` entry holding it.
-pub fn find_on_path(name: &Path) -> Option<PathBuf> {
-    if name.components().count() > 1 {
-        return name.is_file().then(|| name.to_path_buf());
+    /// The stored dump and log; an ERROR line of the log is where LIGGGHTS stopped.
+    fn parse_stored(&self, case: &Case, dir: &Path) -> Result<PeerOutput, ValidateError> {
+        let dump_path = dir.join(DUMP_FILE);
+        let dump = std::fs::read_to_string(&dump_path).map_err(|e| io_err(&dump_path, e))?;
+        let log = std::fs::read_to_string(dir.join(LOG_FILE)).unwrap_or_default();
+        let mut trajectory = parse_outputs(case, &dump, &log)
+            .map_err(|message| ValidateError::Parse { path: dump_path.display().to_string(), message })?;
+        if let Some(l) = log.lines().find(|l| l.contains("ERROR")) {
+            trajectory.stopped = Some(format!("LIGGGHTS stopped: {l}"));
+        }
+        Ok(PeerOutput { trajectory, breaks: Vec::new() })
     }
-    std::env::var_os("PATH").and_then(|path| std::env::split_paths(&path).map(|d| d.join(name)).find(|p| p.is_file()))
-}
 
-/// The installed Debian package version of `liggghts` (`dpkg-query`), if any.
-pub fn debian_package_version() -> Option<String> {
-    let o = Command::new("dpkg-query").args(["-W", "-f=${Version}", DEBIAN_PACKAGE]).output().ok()?;
-    let v = String::from_utf8_lossy(&o.stdout).trim().to_string();
-    (o.status.success() && !v.is_empty()).then_some(v)
+    fn compare(&self, case: &Case, bdem: &BdemSide, peer: &PeerOutput) -> CaseComparison {
+        compare_case(case, &bdem.run, &peer.trajectory, LIGGGHTS, bdem.other.as_ref())
+    }
 }
 
 #[cfg(test)]

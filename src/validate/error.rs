@@ -1,0 +1,61 @@
+//! The errors of a validation run, one type for every module of `validate/`.
+
+use super::case::CaseError;
+use std::path::Path;
+
+/// Errors of a validation run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ValidateError {
+    /// A case file is unreadable or wrong.
+    #[error(transparent)]
+    Case(#[from] CaseError),
+    /// A file could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The error.
+        message: String,
+    },
+    /// A peer output could not be parsed.
+    #[error("cannot parse {path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The peer's binary is not installed.
+    #[error("{peer} binary `{binary}` not found: {hint}")]
+    PeerMissing {
+        /// The peer.
+        peer: String,
+        /// The binary looked for.
+        binary: String,
+        /// How to install it.
+        hint: String,
+    },
+    /// The peer ran and failed.
+    #[error("case {case}: {message}")]
+    PeerFailed {
+        /// The case.
+        case: String,
+        /// What happened (its ERROR lines).
+        message: String,
+    },
+    /// bdem's side of a case cannot be compared (engine error, a bond broke).
+    #[error("case {case}: {message}")]
+    Engine {
+        /// The case.
+        case: String,
+        /// What happened.
+        message: String,
+    },
+    /// A reference folder is incomplete, stale or altered.
+    #[error("reference outputs: {0}")]
+    Reference(String),
+}
+
+pub(crate) fn io_err(p: &Path, e: impl std::fmt::Display) -> ValidateError {
+    ValidateError::Io { path: p.display().to_string(), message: e.to_string() }
+}

@@ -74,7 +74,7 @@ fn run_live(slow: bool) {
             // to 1e-12 of its peak.
             let series = |dir: &std::path::Path| {
                 let log = std::fs::read_to_string(dir.join(LOG_FILE)).unwrap();
-                sample::parse_sample_outputs(&log, &Default::default()).unwrap()
+                bdem::validate::peer::liggghts::parse_sample_outputs(&log, &Default::default()).unwrap()
             };
             let (a, b) = (series(&live), series(&stored));
             assert_eq!(a.frames.len(), b.frames.len(), "{}: record count", case.name);

@@ -67,8 +67,14 @@ fn run_live(slow: bool) {
         if case.bonded_sample.is_some() {
             // Bonded samples: every series (wall rows, stress sum, energy, bonds) to 1e-12 of
             // its peak; the last column (wall time) is not compared.
-            let a = yade_sample::parse_output(&std::fs::read_to_string(live.join(OUTPUT_FILE)).unwrap()).unwrap();
-            let b = yade_sample::parse_output(&std::fs::read_to_string(stored.join(OUTPUT_FILE)).unwrap()).unwrap();
+            let a = bdem::validate::peer::yade::parse_bonded_output(
+                &std::fs::read_to_string(live.join(OUTPUT_FILE)).unwrap(),
+            )
+            .unwrap();
+            let b = bdem::validate::peer::yade::parse_bonded_output(
+                &std::fs::read_to_string(stored.join(OUTPUT_FILE)).unwrap(),
+            )
+            .unwrap();
             assert_eq!(a.frames.len(), b.frames.len(), "{}: frame count", case.name);
             for q in 0..yade_sample::SERIES.len() - 1 {
                 let peak = b.frames.iter().map(|f| f.series[q].abs()).fold(0.0, f64::max);

@@ -22,6 +22,7 @@ pub mod driver;
 pub mod engine;
 pub mod error;
 pub mod network;
+pub mod pair;
 pub mod peer;
 pub mod peer_bench;
 pub mod references;

@@ -19,9 +19,9 @@
 //! bdem's benchmark starts from the prepared state with its tangential springs; the peers
 //! start it with every spring at 0. The cost of a step does not depend on that.
 
+use super::peer::yade::{bonded_script, Mode};
 use super::setup::BondedState;
 use super::trajectory::num;
-use super::yade_sample::{script, Mode};
 use crate::deck::Deck;
 use crate::math::Real;
 use crate::particles::Group;
@@ -186,6 +186,6 @@ pub fn write_peer_inputs(
     std::fs::write(&files[1], liggghts_data(&st))?;
     let mode = Mode::Bench { warmup: 200, steps: yade_steps };
     let title = format!("bdem bench sample (deck hash {}) timed in YADE", &deck.hash()[..12]);
-    std::fs::write(&files[2], script(&st, &st.material, &st.wall, st.dt, mode, &title))?;
+    std::fs::write(&files[2], bonded_script(&st, &st.material, &st.wall, st.dt, mode, &title))?;
     Ok(files)
 }

@@ -25,9 +25,9 @@
 //! stay bit-identical as long as the per-step increments round the same way, and the
 //! only systematic difference is the top row, which LIGGGHTS places at y0 - v n tau while
 //! bdem adds -v tau each step (removed by [`start_for`]), and LIGGGHTS' default of
-//! keeping the tangential spring of a contact that opened (removed by
-//! [`CONTACT_DISTANCE_FACTOR`]). So the wall forces and the virial are compared to
-//! rounding over the first steps (`sample_early`: 1000), and the stress-strain curve
+//! keeping the tangential spring of a contact that opened (removed by LIGGGHTS'
+//! [`crate::validate::peer::liggghts::CONTACT_DISTANCE_FACTOR`]). So the wall forces and
+//! the virial are compared to rounding over the first steps (`sample_early`: 1000), and the stress-strain curve
 //! sigma_yy = F_top,y / (w t), with F_top,y averaged over each record interval in both
 //! codes (the slip events of the flowing packing come at different steps once the
 //! trajectories part), within 2 % up to eps = 0.02, its peak and plateau within 5 %
@@ -42,12 +42,11 @@ use super::error::ValidateError;
 use super::network::{for_each_near_pair, max_angular_frequency, Spring};
 use super::setup::SKIN_M;
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
-use super::trajectory::{num, Frame, Trajectory};
+use super::trajectory::{Frame, Trajectory};
 use crate::law::RotationRule;
 use crate::math::{Real, Vec2};
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
 use crate::system::{SimParams, System};
-use std::fmt::Write as _;
 
 /// Names of the per-step outputs of a sample case, in [`Frame::series`] order.
 pub const SERIES: [&str; 14] = [
@@ -76,7 +75,7 @@ const YCM: usize = 12;
 /// interval (n - N, n] (LIGGGHTS `fix ave/time 1 N N`); at step 0 the force of step 0.
 const TOP_MEAN: usize = 13;
 /// The wall rows in [`SERIES`] order.
-const ROWS: [(Group, &str); 4] =
+pub(crate) const ROWS: [(Group, &str); 4] =
     [(Group::Top, "top"), (Group::Bottom, "bottom"), (Group::Left, "left"), (Group::Right, "right")];
 
 fn sample_of(case: &Case) -> &SampleDef {
@@ -194,23 +193,6 @@ pub fn run_bdem_sample(case: &Case) -> Result<BdemRun, ValidateError> {
     Ok(BdemRun { trajectory: traj, bonds: Vec::new(), rule: RotationRule::Project, models_part_at: None })
 }
 
-/// LIGGGHTS' `neigh_modify contact_distance_factor` of the sample decks.
-///
-/// With the default 1, LIGGGHTS' `pair gran` calls the contact model's `surfacesClose`
-/// (which zeroes the tangential spring of `tangential history`) only for pairs with
-/// (R_i + R_j)^2 <= r^2 < (f (R_i + R_j))^2, an empty band: a contact that opens keeps its
-/// spring (and its contact flag, so `fix contact/history` carries it over neighbour-list
-/// builds), and if it closes again it resumes from that spring plus v_t tau
-/// (`pair_gran_base.h` L356-420, `tangential_model_history.h` `surfacesClose`). bdem
-/// clears the spring when a contact opens (docs/model.md §3). With f > 1 the spring is zeroed
-/// at the first step the pair is open, as in bdem, provided that step's gap is inside the
-/// band: gap <= |v_rel| tau < (f - 1)(R_i + R_j). f = 1.01 gives a band of 0.2 um for the
-/// smallest pair of 10 um particles, which a gap opening in one step (tau ~ 1e-9 s) reaches
-/// only at |v_rel| > 200 m/s (the walls move at 0.2 m/s). Nothing else depends on f here:
-/// the contact test is r^2 < (R_i + R_j)^2 whatever f, and the neighbour cut-off grows by
-/// (f - 1)(R_i + R_j) (the skin is unchanged).
-pub const CONTACT_DISTANCE_FACTOR: Real = 1.01;
-
 /// The position p from which bdem's drift of a prescribed particle, p + (v tau), lands
 /// exactly on `target`: LIGGGHTS' `fix move linear` puts the top row at
 /// y0 + v (n tau) each step, bdem adds v tau to the previous position, and the two differ
@@ -241,147 +223,6 @@ fn next_ulp(p: Real, up: bool) -> Real {
     }
     let b = p.to_bits();
     Real::from_bits(if (p > 0.0) == up { b + 1 } else { b - 1 })
-}
-
-/// LIGGGHTS atom type of a group: 1 sample, 2 fixed walls, 3 the moving top row.
-pub fn atom_type(g: Group) -> u32 {
-    match g {
-        Group::Material => 1,
-        Group::Top => 3,
-        _ => 2,
-    }
-}
-
-/// `id a:b` ranges (1-based) of the particles of a group (they are contiguous).
-fn id_range(case: &Case, g: Group) -> String {
-    let ids: Vec<usize> = (0..case.groups.len()).filter(|&k| case.groups[k] == g).map(|k| k + 1).collect();
-    format!("{}:{}", ids[0], ids[ids.len() - 1])
-}
-
-/// The LIGGGHTS data file of a sample case (3 atom types, positions, radii, velocities).
-pub fn sample_data_file(case: &Case) -> String {
-    let (bx, by, bz) = super::peer::liggghts::box_bounds(case);
-    let mut s = String::new();
-    let _ = writeln!(s, "LIGGGHTS data file written by bdem validate for case {}\n", case.name);
-    let _ = writeln!(s, "{} atoms", case.particles.len());
-    let _ = writeln!(s, "3 atom types");
-    super::peer::liggghts::box_and_atoms_heading(&mut s, (bx, by, bz), &num);
-    let rho = num(case.density_kg_per_m3);
-    for (k, p) in case.particles.iter().enumerate() {
-        let (d, x, y) = (num(2.0 * p.radius_m), num(p.position_m[0]), num(p.position_m[1]));
-        // granular: id type diameter density x y z
-        let _ = writeln!(s, "{} {} {d} {rho} {x} {y} 0", k + 1, atom_type(case.groups[k]));
-    }
-    let _ = writeln!(s, "\nVelocities\n");
-    for (k, p) in case.particles.iter().enumerate() {
-        let _ = writeln!(s, "{} {} {} 0 0 0 0", k + 1, num(p.velocity_m_per_s[0]), num(p.velocity_m_per_s[1]));
-    }
-    s
-}
-
-/// The LIGGGHTS deck of a sample case.
-pub fn sample_deck(case: &Case) -> String {
-    use super::peer::liggghts::DUMP_FILE;
-    let def = sample_of(case);
-    let l = &case.law;
-    let mut s = super::peer::liggghts::deck_header(case, "granular");
-    let _ = writeln!(s, "# type 1 sample, 2 fixed walls, 3 top row; no wall-wall pairs (bdem lists none)");
-    let _ = writeln!(
-        s,
-        "# contact_distance_factor > 1: a pair that opens has its tangential spring zeroed (surfacesClose), as bdem does"
-    );
-    let _ = writeln!(
-        s,
-        "neigh_modify delay 0 contact_distance_factor {} exclude type 2 2 exclude type 2 3 exclude type 3 3",
-        num(CONTACT_DISTANCE_FACTOR)
-    );
-    let nine = |v: Real| vec![num(v); 9].join(" ");
-    let _ = writeln!(s, "fix m1 all property/global kn peratomtypepair 3 {}", nine(l.k_n_n_per_m));
-    let _ = writeln!(s, "fix m2 all property/global kt peratomtypepair 3 {}", nine(l.k_t_n_per_m));
-    let _ = writeln!(s, "fix m3 all property/global gamman peratomtypepair 3 {}", nine(0.0));
-    let _ = writeln!(s, "fix m4 all property/global gammat peratomtypepair 3 {}", nine(0.0));
-    let _ = writeln!(s, "fix m5 all property/global coefficientFriction peratomtypepair 3 {}", nine(l.mu));
-    let _ = writeln!(s, "pair_style gran model hooke/stiffness tangential history tangential_damping off");
-    let _ = writeln!(s, "pair_coeff * *");
-    let _ = writeln!(s, "timestep {}", num(case.dt()));
-    let _ = writeln!(s, "fix e2d all enforce2d");
-    let _ = writeln!(s, "group free type 1");
-    for (g, name) in ROWS {
-        let _ = writeln!(s, "group {name} id {}", id_range(case, g));
-    }
-    let _ = writeln!(s, "# gravity then viscous: f = f_contact + m g - c v(n+1/2), bdem's order");
-    let _ = writeln!(s, "fix grav free gravity {} vector 0 -1 0", num(def.gravity_m_per_s2));
-    if def.damping_c_kg_per_s > 0.0 {
-        let _ = writeln!(s, "fix visc free viscous {}", num(def.damping_c_kg_per_s));
-    }
-    let _ = writeln!(s, "fix integ free nve");
-    let _ = writeln!(s, "fix mvtop top move linear 0 {} NULL", num(-def.wall_speed_m_per_s));
-    let mut cols = vec!["step".to_string()];
-    for (_, name) in ROWS {
-        let _ = writeln!(s, "compute f{name} {name} reduce sum fx fy");
-        cols.push(format!("c_f{name}[1] c_f{name}[2]"));
-    }
-    let _ = writeln!(s, "compute sa all stress/atom virial");
-    let _ = writeln!(s, "compute vir all reduce sum c_sa[1] c_sa[2] c_sa[4]");
-    let _ = writeln!(s, "compute ke free ke");
-    let _ = writeln!(s, "compute com free com");
-    let n = case.output_every;
-    let _ = writeln!(s, "# mean of the top row's F_y over the steps of each record interval (n - {n}, n]");
-    let _ = writeln!(s, "fix avtop all ave/time 1 {n} {n} c_ftop[2]");
-    cols.push("c_vir[1] c_vir[2] c_vir[3] c_ke c_com[2] f_avtop".into());
-    let _ = writeln!(s, "thermo_style custom {}", cols.join(" "));
-    let _ = writeln!(s, "thermo_modify norm no format float %.17g");
-    let _ = writeln!(s, "thermo {}", case.output_every);
-    let _ = writeln!(s, "dump d all custom {} {DUMP_FILE} id x y vx vy fx fy", case.steps);
-    let _ = writeln!(s, "dump_modify d sort id format \"%d %.17g %.17g %.17g %.17g %.17g %.17g\"");
-    let _ = writeln!(s, "run {}", case.steps);
-    s
-}
-
-/// Parses the thermo block of a LIGGGHTS log (header `Step c_ftop[1] ...`, rows until
-/// `Loop time`) into frames with [`Frame::series`], and puts the dump's atoms into the
-/// frames of the same step.
-pub fn parse_sample_outputs(log: &str, dump: &Trajectory) -> Result<Trajectory, String> {
-    let mut frames: Vec<Frame> = Vec::new();
-    let mut in_block = false;
-    for (ln, line) in log.lines().enumerate() {
-        let t = line.trim();
-        if t.starts_with("Step ") && t.contains("ftop[") {
-            in_block = true;
-            continue;
-        }
-        if !in_block {
-            continue;
-        }
-        if t.starts_with("Loop time") || t.is_empty() || t.starts_with("ERROR") || t.starts_with("WARNING") {
-            if t.starts_with("Loop time") || t.starts_with("ERROR") {
-                break;
-            }
-            continue;
-        }
-        let v: Vec<&str> = t.split_whitespace().collect();
-        if v.len() != SERIES.len() + 1 {
-            return Err(format!("log line {}: {} columns, expected {}: `{t}`", ln + 1, v.len(), SERIES.len() + 1));
-        }
-        let step: u64 = v[0].parse().map_err(|_| format!("log line {}: bad step `{}`", ln + 1, v[0]))?;
-        let mut vals = Vec::with_capacity(SERIES.len());
-        for x in &v[1..] {
-            // LIGGGHTS prints an overflowed value as nan/inf.
-            vals.push(x.parse::<Real>().map_err(|_| format!("log line {}: bad number `{x}`", ln + 1))?);
-        }
-        frames.push(Frame { step, pos: vec![], vel: vec![], force: vec![], series: vals });
-    }
-    if frames.is_empty() {
-        return Err("no thermo rows in the log".into());
-    }
-    for d in &dump.frames {
-        if let Some(f) = frames.iter_mut().find(|f| f.step == d.step) {
-            f.pos = d.pos.clone();
-            f.vel = d.vel.clone();
-            f.force = d.force.clone();
-        }
-    }
-    Ok(Trajectory { frames, stopped: None })
 }
 
 /// Largest angular frequency omega_max (rad/s) of the sample's contact network at its

@@ -1,7 +1,9 @@
 //! Bonded samples in YADE: a sample prepared by bdem's own protocol (deposition, settling,
 //! bonding, relaxation, seating, top row placed and moving), exported with its positions,
-//! radii, walls and bond list into a YADE script written by our code, and run in both codes
-//! from the same state.
+//! radii, walls and bond list into a YADE script written by our code
+//! ([`crate::validate::peer::yade::bonded_script`]), and run in both codes from the same
+//! state. This module is bdem's run of the case ([`run_bdem_bonded`]) and its comparison
+//! ([`compare_bonded`]); the script and its parser are YADE's side.
 //!
 //! The state ([`BondedState`], built by [`setup::bonded_state`]) is taken from bdem's
 //! [`crate::protocol::uniaxial::Compression::start`] system; both
@@ -35,7 +37,7 @@
 //!   and the number of intact bonds (real interactions with `cohesionBroken == False`).
 //!
 //! The same generator writes the benchmark script of `scripts/bench-vs-peers.sh`
-//! ([`Mode::Bench`]): the prepared paper sample, timed over a number of steps.
+//! ([`crate::validate::peer::yade::Mode::Bench`]): the prepared paper sample, timed over a number of steps.
 
 use super::case::{BondedSampleDef, Case, Expect, Quantity};
 use super::compare::{
@@ -44,19 +46,17 @@ use super::compare::{
 use super::engine::BdemRun;
 use super::error::ValidateError;
 use super::network::{self, for_each_near_pair, Spring};
-use super::peer::yade::{ARGS, YADE};
 use super::result::CaseResult;
 use super::setup::{self, BondedState};
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
-use super::trajectory::{num, Frame, Trajectory};
+use super::trajectory::{Frame, Trajectory};
 use crate::law::{ContactParams, RotationRule};
-use crate::math::{Real, Vec2};
+use crate::math::Real;
 use crate::measure::curve_properties;
 use crate::output::csv::{sci_seq, write_table};
 use crate::particles::Group;
 use crate::system::System;
 use serde::Serialize;
-use std::fmt::Write as _;
 use std::path::Path;
 
 /// Names of the per-step outputs of a bonded-sample case, in [`Frame::series`] order.
@@ -87,13 +87,13 @@ const INTACT: usize = 14;
 const ROWS: [(Group, &str, u8); 4] =
     [(Group::Top, "top", 2), (Group::Bottom, "bottom", 1), (Group::Left, "left", 3), (Group::Right, "right", 4)];
 
-fn group_code(g: Group) -> u8 {
+pub(crate) fn group_code(g: Group) -> u8 {
     ROWS.iter().find(|r| r.0 == g).map_or(0, |r| r.2)
 }
 
 /// The prepared state of a bonded-sample case (built by [`setup::prepare`] when the case
 /// was loaded, then taken from its cache).
-fn state_of(case: &Case) -> std::sync::Arc<BondedState> {
+pub(crate) fn state_of(case: &Case) -> std::sync::Arc<BondedState> {
     setup::bonded_state(case).expect("a bonded-sample case prepared by setup::prepare")
 }
 
@@ -196,7 +196,7 @@ fn def_of(case: &Case) -> &BondedSampleDef {
 
 /// The energy ratio above which a diverging case stops (both codes): 10 x its
 /// `diverge_ratio` (the check needs `diverge_ratio`), `None` for other cases.
-fn stop_ratio(case: &Case) -> Option<Real> {
+pub(crate) fn stop_ratio(case: &Case) -> Option<Real> {
     case.stability.as_ref().filter(|s| s.expect == Expect::Diverges).map(|s| 10.0 * s.diverge_ratio)
 }
 
@@ -240,353 +240,6 @@ pub fn run_bdem_bonded(case: &Case) -> Result<(BdemRun, Real), ValidateError> {
     Ok((BdemRun { trajectory: traj, bonds, rule: RotationRule::KeepNorm, models_part_at: None }, e0))
 }
 
-/// What a generated script does after the bonding evaluation.
-#[derive(Clone, Copy, Debug)]
-pub enum Mode {
-    /// A validation case: `steps` steps, the series every `output_every` steps, stopping
-    /// once E_k / (E_0 + W) >= `stop_ratio` (diverging cases).
-    Case {
-        /// Steps run.
-        steps: u64,
-        /// Output interval.
-        output_every: u64,
-        /// Energy ratio at which the run stops (none: never).
-        stop_ratio: Option<Real>,
-        /// U_0 + E_k0 (J), the energy at step 0.
-        e0: Real,
-    },
-    /// The benchmark: `warmup` steps, then `steps` timed steps; prints one `BENCH` line.
-    Bench {
-        /// Untimed steps first.
-        warmup: u64,
-        /// Timed steps.
-        steps: u64,
-    },
-}
-
-/// The YADE script of a bonded state run with `material` / `wall` laws and time step
-/// `dt` (see the module documentation); `title` is the first comment line.
-pub fn script(
-    st: &BondedState,
-    material: &ContactParams,
-    wall: &ContactParams,
-    dt: Real,
-    mode: Mode,
-    title: &str,
-) -> String {
-    let r_min = st.radius.iter().copied().fold(Real::INFINITY, Real::min);
-    let gap = st.max_bond_gap().max(1e-3 * r_min);
-    // The tangential force of every spring at step 0, as bdem evaluates it: the force on j
-    // from i, f_ij minus its normal part (YADE's shearForce is the force on body 2).
-    let shear: Vec<(usize, usize, Vec2)> = match st.to_system(*material, *wall, dt) {
-        Ok(sys) => {
-            let p = &sys.particles;
-            sys.neighbors
-                .pairs
-                .iter()
-                .zip(&sys.pair_force)
-                .filter(|(pr, _)| pr.state.xi != Vec2::ZERO)
-                .map(|(pr, f)| {
-                    let (i, j) = (pr.i as usize, pr.j as usize);
-                    let d = p.pos[i] - p.pos[j];
-                    let n = d / d.norm();
-                    let ft = *f - n * f.dot(n);
-                    (i, j, ft * -1.0)
-                })
-                .filter(|(_, _, f)| *f != Vec2::ZERO)
-                .collect()
-        }
-        Err(_) => Vec::new(),
-    };
-    let c_over_r: Vec<Real> =
-        (0..st.len()).filter(|&k| st.group[k] == Group::Material).map(|k| st.damping[k] / st.radius[k]).collect();
-    let c_mean = c_over_r.iter().sum::<Real>() / c_over_r.len().max(1) as Real;
-    let exact = c_over_r.iter().all(|&c| (c - c_mean).abs() <= 1e-12 * c_mean.abs());
-    let mut s = String::new();
-    let _ = writeln!(s, "# {title}");
-    let _ = writeln!(s, "# Generated by bdem (src/validate/yade_sample.rs); do not edit.");
-    let _ = writeln!(s, "# Run: yade {}", ARGS.join(" "));
-    if !exact {
-        let _ = writeln!(
-            s,
-            "# bdem's damping is not proportional to R here: LinearDragEngine uses the mean c_i / R_i (timing only)"
-        );
-    }
-    let _ = writeln!(s, "import math, time");
-    let _ = writeln!(s, "from yade import *");
-    let _ = writeln!(s, "from yade import utils\n");
-    let _ = writeln!(s, "DT = {}", num(dt));
-    let _ = writeln!(s, "KN = {}", num(material.k_r));
-    let _ = writeln!(s, "KT = {}", num(material.k_t));
-    let _ = writeln!(s, "MU = {}", num(material.mu));
-    let _ = writeln!(s, "MU_WALL = {}", num(wall.mu));
-    let _ = writeln!(s, "DCRIT = {}", num(material.d_crit));
-    let _ = writeln!(s, "G = {}", num(st.gravity));
-    let _ = writeln!(
-        s,
-        "NU = {}  # LinearDragEngine: F = -6 pi nu R v, nu = c_per_radius / (6 pi)",
-        num(c_mean / (6.0 * std::f64::consts::PI))
-    );
-    let _ = writeln!(
-        s,
-        "FDET = {}  # detection factor of the bonding step: 1 + 1.01 g_max / (2 R_min)",
-        num(1.0 + 1.01 * gap / (2.0 * r_min))
-    );
-    match mode {
-        Mode::Case { steps, output_every, stop_ratio, e0 } => {
-            let _ = writeln!(s, "MODE = 'case'");
-            let _ = writeln!(s, "STEPS = {steps}");
-            let _ = writeln!(s, "EVERY = {output_every}");
-            let _ = writeln!(s, "STOP = {}", stop_ratio.map_or("None".to_string(), num));
-            let _ = writeln!(s, "E0 = {}", num(e0));
-            let _ = writeln!(s, "V_TOP = {}", num(st.wall_speed));
-        }
-        Mode::Bench { warmup, steps } => {
-            let _ = writeln!(s, "MODE = 'bench'");
-            let _ = writeln!(s, "WARMUP = {warmup}");
-            let _ = writeln!(s, "STEPS = {steps}");
-        }
-    }
-    let _ = writeln!(
-        s,
-        "# x (m), y (m), R (m), mass (kg), vx, vy (m/s), group (0 sample, 1 bottom, 2 top, 3 left, 4 right)"
-    );
-    let _ = writeln!(s, "P = [");
-    for k in 0..st.len() {
-        let _ = writeln!(
-            s,
-            "({}, {}, {}, {}, {}, {}, {}),",
-            num(st.pos[k].x),
-            num(st.pos[k].y),
-            num(st.radius[k]),
-            num(st.mass[k]),
-            num(st.vel[k].x),
-            num(st.vel[k].y),
-            group_code(st.group[k])
-        );
-    }
-    let _ = writeln!(s, "]");
-    let _ = writeln!(s, "# bdem's intact bonds (i < j)");
-    let list: Vec<String> = st.bonds.iter().map(|(i, j)| format!("({i},{j})")).collect();
-    let _ = writeln!(s, "BONDS = [");
-    for chunk in list.chunks(16) {
-        let _ = writeln!(s, "{},", chunk.join(","));
-    }
-    let _ = writeln!(s, "]");
-    let _ = writeln!(s, "# bdem's tangential force at step 0 on j from i (N) of the pairs (i, j) with a spring");
-    let _ = writeln!(s, "SHEAR = {{");
-    for (i, j, f) in &shear {
-        let _ = writeln!(s, "({i},{j}): ({}, {}),", num(f.x), num(f.y));
-    }
-    let _ = writeln!(s, "}}");
-    s.push_str(SCRIPT_BODY);
-    s
-}
-
-/// The state-independent part of the script.
-const SCRIPT_BODY: &str = r#"
-O.dt = DT
-ids = []
-for (x, y, R, m, vx, vy, grp) in P:
-    wall = grp != 0
-    mat = O.materials.append(CohFrictMat(young=KN / R, poisson=KT / KN, density=1000.0,
-        frictionAngle=math.atan(MU_WALL if wall else MU), isCohesive=True, fragile=True,
-        normalCohesion=1e30, shearCohesion=1e30, momentRotationLaw=False))
-    b = utils.sphere((x, y, 0.0), R, material=mat, fixed=wall)
-    b.state.blockedDOFs = 'xyzXYZ' if wall else 'zXYZ'
-    b.state.mass = m
-    b.groupMask = 3 if wall else 1
-    ids.append(O.bodies.append(b))
-FREE = [k for k in ids if P[k][6] == 0]
-ROWS = [[k for k in ids if P[k][6] == g] for g in (2, 1, 3, 4)]
-MASS = sum(P[k][3] for k in FREE)
-
-engines = [ForceResetter(),
-    InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=FDET, label='bo1')], avoidSelfInteractionMask=2, label='coll'),
-    InteractionLoop([Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=FDET, avoidGranularRatcheting=False, label='ig2')],
-        [Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=True, setCohesionOnNewContacts=False, label='ip2')],
-        [Law2_ScGeom6D_CohFrictPhys_CohesionMoment(label='law2')])]
-if NU > 0:
-    engines.append(LinearDragEngine(ids=FREE, nu=NU))
-# getStress(1.0) of an output step at x_n, before NewtonIntegrator moves the bodies to x_{n+1}.
-WANT = [False]
-STRESS = [None]
-def grab():
-    if WANT[0]:
-        STRESS[0] = utils.getStress(1.0)
-        WANT[0] = False
-if MODE == 'case':
-    engines.append(PyRunner(command='grab()', iterPeriod=1, label='grabber'))
-engines.append(NewtonIntegrator(damping=0.0, gravity=(0, -G, 0), label='newton'))
-O.engines = engines
-
-# Bonding evaluation at x_0 with every velocity 0 (no shear increment).
-for b in O.bodies:
-    b.state.vel = Vector3(0, 0, 0)
-newton.dead = True
-O.step()
-O.forces.f(0, sync=True)
-bonds = set(BONDS)
-found = set()
-found_shear = set()
-for i in O.interactions:
-    if not i.isReal:
-        continue
-    key = (min(i.id1, i.id2), max(i.id1, i.id2))
-    p = i.phys
-    p.kn = KN
-    p.ks = KT
-    p.shearForce = Vector3(0, 0, 0)
-    if key in SHEAR:
-        sign = 1.0 if i.id2 == key[1] else -1.0
-        p.shearForce = Vector3(sign * SHEAR[key][0], sign * SHEAR[key][1], 0)
-        found_shear.add(key)
-    if key in bonds:
-        p.cohesionBroken = False
-        p.fragile = True
-        p.cohesionDisablesFriction = True
-        p.unp = 0
-        p.normalAdhesion = KN * DCRIT
-        p.shearAdhesion = KT * DCRIT
-        found.add(key)
-    else:
-        p.cohesionBroken = True
-        p.normalAdhesion = 0
-        p.shearAdhesion = 0
-        if i.geom.penetrationDepth <= 0:
-            p.normalForce = Vector3(0, 0, 0)
-if found != bonds:
-    raise RuntimeError('bonds not detected by YADE: %r' % sorted(bonds - found)[:10])
-if len(found_shear) != len(SHEAR):
-    raise RuntimeError('pairs with a tangential spring not detected by YADE: %r' % sorted(set(SHEAR) - found_shear)[:10])
-ip2.setCohesionNow = False
-bo1.aabbEnlargeFactor = 1.0
-ig2.interactionDetectionFactor = 1.0
-newton.dead = False
-F0 = [Vector3(0, 0, 0) for k in ids]
-for i in O.interactions:
-    if i.isReal:
-        g = i.phys.normalForce + i.phys.shearForce
-        F0[i.id1] = F0[i.id1] - g
-        F0[i.id2] = F0[i.id2] + g
-S0 = utils.getStress(1.0)
-x0 = [Vector3(b.state.pos) for b in O.bodies]
-v0 = [Vector3(P[k][4], P[k][5], 0) for k in ids]
-# First half step by the script: v_1/2 = v_0 + dt/2 (F_0 - c v_0)/m + dt/2 g, x_1 = x_0 + dt v_1/2.
-CD = [6 * math.pi * NU * P[k][2] for k in ids]
-for k in ids:
-    b = O.bodies[k]
-    if P[k][6] != 0:
-        v = v0[k]
-    else:
-        v = v0[k] + (F0[k] - CD[k] * v0[k]) * (0.5 * DT / P[k][3]) + Vector3(0, -G, 0) * (0.5 * DT)
-    b.state.vel = v
-    b.state.pos = x0[k] + v * DT
-
-def intact():
-    n = 0
-    for i in O.interactions:
-        if i.isReal and not i.phys.cohesionBroken:
-            n += 1
-    return n
-
-if MODE == 'bench':
-    O.run(WARMUP, True)
-    t0 = time.time()
-    O.run(STEPS, True)
-    secs = time.time() - t0
-    print('BENCH steps %d seconds %r free %d bodies %d interactions %d intact %d' % (STEPS, secs, len(FREE), len(ids), len([i for i in O.interactions if i.isReal]), intact()))
-else:
-    out = open('yade_out.txt', 'w')
-    def row(n, fs, xs, vs, s, secs):
-        vals = []
-        for r in ROWS:
-            vals += [sum(fs[k][0] for k in r), sum(fs[k][1] for k in r)]
-        vals += [-s[0, 0], -s[0, 1], -s[1, 0], -s[1, 1]]
-        ke = sum(0.5 * P[k][3] * vs[k].squaredNorm() for k in FREE)
-        ycm = sum(P[k][3] * xs[k][1] for k in FREE) / MASS
-        vals += [ke, ycm, intact(), secs]
-        out.write('%d %s\n' % (n, ' '.join(repr(float(v)) for v in vals)))
-        return vals
-    v0 = [Vector3(0, 0, 0) if P[k][6] == 0 else v0[k] for k in ids]
-    r0 = row(0, F0, x0, v0, S0, 0.0)
-    e_in = E0
-    w_top = 0.0
-    last_fy = r0[1]
-    y0 = r0[13]
-    t0 = time.time()
-    n = 0
-    while n < STEPS:
-        if EVERY > 1:
-            O.run(EVERY - 1, True)
-            n += EVERY - 1
-        xb = [Vector3(O.bodies[k].state.pos) for k in ids]
-        vb = [Vector3(O.bodies[k].state.vel) for k in ids]
-        WANT[0] = True
-        O.step()
-        n += 1
-        fs = [O.forces.f(k) for k in ids]
-        vs = [vb[k] if P[k][6] != 0 else (vb[k] + O.bodies[k].state.vel) * 0.5 for k in ids]
-        r = row(n, fs, xb, vs, STRESS[0], time.time() - t0)
-        if STOP is not None:
-            w_top += EVERY * DT * V_TOP * 0.5 * (last_fy + r[1])
-            last_fy = r[1]
-            inp = E0 + w_top + MASS * G * (y0 - r[13])
-            ratio = r[12] / inp if inp > 0 else float('inf')
-            if not (ratio < STOP):
-                out.write('stop %d energy ratio %r\n' % (n, ratio))
-                break
-    out.write('end\n')
-    out.close()
-"#;
-
-/// Parses the script's output (`step` and the [`SERIES`] values per row, optional `stop`
-/// line, final `end`).
-pub fn parse_output(text: &str) -> Result<Trajectory, String> {
-    let mut t = Trajectory::default();
-    let mut ended = false;
-    for (ln, line) in text.lines().enumerate() {
-        let v: Vec<&str> = line.split_whitespace().collect();
-        match v.first().copied() {
-            None => continue,
-            Some("end") => {
-                ended = true;
-                continue;
-            }
-            Some("stop") => {
-                t.stopped = Some(
-                    format!("YADE stopped at step {}", v.get(1).unwrap_or(&"?"))
-                        + &v[2..].join(" ").replace("energy ratio", ": E_k / energy put in ="),
-                );
-                continue;
-            }
-            Some(_) => {}
-        }
-        if v.len() != SERIES.len() + 1 {
-            return Err(format!("line {}: {} columns, expected {}", ln + 1, v.len(), SERIES.len() + 1));
-        }
-        let step: u64 = v[0].parse().map_err(|_| format!("line {}: bad step `{}`", ln + 1, v[0]))?;
-        let series: Vec<Real> = v[1..]
-            .iter()
-            .map(|x| x.parse::<Real>().map_err(|_| format!("line {}: bad number `{x}`", ln + 1)))
-            .collect::<Result<_, _>>()?;
-        t.frames.push(Frame { step, pos: vec![], vel: vec![], force: vec![], series });
-    }
-    if !ended {
-        return Err("no `end` line: the script did not finish".into());
-    }
-    Ok(t)
-}
-
-/// The script of a bonded-sample case.
-pub fn case_script(case: &Case, e0: Real) -> String {
-    let st = state_of(case);
-    let (m, w) = case_laws(case);
-    let mode = Mode::Case { steps: case.steps, output_every: case.output_every, stop_ratio: stop_ratio(case), e0 };
-    let title = format!("bdem validate yade: case validation/cases/yade/{}.toml", case.name);
-    script(&st, &m, &w, case.dt(), mode, &title)
-}
-
 // Two curves and their labels: one argument per plot field reads best at the call sites.
 /// Largest angular frequency omega_max (rad/s) of the bonded network at the initial
 /// positions: every bond and every overlapping pair is a spring k_n n n^T + k_t t t^T
@@ -613,14 +266,14 @@ pub fn max_angular_frequency(case: &Case) -> Real {
 }
 
 /// Compares bdem's run of a bonded-sample case with YADE's (`e0`: U_0 at step 0).
-pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Real) -> CaseComparison {
+pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer_traj: &Trajectory, e0: Real, peer: &str) -> CaseComparison {
     let name = case.name.as_str();
     let st = state_of(case);
     let mut out = CaseComparison::default();
-    let Some(common) = common_frames(&mut out, case, bdem, peer, YADE) else {
+    let Some(common) = common_frames(&mut out, case, bdem, peer_traj, peer) else {
         return out;
     };
-    let (fa, fb) = (&bdem.frames, &peer.frames);
+    let (fa, fb) = (&bdem.frames, &peer_traj.frames);
     let (a, b) = (&fa[..common], &fb[..common]);
     let steps: Vec<Real> = a.iter().map(|f| f.step as Real).collect();
     let sel = |fr: &[Frame], r: std::ops::Range<usize>| -> Vec<Vec<Real>> {
@@ -643,7 +296,7 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
                         continue;
                     }
                     let (va, vb) = (sel(a, 2 * r..2 * r + 2), sel(b, 2 * r..2 * r + 2));
-                    wall_row_check(&mut out, name, row, &steps, &va, &vb, tol, YADE);
+                    wall_row_check(&mut out, name, row, &steps, &va, &vb, tol, peer);
                 }
             }
             Quantity::Virial => {
@@ -656,7 +309,7 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
                     "step",
                     "W_yy (N m)",
                     (&steps, va.iter().map(|v| v[3]).collect()),
-                    YADE,
+                    peer,
                     (&steps, vb.iter().map(|v| v[3]).collect()),
                 ));
             }
@@ -674,7 +327,7 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
                 let k = worst.1;
                 out.checks.push(Check::from_error(
                     name,
-                    format!("sigma_yy(eps) up to YADE's peak at eps {:.5} (worst eps {:.5})", eb[kmax], eb[k]),
+                    format!("sigma_yy(eps) up to {peer}'s peak at eps {:.5} (worst eps {:.5})", eb[kmax], eb[k]),
                     sa[k],
                     sb[k],
                     worst.0,
@@ -686,7 +339,7 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
                     "eps_yy",
                     "sigma_yy (Pa)",
                     (&ea, sa.clone()),
-                    YADE,
+                    peer,
                     (&eb, sb.clone()),
                 ));
             }
@@ -719,7 +372,7 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
             Quantity::BrokenBonds => {
                 let broken = |f: &Frame| n_bonds - f.series[INTACT];
                 let kb = pb.map_or(common - 1, |p| p.peak_index.min(common - 1));
-                for (label, k) in [("at YADE's peak", kb), ("at the end", common - 1)] {
+                for (label, k) in [(format!("at {peer}'s peak"), kb), ("at the end".to_string(), common - 1)] {
                     let (x, y) = (broken(&a[k]), broken(&b[k]));
                     out.checks.push(Check::relative(
                         name,
@@ -736,7 +389,7 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
                     "eps_yy",
                     "bonds broken",
                     (&ea, fa.iter().map(broken).collect()),
-                    YADE,
+                    peer,
                     (&eb, fb.iter().map(broken).collect()),
                 ));
             }
@@ -749,8 +402,8 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer: &Trajectory, e0: Rea
         let (ra, rb) = (energy_ratio(case, e0, a), energy_ratio(case, e0, b));
         let net =
             EnergyCheck::of_case(case, max_angular_frequency(case), "bonded network", "E_k / (E_0 + W_top + W_g)");
-        let (ta, tb) = (EnergyTrace::of(&steps, &ra, bdem), EnergyTrace::of(&steps, &rb, peer));
-        push_energy_checks(&mut out, name, stab, &net, ta, YADE, tb);
+        let (ta, tb) = (EnergyTrace::of(&steps, &ra, bdem), EnergyTrace::of(&steps, &rb, peer_traj));
+        push_energy_checks(&mut out, name, stab, &net, ta, peer, tb);
     }
     out
 }
@@ -786,6 +439,8 @@ pub fn write_series(dir: &Path, r: &CaseResult) -> Result<(), ValidateError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::validate::peer::yade::case_script;
+    use std::fmt::Write as _;
 
     const SMALL: &str = r#"
 description = "small bonded sample"
@@ -869,19 +524,5 @@ why = "test"
         assert_eq!(series_csv(&t), old(&t));
         t.frames = (0..20).map(frame).collect();
         assert_eq!(series_csv(&t), old(&t));
-    }
-
-    /// The output parser reads full-precision rows and the stop line, and refuses an
-    /// unfinished file or a short row.
-    #[test]
-    fn output_is_parsed() {
-        let row = |n: u64| format!("{n} {}\n", vec!["1.0000000000000002"; SERIES.len()].join(" "));
-        let text = format!("{}{}stop 1 energy ratio 123.0\nend\n", row(0), row(1));
-        let t = parse_output(&text).unwrap();
-        assert_eq!(t.frames.len(), 2);
-        assert_eq!(t.frames[1].series[3], 1.0000000000000002);
-        assert!(t.stopped.unwrap().contains("YADE stopped at step 1"));
-        assert!(parse_output(&text.replace("end\n", "")).unwrap_err().contains("did not finish"));
-        assert!(parse_output("0 1.0 2.0\nend\n").is_err());
     }
 }

@@ -56,16 +56,21 @@
 use super::{debian_package_version, find_peer, Peer, PeerOutput};
 use crate::damping::DampingModel;
 use crate::law::BreakMode;
+use crate::law::ContactParams;
 use crate::math::{Real, Vec2};
+use crate::particles::Group;
 use crate::validate::bdem::BdemSide;
-use crate::validate::case::{Case, CaseError, CaseKind, PeerName, Quantity};
-use crate::validate::compare::{compare_case, pair_forces, CaseComparison, Check};
-use crate::validate::engine::{BdemRun, BreakEvent};
+use crate::validate::case::{Case, CaseError, CaseKind, PeerName};
+use crate::validate::compare::CaseComparison;
+use crate::validate::engine::BreakEvent;
 use crate::validate::error::{io_err, ValidateError};
+use crate::validate::pair::compare_yade_case;
 use crate::validate::references::ProvenanceText;
 use crate::validate::result::CaseResult;
-use crate::validate::trajectory::{num, Frame};
+use crate::validate::setup::BondedState;
+use crate::validate::trajectory::{num, Frame, Trajectory};
 use crate::validate::yade_sample;
+use crate::validate::yade_sample::{case_laws, group_code, state_of, stop_ratio, SERIES};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -159,124 +164,13 @@ pub fn script(case: &Case, bonds: &[(usize, usize)]) -> String {
     let _ = writeln!(s, "NU = {}  # LinearDragEngine: F = -6 pi nu R v, nu = c_per_radius / (6 pi)", num(nu));
     let _ =
         writeln!(s, "FDET = {}  # detection factor of the bonding step", num(1.0 + 1.01 * l.d_crit_m / (2.0 * r_min)));
-    s.push_str(SCRIPT_BODY);
+    s.push_str(PAIR_SCRIPT_BODY);
     s
 }
 
 /// The case-independent part of the script.
-const SCRIPT_BODY: &str = r#"
-O.dt = DT
-ids = []
-for (x, y, R, m, vx, vy, driven, c) in P:
-    mat = O.materials.append(CohFrictMat(young=KN / R, poisson=KT / KN, density=RHO,
-        frictionAngle=math.atan(MU), isCohesive=BONDED, fragile=True, normalCohesion=1e30,
-        shearCohesion=1e30, momentRotationLaw=False))
-    b = utils.sphere((x, y, 0.0), R, material=mat, fixed=driven)
-    b.state.blockedDOFs = 'xyzXYZ' if driven else 'zXYZ'
-    b.state.mass = m
-    ids.append(O.bodies.append(b))
-FREE = [k for k in ids if not P[k][6]]
-
-def damp():
-    for k in FREE:
-        O.forces.addF(k, -P[k][7] * O.bodies[k].state.vel)
-
-engines = [ForceResetter(),
-    InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=FDET, label='bo1')], label='coll'),
-    InteractionLoop([Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=FDET, avoidGranularRatcheting=False, label='ig2')],
-        [Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=BONDED, setCohesionOnNewContacts=False, label='ip2')],
-        [Law2_ScGeom6D_CohFrictPhys_CohesionMoment(label='law2')])]
-if DAMPING == 'linear-drag':
-    engines.append(LinearDragEngine(ids=FREE, nu=NU))
-elif DAMPING == 'pyrunner':
-    engines.append(PyRunner(command='damp()', iterPeriod=1, initRun=True))
-engines.append(NewtonIntegrator(damping=0.0, gravity=(0, 0, 0), label='newton'))
-O.engines = engines
-
-def contact_forces():
-    f = [Vector3(0, 0, 0) for k in ids]
-    for i in O.interactions:
-        if not i.isReal:
-            continue
-        g = i.phys.normalForce + i.phys.shearForce
-        f[i.id1] = f[i.id1] - g
-        f[i.id2] = f[i.id2] + g
-    return f
-
-# Bonding evaluation at x_0 with every velocity 0 (no shear increment): F_0.
-for b in O.bodies:
-    b.state.vel = Vector3(0, 0, 0)
-newton.dead = True
-O.step()
-O.forces.f(0, sync=True)
-bonds = set(BONDS)
-found = set()
-for i in O.interactions:
-    if not i.isReal:
-        continue
-    key = (min(i.id1, i.id2), max(i.id1, i.id2))
-    p = i.phys
-    p.kn = KN
-    p.ks = KT
-    p.shearForce = Vector3(0, 0, 0)
-    if key in bonds:
-        p.cohesionBroken = False
-        p.fragile = True
-        p.cohesionDisablesFriction = True
-        p.unp = 0
-        p.normalAdhesion = KN * DCRIT
-        p.shearAdhesion = KT * DCRIT
-        found.add(key)
-    else:
-        p.cohesionBroken = True
-        p.normalAdhesion = 0
-        p.shearAdhesion = 0
-if found != bonds:
-    raise RuntimeError('bonds not detected by YADE: %r' % sorted(bonds - found))
-F0 = contact_forces()
-ip2.setCohesionNow = False
-bo1.aabbEnlargeFactor = 1.0
-ig2.interactionDetectionFactor = 1.0
-newton.dead = False
-
-out = open('yade_out.txt', 'w')
-def frame(n, xs, vs, fs):
-    for k in ids:
-        out.write('%d %d %r %r %r %r %r %r\n' % (n, k, xs[k][0], xs[k][1], vs[k][0], vs[k][1], fs[k][0], fs[k][1]))
-
-x0 = [Vector3(b.state.pos) for b in O.bodies]
-v0 = [Vector3(P[k][4], P[k][5], 0) for k in ids]
-frame(0, x0, v0, F0)
-# First half step by the script: v_1/2 = v_0 + dt/2 (F_0 - c v_0)/m, x_1 = x_0 + dt v_1/2.
-for k in ids:
-    b = O.bodies[k]
-    if P[k][6]:
-        v = v0[k]
-    else:
-        v = v0[k] + (F0[k] - P[k][7] * v0[k]) * (1.0 / P[k][3]) * (0.5 * DT)
-    b.state.vel = v
-    b.state.pos = x0[k] + v * DT
-
-broken = set()
-for n in range(1, STEPS + 1):
-    xb = [Vector3(b.state.pos) for b in O.bodies]
-    vb = [Vector3(b.state.vel) for b in O.bodies]
-    O.step()
-    fs = contact_forces()
-    for key in sorted(bonds - broken):
-        i = O.interactions[key[0], key[1]] if O.interactions.has(key[0], key[1]) else None
-        if i is None or not i.isReal:
-            out.write('break %d %d %d tension\n' % (n, key[0], key[1]))
-            broken.add(key)
-        elif i.phys.cohesionBroken:
-            out.write('break %d %d %d shear\n' % (n, key[0], key[1]))
-            broken.add(key)
-    if n % EVERY == 0:
-        vs = [vb[k] if P[k][6] else (vb[k] + O.bodies[k].state.vel) * 0.5 for k in ids]
-        frame(n, xb, vs, fs)
-out.write('end\n')
-out.close()
-"#;
+/// The body of every pair script, after its data block (`yade_pair.py`).
+const PAIR_SCRIPT_BODY: &str = include_str!("yade_pair.py");
 
 /// Parses the output file of the script: `step id x y vx vy fx fy` rows, `break step i j
 /// mode` rows and a final `end` (a file without it is an unfinished run).
@@ -334,84 +228,199 @@ pub fn parse_output(text: &str, n: usize) -> Result<PeerOutput, String> {
     Ok(out)
 }
 
-/// Sum of theta_k^2 / 2, theta_k the turn of the pair's normal in step k, over the steps
-/// where the tangential spring is elastic in bdem (the bond intact, or a contact with
-/// 0 < |f_t| < mu f_n): the bound on the relative excess of YADE's first-order rotated
-/// shear force over bdem's keep-norm one (each step multiplies it by
-/// sqrt(1 + sin^2 theta) <= 1 + theta^2/2; a sliding step rescales both to mu f_n).
-/// From bdem's frames, so `None` unless a two-particle case with `output_every = 1`.
-pub fn rotation_bound(case: &Case, bdem: &BdemRun, breaks: &[BreakEvent]) -> Option<Real> {
-    if case.particles.len() != 2 || case.output_every != 1 {
-        return None;
-    }
-    let broke_at = breaks.first().map_or(u64::MAX, |b| b.step);
-    let f = &bdem.trajectory.frames;
-    let mut sum = 0.0;
-    for w in f.windows(2) {
-        let (a, b) = (w[0].pos[0] - w[0].pos[1], w[1].pos[0] - w[1].pos[1]);
-        let (_, fn_, ft) = pair_forces(case, &w[1]);
-        let bonded = case.law.bonded && w[1].step < broke_at;
-        let sticking = fn_ > 0.0 && ft != 0.0 && ft.abs() < case.law.mu * fn_ * (1.0 - 1e-6);
-        if bonded || sticking {
-            let theta = a.cross(b).atan2(a.dot(b));
-            sum += 0.5 * theta * theta;
-        }
-    }
-    Some(sum)
+/// What a generated script does after the bonding evaluation.
+#[derive(Clone, Copy, Debug)]
+pub enum Mode {
+    /// A validation case: `steps` steps, the series every `output_every` steps, stopping
+    /// once E_k / (E_0 + W) >= `stop_ratio` (diverging cases).
+    Case {
+        /// Steps run.
+        steps: u64,
+        /// Output interval.
+        output_every: u64,
+        /// Energy ratio at which the run stops (none: never).
+        stop_ratio: Option<Real>,
+        /// U_0 + E_k0 (J), the energy at step 0.
+        e0: Real,
+    },
+    /// The benchmark: `warmup` steps, then `steps` timed steps; prints one `BENCH` line.
+    Bench {
+        /// Untimed steps first.
+        warmup: u64,
+        /// Timed steps.
+        steps: u64,
+    },
 }
 
-/// The break checks of a case: for every bond broken in either code, the break step
-/// (error = |difference| in steps) and the mode (error 0 when the same).
-pub fn break_checks(case: &Case, tol: Real, bdem: &[BreakEvent], yade: &[BreakEvent]) -> Vec<Check> {
-    let mut pairs: Vec<(usize, usize)> = bdem.iter().chain(yade).map(|b| (b.i, b.j)).collect();
-    pairs.sort();
-    pairs.dedup();
-    let mut out = Vec::new();
-    if pairs.is_empty() {
-        out.push(Check::info(&case.name, "bond breaks (none in either code)".into(), 0.0, 0.0, 0.0));
-    }
-    let mode = |m: BreakMode| if m == BreakMode::Tension { 1.0 } else { 2.0 };
-    for (i, j) in pairs {
-        let a = bdem.iter().find(|b| (b.i, b.j) == (i, j));
-        let b = yade.iter().find(|b| (b.i, b.j) == (i, j));
-        let (sa, sb) = (a.map_or(Real::NAN, |e| e.step as Real), b.map_or(Real::NAN, |e| e.step as Real));
-        out.push(Check::relative(&case.name, format!("break step p{i}-p{j} (error in steps)"), sa, sb, 1.0, tol));
-        let (ma, mb) = (a.map_or(Real::NAN, |e| mode(e.mode)), b.map_or(Real::NAN, |e| mode(e.mode)));
-        out.push(Check::relative(&case.name, format!("break mode p{i}-p{j} (1 tension, 2 shear)"), ma, mb, 1.0, 0.0));
-    }
-    out
-}
-
-/// Compares bdem with YADE on a case: the shared comparison ([`compare_case`]), the
-/// break checks and, for a pair with k_t > 0, the rotation bound against the force
-/// tolerances.
-pub fn compare_yade_case(case: &Case, bdem: &BdemRun, bdem_breaks: &[BreakEvent], peer: &PeerOutput) -> CaseComparison {
-    let mut out = compare_case(case, bdem, &peer.trajectory, YADE, None);
-    for c in &case.compares {
-        if c.quantity == Quantity::BreakStep {
-            out.checks.extend(break_checks(case, c.tolerance, bdem_breaks, &peer.breaks));
-        }
-    }
-    if case.law.k_t_n_per_m > 0.0 {
-        if let Some(b) = rotation_bound(case, bdem, bdem_breaks) {
-            let tol = case
-                .compares
+/// The YADE script of a bonded state run with `material` / `wall` laws and time step
+/// `dt` (see the module documentation); `title` is the first comment line.
+pub fn bonded_script(
+    st: &BondedState,
+    material: &ContactParams,
+    wall: &ContactParams,
+    dt: Real,
+    mode: Mode,
+    title: &str,
+) -> String {
+    let r_min = st.radius.iter().copied().fold(Real::INFINITY, Real::min);
+    let gap = st.max_bond_gap().max(1e-3 * r_min);
+    // The tangential force of every spring at step 0, as bdem evaluates it: the force on j
+    // from i, f_ij minus its normal part (YADE's shearForce is the force on body 2).
+    let shear: Vec<(usize, usize, Vec2)> = match st.to_system(*material, *wall, dt) {
+        Ok(sys) => {
+            let p = &sys.particles;
+            sys.neighbors
+                .pairs
                 .iter()
-                .filter(|c| matches!(c.quantity, Quantity::Force | Quantity::TangentialForce))
-                .map(|c| c.tolerance)
-                .fold(Real::INFINITY, Real::min);
-            if tol.is_finite() {
-                out.checks.push(Check::at_most(
-                    &case.name,
-                    format!("YADE rotation bound sum theta^2/2 = {b:.2e}, over force tol {tol:.0e}"),
-                    b / tol,
-                    b / tol,
-                    1.0,
-                ));
-            }
+                .zip(&sys.pair_force)
+                .filter(|(pr, _)| pr.state.xi != Vec2::ZERO)
+                .map(|(pr, f)| {
+                    let (i, j) = (pr.i as usize, pr.j as usize);
+                    let d = p.pos[i] - p.pos[j];
+                    let n = d / d.norm();
+                    let ft = *f - n * f.dot(n);
+                    (i, j, ft * -1.0)
+                })
+                .filter(|(_, _, f)| *f != Vec2::ZERO)
+                .collect()
+        }
+        Err(_) => Vec::new(),
+    };
+    let c_over_r: Vec<Real> =
+        (0..st.len()).filter(|&k| st.group[k] == Group::Material).map(|k| st.damping[k] / st.radius[k]).collect();
+    let c_mean = c_over_r.iter().sum::<Real>() / c_over_r.len().max(1) as Real;
+    let exact = c_over_r.iter().all(|&c| (c - c_mean).abs() <= 1e-12 * c_mean.abs());
+    let mut s = String::new();
+    let _ = writeln!(s, "# {title}");
+    // The path is the generator's before it moved here: the stored scripts keep their bytes.
+    let _ = writeln!(s, "# Generated by bdem (src/validate/yade_sample.rs); do not edit.");
+    let _ = writeln!(s, "# Run: yade {}", ARGS.join(" "));
+    if !exact {
+        let _ = writeln!(
+            s,
+            "# bdem's damping is not proportional to R here: LinearDragEngine uses the mean c_i / R_i (timing only)"
+        );
+    }
+    let _ = writeln!(s, "import math, time");
+    let _ = writeln!(s, "from yade import *");
+    let _ = writeln!(s, "from yade import utils\n");
+    let _ = writeln!(s, "DT = {}", num(dt));
+    let _ = writeln!(s, "KN = {}", num(material.k_r));
+    let _ = writeln!(s, "KT = {}", num(material.k_t));
+    let _ = writeln!(s, "MU = {}", num(material.mu));
+    let _ = writeln!(s, "MU_WALL = {}", num(wall.mu));
+    let _ = writeln!(s, "DCRIT = {}", num(material.d_crit));
+    let _ = writeln!(s, "G = {}", num(st.gravity));
+    let _ = writeln!(
+        s,
+        "NU = {}  # LinearDragEngine: F = -6 pi nu R v, nu = c_per_radius / (6 pi)",
+        num(c_mean / (6.0 * std::f64::consts::PI))
+    );
+    let _ = writeln!(
+        s,
+        "FDET = {}  # detection factor of the bonding step: 1 + 1.01 g_max / (2 R_min)",
+        num(1.0 + 1.01 * gap / (2.0 * r_min))
+    );
+    match mode {
+        Mode::Case { steps, output_every, stop_ratio, e0 } => {
+            let _ = writeln!(s, "MODE = 'case'");
+            let _ = writeln!(s, "STEPS = {steps}");
+            let _ = writeln!(s, "EVERY = {output_every}");
+            let _ = writeln!(s, "STOP = {}", stop_ratio.map_or("None".to_string(), num));
+            let _ = writeln!(s, "E0 = {}", num(e0));
+            let _ = writeln!(s, "V_TOP = {}", num(st.wall_speed));
+        }
+        Mode::Bench { warmup, steps } => {
+            let _ = writeln!(s, "MODE = 'bench'");
+            let _ = writeln!(s, "WARMUP = {warmup}");
+            let _ = writeln!(s, "STEPS = {steps}");
         }
     }
-    out
+    let _ = writeln!(
+        s,
+        "# x (m), y (m), R (m), mass (kg), vx, vy (m/s), group (0 sample, 1 bottom, 2 top, 3 left, 4 right)"
+    );
+    let _ = writeln!(s, "P = [");
+    for k in 0..st.len() {
+        let _ = writeln!(
+            s,
+            "({}, {}, {}, {}, {}, {}, {}),",
+            num(st.pos[k].x),
+            num(st.pos[k].y),
+            num(st.radius[k]),
+            num(st.mass[k]),
+            num(st.vel[k].x),
+            num(st.vel[k].y),
+            group_code(st.group[k])
+        );
+    }
+    let _ = writeln!(s, "]");
+    let _ = writeln!(s, "# bdem's intact bonds (i < j)");
+    let list: Vec<String> = st.bonds.iter().map(|(i, j)| format!("({i},{j})")).collect();
+    let _ = writeln!(s, "BONDS = [");
+    for chunk in list.chunks(16) {
+        let _ = writeln!(s, "{},", chunk.join(","));
+    }
+    let _ = writeln!(s, "]");
+    let _ = writeln!(s, "# bdem's tangential force at step 0 on j from i (N) of the pairs (i, j) with a spring");
+    let _ = writeln!(s, "SHEAR = {{");
+    for (i, j, f) in &shear {
+        let _ = writeln!(s, "({i},{j}): ({}, {}),", num(f.x), num(f.y));
+    }
+    let _ = writeln!(s, "}}");
+    s.push_str(BONDED_SCRIPT_BODY);
+    s
+}
+
+/// The state-independent part of the script.
+/// The body of every bonded-sample script, after its data block (`yade_bonded.py`).
+const BONDED_SCRIPT_BODY: &str = include_str!("yade_bonded.py");
+
+/// Parses the script's output (`step` and the [`SERIES`] values per row, optional `stop`
+/// line, final `end`).
+pub fn parse_bonded_output(text: &str) -> Result<Trajectory, String> {
+    let mut t = Trajectory::default();
+    let mut ended = false;
+    for (ln, line) in text.lines().enumerate() {
+        let v: Vec<&str> = line.split_whitespace().collect();
+        match v.first().copied() {
+            None => continue,
+            Some("end") => {
+                ended = true;
+                continue;
+            }
+            Some("stop") => {
+                t.stopped = Some(
+                    format!("YADE stopped at step {}", v.get(1).unwrap_or(&"?"))
+                        + &v[2..].join(" ").replace("energy ratio", ": E_k / energy put in ="),
+                );
+                continue;
+            }
+            Some(_) => {}
+        }
+        if v.len() != SERIES.len() + 1 {
+            return Err(format!("line {}: {} columns, expected {}", ln + 1, v.len(), SERIES.len() + 1));
+        }
+        let step: u64 = v[0].parse().map_err(|_| format!("line {}: bad step `{}`", ln + 1, v[0]))?;
+        let series: Vec<Real> = v[1..]
+            .iter()
+            .map(|x| x.parse::<Real>().map_err(|_| format!("line {}: bad number `{x}`", ln + 1)))
+            .collect::<Result<_, _>>()?;
+        t.frames.push(Frame { step, pos: vec![], vel: vec![], force: vec![], series });
+    }
+    if !ended {
+        return Err("no `end` line: the script did not finish".into());
+    }
+    Ok(t)
+}
+
+/// The script of a bonded-sample case.
+pub fn case_script(case: &Case, e0: Real) -> String {
+    let st = state_of(case);
+    let (m, w) = case_laws(case);
+    let mode = Mode::Case { steps: case.steps, output_every: case.output_every, stop_ratio: stop_ratio(case), e0 };
+    let title = format!("bdem validate yade: case validation/cases/yade/{}.toml", case.name);
+    bonded_script(&st, &m, &w, case.dt(), mode, &title)
 }
 
 /// The YADE peer ([`Peer`]).
@@ -502,7 +511,7 @@ impl Peer for Yade {
     /// energy at step 0.
     fn inputs(&self, case: &Case, bdem: &BdemSide) -> Vec<(&'static str, String)> {
         let text = match case.kind() {
-            CaseKind::BondedSample => yade_sample::case_script(case, bdem.e0),
+            CaseKind::BondedSample => case_script(case, bdem.e0),
             _ => script(case, &bdem.run.bonds),
         };
         vec![(SCRIPT_FILE, text)]
@@ -554,9 +563,9 @@ impl Peer for Yade {
     fn compare(&self, case: &Case, bdem: &BdemSide, peer: &PeerOutput) -> CaseComparison {
         match case.kind() {
             CaseKind::BondedSample => {
-                yade_sample::compare_bonded(case, &bdem.run.trajectory, &peer.trajectory, bdem.e0)
+                yade_sample::compare_bonded(case, &bdem.run.trajectory, &peer.trajectory, bdem.e0, YADE)
             }
-            _ => compare_yade_case(case, &bdem.run, &bdem.breaks, peer),
+            _ => compare_yade_case(case, &bdem.run, &bdem.breaks, &peer.trajectory, &peer.breaks, YADE),
         }
     }
 
@@ -573,7 +582,7 @@ impl Peer for Yade {
 fn parse(case: &Case, text: &str, path: &Path) -> Result<PeerOutput, ValidateError> {
     let parse_error = |message| ValidateError::Parse { path: path.display().to_string(), message };
     match case.kind() {
-        CaseKind::BondedSample => yade_sample::parse_output(text)
+        CaseKind::BondedSample => parse_bonded_output(text)
             .map(|trajectory| PeerOutput { trajectory, breaks: Vec::new() })
             .map_err(parse_error),
         _ => parse_output(text, case.particles.len()).map_err(parse_error),
@@ -583,6 +592,7 @@ fn parse(case: &Case, text: &str, path: &Path) -> Result<PeerOutput, ValidateErr
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::validate::pair::break_checks;
 
     const PAIR: &str = r#"
 description = "pair"
@@ -663,5 +673,19 @@ break 1 0 1 tension\n1 0 0.0 0.0 0.0 0.0 0.0 0.0\n1 1 2.48005e-05 0.0 5.0 0.0 0.
         assert!(break_checks(&c, 0.5, &a, &a).iter().all(|k| k.pass));
         assert!(!break_checks(&c, 0.5, &a, &b)[0].pass);
         assert!(!break_checks(&c, 0.5, &a, &[])[0].pass);
+    }
+
+    /// The output parser reads full-precision rows and the stop line, and refuses an
+    /// unfinished file or a short row.
+    #[test]
+    fn output_is_parsed() {
+        let row = |n: u64| format!("{n} {}\n", vec!["1.0000000000000002"; SERIES.len()].join(" "));
+        let text = format!("{}{}stop 1 energy ratio 123.0\nend\n", row(0), row(1));
+        let t = parse_bonded_output(&text).unwrap();
+        assert_eq!(t.frames.len(), 2);
+        assert_eq!(t.frames[1].series[3], 1.0000000000000002);
+        assert!(t.stopped.unwrap().contains("YADE stopped at step 1"));
+        assert!(parse_bonded_output(&text.replace("end\n", "")).unwrap_err().contains("did not finish"));
+        assert!(parse_bonded_output("0 1.0 2.0\nend\n").is_err());
     }
 }

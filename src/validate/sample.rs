@@ -3,9 +3,10 @@
 //! speed), with gravity and constant viscous damping, run in both codes from the same
 //! initial state.
 //!
-//! The state is built by bdem's own protocol pieces, never read from a peer: radii drawn
-//! with [`draw_radii`], the walls of [`WallLayout`] (touching wall particles of radius
-//! R_min), the geometric "drop and roll" [`deposit`] (a mechanically stable packing with
+//! The state is built by bdem's own protocol pieces ([`crate::validate::setup::build_sample`]),
+//! never read from a peer: radii drawn with [`crate::protocol::generate::draw_radii`], the
+//! walls of [`crate::boundary::WallLayout`] (touching wall particles of radius R_min), the
+//! geometric "drop and roll" [`crate::protocol::deposition::deposit`] (a mechanically stable packing with
 //! every contact at delta = 0 to rounding, so no settling is needed) and the top row put
 //! on the highest particle, as `protocol::uniaxial::compress` does. The positions and radii
 //! are written to the LIGGGHTS data file with the shortest round-trip decimal, so both codes
@@ -24,195 +25,28 @@
 //! stay bit-identical as long as the per-step increments round the same way, and the
 //! only systematic difference is the top row, which LIGGGHTS places at y0 - v n tau while
 //! bdem adds -v tau each step (removed by [`start_for`]), and LIGGGHTS' default of
-//! keeping the tangential spring of a contact that opened (removed by
-//! [`CONTACT_DISTANCE_FACTOR`]). So the wall forces and the virial are compared to
-//! rounding over the first steps (`sample_early`: 1000), and the stress-strain curve
+//! keeping the tangential spring of a contact that opened (removed by LIGGGHTS'
+//! [`crate::validate::peer::liggghts::CONTACT_DISTANCE_FACTOR`]). So the wall forces and
+//! the virial are compared to rounding over the first steps (`sample_early`: 1000), and the stress-strain curve
 //! sigma_yy = F_top,y / (w t), with F_top,y averaged over each record interval in both
 //! codes (the slip events of the flowing packing come at different steps once the
 //! trajectories part), within 2 % up to eps = 0.02, its peak and plateau within 5 %
 //! (`sample_curve`; validation/README.md has the measurements).
 
-use super::case::{Case, ParticleDef};
+use super::case::{Case, SampleDef};
 use super::compare::{
     common_frames, component_info, max_norm_error, norm_check, two_code_plot, wall_row_check, CaseComparison, Check,
 };
-use super::engine::{BdemRun, SKIN_M};
+use super::engine::BdemRun;
+use super::error::ValidateError;
 use super::network::{for_each_near_pair, max_angular_frequency, Spring};
+use super::setup::SKIN_M;
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
-use super::{num, Frame, Trajectory, ValidateError};
-use crate::boundary::WallLayout;
-use crate::damping::{Damping, DampingModel};
-use crate::law::{ContactParams, RotationRule};
+use super::trajectory::{Frame, Trajectory};
+use crate::law::RotationRule;
 use crate::math::{Real, Vec2};
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
-use crate::protocol::deposition::{deposit, DepositionBox, Disc};
-use crate::protocol::generate::{draw_radii, sample_rng};
 use crate::system::{SimParams, System};
-use crate::timestep::{TimeStepBound, DEFAULT_FRACTION_OF_BOUND};
-use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
-
-/// `[sample]` of a case file: the sample built by bdem (its particles replace the
-/// `[[particle]]` list) and the loading shared by both codes.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct SampleDef {
-    /// Number of sample particles.
-    pub n_particles: usize,
-    /// Smallest radius R_min (m); also the wall particle radius.
-    pub r_min_m: Real,
-    /// Largest radius R_max (m); radii uniform in [R_min, R_max].
-    pub r_max_m: Real,
-    /// Inner width w of the box (m).
-    pub box_width_m: Real,
-    /// Inner height of the box for the deposition (m); the top row is then put on the
-    /// highest particle.
-    pub box_height_m: Real,
-    /// Seed of radii and deposition.
-    pub seed: u64,
-    /// Speed of the top row, downwards (m/s).
-    pub wall_speed_m_per_s: Real,
-    /// Gravity g along -y (m/s^2), on the sample particles.
-    pub gravity_m_per_s2: Real,
-    /// Constant viscous damping c (kg/s): bdem `damping.model = "constant"`, LIGGGHTS
-    /// `fix viscous`; both with the half-step velocity.
-    pub damping_c_kg_per_s: Real,
-    /// Out-of-plane thickness t for sigma_yy = F / (w t) (m); default R_min + R_max.
-    #[serde(default)]
-    pub thickness_m: Option<Real>,
-    /// Steps of settling in bdem before the case starts (gravity, damping, the case's
-    /// law, 0.8 x the time-step bound, top row away): the deposited contacts sit at
-    /// delta = 0 to rounding, where the two codes' contact tests (bdem R_i + R_j - r > 0,
-    /// LIGGGHTS r^2 < (R_i + R_j)^2) may disagree; gravity loads them to finite overlaps.
-    pub settle_steps: u64,
-    /// Start of the plateau (strain) for `plateau_stress`: the mean of sigma_yy over the
-    /// records at eps >= this; default 0.002 (after the impact of the top row).
-    #[serde(default)]
-    pub plateau_from_eps: Option<Real>,
-}
-
-/// The generated sample: particles in bdem's order (sample, then bottom, top, left,
-/// right walls) and their groups.
-#[derive(Clone, Debug)]
-pub struct SampleState {
-    /// The particles (walls are driven; the top row moves at `-wall_speed` in y).
-    pub particles: Vec<ParticleDef>,
-    /// The group of each particle.
-    pub groups: Vec<Group>,
-    /// Initial inner height h0 between the bottom and top rows' surfaces (m).
-    pub h0_m: Real,
-}
-
-impl SampleDef {
-    /// The thickness t (m).
-    pub fn thickness(&self) -> Real {
-        self.thickness_m.unwrap_or(self.r_min_m + self.r_max_m)
-    }
-
-    /// Builds the sample (see the module documentation): deposition, `settle_steps` of
-    /// bdem dynamics with `law`, then the top row lowered onto the sample (its first
-    /// contact at gap 0, as `seat_on_bottom` does for the bottom).
-    pub fn build(&self, density: Real, law: &ContactParams) -> Result<SampleState, String> {
-        let rw = self.r_min_m;
-        let walls = WallLayout {
-            width: self.box_width_m,
-            height: self.box_height_m,
-            radius: rw,
-            spacing: 2.0 * rw,
-            margin: 0.0,
-        };
-        let wall_specs = walls.particles(density);
-        let mut rng = sample_rng(self.seed);
-        let radii = draw_radii(&mut rng, self.n_particles, self.r_min_m, self.r_max_m);
-        let obstacles: Vec<Disc> = wall_specs
-            .iter()
-            .filter(|w| w.group != Group::Top)
-            .map(|w| Disc { centre: w.pos, radius: w.radius })
-            .collect();
-        let bx = DepositionBox { x_min: 0.0, x_max: self.box_width_m, y_floor: -rw, y_ceiling: self.box_height_m };
-        let centres = deposit(&radii, &obstacles, &bx, &mut rng).map_err(|e| format!("sample deposition: {e:?}"))?;
-        // Settle without the top row (bdem's own walls and dynamics).
-        let mut specs: Vec<ParticleSpec> =
-            centres.iter().zip(&radii).map(|(&c, &r)| ParticleSpec::material(c, r, density)).collect();
-        specs.extend(wall_specs.iter().filter(|w| w.group != Group::Top).copied());
-        let dt = DEFAULT_FRACTION_OF_BOUND * TimeStepBound::new(self.r_min_m, density, law.k_r.max(law.k_t)).tau_max_s;
-        let params =
-            SimParams { material: *law, wall: *law, gravity: Vec2::new(0.0, -self.gravity_m_per_s2), dt, skin: SKIN_M };
-        let mut sys = System::new(Particles::from_specs(&specs), params).map_err(|e| format!("settling: {e}"))?;
-        sys.set_damping(&self.damping());
-        sys.run(self.settle_steps).map_err(|e| format!("settling: {e}"))?;
-        let n = self.n_particles;
-        let (pos, vel) = (&sys.particles.pos[..n], &sys.particles.vel[..n]);
-        // The top row comes down from above: it first touches where a sample particle's
-        // contact height under a top-row particle is highest.
-        let tops: Vec<Real> = wall_specs.iter().filter(|w| w.group == Group::Top).map(|w| w.pos.x).collect();
-        let mut y_row = Real::NEG_INFINITY;
-        for i in 0..n {
-            for &x in &tops {
-                let (dx, rs) = (pos[i].x - x, radii[i] + rw);
-                if dx.abs() < rs {
-                    y_row = y_row.max(pos[i].y + (rs * rs - dx * dx).sqrt());
-                }
-            }
-        }
-        if !y_row.is_finite() {
-            return Err("sample: no particle under the top row".into());
-        }
-        let y_top = y_row - rw;
-        let mut particles: Vec<ParticleDef> = (0..n)
-            .map(|i| ParticleDef {
-                radius_m: radii[i],
-                position_m: [pos[i].x, pos[i].y],
-                velocity_m_per_s: [vel[i].x, vel[i].y],
-                driven: false,
-                orbit: None,
-            })
-            .collect();
-        let mut groups = vec![Group::Material; particles.len()];
-        for w in &wall_specs {
-            let top = w.group == Group::Top;
-            particles.push(ParticleDef {
-                radius_m: w.radius,
-                position_m: [w.pos.x, if top { y_top + rw } else { w.pos.y }],
-                velocity_m_per_s: [0.0, if top { -self.wall_speed_m_per_s } else { 0.0 }],
-                driven: true,
-                orbit: None,
-            });
-            groups.push(w.group);
-        }
-        // Bottom row centres at -R_w: the inner height is (y_top + R_w - R_w) - 0.
-        Ok(SampleState { particles, groups, h0_m: y_top })
-    }
-
-    /// The damping of both codes: constant c (kg/s).
-    pub fn damping(&self) -> Damping {
-        Damping { model: DampingModel::Constant, gamma: 0.0, c_kg_per_s: self.damping_c_kg_per_s, c_per_radius: 0.0 }
-    }
-
-    /// Checks the numbers.
-    pub fn check(&self) -> Result<(), String> {
-        for (k, v) in [
-            ("r_min_m", self.r_min_m),
-            ("r_max_m", self.r_max_m),
-            ("box_width_m", self.box_width_m),
-            ("box_height_m", self.box_height_m),
-            ("wall_speed_m_per_s", self.wall_speed_m_per_s),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("`sample.{k}` = {v} must be finite and > 0"));
-            }
-        }
-        for (k, v) in [("gravity_m_per_s2", self.gravity_m_per_s2), ("damping_c_kg_per_s", self.damping_c_kg_per_s)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("`sample.{k}` = {v} must be finite and >= 0"));
-            }
-        }
-        if self.r_max_m < self.r_min_m || self.n_particles < 2 {
-            return Err("`sample`: needs r_max_m >= r_min_m and n_particles >= 2".into());
-        }
-        Ok(())
-    }
-}
 
 /// Names of the per-step outputs of a sample case, in [`Frame::series`] order.
 pub const SERIES: [&str; 14] = [
@@ -241,7 +75,7 @@ const YCM: usize = 12;
 /// interval (n - N, n] (LIGGGHTS `fix ave/time 1 N N`); at step 0 the force of step 0.
 const TOP_MEAN: usize = 13;
 /// The wall rows in [`SERIES`] order.
-const ROWS: [(Group, &str); 4] =
+pub(crate) const ROWS: [(Group, &str); 4] =
     [(Group::Top, "top"), (Group::Bottom, "bottom"), (Group::Left, "left"), (Group::Right, "right")];
 
 fn sample_of(case: &Case) -> &SampleDef {
@@ -359,23 +193,6 @@ pub fn run_bdem_sample(case: &Case) -> Result<BdemRun, ValidateError> {
     Ok(BdemRun { trajectory: traj, bonds: Vec::new(), rule: RotationRule::Project, models_part_at: None })
 }
 
-/// LIGGGHTS' `neigh_modify contact_distance_factor` of the sample decks.
-///
-/// With the default 1, LIGGGHTS' `pair gran` calls the contact model's `surfacesClose`
-/// (which zeroes the tangential spring of `tangential history`) only for pairs with
-/// (R_i + R_j)^2 <= r^2 < (f (R_i + R_j))^2, an empty band: a contact that opens keeps its
-/// spring (and its contact flag, so `fix contact/history` carries it over neighbour-list
-/// builds), and if it closes again it resumes from that spring plus v_t tau
-/// (`pair_gran_base.h` L356-420, `tangential_model_history.h` `surfacesClose`). bdem
-/// clears the spring when a contact opens (docs/model.md §3). With f > 1 the spring is zeroed
-/// at the first step the pair is open, as in bdem, provided that step's gap is inside the
-/// band: gap <= |v_rel| tau < (f - 1)(R_i + R_j). f = 1.01 gives a band of 0.2 um for the
-/// smallest pair of 10 um particles, which a gap opening in one step (tau ~ 1e-9 s) reaches
-/// only at |v_rel| > 200 m/s (the walls move at 0.2 m/s). Nothing else depends on f here:
-/// the contact test is r^2 < (R_i + R_j)^2 whatever f, and the neighbour cut-off grows by
-/// (f - 1)(R_i + R_j) (the skin is unchanged).
-pub const CONTACT_DISTANCE_FACTOR: Real = 1.01;
-
 /// The position p from which bdem's drift of a prescribed particle, p + (v tau), lands
 /// exactly on `target`: LIGGGHTS' `fix move linear` puts the top row at
 /// y0 + v (n tau) each step, bdem adds v tau to the previous position, and the two differ
@@ -406,147 +223,6 @@ fn next_ulp(p: Real, up: bool) -> Real {
     }
     let b = p.to_bits();
     Real::from_bits(if (p > 0.0) == up { b + 1 } else { b - 1 })
-}
-
-/// LIGGGHTS atom type of a group: 1 sample, 2 fixed walls, 3 the moving top row.
-pub fn atom_type(g: Group) -> u32 {
-    match g {
-        Group::Material => 1,
-        Group::Top => 3,
-        _ => 2,
-    }
-}
-
-/// `id a:b` ranges (1-based) of the particles of a group (they are contiguous).
-fn id_range(case: &Case, g: Group) -> String {
-    let ids: Vec<usize> = (0..case.groups.len()).filter(|&k| case.groups[k] == g).map(|k| k + 1).collect();
-    format!("{}:{}", ids[0], ids[ids.len() - 1])
-}
-
-/// The LIGGGHTS data file of a sample case (3 atom types, positions, radii, velocities).
-pub fn sample_data_file(case: &Case) -> String {
-    let (bx, by, bz) = super::liggghts::box_bounds(case);
-    let mut s = String::new();
-    let _ = writeln!(s, "LIGGGHTS data file written by bdem validate for case {}\n", case.name);
-    let _ = writeln!(s, "{} atoms", case.particles.len());
-    let _ = writeln!(s, "3 atom types");
-    super::liggghts::box_and_atoms_heading(&mut s, (bx, by, bz), &num);
-    let rho = num(case.density_kg_per_m3);
-    for (k, p) in case.particles.iter().enumerate() {
-        let (d, x, y) = (num(2.0 * p.radius_m), num(p.position_m[0]), num(p.position_m[1]));
-        // granular: id type diameter density x y z
-        let _ = writeln!(s, "{} {} {d} {rho} {x} {y} 0", k + 1, atom_type(case.groups[k]));
-    }
-    let _ = writeln!(s, "\nVelocities\n");
-    for (k, p) in case.particles.iter().enumerate() {
-        let _ = writeln!(s, "{} {} {} 0 0 0 0", k + 1, num(p.velocity_m_per_s[0]), num(p.velocity_m_per_s[1]));
-    }
-    s
-}
-
-/// The LIGGGHTS deck of a sample case.
-pub fn sample_deck(case: &Case) -> String {
-    use super::liggghts::DUMP_FILE;
-    let def = sample_of(case);
-    let l = &case.law;
-    let mut s = super::liggghts::deck_header(case, "granular");
-    let _ = writeln!(s, "# type 1 sample, 2 fixed walls, 3 top row; no wall-wall pairs (bdem lists none)");
-    let _ = writeln!(
-        s,
-        "# contact_distance_factor > 1: a pair that opens has its tangential spring zeroed (surfacesClose), as bdem does"
-    );
-    let _ = writeln!(
-        s,
-        "neigh_modify delay 0 contact_distance_factor {} exclude type 2 2 exclude type 2 3 exclude type 3 3",
-        num(CONTACT_DISTANCE_FACTOR)
-    );
-    let nine = |v: Real| vec![num(v); 9].join(" ");
-    let _ = writeln!(s, "fix m1 all property/global kn peratomtypepair 3 {}", nine(l.k_n_n_per_m));
-    let _ = writeln!(s, "fix m2 all property/global kt peratomtypepair 3 {}", nine(l.k_t_n_per_m));
-    let _ = writeln!(s, "fix m3 all property/global gamman peratomtypepair 3 {}", nine(0.0));
-    let _ = writeln!(s, "fix m4 all property/global gammat peratomtypepair 3 {}", nine(0.0));
-    let _ = writeln!(s, "fix m5 all property/global coefficientFriction peratomtypepair 3 {}", nine(l.mu));
-    let _ = writeln!(s, "pair_style gran model hooke/stiffness tangential history tangential_damping off");
-    let _ = writeln!(s, "pair_coeff * *");
-    let _ = writeln!(s, "timestep {}", num(case.dt()));
-    let _ = writeln!(s, "fix e2d all enforce2d");
-    let _ = writeln!(s, "group free type 1");
-    for (g, name) in ROWS {
-        let _ = writeln!(s, "group {name} id {}", id_range(case, g));
-    }
-    let _ = writeln!(s, "# gravity then viscous: f = f_contact + m g - c v(n+1/2), bdem's order");
-    let _ = writeln!(s, "fix grav free gravity {} vector 0 -1 0", num(def.gravity_m_per_s2));
-    if def.damping_c_kg_per_s > 0.0 {
-        let _ = writeln!(s, "fix visc free viscous {}", num(def.damping_c_kg_per_s));
-    }
-    let _ = writeln!(s, "fix integ free nve");
-    let _ = writeln!(s, "fix mvtop top move linear 0 {} NULL", num(-def.wall_speed_m_per_s));
-    let mut cols = vec!["step".to_string()];
-    for (_, name) in ROWS {
-        let _ = writeln!(s, "compute f{name} {name} reduce sum fx fy");
-        cols.push(format!("c_f{name}[1] c_f{name}[2]"));
-    }
-    let _ = writeln!(s, "compute sa all stress/atom virial");
-    let _ = writeln!(s, "compute vir all reduce sum c_sa[1] c_sa[2] c_sa[4]");
-    let _ = writeln!(s, "compute ke free ke");
-    let _ = writeln!(s, "compute com free com");
-    let n = case.output_every;
-    let _ = writeln!(s, "# mean of the top row's F_y over the steps of each record interval (n - {n}, n]");
-    let _ = writeln!(s, "fix avtop all ave/time 1 {n} {n} c_ftop[2]");
-    cols.push("c_vir[1] c_vir[2] c_vir[3] c_ke c_com[2] f_avtop".into());
-    let _ = writeln!(s, "thermo_style custom {}", cols.join(" "));
-    let _ = writeln!(s, "thermo_modify norm no format float %.17g");
-    let _ = writeln!(s, "thermo {}", case.output_every);
-    let _ = writeln!(s, "dump d all custom {} {DUMP_FILE} id x y vx vy fx fy", case.steps);
-    let _ = writeln!(s, "dump_modify d sort id format \"%d %.17g %.17g %.17g %.17g %.17g %.17g\"");
-    let _ = writeln!(s, "run {}", case.steps);
-    s
-}
-
-/// Parses the thermo block of a LIGGGHTS log (header `Step c_ftop[1] ...`, rows until
-/// `Loop time`) into frames with [`Frame::series`], and puts the dump's atoms into the
-/// frames of the same step.
-pub fn parse_sample_outputs(log: &str, dump: &Trajectory) -> Result<Trajectory, String> {
-    let mut frames: Vec<Frame> = Vec::new();
-    let mut in_block = false;
-    for (ln, line) in log.lines().enumerate() {
-        let t = line.trim();
-        if t.starts_with("Step ") && t.contains("ftop[") {
-            in_block = true;
-            continue;
-        }
-        if !in_block {
-            continue;
-        }
-        if t.starts_with("Loop time") || t.is_empty() || t.starts_with("ERROR") || t.starts_with("WARNING") {
-            if t.starts_with("Loop time") || t.starts_with("ERROR") {
-                break;
-            }
-            continue;
-        }
-        let v: Vec<&str> = t.split_whitespace().collect();
-        if v.len() != SERIES.len() + 1 {
-            return Err(format!("log line {}: {} columns, expected {}: `{t}`", ln + 1, v.len(), SERIES.len() + 1));
-        }
-        let step: u64 = v[0].parse().map_err(|_| format!("log line {}: bad step `{}`", ln + 1, v[0]))?;
-        let mut vals = Vec::with_capacity(SERIES.len());
-        for x in &v[1..] {
-            // LIGGGHTS prints an overflowed value as nan/inf.
-            vals.push(x.parse::<Real>().map_err(|_| format!("log line {}: bad number `{x}`", ln + 1))?);
-        }
-        frames.push(Frame { step, pos: vec![], vel: vec![], force: vec![], series: vals });
-    }
-    if frames.is_empty() {
-        return Err("no thermo rows in the log".into());
-    }
-    for d in &dump.frames {
-        if let Some(f) = frames.iter_mut().find(|f| f.step == d.step) {
-            f.pos = d.pos.clone();
-            f.vel = d.vel.clone();
-            f.force = d.force.clone();
-        }
-    }
-    Ok(Trajectory { frames, stopped: None })
 }
 
 /// Largest angular frequency omega_max (rad/s) of the sample's contact network at its

@@ -1,9 +1,9 @@
 //! The study's GPU scheduler: runs go through a device as a stream, not as fixed batches.
 //!
 //! One thread prepares the runs on the CPU cores (deposition, settling, bonding,
-//! relaxation, seating: [`super::runner::start_or_resume`]), [`DEFAULT_GPU_CHUNK`] at a
+//! relaxation, seating: [`super::job::start_or_resume`]), [`DEFAULT_GPU_CHUNK`] at a
 //! time in job order, while the devices run. Each device has one worker that runs its
-//! compressions in **segments** of about [`super::runner::checkpoint_every`] of device time
+//! compressions in **segments** of about [`super::job::checkpoint_every`] of device time
 //! (the first 20,000 steps, each next one sized from the rate of the one before). Between
 //! two segments the worker
 //!
@@ -23,7 +23,7 @@
 //! tests/gpu_emulation.rs), so the result files are those of the CPU and of any other
 //! capacity, chunk or device count.
 
-use super::runner::{write_checkpoint, BatchTiming, Job, OnBatch, OnDone};
+use super::job::{write_checkpoint, BatchTiming, Job, OnBatch, OnDone};
 use crate::protocol::uniaxial::{Compression, RunError};
 use std::collections::VecDeque;
 use std::sync::{Condvar, Mutex};
@@ -120,7 +120,7 @@ struct Held<'j> {
 
 /// Runs `jobs` through `workers.len()` devices as described in the module docs; the job
 /// with `frames` (the Fig. 2 run) runs on the CPU beside them (on cores / 4 threads, 1 to
-/// 4: [`super::runner::run_job_cpu`]). `on_batch` gets each segment's timing (its
+/// 4: [`super::job::run_job_cpu`]). `on_batch` gets each segment's timing (its
 /// compressions, their material particle-steps, the preparation of the chunks it took
 /// up, the device's setup, run and finish, the checkpoints' writing).
 pub fn run_jobs_queued(
@@ -145,7 +145,7 @@ pub fn run_jobs_queued(
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a rayon pool");
             for job in &framed {
                 let t0 = Instant::now();
-                let r = pool.install(|| super::runner::run_job_cpu(job));
+                let r = pool.install(|| super::job::run_job_cpu(job));
                 on_done(job, r, t0.elapsed());
             }
         });
@@ -153,7 +153,7 @@ pub fn run_jobs_queued(
         s.spawn(move || {
             for part in plain.chunks(chunk) {
                 let t0 = Instant::now();
-                let started: Vec<_> = part.par_iter().map(|job| super::runner::start_or_resume(job)).collect();
+                let started: Vec<_> = part.par_iter().map(|job| super::job::start_or_resume(job)).collect();
                 let mut c = Chunk { jobs: Vec::new(), comps: Vec::new(), prep: Duration::ZERO };
                 for (job, r) in part.iter().zip(started) {
                     match r {

@@ -12,6 +12,8 @@
 //!   CUDA: the device queue, [`runner::run_jobs_cuda`]).
 //! * [`device_queue`]: the GPU scheduler: runs stream through each device in segments,
 //!   topped up from the runs prepared on the CPU cores as samples end.
+//! * [`job`]: one run (its deck, frames, checkpoint), the callbacks that store it, one run
+//!   on the CPU: the base of the runner and the device queue.
 //! * [`results`]: `results.csv`, written and read through its record [`results::ResultsRow`].
 //! * [`eforms`]: E three ways (band, the paper's set S, initial tangent) per run and in
 //!   the report.
@@ -29,6 +31,7 @@ pub mod compare;
 pub mod device_queue;
 pub mod eforms;
 pub mod figures;
+pub mod job;
 pub mod quasistatic;
 pub mod regression;
 pub mod report;

@@ -4,8 +4,11 @@
 //! relaxation, seating: [`super::job::start_or_resume`]), [`DEFAULT_GPU_CHUNK`] at a
 //! time in job order, while the devices run. Each device has one worker that runs its
 //! compressions in **segments** of about [`super::job::checkpoint_every`] of device time
-//! (the first 20,000 steps, each next one sized from the rate of the one before). Between
-//! two segments the worker
+//! (the first [`FIRST_SEGMENT_STEPS`] steps, each next one sized by [`segment_steps`] from
+//! the time per sample-step of the one before and the samples it will hold; while the
+//! device is not yet full and chunks are still coming, a segment lasts about one chunk's
+//! preparation, so that the device fills as fast as the CPU prepares). Between two
+//! segments the worker
 //!
 //! 1. hands every run that ended to `on_done` at once (its wall time: its chunk's
 //!    preparation plus the time from its first segment to its last),
@@ -39,6 +42,28 @@ pub const DEFAULT_GPU_CAPACITY: usize = 400;
 /// enough that the first segment starts soon (50 paper samples take about 15 s on 16
 /// cores) and that a device tops up finely.
 pub const DEFAULT_GPU_CHUNK: usize = 50;
+
+/// Steps of a worker's first segment, before any rate is known: about 2 s for 50 paper
+/// samples on an H100.
+pub const FIRST_SEGMENT_STEPS: u64 = 20_000;
+
+/// Steps of the next segment so that it lasts about `target` on the device:
+/// `target / (per_sample_step * samples)`, with `per_sample_step` the device time of one
+/// step of one sample measured on the segment before (seconds), clamped to 1,000 ..
+/// 100,000,000 steps. The time of a step grows less than in proportion to the samples (a
+/// fuller device runs faster per sample), so a segment that gained samples lasts at most
+/// `target`, one that lost samples a little longer. Zero `target`: one step (the caller
+/// pauses at the next record).
+pub fn segment_steps(target: Duration, per_sample_step: f64, samples: usize) -> u64 {
+    if target.is_zero() {
+        return 1;
+    }
+    let per_step = per_sample_step * samples.max(1) as f64;
+    if !(per_step.is_finite() && per_step > 0.0) {
+        return FIRST_SEGMENT_STEPS;
+    }
+    ((target.as_secs_f64() / per_step) as u64).clamp(1_000, 100_000_000)
+}
 
 /// One segment on worker `w`: the compressions (in order), each paused
 /// at its last record within `pause_after` steps when that is `Some` (the device's
@@ -90,6 +115,12 @@ impl<'j> Queue<'j> {
     fn close(&self) {
         self.state.lock().unwrap_or_else(|e| e.into_inner()).1 = true;
         self.changed.notify_all();
+    }
+
+    /// Whether more chunks may come: one is queued, or the preparing thread goes on.
+    fn more_coming(&self) -> bool {
+        let g = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        !g.0.is_empty() || !g.1
     }
 
     /// The next chunk; with `wait`, blocks until there is one or the queue is closed.
@@ -188,13 +219,17 @@ fn work<'j>(
     engine: &SegmentEngine,
 ) {
     let mut held: Vec<Held<'j>> = Vec::new();
-    let mut segment: u64 = if every.is_zero() { 1 } else { 20_000 };
+    // Device seconds per step of one sample, from the last segment (None before the first).
+    let mut per_sample_step: Option<f64> = None;
+    // How long the last chunk took to prepare: the time until the next one is likely ready.
+    let mut last_prep = every;
     loop {
         // Top up: wait only when nothing is held.
         let mut prep = Duration::ZERO;
         while held.len() < capacity {
             let Some(c) = queue.pop(held.is_empty()) else { break };
             prep += c.prep;
+            last_prep = c.prep;
             let since = Instant::now();
             for (job, (comp, resumed)) in c.jobs.into_iter().zip(c.comps) {
                 held.push(Held { job, comp, resumed, since, prep: c.prep });
@@ -204,6 +239,14 @@ fn work<'j>(
             return;
         }
         let samples = held.len();
+        // Not yet full and chunks still coming: come back for them after about one chunk's
+        // preparation instead of a whole checkpoint interval.
+        let target = if samples < capacity && queue.more_coming() { every.min(last_prep) } else { every };
+        let segment = match per_sample_step {
+            _ if every.is_zero() => 1,
+            None => FIRST_SEGMENT_STEPS,
+            Some(t) => segment_steps(target, t, samples),
+        };
         let mut meta = Vec::with_capacity(samples);
         let mut comps = Vec::with_capacity(samples);
         for h in held.drain(..) {
@@ -252,9 +295,8 @@ fn work<'j>(
             }
         }
         timing.checkpoint_s = t_ck.elapsed().as_secs_f64();
-        if !every.is_zero() && timing.run_s > 0.0 {
-            let per_step = timing.run_s / segment as f64;
-            segment = ((every.as_secs_f64() / per_step) as u64).clamp(1_000, 100_000_000);
+        if timing.run_s > 0.0 {
+            per_sample_step = Some(timing.run_s / (segment as f64 * samples as f64));
         }
         on_batch(timing);
     }
@@ -263,4 +305,30 @@ fn work<'j>(
 /// Material particles of a compression (the count of particle-steps excludes the walls).
 fn material_particles(c: &Compression) -> u64 {
     c.system.particles.group.iter().filter(|&&g| g == crate::particles::Group::Material).count() as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_segment_is_sized_for_the_samples_it_will_hold() {
+        let t = Duration::from_secs(120);
+        // 84 us per step for 50 samples: 1.68 us per sample-step.
+        let per = 84e-6 / 50.0;
+        assert_eq!(segment_steps(t, per, 50), (120.0 / 84e-6) as u64);
+        // Eight times the samples, an eighth of the steps (the same device time if the
+        // step's cost grew in proportion; less when a fuller device runs faster).
+        let full = segment_steps(t, per, 400);
+        assert!((full as f64 - 120.0 / (8.0 * 84e-6)).abs() <= 1.0, "{full}");
+    }
+
+    #[test]
+    fn segment_sizes_are_clamped_and_zero_means_one_step() {
+        assert_eq!(segment_steps(Duration::ZERO, 1e-6, 10), 1);
+        assert_eq!(segment_steps(Duration::from_secs(1), 1.0, 10), 1_000);
+        assert_eq!(segment_steps(Duration::from_secs(1_000_000), 1e-12, 1), 100_000_000);
+        assert_eq!(segment_steps(Duration::from_secs(1), f64::NAN, 1), FIRST_SEGMENT_STEPS);
+        assert_eq!(segment_steps(Duration::from_secs(1), 0.0, 1), FIRST_SEGMENT_STEPS);
+    }
 }

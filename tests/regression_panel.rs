@@ -250,7 +250,11 @@ fn panel_loo_of_a_log_model_equals_brute_force() {
         let z: Vec<f64> = rest.iter().map(|r| (r.sigma_c_pa / 1e6).ln()).collect();
         let g = ols("z", &names, &cols, &z, 1).unwrap();
         let pred = g.coefficients[0].estimate
-            + kept.iter().zip(&g.coefficients[1..]).map(|(t, c)| c.estimate * t.eval(reps[i])).sum::<f64>();
+            + kept
+                .iter()
+                .zip(&g.coefficients[1..])
+                .map(|(t, c)| c.estimate * t.eval(|a| reps[i].value(a)))
+                .sum::<f64>();
         let y = sel.combos[i].mean;
         sum += ((y - pred.exp()) / y).abs();
     }

@@ -97,7 +97,7 @@ pub fn estimable(terms: &[Term], rows: &[&RunRow]) -> (Vec<Term>, Vec<(String, S
 /// The names and columns of the design matrix (without the intercept) of `terms` on `rows`.
 pub fn design(terms: &[Term], rows: &[&RunRow]) -> (Vec<String>, Vec<Vec<f64>>) {
     let names = terms.iter().map(|t| t.text.clone()).collect();
-    let cols = terms.iter().map(|t| rows.iter().map(|r| t.eval(r)).collect()).collect();
+    let cols = terms.iter().map(|t| rows.iter().map(|r| t.eval(|a| r.value(a))).collect()).collect();
     (names, cols)
 }
 

@@ -286,7 +286,7 @@ fn fit_and_measure(
     f.dropped = dropped;
     let predict = |r: &RunRow| -> f64 {
         let b = &f.coefficients;
-        back(b[0].estimate + kept.iter().zip(&b[1..]).map(|(t, c)| c.estimate * t.eval(r)).sum::<f64>())
+        back(b[0].estimate + kept.iter().zip(&b[1..]).map(|(t, c)| c.estimate * t.eval(|a| r.value(a))).sum::<f64>())
     };
     let yhat_combo: Vec<f64> = sel.combos.iter().map(|c| predict(c.rep)).collect();
     let mape_runs = mape(sel.y.iter().zip(&sel.combo_of).map(|(&y, &c)| (y, yhat_combo[c])));

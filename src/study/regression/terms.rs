@@ -3,8 +3,6 @@
 //! `d_crit*k_t`, `k_t*mu^2`, `ln(d_crit)`, `d_crit*k_t*mu`. Whitespace around `*` is
 //! allowed. The intercept is implicit in every model.
 
-use super::super::store::RunRow;
-
 /// What a term may be, for error messages.
 pub const TERM_GRAMMAR: &str =
     "an axis name, `name^2`, `ln(name)`, or a product of those joined by `*` (e.g. `d_crit*k_t`, `k_t*mu^2`)";
@@ -87,9 +85,10 @@ impl Term {
         Ok(Term { text: text.to_string(), factors })
     }
 
-    /// Its value for a run (NaN where the run lacks an axis).
-    pub fn eval(&self, row: &RunRow) -> f64 {
-        self.factors.iter().map(|f| f.eval(row.value(f.axis()))).product()
+    /// Its value where the axes have the values `axis_value` gives (for a run,
+    /// `|a| row.value(a)`, NaN where the run lacks an axis): the product of its factors.
+    pub fn eval(&self, axis_value: impl Fn(&str) -> f64) -> f64 {
+        self.factors.iter().map(|f| f.eval(axis_value(f.axis()))).product()
     }
 }
 
@@ -109,5 +108,18 @@ mod tests {
         for bad in ["", "d_crit*", "ln(mu", "mu^3", "2*mu", "exp(mu)"] {
             assert!(Term::parse(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn a_term_is_the_product_of_its_factors() {
+        let at = |a: &str| match a {
+            "d_crit" => 2.0,
+            "k_t" => 3.0,
+            "mu" => std::f64::consts::E,
+            _ => f64::NAN,
+        };
+        assert_eq!(Term::parse("d_crit*k_t^2").unwrap().eval(at), 18.0);
+        assert_eq!(Term::parse("ln(mu)*d_crit").unwrap().eval(at), 2.0);
+        assert!(Term::parse("phi").unwrap().eval(at).is_nan());
     }
 }

@@ -11,6 +11,7 @@
 //! error measures and says which of them land within a factor 1.5 of it.
 
 mod panel_md;
+mod tables;
 
 use super::figures::{self, Drawn};
 use super::regression::panel::{self, build_panel, DataSet, Panel, PanelFit};
@@ -22,6 +23,7 @@ use crate::output::write_atomic;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
+use tables::f4;
 
 /// The paper's error of its sigma_c regression (%), which it does not define.
 pub const PAPER_REGRESSION_ERROR_PERCENT: f64 = panel::PAPER_ERROR_PERCENT;
@@ -126,45 +128,6 @@ pub fn build(store: &Store) -> Result<Built, String> {
     let report = dir.join("report.md");
     write_atomic(&report, md.as_bytes()).map_err(io(&report))?;
     Ok(Built { rows, status, sigma_c_fit, e_fit, panel, figures: figs, report })
-}
-
-/// The table of a fit's coefficients (term, estimate, standard error, 95 % CI, p), with a
-/// last column of [`super::regression::Coefficient::realizations_for_significance`] when
-/// `realizations`.
-fn coefficient_table(o: &mut String, f: &Fit, realizations: bool) {
-    let (extra_head, extra_rule) =
-        if realizations { (" realizations for a CI excluding 0 |", "---|") } else { ("", "") };
-    let _ =
-        writeln!(o, "| term | estimate | std. error | 95 % CI | p |{extra_head}\n|---|---|---|---|---|{extra_rule}");
-    for c in &f.coefficients {
-        let extra = if realizations {
-            format!(" {} |", c.realizations_for_significance.map(|n| n.to_string()).unwrap_or("-".into()))
-        } else {
-            String::new()
-        };
-        let _ = writeln!(
-            o,
-            "| {} | {} | {} | [{}, {}] | {:.4} |{extra}",
-            c.term,
-            f4(c.estimate),
-            f4(c.std_error),
-            f4(c.ci95.0),
-            f4(c.ci95.1),
-            c.p_value
-        );
-    }
-}
-
-fn f4(x: f64) -> String {
-    if !x.is_finite() {
-        return "n/a".into();
-    }
-    let a = x.abs();
-    if a != 0.0 && !(1e-3..1e5).contains(&a) {
-        format!("{x:.3e}")
-    } else {
-        format!("{x:.4}")
-    }
 }
 
 fn coef_txt(f: &Fit, term: &str) -> String {
@@ -523,7 +486,7 @@ fn report_md(
                     100.0 * f.mean_relative_error,
                     f.t_crit
                 );
-                coefficient_table(&mut o, f, false);
+                tables::coefficient_table(&mut o, f, false);
                 for (t, why) in &f.dropped {
                     let _ = writeln!(o, "\nTerm `{t}` left out: {why}.");
                 }

@@ -140,7 +140,7 @@ pub(super) fn panel_md(o: &mut String, p: &Panel) {
             fit.df,
             fit.r2
         );
-        super::coefficient_table(o, fit, true);
+        super::tables::coefficient_table(o, fit, true);
         for (t, why) in &fit.dropped {
             let _ = writeln!(o, "\nTerm `{t}` left out: {why}.");
         }

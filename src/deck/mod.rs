@@ -7,6 +7,7 @@
 //! so a deck only needs the keys it changes. [`Deck::validate`] refuses bad values before
 //! any work, naming the key, the value and the allowed range.
 
+pub mod error;
 pub mod presets;
 pub mod validate;
 
@@ -17,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::fmt;
 
-pub use validate::DeckError;
+pub use error::DeckError;
 
 /// The deck format version this build reads.
 pub const DECK_VERSION: u32 = 1;
@@ -568,6 +569,14 @@ impl fmt::Display for Deck {
     }
 }
 
+/// What to write for a missing key, where there is one obvious value.
+fn missing_key_hint(key: &str) -> String {
+    match key {
+        "version" => format!(" (a deck starts with `version = {}`, the format this bdem reads)", DECK_VERSION),
+        _ => String::new(),
+    }
+}
+
 /// The error for a deck that does not fit the schema: `path` is serde's dotted path of
 /// the offending value (`.` for the top level), `message` serde's text, put in the deck's
 /// words (no Rust types: "a non-negative integer", "a number", "true or false", ...).
@@ -575,7 +584,8 @@ fn schema_error(path: &str, message: &str) -> DeckError {
     let top = path == "." || path.is_empty();
     if let Some(field) = message.strip_prefix("missing field `").and_then(|m| m.strip_suffix('`')) {
         let key = if top { field.to_string() } else { format!("{path}.{field}") };
-        return DeckError::MissingKey { key };
+        let hint = missing_key_hint(&key);
+        return DeckError::MissingKey { key, hint };
     }
     // toml's words for a number or a boolean given to a key that takes a name.
     let message = match message {

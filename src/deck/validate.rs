@@ -1,5 +1,6 @@
 //! Deck validation: every refusal names the key, the value and the allowed range.
 
+use super::error::DeckError;
 use super::Deck;
 use crate::math::Real;
 use std::f64::consts::PI;
@@ -7,78 +8,6 @@ use std::f64::consts::PI;
 /// Densest packing fraction assumed when checking that N particles fit in the box
 /// (hexagonal packing of equal discs is 0.907; a random polydisperse packing is lower).
 pub const MAX_PACKING_FRACTION: Real = 0.9;
-
-/// Why a deck was refused.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum DeckError {
-    /// Not valid TOML.
-    #[error("deck is not valid TOML: {0}")]
-    Syntax(String),
-    /// Valid TOML with an unknown key or a value of the wrong type.
-    #[error("deck key `{key}`: {message}")]
-    Schema {
-        /// Dotted path of the offending key (may be the enclosing section for an unknown key).
-        key: String,
-        /// What is wrong.
-        message: String,
-    },
-    /// A required key is missing (today only `version`).
-    #[error("the deck has no `{key}` key{}", missing_key_hint(key))]
-    MissingKey {
-        /// Dotted key.
-        key: String,
-    },
-    /// Valid TOML whose top level does not fit the schema (an unknown section or key).
-    #[error("deck: {message}")]
-    TopLevel {
-        /// What is wrong.
-        message: String,
-    },
-    /// A value out of its range.
-    #[error("deck key `{key}` = {value} is out of range: allowed {allowed}")]
-    Range {
-        /// Dotted key.
-        key: String,
-        /// The value as given.
-        value: String,
-        /// The allowed range.
-        allowed: String,
-    },
-    /// A malformed `--set`.
-    #[error("--set {spec}: {message}")]
-    Override {
-        /// The override as given.
-        spec: String,
-        /// What is wrong.
-        message: String,
-    },
-    /// The configured time step exceeds the bound of docs/model.md §4.
-    #[error(
-        "deck key `{key}` gives a time step tau = {dt:.4e} s above the stability bound {bound:.4e} s; {explain}. \
-         Lower it, or pass --allow-unstable-dt to run anyway"
-    )]
-    UnstableTimeStep {
-        /// `time.dt_s` or `time.fraction_of_bound`.
-        key: String,
-        /// The time step (s).
-        dt: Real,
-        /// The bound (s).
-        bound: Real,
-        /// How the bound was computed.
-        explain: String,
-    },
-    /// Several problems at once.
-    #[error("{}", .0.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("\n"))]
-    Many(Vec<DeckError>),
-}
-
-/// What to write for a missing key, where there is one obvious value.
-fn missing_key_hint(key: &str) -> String {
-    match key {
-        "version" => format!(" (a deck starts with `version = {}`, the format this bdem reads)", super::DECK_VERSION),
-        _ => String::new(),
-    }
-}
 
 struct Checker {
     errors: Vec<DeckError>,

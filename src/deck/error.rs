@@ -1,0 +1,71 @@
+//! Why a deck was refused: one error type for parsing, overrides and validation, each
+//! naming the key, the value and what is allowed.
+
+use crate::math::Real;
+
+/// Why a deck was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DeckError {
+    /// Not valid TOML.
+    #[error("deck is not valid TOML: {0}")]
+    Syntax(String),
+    /// Valid TOML with an unknown key or a value of the wrong type.
+    #[error("deck key `{key}`: {message}")]
+    Schema {
+        /// Dotted path of the offending key (may be the enclosing section for an unknown key).
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A required key is missing (today only `version`).
+    #[error("the deck has no `{key}` key{hint}")]
+    MissingKey {
+        /// Dotted key.
+        key: String,
+        /// What to write, where there is one obvious value (with its leading space), else
+        /// empty.
+        hint: String,
+    },
+    /// Valid TOML whose top level does not fit the schema (an unknown section or key).
+    #[error("deck: {message}")]
+    TopLevel {
+        /// What is wrong.
+        message: String,
+    },
+    /// A value out of its range.
+    #[error("deck key `{key}` = {value} is out of range: allowed {allowed}")]
+    Range {
+        /// Dotted key.
+        key: String,
+        /// The value as given.
+        value: String,
+        /// The allowed range.
+        allowed: String,
+    },
+    /// A malformed `--set`.
+    #[error("--set {spec}: {message}")]
+    Override {
+        /// The override as given.
+        spec: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The configured time step exceeds the bound of docs/model.md §4.
+    #[error(
+        "deck key `{key}` gives a time step tau = {dt:.4e} s above the stability bound {bound:.4e} s; {explain}. \
+         Lower it, or pass --allow-unstable-dt to run anyway"
+    )]
+    UnstableTimeStep {
+        /// `time.dt_s` or `time.fraction_of_bound`.
+        key: String,
+        /// The time step (s).
+        dt: Real,
+        /// The bound (s).
+        bound: Real,
+        /// How the bound was computed.
+        explain: String,
+    },
+    /// Several problems at once.
+    #[error("{}", .0.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("\n"))]
+    Many(Vec<DeckError>),
+}

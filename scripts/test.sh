@@ -3,7 +3,8 @@
 # First the API documentation, with every rustdoc warning an error (broken intra-doc
 # links, stray HTML in doc comments); src/lib.rs denies public items without a doc.
 #
-# Then the tests. A test that finds no CUDA device, no NVRTC or no peer code passes
+# Then the tests. The checks against closed forms are kept in target/closed-forms.csv.
+# A test that finds no CUDA device, no NVRTC or no peer code passes
 # without checking anything; it appends `SKIPPED <binary>::<test>: <reason>` to the file
 # named by BDEM_SKIP_LOG (tests/common/skip.rs), and the last line printed here counts
 # them: "N of M passed tests only skipped: <reason> (<tests>); ...", or "none of M passed
@@ -23,9 +24,17 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 export BDEM_SKIP_LOG="$work/skipped.log"
 : >"$BDEM_SKIP_LOG"
+# The checks against closed forms (tests/common/tol.rs closed_form) record themselves here;
+# kept as target/closed-forms.csv for `bdem validate --closed-forms` (VERIFICATION.md).
+export BDEM_CLOSED_FORMS="$work/closed-forms.csv"
+: >"$BDEM_CLOSED_FORMS"
 status=0
 # stdout through tee for the "test result:" lines; stderr (cargo's own lines) untouched.
 cargo test --release --locked "$@" | tee "$work/stdout.log" || status=$?
+
+mkdir -p target && cp "$BDEM_CLOSED_FORMS" target/closed-forms.csv
+echo "closed forms: $(sort -u target/closed-forms.csv | wc -l) checks recorded in target/closed-forms.csv" \
+    "(bdem validate --closed-forms target/closed-forms.csv writes them into VERIFICATION.md)"
 
 passed="$(awk '/^test result:/ { for (i = 1; i < NF; i++) if ($(i + 1) ~ /^passed;?$/) n += $i } END { print n + 0 }' \
     "$work/stdout.log")"

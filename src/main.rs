@@ -65,9 +65,14 @@ enum Command {
 struct ValidateArgs {
     #[command(subcommand)]
     peer: Option<PeerCommand>,
-    /// Report folder (each peer writes into DIR/<peer>/).
+    /// Report folder (each peer writes into DIR/<peer>/; DIR/VERIFICATION.md records every
+    /// check of the run).
     #[arg(long, global = true, value_name = "DIR", default_value = "out/validate")]
     report: PathBuf,
+    /// The closed-form table the test suite writes (`scripts/test.sh`, BDEM_CLOSED_FORMS), to
+    /// include in VERIFICATION.md.
+    #[arg(long, global = true, value_name = "FILE")]
+    closed_forms: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -601,7 +606,13 @@ impl<'a> From<&'a YadeArgs> for PeerArgs<'a> {
 }
 
 /// `bdem validate <peer>`: Ok(true) when every check passed.
-fn cmd_validate_peer(peer: &dyn bdem::validate::peer::Peer, a: PeerArgs, report: &std::path::Path) -> Result<bool> {
+/// One peer's validation: the report folder DIR/<peer>/, the table on stdout; whether
+/// every check held, and the peer's part of VERIFICATION.md.
+fn cmd_validate_peer(
+    peer: &dyn bdem::validate::peer::Peer,
+    a: PeerArgs,
+    report: &std::path::Path,
+) -> Result<(bool, bdem::validate::PeerRecord)> {
     use bdem::validate as v;
     let cases = v::load_cases(a.cases_dir, a.cases)?;
     let dir = report.join(peer.subcommand());
@@ -632,7 +643,8 @@ fn cmd_validate_peer(peer: &dyn bdem::validate::peer::Peer, a: PeerArgs, report:
     };
     let text = v::report::write_summary(&dir, &results, peer.name(), &v::report_header(&peer_line))?;
     print!("{text}");
-    Ok(results.iter().all(|r| r.passed()))
+    let record = v::PeerRecord::new(peer.name(), &peer_line, a.cases_dir, &results);
+    Ok((results.iter().all(|r| r.passed()), record))
 }
 
 fn cmd_validate(a: ValidateArgs) -> Result<()> {
@@ -640,17 +652,27 @@ fn cmd_validate(a: ValidateArgs) -> Result<()> {
         liggghts::{self, Liggghts},
         yade::Yade,
     };
-    let ok = match &a.peer {
-        Some(PeerCommand::Liggghts(l)) => cmd_validate_peer(&Liggghts, l.into(), &a.report)?,
-        Some(PeerCommand::Yade(y)) => cmd_validate_peer(&Yade, y.into(), &a.report)?,
+    // Read first: a bad table is refused before any peer runs.
+    let closed = match &a.closed_forms {
+        Some(p) => bdem::validate::read_closed_forms(p)?,
+        None => Vec::new(),
+    };
+    let parts = match &a.peer {
+        Some(PeerCommand::Liggghts(l)) => vec![cmd_validate_peer(&Liggghts, l.into(), &a.report)?],
+        Some(PeerCommand::Yade(y)) => vec![cmd_validate_peer(&Yade, y.into(), &a.report)?],
         // Every peer bdem knows (LIGGGHTS, then YADE), each with all its cases.
         None => {
             let all = LiggghtsArgs { cases_dir: liggghts::CASES_DIR.into(), ..Default::default() };
-            let lig = cmd_validate_peer(&Liggghts, (&all).into(), &a.report)?;
-            let yade = cmd_validate_peer(&Yade, (&YadeArgs::default()).into(), &a.report)?;
-            lig && yade
+            vec![
+                cmd_validate_peer(&Liggghts, (&all).into(), &a.report)?,
+                cmd_validate_peer(&Yade, (&YadeArgs::default()).into(), &a.report)?,
+            ]
         }
     };
+    let ok = parts.iter().all(|(ok, _)| *ok) && closed.iter().all(|c| c.pass());
+    let records: Vec<_> = parts.into_iter().map(|(_, r)| r).collect();
+    bdem::validate::write_verification(&a.report, &records, &closed)?;
+    eprintln!("verification record: {}", a.report.join(bdem::validate::VERIFICATION_FILE).display());
     if !ok {
         std::process::exit(1);
     }

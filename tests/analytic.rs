@@ -8,7 +8,7 @@ use bdem::law::{evaluate_pair, BreakMode, PairState, RotationRule};
 use bdem::math::{Real, Vec2};
 use bdem::particles::{sphere_mass, Motion};
 use bdem::timestep::{TimeStepBound, PAIR_STABILITY_MULTIPLE};
-use common::tol::{assert_rel, rel_to_expected};
+use common::tol::{assert_rel, closed_form, rel_to_expected};
 use common::*;
 use std::f64::consts::PI;
 
@@ -65,7 +65,7 @@ fn normal_oscillation_period_and_bounded_energy() {
     }
     assert!(crossings.len() > 51, "only {} crossings", crossings.len());
     let t_meas = (crossings[50] - crossings[0]) / 50.0;
-    assert_rel(t_meas, t_expect, 1e-3, "period against the closed form");
+    closed_form(t_meas, t_expect, 1e-3, "period of the bonded pair, T = 2 pi sqrt(m_eff / k_r)");
     let max_dev = dev.iter().cloned().fold(0.0, Real::max);
     assert!(max_dev < 1e-4, "energy deviation {max_dev:e}");
     let first = dev[..n / 10].iter().cloned().fold(0.0, Real::max);
@@ -250,10 +250,10 @@ fn orbit_through_the_engine_keeps_the_norm() {
     }
     let xi = s.neighbors.pairs[0].state.xi.norm();
     let expect = n_steps as Real * r * theta.sin();
-    assert_rel(xi, expect, 1e-9, "|xi|");
+    closed_form(xi, expect, 1e-9, "|xi| after the orbit through the engine");
     let p = &s.particles;
     let n = (p.pos[1] - p.pos[0]) / (p.pos[1] - p.pos[0]).norm();
-    assert_rel(p.contact_force[1].dot(n.perp()).abs(), K * expect, 1e-9, "|f_t| against k_t |xi|");
+    closed_form(p.contact_force[1].dot(n.perp()).abs(), K * expect, 1e-9, "|f_t| = k_t |xi| after the orbit");
     assert_eq!(p.motion[1], Motion::Prescribed);
 }
 
@@ -308,5 +308,5 @@ fn damping_reaches_terminal_velocity() {
     let steps = (40.0 * m / c / tau) as u64;
     s.run(steps).unwrap();
     let v_term = -m * 9.81 / c;
-    assert_rel(s.particles.vel[0].y, v_term, 1e-9, "v against the terminal velocity");
+    closed_form(s.particles.vel[0].y, v_term, 1e-9, "terminal velocity under viscous damping");
 }

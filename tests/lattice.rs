@@ -19,7 +19,7 @@ mod common;
 use bdem::damping::{Damping, DampingModel};
 use bdem::math::{Real, Vec2};
 use bdem::particles::ParticleSpec;
-use common::tol::{assert_rel, rel_to_expected};
+use common::tol::{closed_form, rel_to_expected};
 use common::*;
 
 /// Uniaxial strain eps_yy = -1e-4 (compression) imposed on the outer ring of a 24 x 24
@@ -35,7 +35,7 @@ fn hexagonal_lattice_modulus_and_poisson_ratio() {
             "k_t/k_n = {kt_ratio}: E = {e:e} (closed form {e_cf:e}, rel. error {:e}), nu = {nu} (closed form {nu_cf})",
             rel_to_expected(e, e_cf)
         );
-        assert_rel(e, e_cf, 0.01, format_args!("k_t/k_n = {kt_ratio}: E against the closed form"));
+        closed_form(e, e_cf, 0.01, &format!("hexagonal lattice E, k_t/k_n = {kt_ratio}"));
         // 1 % of the closed form, of at least 0.05 (nu_cf may be near 0).
         assert!(
             approx::abs_diff_eq!(nu, nu_cf, epsilon = 0.01 * nu_cf.abs().max(0.05)),

@@ -162,6 +162,55 @@ fn cli_compares_against_the_references_and_writes_the_report() {
         assert!(case.join(f).metadata().unwrap().len() > 0, "head_on/{f}");
     }
     assert!(dir.join("orbit/tangential_force_rules.png").is_file());
+    // The verification record: both cases with their files' sha256, every check of the
+    // table, and the counts.
+    let rec = std::fs::read_to_string(rep.join("VERIFICATION.md")).unwrap();
+    let head_on = std::fs::read(root().join("validation/cases/liggghts/head_on.toml")).unwrap();
+    assert!(rec.contains(&format!("| `head_on` | `{}` |", bdem::validate::sha256_hex(&head_on))), "{rec}");
+    assert!(rec.contains("stored LIGGGHTS outputs in"), "{rec}");
+    let table = std::fs::read_to_string(dir.join("report.txt")).unwrap();
+    let checks = table.lines().filter(|l| l.starts_with("head_on ") || l.starts_with("orbit ")).count();
+    let rows = rec.lines().filter(|l| l.starts_with("| `head_on` | ") || l.starts_with("| `orbit` | ")).count();
+    assert_eq!(rows, checks + 2, "a row per check and per case file:\n{rec}");
+    assert!(rec.contains("| LIGGGHTS |"), "{rec}");
+}
+
+/// `--closed-forms FILE` adds the test suite's closed-form checks to VERIFICATION.md, and
+/// one that failed makes the run fail; a malformed table is refused before any case runs.
+#[test]
+fn closed_forms_join_the_verification_record() {
+    let d = tempfile::tempdir().unwrap();
+    let rep = d.path().join("rep");
+    let cf = d.path().join("closed-forms.csv");
+    let run = |cf_text: &str| {
+        std::fs::write(&cf, cf_text).unwrap();
+        bdem(
+            &[
+                "validate",
+                "--closed-forms",
+                cf.to_str().unwrap(),
+                "--report",
+                rep.to_str().unwrap(),
+                "liggghts",
+                "head_on",
+                "--references",
+                REFERENCES_DIR,
+            ],
+            &[],
+        )
+    };
+    let o = run("\"analytic::period\",\"period, T = 2 pi sqrt(m / k)\",1.0001e0,1e0,1e-4,1e-3\n");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rec = std::fs::read_to_string(rep.join("VERIFICATION.md")).unwrap();
+    assert!(rec.contains("| closed forms | 1 | 1 |"), "{rec}");
+    assert!(rec.contains("| `analytic::period` | period, T = 2 pi sqrt(m / k) |"), "{rec}");
+    let o = run("\"analytic::period\",\"period\",1.1e0,1e0,1e-1,1e-3\n");
+    assert!(!o.status.success(), "a failed closed form fails the run");
+    let rec = std::fs::read_to_string(rep.join("VERIFICATION.md")).unwrap();
+    assert!(rec.contains("| closed forms | 1 | 0 |"), "{rec}");
+    let o = run("not,a,closed,form\n");
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("line 1"), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 /// A missing LIGGGHTS binary is a clear error (exit 2, the install hint), never a skip;

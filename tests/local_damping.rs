@@ -5,7 +5,7 @@ mod common;
 use bdem::damping::{Damping, DampingModel};
 use bdem::math::{Real, Vec2};
 use bdem::timestep::TimeStepBound;
-use common::tol::assert_rel;
+use common::tol::{assert_rel, closed_form, rel_to_expected};
 use common::*;
 
 fn local(alpha: Real) -> Damping {
@@ -28,7 +28,7 @@ fn constant_force_from_rest_accelerates_at_one_minus_alpha() {
     s.run(n).unwrap();
     let want = (1.0 - alpha) * g * n as Real * tau + alpha * g * tau / 2.0;
     let v = s.particles.vel[0];
-    assert_rel(v.y, want, 1e-12, "v_y against the closed form");
+    closed_form(v.y, want, 1e-12, "local damping: v_y of a driven particle");
     assert_eq!(v.x, 0.0);
 }
 
@@ -70,6 +70,24 @@ fn oscillator_amplitude_falls_by_the_closed_form_factor_per_half_cycle() {
             assert!(w[1] * w[0] < 0.0, "extrema alternate sides: {extrema:?}");
             assert_rel(ratio, want, 1e-5, format_args!("alpha {alpha}: half-cycle ratio ({extrema:?})"));
         }
+        // The record: the half-cycle ratio farthest from the closed form.
+        let worst =
+            ratios.iter().copied().fold(
+                want,
+                |w, r| {
+                    if rel_to_expected(r, want) > rel_to_expected(w, want) {
+                        r
+                    } else {
+                        w
+                    }
+                },
+            );
+        closed_form(
+            worst,
+            want,
+            1e-5,
+            &format!("local damping, alpha {alpha}: half-cycle ratio sqrt((1 - alpha) / (1 + alpha)), worst"),
+        );
     }
 }
 

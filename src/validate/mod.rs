@@ -32,6 +32,7 @@ pub mod sample;
 pub mod setup;
 pub mod stability;
 pub mod trajectory;
+pub mod verification;
 pub mod yade_sample;
 
 pub use driver::{compare_stored, load_cases, validate_live, write_references};
@@ -40,3 +41,4 @@ pub use references::{sha256_hex, utc_now, verify_provenance, PeerInfo, Provenanc
 pub use report::report_header;
 pub use result::{find_check, CaseResult};
 pub use trajectory::{Frame, Trajectory};
+pub use verification::{read_closed_forms, write_verification, ClosedForm, PeerRecord, VERIFICATION_FILE};

@@ -24,6 +24,12 @@
 //! (the largest difference over a run, divided by the series' largest value) is compared
 //! with its bound directly, `assert!(worst <= tol)`, and the test's doc says its scale.
 //!
+//! A check against a closed form that belongs in the verification record (the headline
+//! value of an analytic test, not every step of a loop) goes through [`closed_form`]: the
+//! same assertion as [`assert_rel`], and with `BDEM_CLOSED_FORMS` set (scripts/test.sh
+//! sets it) one line appended to that file for `bdem validate --closed-forms`
+//! (src/validate/verification.rs).
+//!
 //! Included with `mod common;` (as `common::tol`) or `#[path = "common/tol.rs"] mod tol;`.
 #![allow(dead_code)]
 
@@ -62,4 +68,36 @@ pub fn assert_rel(actual: f64, expected: f64, tol: f64, what: impl Display) {
         "{what}: {actual:e} vs expected {expected:e}: |actual - expected| / |expected| = {:e} > {tol:e}",
         rel_to_expected(actual, expected)
     );
+}
+
+/// [`assert_rel`] of bdem's `actual` against the closed form's `expected`, recorded: with
+/// `BDEM_CLOSED_FORMS` naming a file, appends `test,quantity,bdem,closed_form,error,
+/// tolerance` to it (CSV, one line per call, `test` = `<test binary>::<test>`), the table
+/// VERIFICATION.md's "Against closed forms" is made of. The line is written before the
+/// assertion, so a failing check is recorded too.
+#[track_caller]
+pub fn closed_form(actual: f64, expected: f64, tol: f64, what: &str) {
+    if let Some(path) = std::env::var_os("BDEM_CLOSED_FORMS") {
+        use std::io::Write;
+        let thread = std::thread::current();
+        let test = match thread.name() {
+            Some(n) if n != "main" => n.to_string(),
+            _ => format!("{}", std::panic::Location::caller()),
+        };
+        let quote = |s: &str| format!("\"{}\"", s.replace('"', "\"\""));
+        let line = format!(
+            "{},{},{:e},{:e},{:e},{:e}\n",
+            quote(&format!("{}::{test}", env!("CARGO_CRATE_NAME"))),
+            quote(what),
+            actual,
+            expected,
+            rel_to_expected(actual, expected),
+            tol
+        );
+        // One write of one short line to a file opened for appending: the lines of tests
+        // running in parallel (threads, test binaries) do not interleave.
+        let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&path).expect("BDEM_CLOSED_FORMS file");
+        f.write_all(line.as_bytes()).expect("write BDEM_CLOSED_FORMS");
+    }
+    assert_rel(actual, expected, tol, what);
 }

@@ -31,6 +31,14 @@ export BDEM_CLOSED_FORMS="$work/closed-forms.csv"
 status=0
 # stdout through tee for the "test result:" lines; stderr (cargo's own lines) untouched.
 cargo test --release --locked "$@" | tee "$work/stdout.log" || status=$?
+# The Python package (python/): the wheel built and installed into target/pyenv, its
+# pytest suite against the binary just tested (BDEM_SKIP_PYTHON=1 leaves it out, e.g. with
+# a test filter). Its "N passed" line joins the count below.
+if [[ -z "${BDEM_SKIP_PYTHON:-}" ]]; then
+    bash scripts/python-test.sh 2>&1 | tee "$work/python.log" || status=$?
+    awk '/ passed/ { for (i = 1; i < NF; i++) if ($(i + 1) ~ /^passed/) print "test result: ok. " $i " passed; (python)" }' \
+        "$work/python.log" >>"$work/stdout.log"
+fi
 
 mkdir -p target && cp "$BDEM_CLOSED_FORMS" target/closed-forms.csv
 echo "closed forms: $(sort -u target/closed-forms.csv | wc -l) checks recorded in target/closed-forms.csv" \

@@ -46,7 +46,7 @@
 //! not fuse, so `kernels/law.cuh` rounds like the Rust law (Rust never contracts either).
 //! `/` and `sqrt` of doubles are correctly rounded on both sides.
 
-use super::{KernelPairOutcome, PairInput};
+use super::layout::{KernelPairOutcome, PairInput};
 use crate::law::{ContactParams, PairState};
 use cudarc::driver::{CudaContext, CudaFunction, CudaStream, DeviceRepr, LaunchConfig, PushKernelArg, ValidAsZeroBits};
 use sha2::{Digest, Sha256};

@@ -499,7 +499,7 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
         if b == 0 {
             bail!("--gpu-batch 0 is out of range: allowed 1 or more samples");
         }
-        gpu_rows.push(bdem::backend::gpu_bench::time_batch(&base_c, b, a.gpu_steps).map_err(anyhow::Error::msg)?);
+        gpu_rows.push(bdem::backend::gpu_bench::time_batch(&base_c, b, a.gpu_steps)?);
     }
     let bpp = engine_bytes_per_particle(&base);
     let rss = peak_rss_bytes();

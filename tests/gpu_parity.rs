@@ -246,7 +246,7 @@ fn gpu_or_skip() -> bool {
             if std::env::var("BDEM_REQUIRE_GPU").is_ok_and(|v| v == "1") {
                 panic!("BDEM_REQUIRE_GPU=1 but no usable CUDA device:\n{e}");
             }
-            println!("no CUDA device: {}", e.lines().next().unwrap_or("").trim_end_matches(':'));
+            println!("no CUDA device: {}", e.to_string().lines().next().unwrap_or("").trim_end_matches(':'));
             skip::skip("no CUDA device");
             false
         }

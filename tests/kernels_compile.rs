@@ -129,11 +129,12 @@ fn warnings_and_broken_layout_asserts_are_rejected() {
     }
     let warn = "extern \"C\" __global__ void k(int* p) { int unused_variable; p[0] = 1; }";
     let e = cuda::compile_ptx(warn, "compute_90").expect_err("a warning must fail the compilation");
-    assert!(e.to_lowercase().contains("warning"), "{e}");
+    assert!(matches!(e, cuda::CudaError::CompileWarnings { .. }), "{e}");
+    assert!(e.to_string().to_lowercase().contains("warning"), "{e}");
     let bad = "#include \"law.cuh\"\nstatic_assert(sizeof(ContactParams) == 40, \"wrong on purpose\");\n\
                extern \"C\" __global__ void k() {}";
     let e = cuda::compile_ptx(bad, "compute_80").expect_err("a false static_assert must fail");
-    assert!(e.contains("wrong on purpose"), "{e}");
+    assert!(matches!(&e, cuda::CudaError::Compile { log, .. } if log.contains("wrong on purpose")), "{e}");
 }
 
 #[test]

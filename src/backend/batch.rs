@@ -384,18 +384,8 @@ pub struct HostBatch {
     pub events: usize,
 }
 
-/// Why a compression cannot go into a batch.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum BatchError {
-    /// A particle index does not fit the 32-bit indices of the kernels.
-    #[error("the batch has {0} particles or neighbour slots, more than the kernels' 32-bit indices address")]
-    TooLarge(usize),
-    /// A particle has more neighbours than the kernels' slot limit.
-    #[error(
-        "a particle has {0} listed neighbours; the GPU kernels hold at most 56 (BDEM_MAX_SLOTS = 64, less 8 of room)"
-    )]
-    TooManyNeighbours(usize),
-}
+// Declared with the backend's other errors (a leaf module that RunError can name).
+pub use super::error::BatchError;
 
 /// Neighbour slots per particle for lists with at most `max_count` entries: room for the
 /// list to grow by 8 (and at least 24), a multiple of 8.

@@ -36,11 +36,14 @@ use super::batch::{
     STOP_ERROR, STOP_MAX_STEPS, STOP_RUNNING, STOP_SOFTENED,
 };
 use super::cuda;
+use super::error::CudaError;
 use crate::deck::StressSource;
 use crate::law::{BreakMode, PairState};
 use crate::math::{Real, Vec2};
 use crate::protocol::uniaxial::{Compression, Observer, Record, RunError};
-use cudarc::driver::{CudaSlice, CudaStream, DevicePtr, DeviceRepr, LaunchConfig, PushKernelArg, ValidAsZeroBits};
+use cudarc::driver::{
+    CudaSlice, CudaStream, DevicePtr, DeviceRepr, DriverError, LaunchConfig, PushKernelArg, ValidAsZeroBits,
+};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -113,19 +116,23 @@ pub const PAIR_PASS_ENV: &str = "BDEM_GPU_PAIR_PASS";
 
 /// Whether a run uses the pair pass: `opts.pair_pass`, else `BDEM_GPU_PAIR_PASS` (unset,
 /// empty or `1`: yes, the default; `0`: the fused step; anything else is an error naming
-/// the variable, its value and the values allowed).
-pub fn pair_pass(opts: &GpuOptions) -> Result<bool, String> {
+/// the variable, its value and the values allowed: [`CudaError::Setting`]).
+pub fn pair_pass(opts: &GpuOptions) -> Result<bool, CudaError> {
     if let Some(p) = opts.pair_pass {
         return Ok(p);
     }
     parse_pair_pass(std::env::var(PAIR_PASS_ENV).ok().as_deref())
 }
 
-fn parse_pair_pass(v: Option<&str>) -> Result<bool, String> {
+fn parse_pair_pass(v: Option<&str>) -> Result<bool, CudaError> {
     match v.map(str::trim) {
         Some("0") => Ok(false),
         None | Some("") | Some("1") => Ok(true),
-        Some(other) => Err(format!("{PAIR_PASS_ENV} = {other:?}: allowed values are 0 (fused step) and 1 (pair pass)")),
+        Some(other) => Err(CudaError::Setting {
+            variable: PAIR_PASS_ENV,
+            value: other.to_string(),
+            allowed: "0 (fused step) and 1 (pair pass)",
+        }),
     }
 }
 
@@ -201,8 +208,8 @@ pub struct BatchOutcome {
     pub stats: GpuRunStats,
 }
 
-fn derr(what: &'static str) -> impl Fn(cudarc::driver::DriverError) -> String {
-    move |e| format!("{what}: {e}")
+fn derr(call: &'static str) -> impl Fn(DriverError) -> CudaError {
+    move |e| CudaError::driver(call, e)
 }
 
 /// Where a batch's arrays live: on a device ([`OnDevice`], `CudaSlice`) or in host memory
@@ -213,9 +220,9 @@ trait ArrayKind {
     /// An array of `T`.
     type Arr<T>;
     /// An array holding a copy of `v`.
-    fn copy<T: DeviceRepr + Clone>(&self, v: &[T]) -> Result<Self::Arr<T>, String>;
+    fn copy<T: DeviceRepr + Clone>(&self, v: &[T]) -> Result<Self::Arr<T>, CudaError>;
     /// An array of `n` zeros (`T::default()`, all zero bits for every type here).
-    fn zeros<T: DeviceRepr + ValidAsZeroBits + Default + Clone>(&self, n: usize) -> Result<Self::Arr<T>, String>;
+    fn zeros<T: DeviceRepr + ValidAsZeroBits + Default + Clone>(&self, n: usize) -> Result<Self::Arr<T>, CudaError>;
     /// The address the kernels use.
     fn ptr<T>(&self, a: &mut Self::Arr<T>) -> u64;
     /// Size in bytes.
@@ -227,10 +234,10 @@ struct OnDevice<'s>(&'s Arc<CudaStream>);
 
 impl ArrayKind for OnDevice<'_> {
     type Arr<T> = CudaSlice<T>;
-    fn copy<T: DeviceRepr + Clone>(&self, v: &[T]) -> Result<CudaSlice<T>, String> {
+    fn copy<T: DeviceRepr + Clone>(&self, v: &[T]) -> Result<CudaSlice<T>, CudaError> {
         self.0.clone_htod(v).map_err(derr("uploading the batch"))
     }
-    fn zeros<T: DeviceRepr + ValidAsZeroBits + Default + Clone>(&self, n: usize) -> Result<CudaSlice<T>, String> {
+    fn zeros<T: DeviceRepr + ValidAsZeroBits + Default + Clone>(&self, n: usize) -> Result<CudaSlice<T>, CudaError> {
         self.0.alloc_zeros(n).map_err(derr("allocating the batch"))
     }
     fn ptr<T>(&self, a: &mut CudaSlice<T>) -> u64 {
@@ -247,10 +254,10 @@ struct OnHost;
 
 impl ArrayKind for OnHost {
     type Arr<T> = Vec<T>;
-    fn copy<T: DeviceRepr + Clone>(&self, v: &[T]) -> Result<Vec<T>, String> {
+    fn copy<T: DeviceRepr + Clone>(&self, v: &[T]) -> Result<Vec<T>, CudaError> {
         Ok(v.to_vec())
     }
-    fn zeros<T: DeviceRepr + ValidAsZeroBits + Default + Clone>(&self, n: usize) -> Result<Vec<T>, String> {
+    fn zeros<T: DeviceRepr + ValidAsZeroBits + Default + Clone>(&self, n: usize) -> Result<Vec<T>, CudaError> {
         Ok(vec![T::default(); n])
     }
     fn ptr<T>(&self, a: &mut Vec<T>) -> u64 {
@@ -302,7 +309,7 @@ impl<K: ArrayKind> BatchArrays<K> {
     /// The arrays of host batch `b`: its contents, both buffers of the double-buffered
     /// ones from the same values, the rebuild's scratch, the record and event reserves,
     /// and with `pair_pass` the per-slot forces and geometry of the pair pass.
-    fn new(k: &K, b: &HostBatch, pair_pass: bool) -> Result<Self, String> {
+    fn new(k: &K, b: &HostBatch, pair_pass: bool) -> Result<Self, CudaError> {
         let n = b.sample_of.len();
         let slots = b.nb_j.len();
         let one = |v: usize| v.max(1);
@@ -483,7 +490,7 @@ pub struct Readback {
 /// Whether the kernels can run a compression's deck is decided where the backend is
 /// chosen ([`super::for_deck`], [`super::cuda_supports`]), not here: this code reads only
 /// each compression's [`crate::protocol::uniaxial::LoadingPlan`].
-pub fn plan(comps: Vec<Compression>, opts: &GpuOptions) -> Result<BatchPlan, String> {
+pub fn plan(comps: Vec<Compression>, opts: &GpuOptions) -> Result<BatchPlan, CudaError> {
     let pair_pass = pair_pass(opts)?;
     let mut results: Vec<Option<Result<Compression, RunError>>> = Vec::with_capacity(comps.len());
     let mut running: Vec<(usize, Compression, u64, Real)> = Vec::new();
@@ -498,11 +505,10 @@ pub fn plan(comps: Vec<Compression>, opts: &GpuOptions) -> Result<BatchPlan, Str
         // them: the CPU's record steps only if the run starts at one (a fresh compression,
         // or one paused at a record, as `pause_after` and the CPU's checkpoints do).
         if c.steps.compression % c.interval.max(1) != 0 {
-            results.push(Some(Err(RunError::Gpu(format!(
-                "a device run starts at a record step: compression step {} is not a multiple of the record \
-                 interval {}",
-                c.steps.compression, c.interval
-            )))));
+            results.push(Some(Err(RunError::Gpu(CudaError::NotAtRecordStep {
+                step: c.steps.compression,
+                interval: c.interval,
+            }))));
             continue;
         }
         let setup = setup_of(&c, opts);
@@ -520,7 +526,7 @@ pub fn plan(comps: Vec<Compression>, opts: &GpuOptions) -> Result<BatchPlan, Str
         None
     } else {
         let refs: Vec<&Compression> = running.iter().map(|r| &r.1).collect();
-        Some(batch::build(&refs, &setups).map_err(|e| e.to_string())?)
+        Some(batch::build(&refs, &setups)?)
     };
     Ok(BatchPlan { results, running, batch, pair_pass })
 }
@@ -558,7 +564,7 @@ pub fn compress_batch(
     comps: Vec<Compression>,
     opts: &GpuOptions,
     obs: &mut dyn Observer,
-) -> Result<BatchOutcome, String> {
+) -> Result<BatchOutcome, CudaError> {
     assert!(opts.graph_steps >= 2 && opts.graph_steps % 2 == 0, "graph_steps must be even and >= 2");
     let t_setup = Instant::now();
     let mut split = SetupSplit::default();
@@ -575,7 +581,7 @@ pub fn compress_batch(
     // The fused step, or the pair pass's two kernels (one module, loaded once).
     let names: &[&str] = if two_pass { &["bdem_pairs", "bdem_gather"] } else { &["bdem_step"] };
     let mut step_fns = cuda::load_functions_on(opts.device, cuda::STEP_SOURCE, names)?.into_iter();
-    let step_fn = step_fns.next().ok_or("the step module has no kernel")?;
+    let step_fn = step_fns.next().ok_or(CudaError::EmptyModule)?;
     let gather_fn = step_fns.next();
     let maint_fn = cuda::load_function_on(opts.device, cuda::MAINTAIN_SOURCE, "bdem_maintain")?;
     mark(&mut split.load_s);
@@ -608,7 +614,7 @@ pub fn compress_batch(
     };
     let maint_cfg =
         LaunchConfig { grid_dim: (n_samples as u32, 1, 1), block_dim: (MAINT_BLOCK, 1, 1), shared_mem_bytes: 0 };
-    let launch_pair = |par: u32| -> Result<(), String> {
+    let launch_pair = |par: u32| -> Result<(), CudaError> {
         let mut l = stream.launch_builder(&step_fn);
         l.arg(&bp).arg(&par);
         // SAFETY: bdem_step or bdem_pairs (const Batch, unsigned): `bp` holds the addresses
@@ -636,7 +642,7 @@ pub fn compress_batch(
         .end_capture(cudarc::driver::sys::CUgraphInstantiate_flags(0))
         .map_err(derr("instantiating the step graph"))?;
     captured?;
-    let graph = graph.ok_or("the captured step graph is empty")?;
+    let graph = graph.ok_or(CudaError::EmptyGraph)?;
     graph.upload().map_err(derr("uploading the step graph"))?;
     stream.synchronize().map_err(derr("preparing the step graph"))?;
     mark(&mut split.graph_s);
@@ -914,22 +920,13 @@ fn assemble(
             Err(RunError::Unstable { what, last_good: Some(Box::new(c)) })
         }
         STOP_ERROR => Err(RunError::Gpu(match st.error {
-            ERR_NEIGHBOR_CAPACITY => format!(
-                "a particle has {} neighbours, more than the {} slots reserved per particle",
-                st.error_detail, hb.m
-            ),
-            ERR_CELL_CAPACITY => format!(
-                "the sample spread over more than the {} cells reserved (particles far outside the box)",
-                sp.cell_capacity
-            ),
-            ERR_RECORD_CAPACITY => format!("more than the {} records reserved", sp.rec_capacity),
-            ERR_EVENT_CAPACITY => "more break events than bonds".to_string(),
-            e => format!("device error code {e}"),
+            ERR_NEIGHBOR_CAPACITY => CudaError::NeighbourCapacity { neighbours: st.error_detail, slots: hb.m },
+            ERR_CELL_CAPACITY => CudaError::CellCapacity { cells: sp.cell_capacity },
+            ERR_RECORD_CAPACITY => CudaError::RecordCapacity { records: sp.rec_capacity },
+            ERR_EVENT_CAPACITY => CudaError::EventCapacity,
+            e => CudaError::DeviceCode(e),
         })),
-        _ => Err(RunError::Gpu(format!(
-            "the sample was still running after {} steps (the launch budget of the batch)",
-            st.step
-        ))),
+        _ => Err(RunError::Gpu(CudaError::LaunchBudget { steps: st.step })),
     }
 }
 
@@ -946,7 +943,7 @@ mod tests {
         assert_eq!(parse_pair_pass(Some("")), Ok(true));
         assert_eq!(parse_pair_pass(Some("0")), Ok(false));
         assert_eq!(parse_pair_pass(Some(" 1 ")), Ok(true));
-        let e = parse_pair_pass(Some("yes")).unwrap_err();
+        let e = parse_pair_pass(Some("yes")).unwrap_err().to_string();
         assert!(e.contains("BDEM_GPU_PAIR_PASS") && e.contains("\"yes\"") && e.contains("0") && e.contains("1"), "{e}");
         assert_eq!(pair_pass(&GpuOptions { pair_pass: Some(true), ..GpuOptions::default() }), Ok(true));
         assert_eq!(pair_pass(&GpuOptions { pair_pass: Some(false), ..GpuOptions::default() }), Ok(false));

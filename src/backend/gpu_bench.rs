@@ -17,9 +17,10 @@
 //! position and velocity (32 B): about 370 B, so the H100's ~3.3 TB/s bound this kernel at
 //! roughly 9e9 particle-steps/s. [`GpuBenchRow::roofline_fraction`] uses that count.
 
+use super::error::CudaError;
 use super::gpu_batch::{compress_batch, GpuOptions};
 use crate::particles::Group;
-use crate::protocol::uniaxial::{Compression, Quiet};
+use crate::protocol::uniaxial::{Compression, Quiet, RunError};
 use serde::Serialize;
 
 /// Bytes moved per particle-step by `bdem_step` (see the module docs).
@@ -62,13 +63,24 @@ pub struct GpuBenchRow {
     pub roofline_fraction: f64,
 }
 
+/// Why a GPU benchmark row could not be measured.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuBenchError {
+    /// The device run failed as a whole.
+    #[error(transparent)]
+    Device(#[from] CudaError),
+    /// One of the batch's samples failed (its error is part of the message).
+    #[error("a benchmark sample failed: {0}")]
+    Sample(RunError),
+}
+
 /// Times `steps` GPU steps of `samples` copies of the started compression `base`.
-pub fn time_batch(base: &Compression, samples: usize, steps: u64) -> Result<GpuBenchRow, String> {
+pub fn time_batch(base: &Compression, samples: usize, steps: u64) -> Result<GpuBenchRow, GpuBenchError> {
     let comps: Vec<Compression> = (0..samples).map(|_| base.clone()).collect();
     let opts = GpuOptions { max_steps: Some(steps), ..GpuOptions::default() };
     let out = compress_batch(comps, &opts, &mut Quiet)?;
-    if let Some(Err(e)) = out.results.iter().find(|r| r.is_err()) {
-        return Err(format!("a benchmark sample failed: {e}"));
+    if let Some(Err(e)) = out.results.into_iter().find(|r| r.is_err()) {
+        return Err(GpuBenchError::Sample(e));
     }
     let p = &base.system.particles;
     let n = (0..p.len()).filter(|&i| p.group[i] == Group::Material).count();

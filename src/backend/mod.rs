@@ -12,6 +12,7 @@
 
 pub mod batch;
 pub mod cuda;
+pub mod error;
 pub mod gpu_batch;
 pub mod gpu_bench;
 pub mod layout;
@@ -56,7 +57,7 @@ pub fn resolve(choice: BackendChoice) -> Result<ResolvedBackend, String> {
         }
         BackendChoice::Auto => match probe() {
             Ok(name) => Ok(ResolvedBackend { cuda: true, name, fallback_reason: None }),
-            Err(e) => Ok(ResolvedBackend { cuda: false, name: "cpu".into(), fallback_reason: Some(e) }),
+            Err(e) => Ok(ResolvedBackend { cuda: false, name: "cpu".into(), fallback_reason: Some(e.to_string()) }),
         },
     }
 }
@@ -89,7 +90,7 @@ pub fn for_deck(
 
 /// Opens CUDA device `ordinal` and compiles and loads the step kernels there; the
 /// device's name, or why it cannot be used.
-pub fn probe_device(ordinal: usize) -> Result<String, String> {
+pub fn probe_device(ordinal: usize) -> Result<String, error::CudaError> {
     let (_, info) = cuda::context_on(ordinal)?;
     cuda::load_function_on(ordinal, cuda::STEP_SOURCE, "bdem_step")?;
     cuda::load_function_on(ordinal, cuda::MAINTAIN_SOURCE, "bdem_maintain")?;

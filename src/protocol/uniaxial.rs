@@ -61,9 +61,10 @@ pub enum RunError {
         /// The last good state of the compression, if the instability happened there.
         last_good: Option<Box<Compression>>,
     },
-    /// The GPU backend failed for this sample (a reserve exceeded, or the device).
+    /// The GPU backend failed for this sample (a reserve exceeded, or the device); the
+    /// message is the error's own (part of this one's, not its `source`).
     #[error("GPU backend: {0}")]
-    Gpu(String),
+    Gpu(crate::backend::error::CudaError),
     /// A checkpoint (or another output written during the run) could not be written.
     #[error("cannot write {path}: {source}")]
     Checkpoint {

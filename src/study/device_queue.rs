@@ -27,6 +27,7 @@
 //! capacity, chunk or device count.
 
 use super::job::{write_checkpoint, BatchTiming, Job, OnBatch, OnDone};
+use crate::backend::error::CudaError;
 use crate::protocol::uniaxial::{Compression, RunError};
 use std::collections::VecDeque;
 use std::sync::{Condvar, Mutex};
@@ -68,8 +69,10 @@ pub fn segment_steps(target: Duration, per_sample_step: f64, samples: usize) -> 
 /// One segment on worker `w`: the compressions (in order), each paused
 /// at its last record within `pause_after` steps when that is `Some` (the device's
 /// `GpuOptions::pause_after`), with the device's part of the timing (setup, run, finish,
-/// memory); the scheduler fills in the rest.
-pub type SegmentEngine<'a> = dyn Fn(usize, Vec<Compression>, Option<u64>) -> Result<SegmentResults, String> + Sync + 'a;
+/// memory); the scheduler fills in the rest. An `Err` fails every compression of the
+/// segment with it (`RunError::Gpu`).
+pub type SegmentEngine<'a> =
+    dyn Fn(usize, Vec<Compression>, Option<u64>) -> Result<SegmentResults, CudaError> + Sync + 'a;
 
 /// A segment's results, one per compression in order, and its device timing.
 pub type SegmentResults = (Vec<Result<Compression, RunError>>, BatchTiming);
@@ -283,10 +286,9 @@ fn work<'j>(
                 on_done(job, r, p + since.elapsed());
             };
             match r {
-                Ok(c) if !c.done && c.steps.compression <= step0 => done(Err(RunError::Gpu(format!(
-                    "a device segment made no progress (compression step {})",
-                    c.steps.compression
-                )))),
+                Ok(c) if !c.done && c.steps.compression <= step0 => {
+                    done(Err(RunError::Gpu(CudaError::NoProgress { step: c.steps.compression })))
+                }
                 Ok(c) if !c.done => match write_checkpoint(job, &c) {
                     Ok(()) => held.push(Held { job, comp: c, resumed, since, prep: p }),
                     Err(e) => done(Err(e)),

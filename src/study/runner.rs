@@ -144,7 +144,7 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone, on_batch
                 };
                 (out.results, timing)
             })
-            .map_err(|e| format!("device {}: {e}", devices[w]))
+            .map_err(|e| e.on_device(devices[w]))
     });
     Ok(())
 }

@@ -3,7 +3,7 @@
 use super::*;
 
 /// `-arch=...` from `"compute_90"`, `"sm_90"` or `"90"`.
-pub(super) fn arch_option(arch: &str) -> Result<String, String> {
+pub(super) fn arch_option(arch: &str) -> Result<String, CudaError> {
     let a = arch.trim();
     let ok = |digits: &str| !digits.is_empty() && digits.chars().all(|c| c.is_ascii_alphanumeric());
     if let Some(d) = a.strip_prefix("compute_").or_else(|| a.strip_prefix("sm_")) {
@@ -13,22 +13,22 @@ pub(super) fn arch_option(arch: &str) -> Result<String, String> {
     } else if ok(a) && a.chars().next().is_some_and(|c| c.is_ascii_digit()) {
         return Ok(format!("-arch=compute_{a}"));
     }
-    Err(format!("invalid GPU architecture {arch:?} (expected e.g. compute_90, sm_90 or 90)"))
+    Err(CudaError::InvalidArch { arch: arch.to_string() })
 }
 
 /// Compiles CUDA C++ source `src` to PTX for `arch` (`"compute_80"`, `"sm_90"`, `"90"`)
 /// with NVRTC, the kernel headers [`HEADERS`] available to `#include`, and the options
 /// [`NVRTC_OPTIONS`] (`--fmad=false`, `--std=c++14`, ...).
 ///
-/// Warnings are failures: `Err` when NVRTC fails or when its log contains "warning"; the
-/// error carries the log. `Err` as well when NVRTC cannot be loaded. No cache: see
-/// [`compile_ptx_cached`].
-pub fn compile_ptx(src: &str, arch: &str) -> Result<String, String> {
+/// Warnings are failures: [`CudaError::Compile`] when NVRTC fails,
+/// [`CudaError::CompileWarnings`] when its log contains "warning"; both carry the log.
+/// `Err` as well when NVRTC cannot be loaded. No cache: see [`compile_ptx_cached`].
+pub fn compile_ptx(src: &str, arch: &str) -> Result<String, CudaError> {
     compile_ptx_with_headers(src, arch, HEADERS)
 }
 
 /// [`compile_ptx`] with the headers given as (include name, source) instead of [`HEADERS`].
-pub fn compile_ptx_with_headers(src: &str, arch: &str, headers: &[(&str, &str)]) -> Result<String, String> {
+pub fn compile_ptx_with_headers(src: &str, arch: &str, headers: &[(&str, &str)]) -> Result<String, CudaError> {
     compile_ptx_with_defines(src, arch, headers, &kernel_defines()?)
 }
 
@@ -39,7 +39,7 @@ pub(super) fn compile_ptx_with_defines(
     arch: &str,
     headers: &[(&str, &str)],
     defines: &[String],
-) -> Result<String, String> {
+) -> Result<String, CudaError> {
     let arch_opt = arch_option(arch)?;
     nvrtc()?;
     let mut options: Vec<String> = NVRTC_OPTIONS.iter().map(|s| s.to_string()).collect();
@@ -60,6 +60,7 @@ impl Drop for Program {
     }
 }
 
+/// NVRTC's text for result code `r`.
 pub(super) fn nvrtc_error(r: cudarc::nvrtc::sys::nvrtcResult) -> String {
     // SAFETY: nvrtcGetErrorString returns a static NUL-terminated string (or null).
     let p = unsafe { cudarc::nvrtc::sys::nvrtcGetErrorString(r) };
@@ -71,9 +72,14 @@ pub(super) fn nvrtc_error(r: cudarc::nvrtc::sys::nvrtcResult) -> String {
     }
 }
 
-pub(super) fn nvrtc_compile(src: &str, headers: &[(&str, &str)], options: &[String]) -> Result<String, String> {
+/// A failed NVRTC call `call` with result `code`.
+fn nvrtc_call(call: &'static str, code: cudarc::nvrtc::sys::nvrtcResult) -> CudaError {
+    CudaError::Nvrtc { call, code, message: nvrtc_error(code) }
+}
+
+pub(super) fn nvrtc_compile(src: &str, headers: &[(&str, &str)], options: &[String]) -> Result<String, CudaError> {
     use cudarc::nvrtc::sys::{self, nvrtcResult::NVRTC_SUCCESS};
-    let cstr = |s: &str, what: &str| CString::new(s).map_err(|_| format!("{what} contains a NUL byte"));
+    let cstr = |s: &str, what: &'static str| CString::new(s).map_err(|_| CudaError::NulByte { what });
     let src_c = cstr(src, "kernel source")?;
     let name_c = cstr("bdem_kernel.cu", "program name")?;
     let hdr_src: Vec<CString> = headers.iter().map(|(_, s)| cstr(s, "header")).collect::<Result<_, _>>()?;
@@ -98,7 +104,7 @@ pub(super) fn nvrtc_compile(src: &str, headers: &[(&str, &str)], options: &[Stri
         )
     };
     if r != NVRTC_SUCCESS {
-        return Err(format!("nvrtcCreateProgram failed: {}", nvrtc_error(r)));
+        return Err(nvrtc_call("nvrtcCreateProgram", r));
     }
     let guard = Program(prog);
     // SAFETY: a valid program and `opt_p.len()` valid option strings.
@@ -106,27 +112,27 @@ pub(super) fn nvrtc_compile(src: &str, headers: &[(&str, &str)], options: &[Stri
     let log = program_log(guard.0);
     let opts = options.join(" ");
     if r != NVRTC_SUCCESS {
-        return Err(format!("NVRTC failed ({}) with options `{opts}`:\n{log}", nvrtc_error(r)));
+        return Err(CudaError::Compile { code: r, message: nvrtc_error(r), options: opts, log });
     }
     if log.to_ascii_lowercase().contains("warning") {
-        return Err(format!("NVRTC warnings (treated as errors) with options `{opts}`:\n{log}"));
+        return Err(CudaError::CompileWarnings { options: opts, log });
     }
     let mut size = 0usize;
     // SAFETY: valid program, valid out-pointer.
     let r = unsafe { sys::nvrtcGetPTXSize(guard.0, &mut size) };
     if r != NVRTC_SUCCESS {
-        return Err(format!("nvrtcGetPTXSize failed: {}", nvrtc_error(r)));
+        return Err(nvrtc_call("nvrtcGetPTXSize", r));
     }
     let mut buf = vec![0u8; size.max(1)];
     // SAFETY: `buf` has room for the `size` bytes NVRTC reported.
     let r = unsafe { sys::nvrtcGetPTX(guard.0, buf.as_mut_ptr() as *mut c_char) };
     if r != NVRTC_SUCCESS {
-        return Err(format!("nvrtcGetPTX failed: {}", nvrtc_error(r)));
+        return Err(nvrtc_call("nvrtcGetPTX", r));
     }
     while buf.last() == Some(&0) {
         buf.pop();
     }
-    String::from_utf8(buf).map_err(|_| "NVRTC returned PTX that is not UTF-8".to_string())
+    String::from_utf8(buf).map_err(|_| CudaError::PtxNotUtf8)
 }
 
 /// The compilation log of `prog` (empty when there is none).
@@ -188,13 +194,13 @@ pub fn ptx_cache_key(src: &str, arch: &str, defines: &[String], nvrtc_version: (
 /// PTX, a miss compiles and stores it (written to a temporary file in the same folder,
 /// then renamed, so readers never see a partial file). A cache that cannot be read or
 /// written is skipped, never an error.
-pub fn compile_ptx_cached(src: &str, arch: &str) -> Result<String, String> {
+pub fn compile_ptx_cached(src: &str, arch: &str) -> Result<String, CudaError> {
     compile_ptx_cached_in(ptx_cache_dir().as_deref(), src, arch)
 }
 
 /// [`compile_ptx_cached`] with the cache in `dir` (`None`: no cache). A malformed
 /// [`ENV_KERNEL_DEFINES`] is an error before the cache is looked at.
-pub fn compile_ptx_cached_in(dir: Option<&Path>, src: &str, arch: &str) -> Result<String, String> {
+pub fn compile_ptx_cached_in(dir: Option<&Path>, src: &str, arch: &str) -> Result<String, CudaError> {
     let version = nvrtc()?.version;
     let defines = kernel_defines()?;
     let path = dir.map(|d| d.join(format!("{}.ptx", ptx_cache_key(src, arch, &defines, version))));

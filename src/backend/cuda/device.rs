@@ -35,24 +35,21 @@ pub(super) struct Gpu {
 /// The most CUDA devices of one host that bdem addresses (ordinals 0 .. MAX_DEVICES - 1).
 pub const MAX_DEVICES: usize = 16;
 
-static DRIVER: OnceLock<Result<(libloading::Library, PathBuf), String>> = OnceLock::new();
-static GPUS: [OnceLock<Result<Gpu, String>>; MAX_DEVICES] = [const { OnceLock::new() }; MAX_DEVICES];
-static LAW_EVAL: OnceLock<Result<CudaFunction, String>> = OnceLock::new();
+static DRIVER: OnceLock<Result<(libloading::Library, PathBuf), CudaError>> = OnceLock::new();
+static GPUS: [OnceLock<Result<Gpu, CudaError>>; MAX_DEVICES] = [const { OnceLock::new() }; MAX_DEVICES];
+static LAW_EVAL: OnceLock<Result<CudaFunction, CudaError>> = OnceLock::new();
 static LAUNCH: Mutex<()> = Mutex::new(());
 
 /// The CUDA driver, opened once per process (and checked to be the one cudarc finds).
-pub(super) fn driver() -> Result<&'static PathBuf, String> {
+pub(super) fn driver() -> Result<&'static PathBuf, CudaError> {
     DRIVER
         .get_or_init(|| {
-            let (lib, path) = open_first("the CUDA driver (libcuda.so.1)", &driver_search_paths())?;
+            let (lib, path) = open_first(Library::Driver, &driver_search_paths())?;
             // SAFETY: only dlopen()s cudarc's candidate names.
             let present =
                 guarded("looking for the CUDA driver", || Ok(unsafe { cudarc::driver::sys::is_culib_present() }))?;
             if !present {
-                return Err(format!(
-                    "{} was loaded, but cudarc does not find it as libcuda.so / libcuda.so.1",
-                    path.display()
-                ));
+                return Err(CudaError::UnexpectedSoname { library: Library::Driver, path });
             }
             Ok((lib, path))
         })
@@ -61,19 +58,17 @@ pub(super) fn driver() -> Result<&'static PathBuf, String> {
         .map_err(Clone::clone)
 }
 
-pub(super) fn gpu(ordinal: usize) -> Result<&'static Gpu, String> {
-    let slot = GPUS
-        .get(ordinal)
-        .ok_or_else(|| format!("CUDA device {ordinal}: bdem addresses at most {MAX_DEVICES} devices"))?;
+pub(super) fn gpu(ordinal: usize) -> Result<&'static Gpu, CudaError> {
+    let slot = GPUS.get(ordinal).ok_or(CudaError::OrdinalTooLarge { ordinal, max: MAX_DEVICES })?;
     slot.get_or_init(|| open_gpu(ordinal)).as_ref().map_err(Clone::clone)
 }
 
-pub(super) fn open_gpu(ordinal: usize) -> Result<Gpu, String> {
+pub(super) fn open_gpu(ordinal: usize) -> Result<Gpu, CudaError> {
     let driver_library = driver()?.clone();
     guarded(&format!("opening CUDA device {ordinal}"), || {
-        let ctx = CudaContext::new(ordinal).map_err(|e| format!("no usable CUDA device {ordinal}: {e}"))?;
-        let name = ctx.name().map_err(|e| format!("cuDeviceGetName: {e}"))?;
-        let compute_capability = ctx.compute_capability().map_err(|e| format!("compute capability: {e}"))?;
+        let ctx = CudaContext::new(ordinal).map_err(|error| CudaError::NoDevice { ordinal, error })?;
+        let name = ctx.name().map_err(|e| CudaError::driver("cuDeviceGetName", e))?;
+        let compute_capability = ctx.compute_capability().map_err(|e| CudaError::driver("compute capability", e))?;
         let mut driver_version: c_int = 0;
         // SAFETY: a valid out-pointer; the driver is initialised by CudaContext::new.
         let _ = unsafe { cudarc::driver::sys::cuDriverGetVersion(&mut driver_version) };
@@ -85,21 +80,21 @@ pub(super) fn open_gpu(ordinal: usize) -> Result<Gpu, String> {
 
 /// The number of CUDA devices the driver sees (`cuDeviceGetCount`; `CUDA_VISIBLE_DEVICES`
 /// applies); `Err` when there is no CUDA driver.
-pub fn device_count() -> Result<usize, String> {
+pub fn device_count() -> Result<usize, CudaError> {
     driver()?;
     guarded("counting CUDA devices", || {
-        CudaContext::device_count().map(|n| n.max(0) as usize).map_err(|e| format!("cuDeviceGetCount: {e}"))
+        CudaContext::device_count().map(|n| n.max(0) as usize).map_err(|e| CudaError::driver("cuDeviceGetCount", e))
     })
 }
 
 /// Opens CUDA device 0 once per process and describes it; `Err` when there is no CUDA
 /// driver or no usable device (the message says which). Compiles nothing.
-pub fn device() -> Result<DeviceInfo, String> {
+pub fn device() -> Result<DeviceInfo, CudaError> {
     device_on(0)
 }
 
 /// [`device`] for device `ordinal`.
-pub fn device_on(ordinal: usize) -> Result<DeviceInfo, String> {
+pub fn device_on(ordinal: usize) -> Result<DeviceInfo, CudaError> {
     gpu(ordinal).map(|g| g.info.clone())
 }
 
@@ -116,31 +111,30 @@ pub(super) fn arch_fallbacks(info: &DeviceInfo) -> Vec<String> {
     v
 }
 
-pub(super) fn law_eval_function() -> Result<&'static CudaFunction, String> {
+pub(super) fn law_eval_function() -> Result<&'static CudaFunction, CudaError> {
     LAW_EVAL.get_or_init(|| load_function(LAW_EVAL_SOURCE, LAW_EVAL_KERNEL)).as_ref().map_err(Clone::clone)
 }
 
 /// The primary context of device `ordinal` and its description (opened once per process).
-pub(crate) fn context_on(ordinal: usize) -> Result<(Arc<CudaContext>, DeviceInfo), String> {
+pub(crate) fn context_on(ordinal: usize) -> Result<(Arc<CudaContext>, DeviceInfo), CudaError> {
     gpu(ordinal).map(|g| (g.ctx.clone(), g.info.clone()))
 }
 
 /// Compiles `src` (PTX cache on disk) for device 0's architecture, or an older one its
 /// NVRTC knows, loads it and returns the kernel `name`.
-pub(crate) fn load_function(src: &str, name: &str) -> Result<CudaFunction, String> {
+pub(crate) fn load_function(src: &str, name: &str) -> Result<CudaFunction, CudaError> {
     load_function_on(0, src, name)
 }
 
 /// [`load_function`] on device `ordinal` (a module is loaded per device).
-pub(crate) fn load_function_on(ordinal: usize, src: &str, name: &str) -> Result<CudaFunction, String> {
+pub(crate) fn load_function_on(ordinal: usize, src: &str, name: &str) -> Result<CudaFunction, CudaError> {
     load_functions_on(ordinal, src, &[name]).map(|mut f| f.remove(0))
 }
 
 /// The kernels `names` of one module compiled from `src` (PTX cache on disk) and loaded
 /// once on device `ordinal`, in the order of `names`.
-pub(crate) fn load_functions_on(ordinal: usize, src: &str, names: &[&str]) -> Result<Vec<CudaFunction>, String> {
+pub(crate) fn load_functions_on(ordinal: usize, src: &str, names: &[&str]) -> Result<Vec<CudaFunction>, CudaError> {
     let g = gpu(ordinal)?;
-    let what = names.join(", ");
     let mut errors = Vec::new();
     let mut ptx = None;
     for arch in arch_fallbacks(&g.info) {
@@ -149,21 +143,22 @@ pub(crate) fn load_functions_on(ordinal: usize, src: &str, names: &[&str]) -> Re
                 ptx = Some(p);
                 break;
             }
-            Err(e) => errors.push(format!("{arch}: {e}")),
+            Err(e) => errors.push((arch, e)),
         }
     }
-    let ptx = ptx.ok_or_else(|| format!("could not compile {what}:\n{}", errors.join("\n")))?;
+    let ptx = ptx.ok_or_else(|| CudaError::NoArchitecture { kernels: names.join(", "), attempts: errors })?;
     guarded("loading a kernel", || {
-        let module = g.ctx.load_module(cudarc::nvrtc::Ptx::from_src(ptx)).map_err(|e| {
-            format!(
-                "cuModuleLoadData failed: {e} (CUDA_ERROR_UNSUPPORTED_PTX_VERSION means the NVRTC at {} \
-                 is newer than the driver, CUDA {}.{})",
-                nvrtc().map(|n| n.library.display().to_string()).unwrap_or_default(),
-                g.info.driver_version / 1000,
-                (g.info.driver_version % 1000) / 10
-            )
+        let module = g.ctx.load_module(cudarc::nvrtc::Ptx::from_src(ptx)).map_err(|error| CudaError::ModuleLoad {
+            error,
+            nvrtc: nvrtc().map(|n| n.library.display().to_string()).unwrap_or_default(),
+            driver_version: g.info.driver_version,
         })?;
-        names.iter().map(|name| module.load_function(name).map_err(|e| format!("{name} not in module: {e}"))).collect()
+        names
+            .iter()
+            .map(|name| {
+                module.load_function(name).map_err(|error| CudaError::MissingKernel { name: name.to_string(), error })
+            })
+            .collect()
     })
 }
 
@@ -175,36 +170,33 @@ pub(crate) fn load_functions_on(ordinal: usize, src: &str, names: &[&str]) -> Re
 /// call opens the device and compiles the kernel for its architecture (PTX cached on
 /// disk, see [`compile_ptx_cached`]). `Err` (never a panic) when there is no CUDA device,
 /// NVRTC is missing, the kernel does not compile or load, a launch fails, the lengths
-/// differ or a `param` is out of range.
+/// differ ([`CudaError::LengthMismatch`]) or a `param` is out of range
+/// ([`CudaError::ParamOutOfRange`]).
 pub fn eval_pairs_gpu(
     params: &[ContactParams],
     inputs: &[PairInput],
     states: &mut [PairState],
-) -> Result<Vec<KernelPairOutcome>, String> {
+) -> Result<Vec<KernelPairOutcome>, CudaError> {
     if inputs.len() != states.len() {
-        return Err(format!("{} inputs but {} states", inputs.len(), states.len()));
+        return Err(CudaError::LengthMismatch { inputs: inputs.len(), states: states.len() });
     }
     if inputs.is_empty() {
         return Ok(Vec::new());
     }
     if params.is_empty() {
-        return Err("no contact parameters".to_string());
+        return Err(CudaError::NoContactParams);
     }
     if let Some((k, i)) = inputs.iter().enumerate().find(|(_, i)| i.param as usize >= params.len()) {
-        return Err(format!("pair {k}: param index {} out of range ({} sets)", i.param, params.len()));
+        return Err(CudaError::ParamOutOfRange { pair: k, index: i.param, sets: params.len() });
     }
-    let n =
-        u32::try_from(inputs.len()).ok().filter(|&n| n <= i32::MAX as u32).ok_or("too many pairs for one launch")?;
-    let n_params = u32::try_from(params.len()).map_err(|_| "too many parameter sets")?;
+    let n = u32::try_from(inputs.len()).ok().filter(|&n| n <= i32::MAX as u32).ok_or(CudaError::TooManyPairs)?;
+    let n_params = u32::try_from(params.len()).map_err(|_| CudaError::TooManyParamSets)?;
     let g = gpu(0)?;
     let func = law_eval_function()?;
     let _lock = LAUNCH.lock().unwrap_or_else(|e| e.into_inner());
     guarded("running the law kernel", || {
         let s = &g.stream;
-        let err = |what: &str| {
-            let what = what.to_string();
-            move |e: cudarc::driver::DriverError| format!("{what}: {e}")
-        };
+        let err = |call: &'static str| move |e: cudarc::driver::DriverError| CudaError::driver(call, e);
         let params_d = s.clone_htod(params).map_err(err("copying params"))?;
         let inputs_d = s.clone_htod(inputs).map_err(err("copying inputs"))?;
         let mut states_d = s.clone_htod(&*states).map_err(err("copying states"))?;

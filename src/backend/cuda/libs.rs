@@ -182,7 +182,11 @@ pub fn driver_search_paths() -> Vec<PathBuf> {
 }
 
 /// Opens the first of `candidates` that loads; keeps it loaded for the whole process.
-pub(super) fn open_first(what: &str, candidates: &[PathBuf]) -> Result<(libloading::Library, PathBuf), String> {
+/// [`CudaError::LibraryNotFound`] with every place tried when none does.
+pub(super) fn open_first(
+    library: Library,
+    candidates: &[PathBuf],
+) -> Result<(libloading::Library, PathBuf), CudaError> {
     let mut tried = Vec::new();
     for c in candidates {
         // SAFETY: these are NVIDIA's CUDA libraries, which cudarc would load anyway; their
@@ -191,12 +195,11 @@ pub(super) fn open_first(what: &str, candidates: &[PathBuf]) -> Result<(libloadi
             Ok(lib) => return Ok((lib, c.clone())),
             Err(e) => {
                 let why = std::error::Error::source(&e).map(|s| s.to_string()).unwrap_or_else(|| e.to_string());
-                let name = c.display().to_string();
-                tried.push(if why.contains(&name) { format!("  {why}") } else { format!("  {name}: {why}") })
+                tried.push(Tried { path: c.clone(), why })
             }
         }
     }
-    Err(format!("{what} not found (tried {} places):\n{}", tried.len(), tried.join("\n")))
+    Err(CudaError::LibraryNotFound { library, tried })
 }
 
 /// The NVRTC library this process uses.
@@ -240,31 +243,26 @@ pub(super) fn open_nvrtc_builtins(version: (i32, i32)) -> Option<(libloading::Li
     })
 }
 
-static NVRTC: OnceLock<Result<NvrtcInfo, String>> = OnceLock::new();
+static NVRTC: OnceLock<Result<NvrtcInfo, CudaError>> = OnceLock::new();
 
 /// Finds and loads NVRTC once per process (see the module documentation); `Err` says
-/// where it looked and how to install it.
-pub fn nvrtc() -> Result<&'static NvrtcInfo, String> {
+/// where it looked and how to install it ([`CudaError::LibraryNotFound`]).
+pub fn nvrtc() -> Result<&'static NvrtcInfo, CudaError> {
     NVRTC.get_or_init(load_nvrtc).as_ref().map_err(Clone::clone)
 }
 
-pub(super) fn load_nvrtc() -> Result<NvrtcInfo, String> {
-    let (lib, library) =
-        open_first("libnvrtc", &nvrtc_search_paths()).map_err(|e| format!("{e}\n({NVRTC_INSTALL_HINT})"))?;
+pub(super) fn load_nvrtc() -> Result<NvrtcInfo, CudaError> {
+    let (lib, library) = open_first(Library::Nvrtc, &nvrtc_search_paths())?;
     guarded("loading NVRTC", || {
         // SAFETY: only dlopen()s cudarc's candidate names.
         if !unsafe { cudarc::nvrtc::sys::is_culib_present() } {
-            return Err(format!(
-                "{} was loaded, but cudarc does not find it under the names it looks for \
-                 (libnvrtc.so, libnvrtc.so.13, libnvrtc.so.12, ...); its soname is unexpected",
-                library.display()
-            ));
+            return Err(CudaError::UnexpectedSoname { library: Library::Nvrtc, path: library.clone() });
         }
         let (mut major, mut minor): (c_int, c_int) = (0, 0);
         // SAFETY: two valid out-pointers.
         let r = unsafe { cudarc::nvrtc::sys::nvrtcVersion(&mut major, &mut minor) };
         if r != cudarc::nvrtc::sys::nvrtcResult::NVRTC_SUCCESS {
-            return Err(format!("nvrtcVersion failed: {r:?}"));
+            return Err(CudaError::Nvrtc { call: "nvrtcVersion", code: r, message: format!("{r:?}") });
         }
         let version = (major, minor);
         let mut libs = vec![lib];

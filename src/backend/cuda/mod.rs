@@ -46,6 +46,7 @@
 //! not fuse, so `kernels/law.cuh` rounds like the Rust law (Rust never contracts either).
 //! `/` and `sqrt` of doubles are correctly rounded on both sides.
 
+pub use super::error::{CudaError, Library, Tried, NVRTC_INSTALL_HINT};
 use super::layout::{KernelPairOutcome, PairInput};
 use crate::law::{ContactParams, PairState};
 use cudarc::driver::{CudaContext, CudaFunction, CudaStream, DeviceRepr, LaunchConfig, PushKernelArg, ValidAsZeroBits};
@@ -134,8 +135,9 @@ pub const KERNEL_TUNING_MACROS: &[(&str, u32, u32)] = &[
 ];
 
 /// The `-D` options of [`ENV_KERNEL_DEFINES`] parsed from `text`, or an error naming the
-/// variable, the offending entry and what is allowed ([`KERNEL_TUNING_MACROS`]).
-pub fn parse_kernel_defines(text: &str) -> Result<Vec<String>, String> {
+/// variable, the offending entry and what is allowed ([`KERNEL_TUNING_MACROS`]):
+/// [`CudaError::KernelDefine`].
+pub fn parse_kernel_defines(text: &str) -> Result<Vec<String>, CudaError> {
     text.split_whitespace()
         .map(|d| {
             // digits only: u32's parse also takes a leading '+'
@@ -148,12 +150,8 @@ pub fn parse_kernel_defines(text: &str) -> Result<Vec<String>, String> {
             if known {
                 Ok(format!("-D{d}"))
             } else {
-                let allowed: Vec<String> =
-                    KERNEL_TUNING_MACROS.iter().map(|(n, lo, hi)| format!("{n}={lo}..{hi}")).collect();
-                Err(format!(
-                    "{ENV_KERNEL_DEFINES}: entry {d:?} is not allowed: expected NAME=VALUE, one of {}",
-                    allowed.join(", ")
-                ))
+                let allowed = KERNEL_TUNING_MACROS.iter().map(|(n, lo, hi)| format!("{n}={lo}..{hi}")).collect();
+                Err(CudaError::KernelDefine { variable: ENV_KERNEL_DEFINES, entry: d.to_string(), allowed })
             }
         })
         .collect()
@@ -161,7 +159,7 @@ pub fn parse_kernel_defines(text: &str) -> Result<Vec<String>, String> {
 
 /// The `-D` options of [`ENV_KERNEL_DEFINES`] as set in this process (see
 /// [`parse_kernel_defines`]).
-pub fn kernel_defines() -> Result<Vec<String>, String> {
+pub fn kernel_defines() -> Result<Vec<String>, CudaError> {
     parse_kernel_defines(&std::env::var(ENV_KERNEL_DEFINES).unwrap_or_default())
 }
 
@@ -170,10 +168,6 @@ pub const ENV_NVRTC_LIB: &str = "BDEM_NVRTC_LIB";
 
 /// Environment variable naming the CUDA driver library file to use (tried first).
 pub const ENV_DRIVER_LIB: &str = "BDEM_CUDA_DRIVER_LIB";
-
-/// The hint printed when NVRTC cannot be found.
-pub const NVRTC_INSTALL_HINT: &str =
-    "install the CUDA toolkit, or `pip install nvidia-cuda-nvrtc-cu12`, or set BDEM_NVRTC_LIB to libnvrtc.so.*";
 
 // SAFETY: plain `#[repr(C)]` structs of f64 and u32/i32 fields with explicit padding
 // fields, no pointers and no invalid bit patterns; their layout is the one of the
@@ -188,8 +182,8 @@ unsafe impl DeviceRepr for KernelPairOutcome {}
 // SAFETY: all-zero bits are a valid KernelPairOutcome (zeros, BROKE_NONE).
 unsafe impl ValidAsZeroBits for KernelPairOutcome {}
 
-/// Runs `f`, turning a panic (of cudarc) into an `Err` that names `what`.
-pub(super) fn guarded<T>(what: &str, f: impl FnOnce() -> Result<T, String>) -> Result<T, String> {
+/// Runs `f`, turning a panic (of cudarc) into [`CudaError::Panicked`] during `what`.
+pub(super) fn guarded<T>(what: &str, f: impl FnOnce() -> Result<T, CudaError>) -> Result<T, CudaError> {
     match catch_unwind(AssertUnwindSafe(f)) {
         Ok(r) => r,
         Err(payload) => {
@@ -198,7 +192,7 @@ pub(super) fn guarded<T>(what: &str, f: impl FnOnce() -> Result<T, String>) -> R
                 .cloned()
                 .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
                 .unwrap_or_else(|| "unknown panic".to_string());
-            Err(format!("{what}: cudarc panicked: {msg}"))
+            Err(CudaError::Panicked { during: what.to_string(), message: msg })
         }
     }
 }
@@ -256,7 +250,7 @@ mod tests {
             "bdem_pairs_twin=1",
             "-DBDEM_PAIRS_TWIN=1",
         ] {
-            let e = parse_kernel_defines(bad).unwrap_err();
+            let e = parse_kernel_defines(bad).unwrap_err().to_string();
             assert!(e.contains(ENV_KERNEL_DEFINES) && e.contains(bad) && e.contains("BDEM_PAIRS_TWIN=0..1"), "{e}");
         }
     }
@@ -266,7 +260,9 @@ mod tests {
         let p = [ContactParams { k_r: 1.0, k_a: 1.0, k_t: 1.0, d_crit: 1.0, mu: 0.5, rotation: 0, _pad: 0 }];
         let mut st = [PairState::default()];
         let bad = [PairInput { param: 1, ..Default::default() }];
-        assert!(eval_pairs_gpu(&p, &bad, &mut st).unwrap_err().contains("out of range"));
+        let e = eval_pairs_gpu(&p, &bad, &mut st).unwrap_err();
+        assert!(matches!(e, CudaError::ParamOutOfRange { pair: 0, index: 1, sets: 1 }), "{e}");
+        assert_eq!(e.to_string(), "pair 0: param index 1 out of range (1 sets)");
         assert!(eval_pairs_gpu(&p, &[], &mut []).unwrap().is_empty());
         assert!(eval_pairs_gpu(&p, &[PairInput::default(); 2], &mut st).is_err());
     }

@@ -355,7 +355,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     use bdem::run::{compress_to_folder, RunFailure, RunPlan};
     let opts = RunOptions { allow_unstable_dt: a.allow_unstable_dt };
     let pool = pool(a.threads)?;
-    let resolved = bdem::backend::resolve(a.backend).map_err(anyhow::Error::msg)?;
+    let selected = bdem::backend::select(bdem::backend::Requested::Backend(a.backend), None)?;
     // the deck first (a resumed run's from its checkpoint), to know whether CUDA can run it
     let resumed = match &a.resume {
         Some(dir) => Some(checkpoint::read(&dir.join(checkpoint::FILE_NAME))?),
@@ -365,10 +365,10 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         Some((d, _)) => d.clone(),
         None => load_deck(&a.deck)?,
     };
-    let backend = bdem::backend::for_deck(resolved, a.backend, &deck).map_err(anyhow::Error::msg)?;
-    if let Some(why) = &backend.fallback_reason {
+    let backend = selected.for_deck(&deck)?;
+    if let Some(note) = backend.fallback_note() {
         if !a.quiet {
-            eprintln!("--backend auto: using the CPU ({why})");
+            eprintln!("{note}");
         }
     }
     let plan = RunPlan {
@@ -378,8 +378,8 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         resumed: a.resume.is_some(),
     };
     bdem::run::check_backend(&plan, &backend)?;
-    if backend.cuda && !a.quiet {
-        eprintln!("backend: {}", backend.name);
+    if backend.is_cuda() && !a.quiet {
+        eprintln!("backend: {}", backend.name());
     }
     let t0 = Instant::now();
     let mut obs = Progress::new(a.quiet);
@@ -473,6 +473,13 @@ fn cmd_check(deck: String, set: Vec<String>) -> Result<()> {
 
 fn cmd_bench(a: BenchArgs) -> Result<()> {
     let deck = load_deck(&a.deck)?;
+    // The GPU rows' device, before the preparation and the CPU rows (minutes on a big deck).
+    if a.gpu_batch.contains(&0) {
+        bail!("--gpu-batch 0 is out of range: allowed 1 or more samples");
+    }
+    if !a.gpu_batch.is_empty() {
+        bdem::backend::select(bdem::backend::Requested::GpuBatch, None)?.for_deck(&deck)?;
+    }
     let all = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     let threads = if a.threads.is_empty() {
         if all > 1 {
@@ -496,9 +503,6 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
     }
     let mut gpu_rows = Vec::new();
     for &b in &a.gpu_batch {
-        if b == 0 {
-            bail!("--gpu-batch 0 is out of range: allowed 1 or more samples");
-        }
         gpu_rows.push(bdem::backend::gpu_bench::time_batch(&base_c, b, a.gpu_steps)?);
     }
     let bpp = engine_bytes_per_particle(&base);

@@ -10,7 +10,7 @@
 //! takes once copied to `checkpoint.bin`.
 
 use crate::backend::gpu_batch::{compress_batch, GpuOptions};
-use crate::backend::ResolvedBackend;
+use crate::backend::Selected;
 use crate::checkpoint;
 use crate::deck::Deck;
 use crate::output::run_dir::write_run;
@@ -64,8 +64,8 @@ pub enum RunFailure {
 }
 
 /// Refuses, before anything runs, the options the CUDA backend cannot honour.
-pub fn check_backend(plan: &RunPlan, backend: &ResolvedBackend) -> Result<(), RunFailure> {
-    if !backend.cuda {
+pub fn check_backend(plan: &RunPlan, backend: &Selected) -> Result<(), RunFailure> {
+    if !backend.is_cuda() {
         return Ok(());
     }
     for (flag, set) in [
@@ -93,7 +93,7 @@ pub fn compress_to_folder(
     deck: &Deck,
     mut comp: Compression,
     plan: &RunPlan,
-    backend: &ResolvedBackend,
+    backend: &Selected,
     obs: &mut dyn Observer,
 ) -> Result<RunResult, RunFailure> {
     check_backend(plan, backend)?;
@@ -110,8 +110,9 @@ pub fn compress_to_folder(
         vtk.write_frame(&vtk_dir, &comp.system).map_err(io_at(&vtk_dir))?;
     }
     let (mut last_ck, mut last_vtk) = (comp.steps.compression, comp.steps.compression);
-    if !comp.done && backend.cuda {
-        let batch = compress_batch(vec![comp.clone()], &GpuOptions::default(), obs).map_err(RunError::Gpu)?;
+    if let (false, Some(device)) = (comp.done, backend.devices.first()) {
+        let opts = GpuOptions { device: device.ordinal, ..GpuOptions::default() };
+        let batch = compress_batch(vec![comp.clone()], &opts, obs).map_err(RunError::Gpu)?;
         match batch.results.into_iter().next().expect("one result per sample") {
             Ok(c) => comp = c,
             Err(RunError::Unstable { what, last_good }) => {
@@ -119,7 +120,7 @@ pub fn compress_to_folder(
                 if let Some(good) = last_good {
                     // The device stops at the failing record; its particles are those of
                     // that record, so no checkpoint, but the curve before it is kept.
-                    message.push_str(&write_partial(out, &what, *good, &backend.name)?);
+                    message.push_str(&write_partial(out, &what, *good, &backend.name())?);
                 }
                 return Err(RunFailure::Unstable { message });
             }
@@ -150,7 +151,7 @@ pub fn compress_to_folder(
                     good.records.last().map(|r| r.eps_yy).unwrap_or(0.0),
                     p.display()
                 ));
-                message.push_str(&write_partial(out, &what, *good, &backend.name)?);
+                message.push_str(&write_partial(out, &what, *good, &backend.name())?);
             }
             return Err(RunFailure::Unstable { message });
         }
@@ -160,7 +161,7 @@ pub fn compress_to_folder(
         vtk.write_frame(&vtk_dir, &comp.system).map_err(io_at(&vtk_dir))?;
     }
     let mut result = comp.finish();
-    result.summary.backend = backend.name.clone();
+    result.summary.backend = backend.name();
     write_run(out, &result)?;
     if plan.checkpoint_every > 0 || plan.resumed {
         let _ = std::fs::remove_file(&ck_path);
@@ -186,8 +187,9 @@ mod tests {
     /// refused before anything runs, each naming its flag; the CPU takes them all.
     #[test]
     fn cuda_refuses_host_stops() {
-        let cuda = ResolvedBackend { cuda: true, name: "cuda (test)".into(), fallback_reason: None };
-        let cpu = ResolvedBackend { cuda: false, name: "cpu".into(), fallback_reason: None };
+        let device = crate::backend::Device { ordinal: 0, name: "test".into() };
+        let cuda = Selected { devices: vec![device], fallback: None, asked_by: None };
+        let cpu = Selected::cpu();
         let plain = RunPlan { out: "out".into(), checkpoint_every: 0, vtk_every: 0, resumed: false };
         assert!(check_backend(&plain, &cuda).is_ok());
         for (plan, flag) in [

@@ -163,7 +163,8 @@ fn backend_cuda_without_a_device_is_a_clear_error_and_auto_falls_back() {
     let out = d.path().join("run");
     let out_s = out.to_str().unwrap();
     let short = ["--preset", "small", "--set", "loading.eps_max=0.002", "--quiet", "--out", out_s];
-    let no_device = bdem::backend::resolve(bdem::backend::BackendChoice::Cuda).is_err();
+    let no_device =
+        bdem::backend::select(bdem::backend::Requested::Backend(bdem::backend::BackendChoice::Cuda), None).is_err();
     if no_device {
         let mut a = vec!["run", "--backend", "cuda"];
         a.extend(short);

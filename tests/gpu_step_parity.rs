@@ -43,16 +43,16 @@ use parity::{
 };
 
 fn gpu_or_skip() -> bool {
-    match bdem::backend::resolve(bdem::backend::BackendChoice::Cuda) {
+    match bdem::backend::select(bdem::backend::Requested::Backend(bdem::backend::BackendChoice::Cuda), None) {
         Ok(r) => {
-            println!("device: {}", r.name);
+            println!("device: {}", r.name());
             true
         }
         Err(e) => {
             if std::env::var("BDEM_REQUIRE_GPU").is_ok_and(|v| v == "1") {
                 panic!("BDEM_REQUIRE_GPU=1 but {e}");
             }
-            println!("no CUDA device: {}", e.lines().next().unwrap_or(""));
+            println!("no CUDA device: {}", e.to_string().lines().next().unwrap_or(""));
             skip::skip("no CUDA device");
             false
         }

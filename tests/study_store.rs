@@ -473,7 +473,7 @@ fn bad_input_is_refused_with_key_value_and_range() {
         .args(["--backend", "cuda", "--quiet", "--out", o2.to_str().unwrap()])
         .output()
         .unwrap();
-    if bdem::backend::resolve(bdem::backend::BackendChoice::Cuda).is_err() {
+    if bdem::backend::select(bdem::backend::Requested::Backend(bdem::backend::BackendChoice::Cuda), None).is_err() {
         assert_eq!(r.status.code(), Some(2));
         assert!(text(&r.stderr).contains("--backend cuda: no usable CUDA device"), "{}", text(&r.stderr));
         assert!(complete_runs(&o2).is_empty());

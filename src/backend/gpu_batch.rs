@@ -488,7 +488,7 @@ pub struct Readback {
 /// ([`crate::system::System::begin_step`]); then the batch of those still going.
 ///
 /// Whether the kernels can run a compression's deck is decided where the backend is
-/// chosen ([`super::for_deck`], [`super::cuda_supports`]), not here: this code reads only
+/// chosen ([`super::Selected::for_deck`], [`super::cuda_supports`]), not here: this code reads only
 /// each compression's [`crate::protocol::uniaxial::LoadingPlan`].
 pub fn plan(comps: Vec<Compression>, opts: &GpuOptions) -> Result<BatchPlan, CudaError> {
     let pair_pass = pair_pass(opts)?;

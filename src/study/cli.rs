@@ -132,6 +132,16 @@ pub enum BackendArg {
     Auto,
 }
 
+impl From<BackendArg> for crate::backend::BackendChoice {
+    fn from(a: BackendArg) -> Self {
+        match a {
+            BackendArg::Cpu => crate::backend::BackendChoice::Cpu,
+            BackendArg::Cuda => crate::backend::BackendChoice::Cuda,
+            BackendArg::Auto => crate::backend::BackendChoice::Auto,
+        }
+    }
+}
+
 /// `bdem study run`.
 #[derive(Args, Debug)]
 pub struct RunArgs {
@@ -206,44 +216,24 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         Some(n) => n,
         None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     };
-    let mut backend = match (a.backend, &a.gpus) {
-        (BackendArg::Cpu, Some(g)) => {
-            bail!("--gpus {g} needs the CUDA backend: give --backend cuda (or auto), or leave --gpus out")
-        }
-        (_, Some(g)) => {
-            let count = crate::backend::cuda::device_count()
-                .map_err(|e| anyhow::anyhow!("--gpus {g}: no usable CUDA driver: {e}"))?;
-            let devices = crate::backend::parse_gpus(g, count).map_err(anyhow::Error::msg)?;
-            StudyBackend::Cuda { devices }
-        }
-        (BackendArg::Cpu, None) => StudyBackend::Cpu { threads },
-        (BackendArg::Cuda, None) => StudyBackend::Cuda { devices: vec![0] },
-        (BackendArg::Auto, None) => match crate::backend::resolve(crate::backend::BackendChoice::Auto) {
-            Ok(r) if r.cuda => StudyBackend::Cuda { devices: vec![0] },
-            r => {
-                if !a.quiet {
-                    let why = r.ok().and_then(|r| r.fallback_reason).unwrap_or_default();
-                    eprintln!("backend auto: no usable CUDA device, running on the CPU ({why})");
-                }
-                StudyBackend::Cpu { threads }
-            }
-        },
-    };
+    // The devices first (crate::backend::select: the same rules as `bdem run`), so that
+    // nothing is written for a backend that cannot run; then what the kernels can run of
+    // the study's deck (crate::backend::cuda_supports), before any run (a run failed for
+    // it would be kept).
+    let selected = crate::backend::select(crate::backend::Requested::Backend(a.backend.into()), a.gpus.as_deref())?;
     let store = open_for_run(&a)?;
     let spec = &store.spec;
-    // Decks the kernels cannot run (crate::backend::cuda_supports) go to the CPU under
-    // auto and are refused under cuda, before any run (a run failed for it would be kept).
-    if matches!(backend, StudyBackend::Cuda { .. }) {
-        if let Err(why) = crate::backend::cuda_supports(&spec.base_deck()?) {
-            if a.backend != BackendArg::Auto || a.gpus.is_some() {
-                bail!("--backend cuda: {why}");
-            }
-            if !a.quiet {
-                eprintln!("backend auto: running on the CPU ({why})");
-            }
-            backend = StudyBackend::Cpu { threads };
+    let selected = selected.for_deck(&spec.base_deck()?)?;
+    if let Some(note) = selected.fallback_note() {
+        if !a.quiet {
+            eprintln!("{note}");
         }
     }
+    let backend = if selected.is_cuda() {
+        StudyBackend::Cuda { devices: selected.devices }
+    } else {
+        StudyBackend::Cpu { threads }
+    };
     let runs = spec.expand()?;
     let fig2 = figure2_run(spec).map(|x| x.0);
     let mine: Vec<_> = runs.iter().filter(|r| shard.is_none_or(|s| s.contains(r.index))).collect();
@@ -383,7 +373,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             errors.lock().expect("lock").push(format!("session record: {e}"));
         }
     };
-    run_jobs(&jobs, &backend, &on_done, &on_batch).map_err(anyhow::Error::msg)?;
+    run_jobs(&jobs, &backend, &on_done, &on_batch)?;
     let s = session.into_inner().expect("session lock");
     let errors = errors.into_inner().expect("lock");
     if !errors.is_empty() {

@@ -8,6 +8,7 @@
 //! runner goes.
 
 pub use super::job::{checkpoint_every, run_job_cpu, start_or_resume, BatchTiming, FrameRequest, Job, OnBatch, OnDone};
+use crate::backend::{BackendError, Device};
 use crate::protocol::uniaxial::Quiet;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
@@ -22,11 +23,12 @@ pub enum StudyBackend {
         /// Threads in all (>= 1).
         threads: usize,
     },
-    /// The CUDA engine: batches of compressions on these devices (ordinals; one worker
-    /// per device, [`run_jobs_cuda`]). `--gpus` picks them; `[0]` without it.
+    /// The CUDA engine: batches of compressions on these devices (one worker per device,
+    /// [`run_jobs_cuda`]), as [`crate::backend::select`] found them usable. `--gpus` picks
+    /// them; device 0 without it.
     Cuda {
-        /// Device ordinals, distinct.
-        devices: Vec<usize>,
+        /// The devices, distinct ordinals.
+        devices: Vec<Device>,
     },
 }
 
@@ -48,15 +50,16 @@ impl StudyBackend {
             StudyBackend::Cuda { devices } => {
                 let each: Vec<String> = devices
                     .iter()
-                    .map(|&k| match crate::backend::cuda::device_on(k) {
+                    .map(|d| d.ordinal)
+                    .map(|k| match crate::backend::cuda::device_on(k) {
                         Ok(d) => format!("{} (compute {}.{})", d.name, d.compute_capability.0, d.compute_capability.1),
                         Err(e) => format!("no CUDA device {k} ({e})"),
                     })
                     .collect();
-                if devices == &[0] {
+                if devices.len() == 1 && devices[0].ordinal == 0 {
                     return each.join("");
                 }
-                let list = devices.iter().map(|k| k.to_string()).collect::<Vec<_>>().join(",");
+                let list = devices.iter().map(|d| d.ordinal.to_string()).collect::<Vec<_>>().join(",");
                 if each.iter().all(|e| *e == each[0]) {
                     format!("{} x {} (devices {list})", each.len(), each[0])
                 } else {
@@ -84,7 +87,12 @@ pub fn cpu_model() -> String {
 /// any thread) and, on a batched backend, `on_batch` as each batch ends. Errors of single
 /// runs go to `on_done`; `Err` here means the backend could not run at all (and then no
 /// job was started).
-pub fn run_jobs(jobs: &[Job], backend: &StudyBackend, on_done: &OnDone, on_batch: &OnBatch) -> Result<(), String> {
+pub fn run_jobs(
+    jobs: &[Job],
+    backend: &StudyBackend,
+    on_done: &OnDone,
+    on_batch: &OnBatch,
+) -> Result<(), BackendError> {
     match backend {
         StudyBackend::Cpu { threads } => {
             run_jobs_cpu(jobs, *threads, on_done);
@@ -107,29 +115,29 @@ pub fn run_jobs(jobs: &[Job], backend: &StudyBackend, on_done: &OnDone, on_batch
 /// (tests/gpu_step_parity.rs: a sample in a batch runs as alone), so the result files are
 /// the same as on one device and as on the CPU.
 ///
-/// `Err` only when a device is not usable (then no job was started); a device failure
-/// during a segment is reported as each of its jobs' `Err(RunError::Gpu)`.
-pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone, on_batch: &OnBatch) -> Result<(), String> {
+/// The devices are those [`crate::backend::select`] opened and loaded the step kernels
+/// on. `Err` only when there is none (then no job was started); a device failure during a
+/// segment is reported as each of its jobs' `Err(RunError::Gpu)`.
+pub fn run_jobs_cuda(
+    jobs: &[Job],
+    devices: &[Device],
+    on_done: &OnDone,
+    on_batch: &OnBatch,
+) -> Result<(), BackendError> {
     use super::device_queue::{run_jobs_queued, QueueShape, DEFAULT_GPU_CAPACITY, DEFAULT_GPU_CHUNK};
     use crate::backend::gpu_batch::{compress_batch, GpuOptions};
     if devices.is_empty() {
-        return Err("no CUDA device given".to_string());
+        return Err(BackendError::NoDeviceGiven);
     }
-    let names: Vec<String> = devices
-        .iter()
-        .map(|&d| {
-            crate::backend::probe_device(d).map_err(|e| format!("--backend cuda: no usable CUDA device {d}: {e}"))
-        })
-        .collect::<Result<_, _>>()?;
     let capacity = std::env::var("BDEM_GPU_BATCH")
         .ok()
         .and_then(|v| v.parse::<usize>().ok())
         .filter(|&b| b > 0)
         .unwrap_or(DEFAULT_GPU_CAPACITY);
-    let labels: Vec<String> = devices.iter().zip(&names).map(|(d, n)| format!("cuda ({n}, device {d})")).collect();
+    let labels: Vec<String> = devices.iter().map(|d| format!("cuda ({}, device {})", d.name, d.ordinal)).collect();
     let shape = QueueShape { capacity, chunk: DEFAULT_GPU_CHUNK, every: checkpoint_every() };
     run_jobs_queued(jobs, &labels, shape, on_done, on_batch, &|w, comps, pause_after| {
-        let opts = GpuOptions { device: devices[w], pause_after, ..GpuOptions::default() };
+        let opts = GpuOptions { device: devices[w].ordinal, pause_after, ..GpuOptions::default() };
         compress_batch(comps, &opts, &mut Quiet)
             .map(|out| {
                 let st = &out.stats;
@@ -144,7 +152,7 @@ pub fn run_jobs_cuda(jobs: &[Job], devices: &[usize], on_done: &OnDone, on_batch
                 };
                 (out.results, timing)
             })
-            .map_err(|e| e.on_device(devices[w]))
+            .map_err(|e| e.on_device(devices[w].ordinal))
     });
     Ok(())
 }

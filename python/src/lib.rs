@@ -385,22 +385,24 @@ fn run_on_backend(
     stop: &AtomicBool,
     out: Option<&std::path::Path>,
 ) -> Outcome {
-    let resolved = match backend::resolve(choice).and_then(|r| backend::for_deck(r, choice, d)) {
-        Ok(r) => r,
-        Err(e) => return Outcome::Backend(e),
+    // The one choice of backend::select, with the CLI's rules and messages (`auto` falls
+    // back to the CPU; the note is not printed here: `summary.backend` says what ran).
+    let selected = match backend::select(backend::Requested::Backend(choice), None).and_then(|s| s.for_deck(d)) {
+        Ok(s) => s,
+        Err(e) => return Outcome::Backend(e.to_string()),
     };
     let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build() {
         Ok(p) => p,
         Err(e) => return Outcome::Failed(format!("cannot start {threads:?} threads: {e}")),
     };
-    pool.install(|| run_resolved(d, &resolved, obs, stop, out))
+    pool.install(|| run_resolved(d, &selected, obs, stop, out))
 }
 
 /// The run on the resolved backend, in the current rayon pool, writing `out` at the end
 /// (nothing when stopped before).
 fn run_resolved(
     d: &Deck,
-    resolved: &backend::ResolvedBackend,
+    selected: &backend::Selected,
     obs: &mut PyObserver,
     stop: &AtomicBool,
     out: Option<&std::path::Path>,
@@ -413,7 +415,7 @@ fn run_resolved(
     if stop.load(Ordering::Relaxed) {
         return Outcome::Failed("interrupted".into());
     }
-    let done = if resolved.cuda {
+    let done = if selected.is_cuda() {
         use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
         match compress_batch(vec![comp], &GpuOptions::default(), obs) {
             Ok(b) => b.results.into_iter().next().expect("one result per sample").map(Some),
@@ -429,7 +431,7 @@ fn run_resolved(
             let mut m = what.to_string();
             if let (Some(good), Some(out)) = (last_good, out) {
                 let mut partial = good.finish_stopped(&what);
-                partial.summary.backend = resolved.name.clone();
+                partial.summary.backend = selected.name();
                 match write_run(out, &partial) {
                     Ok(()) => m.push_str(&format!(
                         "\nthe curve up to the last good record is written to {} (summary.json says stopped_by)",
@@ -443,7 +445,7 @@ fn run_resolved(
         Err(e) => return Outcome::Failed(e.to_string()),
     };
     let mut result = comp.finish();
-    result.summary.backend = resolved.name.clone();
+    result.summary.backend = selected.name();
     if let Some(out) = out {
         if let Err(e) = write_run(out, &result) {
             return Outcome::Failed(e.to_string());

@@ -1,7 +1,10 @@
-//! Neighbour search (docs/model.md §6): a cell grid and a Verlet pair list with a skin.
+//! Neighbour search (docs/model.md §6): cell grids and a Verlet pair list with a skin.
 //!
-//! * [`grid`]: square cells of side h = 2 R_max + d_crit + skin, filled by a parallel sort
-//!   of (cell, particle) keys: no serial first fill, no data race.
+//! * [`grid`]: [`CellGrid`], square cells binning a whole set of particles at once by a
+//!   parallel sort of (cell, particle) keys (no serial first fill, no data race), laid at
+//!   the particles' bounding box (the engine, cell side h = 2 R_max + d_crit + skin) or on
+//!   the lattice through the coordinate origin ([`Anchor`]); its 3 x 3 stencil
+//!   ([`CellGrid::for_each_near`]) row by row or column by column ([`Stencil`]).
 //! * [`verlet`]: the half pair list (i < j) within R_i + R_j + d_crit + skin, rebuilt only
 //!   when some particle has moved more than half the skin since the last build; the pair
 //!   history (tangential spring xi, bond state, bond id) is carried across every rebuild.
@@ -9,5 +12,5 @@
 pub mod grid;
 pub mod verlet;
 
-pub use grid::CellGrid;
+pub use grid::{Anchor, CellGrid, Stencil};
 pub use verlet::{NeighborList, Pair, PairClass, NO_BOND};

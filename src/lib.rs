@@ -25,5 +25,7 @@ pub mod run;
 pub mod study;
 pub mod system;
 pub mod timestep;
+#[cfg(test)]
+mod tmp_grid_compare;
 pub mod validate;
 pub mod watchdog;

@@ -12,7 +12,7 @@
 //! (`i_start`) and a list of the pairs where it is j (`j_pairs`), so forces are gathered
 //! per particle in a fixed order without atomics.
 
-use super::grid::{CellGrid, GridError};
+use super::grid::{CellGrid, GridError, Stencil};
 use crate::law::PairState;
 use crate::math::{Real, Vec2};
 use crate::particles::{Motion, Particles};
@@ -128,22 +128,17 @@ impl NeighborList {
                     return js;
                 }
                 let ri = p.pos[i];
-                let (cx, cy) = grid.cell_of(ri);
                 let wi = is_wall(i);
-                for gy in cy.saturating_sub(1)..=(cy + 1).min(grid.ny - 1) {
-                    for gx in cx.saturating_sub(1)..=(cx + 1).min(grid.nx - 1) {
-                        for &j in grid.members(gx, gy) {
-                            let ju = j as usize;
-                            if ju <= i || (wi && is_wall(ju)) {
-                                continue;
-                            }
-                            let cut = p.radius[i] + p.radius[ju] + reach_skin;
-                            if (p.pos[ju] - ri).norm2() < cut * cut {
-                                js.push(j);
-                            }
-                        }
+                grid.for_each_near(ri, Stencil::Rows, |j| {
+                    let ju = j as usize;
+                    if ju <= i || (wi && is_wall(ju)) {
+                        return;
                     }
-                }
+                    let cut = p.radius[i] + p.radius[ju] + reach_skin;
+                    if (p.pos[ju] - ri).norm2() < cut * cut {
+                        js.push(j);
+                    }
+                });
                 js.sort_unstable();
                 js
             })

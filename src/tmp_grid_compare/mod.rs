@@ -1,0 +1,214 @@
+//! TEMPORARY (issue 28, removed once the old code is gone): runs the neighbour searches as
+//! they were before they moved to `neighbor/` and as they are now, on the same inputs,
+//! and asserts the same bytes.
+
+use crate::math::{Real, Vec2};
+use crate::neighbor::{NeighborList, NO_BOND};
+use crate::particles::{Group, Motion, ParticleSpec, Particles};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+/// The engine's grid as it was.
+struct OldGrid {
+    origin: Vec2,
+    cell: Real,
+    nx: usize,
+    ny: usize,
+    sorted: Vec<u32>,
+    cell_start: Vec<u32>,
+}
+
+impl OldGrid {
+    fn build(pos: &[Vec2], active: &[bool], cell: Real) -> OldGrid {
+        let (lo, hi) = pos.par_iter().zip(active.par_iter()).filter(|(_, &a)| a).map(|(p, _)| (*p, *p)).reduce(
+            || (Vec2::new(Real::INFINITY, Real::INFINITY), Vec2::new(-Real::INFINITY, -Real::INFINITY)),
+            |a, b| (Vec2::new(a.0.x.min(b.0.x), a.0.y.min(b.0.y)), Vec2::new(a.1.x.max(b.1.x), a.1.y.max(b.1.y))),
+        );
+        if !lo.x.is_finite() {
+            return OldGrid { origin: Vec2::ZERO, cell, nx: 1, ny: 1, sorted: vec![], cell_start: vec![0, 0] };
+        }
+        let nxf = ((hi.x - lo.x) / cell).floor() + 1.0;
+        let nyf = ((hi.y - lo.y) / cell).floor() + 1.0;
+        let (nx, ny) = (nxf as usize, nyf as usize);
+        let origin = lo;
+        let mut keys: Vec<u64> = pos
+            .par_iter()
+            .enumerate()
+            .filter(|(i, _)| active[*i])
+            .map(|(i, p)| {
+                let cx = (((p.x - origin.x) / cell) as usize).min(nx - 1);
+                let cy = (((p.y - origin.y) / cell) as usize).min(ny - 1);
+                (((cy * nx + cx) as u64) << 32) | i as u64
+            })
+            .collect();
+        keys.par_sort_unstable();
+        let ncell = nx * ny;
+        let cell_start: Vec<u32> =
+            (0..=ncell).into_par_iter().map(|c| keys.partition_point(|k| (k >> 32) < c as u64) as u32).collect();
+        let sorted = keys.par_iter().map(|k| (*k & 0xffff_ffff) as u32).collect();
+        OldGrid { origin, cell, nx, ny, sorted, cell_start }
+    }
+    fn cell_of(&self, p: Vec2) -> (usize, usize) {
+        let cx = (((p.x - self.origin.x) / self.cell).max(0.0) as usize).min(self.nx - 1);
+        let cy = (((p.y - self.origin.y) / self.cell).max(0.0) as usize).min(self.ny - 1);
+        (cx, cy)
+    }
+    fn members(&self, cx: usize, cy: usize) -> &[u32] {
+        let c = cy * self.nx + cx;
+        &self.sorted[self.cell_start[c] as usize..self.cell_start[c + 1] as usize]
+    }
+}
+
+/// The Verlet list's candidate pairs as they were.
+fn old_verlet_pairs(p: &Particles, cell: Real, reach_skin: Real) -> Vec<(u32, u32)> {
+    let grid = OldGrid::build(&p.pos, &p.active, cell);
+    let is_wall = |k: usize| p.motion[k] != Motion::Dynamic && !p.bondable[k];
+    let mut out = Vec::new();
+    for i in 0..p.len() {
+        let mut js = Vec::new();
+        if !p.active[i] {
+            continue;
+        }
+        let ri = p.pos[i];
+        let (cx, cy) = grid.cell_of(ri);
+        let wi = is_wall(i);
+        for gy in cy.saturating_sub(1)..=(cy + 1).min(grid.ny - 1) {
+            for gx in cx.saturating_sub(1)..=(cx + 1).min(grid.nx - 1) {
+                for &j in grid.members(gx, gy) {
+                    let ju = j as usize;
+                    if ju <= i || (wi && is_wall(ju)) {
+                        continue;
+                    }
+                    let cut = p.radius[i] + p.radius[ju] + reach_skin;
+                    if (p.pos[ju] - ri).norm2() < cut * cut {
+                        js.push(j);
+                    }
+                }
+            }
+        }
+        js.sort_unstable();
+        out.extend(js.into_iter().map(|j| (i as u32, j)));
+    }
+    out
+}
+
+/// Random particles: material and wall, some inactive, radii from equal to 4x apart,
+/// centres in a box, on exact multiples of a length, or duplicated.
+fn particles(seed: u64, n: usize) -> Particles {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let r0 = rng.gen_range(0.5..2.0);
+    let spread = [1.0, 1.5, 4.0][seed as usize % 3];
+    let side = r0 * 2.5 * (n as Real).sqrt() + 1.0;
+    let x0 = rng.gen_range(-100.0..100.0);
+    let mut specs: Vec<ParticleSpec> = Vec::new();
+    for k in 0..n {
+        let r = r0 * rng.gen_range(1.0..=spread);
+        let pos = match k % 11 {
+            0 => Vec2::new(x0 + rng.gen_range(0..8) as Real * r0, rng.gen_range(-3..5) as Real * r0),
+            1 if k > 0 => specs[rng.gen_range(0..k)].pos,
+            _ => Vec2::new(x0 + rng.gen_range(0.0..side), rng.gen_range(-side / 2.0..side / 2.0)),
+        };
+        specs.push(if k % 5 == 0 {
+            ParticleSpec::wall(pos, r, 1.0, Group::Bottom)
+        } else {
+            ParticleSpec::material(pos, r, 1.0)
+        });
+    }
+    let mut p = Particles::from_specs(&specs);
+    for k in 0..n {
+        p.active[k] = rng.gen_range(0..13) != 0;
+    }
+    p
+}
+
+/// The engine's grid and Verlet pairs are the old ones.
+#[test]
+fn verlet_pairs_are_the_old_ones() {
+    for seed in 0..60u64 {
+        let n = [0, 1, 2, 10, 150, 1200][seed as usize % 6];
+        let p = particles(seed, n);
+        let (skin, reach) = (0.1 + 0.01 * seed as Real, [0.0, 0.3, 1.0][seed as usize % 3]);
+        let mut nl = NeighborList::new(skin, reach);
+        nl.rebuild(&p, |_, _| NO_BOND).unwrap();
+        let cell = nl.cell_side(&p);
+        let new: Vec<(u32, u32)> = nl.pairs.iter().map(|q| (q.i, q.j)).collect();
+        assert_eq!(new, old_verlet_pairs(&p, cell, reach + skin), "seed {seed}");
+        let (g, o) = (
+            crate::neighbor::CellGrid::build(&p.pos, &p.active, cell).unwrap(),
+            OldGrid::build(&p.pos, &p.active, cell),
+        );
+        assert_eq!((g.origin, g.nx, g.ny, &g.sorted, &g.cell_start), (o.origin, o.nx, o.ny, &o.sorted, &o.cell_start));
+    }
+}
+
+/// Measurement (run by hand): the 3 x 3 stencil, `for_each_near` with `Stencil::Columns`
+/// and `Stencil::Rows` against the Verlet list's old per-cell loop (rows outer), one
+/// thread, 250 000 particles.
+#[test]
+#[ignore]
+fn time_stencil_orders() {
+    use crate::neighbor::CellGrid;
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let side = 500usize;
+    let r = 1.0;
+    let pos: Vec<Vec2> = (0..side * side)
+        .map(|k| {
+            let (a, b) = ((k % side) as Real, (k / side) as Real);
+            Vec2::new(2.0 * r * a + r * (b as usize % 2) as Real + rng.gen_range(-0.05..0.05), 1.75 * r * b)
+        })
+        .collect();
+    let active = vec![true; pos.len()];
+    let cut = 2.0 * r + 0.2;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    pool.install(|| {
+        let g = CellGrid::build(&pos, &active, cut).unwrap();
+        let (mut best_cols, mut best_rows, mut best_new_rows) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        for _ in 0..7 {
+            let t = std::time::Instant::now();
+            let mut n = 0usize;
+            for (i, p) in pos.iter().enumerate() {
+                g.for_each_near(*p, crate::neighbor::Stencil::Columns, |j| {
+                    if j as usize > i && (pos[j as usize] - *p).norm2() < cut * cut {
+                        n += 1;
+                    }
+                });
+            }
+            best_cols = best_cols.min(t.elapsed().as_secs_f64());
+            let t = std::time::Instant::now();
+            let mut k = 0usize;
+            for (i, p) in pos.iter().enumerate() {
+                g.for_each_near(*p, crate::neighbor::Stencil::Rows, |j| {
+                    if j as usize > i && (pos[j as usize] - *p).norm2() < cut * cut {
+                        k += 1;
+                    }
+                });
+            }
+            best_new_rows = best_new_rows.min(t.elapsed().as_secs_f64());
+            assert_eq!(n, k);
+            let t = std::time::Instant::now();
+            let mut m = 0usize;
+            for (i, p) in pos.iter().enumerate() {
+                let (cx, cy) = g.cell_of(*p);
+                for gy in cy.saturating_sub(1)..=(cy + 1).min(g.ny - 1) {
+                    for gx in cx.saturating_sub(1)..=(cx + 1).min(g.nx - 1) {
+                        for &j in g.members(gx, gy) {
+                            if j as usize > i && (pos[j as usize] - *p).norm2() < cut * cut {
+                                m += 1;
+                            }
+                        }
+                    }
+                }
+            }
+            best_rows = best_rows.min(t.elapsed().as_secs_f64());
+            assert_eq!(n, m);
+        }
+        eprintln!(
+            "stencil, {} particles: Columns {:.2} ms, Rows {:.2} ms, the old loop (rows outer) {:.2} ms",
+            pos.len(),
+            best_cols * 1e3,
+            best_new_rows * 1e3,
+            best_rows * 1e3
+        );
+    });
+}

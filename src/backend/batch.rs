@@ -403,24 +403,6 @@ pub fn slots_for(max_count: usize) -> usize {
     (max_count + 8).max(24).div_ceil(8) * 8
 }
 
-/// The full (both directions) neighbour lists of a system's half list: for each particle
-/// its neighbours ascending, and for each entry the pair index of the half list.
-fn full_lists(c: &Compression) -> Vec<Vec<(u32, usize)>> {
-    let nl = &c.system.neighbors;
-    let n = c.system.particles.len();
-    let mut lists: Vec<Vec<(u32, usize)>> = vec![Vec::new(); n];
-    for (p, list) in lists.iter_mut().enumerate() {
-        for &q in &nl.j_pairs[nl.j_start[p] as usize..nl.j_start[p + 1] as usize] {
-            list.push((nl.pairs[q as usize].i, q as usize));
-        }
-        for q in nl.i_start[p] as usize..nl.i_start[p + 1] as usize {
-            list.push((nl.pairs[q].j, q));
-        }
-        debug_assert!(list.windows(2).all(|w| w[0].0 < w[1].0));
-    }
-    lists
-}
-
 /// Particle flags of particle k of a system.
 fn flags_of(c: &Compression, k: usize) -> u32 {
     let p = &c.system.particles;
@@ -501,7 +483,7 @@ pub fn slot_index(p0: usize, p1: usize, m: usize, i: usize, k: usize) -> usize {
 /// pending).
 pub fn build(comps: &[&Compression], setups: &[SampleSetup]) -> Result<HostBatch, BatchError> {
     assert_eq!(comps.len(), setups.len());
-    let lists: Vec<Vec<Vec<(u32, usize)>>> = comps.iter().map(|c| full_lists(c)).collect();
+    let lists: Vec<Vec<Vec<(u32, usize)>>> = comps.iter().map(|c| c.system.neighbors.full_lists()).collect();
     let max_count = lists.iter().flat_map(|l| l.iter().map(Vec::len)).max().unwrap_or(0);
     let m = slots_for(max_count);
     if m > MAX_SLOTS {

@@ -7,7 +7,8 @@
 //!   ([`CellGrid::for_each_near`]) row by row or column by column ([`Stencil`]).
 //! * [`verlet`]: the half pair list (i < j) within R_i + R_j + d_crit + skin, rebuilt only
 //!   when some particle has moved more than half the skin since the last build; the pair
-//!   history (tangential spring xi, bond state, bond id) is carried across every rebuild.
+//!   history (tangential spring xi, bond state, bond id) is carried across every rebuild;
+//!   its full lists ([`NeighborList::full_lists`]) are the GPU batch's neighbour slots.
 
 pub mod grid;
 pub mod verlet;

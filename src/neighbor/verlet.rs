@@ -188,6 +188,26 @@ impl NeighborList {
         Ok(())
     }
 
+    /// The full (both directions) lists of the half list: for each of the particles the
+    /// list was built for (`i_start.len() - 1` of them), its neighbours by ascending
+    /// index, each with the index in [`NeighborList::pairs`] of the pair it is in. The
+    /// order is the one the GPU batch's slots use (`backend::batch`), and the CPU's gather
+    /// order: the pairs where the particle is j, then those where it is i.
+    pub fn full_lists(&self) -> Vec<Vec<(u32, usize)>> {
+        let n = self.i_start.len().saturating_sub(1);
+        let mut lists: Vec<Vec<(u32, usize)>> = vec![Vec::new(); n];
+        for (p, list) in lists.iter_mut().enumerate() {
+            for &q in &self.j_pairs[self.j_start[p] as usize..self.j_start[p + 1] as usize] {
+                list.push((self.pairs[q as usize].i, q as usize));
+            }
+            for q in self.i_start[p] as usize..self.i_start[p + 1] as usize {
+                list.push((self.pairs[q].j, q));
+            }
+            debug_assert!(list.windows(2).all(|w| w[0].0 < w[1].0));
+        }
+        lists
+    }
+
     /// Replaces the pairs by `pairs` (ordered by (i, j), i < j, history included) for `n`
     /// particles and computes the gather indices. Positions at build and the build count
     /// are left to the caller.

@@ -93,6 +93,20 @@ fn old_verlet_pairs(p: &Particles, cell: Real, reach_skin: Real) -> Vec<(u32, u3
     out
 }
 
+/// The GPU batch's full lists as they were (`backend/batch.rs::full_lists`).
+fn old_full_lists(nl: &NeighborList, n: usize) -> Vec<Vec<(u32, usize)>> {
+    let mut lists: Vec<Vec<(u32, usize)>> = vec![Vec::new(); n];
+    for (p, list) in lists.iter_mut().enumerate() {
+        for &q in &nl.j_pairs[nl.j_start[p] as usize..nl.j_start[p + 1] as usize] {
+            list.push((nl.pairs[q as usize].i, q as usize));
+        }
+        for q in nl.i_start[p] as usize..nl.i_start[p + 1] as usize {
+            list.push((nl.pairs[q].j, q));
+        }
+    }
+    lists
+}
+
 /// Random particles: material and wall, some inactive, radii from equal to 4x apart,
 /// centres in a box, on exact multiples of a length, or duplicated.
 fn particles(seed: u64, n: usize) -> Particles {
@@ -122,9 +136,9 @@ fn particles(seed: u64, n: usize) -> Particles {
     p
 }
 
-/// The engine's grid and Verlet pairs are the old ones.
+/// The engine's grid and Verlet pairs, and the batch's full lists, are the old ones.
 #[test]
-fn verlet_pairs_are_the_old_ones() {
+fn verlet_pairs_and_full_lists_are_the_old_ones() {
     for seed in 0..60u64 {
         let n = [0, 1, 2, 10, 150, 1200][seed as usize % 6];
         let p = particles(seed, n);
@@ -139,6 +153,7 @@ fn verlet_pairs_are_the_old_ones() {
             OldGrid::build(&p.pos, &p.active, cell),
         );
         assert_eq!((g.origin, g.nx, g.ny, &g.sorted, &g.cell_start), (o.origin, o.nx, o.ny, &o.sorted, &o.cell_start));
+        assert_eq!(nl.full_lists(), old_full_lists(&nl, n), "seed {seed}");
     }
 }
 

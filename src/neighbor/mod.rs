@@ -3,8 +3,9 @@
 //! * [`grid`]: [`CellGrid`], square cells binning a whole set of particles at once by a
 //!   parallel sort of (cell, particle) keys (no serial first fill, no data race), laid at
 //!   the particles' bounding box (the engine, cell side h = 2 R_max + d_crit + skin) or on
-//!   the lattice through the coordinate origin ([`Anchor`]); its 3 x 3 stencil
-//!   ([`CellGrid::for_each_near`]) row by row or column by column ([`Stencil`]).
+//!   the lattice through the coordinate origin ([`Anchor`]: the validation network's
+//!   springs, `validate::network`); its 3 x 3 stencil ([`CellGrid::for_each_near`]) row
+//!   by row or column by column ([`Stencil`]).
 //! * [`verlet`]: the half pair list (i < j) within R_i + R_j + d_crit + skin, rebuilt only
 //!   when some particle has moved more than half the skin since the last build; the pair
 //!   history (tangential spring xi, bond state, bond id) is carried across every rebuild;

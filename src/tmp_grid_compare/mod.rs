@@ -8,6 +8,7 @@ use crate::particles::{Group, Motion, ParticleSpec, Particles};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use std::collections::HashMap;
 
 /// The engine's grid as it was.
 struct OldGrid {
@@ -107,6 +108,31 @@ fn old_full_lists(nl: &NeighborList, n: usize) -> Vec<Vec<(u32, usize)>> {
     lists
 }
 
+/// The validation network's pairs as they were (`validate/network.rs`, HashMap grid).
+fn old_near_pairs(pos: &[Vec2], r_max: Real, free: &[bool]) -> Vec<(usize, usize)> {
+    let cell = 2.0 * r_max + 1e-9;
+    let key = |p: Vec2| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+    let mut map: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+    for (i, p) in pos.iter().enumerate() {
+        map.entry(key(*p)).or_default().push(i);
+    }
+    let mut out = Vec::new();
+    for (i, p) in pos.iter().enumerate() {
+        let (cx, cy) = key(*p);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for &j in map.get(&(cx + dx, cy + dy)).map(|v| v.as_slice()).unwrap_or(&[]) {
+                    if j <= i || (!free[i] && !free[j]) {
+                        continue;
+                    }
+                    out.push((i, j));
+                }
+            }
+        }
+    }
+    out
+}
+
 /// Random particles: material and wall, some inactive, radii from equal to 4x apart,
 /// centres in a box, on exact multiples of a length, or duplicated.
 fn particles(seed: u64, n: usize) -> Particles {
@@ -154,6 +180,38 @@ fn verlet_pairs_and_full_lists_are_the_old_ones() {
         );
         assert_eq!((g.origin, g.nx, g.ny, &g.sorted, &g.cell_start), (o.origin, o.nx, o.ny, &o.sorted, &o.cell_start));
         assert_eq!(nl.full_lists(), old_full_lists(&nl, n), "seed {seed}");
+    }
+}
+
+/// The validation network's pairs, in order, are the old ones.
+#[test]
+fn network_pairs_are_the_old_ones() {
+    for seed in 0..80u64 {
+        let n = [1, 2, 9, 100, 700][seed as usize % 5];
+        let p = particles(1000 + seed, n);
+        let r_max = p.max_radius();
+        let free: Vec<bool> = (0..n).map(|k| p.active[k] || seed % 4 == 0).collect();
+        let mut new = Vec::new();
+        crate::validate::network::for_each_near_pair(&p.pos, r_max, &free, |i, j| new.push((i, j))).unwrap();
+        assert_eq!(new, old_near_pairs(&p.pos, r_max, &free), "seed {seed}");
+        // Cell side from the radii, centres on its exact multiples (and next to them).
+        let cell = 2.0 * r_max + 1e-9;
+        let pos: Vec<Vec2> = p
+            .pos
+            .iter()
+            .enumerate()
+            .map(|(k, q)| {
+                let m = Vec2::new((q.x / cell).round() * cell, (q.y / cell).round() * cell);
+                match k % 3 {
+                    0 => m,
+                    1 => Vec2::new(m.x.next_down(), m.y.next_up()),
+                    _ => *q,
+                }
+            })
+            .collect();
+        let mut new = Vec::new();
+        crate::validate::network::for_each_near_pair(&pos, r_max, &free, |i, j| new.push((i, j))).unwrap();
+        assert_eq!(new, old_near_pairs(&pos, r_max, &free), "seed {seed} on the lattice");
     }
 }
 
@@ -226,4 +284,34 @@ fn time_stencil_orders() {
             best_rows * 1e3
         );
     });
+}
+
+/// Measurement (run by hand): whether the order of the springs changes the bits of the
+/// network's largest frequency (it is why the network keeps its order).
+#[test]
+#[ignore]
+fn spring_order_changes_omega_bits() {
+    use crate::validate::network::{for_each_near_pair, max_angular_frequency};
+    let mut differ = 0;
+    for seed in 0..20u64 {
+        let p = particles(5000 + seed, 600);
+        let r_max = p.max_radius();
+        let free: Vec<bool> = (0..p.len()).map(|k| k % 5 != 0).collect();
+        let mut springs = Vec::new();
+        for_each_near_pair(&p.pos, r_max, &free, |i, j| {
+            let d = p.pos[i] - p.pos[j];
+            if d.norm() < p.radius[i] + p.radius[j] + 1e-9 && d.norm() > 0.0 {
+                let u = d / d.norm();
+                springs.push((i, j, [u.x * u.x, u.x * u.y, u.y * u.y]));
+            }
+        })
+        .unwrap();
+        let a = max_angular_frequency(&free, &p.mass, &springs, 1e6, 2000, 1e-10);
+        springs.sort_by_key(|s| (s.0, s.1));
+        let b = max_angular_frequency(&free, &p.mass, &springs, 1e6, 2000, 1e-10);
+        if a.to_bits() != b.to_bits() {
+            differ += 1;
+        }
+    }
+    eprintln!("omega bits differ in {differ} of 20 networks when the springs are sorted by (i, j)");
 }

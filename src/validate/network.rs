@@ -4,36 +4,40 @@
 //! `engine::max_angular_frequency`).
 
 use crate::math::{Real, Vec2};
-use std::collections::HashMap;
+use crate::neighbor::grid::{Anchor, CellGrid, GridError, Stencil};
 
 /// A spring between particles i < j: the symmetric 2 x 2 stiffness block [xx, xy, yy]
 /// (N/m, or a unit block times the `k` of [`max_angular_frequency`]).
 pub type Spring = (usize, usize, [Real; 3]);
 
-/// Pairs (i, j), i < j, at most one cell apart on a grid of cells 2 R_max + 1 nm wide
-/// (every pair that can touch), leaving out pairs of two fixed particles (`free[i]` false
-/// for both); in the order i ascending, then the 3 x 3 neighbour cells (dx, dy from -1),
-/// then the order the particles entered each cell. `f(i, j)` is called for each.
-pub fn for_each_near_pair(pos: &[Vec2], r_max: Real, free: &[bool], mut f: impl FnMut(usize, usize)) {
+/// Pairs (i, j), i < j, at most one cell apart on the lattice of cells 2 R_max + 1 nm
+/// wide through the coordinate origin (every pair that can touch; positions and `r_max`
+/// in m), leaving out pairs of two fixed particles (`free[i]` false for both); in the
+/// order i ascending, then the 3 x 3 neighbour cells (dx, dy from -1), then j ascending
+/// ([`CellGrid::for_each_near`] with [`Stencil::Columns`] on an [`Anchor::Lattice`]
+/// grid). `f(i, j)` is called for each. The order fixes the rounding of the spring sums,
+/// so it is part of the result.
+///
+/// # Errors
+/// A non-finite position, or particles spread over more than
+/// [`crate::neighbor::grid::MAX_CELLS`] cells.
+pub fn for_each_near_pair(
+    pos: &[Vec2],
+    r_max: Real,
+    free: &[bool],
+    mut f: impl FnMut(usize, usize),
+) -> Result<(), GridError> {
     let cell = 2.0 * r_max + 1e-9;
-    let key = |p: Vec2| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
-    let mut map: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+    let grid = CellGrid::build_anchored(pos, &vec![true; pos.len()], cell, Anchor::Lattice)?;
     for (i, p) in pos.iter().enumerate() {
-        map.entry(key(*p)).or_default().push(i);
-    }
-    for (i, p) in pos.iter().enumerate() {
-        let (cx, cy) = key(*p);
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for &j in map.get(&(cx + dx, cy + dy)).map(|v| v.as_slice()).unwrap_or(&[]) {
-                    if j <= i || (!free[i] && !free[j]) {
-                        continue;
-                    }
-                    f(i, j);
-                }
+        grid.for_each_near(*p, Stencil::Columns, |j| {
+            let j = j as usize;
+            if j > i && (free[i] || free[j]) {
+                f(i, j);
             }
-        }
+        });
     }
+    Ok(())
 }
 
 /// Largest angular frequency omega_max (rad/s) of the network: sqrt of the largest
@@ -95,7 +99,7 @@ mod tests {
         let pos = [Vec2::new(0.0, 0.0), Vec2::new(2.0, 0.0), Vec2::new(4.0, 0.0)];
         let free = [false, true, false];
         let mut springs = Vec::new();
-        for_each_near_pair(&pos, 1.0, &free, |i, j| springs.push((i, j, [1.0, 0.0, 0.0])));
+        for_each_near_pair(&pos, 1.0, &free, |i, j| springs.push((i, j, [1.0, 0.0, 0.0]))).unwrap();
         assert_eq!(springs.iter().map(|s| (s.0, s.1)).collect::<Vec<_>>(), vec![(0, 1), (1, 2)]);
         let (k, m) = (3.0, 2.0);
         let w = max_angular_frequency(&free, &[m, m, m], &springs, k, 100, 1e-14);

@@ -45,6 +45,7 @@ use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
 use super::trajectory::{Frame, Trajectory};
 use crate::law::RotationRule;
 use crate::math::{Real, Vec2};
+use crate::neighbor::grid::GridError;
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
 use crate::system::{SimParams, System};
 
@@ -229,7 +230,10 @@ fn next_ulp(p: Real, up: bool) -> Real {
 /// initial positions: springs k_n n n^T on every pair closer than touching + 1e-9 m (the
 /// deposited contacts, at delta = 0 to rounding), walls fixed, sample masses; power
 /// iteration on M^-1/2 K M^-1/2 (sparse). Velocity Verlet is stable for omega_max tau < 2.
-pub fn sample_max_angular_frequency(case: &Case) -> Real {
+///
+/// # Errors
+/// The contact network's grid cannot be built (a non-finite or absurdly spread position).
+pub fn sample_max_angular_frequency(case: &Case) -> Result<Real, GridError> {
     let m = case.masses();
     let free: Vec<bool> = case.particles.iter().map(|p| !p.driven).collect();
     let pos: Vec<Vec2> = case.particles.iter().map(|p| Vec2::new(p.position_m[0], p.position_m[1])).collect();
@@ -242,8 +246,8 @@ pub fn sample_max_angular_frequency(case: &Case) -> Real {
             let u = d / d.norm();
             springs.push((i, j, [u.x * u.x, u.x * u.y, u.y * u.y]));
         }
-    });
-    max_angular_frequency(&free, &m, &springs, case.law.k_n_n_per_m, 2000, 1e-10)
+    })?;
+    Ok(max_angular_frequency(&free, &m, &springs, case.law.k_n_n_per_m, 2000, 1e-10))
 }
 
 /// Kinetic energy over the energy put in, E_k / (E_k(0) + W_top + W_g), per frame (0
@@ -431,15 +435,16 @@ pub fn compare_sample(case: &Case, bdem: &BdemRun, peer_traj: &Trajectory, peer:
         ));
     }
     if let Some(st) = &case.stability {
-        let (ra, rb) = (energy_ratio(case, a), energy_ratio(case, b));
-        let net = EnergyCheck::of_case(
-            case,
-            sample_max_angular_frequency(case),
-            "contact network",
-            "E_k / (E_k0 + W_top + W_g)",
-        );
-        let (ta, tb) = (EnergyTrace::of(&steps, &ra, &bdem.trajectory), EnergyTrace::of(&steps, &rb, peer_traj));
-        push_energy_checks(&mut out, name, st, &net, ta, peer, tb);
+        match sample_max_angular_frequency(case) {
+            Ok(omega) => {
+                let (ra, rb) = (energy_ratio(case, a), energy_ratio(case, b));
+                let net = EnergyCheck::of_case(case, omega, "contact network", "E_k / (E_k0 + W_top + W_g)");
+                let (ta, tb) =
+                    (EnergyTrace::of(&steps, &ra, &bdem.trajectory), EnergyTrace::of(&steps, &rb, peer_traj));
+                push_energy_checks(&mut out, name, st, &net, ta, peer, tb);
+            }
+            Err(e) => out.checks.push(Check::failed(name, format!("contact network: {e}"))),
+        }
     }
     out
 }

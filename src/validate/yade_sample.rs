@@ -53,6 +53,7 @@ use super::trajectory::{Frame, Trajectory};
 use crate::law::{ContactParams, RotationRule};
 use crate::math::Real;
 use crate::measure::curve_properties;
+use crate::neighbor::grid::GridError;
 use crate::output::csv::{sci_seq, write_table};
 use crate::particles::Group;
 use crate::system::System;
@@ -245,7 +246,10 @@ pub fn run_bdem_bonded(case: &Case) -> Result<(BdemRun, Real), ValidateError> {
 /// positions: every bond and every overlapping pair is a spring k_n n n^T + k_t t t^T
 /// (a sticking contact's tangential spring included), walls fixed, sample masses; by
 /// power iteration on M^-1/2 K M^-1/2. Velocity Verlet is stable for omega_max tau < 2.
-pub fn max_angular_frequency(case: &Case) -> Real {
+///
+/// # Errors
+/// The network's grid cannot be built (a non-finite or absurdly spread position).
+pub fn max_angular_frequency(case: &Case) -> Result<Real, GridError> {
     let st = state_of(case);
     let free: Vec<bool> = st.group.iter().map(|g| *g == Group::Material).collect();
     let (kn, kt) = (case.law.k_n_n_per_m, case.law.k_t_n_per_m);
@@ -261,8 +265,8 @@ pub fn max_angular_frequency(case: &Case) -> Real {
             let b = [kn * u.x * u.x + kt * u.y * u.y, (kn - kt) * u.x * u.y, kn * u.y * u.y + kt * u.x * u.x];
             springs.push((i, j, b));
         }
-    });
-    network::max_angular_frequency(&free, &st.mass, &springs, 1.0, 5000, 1e-12)
+    })?;
+    Ok(network::max_angular_frequency(&free, &st.mass, &springs, 1.0, 5000, 1e-12))
 }
 
 /// Compares bdem's run of a bonded-sample case with YADE's (`e0`: U_0 at step 0).
@@ -399,11 +403,15 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer_traj: &Trajectory, e0
         }
     }
     if let Some(stab) = &case.stability {
-        let (ra, rb) = (energy_ratio(case, e0, a), energy_ratio(case, e0, b));
-        let net =
-            EnergyCheck::of_case(case, max_angular_frequency(case), "bonded network", "E_k / (E_0 + W_top + W_g)");
-        let (ta, tb) = (EnergyTrace::of(&steps, &ra, bdem), EnergyTrace::of(&steps, &rb, peer_traj));
-        push_energy_checks(&mut out, name, stab, &net, ta, peer, tb);
+        match max_angular_frequency(case) {
+            Ok(omega) => {
+                let (ra, rb) = (energy_ratio(case, e0, a), energy_ratio(case, e0, b));
+                let net = EnergyCheck::of_case(case, omega, "bonded network", "E_k / (E_0 + W_top + W_g)");
+                let (ta, tb) = (EnergyTrace::of(&steps, &ra, bdem), EnergyTrace::of(&steps, &rb, peer_traj));
+                push_energy_checks(&mut out, name, stab, &net, ta, peer, tb);
+            }
+            Err(e) => out.checks.push(Check::failed(name, format!("bonded network: {e}"))),
+        }
     }
     out
 }

@@ -24,12 +24,13 @@
 //! normals).
 //!
 //! The result depends only on the inputs and on the random generator's state, bit for bit.
-//! A uniform bucket grid (cell side at least twice the largest radius) keeps every query
-//! local, so thousands of discs deposit in milliseconds.
+//! A uniform bucket grid ([`BucketGrid`], cell side at least twice the largest radius)
+//! keeps every query local, so thousands of discs deposit in milliseconds.
 //!
 //! All lengths are in metres.
 
 use crate::math::{Real, Vec2};
+use crate::neighbor::BucketGrid;
 use rand::Rng;
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -236,80 +237,6 @@ fn run(
     Ok(out)
 }
 
-/// Maps a cell coordinate to an index in 0..n, clamping (so every point has a cell and
-/// the map stays monotone, which keeps rectangle queries exact).
-fn clamp_index(t: Real, n: usize) -> usize {
-    if t.is_nan() || t <= 0.0 {
-        0
-    } else if t >= n as Real {
-        n - 1
-    } else {
-        (t as usize).min(n - 1)
-    }
-}
-
-/// Uniform bucket grid of disc indices.
-struct Grid {
-    /// Lower-left corner of cell (0, 0), m.
-    x0: Real,
-    y0: Real,
-    /// Cell side, m, and its inverse.
-    h: Real,
-    inv_h: Real,
-    nx: usize,
-    ny: usize,
-    /// Cell (row, col) holds the discs whose centre maps to it; index row * nx + col.
-    cells: Vec<Vec<u32>>,
-    /// Per column: 1 + the highest non-empty row, 0 when the column is empty.
-    col_top: Vec<usize>,
-}
-
-impl Grid {
-    fn new(x0: Real, x1: Real, y0: Real, y1: Real, h_min: Real, n_discs: usize) -> Grid {
-        let cap = (4 * n_discs).max(1 << 16) as Real;
-        let count = |h: Real| {
-            let nx = ((x1 - x0) / h).ceil().max(1.0);
-            let ny = ((y1 - y0) / h).ceil().max(1.0);
-            (nx, ny)
-        };
-        let mut h = h_min;
-        let (mut nx, mut ny) = count(h);
-        while nx * ny > cap && h.is_finite() {
-            h *= 2.0;
-            (nx, ny) = count(h);
-        }
-        let (nx, ny) = (nx as usize, ny as usize);
-        Grid { x0, y0, h, inv_h: 1.0 / h, nx, ny, cells: vec![Vec::new(); nx * ny], col_top: vec![0; nx] }
-    }
-
-    fn col(&self, x: Real) -> usize {
-        clamp_index((x - self.x0) * self.inv_h, self.nx)
-    }
-
-    fn row(&self, y: Real) -> usize {
-        clamp_index((y - self.y0) * self.inv_h, self.ny)
-    }
-
-    fn insert(&mut self, id: u32, p: Vec2) {
-        let (c, r) = (self.col(p.x), self.row(p.y));
-        self.cells[r * self.nx + c].push(id);
-        self.col_top[c] = self.col_top[c].max(r + 1);
-    }
-
-    /// Calls `f` with every disc whose centre lies in [lo, hi] (and possibly a few more).
-    fn visit(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(usize)) {
-        let (c0, c1) = (self.col(lo.x), self.col(hi.x));
-        let (r0, r1) = (self.row(lo.y), self.row(hi.y));
-        for r in r0..=r1 {
-            for c in c0..=c1 {
-                for &id in &self.cells[r * self.nx + c] {
-                    f(id as usize);
-                }
-            }
-        }
-    }
-}
-
 /// How a roll around a support ended.
 enum RollEnd {
     /// Reached the equator of the support without touching anything: falls from there.
@@ -327,7 +254,7 @@ struct Packer<'a> {
     rad: Vec<Real>,
     /// Largest radius over discs and obstacles, m.
     rmax: Real,
-    grid: Grid,
+    grid: BucketGrid,
 }
 
 impl<'a> Packer<'a> {
@@ -339,11 +266,9 @@ impl<'a> Packer<'a> {
         let pile: Real = radii.iter().map(|r| 2.0 * r).sum();
         let top = (base + pile).min(bx.y_ceiling);
         let top = if top.is_finite() { top } else { bx.y_ceiling };
-        let grid = Grid::new(
-            bx.x_min - h,
-            bx.x_max + h,
-            bx.y_floor - h,
-            top.max(bx.y_floor) + h,
+        let grid = BucketGrid::new(
+            Vec2::new(bx.x_min - h, bx.y_floor - h),
+            Vec2::new(bx.x_max + h, top.max(bx.y_floor) + h),
             h,
             radii.len() + obstacles.len(),
         );
@@ -427,7 +352,7 @@ impl<'a> Packer<'a> {
         let reach = r + self.rmax;
         let g = &self.grid;
         let (c0, c1) = (g.col(x - reach), g.col(x + reach));
-        let occupied = g.col_top[c0..=c1].iter().copied().max().unwrap_or(0);
+        let occupied = g.column_top(c0, c1);
         if occupied == 0 {
             return (floor_y, None);
         }
@@ -439,35 +364,30 @@ impl<'a> Packer<'a> {
         let mut best_y = Real::NEG_INFINITY;
         let mut best_k: Option<usize> = None;
         for row in (0..=start).rev() {
-            // Upper bound of the centres in this row (the top row also holds anything
-            // clamped into it), with a margin for the rounding of the cell map.
-            let row_top = if row + 1 >= g.ny { Real::INFINITY } else { g.y0 + (row as Real + 1.0 + 1e-6) * g.h };
-            if row_top + reach < best_y.max(floor_y) {
+            // Rows from the top down: none below can hold a higher support.
+            if g.row_y_max(row) + reach < best_y.max(floor_y) {
                 break;
             }
-            for c in c0..=c1 {
-                for &id in &g.cells[row * g.nx + c] {
-                    let k = id as usize;
-                    if Some(k) == exclude {
-                        continue;
-                    }
-                    let q = self.pos[k];
-                    let m = r + self.rad[k];
-                    let dx = x - q.x;
-                    let s2 = m * m - dx * dx;
-                    if s2 <= GRAZE * m * m {
-                        continue;
-                    }
-                    let top = q.y + s2.sqrt();
-                    if top > lim {
-                        continue;
-                    }
-                    if top > best_y {
-                        best_y = top;
-                        best_k = Some(k);
-                    }
+            g.visit_cells(c0..=c1, row..=row, |k| {
+                if Some(k) == exclude {
+                    return;
                 }
-            }
+                let q = self.pos[k];
+                let m = r + self.rad[k];
+                let dx = x - q.x;
+                let s2 = m * m - dx * dx;
+                if s2 <= GRAZE * m * m {
+                    return;
+                }
+                let top = q.y + s2.sqrt();
+                if top > lim {
+                    return;
+                }
+                if top > best_y {
+                    best_y = top;
+                    best_k = Some(k);
+                }
+            });
         }
         match best_k {
             Some(k) if best_y > floor_y + FLOOR_TIE * r => (best_y, Some(k)),
@@ -494,7 +414,7 @@ impl<'a> Packer<'a> {
 
         // Other discs: first entering intersection of the circle of radius l around `on`
         // with the circle of radius r + R_k around k, at an angle in [th0, pi/2].
-        let reach = r + self.rmax + 1e-9 * self.grid.h;
+        let reach = r + self.rmax + 1e-9 * self.grid.cell_side();
         let xa = c.x + dir * l * sin0;
         let xb = c.x + dir * l;
         let lo = Vec2::new(xa.min(xb) - reach, c.y - reach);

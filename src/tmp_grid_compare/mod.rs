@@ -2,9 +2,12 @@
 //! they were before they moved to `neighbor/` and as they are now, on the same inputs,
 //! and asserts the same bytes.
 
+mod old_deposition;
+
 use crate::math::{Real, Vec2};
 use crate::neighbor::{NeighborList, NO_BOND};
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
+use crate::protocol::deposition::{deposit, DepositionBox, DepositionError, Disc};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -215,6 +218,80 @@ fn network_pairs_are_the_old_ones() {
     }
 }
 
+fn same(a: &Result<Vec<Vec2>, DepositionError>, b: &Result<Vec<Vec2>, DepositionError>) -> bool {
+    match (a, b) {
+        (Ok(a), Ok(b)) => {
+            a.len() == b.len()
+                && a.iter().zip(b).all(|(p, q)| p.x.to_bits() == q.x.to_bits() && p.y.to_bits() == q.y.to_bits())
+        }
+        (Err(a), Err(b)) => a == b,
+        _ => false,
+    }
+}
+
+/// The deposition's centres are the old ones, bit for bit (or the same error).
+#[test]
+fn deposition_is_the_old_one() {
+    let mut counted = (0, 0);
+    for seed in 0..400u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n = [1, 2, 7, 60, 400, 2000][seed as usize % 6];
+        let r0: Real = [1.0, 10e-6, 0.37][seed as usize % 3];
+        let spread: Real = [1.0, 1.0, 1.5, 3.0, 10.0][seed as usize % 5];
+        let radii: Vec<Real> =
+            (0..n).map(|_| if spread == 1.0 { r0 } else { r0 * rng.gen_range(1.0..=spread) }).collect();
+        let rmax = radii.iter().copied().fold(0.0, Real::max);
+        // Narrow, square-ish and wide (sparse: coarser cells) boxes.
+        let width = 2.0 * rmax * [1.2, 5.0, (n as Real).sqrt(), 40.0, 3000.0][seed as usize % 7 % 5];
+        let x_min = rng.gen_range(-5.0..5.0) * r0;
+        let ceiling = if seed % 13 == 0 { 4.0 * rmax } else { 1e6 * rmax * n as Real };
+        let bx = DepositionBox { x_min, x_max: x_min + width, y_floor: -r0, y_ceiling: -r0 + ceiling };
+        let mut obst = Vec::new();
+        if seed % 3 != 0 {
+            // A floor row and side columns of wall discs, as the protocol lays them.
+            let ro = r0 * [1.0, 0.5][seed as usize % 2];
+            let cols = (width / (2.0 * ro)).ceil() as usize;
+            for i in 0..=cols.min(5000) {
+                obst.push(Disc { centre: Vec2::new(x_min + i as Real * 2.0 * ro, bx.y_floor - ro), radius: ro });
+            }
+            for j in 0..(n / 4).min(300) {
+                for x in [x_min - ro, x_min + width + ro] {
+                    obst.push(Disc { centre: Vec2::new(x, bx.y_floor + ro + j as Real * 2.0 * ro), radius: ro });
+                }
+            }
+        }
+        let s = rng.gen();
+        let a = deposit(&radii, &obst, &bx, &mut ChaCha8Rng::seed_from_u64(s));
+        let b = old_deposition::deposit(&radii, &obst, &bx, &mut ChaCha8Rng::seed_from_u64(s));
+        assert!(same(&a, &b), "seed {seed}: {:?} vs {:?}", a.as_ref().err(), b.as_ref().err());
+        if a.is_ok() {
+            counted.0 += 1;
+        } else {
+            counted.1 += 1;
+        }
+    }
+    // The protocol's own case (tests of protocol/deposition.rs), several seeds.
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let radii: Vec<Real> = (0..4000).map(|_| rng.gen_range(10e-6..=15e-6)).collect();
+    let mut obst = Vec::new();
+    for i in 0..=63 {
+        obst.push(Disc { centre: Vec2::new(i as Real * 20e-6, -10e-6), radius: 10e-6 });
+    }
+    for j in 0..126 {
+        for x in [-10e-6, 1270e-6] {
+            obst.push(Disc { centre: Vec2::new(x, 10e-6 + j as Real * 20e-6), radius: 10e-6 });
+        }
+    }
+    let bx = DepositionBox { x_min: 0.0, x_max: 1260e-6, y_floor: 0.0, y_ceiling: 2520e-6 };
+    for s in 0..6 {
+        let a = deposit(&radii, &obst, &bx, &mut ChaCha8Rng::seed_from_u64(s));
+        let b = old_deposition::deposit(&radii, &obst, &bx, &mut ChaCha8Rng::seed_from_u64(s));
+        assert!(a.is_ok() && same(&a, &b), "big case seed {s}");
+    }
+    eprintln!("deposition: {} packings and {} errors compared", counted.0, counted.1);
+    assert!(counted.0 > 300 && counted.1 > 10, "{counted:?}");
+}
+
 /// Measurement (run by hand): the 3 x 3 stencil, `for_each_near` with `Stencil::Columns`
 /// and `Stencil::Rows` against the Verlet list's old per-cell loop (rows outer), one
 /// thread, 250 000 particles.
@@ -282,6 +359,58 @@ fn time_stencil_orders() {
             best_cols * 1e3,
             best_new_rows * 1e3,
             best_rows * 1e3
+        );
+    });
+}
+
+/// Measurement (run by hand): the deposition of the 4000-disc case with its bucket grid,
+/// and with the old private grid, against the least a `CellGrid` would cost it: one build
+/// per placed disc.
+#[test]
+#[ignore]
+fn time_deposition_grids() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let radii: Vec<Real> = (0..4000).map(|_| rng.gen_range(10e-6..=15e-6)).collect();
+    let mut obst = Vec::new();
+    for i in 0..=63 {
+        obst.push(Disc { centre: Vec2::new(i as Real * 20e-6, -10e-6), radius: 10e-6 });
+    }
+    for j in 0..126 {
+        for x in [-10e-6, 1270e-6] {
+            obst.push(Disc { centre: Vec2::new(x, 10e-6 + j as Real * 20e-6), radius: 10e-6 });
+        }
+    }
+    let bx = DepositionBox { x_min: 0.0, x_max: 1260e-6, y_floor: 0.0, y_ceiling: 2520e-6 };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    pool.install(|| {
+        let mut best_dep = f64::INFINITY;
+        let mut placed = Vec::new();
+        for _ in 0..30 {
+            let t = std::time::Instant::now();
+            placed = deposit(&radii, &obst, &bx, &mut ChaCha8Rng::seed_from_u64(42)).unwrap();
+            best_dep = best_dep.min(t.elapsed().as_secs_f64());
+        }
+        let mut best_old = f64::INFINITY;
+        for _ in 0..30 {
+            let t = std::time::Instant::now();
+            let old = old_deposition::deposit(&radii, &obst, &bx, &mut ChaCha8Rng::seed_from_u64(42)).unwrap();
+            best_old = best_old.min(t.elapsed().as_secs_f64());
+            assert!(same(&Ok(old), &Ok(placed.clone())));
+        }
+        let mut all: Vec<Vec2> = obst.iter().map(|o| o.centre).collect();
+        let t = std::time::Instant::now();
+        let mut cells = 0;
+        for p in &placed {
+            all.push(*p);
+            let g = crate::neighbor::CellGrid::build(&all, &vec![true; all.len()], 30e-6).unwrap();
+            cells += g.nx * g.ny;
+        }
+        let rebuilds = t.elapsed().as_secs_f64();
+        eprintln!(
+            "deposition of 4000 discs: BucketGrid {:.2} ms in all (the old private grid {:.2} ms); one CellGrid build per disc {:.2} ms (builds alone, {cells} cells)",
+            best_dep * 1e3,
+            best_old * 1e3,
+            rebuilds * 1e3
         );
     });
 }

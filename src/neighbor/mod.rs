@@ -1,5 +1,5 @@
 //! Neighbour search (docs/model.md §6), the one place for it: cell grids and a Verlet
-//! pair list with a skin.
+//! pair list with a skin (ARCHITECTURE.md, "Neighbour search", lists the callers).
 //!
 //! * [`grid`]: [`CellGrid`], square cells binning a whole set of particles at once by a
 //!   parallel sort of (cell, particle) keys (no serial first fill, no data race), laid at

@@ -25,7 +25,5 @@ pub mod run;
 pub mod study;
 pub mod system;
 pub mod timestep;
-#[cfg(test)]
-mod tmp_grid_compare;
 pub mod validate;
 pub mod watchdog;

@@ -53,9 +53,10 @@ pub enum Anchor {
     BoundingBox,
     /// The cells are the squares [k h, (k + 1) h) x [l h, (l + 1) h) of the lattice
     /// through the coordinate origin: a point p is in lattice cell (k, l) = floor(p / h)
-    /// whatever the other particles are, and grid cell (0, 0) is the lowest lattice cell
-    /// of an active particle ([`CellGrid::offset`]). For callers whose pair order must
-    /// follow that lattice (the validation network of `validate::network`).
+    /// (floating-point division) whatever the other particles are, and grid cell (0, 0)
+    /// is lattice cell (min k, min l) over the active particles ([`CellGrid::offset`]).
+    /// For callers whose pair order must follow that lattice (the validation network of
+    /// `validate::network`).
     Lattice,
 }
 

@@ -12,7 +12,7 @@
 //! (`i_start`) and a list of the pairs where it is j (`j_pairs`), so forces are gathered
 //! per particle in a fixed order without atomics.
 
-use super::grid::{CellGrid, GridError};
+use super::grid::{CellGrid, GridError, Stencil};
 use crate::law::PairState;
 use crate::math::{Real, Vec2};
 use crate::particles::{Motion, Particles};
@@ -128,22 +128,17 @@ impl NeighborList {
                     return js;
                 }
                 let ri = p.pos[i];
-                let (cx, cy) = grid.cell_of(ri);
                 let wi = is_wall(i);
-                for gy in cy.saturating_sub(1)..=(cy + 1).min(grid.ny - 1) {
-                    for gx in cx.saturating_sub(1)..=(cx + 1).min(grid.nx - 1) {
-                        for &j in grid.members(gx, gy) {
-                            let ju = j as usize;
-                            if ju <= i || (wi && is_wall(ju)) {
-                                continue;
-                            }
-                            let cut = p.radius[i] + p.radius[ju] + reach_skin;
-                            if (p.pos[ju] - ri).norm2() < cut * cut {
-                                js.push(j);
-                            }
-                        }
+                grid.for_each_near(ri, Stencil::Rows, |j| {
+                    let ju = j as usize;
+                    if ju <= i || (wi && is_wall(ju)) {
+                        return;
                     }
-                }
+                    let cut = p.radius[i] + p.radius[ju] + reach_skin;
+                    if (p.pos[ju] - ri).norm2() < cut * cut {
+                        js.push(j);
+                    }
+                });
                 js.sort_unstable();
                 js
             })
@@ -191,6 +186,26 @@ impl NeighborList {
         self.ref_pos.clone_from(&p.pos);
         self.builds += 1;
         Ok(())
+    }
+
+    /// The full (both directions) lists of the half list: for each of the particles the
+    /// list was built for (`i_start.len() - 1` of them), its neighbours by ascending
+    /// index, each with the index in [`NeighborList::pairs`] of the pair it is in. The
+    /// order is the one the GPU batch's slots use (`backend::batch`), and the CPU's gather
+    /// order: the pairs where the particle is j, then those where it is i.
+    pub fn full_lists(&self) -> Vec<Vec<(u32, usize)>> {
+        let n = self.i_start.len().saturating_sub(1);
+        let mut lists: Vec<Vec<(u32, usize)>> = vec![Vec::new(); n];
+        for (p, list) in lists.iter_mut().enumerate() {
+            for &q in &self.j_pairs[self.j_start[p] as usize..self.j_start[p + 1] as usize] {
+                list.push((self.pairs[q as usize].i, q as usize));
+            }
+            for q in self.i_start[p] as usize..self.i_start[p + 1] as usize {
+                list.push((self.pairs[q].j, q));
+            }
+            debug_assert!(list.windows(2).all(|w| w[0].0 < w[1].0));
+        }
+        lists
     }
 
     /// Replaces the pairs by `pairs` (ordered by (i, j), i < j, history included) for `n`

@@ -3,7 +3,7 @@
 # extension built by maturin, abi3: one wheel for CPython >= 3.9) into a virtual
 # environment with `pip install ./python`, as the README tells a user to, then runs
 # python/tests with pytest against the command-line binary target/release/bdem (built
-# first if missing). Used by scripts/test.sh; takes about 3 minutes on 2 cores the first
+# first, from the same tree). Used by scripts/test.sh; takes about 3 minutes on 2 cores the first
 # time (maturin, numpy and pytest from PyPI, the extension compiled), less after.
 # BDEM_PYENV names the environment (default target/pyenv); arguments go to pytest.
 set -euo pipefail
@@ -14,7 +14,9 @@ venv="$(cd "$venv" && pwd)"
 py="$venv/bin/python"
 export PATH="$venv/bin:$PATH"
 "$py" -m pip install --quiet --disable-pip-version-check "maturin>=1.5,<2" numpy pytest
-[[ -x target/release/bdem ]] || cargo build --release --locked --bin bdem
+# The binary the tests compare with, built from the same tree as the extension (a no-op
+# when fresh; summary.json names the commit, so both must be built at the same one).
+[[ -n "${BDEM_BIN:-}" ]] || cargo build --release --locked --bin bdem
 # No build isolation: maturin is the environment's; the extension is compiled in this
 # workspace's target folder, next to the engine's.
 "$py" -m pip install --quiet --disable-pip-version-check --no-build-isolation --force-reinstall --no-deps ./python

@@ -27,7 +27,7 @@ use super::model::{Disc, Segment};
 /// to keep the aspect ratio when clamped). The title is drawn above the plot
 /// when non-empty and the axes are labelled `x (m)` and `y (m)`. The format
 /// follows the extension of `path` (.png or .svg) and the file is written
-/// atomically as in [`render`].
+/// atomically as in [`super::render`].
 pub fn render_discs(
     title: &str,
     discs: &[Disc],

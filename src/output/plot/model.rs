@@ -89,7 +89,7 @@ pub struct Figure<'a> {
     pub y_range: Option<(f64, f64)>,
 }
 
-/// A filled disc for [`render_discs`]: centre (x, y), radius r (data units,
+/// A filled disc for [`super::render_discs`]: centre (x, y), radius r (data units,
 /// e.g. metres) and fill colour.
 ///
 /// Discs with a non-finite centre or radius are skipped; a negative radius is
@@ -106,7 +106,7 @@ pub struct Disc {
     pub fill: (u8, u8, u8),
 }
 
-/// A line segment for [`render_discs`] from (x0, y0) to (x1, y1) (data units),
+/// A line segment for [`super::render_discs`] from (x0, y0) to (x1, y1) (data units),
 /// with colour and width in px, e.g. a broken bond. Drawn above the discs.
 /// Segments with a non-finite end are skipped.
 #[derive(Debug, Clone, Copy, PartialEq)]

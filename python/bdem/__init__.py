@@ -42,6 +42,7 @@ __all__ = [
     "presets",
     "read_table",
     "run",
+    "study_results",
 ]
 
 
@@ -74,6 +75,8 @@ def _column(values: list) -> np.ndarray:
 
     if values and all(is_int(v) for v in values):
         return np.array([int(v) for v in values], dtype=np.int64)
+    if values and all(v in ("true", "false") for v in values):
+        return np.array([v == "true" for v in values], dtype=bool)
     try:
         return np.array([float(v) if v != "" else np.nan for v in values], dtype=np.float64)
     except ValueError:
@@ -202,3 +205,20 @@ def run(
         if report is not None:
             report.close()
     return Run(curve, breaks, summary, out_path)
+
+
+def study_results(out: Union[str, os.PathLike], frame: bool = False):
+    """The table of a study folder's complete runs, ``OUT/results.csv`` (written by
+    ``bdem study run`` / ``report`` / ``merge``), as a dict of numpy arrays, one per column
+    (:func:`read_table`: ``run_id``, ``index``, one column per axis in the deck's units,
+    ``sigma_c_pa``, ``youngs_modulus_pa`` (Pa; NaN where undefined), ``eps_at_peak``,
+    counts, ``stop``, ``wall_imbalance_at_peak``, ...), or with ``frame=True`` a pandas
+    DataFrame. ``FileNotFoundError`` when the folder has no table yet.
+    """
+    path = Path(out) / "results.csv"
+    table = read_table(path.read_text())
+    if frame:
+        import pandas as pd
+
+        return pd.DataFrame(table)
+    return table

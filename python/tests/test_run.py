@@ -123,3 +123,18 @@ def test_ctrl_c_stops_a_run_and_writes_nothing(tmp_path):
     finally:
         timer.cancel()
     assert not out.exists()
+
+
+def test_study_results_read_a_stored_study(root):
+    """The full-size unconfined study in docs/: 400 rows, the axes and measures with their
+    dtypes, the values exactly those of the CSV text."""
+    t = bdem.study_results(root / "docs" / "study" / "full-size" / "unconfined")
+    assert len(t["run_id"]) == 400
+    assert t["index"].dtype == np.int64 and t["sigma_c_pa"].dtype == np.float64
+    assert set(np.unique(t["d_crit"])) == {0.01, 0.03, 0.05, 0.07}
+    assert t["peak_at_end_of_curve"].dtype == np.bool_ and t["run_id"].dtype.kind == "U"
+    first = (root / "docs" / "study" / "full-size" / "unconfined" / "results.csv").read_text().splitlines()
+    header, row = first[0].split(","), first[1].split(",")
+    assert t["sigma_c_pa"][0] == float(row[header.index("sigma_c_pa")])
+    with pytest.raises(FileNotFoundError):
+        bdem.study_results(root / "no-such-study")

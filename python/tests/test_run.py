@@ -138,3 +138,48 @@ def test_study_results_read_a_stored_study(root):
     assert t["sigma_c_pa"][0] == float(row[header.index("sigma_c_pa")])
     with pytest.raises(FileNotFoundError):
         bdem.study_results(root / "no-such-study")
+
+
+def test_no_leak_across_1000_small_runs():
+    """1000 runs of a 30-particle deck (about 0.05 s each): the Python heap (tracemalloc)
+    grows by less than 1 MB from run 100 to run 1000 when each Run is dropped, and a
+    dropped Run is freed at once (no reference cycle keeps it: a weak reference dies
+    without the cyclic collector); the process's resident memory (the engine's Rust heap
+    included) grows by less than 16 MB over the same 900 runs (a leak of 18 kB a run, a
+    fraction of one run's system and curve, would exceed it)."""
+    import gc
+    import tracemalloc
+    import weakref
+
+    deck = (
+        bdem.Deck.preset("small")
+        .set("sample.n_particles", 30)
+        .set("sample.box_width_m", 2e-4)
+        .set("loading.eps_max", 0.002)
+    )
+    gc.disable()
+    try:
+        tracemalloc.start()
+        for k in range(1000):
+            r = bdem.run(deck, backend="cpu", threads=1, progress=False)
+            if k == 99:
+                base = tracemalloc.get_traced_memory()[0]
+                rss0 = _resident_bytes()
+            ref = weakref.ref(r)
+            del r
+            assert ref() is None, f"run {k} is kept alive by a reference cycle"
+        grown = tracemalloc.get_traced_memory()[0] - base
+        rss = _resident_bytes() - rss0
+        tracemalloc.stop()
+    finally:
+        gc.enable()
+    assert grown < 1_000_000, f"the Python heap grew by {grown} bytes over 900 runs"
+    assert rss < 16 * 2**20, f"resident memory grew by {rss} bytes over 900 runs"
+
+
+def _resident_bytes() -> int:
+    """Resident set size of this process (Linux /proc/self/statm, pages)."""
+    import os
+
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")

@@ -170,8 +170,10 @@ pub fn compress_to_folder(
 }
 
 /// Writes the curve of a compression stopped by the watchdog up to its last good record
-/// (`summary.json` names the cause in `stopped_by`); returns the sentence for the message.
-fn write_partial(out: &Path, what: &Instability, good: Compression, backend: &str) -> Result<String, RunFailure> {
+/// (`summary.json` names the cause in `stopped_by`) into `out`, its `summary.backend` set
+/// to `backend`; returns the sentence for the message. Also what the Python package
+/// writes for a stopped run (python/src/lib.rs).
+pub fn write_partial(out: &Path, what: &Instability, good: Compression, backend: &str) -> Result<String, RunFailure> {
     std::fs::create_dir_all(out).map_err(io_at(out))?;
     let mut partial = good.finish_stopped(what);
     partial.summary.backend = backend.to_string();

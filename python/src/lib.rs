@@ -415,9 +415,10 @@ fn run_resolved(
     if stop.load(Ordering::Relaxed) {
         return Outcome::Failed("interrupted".into());
     }
-    let done = if selected.is_cuda() {
+    let done = if let Some(device) = selected.devices.first() {
         use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
-        match compress_batch(vec![comp], &GpuOptions::default(), obs) {
+        let opts = GpuOptions { device: device.ordinal, ..GpuOptions::default() };
+        match compress_batch(vec![comp], &opts, obs) {
             Ok(b) => b.results.into_iter().next().expect("one result per sample").map(Some),
             Err(e) => return Outcome::Backend(e.to_string()),
         }
@@ -430,13 +431,8 @@ fn run_resolved(
         Err(RunError::Unstable { what, last_good }) => {
             let mut m = what.to_string();
             if let (Some(good), Some(out)) = (last_good, out) {
-                let mut partial = good.finish_stopped(&what);
-                partial.summary.backend = selected.name();
-                match write_run(out, &partial) {
-                    Ok(()) => m.push_str(&format!(
-                        "\nthe curve up to the last good record is written to {} (summary.json says stopped_by)",
-                        out.display()
-                    )),
+                match bdem::run::write_partial(out, &what, *good, &selected.name()) {
+                    Ok(sentence) => m.push_str(&sentence),
                     Err(e) => m.push_str(&format!("\n{e}")),
                 }
             }

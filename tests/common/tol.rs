@@ -84,20 +84,22 @@ pub fn closed_form(actual: f64, expected: f64, tol: f64, what: &str) {
             Some(n) if n != "main" => n.to_string(),
             _ => format!("{}", std::panic::Location::caller()),
         };
-        let quote = |s: &str| format!("\"{}\"", s.replace('"', "\"\""));
-        let line = format!(
-            "{},{},{:e},{:e},{:e},{:e}\n",
-            quote(&format!("{}::{test}", env!("CARGO_CRATE_NAME"))),
-            quote(what),
-            actual,
-            expected,
-            rel_to_expected(actual, expected),
-            tol
-        );
+        // The record type and CSV writer VERIFICATION.md reads them back with, one line.
+        let row = bdem::validate::ClosedForm {
+            test: format!("{}::{test}", env!("CARGO_CRATE_NAME")),
+            quantity: what.to_string(),
+            bdem: actual,
+            closed_form: expected,
+            error: rel_to_expected(actual, expected),
+            tolerance: tol,
+        };
+        let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+        w.serialize(&row).expect("a closed-form row serialises");
+        let line = w.into_inner().expect("an in-memory CSV writer");
         // One write of one short line to a file opened for appending: the lines of tests
         // running in parallel (threads, test binaries) do not interleave.
         let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&path).expect("BDEM_CLOSED_FORMS file");
-        f.write_all(line.as_bytes()).expect("write BDEM_CLOSED_FORMS");
+        f.write_all(&line).expect("write BDEM_CLOSED_FORMS");
     }
     assert_rel(actual, expected, tol, what);
 }

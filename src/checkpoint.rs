@@ -434,8 +434,10 @@ fn decode(payload: &[u8], version: u32) -> DResult<(Deck, Compression)> {
     if records.is_empty() || top >= n || bottom >= n {
         return Err("inconsistent loop state".into());
     }
+    let plan = crate::protocol::uniaxial::LoadingPlan::of(&deck);
     let mut c = Compression {
-        plan: crate::protocol::uniaxial::LoadingPlan::of(&deck),
+        watchdog: plan.watchdog.clone(),
+        plan,
         system,
         walls,
         steps,

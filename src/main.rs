@@ -167,6 +167,8 @@ struct RunArgs {
     quiet: bool,
     /// Write OUT/checkpoint.bin (atomically) at least every N compression steps, so a
     /// killed run can be resumed with --resume; it is removed once the run has finished.
+    /// On CUDA the compression then runs in segments of about N steps (each pays the
+    /// device's setup, about a second), with the same result as without them.
     #[arg(long, value_name = "N", default_value_t = 0)]
     checkpoint_every: u64,
     /// Print the summary as JSON on stdout instead of the one-line result (for scripts).
@@ -376,15 +378,16 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             eprintln!("{note}");
         }
     }
+    let out = a.resume.clone().unwrap_or_else(|| a.out.clone());
     let plan = RunPlan {
-        out: a.resume.clone().unwrap_or_else(|| a.out.clone()),
+        out: Some(out.clone()),
         checkpoint_every: a.checkpoint_every,
         vtk_every: a.vtk_every,
         resumed: a.resume.is_some(),
     };
-    bdem::run::check_backend(&plan, &backend)?;
+    let engine = backend.engine();
     if backend.is_cuda() && !a.quiet {
-        eprintln!("backend: {}", backend.name());
+        eprintln!("backend: {}", engine.name());
     }
     let t0 = Instant::now();
     let mut obs = Progress::new(a.quiet);
@@ -406,7 +409,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             (deck, c)
         }
     };
-    let result = match pool.install(|| compress_to_folder(&deck, comp, &plan, &backend, &mut obs)) {
+    let result = match pool.install(|| compress_to_folder(&deck, comp, &plan, &*engine, &mut obs)) {
         Ok(r) => r,
         Err(RunFailure::Unstable { message }) => {
             eprintln!("error: {message}");
@@ -414,7 +417,6 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         }
         Err(e) => return Err(e.into()),
     };
-    let out = &plan.out;
     let s = &result.summary;
     if a.json {
         println!("{}", serde_json::to_string(s).expect("summary serialises"));

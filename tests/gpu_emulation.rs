@@ -26,7 +26,8 @@ mod tol;
 
 use bdem::backend::gpu_batch::{finish, plan, run_on_host, GpuOptions, HostKernels};
 use bdem::deck::Deck;
-use bdem::protocol::uniaxial::{Compression, Quiet, RunError};
+use bdem::protocol::engine::{CompressionEngine, Segment, SegmentError, SegmentTiming, Until};
+use bdem::protocol::uniaxial::{Compression, Observer, Quiet, RunError};
 use parity::{
     assert_same_record_series, assert_same_records, assert_same_state, batch_decks, cpu_records, deck,
     rebuild_heavy_deck, started, stopped_at_validity_limit, validity_limit_case,
@@ -159,6 +160,34 @@ fn emulate_with(k: HostKernels, cs: Vec<Compression>, opts: GpuOptions) -> Vec<R
     // SAFETY: `k` comes from tests/emu/emu.cpp built from this crate's kernels.
     let rb = unsafe { run_on_host(&p, k, max_steps.unwrap_or(u64::MAX)) };
     finish(p, rb)
+}
+
+/// The emulated kernels as a compression engine (the CUDA engine's segments, on the
+/// host): what the study's device queue drives in the queue test below.
+struct Emulated {
+    k: HostKernels,
+    label: String,
+}
+
+impl CompressionEngine for Emulated {
+    fn name(&self) -> String {
+        self.label.clone()
+    }
+    fn natural_segment(&self) -> Until {
+        Until::End
+    }
+    fn last_good_is_whole(&self) -> bool {
+        false
+    }
+    fn advance(&self, cs: Vec<Compression>, until: Until, _obs: &mut dyn Observer) -> Result<Segment, SegmentError> {
+        let t0 = std::time::Instant::now();
+        let pause = match until {
+            Until::End => None,
+            Until::Steps(n) => Some(n),
+        };
+        let results = emulate_paused(self.k, cs, None, pause);
+        Ok(Segment { results, timing: SegmentTiming { run_s: t0.elapsed().as_secs_f64(), ..SegmentTiming::default() } })
+    }
 }
 
 #[test]
@@ -349,7 +378,7 @@ fn emulated_validity_limit_keeps_the_cpus_last_good_curve() {
 #[test]
 fn study_queue_over_two_emulated_workers_matches_the_cpu() {
     use bdem::study::device_queue::{run_jobs_queued, QueueShape};
-    use bdem::study::runner::{run_job_cpu, BatchTiming, Job};
+    use bdem::study::runner::{run_job_cpu, Job};
     let Some(k) = skip::or_skip(kernels()) else { return };
     let ck = std::env::temp_dir().join(format!("bdem-emu-ck-{}", std::process::id()));
     std::fs::create_dir_all(&ck).unwrap();
@@ -370,21 +399,18 @@ fn study_queue_over_two_emulated_workers_matches_the_cpu() {
             checkpoint: Some(ck.join(format!("j{i}.bin"))),
         })
         .collect();
-    let workers = vec!["emu-a".to_string(), "emu-b".to_string()];
+    let workers = ["emu-a".to_string(), "emu-b".to_string()];
     let got = std::sync::Mutex::new(Vec::new());
     let timings = std::sync::Mutex::new(Vec::new());
     let shape = QueueShape { capacity: 2, chunk: 1, every: std::time::Duration::ZERO };
+    let engines: Vec<Emulated> = workers.iter().map(|w| Emulated { k, label: w.clone() }).collect();
+    let engines: Vec<&dyn CompressionEngine> = engines.iter().map(|e| e as &dyn CompressionEngine).collect();
     run_jobs_queued(
         &jobs,
-        &workers,
+        &engines,
         shape,
         &|job, r, _wall| got.lock().unwrap().push((job.index, r.map_err(|e| e.to_string()))),
         &|t| timings.lock().unwrap().push(t),
-        &|_w, cs, pause| {
-            let t0 = std::time::Instant::now();
-            let r = emulate_paused(k, cs, None, pause);
-            Ok((r, BatchTiming { run_s: t0.elapsed().as_secs_f64(), ..BatchTiming::default() }))
-        },
     );
     // One timing per segment, labelled by its worker, never above the capacity; every
     // chunk's preparation counted once (five chunks of one); segments of two, so the
@@ -579,5 +605,62 @@ fn emulated_batch_with_breaks_in_every_sample_follows_each_cpu_run() {
             assert_same_state(cpu, b, &what);
             assert_same_records(cpu, b, 1e-12, &what);
         }
+    }
+}
+
+/// The run folder's loop (`run::compress_to_folder`, what `bdem run --backend cuda`
+/// runs) over the emulated CUDA engine: checkpoints every 7 records and frames every 11
+/// between device segments give the curve, breaks and summary of the run in one segment
+/// byte for byte, each frame is the CPU's frame at that step byte for byte (the same
+/// trajectory, bit for bit), and a run resumed on the emulated engine from a checkpoint the
+/// CPU wrote writes the same rows from there on and the same breaks.
+#[test]
+fn run_folder_in_device_segments_is_byte_identical() {
+    use bdem::protocol::engine::CpuEngine;
+    use bdem::run::{compress_to_folder, RunPlan};
+    let Some(k) = skip::or_skip(kernels()) else { return };
+    let emu = Emulated { k, label: "emu".into() };
+    let d = deck(&["loading.eps_max=0.02"]);
+    let c0 = started(&d);
+    let i = c0.interval;
+    let t = tempfile::tempdir().unwrap();
+    let run = |name: &str, c: Compression, ck: u64, vtk: u64, resumed: bool, engine: &dyn CompressionEngine| {
+        let plan = RunPlan { out: Some(t.path().join(name)), checkpoint_every: ck, vtk_every: vtk, resumed };
+        compress_to_folder(&d, c, &plan, engine, &mut Quiet).unwrap()
+    };
+    let whole = run("whole", c0.clone(), 0, 0, false, &emu);
+    assert!(!whole.breaks.is_empty(), "the run must break bonds");
+    run("segments", c0.clone(), 7 * i, 11 * i, false, &emu);
+    run("cpu-frames", c0.clone(), 0, 11 * i, false, &CpuEngine);
+    let mut half = c0.clone();
+    half.run(&mut Quiet, &mut |c| Ok(c.records.len() < 20)).unwrap();
+    let bytes = bdem::checkpoint::to_bytes(&d, &half);
+    let (_, half) = bdem::checkpoint::from_bytes(&bytes, "memory").unwrap();
+    run("resumed", half, 0, 0, true, &emu);
+    let read = |dir: &str, f: &str| std::fs::read(t.path().join(dir).join(f)).unwrap();
+    for f in ["stress_strain.csv", "breaks.csv", "summary.json"] {
+        assert!(read("whole", f) == read("segments", f), "{f}: segments vs one segment");
+    }
+    // Resumed: the first 20 records are the CPU's (its own summation order of the record
+    // sums, equal to rounding), every later row and every break the device's, exactly.
+    assert!(read("whole", "breaks.csv") == read("resumed", "breaks.csv"), "breaks: resumed vs one segment");
+    let rows = |dir: &str| String::from_utf8(read(dir, "stress_strain.csv")).unwrap();
+    let (w, r) = (rows("whole"), rows("resumed"));
+    let (w, r): (Vec<&str>, Vec<&str>) = (w.lines().collect(), r.lines().collect());
+    assert_eq!(w.len(), r.len(), "rows: resumed vs one segment");
+    assert!(w[0] == r[0] && w[21..] == r[21..], "rows after the resume: resumed vs one segment");
+    let frames = |dir: &str| {
+        let mut v: Vec<String> = std::fs::read_dir(t.path().join(dir).join("vtk"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .filter(|n| n.ends_with(".vtu"))
+            .collect();
+        v.sort();
+        v
+    };
+    let (dev, cpu) = (frames("segments"), frames("cpu-frames"));
+    assert!(dev.len() >= 3 && dev == cpu, "frames: {dev:?} vs {cpu:?}");
+    for f in &dev {
+        assert!(read("segments", &format!("vtk/{f}")) == read("cpu-frames", &format!("vtk/{f}")), "{f}: device vs cpu");
     }
 }

@@ -3,7 +3,8 @@
 //! units, overrides and validation as `bdem run --set`; a run is the same protocol
 //! (docs/model.md §7) on the same engine, so its curve, breaks and summary are the bytes
 //! `bdem run` writes. The GIL is released while a run computes; Ctrl-C stops it at the
-//! compression's next record on the CPU (the Python side raises `KeyboardInterrupt`,
+//! preparation's next progress report, the compression's next record on the CPU, or the
+//! device's next look at its samples on CUDA (the Python side raises `KeyboardInterrupt`,
 //! nothing written).
 //!
 //! The Python side (bdem/__init__.py) turns the texts returned here into numpy arrays and
@@ -14,8 +15,8 @@ use bdem::backend::{self, BackendChoice};
 use bdem::deck::presets::{preset, PRESETS};
 use bdem::deck::Deck;
 use bdem::output::csv::{breaks_csv, stress_strain_csv};
-use bdem::output::run_dir::write_run;
-use bdem::protocol::uniaxial::{self, Compression, Observer, RunError, RunOptions, RunResult};
+use bdem::protocol::uniaxial::{self, Observer, RunError, RunOptions, RunResult};
+use bdem::run::{compress_to_folder, RunFailure, RunPlan};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -267,6 +268,9 @@ impl Observer for PyObserver<'_> {
         self.total = steps;
         self.poll(steps, "", true);
     }
+    fn stop_requested(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
 }
 
 /// How a run ended, before the Python exceptions are made (they need the GIL).
@@ -285,17 +289,6 @@ fn choice(name: &str) -> PyResult<BackendChoice> {
         "auto" => Ok(BackendChoice::Auto),
         _ => Err(BackendError::new_err(format!("backend = {name:?}: allowed \"auto\", \"cpu\" or \"cuda\""))),
     }
-}
-
-/// The compression of `comp` on the CPU, pausing at its next record once `stop` is set
-/// (Ctrl-C seen by the observer); `Ok(None)` when paused so.
-fn compress_cpu(
-    mut comp: Compression,
-    obs: &mut PyObserver,
-    stop: &AtomicBool,
-) -> Result<Option<Compression>, RunError> {
-    comp.run(obs, &mut |_| Ok(!stop.load(Ordering::Relaxed)))?;
-    Ok(if comp.done { Some(comp) } else { None })
 }
 
 /// Runs `deck` (protocol steps 1-5) and returns `(stress_strain.csv, breaks.csv,
@@ -335,7 +328,7 @@ fn run(
                 raised: None,
                 stop: &stop,
             };
-            let outcome = run_on_backend(&d, choice, threads, &mut obs, &stop, out.as_deref());
+            let outcome = run_on_backend(&d, choice, threads, &mut obs, out.as_deref());
             (outcome, obs.raised.take())
         });
         loop {
@@ -382,7 +375,6 @@ fn run_on_backend(
     choice: BackendChoice,
     threads: Option<usize>,
     obs: &mut PyObserver,
-    stop: &AtomicBool,
     out: Option<&std::path::Path>,
 ) -> Outcome {
     // The one choice of backend::select, with the CLI's rules and messages (`auto` falls
@@ -395,59 +387,33 @@ fn run_on_backend(
         Ok(p) => p,
         Err(e) => return Outcome::Failed(format!("cannot start {threads:?} threads: {e}")),
     };
-    pool.install(|| run_resolved(d, &selected, obs, stop, out))
+    pool.install(|| run_resolved(d, &selected, obs, out))
 }
 
-/// The run on the resolved backend, in the current rayon pool, writing `out` at the end
-/// (nothing when stopped before).
+/// The run on the resolved backend, in the current rayon pool: preparation, then the
+/// compression through the CLI's own loop ([`bdem::run::compress_to_folder`]) on the
+/// backend's engine, writing `out` at the end (nothing when stopped before; a run the
+/// watchdog stops leaves its partial curve and, on the CPU, `last_good_checkpoint.bin`).
 fn run_resolved(
     d: &Deck,
     selected: &backend::Selected,
     obs: &mut PyObserver,
-    stop: &AtomicBool,
     out: Option<&std::path::Path>,
 ) -> Outcome {
     let opts = RunOptions { allow_unstable_dt: true };
     let comp = match uniaxial::start(d, &opts, obs) {
         Ok(c) => c,
+        Err(RunError::Interrupted { .. }) => return Outcome::Failed("interrupted".into()),
         Err(e) => return Outcome::Failed(e.to_string()),
     };
-    if stop.load(Ordering::Relaxed) {
-        return Outcome::Failed("interrupted".into());
+    let plan = RunPlan { out: out.map(|o| o.to_path_buf()), checkpoint_every: 0, vtk_every: 0, resumed: false };
+    match compress_to_folder(d, comp, &plan, &*selected.engine(), obs) {
+        Ok(result) => Outcome::Done(Box::new(result)),
+        Err(RunFailure::Unstable { message }) => Outcome::Unstable(message),
+        Err(RunFailure::Run(RunError::Interrupted { .. })) => Outcome::Failed("interrupted".into()),
+        Err(e @ RunFailure::Run(RunError::Gpu(_))) => Outcome::Backend(e.to_string()),
+        Err(e) => Outcome::Failed(e.to_string()),
     }
-    let done = if let Some(device) = selected.devices.first() {
-        use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
-        let opts = GpuOptions { device: device.ordinal, ..GpuOptions::default() };
-        match compress_batch(vec![comp], &opts, obs) {
-            Ok(b) => b.results.into_iter().next().expect("one result per sample").map(Some),
-            Err(e) => return Outcome::Backend(e.to_string()),
-        }
-    } else {
-        compress_cpu(comp, obs, stop)
-    };
-    let comp = match done {
-        Ok(Some(c)) => c,
-        Ok(None) => return Outcome::Failed("interrupted".into()),
-        Err(RunError::Unstable { what, last_good }) => {
-            let mut m = what.to_string();
-            if let (Some(good), Some(out)) = (last_good, out) {
-                match bdem::run::write_partial(out, &what, *good, &selected.name()) {
-                    Ok(sentence) => m.push_str(&sentence),
-                    Err(e) => m.push_str(&format!("\n{e}")),
-                }
-            }
-            return Outcome::Unstable(m);
-        }
-        Err(e) => return Outcome::Failed(e.to_string()),
-    };
-    let mut result = comp.finish();
-    result.summary.backend = selected.name();
-    if let Some(out) = out {
-        if let Err(e) = write_run(out, &result) {
-            return Outcome::Failed(e.to_string());
-        }
-    }
-    Outcome::Done(Box::new(result))
 }
 
 /// The extension module.

@@ -126,12 +126,10 @@ impl Selected {
         !self.devices.is_empty()
     }
 
-    /// The name a run records (`summary.backend`): `"cpu"`, or `"cuda (<device 0's name>)"`.
+    /// The name a run records (`summary.backend`): its engine's ([`Selected::engine`]),
+    /// `"cpu"` or `"cuda (<device 0's name>, device <ordinal>)"`.
     pub fn name(&self) -> String {
-        match self.devices.first() {
-            Some(d) => format!("cuda ({})", d.name),
-            None => "cpu".to_string(),
-        }
+        self.engine().name()
     }
 
     /// The line to print when `auto` fell back to the CPU: the option, the value and why.

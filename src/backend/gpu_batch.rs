@@ -40,6 +40,7 @@ use super::error::CudaError;
 use crate::deck::StressSource;
 use crate::law::{BreakMode, PairState};
 use crate::math::{Real, Vec2};
+pub use crate::protocol::engine::SetupSplit;
 use crate::protocol::uniaxial::{Compression, Observer, Record, RunError};
 use cudarc::driver::{
     CudaSlice, CudaStream, DevicePtr, DeviceRepr, DriverError, LaunchConfig, PushKernelArg, ValidAsZeroBits,
@@ -91,10 +92,11 @@ pub struct GpuOptions {
     /// Stop every sample after this many steps (a benchmark or a parity test); `None`
     /// runs each to its own stop.
     pub max_steps: Option<u64>,
-    /// Pause every sample at its last record step within this many steps (a multiple of
-    /// its record interval, at least one interval), so that the compression handed back
-    /// can go on from there exactly as if it had not stopped: on the device again or on
-    /// the CPU, after a checkpoint (`study::device_queue`). `None`: no pause.
+    /// Pause every sample at its first record at least this many steps on (a multiple of
+    /// its record interval, at least one interval; `protocol::engine::Until::Steps`), so
+    /// that the compression handed back can go on from there exactly as if it had not
+    /// stopped: on the device again or on the CPU, after a checkpoint (`study::device_queue`,
+    /// `run::drive`). `None`: no pause.
     pub pause_after: Option<u64>,
     /// CUDA device ordinal (default 0); a study on several GPUs runs one batch per device
     /// at a time.
@@ -169,34 +171,6 @@ pub struct GpuRunStats {
     pub setup_split: SetupSplit,
     /// Time to download and assemble the results.
     pub finish_time: Duration,
-}
-
-/// The parts of a batch's device setup (s), in their order in [`compress_batch`]: a batch
-/// whose setup is slow says where.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SetupSplit {
-    /// The device's context (created once per process, then retained).
-    pub context_s: f64,
-    /// The host plan: the batch's arrays built from the compressions on the CPU.
-    pub plan_s: f64,
-    /// The step and maintenance modules: NVRTC or the PTX cache, then the driver's load
-    /// (its JIT from PTX, or its own cache).
-    pub load_s: f64,
-    /// Device allocation and upload of the batch's arrays.
-    pub upload_s: f64,
-    /// Capture, instantiation and upload of the step graph.
-    pub graph_s: f64,
-}
-
-impl SetupSplit {
-    /// Part by part sum (a batch run in segments sums its segments' setups).
-    pub fn add(&mut self, o: &SetupSplit) {
-        self.context_s += o.context_s;
-        self.plan_s += o.plan_s;
-        self.load_s += o.load_s;
-        self.upload_s += o.upload_s;
-        self.graph_s += o.graph_s;
-    }
 }
 
 /// What a device run gives back: one result per compression handed in, in order, and the
@@ -448,7 +422,7 @@ fn setup_of(c: &Compression, opts: &GpuOptions) -> SampleSetup {
         max_steps: opts
             .max_steps
             .unwrap_or(u64::MAX)
-            .min(opts.pause_after.map_or(u64::MAX, |p| (p / c.interval.max(1)).max(1) * c.interval.max(1))),
+            .min(opts.pause_after.map_or(u64::MAX, |p| p.div_ceil(c.interval.max(1)).max(1) * c.interval.max(1))),
         rec_capacity: (est / c.interval.max(1)) as usize + 16,
         y_top_pre: c.system.particles.pos[c.top].y,
     }
@@ -666,6 +640,16 @@ pub fn compress_batch(
         obs.progress(done_steps, &format!("{running_now} of {n_samples} samples running"));
         if running_now == 0 || launches >= max_launches {
             break;
+        }
+        if obs.stop_requested() {
+            // Abandoned where the graph launches left it (not at a record): nothing of
+            // the segment is kept.
+            let _ = stream.synchronize();
+            let results = (0..plan.results.len())
+                .map(|_| Err(RunError::Interrupted { phase: "compression (cuda)".into(), step: done_steps }))
+                .collect();
+            stats.run_time = t_run.elapsed();
+            return Ok(BatchOutcome { results, stats });
         }
     }
     stats.run_time = t_run.elapsed();

@@ -16,6 +16,7 @@
 pub mod batch;
 pub mod choice;
 pub mod cuda;
+pub mod engine;
 pub mod error;
 pub mod gpu_batch;
 pub mod gpu_bench;

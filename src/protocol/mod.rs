@@ -10,6 +10,8 @@
 //! 5. compress at constant wall speed ([`uniaxial`]).
 
 pub mod deposition;
+pub mod engine;
 pub mod generate;
 pub mod order;
+pub mod outcome;
 pub mod uniaxial;

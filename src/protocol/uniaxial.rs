@@ -3,16 +3,14 @@
 use super::deposition::{deposit, DepositionBox, DepositionError, Disc};
 use super::generate::{draw_radii, sample_rng};
 use super::order;
-use crate::bond::BreakRecord;
+pub use super::outcome::{PhaseSteps, Record, RunResult, Summary};
 use crate::boundary::WallLayout;
 use crate::deck::{Confinement, Deck, DeckError, StressSource};
 use crate::math::{Real, Vec2};
-use crate::measure::{curve_properties, CurveProperties};
+use crate::measure::curve_properties;
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
 use crate::system::{EngineError, SimParams, System};
-use crate::timestep::TimeStepBound;
 use crate::watchdog::Watchdog;
-use serde::Serialize;
 use std::f64::consts::PI;
 
 /// Receives progress from long phases (the CLI draws a progress bar with it).
@@ -23,6 +21,13 @@ pub trait Observer {
     fn progress(&mut self, _done: u64, _message: &str) {}
     /// The phase ended.
     fn phase_end(&mut self, _name: &str, _steps: u64) {}
+    /// True once the caller wants the run stopped (Ctrl-C in Python): the preparation
+    /// stops at its next progress report with [`RunError::Interrupted`], the CPU's
+    /// compression pauses at its next record (resumable, `done` unset) and the CUDA
+    /// backend abandons its segment at its next look at the device. Default: never.
+    fn stop_requested(&self) -> bool {
+        false
+    }
 }
 
 /// An observer that ignores everything.
@@ -65,6 +70,15 @@ pub enum RunError {
     /// message is the error's own (part of this one's, not its `source`).
     #[error("GPU backend: {0}")]
     Gpu(crate::backend::error::CudaError),
+    /// The observer asked for the run to stop ([`Observer::stop_requested`]) during a
+    /// phase that cannot pause (the preparation, a device segment): nothing of it is kept.
+    #[error("interrupted during {phase} at step {step}")]
+    Interrupted {
+        /// The phase ("settle", "relax", "compression (cuda)").
+        phase: String,
+        /// Steps of that phase done.
+        step: u64,
+    },
     /// A checkpoint (or another output written during the run) could not be written.
     #[error("cannot write {path}: {source}")]
     Checkpoint {
@@ -73,152 +87,6 @@ pub enum RunError {
         /// The cause.
         source: std::io::Error,
     },
-}
-
-/// One row of `stress_strain.csv`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct Record {
-    /// eps_yy = (h0 - h)/h0 (-).
-    pub eps_yy: Real,
-    /// sigma_yy from contacts, P&C average over the sample (Pa, compression > 0).
-    pub sigma_yy_contacts_pa: Real,
-    /// sigma_yy from the top wall's reaction, F_y / (w t) (Pa).
-    pub sigma_yy_wall_pa: Real,
-    /// sigma_yy from the bottom wall's reaction, -F_y / (w t) (Pa, compression > 0): with
-    /// the top wall's, the quasi-static indicator [`crate::measure::wall_imbalance`].
-    /// NaN in records read from a checkpoint of format 1, which did not keep it.
-    pub sigma_yy_bottom_wall_pa: Real,
-    /// sigma_xx from contacts (Pa).
-    pub sigma_xx_contacts_pa: Real,
-    /// sigma_xy from contacts (Pa), symmetrised.
-    pub sigma_xy_contacts_pa: Real,
-    /// Bonds intact.
-    pub bonds_intact: usize,
-    /// Bonds broken in tension so far (since bonding).
-    pub broken_tension: usize,
-    /// Bonds broken in shear so far.
-    pub broken_shear: usize,
-    /// Kinetic energy of the material particles (J).
-    pub kinetic_energy_j: Real,
-    /// Step number.
-    pub step: u64,
-    /// Simulated time (s).
-    pub time_s: Real,
-}
-
-/// Steps spent in each phase.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
-pub struct PhaseSteps {
-    /// Dynamic settling of the deposited packing.
-    pub settle: u64,
-    /// Relaxation after bonding.
-    pub post_bond: u64,
-    /// Compression.
-    pub compression: u64,
-}
-
-/// The contents of `summary.json`.
-#[derive(Clone, Debug, Serialize)]
-pub struct Summary {
-    /// bdem version (crate version).
-    pub bdem_version: String,
-    /// git commit the binary was built from, if known.
-    pub git_commit: Option<String>,
-    /// sha256 of the resolved deck's TOML.
-    pub deck_hash: String,
-    /// Seed of radii and positions.
-    pub seed: u64,
-    /// Young's modulus E (Pa), None when the band had too few points.
-    pub youngs_modulus_pa: Option<Real>,
-    /// Compressive strength sigma_c (Pa).
-    pub sigma_c_pa: Real,
-    /// Strain at the peak (-).
-    pub eps_at_peak: Real,
-    /// True when the maximum is the last point of the curve: the stress was still rising
-    /// when compression stopped, so sigma_c is a lower bound on the strength, not a peak
-    /// (the confined test of the paper preset does this up to eps = 0.1).
-    pub peak_at_end_of_curve: bool,
-    /// Which stress sigma_c and E come from ("contacts" or "wall").
-    pub stress_source: StressSource,
-    /// Points in the E fit band.
-    pub e_fit_points: usize,
-    /// Intercept of the E line (Pa).
-    pub e_fit_intercept_pa: Option<Real>,
-    /// E three ways (the band above, the paper's set S over the whole curve, the initial
-    /// tangent after seating; [`crate::measure::EForms`]), each with why it is not a
-    /// modulus when it is not.
-    pub e_forms: crate::measure::EForms,
-    /// The quasi-static indicator at the peak, |F_top - F_bottom| / F_top of the walls'
-    /// reactions at the record of sigma_c ([`crate::measure::wall_imbalance`], -); None
-    /// when the top wall carries no load there. Above
-    /// [`crate::measure::QUASI_STATIC_LIMIT`] (0.05) the study report flags the run.
-    pub wall_imbalance_at_peak: Option<Real>,
-    /// The same from the other stress measure, as a cross-check.
-    pub cross_check: CurveProperties,
-    /// Time step used (s).
-    pub dt_s: Real,
-    /// The time-step bound and how it was computed.
-    pub dt_bound: TimeStepBound,
-    /// dt / bound.
-    pub dt_fraction_of_bound: Real,
-    /// Top-wall speed (m/s).
-    pub wall_speed_m_per_s: Real,
-    /// Out-of-plane thickness t (m).
-    pub thickness_m: Real,
-    /// Inner width w used for stresses (m).
-    pub width_m: Real,
-    /// h0, the inner height at eps = 0 (m).
-    pub h0_m: Real,
-    /// 2D packing fraction at eps = 0: sum pi R^2 / (w h0).
-    pub packing_fraction: Real,
-    /// Material particles.
-    pub n_particles: usize,
-    /// Wall particles (active at the start of compression).
-    pub n_wall_particles: usize,
-    /// Bonds formed.
-    pub n_bonds_formed: usize,
-    /// Bonds broken in tension / shear before compression started (relaxation).
-    pub broken_before_loading_tension: usize,
-    /// See above.
-    pub broken_before_loading_shear: usize,
-    /// Bonds broken in tension, in total.
-    pub broken_tension: usize,
-    /// Bonds broken in shear, in total.
-    pub broken_shear: usize,
-    /// Bonds intact at the end.
-    pub bonds_intact_final: usize,
-    /// Strain at the end of the run.
-    pub final_eps_yy: Real,
-    /// Steps per phase.
-    pub steps: PhaseSteps,
-    /// Neighbour-list builds.
-    pub neighbor_builds: u64,
-    /// Intact bonds found missing from the neighbour list at a rebuild (must be 0).
-    pub lost_bonds: u64,
-    /// The engine that ran the compression: `"cpu"` or `"cuda (<device>)"`.
-    pub backend: String,
-    /// Set when the run was stopped by the instability watchdog: what it found. The curve
-    /// and the numbers are then those of the last state that passed its checks.
-    pub stopped_by: Option<String>,
-    /// Set when a study run went on from its checkpoint (a study killed while it ran,
-    /// `study::runner::start_or_resume`): the compression step it resumed at. The results
-    /// are those of the unbroken run; only the wall time counts the last part alone.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub resumed_from_step: Option<u64>,
-    /// The full resolved deck.
-    pub deck: Deck,
-}
-
-/// Everything a finished run produced.
-pub struct RunResult {
-    /// Rows of `stress_strain.csv`.
-    pub records: Vec<Record>,
-    /// Rows of `breaks.csv`.
-    pub breaks: Vec<BreakRecord>,
-    /// `summary.json`.
-    pub summary: Summary,
-    /// The final state.
-    pub system: System,
 }
 
 /// A packed, bonded sample ready for compression.
@@ -289,6 +157,9 @@ pub fn relax_watched(
         }
         let v = rms_speed(&sys.particles);
         obs.progress(done, &format!("rms speed {v:.3e} m/s"));
+        if obs.stop_requested() {
+            return Err(RunError::Interrupted { phase: name.to_string(), step: done });
+        }
         if v < target {
             break;
         }
@@ -337,6 +208,9 @@ pub fn prepare(deck: &Deck, opts: &RunOptions, obs: &mut dyn Observer) -> Result
     obs.phase_start("deposition", s.n_particles as u64);
     let centres = deposit(&radii, &obstacles, &bx, &mut rng)?;
     obs.phase_end("deposition", s.n_particles as u64);
+    if obs.stop_requested() {
+        return Err(RunError::Interrupted { phase: "deposition".into(), step: s.n_particles as u64 });
+    }
     let origin = Vec2::new(bx.x_min, bx.y_floor);
     let (radii, centres) = order::reorder(deck.packing.particle_order, radii, centres, origin, s.r_max_m);
 
@@ -422,7 +296,8 @@ pub struct LoadingPlan {
     pub stress_source: StressSource,
     /// Out-of-plane thickness of the 2D sample (m; [`crate::deck::Sample::thickness`]).
     pub thickness_m: Real,
-    /// The compression phase's watchdog, unused (each [`Compression::run`] starts a copy).
+    /// The compression phase's watchdog as it starts ([`Compression::watchdog`] is the
+    /// running one; a compression read from a checkpoint starts from this).
     pub watchdog: Watchdog,
     /// The deck it was resolved from: the run's record (its hash, seed, time-step bound and
     /// the whole deck go into the summary).
@@ -481,6 +356,11 @@ pub struct Compression {
     pub below_since: Option<Real>,
     /// Set once the loop has ended.
     pub done: bool,
+    /// The running watchdog of the phase (a copy of the plan's at the start and when read
+    /// from a checkpoint; not saved in checkpoints): kept here so that a compression
+    /// paused and advanced again, segment after segment, is watched exactly as one that
+    /// never paused.
+    pub watchdog: Watchdog,
 }
 
 /// Inner height of the box at the system's current state (m).
@@ -515,8 +395,10 @@ impl Compression {
         sys.refresh_forces();
         let h0 = inner_height(&sys, top[0], bottom, rw);
         let interval = ((deck.loading.record_every_strain * h0 / (speed * sys.params.dt)).round() as u64).max(1);
+        let plan = LoadingPlan::of(deck);
         let mut c = Compression {
-            plan: LoadingPlan::of(deck),
+            watchdog: plan.watchdog.clone(),
+            plan,
             system: sys,
             walls,
             steps,
@@ -611,14 +493,30 @@ impl Compression {
     /// Protocol step (5): compresses until eps_max or the early stop, taking a record
     /// every `interval` steps. After each record, `after_record` is called (it writes
     /// checkpoints); if it returns false the loop pauses there (as a killed run would),
-    /// leaving `done` unset, and can be resumed by calling `run` again.
+    /// leaving `done` unset, and can be resumed by calling `run` again. It also pauses so
+    /// when the observer asks for a stop ([`Observer::stop_requested`]).
     pub fn run(
         &mut self,
         obs: &mut dyn Observer,
         after_record: &mut dyn FnMut(&Compression) -> Result<bool, RunError>,
     ) -> Result<(), RunError> {
         obs.phase_start("compression", self.total_estimate());
-        let mut dog = self.plan.watchdog.clone();
+        self.run_records(obs, after_record)?;
+        if self.done {
+            obs.phase_end("compression", self.steps.compression);
+        } else {
+            obs.phase_end("compression (paused)", self.steps.compression);
+        }
+        Ok(())
+    }
+
+    /// [`Compression::run`] without the phase's start and end reports: the CPU engine's
+    /// segment ([`super::engine::CpuEngine`]), whose caller reports the phase once.
+    pub fn run_records(
+        &mut self,
+        obs: &mut dyn Observer,
+        after_record: &mut dyn FnMut(&Compression) -> Result<bool, RunError>,
+    ) -> Result<(), RunError> {
         let mut last_good = Box::new(self.clone());
         loop {
             if self.should_stop() {
@@ -627,8 +525,8 @@ impl Compression {
             for k in 1..=self.interval {
                 self.system.current_strain = (self.h0 - height_of(self)) / self.h0;
                 self.system.step()?;
-                if dog.due(self.steps.compression + k) {
-                    if let Err(what) = dog.check(&self.system) {
+                if self.watchdog.due(self.steps.compression + k) {
+                    if let Err(what) = self.watchdog.check(&self.system) {
                         return Err(RunError::Unstable { what, last_good: Some(last_good) });
                     }
                 }
@@ -640,16 +538,14 @@ impl Compression {
                 &format!("eps {:.4} sigma_yy {:.3e} Pa", r.eps_yy, self.stress_of(&r)),
             );
             self.records.push(r);
-            if dog.params.check_every > 0 {
+            if self.watchdog.params.check_every > 0 {
                 *last_good = self.clone();
             }
-            if !after_record(self)? {
-                obs.phase_end("compression (paused)", self.steps.compression);
+            if !after_record(self)? || obs.stop_requested() {
                 return Ok(());
             }
         }
         self.done = true;
-        obs.phase_end("compression", self.steps.compression);
         Ok(())
     }
 

@@ -28,7 +28,8 @@
 
 use super::job::{write_checkpoint, BatchTiming, Job, OnBatch, OnDone};
 use crate::backend::error::CudaError;
-use crate::protocol::uniaxial::{Compression, RunError};
+use crate::protocol::engine::{CompressionEngine, Until};
+use crate::protocol::uniaxial::{Compression, Quiet, RunError};
 use std::collections::VecDeque;
 use std::sync::{Condvar, Mutex};
 use std::time::{Duration, Instant};
@@ -65,17 +66,6 @@ pub fn segment_steps(target: Duration, per_sample_step: f64, samples: usize) -> 
     }
     ((target.as_secs_f64() / per_step) as u64).clamp(1_000, 100_000_000)
 }
-
-/// One segment on worker `w`: the compressions (in order), each paused
-/// at its last record within `pause_after` steps when that is `Some` (the device's
-/// `GpuOptions::pause_after`), with the device's part of the timing (setup, run, finish,
-/// memory); the scheduler fills in the rest. An `Err` fails every compression of the
-/// segment with it (`RunError::Gpu`).
-pub type SegmentEngine<'a> =
-    dyn Fn(usize, Vec<Compression>, Option<u64>) -> Result<SegmentResults, CudaError> + Sync + 'a;
-
-/// A segment's results, one per compression in order, and its device timing.
-pub type SegmentResults = (Vec<Result<Compression, RunError>>, BatchTiming);
 
 /// How a worker's device is kept busy: compressions held at once, runs per prepared
 /// chunk, target device time of a segment (zero: one record interval per segment).
@@ -152,23 +142,25 @@ struct Held<'j> {
     prep: Duration,
 }
 
-/// Runs `jobs` through `workers.len()` devices as described in the module docs; the job
+/// Runs `jobs` through one worker per engine of `engines` (one per device; each segment
+/// an [`CompressionEngine::advance`] of the compressions it holds, paused at their first
+/// record `segment` steps on; the engine's name labels the results and the timings) as
+/// described in the module docs; the job
 /// with `frames` (the Fig. 2 run) runs on the CPU beside them (on cores / 4 threads, 1 to
 /// 4: [`super::job::run_job_cpu`]). `on_batch` gets each segment's timing (its
 /// compressions, their material particle-steps, the preparation of the chunks it took
 /// up, the device's setup, run and finish, the checkpoints' writing).
 pub fn run_jobs_queued(
     jobs: &[Job],
-    workers: &[String],
+    engines: &[&dyn CompressionEngine],
     shape: QueueShape,
     on_done: &OnDone,
     on_batch: &OnBatch,
-    engine: &SegmentEngine,
 ) {
     use rayon::prelude::*;
     let (framed, plain): (Vec<&Job>, Vec<&Job>) = jobs.iter().partition(|j| j.frames.is_some());
     let capacity = shape.capacity.max(1);
-    let chunk = shape.chunk.max(1).min(capacity).min(plain.len().div_ceil(workers.len().max(1)).max(1));
+    let chunk = shape.chunk.max(1).min(capacity).min(plain.len().div_ceil(engines.len().max(1)).max(1));
     let queue =
         Queue { state: Mutex::new((VecDeque::new(), false)), changed: Condvar::new(), bound: capacity.div_ceil(chunk) };
     std::thread::scope(|s| {
@@ -203,24 +195,22 @@ pub fn run_jobs_queued(
             }
             queue.close();
         });
-        for (w, label) in workers.iter().enumerate() {
-            s.spawn(move || work(w, label, capacity, shape.every, queue, on_done, on_batch, engine));
+        for &engine in engines {
+            s.spawn(move || work(engine, capacity, shape.every, queue, on_done, on_batch));
         }
     });
 }
 
 /// One device's worker: segments until the queue is closed and nothing is held.
-#[allow(clippy::too_many_arguments)]
 fn work<'j>(
-    w: usize,
-    label: &str,
+    engine: &dyn CompressionEngine,
     capacity: usize,
     every: Duration,
     queue: &Queue<'j>,
     on_done: &OnDone,
     on_batch: &OnBatch,
-    engine: &SegmentEngine,
 ) {
+    let label = engine.name();
     let mut held: Vec<Held<'j>> = Vec::new();
     // Device seconds per step of one sample, from the last segment (None before the first).
     let mut per_sample_step: Option<f64> = None;
@@ -257,17 +247,27 @@ fn work<'j>(
             meta.push((h.job, h.resumed, h.since, h.prep));
         }
         let before: Vec<(u64, u64)> = comps.iter().map(|c| (c.steps.compression, material_particles(c))).collect();
-        let (out, t) = match engine(w, comps, Some(segment)) {
-            Ok(x) => x,
+        let (out, t) = match engine.advance(comps, Until::Steps(segment), &mut Quiet) {
+            Ok(x) => (x.results, x.timing),
             Err(e) => {
                 for (job, _, since, p) in meta {
-                    on_done(job, Err(RunError::Gpu(e.clone())), p + since.elapsed());
+                    on_done(job, Err(e.clone().into()), p + since.elapsed());
                 }
                 continue;
             }
         };
-        let mut timing = BatchTiming { worker: label.to_string(), samples, prep_s: prep.as_secs_f64(), ..t };
-        timing.material_particle_steps = 0;
+        let mut timing = BatchTiming {
+            worker: label.clone(),
+            samples,
+            particles: t.particles,
+            prep_s: prep.as_secs_f64(),
+            setup_s: t.setup_s,
+            setup_split: t.setup_split,
+            run_s: t.run_s,
+            finish_s: t.finish_s,
+            device_bytes: t.device_bytes,
+            ..BatchTiming::default()
+        };
         let t_ck = Instant::now();
         for ((r, (job, resumed, since, p)), &(step0, material)) in out.into_iter().zip(meta).zip(&before) {
             let reached = match &r {
@@ -279,7 +279,7 @@ fn work<'j>(
             let done = |r: Result<Compression, RunError>| {
                 let r = r.map(|c| {
                     let mut rr = c.finish();
-                    rr.summary.backend = label.to_string();
+                    rr.summary.backend = label.clone();
                     rr.summary.resumed_from_step = resumed;
                     rr
                 });

@@ -101,7 +101,7 @@ pub struct BatchTiming {
     pub setup_s: f64,
     /// The setup's parts (s; absent in sessions written before 2026-12-23).
     #[serde(default)]
-    pub setup_split: crate::backend::gpu_batch::SetupSplit,
+    pub setup_split: crate::protocol::engine::SetupSplit,
     /// Device run (s): from the first graph launch to the last sample's stop.
     pub run_s: f64,
     /// Download and assembly of the results (s).

@@ -9,7 +9,6 @@
 
 pub use super::job::{checkpoint_every, run_job_cpu, start_or_resume, BatchTiming, FrameRequest, Job, OnBatch, OnDone};
 use crate::backend::{BackendError, Device};
-use crate::protocol::uniaxial::Quiet;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
@@ -125,7 +124,8 @@ pub fn run_jobs_cuda(
     on_batch: &OnBatch,
 ) -> Result<(), BackendError> {
     use super::device_queue::{run_jobs_queued, QueueShape, DEFAULT_GPU_CAPACITY, DEFAULT_GPU_CHUNK};
-    use crate::backend::gpu_batch::{compress_batch, GpuOptions};
+    use crate::backend::engine::CudaEngine;
+    use crate::protocol::engine::CompressionEngine;
     if devices.is_empty() {
         return Err(BackendError::NoDeviceGiven);
     }
@@ -134,26 +134,10 @@ pub fn run_jobs_cuda(
         .and_then(|v| v.parse::<usize>().ok())
         .filter(|&b| b > 0)
         .unwrap_or(DEFAULT_GPU_CAPACITY);
-    let labels: Vec<String> = devices.iter().map(|d| format!("cuda ({}, device {})", d.name, d.ordinal)).collect();
+    let engines: Vec<CudaEngine> = devices.iter().map(|d| CudaEngine::on(d.clone())).collect();
+    let engines: Vec<&dyn CompressionEngine> = engines.iter().map(|e| e as &dyn CompressionEngine).collect();
     let shape = QueueShape { capacity, chunk: DEFAULT_GPU_CHUNK, every: checkpoint_every() };
-    run_jobs_queued(jobs, &labels, shape, on_done, on_batch, &|w, comps, pause_after| {
-        let opts = GpuOptions { device: devices[w].ordinal, pause_after, ..GpuOptions::default() };
-        compress_batch(comps, &opts, &mut Quiet)
-            .map(|out| {
-                let st = &out.stats;
-                let timing = BatchTiming {
-                    particles: st.particles,
-                    setup_s: st.setup_time.as_secs_f64(),
-                    setup_split: st.setup_split,
-                    run_s: st.run_time.as_secs_f64(),
-                    finish_s: st.finish_time.as_secs_f64(),
-                    device_bytes: st.device_bytes,
-                    ..BatchTiming::default()
-                };
-                (out.results, timing)
-            })
-            .map_err(|e| e.on_device(devices[w].ordinal))
-    });
+    run_jobs_queued(jobs, &engines, shape, on_done, on_batch);
     Ok(())
 }
 

@@ -1,0 +1,158 @@
+//! What a compression produces: the rows of `stress_strain.csv` ([`Record`]), the steps of
+//! each phase ([`PhaseSteps`]), `summary.json` ([`Summary`]) and the whole result
+//! ([`RunResult`]). Plain data, written by [`super::uniaxial::Compression`] and read by
+//! the output writers, the study and the Python package.
+
+use crate::bond::BreakRecord;
+use crate::deck::{Deck, StressSource};
+use crate::math::Real;
+use crate::measure::CurveProperties;
+use crate::system::System;
+use crate::timestep::TimeStepBound;
+use serde::Serialize;
+
+/// One row of `stress_strain.csv`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Record {
+    /// eps_yy = (h0 - h)/h0 (-).
+    pub eps_yy: Real,
+    /// sigma_yy from contacts, P&C average over the sample (Pa, compression > 0).
+    pub sigma_yy_contacts_pa: Real,
+    /// sigma_yy from the top wall's reaction, F_y / (w t) (Pa).
+    pub sigma_yy_wall_pa: Real,
+    /// sigma_yy from the bottom wall's reaction, -F_y / (w t) (Pa, compression > 0): with
+    /// the top wall's, the quasi-static indicator [`crate::measure::wall_imbalance`].
+    /// NaN in records read from a checkpoint of format 1, which did not keep it.
+    pub sigma_yy_bottom_wall_pa: Real,
+    /// sigma_xx from contacts (Pa).
+    pub sigma_xx_contacts_pa: Real,
+    /// sigma_xy from contacts (Pa), symmetrised.
+    pub sigma_xy_contacts_pa: Real,
+    /// Bonds intact.
+    pub bonds_intact: usize,
+    /// Bonds broken in tension so far (since bonding).
+    pub broken_tension: usize,
+    /// Bonds broken in shear so far.
+    pub broken_shear: usize,
+    /// Kinetic energy of the material particles (J).
+    pub kinetic_energy_j: Real,
+    /// Step number.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time_s: Real,
+}
+
+/// Steps spent in each phase.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct PhaseSteps {
+    /// Dynamic settling of the deposited packing.
+    pub settle: u64,
+    /// Relaxation after bonding.
+    pub post_bond: u64,
+    /// Compression.
+    pub compression: u64,
+}
+
+/// The contents of `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// bdem version (crate version).
+    pub bdem_version: String,
+    /// git commit the binary was built from, if known.
+    pub git_commit: Option<String>,
+    /// sha256 of the resolved deck's TOML.
+    pub deck_hash: String,
+    /// Seed of radii and positions.
+    pub seed: u64,
+    /// Young's modulus E (Pa), None when the band had too few points.
+    pub youngs_modulus_pa: Option<Real>,
+    /// Compressive strength sigma_c (Pa).
+    pub sigma_c_pa: Real,
+    /// Strain at the peak (-).
+    pub eps_at_peak: Real,
+    /// True when the maximum is the last point of the curve: the stress was still rising
+    /// when compression stopped, so sigma_c is a lower bound on the strength, not a peak
+    /// (the confined test of the paper preset does this up to eps = 0.1).
+    pub peak_at_end_of_curve: bool,
+    /// Which stress sigma_c and E come from ("contacts" or "wall").
+    pub stress_source: StressSource,
+    /// Points in the E fit band.
+    pub e_fit_points: usize,
+    /// Intercept of the E line (Pa).
+    pub e_fit_intercept_pa: Option<Real>,
+    /// E three ways (the band above, the paper's set S over the whole curve, the initial
+    /// tangent after seating; [`crate::measure::EForms`]), each with why it is not a
+    /// modulus when it is not.
+    pub e_forms: crate::measure::EForms,
+    /// The quasi-static indicator at the peak, |F_top - F_bottom| / F_top of the walls'
+    /// reactions at the record of sigma_c ([`crate::measure::wall_imbalance`], -); None
+    /// when the top wall carries no load there. Above
+    /// [`crate::measure::QUASI_STATIC_LIMIT`] (0.05) the study report flags the run.
+    pub wall_imbalance_at_peak: Option<Real>,
+    /// The same from the other stress measure, as a cross-check.
+    pub cross_check: CurveProperties,
+    /// Time step used (s).
+    pub dt_s: Real,
+    /// The time-step bound and how it was computed.
+    pub dt_bound: TimeStepBound,
+    /// dt / bound.
+    pub dt_fraction_of_bound: Real,
+    /// Top-wall speed (m/s).
+    pub wall_speed_m_per_s: Real,
+    /// Out-of-plane thickness t (m).
+    pub thickness_m: Real,
+    /// Inner width w used for stresses (m).
+    pub width_m: Real,
+    /// h0, the inner height at eps = 0 (m).
+    pub h0_m: Real,
+    /// 2D packing fraction at eps = 0: sum pi R^2 / (w h0).
+    pub packing_fraction: Real,
+    /// Material particles.
+    pub n_particles: usize,
+    /// Wall particles (active at the start of compression).
+    pub n_wall_particles: usize,
+    /// Bonds formed.
+    pub n_bonds_formed: usize,
+    /// Bonds broken in tension / shear before compression started (relaxation).
+    pub broken_before_loading_tension: usize,
+    /// See above.
+    pub broken_before_loading_shear: usize,
+    /// Bonds broken in tension, in total.
+    pub broken_tension: usize,
+    /// Bonds broken in shear, in total.
+    pub broken_shear: usize,
+    /// Bonds intact at the end.
+    pub bonds_intact_final: usize,
+    /// Strain at the end of the run.
+    pub final_eps_yy: Real,
+    /// Steps per phase.
+    pub steps: PhaseSteps,
+    /// Neighbour-list builds.
+    pub neighbor_builds: u64,
+    /// Intact bonds found missing from the neighbour list at a rebuild (must be 0).
+    pub lost_bonds: u64,
+    /// The engine that ran the compression: `"cpu"` or `"cuda (<device>)"`.
+    pub backend: String,
+    /// Set when the run was stopped by the instability watchdog: what it found. The curve
+    /// and the numbers are then those of the last state that passed its checks.
+    pub stopped_by: Option<String>,
+    /// Set when a study run went on from its checkpoint (a study killed while it ran,
+    /// `study::runner::start_or_resume`): the compression step it resumed at. The results
+    /// are those of the unbroken run; only the wall time counts the last part alone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resumed_from_step: Option<u64>,
+    /// The full resolved deck.
+    pub deck: Deck,
+}
+
+/// Everything a finished run produced.
+pub struct RunResult {
+    /// Rows of `stress_strain.csv`.
+    pub records: Vec<Record>,
+    /// Rows of `breaks.csv`.
+    pub breaks: Vec<BreakRecord>,
+    /// `summary.json`.
+    pub summary: Summary,
+    /// The final state.
+    pub system: System,
+}

@@ -1,7 +1,7 @@
 //! Measurements of docs/model.md §7: strain, the derived strength sigma_c and Young's modulus E.
 //!
-//! The stress tensors themselves come from [`crate::system::System::material_stress`]
-//! (Potyondy & Cundall average over the sample) and the top-wall reaction.
+//! The stress tensors themselves are [`stress`]'s: the Potyondy & Cundall average over the
+//! sample ([`stress::material_stress`]) and the walls' reactions ([`stress::group_force`]).
 //!
 //! * eps_yy = (h0 - h) / h0, h the distance between the inner surfaces of the bottom and
 //!   top walls, h0 its value when compression starts.
@@ -20,6 +20,8 @@
 //!   friction of the side walls), so a large value says the inertia or the damping of
 //!   the material carries part of the load. Runs above [`QUASI_STATIC_LIMIT`] at the peak
 //!   are flagged by the study report.
+
+pub mod stress;
 
 use crate::math::Real;
 use serde::Serialize;

@@ -16,10 +16,10 @@ use crate::bond::BondList;
 use crate::damping::{local_force, Damping};
 use crate::integrate::{final_kick, half_kick_drift, prescribed_drift};
 use crate::law::{evaluate_pair, BreakMode, ContactParams};
-use crate::math::{Real, Tensor2, Vec2};
+use crate::math::{Real, Vec2};
 use crate::neighbor::grid::GridError;
 use crate::neighbor::{NeighborList, PairClass, NO_BOND};
-use crate::particles::{Group, Motion, Particles};
+use crate::particles::{Motion, Particles};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
@@ -358,70 +358,5 @@ impl System {
         self.rebuild()?;
         self.refresh_forces();
         Ok(())
-    }
-
-    /// Sum of the contact and bond forces on the active particles of a group (N).
-    pub fn group_force(&self, g: Group) -> Vec2 {
-        let p = &self.particles;
-        let mut s = Vec2::ZERO;
-        for i in 0..p.len() {
-            if p.group[i] == g && p.active[i] {
-                s += p.contact_force[i];
-            }
-        }
-        s
-    }
-
-    /// The Potyondy & Cundall sum S = -sum_p sum_c sym[(x^c - x^p) (x) f^c] over the
-    /// particles p selected by `include` (docs/model.md §7), in N m; the average stress is
-    /// S / V. Compression is positive. The contact point x^c is the middle of the overlap
-    /// (or gap) on the line of centres: x^c = r_i - (R_i - delta/2) n_ij.
-    pub fn pc_stress_sum(&self, include: impl Fn(usize) -> bool) -> Tensor2 {
-        let p = &self.particles;
-        let mut s = Tensor2::default();
-        for (k, pr) in self.neighbors.pairs.iter().enumerate() {
-            let f = self.pair_force[k];
-            if f == Vec2::ZERO {
-                continue;
-            }
-            let (i, j) = (pr.i as usize, pr.j as usize);
-            let (ii, ij) = (include(i), include(j));
-            if !ii && !ij {
-                continue;
-            }
-            let d = p.pos[i] - p.pos[j];
-            let dist = d.norm();
-            let n = d / dist;
-            let delta = p.radius[i] + p.radius[j] - dist;
-            let mut branch = Vec2::ZERO; // sum over included ends of -(x^c - x^p), paired with f on i
-            if ii {
-                branch += n * (p.radius[i] - 0.5 * delta);
-            }
-            if ij {
-                branch += n * (p.radius[j] - 0.5 * delta);
-            }
-            s = s + Tensor2::outer(branch, f);
-        }
-        s.sym()
-    }
-
-    /// The P&C average stress (Pa) of the active material particles for a volume V (m^3).
-    pub fn material_stress(&self, volume: Real) -> Tensor2 {
-        let p = &self.particles;
-        self.pc_stress_sum(|i| p.group[i] == Group::Material && p.active[i]).scale(1.0 / volume)
-    }
-
-    /// The raw virial sum_pairs f_ij (x) (r_i - r_j) over every listed pair, walls
-    /// included (N m): what YADE's `getStress(1.0)` returns, with the opposite sign.
-    pub fn pair_virial(&self) -> Tensor2 {
-        let p = &self.particles;
-        let mut s = Tensor2::default();
-        for (k, pr) in self.neighbors.pairs.iter().enumerate() {
-            let f = self.pair_force[k];
-            if f != Vec2::ZERO {
-                s = s + Tensor2::outer(f, p.pos[pr.i as usize] - p.pos[pr.j as usize]);
-            }
-        }
-        s
     }
 }

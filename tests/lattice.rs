@@ -18,6 +18,7 @@ mod common;
 
 use bdem::damping::{Damping, DampingModel};
 use bdem::math::{Real, Vec2};
+use bdem::measure::stress;
 use bdem::particles::ParticleSpec;
 use common::tol::{closed_form, rel_to_expected};
 use common::*;
@@ -90,7 +91,7 @@ fn lattice_constants(kt_ratio: Real) -> (Real, Real, Real, Real) {
     let n_int = (nx - 2) * (ny - 2);
     let interior = |k: usize| !ring(k % nx, k / nx);
     let cell = (3.0f64).sqrt() / 2.0 * d * d * (1.0 + eps);
-    let sum = s.pc_stress_sum(interior);
+    let sum = stress::pc_stress_sum(&s, interior);
     let v = n_int as Real * cell * t;
     // Compression positive: eps < 0 gives sigma > 0.
     let c11 = sum.yy / v / -eps;

@@ -14,6 +14,7 @@ mod tol;
 
 use bdem::deck::{presets::preset, Deck};
 use bdem::math::Vec2;
+use bdem::measure::stress;
 use bdem::particles::Group;
 use bdem::protocol::uniaxial::{prepare, relax, Quiet, RunOptions};
 
@@ -53,9 +54,9 @@ fn loaded_state(confinement: &str) -> (f64, f64, f64, f64) {
     relax(&mut s, 200_000, 1e-5, "hold", &mut Quiet).unwrap();
     assert_eq!(s.bonds.broken_tension + s.bonds.broken_shear, 0, "elastic state: no breaks");
     let h = (s.particles.pos[top[0]].y - rw) - (s.particles.pos[bottom[0]].y + rw);
-    let st = s.material_stress(w * h * t);
-    let wall = s.group_force(Group::Top).y / (w * t);
-    let bottom_f = -s.group_force(Group::Bottom).y / (w * t);
+    let st = stress::material_stress(&s, w * h * t);
+    let wall = stress::group_force(&s, Group::Top).y / (w * t);
+    let bottom_f = -stress::group_force(&s, Group::Bottom).y / (w * t);
     (st.yy, wall, bottom_f, st.xx)
 }
 

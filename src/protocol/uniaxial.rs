@@ -8,6 +8,7 @@ use crate::boundary::WallLayout;
 use crate::deck::{Confinement, Deck, DeckError, StressSource};
 use crate::math::{Real, Vec2};
 use crate::measure::curve_properties;
+use crate::measure::stress;
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
 use crate::system::{EngineError, SimParams, System};
 use crate::watchdog::Watchdog;
@@ -431,13 +432,13 @@ impl Compression {
         let sys = &self.system;
         let (w, t) = (self.walls.width, self.plan.thickness_m);
         let h = height_of(self);
-        let st = sys.material_stress(w * h * t);
+        let st = stress::material_stress(sys, w * h * t);
         Record {
             eps_yy: (self.h0 - h) / self.h0,
             sigma_yy_contacts_pa: st.yy,
-            sigma_yy_wall_pa: sys.group_force(Group::Top).y / (w * t),
+            sigma_yy_wall_pa: stress::group_force(sys, Group::Top).y / (w * t),
             // 0 - F_y, not -F_y: an unloaded wall gives +0 as on the device (whose sum starts at 0).
-            sigma_yy_bottom_wall_pa: (0.0 - sys.group_force(Group::Bottom).y) / (w * t),
+            sigma_yy_bottom_wall_pa: (0.0 - stress::group_force(sys, Group::Bottom).y) / (w * t),
             sigma_xx_contacts_pa: st.xx,
             sigma_xy_contacts_pa: st.xy,
             bonds_intact: sys.bonds.intact(),

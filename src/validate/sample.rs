@@ -45,6 +45,7 @@ use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
 use super::trajectory::{Frame, Trajectory};
 use crate::law::RotationRule;
 use crate::math::{Real, Vec2};
+use crate::measure::stress;
 use crate::neighbor::grid::GridError;
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
 use crate::system::{SimParams, System};
@@ -124,12 +125,12 @@ pub fn build_sample_system(case: &Case) -> Result<System, ValidateError> {
 fn series(s: &System, top_mean: Real) -> Vec<Real> {
     let mut out = Vec::with_capacity(SERIES.len());
     for (g, _) in ROWS {
-        let f = s.group_force(g);
+        let f = stress::group_force(s, g);
         out.extend([f.x, f.y]);
     }
     // LIGGGHTS' stress/atom virial summed over all atoms: -sum (r_i - r_j)_a f_b, with
     // xy = -sum dx f_y. bdem's pair_virial is sum f (x) d (xy = f_x d_y).
-    let w = s.pair_virial();
+    let w = stress::pair_virial(s);
     out.extend([-w.xx, -w.yy, -w.yx]);
     let p = &s.particles;
     let (mut ke, mut my, mut m) = (0.0, 0.0, 0.0);
@@ -166,7 +167,7 @@ pub fn run_bdem_sample(case: &Case) -> Result<BdemRun, ValidateError> {
     let y0: Vec<Real> = top.iter().map(|&k| case.particles[k].position_m[1]).collect();
     // LIGGGHTS' `fix ave/time 1 N N` holds 0 until its first interval ends, and the force
     // of the step itself for N = 1.
-    let mean0 = if case.output_every == 1 { s.group_force(Group::Top).y } else { 0.0 };
+    let mean0 = if case.output_every == 1 { stress::group_force(&s, Group::Top).y } else { 0.0 };
     let mut traj = Trajectory { frames: vec![full_frame(&s, mean0)], stopped: None };
     // Sum of the top row's F_y over the steps since the last record (its mean is recorded).
     let (mut top_sum, mut top_n) = (0.0, 0u64);
@@ -178,7 +179,7 @@ pub fn run_bdem_sample(case: &Case) -> Result<BdemRun, ValidateError> {
             traj.stopped = Some(format!("bdem stopped at step {k}: {e}"));
             break;
         }
-        top_sum += s.group_force(Group::Top).y;
+        top_sum += stress::group_force(&s, Group::Top).y;
         top_n += 1;
         let record = k % case.output_every == 0;
         let mean = top_sum / top_n as Real;

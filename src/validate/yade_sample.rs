@@ -32,7 +32,7 @@
 //!   (`O.forces.f` of the wall bodies: walls get no drag and gravity is not a force in
 //!   YADE), `utils.getStress(1.0)` (sum over real interactions of
 //!   (F_n + F_s) (x) (x_1 - x_2), F on body 2, the negative of bdem's
-//!   [`System::pair_virial`]: the parser negates it), the kinetic energy and the centre of
+//!   [`crate::measure::stress::pair_virial`]: the parser negates it), the kinetic energy and the centre of
 //!   mass height of the sample at the full step (velocities (v_{n-1/2} + v_{n+1/2}) / 2),
 //!   and the number of intact bonds (real interactions with `cohesionBroken == False`).
 //!
@@ -53,6 +53,7 @@ use super::trajectory::{Frame, Trajectory};
 use crate::law::{ContactParams, RotationRule};
 use crate::math::Real;
 use crate::measure::curve_properties;
+use crate::measure::stress;
 use crate::neighbor::grid::GridError;
 use crate::output::csv::{sci_seq, write_table};
 use crate::particles::Group;
@@ -61,7 +62,7 @@ use serde::Serialize;
 use std::path::Path;
 
 /// Names of the per-step outputs of a bonded-sample case, in [`Frame::series`] order.
-/// The virial is bdem's [`System::pair_virial`] (YADE: minus `getStress(1.0)`).
+/// The virial is bdem's [`crate::measure::stress::pair_virial`] (YADE: minus `getStress(1.0)`).
 pub const SERIES: [&str; 16] = [
     "top_fx",
     "top_fy",
@@ -125,10 +126,10 @@ pub fn initial_elastic_energy(s: &System) -> Real {
 fn series(s: &System) -> Vec<Real> {
     let mut out = Vec::with_capacity(SERIES.len());
     for (g, _, _) in ROWS {
-        let f = s.group_force(g);
+        let f = stress::group_force(s, g);
         out.extend([f.x, f.y]);
     }
-    let w = s.pair_virial();
+    let w = stress::pair_virial(s);
     out.extend([w.xx, w.xy, w.yx, w.yy]);
     let p = &s.particles;
     let (mut ke, mut my, mut m) = (0.0, 0.0, 0.0);

@@ -1,4 +1,4 @@
-"""Type stubs of the extension module `bdem._bdem` (python/src/lib.rs)."""
+"""Type stubs of the extension module `bdem._bdem` (python/src/lib.rs, study.rs, validate.rs)."""
 
 from os import PathLike
 from typing import Any, Callable, Dict, List, Optional, Tuple, Union
@@ -52,3 +52,38 @@ def run(
     allow_unstable_dt: bool = False,
 ) -> Tuple[str, str, str]:
     """(stress_strain.csv, breaks.csv, summary.json) as text; with `out`, the run folder."""
+
+class StudyError(ValueError):
+    """A study or a study option was refused: the key or option, the value, what is allowed."""
+
+class ValidationError(RuntimeError):
+    """A validation could not be made (a case refused, the peer missing, stale references)."""
+
+def study(
+    study: Optional[str] = None,
+    out: Optional[Union[str, PathLike]] = None,
+    realizations: Optional[int] = None,
+    subset: List[str] = ...,
+    particles: Optional[int] = None,
+    set: List[str] = ...,
+    backend: str = "auto",
+    threads: Optional[int] = None,
+    gpus: Optional[str] = None,
+    shard: Optional[str] = None,
+    retry_failed: bool = False,
+    progress: Optional[Callable[[str, str, int, int], Any]] = None,
+) -> Dict[str, Any]:
+    """Runs or resumes a study (`bdem study run`); progress(event, text, ended, of)."""
+
+def study_status(out: Union[str, PathLike], shard: Optional[str] = None) -> Dict[str, Any]:
+    """The status of a study folder (`bdem study status`)."""
+
+def validate(
+    peer: str,
+    cases: Optional[List[str]] = None,
+    references: Optional[Union[str, PathLike]] = None,
+    cases_dir: Optional[Union[str, PathLike]] = None,
+    binary: Optional[Union[str, PathLike]] = None,
+    report: Optional[Union[str, PathLike]] = None,
+) -> Tuple[List[Dict[str, Any]], str]:
+    """(one dict per check, what bdem was compared against)."""

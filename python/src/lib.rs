@@ -24,6 +24,9 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+mod study;
+mod validate;
+
 create_exception!(
     _bdem,
     DeckError,
@@ -460,6 +463,8 @@ fn _bdem(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("InstabilityError", m.py().get_type::<InstabilityError>())?;
     m.add("BackendError", m.py().get_type::<BackendError>())?;
     m.add("RunFailed", m.py().get_type::<RunFailed>())?;
+    study::register(m)?;
+    validate::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

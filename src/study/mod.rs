@@ -24,11 +24,16 @@
 //! * [`report`]: `report.md`, each claim of the paper beside our number.
 //! * [`compare`]: readings of the experiment side by side on unit-free criteria from the
 //!   paper's figures (`bdem study compare`).
-//! * [`cli`]: the `bdem study` subcommands.
+//! * [`driver`]: run or resume a study ([`driver::run`]) and tell its status
+//!   ([`driver::status`]) as library calls with typed results and errors: what `bdem study
+//!   run` and `bdem study status` print, and what the Python package calls.
+//! * [`cli`]: the `bdem study` subcommands (thin callers of [`driver`] for `run` and
+//!   `status`).
 
 pub mod cli;
 pub mod compare;
 pub mod device_queue;
+pub mod driver;
 pub mod eforms;
 pub mod figures;
 pub mod job;

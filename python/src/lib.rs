@@ -6,6 +6,10 @@
 //! compression's next record on the CPU (the Python side raises `KeyboardInterrupt`,
 //! nothing written).
 //!
+//! Studies (`study.rs`: `study`, `study_status`) and the cross-code validation
+//! (`validate.rs`: `validate`) call the library's drivers (`bdem::study::driver`,
+//! `bdem::validate::driver`), which the command line calls too.
+//!
 //! The Python side (bdem/__init__.py) turns the texts returned here into numpy arrays and
 //! dicts; the CSV and JSON writers stay the engine's own (src/output/csv.rs), so there is
 //! one writer of each file.

@@ -109,15 +109,7 @@ pub fn study<'py>(
             Event::Fallback(note) => ("fallback", note.to_string(), 0, 0),
             Event::Plan(p) => ("plan", p.to_string(), 0, p.to_run),
             Event::Run(r) => ("run", r.to_string(), r.ended, r.of),
-            Event::Segment(t) => (
-                "segment",
-                format!(
-                    "segment of {} on {}: preparation {:.1} s, device setup {:.1} s, run {:.1} s, finish {:.1} s",
-                    t.samples, t.worker, t.prep_s, t.setup_s, t.run_s, t.finish_s
-                ),
-                0,
-                0,
-            ),
+            Event::Segment(t) => ("segment", driver::segment_line(t), 0, 0),
             Event::Finished { done, failed, wall_s } => {
                 ("finished", format!("{done} runs done, {failed} failed in {wall_s:.1} s"), done + failed, 0)
             }

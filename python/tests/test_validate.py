@@ -35,12 +35,17 @@ def test_stored_references_give_the_clis_table(root, cli, tmp_path):
     assert (tmp_path / "py" / "VERIFICATION.md").is_file()
 
 
-def test_a_frame_without_a_report_writes_nothing(root, tmp_path, monkeypatch):
+def test_default_cases_dir_and_a_frame(root, monkeypatch):
+    """Without cases_dir the peer's cases folder relative to the working directory, as for
+    the command line; frame=True gives the same rows as a pandas DataFrame."""
+    monkeypatch.chdir(root)
+    rows = bdem.validate("liggghts", ["head_on"], "reference_inputs/liggghts")
+    assert rows and all(r["case"] == "head_on" and r["pass"] for r in rows)
     pd = pytest.importorskip("pandas")
-    monkeypatch.chdir(root)  # the default cases_dir is relative, as for the command line
     df = bdem.validate("liggghts", ["head_on"], "reference_inputs/liggghts", frame=True)
     assert isinstance(df, pd.DataFrame) and list(df.columns)[:2] == ["case", "quantity"]
-    assert (df["case"] == "head_on").all() and df["pass"].all()
+    assert list(df["quantity"]) == [r["quantity"] for r in rows]
+    assert list(df["error"]) == [r["error"] for r in rows]
 
 
 def test_altered_references_unknown_peers_and_missing_binaries_are_refused(root, tmp_path):

@@ -195,18 +195,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         Event::Fallback(note) if !quiet => eprintln!("{note}"),
         Event::Plan(p) => eprintln!("{p}"),
         Event::Run(r) if !quiet => eprintln!("[{}/{}] {r}", r.ended, r.of),
-        Event::Segment(t) if !quiet => eprintln!(
-            "segment of {} on {}: preparation {:.1} s, device setup {:.1} s, run {:.1} s ({:.3e} particle-steps/s), \
-             finish {:.1} s, checkpoints {:.1} s",
-            t.samples,
-            t.worker,
-            t.prep_s,
-            t.setup_s,
-            t.run_s,
-            t.material_particle_steps as f64 / t.run_s.max(1e-9),
-            t.finish_s,
-            t.checkpoint_s
-        ),
+        Event::Segment(t) if !quiet => eprintln!("{}", driver::segment_line(t)),
         Event::Finished { done, failed, wall_s } => eprintln!("{done} runs done, {failed} failed in {wall_s:.1} s"),
         _ => {}
     };

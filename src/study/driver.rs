@@ -245,6 +245,23 @@ impl std::fmt::Display for RunEnded {
     }
 }
 
+/// The line `bdem study run` prints for a device segment: its samples and worker, where
+/// its time went, the particle-steps per second while it ran.
+pub fn segment_line(t: &BatchTiming) -> String {
+    format!(
+        "segment of {} on {}: preparation {:.1} s, device setup {:.1} s, run {:.1} s ({:.3e} particle-steps/s), \
+         finish {:.1} s, checkpoints {:.1} s",
+        t.samples,
+        t.worker,
+        t.prep_s,
+        t.setup_s,
+        t.run_s,
+        t.material_particle_steps as f64 / t.run_s.max(1e-9),
+        t.finish_s,
+        t.checkpoint_s
+    )
+}
+
 /// What [`run`] tells as it goes, in order: at most one `Fallback`, the `Plan`, a `Run`
 /// per run that ended (from the runner's threads, one at a time) and on CUDA a `Segment`
 /// per device segment, then `Finished` before the tables are built.

@@ -7,6 +7,10 @@
 //! device's next look at its samples on CUDA (the Python side raises `KeyboardInterrupt`,
 //! nothing written).
 //!
+//! Studies (`study.rs`: `study`, `study_status`) and the cross-code validation
+//! (`validate.rs`: `validate`) call the library's drivers (`bdem::study::driver`,
+//! `bdem::validate::driver`), which the command line calls too.
+//!
 //! The Python side (bdem/__init__.py) turns the texts returned here into numpy arrays and
 //! dicts; the CSV and JSON writers stay the engine's own (src/output/csv.rs), so there is
 //! one writer of each file.
@@ -24,6 +28,9 @@ use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+
+mod study;
+mod validate;
 
 create_exception!(
     _bdem,
@@ -426,6 +433,8 @@ fn _bdem(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("InstabilityError", m.py().get_type::<InstabilityError>())?;
     m.add("BackendError", m.py().get_type::<BackendError>())?;
     m.add("RunFailed", m.py().get_type::<RunFailed>())?;
+    study::register(m)?;
+    validate::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -411,6 +411,7 @@ fn study_queue_over_two_emulated_workers_matches_the_cpu() {
         shape,
         &|job, r, _wall| got.lock().unwrap().push((job.index, r.map_err(|e| e.to_string()))),
         &|t| timings.lock().unwrap().push(t),
+        &std::sync::atomic::AtomicBool::new(false),
     );
     // One timing per segment, labelled by its worker, never above the capacity; every
     // chunk's preparation counted once (five chunks of one); segments of two, so the
@@ -662,5 +663,71 @@ fn run_folder_in_device_segments_is_byte_identical() {
     assert!(dev.len() >= 3 && dev == cpu, "frames: {dev:?} vs {cpu:?}");
     for f in &dev {
         assert!(read("segments", &format!("vtk/{f}")) == read("cpu-frames", &format!("vtk/{f}")), "{f}: device vs cpu");
+    }
+}
+
+/// The device queue stopped (`runner::run_jobs_until`, Ctrl-C in Python) after its first
+/// finished run: it returns after the segment under way, with the runs still going
+/// checkpointed; run again, it takes them up from their checkpoints and every job's curve
+/// is the one of the queue that never stopped, bit for bit (the same emulated engine).
+#[test]
+fn stopped_study_queue_resumes_from_its_checkpoints() {
+    use bdem::study::device_queue::{run_jobs_queued, QueueShape};
+    use bdem::study::runner::Job;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let Some(k) = skip::or_skip(kernels()) else { return };
+    let ck = tempfile::tempdir().unwrap();
+    let jobs: Vec<Job> = (0..4)
+        .map(|i| Job {
+            id: format!("j{i}"),
+            index: i,
+            deck: deck(&[
+                &format!("sample.seed={}", 31 + i),
+                &format!("loading.eps_max={}", [0.003, 0.006, 0.006, 0.006][i]),
+            ]),
+            frames: None,
+            checkpoint: Some(ck.path().join(format!("j{i}.bin"))),
+        })
+        .collect();
+    let emu = Emulated { k, label: "emu".into() };
+    let engines: Vec<&dyn CompressionEngine> = vec![&emu];
+    let shape = QueueShape { capacity: 2, chunk: 1, every: std::time::Duration::ZERO };
+    let run = |jobs: &[Job], stop_after: Option<usize>| {
+        let got = Mutex::new(Vec::new());
+        let stop = AtomicBool::new(false);
+        run_jobs_queued(
+            jobs,
+            &engines,
+            shape,
+            &|job, r, _| {
+                let mut g = got.lock().unwrap();
+                g.push((job.index, r.unwrap().records));
+                if stop_after.is_some_and(|n| g.len() >= n) {
+                    stop.store(true, Ordering::Relaxed);
+                }
+            },
+            &|_| {},
+            &stop,
+        );
+        got.into_inner().unwrap()
+    };
+    let whole = {
+        let plain: Vec<Job> = jobs.iter().map(|j| Job { checkpoint: None, ..j.clone() }).collect();
+        let mut w = run(&plain, None);
+        w.sort_by_key(|g| g.0);
+        w
+    };
+    assert_eq!(whole.len(), 4);
+    let first = run(&jobs, Some(1));
+    assert!(first.len() < 4, "stopped before every job: {} reported", first.len());
+    let done: Vec<usize> = first.iter().map(|g| g.0).collect();
+    let rest: Vec<Job> = jobs.iter().filter(|j| !done.contains(&j.index)).cloned().collect();
+    assert!(rest.iter().any(|j| j.checkpoint.as_ref().unwrap().exists()), "a run under way was checkpointed");
+    let mut all = first;
+    all.extend(run(&rest, None));
+    all.sort_by_key(|g| g.0);
+    assert_eq!(all.iter().map(|g| g.0).collect::<Vec<_>>(), vec![0, 1, 2, 3]);
+    for ((i, a), (_, b)) in whole.iter().zip(&all) {
+        assert_same_record_series(a, b, 0.0, &format!("job {i}: stopped and resumed vs never stopped"));
     }
 }

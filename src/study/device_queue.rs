@@ -31,6 +31,7 @@ use crate::backend::error::CudaError;
 use crate::protocol::engine::{CompressionEngine, Until};
 use crate::protocol::uniaxial::{Compression, Quiet, RunError};
 use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Condvar, Mutex};
 use std::time::{Duration, Instant};
 
@@ -98,7 +99,7 @@ struct Queue<'j> {
 impl<'j> Queue<'j> {
     fn push(&self, c: Chunk<'j>) {
         let mut g = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        while g.0.len() >= self.bound {
+        while g.0.len() >= self.bound && !g.1 {
             g = self.changed.wait(g).unwrap_or_else(|e| e.into_inner());
         }
         g.0.push_back(c);
@@ -156,6 +157,7 @@ pub fn run_jobs_queued(
     shape: QueueShape,
     on_done: &OnDone,
     on_batch: &OnBatch,
+    stop: &AtomicBool,
 ) {
     use rayon::prelude::*;
     let (framed, plain): (Vec<&Job>, Vec<&Job>) = jobs.iter().partition(|j| j.frames.is_some());
@@ -178,6 +180,9 @@ pub fn run_jobs_queued(
         let (plain, queue) = (&plain, &queue);
         s.spawn(move || {
             for part in plain.chunks(chunk) {
+                if stop.load(Ordering::Relaxed) {
+                    break;
+                }
                 let t0 = Instant::now();
                 let started: Vec<_> = part.par_iter().map(|job| super::job::start_or_resume(job)).collect();
                 let mut c = Chunk { jobs: Vec::new(), comps: Vec::new(), prep: Duration::ZERO };
@@ -196,7 +201,7 @@ pub fn run_jobs_queued(
             queue.close();
         });
         for &engine in engines {
-            s.spawn(move || work(engine, capacity, shape.every, queue, on_done, on_batch));
+            s.spawn(move || work(engine, capacity, shape.every, queue, on_done, on_batch, stop));
         }
     });
 }
@@ -209,6 +214,7 @@ fn work<'j>(
     queue: &Queue<'j>,
     on_done: &OnDone,
     on_batch: &OnBatch,
+    stop: &AtomicBool,
 ) {
     let label = engine.name();
     let mut held: Vec<Held<'j>> = Vec::new();
@@ -217,6 +223,12 @@ fn work<'j>(
     // How long the last chunk took to prepare: the time until the next one is likely ready.
     let mut last_prep = every;
     loop {
+        // Stopped: the runs held were checkpointed after the last segment; closing the
+        // queue wakes the preparing thread if it waits to hand over a chunk.
+        if stop.load(Ordering::Relaxed) {
+            queue.close();
+            return;
+        }
         // Top up: wait only when nothing is held.
         let mut prep = Duration::ZERO;
         while held.len() < capacity {

@@ -13,14 +13,14 @@
 
 use super::figures::figure2_run;
 use super::report::{self, Built};
-use super::runner::{run_job_cpu, run_jobs, BatchTiming, FrameRequest, Job, OnDone, StudyBackend};
+use super::runner::{run_jobs_until, BatchTiming, FrameRequest, Job, StudyBackend};
 use super::spec::{RunSpec, Shard, StudyError, StudySpec};
 use super::store::{FailedRun, RunRow, RunState, Session, Store, STOP_VALIDITY_LIMIT, STUDY_FILE};
 use crate::backend::{BackendChoice, BackendError};
 use crate::protocol::uniaxial::{RunError, RunResult};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
@@ -128,12 +128,11 @@ pub struct RunOptions<'a> {
     pub gpus: Option<String>,
     /// Run again the runs that failed (by default a failed run is kept failed).
     pub retry_failed: bool,
-    /// Set from another thread to stop: no run is started after it is seen, the runs
-    /// under way finish and are stored, and the study folder stays resumable; [`run`]
-    /// then returns with [`Outcome::stopped`] and builds no table. On the CPU it is seen
-    /// before each run; on CUDA the runs go to the devices in waves of `BDEM_GPU_BATCH`
-    /// per device and it is seen between waves. None: never stopped (then the runs go to
-    /// the runner in one call, as `bdem study run` does).
+    /// Set from another thread to stop ([`super::runner::run_jobs_until`]): on the CPU no
+    /// run is started after it is seen and the runs under way finish and are stored; on
+    /// CUDA each device's segment under way ends and its unfinished runs are checkpointed
+    /// as after every segment. The study folder stays resumable; [`run`] then returns with
+    /// [`Outcome::stopped`] and builds no table. None: never stopped.
     pub stop: Option<&'a AtomicBool>,
 }
 
@@ -484,13 +483,8 @@ pub fn run(
             errors.lock().expect("lock").push(format!("session record: {e}"));
         }
     };
-    let stopped = match opts.stop {
-        None => {
-            run_jobs(&jobs, &backend, &on_done, &on_batch)?;
-            false
-        }
-        Some(stop) => run_stoppable(&jobs, &backend, &on_done, &on_batch, stop)?,
-    };
+    let never = AtomicBool::new(false);
+    let stopped = run_jobs_until(&jobs, &backend, &on_done, &on_batch, opts.stop.unwrap_or(&never))?;
     let s = session.into_inner().expect("session lock");
     let errors = errors.into_inner().expect("lock");
     if !errors.is_empty() {
@@ -503,61 +497,6 @@ pub fn run(
         _ => None,
     };
     Ok(Outcome { store, plan, runs_done: s.runs_done, runs_failed: s.runs_failed, wall_s, stopped, built })
-}
-
-/// The runs of [`run`] with a stop flag; true when stopped before every job ran. On the
-/// CPU, workers as [`super::runner::run_jobs_cpu`] has them (min(threads, jobs), each
-/// with a pool of threads / workers), each looking at `stop` before taking the next job;
-/// on CUDA, [`run_jobs`] on waves of `BDEM_GPU_BATCH` jobs per device, `stop` looked at
-/// between waves.
-fn run_stoppable(
-    jobs: &[Job],
-    backend: &StudyBackend,
-    on_done: &OnDone,
-    on_batch: &(dyn Fn(BatchTiming) + Sync),
-    stop: &AtomicBool,
-) -> Result<bool, BackendError> {
-    match backend {
-        StudyBackend::Cpu { threads } => {
-            if jobs.is_empty() {
-                return Ok(false);
-            }
-            let threads = (*threads).max(1);
-            let workers = threads.min(jobs.len());
-            let inner = (threads / workers).max(1);
-            let next = AtomicUsize::new(0);
-            std::thread::scope(|s| {
-                for _ in 0..workers {
-                    s.spawn(|| {
-                        let pool = rayon::ThreadPoolBuilder::new().num_threads(inner).build().expect("a rayon pool");
-                        while !stop.load(Ordering::Relaxed) {
-                            let k = next.fetch_add(1, Ordering::Relaxed);
-                            let Some(job) = jobs.get(k) else { break };
-                            let t0 = Instant::now();
-                            let r = pool.install(|| run_job_cpu(job));
-                            on_done(job, r, t0.elapsed());
-                        }
-                    });
-                }
-            });
-            Ok(next.load(Ordering::Relaxed) < jobs.len())
-        }
-        StudyBackend::Cuda { devices } => {
-            let per_device = std::env::var("BDEM_GPU_BATCH")
-                .ok()
-                .and_then(|v| v.parse::<usize>().ok())
-                .filter(|&b| b > 0)
-                .unwrap_or(super::device_queue::DEFAULT_GPU_CAPACITY);
-            let wave = (per_device * devices.len()).max(1);
-            for (k, chunk) in jobs.chunks(wave).enumerate() {
-                if stop.load(Ordering::Relaxed) {
-                    return Ok(k * wave < jobs.len());
-                }
-                run_jobs(chunk, backend, on_done, on_batch)?;
-            }
-            Ok(false)
-        }
-    }
 }
 
 /// Where a pending run's checkpoint is: it goes on from there when run again.

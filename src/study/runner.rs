@@ -9,7 +9,7 @@
 
 pub use super::job::{checkpoint_every, run_job_cpu, start_or_resume, BatchTiming, FrameRequest, Job, OnBatch, OnDone};
 use crate::backend::{BackendError, Device};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// Which engine runs the jobs.
@@ -92,13 +92,32 @@ pub fn run_jobs(
     on_done: &OnDone,
     on_batch: &OnBatch,
 ) -> Result<(), BackendError> {
+    run_jobs_until(jobs, backend, on_done, on_batch, &AtomicBool::new(false)).map(|_| ())
+}
+
+/// [`run_jobs`] that stops once `stop` is set (from another thread: Ctrl-C in Python):
+/// on the CPU no job is started after it is seen and the jobs under way finish; on CUDA
+/// no chunk is prepared or taken up after it, and each device's worker returns after its
+/// segment under way, whose unfinished runs are checkpointed as after every segment (a
+/// later session goes on from there). True when it stopped before every job had
+/// reached `on_done`.
+pub fn run_jobs_until(
+    jobs: &[Job],
+    backend: &StudyBackend,
+    on_done: &OnDone,
+    on_batch: &OnBatch,
+    stop: &AtomicBool,
+) -> Result<bool, BackendError> {
+    let reported = AtomicUsize::new(0);
+    let counted = |job: &Job, r, wall| {
+        reported.fetch_add(1, Ordering::Relaxed);
+        on_done(job, r, wall)
+    };
     match backend {
-        StudyBackend::Cpu { threads } => {
-            run_jobs_cpu(jobs, *threads, on_done);
-            Ok(())
-        }
-        StudyBackend::Cuda { devices } => run_jobs_cuda(jobs, devices, on_done, on_batch),
+        StudyBackend::Cpu { threads } => run_jobs_cpu_until(jobs, *threads, &counted, stop),
+        StudyBackend::Cuda { devices } => run_jobs_cuda_until(jobs, devices, &counted, on_batch, stop)?,
     }
+    Ok(reported.load(Ordering::Relaxed) < jobs.len())
 }
 
 /// The CUDA runner: the jobs stream through the devices in segments, topped up from the
@@ -123,6 +142,17 @@ pub fn run_jobs_cuda(
     on_done: &OnDone,
     on_batch: &OnBatch,
 ) -> Result<(), BackendError> {
+    run_jobs_cuda_until(jobs, devices, on_done, on_batch, &AtomicBool::new(false))
+}
+
+/// [`run_jobs_cuda`] with the stop of [`run_jobs_until`].
+fn run_jobs_cuda_until(
+    jobs: &[Job],
+    devices: &[Device],
+    on_done: &OnDone,
+    on_batch: &OnBatch,
+    stop: &AtomicBool,
+) -> Result<(), BackendError> {
     use super::device_queue::{run_jobs_queued, QueueShape, DEFAULT_GPU_CAPACITY, DEFAULT_GPU_CHUNK};
     use crate::backend::engine::CudaEngine;
     use crate::protocol::engine::CompressionEngine;
@@ -137,7 +167,7 @@ pub fn run_jobs_cuda(
     let engines: Vec<CudaEngine> = devices.iter().map(|d| CudaEngine::on(d.clone())).collect();
     let engines: Vec<&dyn CompressionEngine> = engines.iter().map(|e| e as &dyn CompressionEngine).collect();
     let shape = QueueShape { capacity, chunk: DEFAULT_GPU_CHUNK, every: checkpoint_every() };
-    run_jobs_queued(jobs, &engines, shape, on_done, on_batch);
+    run_jobs_queued(jobs, &engines, shape, on_done, on_batch, stop);
     Ok(())
 }
 
@@ -145,6 +175,11 @@ pub fn run_jobs_cuda(
 /// min(threads, jobs) workers that take jobs in order from a shared counter; each run is
 /// deterministic whatever its thread count.
 pub fn run_jobs_cpu(jobs: &[Job], threads: usize, on_done: &OnDone) {
+    run_jobs_cpu_until(jobs, threads, on_done, &AtomicBool::new(false))
+}
+
+/// [`run_jobs_cpu`] whose workers take no job once `stop` is set.
+fn run_jobs_cpu_until(jobs: &[Job], threads: usize, on_done: &OnDone, stop: &AtomicBool) {
     if jobs.is_empty() {
         return;
     }
@@ -156,7 +191,7 @@ pub fn run_jobs_cpu(jobs: &[Job], threads: usize, on_done: &OnDone) {
         for _ in 0..workers {
             s.spawn(|| {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(inner).build().expect("a rayon pool");
-                loop {
+                while !stop.load(Ordering::Relaxed) {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     let Some(job) = jobs.get(k) else { break };
                     let t0 = Instant::now();

@@ -30,51 +30,17 @@
 //! every 100 steps, and its kinetic-energy growth test is not applied on the device; the
 //! final state is checked on the host with the full watchdog.
 
-use super::batch::{
-    self, BatchPointers, BreakEvent, DeviceRecord, HostBatch, PairGeom, SampleSetup, SampleState, CONTRIB,
-    ERR_CELL_CAPACITY, ERR_EVENT_CAPACITY, ERR_NEIGHBOR_CAPACITY, ERR_RECORD_CAPACITY, ERR_UNSTABLE, STOP_EPS_MAX,
-    STOP_ERROR, STOP_MAX_STEPS, STOP_RUNNING, STOP_SOFTENED,
-};
+use super::arrays::{BatchArrays, OnDevice, OnHost};
+use super::batch::{self, BatchPointers, HostBatch, SampleSetup, STOP_RUNNING};
 use super::cuda;
 use super::error::CudaError;
+pub use super::readback::{finish, BatchPlan, Readback};
 use crate::deck::StressSource;
-use crate::law::{BreakMode, PairState};
-use crate::math::{Real, Vec2};
+use crate::math::Real;
 pub use crate::protocol::engine::SetupSplit;
-use crate::protocol::uniaxial::{Compression, Observer, Record, RunError};
-use cudarc::driver::{
-    CudaSlice, CudaStream, DevicePtr, DeviceRepr, DriverError, LaunchConfig, PushKernelArg, ValidAsZeroBits,
-};
-use std::sync::Arc;
+use crate::protocol::uniaxial::{Compression, Observer, RunError};
+use cudarc::driver::{DriverError, LaunchConfig, PushKernelArg};
 use std::time::{Duration, Instant};
-
-// SAFETY: plain #[repr(C)] structs of f64/u64/u32 fields laid out as in kernels/batch.cuh
-// (sizes checked by backend::batch tests); any bit pattern is valid.
-unsafe impl DeviceRepr for batch::SampleParams {}
-// SAFETY: as above.
-unsafe impl DeviceRepr for SampleState {}
-// SAFETY: as above.
-unsafe impl DeviceRepr for DeviceRecord {}
-// SAFETY: as above.
-unsafe impl DeviceRepr for BreakEvent {}
-// SAFETY: as above (device addresses as u64).
-unsafe impl DeviceRepr for BatchPointers {}
-// SAFETY: #[repr(C)] Vec2 and f64 (kernels/batch.cuh PairGeom, size checked).
-unsafe impl DeviceRepr for PairGeom {}
-// SAFETY: #[repr(C)] pair of f64 (kernels' vec2).
-unsafe impl DeviceRepr for Vec2 {}
-// SAFETY: all-zero bits are valid values of these structs.
-unsafe impl ValidAsZeroBits for SampleState {}
-// SAFETY: as above.
-unsafe impl ValidAsZeroBits for DeviceRecord {}
-// SAFETY: as above.
-unsafe impl ValidAsZeroBits for BreakEvent {}
-// SAFETY: as above.
-unsafe impl ValidAsZeroBits for Vec2 {}
-// SAFETY: as above.
-unsafe impl ValidAsZeroBits for PairState {}
-// SAFETY: as above.
-unsafe impl ValidAsZeroBits for PairGeom {}
 
 /// Threads per block of `bdem_step`, `bdem_pairs` and `bdem_gather` (`BDEM_STEP_BLOCK` of
 /// kernels/step.cu).
@@ -186,228 +152,6 @@ fn derr(call: &'static str) -> impl Fn(DriverError) -> CudaError {
     move |e| CudaError::driver(call, e)
 }
 
-/// Where a batch's arrays live: on a device ([`OnDevice`], `CudaSlice`) or in host memory
-/// ([`OnHost`], `Vec`, for the emulation of `run_on_host`). [`BatchArrays`] is written
-/// once over either, so that the arrays, their sizes and the kernels' pointer block are
-/// the same in the device run and in the emulation that tests it.
-trait ArrayKind {
-    /// An array of `T`.
-    type Arr<T>;
-    /// An array holding a copy of `v`.
-    fn copy<T: DeviceRepr + Clone>(&self, v: &[T]) -> Result<Self::Arr<T>, CudaError>;
-    /// An array of `n` zeros (`T::default()`, all zero bits for every type here).
-    fn zeros<T: DeviceRepr + ValidAsZeroBits + Default + Clone>(&self, n: usize) -> Result<Self::Arr<T>, CudaError>;
-    /// The address the kernels use.
-    fn ptr<T>(&self, a: &mut Self::Arr<T>) -> u64;
-    /// Size in bytes.
-    fn bytes<T>(a: &Self::Arr<T>) -> usize;
-}
-
-/// Arrays on a device, allocated and filled through a stream.
-struct OnDevice<'s>(&'s Arc<CudaStream>);
-
-impl ArrayKind for OnDevice<'_> {
-    type Arr<T> = CudaSlice<T>;
-    fn copy<T: DeviceRepr + Clone>(&self, v: &[T]) -> Result<CudaSlice<T>, CudaError> {
-        self.0.clone_htod(v).map_err(derr("uploading the batch"))
-    }
-    fn zeros<T: DeviceRepr + ValidAsZeroBits + Default + Clone>(&self, n: usize) -> Result<CudaSlice<T>, CudaError> {
-        self.0.alloc_zeros(n).map_err(derr("allocating the batch"))
-    }
-    fn ptr<T>(&self, a: &mut CudaSlice<T>) -> u64 {
-        let (ptr, _sync) = a.device_ptr(self.0);
-        ptr
-    }
-    fn bytes<T>(a: &CudaSlice<T>) -> usize {
-        a.num_bytes()
-    }
-}
-
-/// Arrays in host memory (the emulation).
-struct OnHost;
-
-impl ArrayKind for OnHost {
-    type Arr<T> = Vec<T>;
-    fn copy<T: DeviceRepr + Clone>(&self, v: &[T]) -> Result<Vec<T>, CudaError> {
-        Ok(v.to_vec())
-    }
-    fn zeros<T: DeviceRepr + ValidAsZeroBits + Default + Clone>(&self, n: usize) -> Result<Vec<T>, CudaError> {
-        Ok(vec![T::default(); n])
-    }
-    fn ptr<T>(&self, a: &mut Vec<T>) -> u64 {
-        a.as_mut_ptr() as u64
-    }
-    fn bytes<T>(a: &Vec<T>) -> usize {
-        std::mem::size_of_val(a.as_slice())
-    }
-}
-
-/// Every array of a batch, field for field the `Batch` of kernels/batch.cuh (kept alive
-/// while the kernels run).
-struct BatchArrays<K: ArrayKind> {
-    sp: K::Arr<batch::SampleParams>,
-    st: K::Arr<SampleState>,
-    sample_of: K::Arr<u32>,
-    flags: K::Arr<u32>,
-    radius: K::Arr<Real>,
-    mass: K::Arr<Real>,
-    inv_mass: K::Arr<Real>,
-    damping: K::Arr<Real>,
-    pos: [K::Arr<Vec2>; 2],
-    vel: [K::Arr<Vec2>; 2],
-    ref_pos: K::Arr<Vec2>,
-    nb_count: K::Arr<u32>,
-    nb_split: K::Arr<u32>,
-    nb_j: K::Arr<u32>,
-    nb_twin: K::Arr<u32>,
-    bond_id: K::Arr<u32>,
-    state: [K::Arr<PairState>; 2],
-    new_count: K::Arr<u32>,
-    new_split: K::Arr<u32>,
-    new_j: K::Arr<u32>,
-    new_bond: K::Arr<u32>,
-    new_state: K::Arr<PairState>,
-    cell_count: K::Arr<u32>,
-    cell_members: K::Arr<u32>,
-    /// Positions, velocities, accelerations, contact forces at the last record or stop.
-    snap: [K::Arr<Vec2>; 4],
-    contrib: K::Arr<Real>,
-    records: K::Arr<DeviceRecord>,
-    events: K::Arr<BreakEvent>,
-    /// The pair pass's per-slot forces and record geometry (one element each when fused).
-    pair_force: K::Arr<Vec2>,
-    pair_geom: K::Arr<PairGeom>,
-}
-
-impl<K: ArrayKind> BatchArrays<K> {
-    /// The arrays of host batch `b`: its contents, both buffers of the double-buffered
-    /// ones from the same values, the rebuild's scratch, the record and event reserves,
-    /// and with `pair_pass` the per-slot forces and geometry of the pair pass.
-    fn new(k: &K, b: &HostBatch, pair_pass: bool) -> Result<Self, CudaError> {
-        let n = b.sample_of.len();
-        let slots = b.nb_j.len();
-        let one = |v: usize| v.max(1);
-        Ok(BatchArrays {
-            sp: k.copy(&b.params)?,
-            st: k.copy(&b.state)?,
-            sample_of: k.copy(&b.sample_of)?,
-            flags: k.copy(&b.flags)?,
-            radius: k.copy(&b.radius)?,
-            mass: k.copy(&b.mass)?,
-            inv_mass: k.copy(&b.inv_mass)?,
-            damping: k.copy(&b.damping)?,
-            pos: [k.copy(&b.pos)?, k.copy(&b.pos)?],
-            vel: [k.copy(&b.vel)?, k.copy(&b.vel)?],
-            ref_pos: k.copy(&b.ref_pos)?,
-            nb_count: k.copy(&b.nb_count)?,
-            nb_split: k.copy(&b.nb_split)?,
-            nb_j: k.copy(&b.nb_j)?,
-            nb_twin: k.copy(&b.nb_twin)?,
-            bond_id: k.copy(&b.bond_id)?,
-            state: [k.copy(&b.pair_state)?, k.copy(&b.pair_state)?],
-            new_count: k.zeros(n)?,
-            new_split: k.zeros(n)?,
-            new_j: k.zeros(slots)?,
-            new_bond: k.zeros(slots)?,
-            new_state: k.zeros(slots)?,
-            cell_count: k.zeros(one(2 * b.cells))?,
-            cell_members: k.zeros(n)?,
-            snap: [k.copy(&b.pos)?, k.copy(&b.vel)?, k.zeros(n)?, k.zeros(n)?],
-            contrib: k.zeros(n * CONTRIB)?,
-            records: k.zeros(one(b.records))?,
-            events: k.zeros(one(b.events))?,
-            pair_force: k.zeros(if pair_pass { slots } else { 1 })?,
-            pair_geom: k.zeros(if pair_pass { slots } else { 1 })?,
-        })
-    }
-
-    /// Bytes of all the arrays.
-    fn bytes(&self) -> usize {
-        let pairs = |a: &[K::Arr<Vec2>]| a.iter().map(K::bytes).sum::<usize>();
-        K::bytes(&self.sp)
-            + K::bytes(&self.st)
-            + K::bytes(&self.sample_of)
-            + K::bytes(&self.flags)
-            + K::bytes(&self.radius)
-            + K::bytes(&self.mass)
-            + K::bytes(&self.inv_mass)
-            + K::bytes(&self.damping)
-            + pairs(&self.pos)
-            + pairs(&self.vel)
-            + K::bytes(&self.ref_pos)
-            + K::bytes(&self.nb_count)
-            + K::bytes(&self.nb_split)
-            + K::bytes(&self.nb_j)
-            + K::bytes(&self.nb_twin)
-            + K::bytes(&self.bond_id)
-            + self.state.iter().map(K::bytes).sum::<usize>()
-            + K::bytes(&self.new_count)
-            + K::bytes(&self.new_split)
-            + K::bytes(&self.new_j)
-            + K::bytes(&self.new_bond)
-            + K::bytes(&self.new_state)
-            + K::bytes(&self.cell_count)
-            + K::bytes(&self.cell_members)
-            + pairs(&self.snap)
-            + K::bytes(&self.contrib)
-            + K::bytes(&self.records)
-            + K::bytes(&self.events)
-            + K::bytes(&self.pair_force)
-            + K::bytes(&self.pair_geom)
-    }
-
-    /// The kernels' pointer block (`Batch`).
-    fn pointers(&mut self, k: &K, n: usize, m: u32) -> BatchPointers {
-        let [snap_pos, snap_vel, snap_acc, snap_force] = &mut self.snap;
-        BatchPointers {
-            sp: k.ptr(&mut self.sp),
-            st: k.ptr(&mut self.st),
-            sample_of: k.ptr(&mut self.sample_of),
-            flags: k.ptr(&mut self.flags),
-            radius: k.ptr(&mut self.radius),
-            mass: k.ptr(&mut self.mass),
-            inv_mass: k.ptr(&mut self.inv_mass),
-            damping: k.ptr(&mut self.damping),
-            pos: {
-                let [a, b] = &mut self.pos;
-                [k.ptr(a), k.ptr(b)]
-            },
-            vel: {
-                let [a, b] = &mut self.vel;
-                [k.ptr(a), k.ptr(b)]
-            },
-            ref_pos: k.ptr(&mut self.ref_pos),
-            nb_count: k.ptr(&mut self.nb_count),
-            nb_split: k.ptr(&mut self.nb_split),
-            nb_j: k.ptr(&mut self.nb_j),
-            nb_twin: k.ptr(&mut self.nb_twin),
-            bond_id: k.ptr(&mut self.bond_id),
-            state: {
-                let [a, b] = &mut self.state;
-                [k.ptr(a), k.ptr(b)]
-            },
-            new_count: k.ptr(&mut self.new_count),
-            new_split: k.ptr(&mut self.new_split),
-            new_j: k.ptr(&mut self.new_j),
-            new_bond: k.ptr(&mut self.new_bond),
-            new_state: k.ptr(&mut self.new_state),
-            cell_count: k.ptr(&mut self.cell_count),
-            cell_members: k.ptr(&mut self.cell_members),
-            snap_pos: k.ptr(snap_pos),
-            snap_vel: k.ptr(snap_vel),
-            snap_acc: k.ptr(snap_acc),
-            snap_force: k.ptr(snap_force),
-            contrib: k.ptr(&mut self.contrib),
-            records: k.ptr(&mut self.records),
-            events: k.ptr(&mut self.events),
-            pair_force: k.ptr(&mut self.pair_force),
-            pair_geom: k.ptr(&mut self.pair_geom),
-            n_particles: n as u32,
-            m,
-        }
-    }
-}
-
 /// The setup of one compression for the device (its loading plan and watchdog limits).
 fn setup_of(c: &Compression, opts: &GpuOptions) -> SampleSetup {
     let est = c.total_estimate();
@@ -426,35 +170,6 @@ fn setup_of(c: &Compression, opts: &GpuOptions) -> SampleSetup {
         rec_capacity: (est / c.interval.max(1)) as usize + 16,
         y_top_pre: c.system.particles.pos[c.top].y,
     }
-}
-
-/// The host side of a batch run before the device takes over: every compression's
-/// loop-top test and first half step done (the CPU's own code), the batch built.
-pub struct BatchPlan {
-    results: Vec<Option<Result<Compression, RunError>>>,
-    running: Vec<(usize, Compression, u64, Real)>,
-    /// The batch's arrays (None when no compression is left to run).
-    pub batch: Option<HostBatch>,
-    /// Each step runs as the pair pass ([`GpuOptions::pair_pass`], resolved).
-    pub pair_pass: bool,
-}
-
-/// What a run reads back from the device (or the host emulation) at its end.
-pub struct Readback {
-    /// Sample bookkeeping.
-    pub state: Vec<SampleState>,
-    /// Snapshot positions, velocities, accelerations, contact forces.
-    pub snap: [Vec<Vec2>; 4],
-    /// Positions at the last build.
-    pub ref_pos: Vec<Vec2>,
-    /// Neighbour counts, splits, lists, bond ids.
-    pub lists: [Vec<u32>; 4],
-    /// Both pair-history buffers.
-    pub hist: [Vec<PairState>; 2],
-    /// Records.
-    pub records: Vec<DeviceRecord>,
-    /// Break events.
-    pub events: Vec<BreakEvent>,
 }
 
 /// Steps 1 of the device run on the host: for each compression the CPU loop's top (the
@@ -503,30 +218,6 @@ pub fn plan(comps: Vec<Compression>, opts: &GpuOptions) -> Result<BatchPlan, Cud
         Some(batch::build(&refs, &setups)?)
     };
     Ok(BatchPlan { results, running, batch, pair_pass })
-}
-
-/// The last part of a run on the host: each sample's readback written into its
-/// compression ([`Compression`] as `Compression::run` leaves it), one result per
-/// compression handed to [`plan`], in order.
-pub fn finish(plan: BatchPlan, rb: Readback) -> Vec<Result<Compression, RunError>> {
-    let BatchPlan { mut results, running, batch, .. } = plan;
-    if let Some(mut hb) = batch {
-        hb.state = rb.state;
-        let [pos, vel, acc, force] = rb.snap;
-        hb.pos = pos;
-        hb.vel = vel;
-        hb.ref_pos = rb.ref_pos;
-        let [count, split, nb_j, bond_id] = rb.lists;
-        hb.nb_count = count;
-        hb.nb_split = split;
-        hb.nb_j = nb_j;
-        hb.bond_id = bond_id;
-        for (s, (k, c, step0, time0)) in running.into_iter().enumerate() {
-            let r = assemble(&hb, s, c, step0, time0, &rb.hist, &acc, &force, &rb.records, &rb.events);
-            results[k] = Some(r);
-        }
-    }
-    results.into_iter().map(|r| r.expect("every sample has a result")).collect()
 }
 
 /// Runs the compression phase of every compression on the GPU; see the module docs.
@@ -694,20 +385,6 @@ fn longest_run(hb: &HostBatch) -> u64 {
     hb.params.iter().map(|p| (p.rec_capacity as u64 * p.interval).min(p.max_steps)).max().unwrap_or(0)
 }
 
-impl Readback {
-    fn empty() -> Readback {
-        Readback {
-            state: Vec::new(),
-            snap: Default::default(),
-            ref_pos: Vec::new(),
-            lists: Default::default(),
-            hist: Default::default(),
-            records: Vec::new(),
-            events: Vec::new(),
-        }
-    }
-}
-
 /// The kernels compiled for the host (`tests/emu/`): `step(batch, par, blocks, threads)`
 /// runs `bdem_step` for every (block, thread), `pairs` and `gather` likewise `bdem_pairs`
 /// and `bdem_gather`, `maintain(batch, par, samples)` runs `bdem_maintain` for every
@@ -766,151 +443,6 @@ pub unsafe fn run_on_host(plan: &BatchPlan, k: HostKernels, max_steps: u64) -> R
         hist: a.state,
         records: a.records,
         events: a.events,
-    }
-}
-
-/// Writes sample `s` of a finished device run back into its compression.
-#[allow(clippy::too_many_arguments)]
-fn assemble(
-    hb: &HostBatch,
-    s: usize,
-    mut c: Compression,
-    step0: u64,
-    time0: Real,
-    hist: &[Vec<PairState>; 2],
-    acc: &[Vec2],
-    force: &[Vec2],
-    records: &[DeviceRecord],
-    events: &[BreakEvent],
-) -> Result<Compression, RunError> {
-    let sp = &hb.params[s];
-    let st = &hb.state[s];
-    let (p0, p1) = (sp.p0 as usize, sp.p1 as usize);
-    let tau = c.system.params.dt;
-    // Times of steps by the CPU's own accumulation (time += tau each step), so that the
-    // times of the records and breaks are the CPU's bit for bit.
-    let time_at = {
-        let mut marks: Vec<u64> =
-            records[sp.rec_offset as usize..][..st.n_records as usize].iter().map(|r| r.step).collect();
-        let evs = &events[sp.ev_offset as usize..][..(st.n_events.min(sp.ev_capacity)) as usize];
-        marks.extend(evs.iter().map(|e| e.step));
-        marks.push(st.step);
-        marks.sort_unstable();
-        marks.dedup();
-        let mut out = std::collections::HashMap::with_capacity(marks.len());
-        // begin_step already advanced the host's clock by the first step.
-        let mut t = time0;
-        let mut k = 0u64;
-        for &m in &marks {
-            while k < m {
-                t += tau;
-                k += 1;
-            }
-            out.insert(m, t);
-        }
-        out
-    };
-    // The device step (relative) of the last good record of a sample the watchdog
-    // stopped: the record before the failing one (0: the start).
-    let unstable_cut = (st.stop == STOP_ERROR && st.error == ERR_UNSTABLE).then(|| {
-        let recs = &records[sp.rec_offset as usize..][..st.n_records as usize];
-        recs.len().checked_sub(2).map_or(0, |k| recs[k].step)
-    });
-    // The system at the stop.
-    {
-        let sys = &mut c.system;
-        let p = &mut sys.particles;
-        p.pos.copy_from_slice(&hb.pos[p0..p1]);
-        p.vel.copy_from_slice(&hb.vel[p0..p1]);
-        p.acc.copy_from_slice(&acc[p0..p1]);
-        p.contact_force.copy_from_slice(&force[p0..p1]);
-        let pairs = batch::pairs_of(hb, s, &hist[st.final_par as usize & 1]);
-        let n = p.len();
-        sys.neighbors.set_pairs(pairs, n);
-        sys.neighbors.ref_pos.copy_from_slice(&hb.ref_pos[p0..p1]);
-        sys.neighbors.builds += st.builds as u64;
-        sys.neighbors.lost_bonds += st.lost_bonds as u64;
-        sys.step = step0 + st.step;
-        sys.time = time_at[&st.step];
-        sys.recompute_pair_forces();
-        // Breaks in the CPU's order: by step, then by pair. A sample stopped by the
-        // watchdog keeps the curve up to the record before the failing one (below), and
-        // so the breaks up to that record: the CPU's last good state has those.
-        let mut evs: Vec<BreakEvent> =
-            events[sp.ev_offset as usize..][..(st.n_events.min(sp.ev_capacity)) as usize].to_vec();
-        if let Some(cut) = unstable_cut {
-            evs.retain(|e| e.step <= cut);
-        }
-        evs.sort_by_key(|e| (e.step, e.i, e.j));
-        for e in &evs {
-            let mode = if e.mode == 1 { BreakMode::Tension } else { BreakMode::Shear };
-            sys.bonds.record_break(e.bond, mode, step0 + e.step, time_at[&e.step], e.mid, e.strain);
-        }
-        sys.current_strain = evs.last().map(|e| e.strain).unwrap_or(sys.current_strain);
-    }
-    let n_bonds = c.system.bonds.bonds.len();
-    for r in &records[sp.rec_offset as usize..][..st.n_records as usize] {
-        let broken = (r.broken_tension + r.broken_shear) as usize;
-        c.records.push(Record {
-            eps_yy: r.eps_yy,
-            sigma_yy_contacts_pa: r.sigma_yy,
-            sigma_yy_wall_pa: r.sigma_wall,
-            sigma_yy_bottom_wall_pa: r.sigma_bottom,
-            sigma_xx_contacts_pa: r.sigma_xx,
-            sigma_xy_contacts_pa: r.sigma_xy,
-            bonds_intact: n_bonds - broken,
-            broken_tension: r.broken_tension as usize,
-            broken_shear: r.broken_shear as usize,
-            kinetic_energy_j: r.kinetic_energy,
-            step: step0 + r.step,
-            time_s: time_at[&r.step],
-        });
-    }
-    c.steps.compression += st.step;
-    c.peak = st.peak;
-    c.below_since = if st.has_below != 0 { Some(st.below_since) } else { None };
-    c.done = st.stop == STOP_EPS_MAX || st.stop == STOP_SOFTENED;
-    match st.stop {
-        STOP_EPS_MAX | STOP_SOFTENED | STOP_MAX_STEPS => Ok(c),
-        STOP_ERROR if st.error == ERR_UNSTABLE => {
-            // The device checks at every record (the CPU every `watchdog.check_every`
-            // steps): the failing record is the last one stored. The symptom is named by
-            // the CPU's watchdog on the state at that record.
-            let mut dog = c.plan.watchdog.clone();
-            dog.mark_checked();
-            let what = match dog.check(&c.system) {
-                Err(what) => what,
-                Ok(()) => crate::watchdog::Instability {
-                    symptom: crate::watchdog::Symptom::Runaway {
-                        rms_speed: records[sp.rec_offset as usize..][..st.n_records as usize]
-                            .last()
-                            .map_or(0.0, |r| r.rms_speed),
-                        growth: 1.0,
-                    },
-                    step: c.system.step,
-                    cause: "a record exceeded the watchdog's overlap or rms-speed threshold on the GPU".to_string(),
-                    validity_limit: false,
-                },
-            };
-            // The last good state: the curve, the breaks and the step count up to the
-            // record before the failing one, as the CPU's last good state has them (the
-            // particles, pairs, system.step and system.time stay those of the failing
-            // record: the device keeps no earlier snapshot; so it is never checkpointed,
-            // RunError::Unstable).
-            c.records.pop();
-            let cut = unstable_cut.unwrap_or(0);
-            c.steps.compression -= st.step - cut;
-            c.done = false;
-            Err(RunError::Unstable { what, last_good: Some(Box::new(c)) })
-        }
-        STOP_ERROR => Err(RunError::Gpu(match st.error {
-            ERR_NEIGHBOR_CAPACITY => CudaError::NeighbourCapacity { neighbours: st.error_detail, slots: hb.m },
-            ERR_CELL_CAPACITY => CudaError::CellCapacity { cells: sp.cell_capacity },
-            ERR_RECORD_CAPACITY => CudaError::RecordCapacity { records: sp.rec_capacity },
-            ERR_EVENT_CAPACITY => CudaError::EventCapacity,
-            e => CudaError::DeviceCode(e),
-        })),
-        _ => Err(RunError::Gpu(CudaError::LaunchBudget { steps: st.step })),
     }
 }
 

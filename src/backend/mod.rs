@@ -13,6 +13,7 @@
 //! besides [`crate::law::ContactParams`] and [`crate::law::PairState`], and the layout
 //! contract both sides check (re-exported here: [`PairInput`], [`KernelPairOutcome`]).
 
+pub(crate) mod arrays;
 pub mod batch;
 pub mod choice;
 pub mod cuda;
@@ -21,6 +22,7 @@ pub mod error;
 pub mod gpu_batch;
 pub mod gpu_bench;
 pub mod layout;
+pub mod readback;
 
 pub use choice::{
     cuda_supports, parse_gpus, probe_device, select, AskedBy, BackendChoice, BackendError, Device, Fallback, Requested,

@@ -128,11 +128,52 @@ pub fn breaks_csv(breaks: &[BreakRecord]) -> String {
     write_table(columns::<BreakRow>(), breaks.iter().map(BreakRow::from))
 }
 
+/// Why a CSV table could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum CsvError {
+    /// The file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The text is no table of the expected rows (the csv reader's message: the line, the
+    /// field, what was expected).
+    #[error("{0}")]
+    Table(#[from] ::csv::Error),
+    /// The same, in a file.
+    #[error("{path}: {source}")]
+    TableIn {
+        /// The file.
+        path: String,
+        /// The csv reader's error.
+        source: ::csv::Error,
+    },
+    /// A column that must hold numbers holds something else.
+    #[error("{path}: line {line}: {column} = `{value}` is no number")]
+    NotANumber {
+        /// The file.
+        path: String,
+        /// Its line (1-based).
+        line: u64,
+        /// What the column is ("axis mu").
+        column: String,
+        /// The field as written.
+        value: String,
+    },
+}
+
 /// The rows of `run_dir/stress_strain.csv`; the error names the file.
-pub fn read_stress_strain(run_dir: &Path) -> Result<Vec<StressStrainRow>, String> {
+pub fn read_stress_strain(run_dir: &Path) -> Result<Vec<StressStrainRow>, CsvError> {
     let p = run_dir.join("stress_strain.csv");
-    let text = std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
-    read_table(&text).map_err(|e| format!("{}: {e}", p.display()))
+    let path = || p.display().to_string();
+    let text = std::fs::read_to_string(&p).map_err(|source| CsvError::Read { path: path(), source })?;
+    read_table(&text).map_err(|e| match e {
+        CsvError::Table(source) => CsvError::TableIn { path: path(), source },
+        other => other,
+    })
 }
 
 /// The column names of the record type `R`, in order: its serde field names (renames
@@ -182,8 +223,8 @@ pub fn write_table<R: Serialize, H: AsRef<[u8]>>(
 
 /// The rows of CSV `text`, each deserialised by header name into `R` (columns not in `R`
 /// ignored); the error says the line and the column.
-pub fn read_table<R: DeserializeOwned>(text: &str) -> Result<Vec<R>, String> {
-    ::csv::Reader::from_reader(text.as_bytes()).deserialize().collect::<Result<_, _>>().map_err(|e| e.to_string())
+pub fn read_table<R: DeserializeOwned>(text: &str) -> Result<Vec<R>, CsvError> {
+    Ok(::csv::Reader::from_reader(text.as_bytes()).deserialize().collect::<Result<_, _>>()?)
 }
 
 /// Serialises a real as Rust's shortest round-trip `{:e}` (`1e-3`, `-2.5e9`, `0e0`,

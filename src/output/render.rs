@@ -100,7 +100,7 @@ fn strain_table(run: &Path) -> Result<Vec<(f64, f64)>, RenderError> {
     let p = run.join("stress_strain.csv");
     let read = |message: String| RenderError::Read { path: p.clone(), message };
     let text = std::fs::read_to_string(&p).map_err(|e| read(format!("cannot read: {e}")))?;
-    let rows: Vec<StressStrainRow> = read_table(&text).map_err(read)?;
+    let rows: Vec<StressStrainRow> = read_table(&text).map_err(|e| read(e.to_string()))?;
     Ok(rows.iter().map(|r| (r.time_s, r.eps_yy)).collect())
 }
 

@@ -294,7 +294,7 @@ fn cmd_merge(dir: &Path, shards: &[PathBuf]) -> Result<()> {
         let (copied, here) = store.merge_from(s, &runs)?;
         eprintln!("{}: {copied} runs copied, {here} already in {}", s.display(), dir.display());
     }
-    let b = report::build(&store).map_err(anyhow::Error::msg)?;
+    let b = report::build(&store)?;
     println!(
         "study {}: {}/{} runs complete ({} failed, {} missing) -> {}",
         store.spec.name,
@@ -309,7 +309,7 @@ fn cmd_merge(dir: &Path, shards: &[PathBuf]) -> Result<()> {
 
 fn cmd_report(dir: &Path) -> Result<()> {
     let store = Store::open(dir)?;
-    let b = report::build(&store).map_err(anyhow::Error::msg)?;
+    let b = report::build(&store)?;
     println!(
         "study {}: {}/{} runs complete -> {}, {} figures",
         store.spec.name,

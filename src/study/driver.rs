@@ -52,7 +52,7 @@ pub enum DriverError {
     NotStored(Vec<String>),
     /// results.csv, the figures or report.md could not be built.
     #[error("{0}")]
-    Report(String),
+    Report(#[from] super::report::ReportError),
 }
 
 /// Which study to run: an embedded study or a study file, and the options that make a
@@ -493,7 +493,7 @@ pub fn run(
     let wall_s = t0.elapsed().as_secs_f64();
     on_event(Event::Finished { done: s.runs_done, failed: s.runs_failed, wall_s });
     let built = match (shard, stopped) {
-        (None, false) => Some(report::build(&store).map_err(DriverError::Report)?),
+        (None, false) => Some(report::build(&store)?),
         _ => None,
     };
     Ok(Outcome { store, plan, runs_done: s.runs_done, runs_failed: s.runs_failed, wall_s, stopped, built })

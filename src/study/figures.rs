@@ -17,8 +17,9 @@ use super::regression::{distinct, response};
 use super::spec::{fmt_value, same_value, Figure4Spec, Points, Quantity, StudySpec};
 use super::store::{RunRow, Store};
 use crate::deck::StressSource;
-use crate::output::csv::{read_stress_strain, StressStrainRow};
-use crate::output::plot::{render, Figure, Marker, Series};
+use crate::output::csv::{read_stress_strain, CsvError, StressStrainRow};
+use crate::output::plot::{render, Figure, Marker, PlotError, Series};
+use crate::output::render::RenderError;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -97,7 +98,7 @@ pub struct RunCurve {
 
 /// Reads [`RunCurve`] from `run_dir/stress_strain.csv` ([`read_stress_strain`]: columns
 /// by header name).
-pub fn read_run_curve(run_dir: &Path, source: StressSource) -> Result<RunCurve, String> {
+pub fn read_run_curve(run_dir: &Path, source: StressSource) -> Result<RunCurve, CsvError> {
     let rows = read_stress_strain(run_dir)?;
     let stress = |r: &StressStrainRow| match source {
         StressSource::Contacts => r.sigma_yy_contacts_pa,
@@ -112,7 +113,7 @@ pub fn read_run_curve(run_dir: &Path, source: StressSource) -> Result<RunCurve, 
 }
 
 /// (eps, the stress `source` in MPa) of a run's curve ([`read_run_curve`]).
-pub fn read_curve(run_dir: &Path, source: StressSource) -> Result<(Vec<f64>, Vec<f64>), String> {
+pub fn read_curve(run_dir: &Path, source: StressSource) -> Result<(Vec<f64>, Vec<f64>), CsvError> {
     read_run_curve(run_dir, source).map(|c| (c.eps, c.stress_mpa))
 }
 
@@ -136,16 +137,49 @@ fn both(dir: &Path, name: &str) -> [PathBuf; 2] {
     [dir.join(format!("{name}.png")), dir.join(format!("{name}.svg"))]
 }
 
-fn draw(fig: &Figure, dir: &Path, name: &str) -> Result<Vec<PathBuf>, String> {
+/// Why a figure could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum FigureError {
+    /// A run's curve could not be read.
+    #[error(transparent)]
+    Curve(#[from] CsvError),
+    /// The plotting failed.
+    #[error("cannot draw {path}: {source}")]
+    Draw {
+        /// The figure's file.
+        path: String,
+        /// The cause.
+        source: PlotError,
+    },
+    /// A picture of the Fig. 2 run could not be drawn.
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    /// A drawn picture could not be copied to the figures folder.
+    #[error("cannot copy {from} to {to}: {source}")]
+    Copy {
+        /// The picture drawn.
+        from: String,
+        /// Where it goes.
+        to: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The figure names an axis the study does not have (a study file that passed
+    /// `StudySpec::validate` always has it).
+    #[error("unknown axis {0:?}")]
+    UnknownAxis(String),
+}
+
+fn draw(fig: &Figure, dir: &Path, name: &str) -> Result<Vec<PathBuf>, FigureError> {
     let files = both(dir, name);
     for p in &files {
-        render(fig, p, 1000, 700).map_err(|e| format!("cannot draw {}: {e}", p.display()))?;
+        render(fig, p, 1000, 700).map_err(|source| FigureError::Draw { path: p.display().to_string(), source })?;
     }
     Ok(files.to_vec())
 }
 
 /// Fig. 2: the pictures of the Fig. 2 run, if it is complete and has frames.
-pub fn figure2(store: &Store, out: &Path) -> Result<Option<Drawn>, String> {
+pub fn figure2(store: &Store, out: &Path) -> Result<Option<Drawn>, FigureError> {
     let spec = &store.spec;
     let Some(f) = &spec.figure2 else { return Ok(None) };
     let Some((id, note)) = figure2_run(spec) else { return Ok(None) };
@@ -156,13 +190,16 @@ pub fn figure2(store: &Store, out: &Path) -> Result<Option<Drawn>, String> {
     let mut files = Vec::new();
     let mut used = Vec::new();
     for &e in &f.strains {
-        let r = crate::output::render::render_at_strain(&run, e, 900).map_err(|err| err.to_string())?;
+        let r = crate::output::render::render_at_strain(&run, e, 900)?;
         let (png, svg, eps) = (r.png, r.svg, r.frame_strain);
         let stem = format!("fig2_eps_{e:.3}");
         for (from, ext) in [(png, "png"), (svg, "svg")] {
             let to = out.join(format!("{stem}.{ext}"));
-            std::fs::copy(&from, &to)
-                .map_err(|err| format!("cannot copy {} to {}: {err}", from.display(), to.display()))?;
+            std::fs::copy(&from, &to).map_err(|source| FigureError::Copy {
+                from: from.display().to_string(),
+                to: to.display().to_string(),
+                source,
+            })?;
             let _ = std::fs::remove_file(&from);
             files.push(to);
         }
@@ -176,12 +213,12 @@ pub fn figure2(store: &Store, out: &Path) -> Result<Option<Drawn>, String> {
 }
 
 /// Fig. 3 panels.
-pub fn figure3(store: &Store, rows: &[RunRow], out: &Path) -> Result<Vec<Drawn>, String> {
+pub fn figure3(store: &Store, rows: &[RunRow], out: &Path) -> Result<Vec<Drawn>, FigureError> {
     let spec = &store.spec;
     let source = spec.base_deck().map(|d| d.measure.stress_source).unwrap_or(StressSource::Contacts);
     let mut drawn = Vec::new();
     for f in &spec.figure3 {
-        let vary = spec.axis_named(&f.vary).ok_or("unknown axis")?;
+        let vary = spec.axis_named(&f.vary).ok_or_else(|| FigureError::UnknownAxis(f.vary.clone()))?;
         // The fixed value of every other axis: asked (nearest present) or the first present.
         let mut fixed: BTreeMap<String, f64> = BTreeMap::new();
         let mut notes = Vec::new();
@@ -303,11 +340,11 @@ pub fn figure4_points(f: &Figure4Spec, rows: &[&RunRow]) -> Vec<(f64, f64, f64)>
 }
 
 /// Fig. 4 panels.
-pub fn figure4(spec: &StudySpec, rows: &[RunRow], out: &Path) -> Result<Vec<Drawn>, String> {
+pub fn figure4(spec: &StudySpec, rows: &[RunRow], out: &Path) -> Result<Vec<Drawn>, FigureError> {
     let mut drawn = Vec::new();
     for f in &spec.figure4 {
-        let x = spec.axis_named(&f.x).ok_or("unknown axis")?;
-        let c = spec.axis_named(&f.color).ok_or("unknown axis")?;
+        let x = spec.axis_named(&f.x).ok_or_else(|| FigureError::UnknownAxis(f.x.clone()))?;
+        let c = spec.axis_named(&f.color).ok_or_else(|| FigureError::UnknownAxis(f.color.clone()))?;
         // The panels: one, or one per value of `per` present in the rows.
         let panels: Vec<Option<(String, f64)>> = match &f.per {
             None => vec![None],

@@ -10,7 +10,7 @@
 
 use super::spec::StudySpec;
 use super::store::RunRow;
-use crate::output::csv::{columns, fixed3, sci, sci_opt, write_table};
+use crate::output::csv::{columns, fixed3, sci, sci_opt, write_table, CsvError};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::path::Path;
 
@@ -185,8 +185,8 @@ impl ResultsTable {
 
     /// Reads a `results.csv`: the fields of [`ResultsRow`] by header name, every other
     /// column as an axis. The error names the file and the line.
-    pub fn read(path: &Path) -> Result<ResultsTable, String> {
-        let err = |e: ::csv::Error| format!("{}: {e}", path.display());
+    pub fn read(path: &Path) -> Result<ResultsTable, CsvError> {
+        let err = |source: ::csv::Error| CsvError::TableIn { path: path.display().to_string(), source };
         let mut rd = ::csv::Reader::from_path(path).map_err(err)?;
         let header = rd.headers().map_err(err)?.clone();
         let fields = columns::<ResultsRow>();
@@ -196,9 +196,11 @@ impl ResultsTable {
             let record = record.map_err(err)?;
             let mut row: ResultsRow = record.deserialize(Some(&header)).map_err(err)?;
             for &(k, name) in &axes {
-                let v = record[k].parse::<f64>().map_err(|_| {
-                    let line = record.position().map_or(0, |p| p.line());
-                    format!("{}: line {line}: axis {name} = `{}` is no number", path.display(), &record[k])
+                let v = record[k].parse::<f64>().map_err(|_| CsvError::NotANumber {
+                    path: path.display().to_string(),
+                    line: record.position().map_or(0, |p| p.line()),
+                    column: format!("axis {name}"),
+                    value: record[k].to_string(),
                 })?;
                 row.axes.push((name.to_string(), v));
             }

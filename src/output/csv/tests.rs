@@ -139,7 +139,7 @@ bonds_intact,broken_tension,broken_shear,kinetic_energy_j,step,time_s\n\
     assert_eq!((rows[0].eps_yy, rows[0].bonds_intact, rows[0].sigma_yy_bottom_wall_pa), (1e-4, 587, None));
     let wider = old.replacen("time_s", "time_s,extra", 1).replacen("6.5e-7", "6.5e-7,x", 1);
     assert_eq!(read_table::<StressStrainRow>(&wider).unwrap(), rows);
-    let e = read_table::<StressStrainRow>(&old.replacen("kinetic_energy_j", "ke", 1)).unwrap_err();
+    let e = read_table::<StressStrainRow>(&old.replacen("kinetic_energy_j", "ke", 1)).unwrap_err().to_string();
     assert!(e.contains("kinetic_energy_j"), "{e}");
 }
 

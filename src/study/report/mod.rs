@@ -17,7 +17,7 @@ use super::figures::{self, Drawn};
 use super::regression::panel::{self, build_panel, DataSet, Panel, PanelFit};
 use super::regression::{fit_terms, marginal_means, poly_fit, pooled_cv, realizations_for_precision, Fit};
 use super::results::results_csv;
-use super::spec::{fmt_value, Quantity};
+use super::spec::{fmt_value, Quantity, StudyError};
 use super::store::{RunRow, Session, Status, Store};
 use crate::output::write_atomic;
 use serde::Serialize;
@@ -71,15 +71,32 @@ fn fit_result(p: &Panel, q: Quantity) -> Result<Fit, String> {
     }
 }
 
-fn io(p: &Path) -> impl FnOnce(std::io::Error) -> String + '_ {
-    move |e| format!("cannot write {}: {e}", p.display())
+/// Why a study's tables and report could not be built (a figure that cannot be drawn is
+/// not one: the report says so in its place).
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// The study file in the folder does not expand into its runs.
+    #[error(transparent)]
+    Spec(#[from] StudyError),
+    /// A file of the report could not be written.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The file or folder.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
+
+fn io(p: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
+    move |source| ReportError::Write { path: p.display().to_string(), source }
 }
 
 /// Builds `results.csv`, `regression.json`, `figures/` and `report.md` in the study folder
 /// from its complete runs (any number of them; what cannot be computed is said).
-pub fn build(store: &Store) -> Result<Built, String> {
+pub fn build(store: &Store) -> Result<Built, ReportError> {
     let spec = &store.spec;
-    let runs = spec.expand().map_err(|e| e.to_string())?;
+    let runs = spec.expand()?;
     let mut rows = store.rows(&runs);
     super::eforms::fill(store, &mut rows);
     let status = store.status(&runs);

@@ -10,6 +10,7 @@ pub mod backend;
 pub mod bench;
 pub mod bond;
 pub mod boundary;
+pub mod calibrate;
 pub mod checkpoint;
 pub mod damping;
 pub mod deck;

@@ -59,6 +59,9 @@ enum Command {
     /// Parameter studies: `bdem study run paper` runs the paper's 400-run experiment
     /// (docs/model.md §8), resumable and shardable; status, merge, report, show.
     Study(bdem::study::cli::StudyArgs),
+    /// Find the free micro-parameters whose runs meet measured targets (sigma_c, E, ...):
+    /// `bdem calibrate CALIB.toml --out DIR`, `bdem calibrate example` (docs/calibrate/).
+    Calibrate(bdem::calibrate::cli::CalibrateArgs),
 }
 
 #[derive(Args)]
@@ -729,6 +732,7 @@ fn main() {
             .map_err(anyhow::Error::from),
         Command::Validate(a) => cmd_validate(a),
         Command::Study(a) => bdem::study::cli::run(a),
+        Command::Calibrate(a) => bdem::calibrate::cli::run(a),
     };
     if let Err(e) = r {
         eprintln!("error: {e:#}");

@@ -477,12 +477,66 @@ pub fn same_value(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-12 + 1e-9 * a.abs().max(b.abs())
 }
 
+impl Base {
+    /// The deck as a full TOML table (every key present): preset or file (the `paper`
+    /// preset when neither is given, an empty deck under an inline `deck` alone), `deck`
+    /// merged, `set` applied, validated. Also the base of `bdem calibrate` files.
+    pub fn table(&self) -> Result<toml::Table, StudyError> {
+        let b = self;
+        let (text, origin) = match (&b.preset, &b.file) {
+            (Some(_), Some(_)) => {
+                return Err(StudyError::value("base", "preset and file", "one of `base.preset` or `base.file`"))
+            }
+            (Some(p), None) => (
+                preset(p)
+                    .ok_or_else(|| {
+                        StudyError::value(
+                            "base.preset",
+                            p,
+                            format!(
+                                "an embedded preset: {}",
+                                PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+                            ),
+                        )
+                    })?
+                    .to_string(),
+                format!("preset:{p}"),
+            ),
+            (None, Some(f)) => (
+                std::fs::read_to_string(f)
+                    .map_err(|e| StudyError::Io { path: f.display().to_string(), message: e.to_string() })?,
+                f.display().to_string(),
+            ),
+            (None, None) if b.deck.is_some() => ("version = 1".to_string(), "inline deck".to_string()),
+            (None, None) => (preset("paper").expect("paper preset").to_string(), "preset:paper".to_string()),
+        };
+        let ctx = format!("base deck ({origin})");
+        let mut t: toml::Table = toml::from_str(&text)
+            .map_err(|e| StudyError::Deck { context: ctx.clone(), source: DeckError::Syntax(e.to_string()) })?;
+        if let Some(d) = &b.deck {
+            merge(&mut t, d);
+        }
+        let mut v = toml::Value::Table(t);
+        for s in &b.set {
+            apply_override(&mut v, s).map_err(|source| StudyError::Deck { context: ctx.clone(), source })?;
+        }
+        let t = match v {
+            toml::Value::Table(t) => t,
+            _ => unreachable!("a deck is a table"),
+        };
+        // Resolve: every key filled in, and the deck valid.
+        let deck = deck_from_table(&t, &ctx)?;
+        Ok(toml::from_str(&deck.to_toml()).expect("a resolved deck parses"))
+    }
+}
+
 fn is_name(s: &str) -> bool {
     let mut c = s.chars();
     matches!(c.next(), Some('a'..='z')) && c.all(|c| matches!(c, 'a'..='z' | '0'..='9' | '_')) && !s.contains("__")
 }
 
-fn table_get<'a>(t: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+/// The value at a dotted key of a TOML table (`contact.mu`), if there is one.
+pub fn table_get<'a>(t: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
     let mut parts = key.split('.');
     let mut v = t.get(parts.next()?)?;
     for p in parts {
@@ -504,7 +558,8 @@ fn table_set(t: &mut toml::Table, key: &str, value: toml::Value) {
     node.insert(parts[parts.len() - 1].to_string(), value);
 }
 
-fn merge(into: &mut toml::Table, from: &toml::Table) {
+/// Merges `from` over `into`: tables key by key (recursively), any other value replaced.
+pub fn merge(into: &mut toml::Table, from: &toml::Table) {
     for (k, v) in from {
         match (into.get_mut(k), v) {
             (Some(toml::Value::Table(a)), toml::Value::Table(b)) => merge(a, b),
@@ -571,53 +626,9 @@ impl StudySpec {
     }
 
     /// The base deck as a full TOML table (every key present): preset or file, `deck`
-    /// merged, `set` applied, validated.
+    /// merged, `set` applied, validated ([`Base::table`]).
     pub fn base_table(&self) -> Result<toml::Table, StudyError> {
-        let b = &self.base;
-        let (text, origin) = match (&b.preset, &b.file) {
-            (Some(_), Some(_)) => {
-                return Err(StudyError::value("base", "preset and file", "one of `base.preset` or `base.file`"))
-            }
-            (Some(p), None) => (
-                preset(p)
-                    .ok_or_else(|| {
-                        StudyError::value(
-                            "base.preset",
-                            p,
-                            format!(
-                                "an embedded preset: {}",
-                                PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
-                            ),
-                        )
-                    })?
-                    .to_string(),
-                format!("preset:{p}"),
-            ),
-            (None, Some(f)) => (
-                std::fs::read_to_string(f)
-                    .map_err(|e| StudyError::Io { path: f.display().to_string(), message: e.to_string() })?,
-                f.display().to_string(),
-            ),
-            (None, None) if b.deck.is_some() => ("version = 1".to_string(), "inline deck".to_string()),
-            (None, None) => (preset("paper").expect("paper preset").to_string(), "preset:paper".to_string()),
-        };
-        let ctx = format!("base deck ({origin})");
-        let mut t: toml::Table = toml::from_str(&text)
-            .map_err(|e| StudyError::Deck { context: ctx.clone(), source: DeckError::Syntax(e.to_string()) })?;
-        if let Some(d) = &b.deck {
-            merge(&mut t, d);
-        }
-        let mut v = toml::Value::Table(t);
-        for s in &b.set {
-            apply_override(&mut v, s).map_err(|source| StudyError::Deck { context: ctx.clone(), source })?;
-        }
-        let t = match v {
-            toml::Value::Table(t) => t,
-            _ => unreachable!("a deck is a table"),
-        };
-        // Resolve: every key filled in, and the deck valid.
-        let deck = deck_from_table(&t, &ctx)?;
-        Ok(toml::from_str(&deck.to_toml()).expect("a resolved deck parses"))
+        self.base.table()
     }
 
     /// The base deck.

@@ -16,7 +16,7 @@ pub mod ols;
 pub mod panel;
 pub mod terms;
 
-pub use ols::{ols, poly_fit, t_quantile, Coefficient, Fit, CONFIDENCE};
+pub use ols::{ols, poly_fit, t_quantile, Coefficient, Fit, Prediction, CONFIDENCE};
 pub use terms::Term;
 
 use super::spec::{same_value, Quantity, StudySpec};

@@ -67,12 +67,51 @@ pub struct Fit {
     /// (not serialised): the leave-one-out residual is e_i / (1 - h_ii).
     #[serde(skip)]
     pub leverage: Vec<f64>,
+    /// (X^T X)^-1 of the design with its intercept column first, row by row (p x p, not
+    /// serialised): the covariance of the coefficients is s^2 times it, and
+    /// [`Fit::predict`] reads it for the variance of a prediction.
+    #[serde(skip)]
+    pub xtx_inv: Vec<Vec<f64>>,
+}
+
+/// A prediction of a [`Fit`] at a new point x0 (response units).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Prediction {
+    /// yhat = b0 + sum_k b_k x0_k.
+    pub value: f64,
+    /// Standard error of the fitted mean at x0: s sqrt(x0^T (X^T X)^-1 x0), with
+    /// s^2 = RSS / df the residual variance and x0 led by the intercept's 1.
+    pub se_mean: f64,
+    /// Standard error of a new observation at x0: s sqrt(1 + x0^T (X^T X)^-1 x0).
+    pub se_new: f64,
+    /// Half-width of the 95 % prediction interval of a new observation: t(0.975, df) se_new.
+    pub half_width95: f64,
 }
 
 impl Fit {
     /// The coefficient of a term.
     pub fn coef(&self, term: &str) -> Option<&Coefficient> {
         self.coefficients.iter().find(|c| c.term == term)
+    }
+
+    /// Residual standard error s = sqrt(RSS / df) (response units).
+    pub fn residual_se(&self) -> f64 {
+        self.rmse * (self.n as f64 / self.df.max(1) as f64).sqrt()
+    }
+
+    /// The fit's prediction at `x` (the term values, without the intercept, in the order of
+    /// [`Fit::coefficients`] after the intercept), with the standard errors of the mean and
+    /// of a new observation and the 95 % prediction interval's half-width.
+    pub fn predict(&self, x: &[f64]) -> Prediction {
+        let x0: Vec<f64> = std::iter::once(1.0).chain(x.iter().copied()).collect();
+        let value = self.coefficients.iter().zip(&x0).map(|(c, v)| c.estimate * v).sum::<f64>();
+        let q: f64 = (0..x0.len())
+            .map(|a| (0..x0.len()).map(|b| x0[a] * self.xtx_inv[a][b] * x0[b]).sum::<f64>())
+            .sum::<f64>()
+            .max(0.0);
+        let s = self.residual_se();
+        let se_new = s * (1.0 + q).sqrt();
+        Prediction { value, se_mean: s * q.sqrt(), se_new, half_width95: self.t_crit * se_new }
     }
 }
 
@@ -157,6 +196,7 @@ pub fn ols(
             let u = svd.u.as_ref().expect("computed");
             (0..n).map(|i| (0..p).map(|k| u[(i, k)] * u[(i, k)]).sum()).collect()
         },
+        xtx_inv: (0..p).map(|a| (0..p).map(|b| cov[(a, b)]).collect()).collect(),
     })
 }
 
@@ -205,6 +245,22 @@ mod tests {
         assert!(!b.significant());
         // R (t_crit se / b)^2 = 1 * (3.182446 * 0.34641 / 0.8)^2 = 1.899 -> 2.
         assert_eq!(b.realizations_for_significance, Some(2));
+    }
+
+    /// The prediction at a design point of the hand case above: x0 = 3 (the mean of x),
+    /// yhat = 0.6 + 0.8 * 3 = 3.0, x0^T (X^T X)^-1 x0 = 1/n + (x0 - xbar)^2 / Sxx = 1/5,
+    /// s^2 = 3.6 / 3 = 1.2: se_mean = sqrt(0.24), se_new = sqrt(1.44) = 1.2.
+    #[test]
+    fn prediction_interval_matches_hand_computation() {
+        let f = ols("y", &["x".into()], &[vec![1.0, 2.0, 3.0, 4.0, 5.0]], &[1.0, 3.0, 2.0, 5.0, 4.0], 1).unwrap();
+        let p = f.predict(&[3.0]);
+        assert!((p.value - 3.0).abs() < 1e-12, "{p:?}");
+        assert!((p.se_mean - 0.24f64.sqrt()).abs() < 1e-12, "{p:?}");
+        assert!((p.se_new - 1.2).abs() < 1e-12, "{p:?}");
+        assert!((p.half_width95 - 3.182446 * 1.2).abs() < 1e-5, "{p:?}");
+        // Away from the centre: x0 = 5, 1/5 + 4/10 = 0.6.
+        let p = f.predict(&[5.0]);
+        assert!((p.se_mean - (1.2f64 * 0.6).sqrt()).abs() < 1e-12, "{p:?}");
     }
 
     #[test]

@@ -1,0 +1,75 @@
+//! Why a calibration was refused or stopped: one error type for the calibration file,
+//! its folder and its runs, each naming the key, the value and what is allowed.
+
+use crate::backend::BackendError;
+use crate::deck::DeckError;
+use crate::study::StudyError;
+
+/// Why a calibration was refused, or could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibError {
+    /// Not valid TOML.
+    #[error("calibration {origin} is not valid TOML: {message}")]
+    Syntax {
+        /// Where the file came from.
+        origin: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// Valid TOML with an unknown key or a value of the wrong type.
+    #[error("calibration key `{key}`: {message}")]
+    Schema {
+        /// Dotted path of the offending key.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A value out of its range, inconsistent with the rest of the file, or a target the
+    /// model cannot reach by construction.
+    #[error("calibration key `{key}` = {value} is not allowed: {allowed}")]
+    Value {
+        /// Dotted key (`target[1].value`) or command-line option.
+        key: String,
+        /// The value as given.
+        value: String,
+        /// What is allowed, in plain words.
+        allowed: String,
+    },
+    /// The base deck, or the deck of one point, was refused.
+    #[error("{context}: {source}")]
+    Deck {
+        /// Which deck.
+        context: String,
+        /// The deck's refusal.
+        source: DeckError,
+    },
+    /// The base deck's section (`[base]`, as in a study file) was refused.
+    #[error("calibration base deck: {0}")]
+    Base(#[from] StudyError),
+    /// The backend could not run (no usable device for `backend = "cuda"`, ...).
+    #[error(transparent)]
+    Backend(#[from] BackendError),
+    /// A file could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What happened.
+        message: String,
+    },
+    /// The folder holds another calibration, or a run could not be stored.
+    #[error("{0}")]
+    Store(String),
+}
+
+impl CalibError {
+    /// A [`CalibError::Value`].
+    pub fn value(key: impl Into<String>, value: impl Into<String>, allowed: impl Into<String>) -> Self {
+        CalibError::Value { key: key.into(), value: value.into(), allowed: allowed.into() }
+    }
+
+    /// A [`CalibError::Io`] on `path`.
+    pub fn io(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
+        CalibError::Io { path: path.display().to_string(), message: e.to_string() }
+    }
+}

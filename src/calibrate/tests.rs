@@ -1,0 +1,161 @@
+//! The whole loop on a synthetic evaluator (a known law of the deck's parameters, no
+//! engine): convergence, an unreachable target, and the resume after a kill.
+
+use super::driver::{calibrate, Calibration, Status};
+use super::engine::{Evaluator, OnRun, Outcome, PlannedRun};
+use super::error::CalibError;
+use super::spec::CalibSpec;
+use super::store::CalibStore;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// sigma_c = 4e9 d^1.3 k^0.4 (1 + 0.03 sin(seed)), E = 2e10 k^0.6 (d / 0.04)^0.15
+/// (1 + 0.02 cos(seed)), d = d_crit / R_max, k = k_t / k_r: power laws with a realization
+/// scatter of a few per cent, the same at every point for one seed (common random numbers).
+fn law(d: f64, k: f64, seed: u64) -> (f64, f64) {
+    let s = seed as f64;
+    (
+        4e9 * d.powf(1.3) * k.powf(0.4) * (1.0 + 0.03 * s.sin()),
+        2e10 * k.powf(0.6) * (d / 0.04).powf(0.15) * (1.0 + 0.02 * s.cos()),
+    )
+}
+
+/// The targets of the law's mean over seeds 1..=3 at (d, k).
+fn mean_law(d: f64, k: f64) -> (f64, f64) {
+    let v: Vec<(f64, f64)> = (1..=3).map(|s| law(d, k, s)).collect();
+    (v.iter().map(|x| x.0).sum::<f64>() / 3.0, v.iter().map(|x| x.1).sum::<f64>() / 3.0)
+}
+
+struct Synthetic {
+    calls: AtomicUsize,
+    stop_after: Option<usize>,
+}
+
+impl Synthetic {
+    fn new(stop_after: Option<usize>) -> Synthetic {
+        Synthetic { calls: AtomicUsize::new(0), stop_after }
+    }
+}
+
+impl Evaluator for Synthetic {
+    fn name(&self) -> String {
+        "synthetic".into()
+    }
+    fn device(&self) -> String {
+        "a known law".into()
+    }
+    fn run(&self, runs: &[PlannedRun], on_done: &OnRun) -> Result<(), CalibError> {
+        for r in runs {
+            if self.stop_after.is_some_and(|n| self.calls.load(Ordering::SeqCst) >= n) {
+                return Err(CalibError::Store("killed".into()));
+            }
+            self.calls.fetch_add(1, Ordering::SeqCst);
+            let c = &r.deck.contact;
+            let (s, e) = law(c.d_crit_over_r_max, c.k_t_over_k_r, r.deck.sample.seed);
+            let values = [("sigma_c_pa".to_string(), s), ("youngs_modulus_pa".to_string(), e)].into_iter().collect();
+            on_done(r, Ok(Outcome { values, peak_at_end_of_curve: false, wall_s: 0.0, files: Vec::new() }));
+        }
+        Ok(())
+    }
+}
+
+fn spec(sigma_mpa: f64, e_gpa: f64, budget: usize) -> CalibSpec {
+    let text = format!(
+        r#"version = 1
+name = "synthetic"
+realizations = 3
+budget_runs = {budget}
+first_batch = 8
+batch = 4
+[base]
+preset = "small"
+[[target]]
+quantity = "sigma_c_pa"
+value = {sigma_mpa}
+unit = "MPa"
+tolerance = 0.03
+[[target]]
+quantity = "youngs_modulus_pa"
+value = {e_gpa}
+unit = "GPa"
+tolerance = 0.03
+[[parameter]]
+name = "d_crit"
+key = "contact.d_crit_over_r_max"
+min = 0.01
+max = 0.07
+[[parameter]]
+name = "k_t"
+key = "contact.k_t_over_k_r"
+min = 0.1
+max = 1.0
+scale = "log"
+"#
+    );
+    CalibSpec::from_toml(&text, "synthetic", None).unwrap()
+}
+
+fn run(spec: &CalibSpec, dir: &std::path::Path, eval: &Synthetic) -> Result<Calibration, CalibError> {
+    let (store, resolved) = CalibStore::create_or_open(dir, spec)?;
+    calibrate(&resolved, &store, eval, &|_| {})
+}
+
+/// Targets made by the law at (0.035, 0.4) are met within 3 % by a measured point's
+/// mean, well inside the budget (the power law is exact in the log-linear surrogate up to
+/// the scatter), and that point's own means are within the tolerance; the parameters come
+/// back within 10 % (the square system has one solution; the 3 % tolerance on two power
+/// laws with exponents of order 1 allows a few per cent in d and k).
+#[test]
+fn synthetic_targets_are_met() {
+    let (s, e) = mean_law(0.035, 0.4);
+    let spec = spec(s / 1e6, e / 1e9, 60);
+    let tmp = tempfile::tempdir().unwrap();
+    let cal = run(&spec, tmp.path(), &Synthetic::new(None)).unwrap();
+    let a = cal.answer.as_ref().unwrap();
+    assert_eq!(a.status, Status::Met, "{}", a.statement);
+    assert!(a.statement.starts_with("met: "), "{}", a.statement);
+    for st in &a.point.stats {
+        assert!(st.misfit.abs() <= 0.03 && st.n == 3, "{st:?}");
+    }
+    assert!((a.point.x[0] / 0.035 - 1.0).abs() < 0.1 && (a.point.x[1] / 0.4 - 1.0).abs() < 0.1, "{:?}", a.point.x);
+    assert!(cal.runs_spent <= 60 && cal.runs_spent % 3 == 0);
+    assert!(tmp.path().join("calibration.json").is_file());
+}
+
+/// A strength 3 times the largest the box gives (the law's maximum is at d = 0.07,
+/// k = 1) is never reported as met: the calibration ends as unreachable or with the
+/// budget spent, says NOT met, and its closest point is near that corner.
+#[test]
+fn an_unreachable_strength_ends_with_the_closest_point() {
+    let (s, e) = mean_law(0.07, 1.0);
+    let spec = spec(3.0 * s / 1e6, e / 1e9, 60);
+    let tmp = tempfile::tempdir().unwrap();
+    let cal = run(&spec, tmp.path(), &Synthetic::new(None)).unwrap();
+    let a = cal.answer.as_ref().unwrap();
+    assert_ne!(a.status, Status::Met);
+    assert!(a.statement.starts_with("NOT met: "), "{}", a.statement);
+    assert!(a.point.x[0] > 0.06, "{:?}", a.point.x);
+    assert!(a.point.stats[0].misfit < -0.5, "{:?}", a.point.stats);
+    assert_eq!(a.family_size, 0);
+}
+
+/// Killed after 7 runs (inside the first batch), the calibration resumes from the folder:
+/// the second invocation makes exactly the runs the first did not, and ends with the same
+/// batches and answer as an uninterrupted calibration (bit for bit: the design is a
+/// function of the stored runs).
+#[test]
+fn a_killed_calibration_resumes_to_the_same_answer() {
+    let (s, e) = mean_law(0.05, 0.6);
+    let spec = spec(s / 1e6, e / 1e9, 60);
+    let whole = tempfile::tempdir().unwrap();
+    let full = run(&spec, whole.path(), &Synthetic::new(None)).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let killed = Synthetic::new(Some(7));
+    assert!(run(&spec, tmp.path(), &killed).is_err());
+    assert_eq!(killed.calls.load(Ordering::SeqCst), 7);
+    let again = Synthetic::new(None);
+    let resumed = run(&spec, tmp.path(), &again).unwrap();
+    assert_eq!(again.calls.load(Ordering::SeqCst), full.runs_spent - 7);
+    assert_eq!(resumed.runs_made_now, full.runs_spent - 7);
+    assert_eq!(resumed.batches, full.batches);
+    assert_eq!(resumed.answer, full.answer);
+}

@@ -9,6 +9,7 @@ use super::driver::{Calibration, PointResult, Status};
 use super::error::CalibError;
 use super::store::CalibStore;
 use crate::output::plot::{render, Figure, Line, Marker, Series};
+use crate::study::regression::realizations_for_precision;
 use std::fmt::Write;
 
 /// Size of the figures (px).
@@ -16,6 +17,19 @@ pub const FIGURE_SIZE: (u32, u32) = (900, 640);
 
 fn unit_value(v: f64, unit: &str, factor: f64) -> String {
     format!("{:.4} {unit}", v / factor)
+}
+
+/// Realizations n for which the 95 % interval of a point's mean, t(0.975, n - 1) cv /
+/// sqrt(n), is within the tolerance, for the coefficient of variation cv over the
+/// realizations ([`crate::study::regression::realizations_for_precision`]).
+fn needed(cv: f64, tol: f64) -> String {
+    if !(cv.is_finite() && cv > 0.0) {
+        return "n/a (no scatter measured)".into();
+    }
+    match realizations_for_precision(cv, tol) {
+        Some(n) => n.to_string(),
+        None => "more than 100000".into(),
+    }
 }
 
 fn max_abs_misfit(p: &PointResult) -> f64 {
@@ -54,14 +68,14 @@ pub fn report_md(cal: &Calibration) -> String {
     }
     let _ = writeln!(
         s,
-        "\n| target | value | tolerance | achieved mean | sd over realizations | realizations | misfit | met |\n\
-         |---|---|---|---|---|---|---|---|"
+        "\n| target | value | tolerance | achieved mean | sd over realizations | realizations | misfit | met | \
+         realizations for a 95 % interval within the tolerance |\n|---|---|---|---|---|---|---|---|---|"
     );
     for (t, st) in cal.targets.iter().zip(&a.point.stats) {
         let f = t.si_value() / t.value;
         let _ = writeln!(
             s,
-            "| {} | {} {} | {:.1} % | {} | {} | {} | {:+.2} % | {} |",
+            "| {} | {} {} | {:.1} % | {} | {} | {} | {:+.2} % | {} | {} |",
             t.quantity.key(),
             t.value,
             t.unit,
@@ -70,7 +84,8 @@ pub fn report_md(cal: &Calibration) -> String {
             unit_value(st.sd, &t.unit, f),
             st.n,
             100.0 * st.misfit,
-            if st.misfit.abs() <= t.tolerance { "yes" } else { "no" }
+            if st.misfit.abs() <= t.tolerance { "yes" } else { "no" },
+            needed(st.sd / st.mean, t.tolerance)
         );
     }
     let _ = writeln!(s, "\nRuns of the point: {}.\n", a.point.runs.join(", "));
@@ -157,9 +172,12 @@ pub fn report_md(cal: &Calibration) -> String {
     let _ = writeln!(
         s,
         "\nA point meets a target when the mean over its realizations is within the target's relative tolerance; \
-         only that ends as met. The spread over the realizations (sd above) is the sample scatter at this size; the \
-         mean's standard error is sd / sqrt({}). docs/calibrate/README.md has the method and its limits.",
-        cal.realizations
+         only that ends as met. Every point is run on the same {} seeds (common random numbers), so the points are \
+         compared on the same samples and the answer is that of these samples: the spread over the realizations (sd \
+         above) is the scatter from sample to sample at this size, the standard error of the mean against new samples \
+         is sd / sqrt({}), and the last column is how many realizations would bring the 95 % interval of the mean \
+         within the tolerance. docs/calibrate/README.md has the method and its limits.",
+        cal.realizations, cal.realizations
     );
     if a.status != Status::Met {
         let _ = writeln!(s, "\n**The targets were not met**; the point above is the closest measured, not a solution.");

@@ -9,7 +9,7 @@
 //! y = A prod x_k^a_k, the form the study's log-linear panel fits to sigma_c and E
 //! (src/study/regression). The quadratic is used once there are at least 2 more points
 //! than its (d + 1)(d + 2) / 2 coefficients, the linear form from d + 2 points. The
-//! fit is the study's [`crate::study::regression::ols`]; its residual standard error s
+//! fit is the study's [`crate::study::regression::ols()`]; its residual standard error s
 //! (of ln y, so about a relative error) and the 95 % prediction interval
 //! ln y0 +- t(0.975, df) s sqrt(1 + x0^T (X^T X)^-1 x0) come with every prediction.
 

@@ -123,7 +123,8 @@ fn synthetic_targets_are_met() {
 
 /// A strength 3 times the largest the box gives (the law's maximum is at d = 0.07,
 /// k = 1) is never reported as met: the calibration ends as unreachable or with the
-/// budget spent, says NOT met, and its closest point is near that corner.
+/// budget spent, says NOT met, and its closest point is near that corner; report.md
+/// says so too, with an empty family.
 #[test]
 fn an_unreachable_strength_ends_with_the_closest_point() {
     let (s, e) = mean_law(0.07, 1.0);
@@ -136,6 +137,16 @@ fn an_unreachable_strength_ends_with_the_closest_point() {
     assert!(a.point.x[0] > 0.06, "{:?}", a.point.x);
     assert!(a.point.stats[0].misfit < -0.5, "{:?}", a.point.stats);
     assert_eq!(a.family_size, 0);
+    // The report says it, and draws both figures.
+    let store = CalibStore { dir: tmp.path().to_path_buf() };
+    let notes = super::report::write_report(&store, &cal).unwrap();
+    assert!(notes.is_empty(), "{notes:?}");
+    let md = std::fs::read_to_string(tmp.path().join("report.md")).unwrap();
+    assert!(md.contains("**NOT met: ") && md.contains("**The targets were not met**"), "{md}");
+    assert!(md.contains("No grid point of the last inversion meets every target"), "{md}");
+    for f in ["figures/convergence.png", "figures/family.png"] {
+        assert!(tmp.path().join(f).is_file(), "{f}");
+    }
 }
 
 /// Killed after 7 runs (inside the first batch), the calibration resumes from the folder:

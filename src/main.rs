@@ -1,5 +1,10 @@
 //! The `bdem` command. Thin: it parses arguments, reads decks and hands the work to the
 //! library.
+//!
+//! Over 700 lines, on purpose: the clap structs of every subcommand with their flags' help
+//! texts (what `bdem <cmd> --help` prints) are in this one file, so that the whole command
+//! line reads in one place; the functions below them only print what the library returns
+//! (`bdem study` and `bdem calibrate` have their own `cli.rs` in their modules).
 
 use anyhow::{bail, Context, Result};
 use bdem::bench::{engine_bytes_per_particle, peak_rss_bytes, time_steps};

@@ -70,6 +70,13 @@
 //! round-trip form (`d_crit=0.05__k_t=1__mu=0.1__r1`); the run index is the position in
 //! the expansion (first axis outermost, realization innermost).
 
+mod check;
+mod error;
+mod run;
+
+pub use error::StudyError;
+pub use run::{RunSpec, Shard};
+
 use crate::deck::presets::{preset, PRESETS};
 use crate::deck::{apply_override, Deck, DeckError};
 use serde::{Deserialize, Serialize};
@@ -90,68 +97,12 @@ pub const STUDIES: &[(&str, &str, &str)] = &[(
     "paper",
     "the numerical experiment of docs/model.md §8: 80 combinations of d_crit, k_t/k_r and mu, 5 realizations each \
      (400 runs of the paper preset, 4000 particles)",
-    include_str!("studies/paper.toml"),
+    include_str!("../studies/paper.toml"),
 )];
 
 /// The TOML text of an embedded study, by name.
 pub fn embedded(name: &str) -> Option<&'static str> {
     STUDIES.iter().find(|s| s.0 == name).map(|s| s.2)
-}
-
-/// Why a study was refused.
-#[derive(Debug, thiserror::Error)]
-pub enum StudyError {
-    /// Not valid TOML.
-    #[error("study {origin} is not valid TOML: {message}")]
-    Syntax {
-        /// Where the study came from.
-        origin: String,
-        /// The parser's message.
-        message: String,
-    },
-    /// Valid TOML with an unknown key or a value of the wrong type.
-    #[error("study key `{key}`: {message}")]
-    Schema {
-        /// Dotted path of the offending key.
-        key: String,
-        /// What is wrong.
-        message: String,
-    },
-    /// A value out of its range or inconsistent with the rest of the study.
-    #[error("study key `{key}` = {value} is not allowed: {allowed}")]
-    Value {
-        /// Dotted key (or the command-line option).
-        key: String,
-        /// The value as given.
-        value: String,
-        /// What is allowed.
-        allowed: String,
-    },
-    /// The base deck, or the deck of one run, was refused.
-    #[error("{context}: {source}")]
-    Deck {
-        /// Which deck.
-        context: String,
-        /// The deck's refusal.
-        source: DeckError,
-    },
-    /// A file could not be read or written.
-    #[error("{path}: {message}")]
-    Io {
-        /// The file.
-        path: String,
-        /// What happened.
-        message: String,
-    },
-    /// Anything else (a store or a merge that does not fit), with the full message.
-    #[error("{0}")]
-    Other(String),
-}
-
-impl StudyError {
-    fn value(key: impl Into<String>, value: impl Into<String>, allowed: impl Into<String>) -> Self {
-        StudyError::Value { key: key.into(), value: value.into(), allowed: allowed.into() }
-    }
 }
 
 /// Which of the three E of each run ([`crate::measure::EForms`]) a study analyses.
@@ -413,60 +364,6 @@ fn is_linear(r: &ResponseScale) -> bool {
     *r == ResponseScale::Linear
 }
 
-/// A run of the study: its place in the expansion and its resolved deck.
-#[derive(Clone, Debug)]
-pub struct RunSpec {
-    /// Position in the expansion (0-based).
-    pub index: usize,
-    /// Deterministic id, also the run's folder name.
-    pub id: String,
-    /// Realization, 1-based.
-    pub realization: u32,
-    /// sample.seed of the run.
-    pub seed: u64,
-    /// (axis name, value) in axis order.
-    pub values: Vec<(String, f64)>,
-    /// The resolved deck.
-    pub deck: Deck,
-}
-
-/// `--shard i/n`: the runs whose index k has k mod n = i - 1 (i in 1 ..= n).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    /// 1-based shard number.
-    pub index: usize,
-    /// Number of shards.
-    pub count: usize,
-}
-
-impl Shard {
-    /// Parses `i/n` with 1 <= i <= n.
-    pub fn parse(s: &str) -> Result<Shard, StudyError> {
-        let bad = |why: &str| StudyError::value("--shard", s, format!("I/N with integers 1 <= I <= N ({why})"));
-        let (i, n) = s.split_once('/').ok_or_else(|| bad("no `/`"))?;
-        let i: usize = i.trim().parse().map_err(|_| bad("I is not an integer"))?;
-        let n: usize = n.trim().parse().map_err(|_| bad("N is not an integer"))?;
-        if n == 0 {
-            return Err(bad("N must be at least 1"));
-        }
-        if i == 0 || i > n {
-            return Err(StudyError::value("--shard", s, format!("I in 1..={n} for N = {n}")));
-        }
-        Ok(Shard { index: i, count: n })
-    }
-
-    /// Whether the run with this index belongs to the shard.
-    pub fn contains(&self, index: usize) -> bool {
-        index % self.count == self.index - 1
-    }
-}
-
-impl std::fmt::Display for Shard {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}", self.index, self.count)
-    }
-}
-
 /// Formats an axis value as in run ids and overrides (shortest round-trip form).
 pub fn fmt_value(v: f64) -> String {
     format!("{v}")
@@ -646,181 +543,6 @@ impl StudySpec {
         })
     }
 
-    /// Checks everything that can be checked without running: names, values, references
-    /// between sections, the base deck and the deck of each axis value.
-    pub fn validate(&self) -> Result<(), StudyError> {
-        if self.version != STUDY_VERSION {
-            return Err(StudyError::value("version", self.version.to_string(), format!("{STUDY_VERSION}")));
-        }
-        if self.name.is_empty() || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
-            return Err(StudyError::value("name", &self.name, "a non-empty name of letters, digits, `-` and `_`"));
-        }
-        if self.realizations == 0 || self.realizations > MAX_REALIZATIONS {
-            return Err(StudyError::value(
-                "realizations",
-                self.realizations.to_string(),
-                format!("1..={MAX_REALIZATIONS}"),
-            ));
-        }
-        if self.axes.is_empty() {
-            return Err(StudyError::value("axis", "(none)", "at least one [[axis]]"));
-        }
-        let base = self.base_table()?;
-        let mut runs: usize = self.realizations as usize;
-        for (k, a) in self.axes.iter().enumerate() {
-            let key = format!("axis[{k}]");
-            if !is_name(&a.name) {
-                return Err(StudyError::value(
-                    format!("{key}.name"),
-                    &a.name,
-                    "a short name: lower-case letters, digits and single `_`, starting with a letter",
-                ));
-            }
-            if self.axes[..k].iter().any(|b| b.name == a.name) {
-                return Err(StudyError::value(format!("{key}.name"), &a.name, "a name no other axis has"));
-            }
-            if self.axes[..k].iter().any(|b| b.key == a.key) {
-                return Err(StudyError::value(format!("{key}.key"), &a.key, "a deck key no other axis varies"));
-            }
-            if a.key == "sample.seed" {
-                return Err(StudyError::value(
-                    format!("{key}.key"),
-                    &a.key,
-                    "any deck key but sample.seed (realizations set it)",
-                ));
-            }
-            match table_get(&base, &a.key) {
-                Some(toml::Value::Float(_)) | Some(toml::Value::Integer(_)) => {}
-                _ if is_optional_real(&a.key) => {}
-                Some(_) => {
-                    return Err(StudyError::value(format!("{key}.key"), &a.key, "a deck key whose value is a number"))
-                }
-                None => {
-                    return Err(StudyError::value(
-                        format!("{key}.key"),
-                        &a.key,
-                        "a numeric deck key, as `bdem presets paper` lists them (section.key)",
-                    ))
-                }
-            }
-            if a.values.is_empty() {
-                return Err(StudyError::value(format!("{key}.values"), "[]", "at least one value"));
-            }
-            for (j, &v) in a.values.iter().enumerate() {
-                if !v.is_finite() {
-                    return Err(StudyError::value(format!("{key}.values[{j}]"), fmt_value(v), "a finite number"));
-                }
-                if a.values[..j].iter().any(|&w| same_value(v, w)) {
-                    return Err(StudyError::value(format!("{key}.values[{j}]"), fmt_value(v), "distinct values"));
-                }
-                // Each value must give a valid deck.
-                let mut t = base.clone();
-                table_set(
-                    &mut t,
-                    &a.key,
-                    axis_value(&base, &a.key, v)
-                        .map_err(|allowed| StudyError::value(format!("{key}.values[{j}]"), fmt_value(v), allowed))?,
-                );
-                deck_from_table(&t, &format!("deck with {} = {}", a.key, fmt_value(v)))?;
-            }
-            runs = runs.saturating_mul(a.values.len());
-        }
-        if runs > MAX_RUNS {
-            return Err(StudyError::value("axis", format!("{runs} runs"), format!("at most {MAX_RUNS} runs")));
-        }
-        if let Some(f) = &self.figure2 {
-            for n in f.at.keys() {
-                self.axis(n, "figure2.at")?;
-            }
-            if f.realization == 0 {
-                return Err(StudyError::value("figure2.realization", "0", "1 or more"));
-            }
-            for (j, &e) in f.strains.iter().enumerate() {
-                if !(e.is_finite() && (0.0..=1.0).contains(&e)) {
-                    return Err(StudyError::value(format!("figure2.strains[{j}]"), fmt_value(e), "0 <= eps <= 1"));
-                }
-            }
-        }
-        for (k, f) in self.figure3.iter().enumerate() {
-            check_file_stem(&f.name, &format!("figure3[{k}].name"))?;
-            self.axis(&f.vary, &format!("figure3[{k}].vary"))?;
-            for n in f.fixed.keys() {
-                self.axis(n, &format!("figure3[{k}].fixed"))?;
-            }
-            if let Some(e) = f.eps_max {
-                if !(e.is_finite() && e > 0.0) {
-                    return Err(StudyError::value(format!("figure3[{k}].eps_max"), fmt_value(e), "a number > 0"));
-                }
-            }
-        }
-        for (k, f) in self.figure4.iter().enumerate() {
-            check_file_stem(&f.name, &format!("figure4[{k}].name"))?;
-            self.axis(&f.x, &format!("figure4[{k}].x"))?;
-            self.axis(&f.color, &format!("figure4[{k}].color"))?;
-            if let Some(p) = &f.per {
-                self.axis(p, &format!("figure4[{k}].per"))?;
-                if *p == f.x {
-                    return Err(StudyError::value(
-                        &format!("figure4[{k}].per"),
-                        p,
-                        "an axis other than the figure's `x` (one panel per value of it)",
-                    ));
-                }
-            }
-        }
-        if let Some(r) = &self.regression {
-            for (what, terms) in [("sigma_c", &r.sigma_c), ("e", &r.e)] {
-                self.check_terms(terms, &format!("regression.{what}"))?;
-            }
-            for (k, m) in r.panel.iter().enumerate() {
-                let key = format!("regression.panel[{k}]");
-                if m.name.trim().is_empty() || m.name == "headline" {
-                    return Err(StudyError::value(
-                        format!("{key}.name"),
-                        &m.name,
-                        "a non-empty name other than `headline` (the name of the sigma_c and e models)",
-                    ));
-                }
-                if r.panel[..k].iter().any(|o| o.name == m.name && o.quantity == m.quantity) {
-                    return Err(StudyError::value(
-                        format!("{key}.name"),
-                        &m.name,
-                        "a name no other panel model of the same quantity has",
-                    ));
-                }
-                self.check_terms(&m.terms, &format!("{key}.terms"))?;
-            }
-        }
-        Ok(())
-    }
-
-    /// Checks the regression terms at `key`: their syntax, their axes, and that the axis of
-    /// each `ln(name)` has only values > 0.
-    fn check_terms(&self, terms: &[String], key: &str) -> Result<(), StudyError> {
-        use crate::study::regression::terms::{Factor, Term, TERM_GRAMMAR};
-        for (j, t) in terms.iter().enumerate() {
-            let key = format!("{key}[{j}]");
-            let term = Term::parse(t).map_err(|why| StudyError::value(&key, t, format!("{TERM_GRAMMAR} ({why})")))?;
-            for f in &term.factors {
-                let axis = self.axis(f.axis(), &key)?;
-                if let Factor::Ln(name) = f {
-                    if let Some(&v) = axis.values.iter().find(|&&v| !(v > 0.0)) {
-                        return Err(StudyError::value(
-                            &key,
-                            t,
-                            format!(
-                                "ln(AXIS) only of an axis whose values are all > 0, and axis `{name}` has the value \
-                                 {}; use `{name}` or `{name}^2` instead",
-                                fmt_value(v)
-                            ),
-                        ));
-                    }
-                }
-            }
-        }
-        Ok(())
-    }
-
     /// Number of runs of the whole study.
     pub fn run_count(&self) -> usize {
         self.axes.iter().map(|a| a.values.len()).product::<usize>() * self.realizations as usize
@@ -959,18 +681,6 @@ impl StudySpec {
     }
 }
 
-fn check_file_stem(s: &str, key: &str) -> Result<(), StudyError> {
-    if s.is_empty() || !s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
-        return Err(StudyError::value(key, s, "a file stem of letters, digits, `-` and `_`"));
-    }
-    Ok(())
-}
-
-/// Deck keys that are optional reals (absent from a resolved deck when unset).
-fn is_optional_real(key: &str) -> bool {
-    matches!(key, "sample.thickness_m" | "contact.mu_wall" | "time.dt_s" | "walls.radius_m")
-}
-
 /// The TOML value an axis value takes at `key`: an integer where the deck has one there
 /// (`sample.n_particles`), else a float.
 fn axis_value(base: &toml::Table, key: &str, v: f64) -> Result<toml::Value, String> {
@@ -987,149 +697,4 @@ fn axis_value(base: &toml::Table, key: &str, v: f64) -> Result<toml::Value, Stri
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The description is words about the study, not the study: two specs that differ only
-    /// there are the same experiment (a folder stays resumable); any other key differs.
-    #[test]
-    fn same_experiment_ignores_only_the_description() {
-        let a = StudySpec::load("paper").unwrap();
-        let mut b = a.clone();
-        b.description = "other words".into();
-        assert!(a.same_experiment(&b) && a != b);
-        b.realizations += 1;
-        assert!(!a.same_experiment(&b));
-    }
-
-    fn paper() -> StudySpec {
-        StudySpec::load("paper").unwrap()
-    }
-
-    /// The paper study is the experiment of docs/model.md §8: 4 x 5 x 4 combinations, 5
-    /// realizations, 400 runs with distinct ids, seeds 1..=5 shared by every combination.
-    /// `e_form` takes the three forms, refuses others naming the key, and is left out of
-    /// the resolved study when it is the default (older folders' study.toml still match).
-    #[test]
-    fn e_form_is_a_study_key_omitted_when_default() {
-        let base = paper().to_toml();
-        assert!(!base.contains("e_form"));
-        for (v, want) in [("band", EForm::Band), ("set", EForm::Set), ("initial", EForm::Initial)] {
-            let t = base.replacen("seed_base = 1", &format!("seed_base = 1\ne_form = \"{v}\""), 1);
-            let s = StudySpec::from_toml(&t, "test", None).unwrap();
-            assert_eq!(s.e_form, want);
-            assert_eq!(s.to_toml().contains("e_form"), want != EForm::Band);
-        }
-        let t = base.replacen("seed_base = 1", "seed_base = 1\ne_form = \"slope\"", 1);
-        let e = StudySpec::from_toml(&t, "test", None).unwrap_err().to_string();
-        assert!(e.contains("e_form") && e.contains("slope"), "{e}");
-    }
-
-    #[test]
-    fn paper_study_expands_to_400_runs() {
-        let s = paper();
-        let runs = s.expand().unwrap();
-        assert_eq!(runs.len(), 400);
-        let ids: std::collections::HashSet<_> = runs.iter().map(|r| r.id.clone()).collect();
-        assert_eq!(ids.len(), 400);
-        assert_eq!(runs[0].id, "d_crit=0.01__k_t=0.1__mu=0__r1");
-        assert_eq!(runs[399].id, "d_crit=0.07__k_t=1__mu=0.5__r5");
-        let r = runs.iter().find(|r| r.id == "d_crit=0.05__k_t=1__mu=0.1__r3").unwrap();
-        assert_eq!(
-            (r.deck.contact.d_crit_over_r_max, r.deck.contact.k_t_over_k_r, r.deck.contact.mu),
-            (0.05, 1.0, 0.1)
-        );
-        assert_eq!(r.deck.sample.seed, 3);
-        assert_eq!(r.deck.sample.n_particles, 4000);
-        for (k, r) in runs.iter().enumerate() {
-            assert_eq!(r.index, k);
-            assert_eq!(r.seed, u64::from(r.realization));
-        }
-    }
-
-    /// Shards partition the runs: every run in exactly one shard.
-    #[test]
-    fn shards_partition_the_runs() {
-        for n in 1..=7 {
-            let shards: Vec<Shard> = (1..=n).map(|i| Shard::parse(&format!("{i}/{n}")).unwrap()).collect();
-            for k in 0..400 {
-                assert_eq!(shards.iter().filter(|s| s.contains(k)).count(), 1);
-            }
-        }
-    }
-
-    #[test]
-    fn bad_shards_are_refused_with_the_range() {
-        for (s, want) in
-            [("0/4", "I in 1..=4"), ("5/4", "I in 1..=4"), ("1/0", "N must be at least 1"), ("x", "no `/`")]
-        {
-            let e = Shard::parse(s).unwrap_err().to_string();
-            assert!(e.contains(&format!("`--shard` = {s}")) && e.contains(want), "{e}");
-        }
-    }
-
-    #[test]
-    fn subsets_keep_axis_order_and_refuse_unknown_values() {
-        let mut s = paper();
-        s.apply_subset("mu=0.5,0").unwrap();
-        s.apply_subset("contact.k_t_over_k_r=1.0,0.1").unwrap();
-        assert_eq!(s.axis_named("mu").unwrap().values, vec![0.0, 0.5]);
-        assert_eq!(s.axis_named("k_t").unwrap().values, vec![0.1, 1.0]);
-        assert_eq!(s.run_count(), 4 * 2 * 2 * 5);
-        let e = paper().apply_subset("mu=0.2").unwrap_err().to_string();
-        assert!(e.contains("`--subset mu` = 0.2") && e.contains("one of 0, 0.1, 0.3, 0.5"), "{e}");
-        let e = paper().apply_subset("nope=1").unwrap_err().to_string();
-        assert!(e.contains("d_crit (contact.d_crit_over_r_max)"), "{e}");
-        let e = paper().apply_subset("mu").unwrap_err().to_string();
-        assert!(e.contains("AXIS=V1,V2"), "{e}");
-    }
-
-    #[test]
-    fn particles_scale_the_box_like_the_small_preset() {
-        let mut s = paper();
-        s.set_particles(300).unwrap();
-        let d = s.base_deck().unwrap();
-        assert_eq!(d.sample.n_particles, 300);
-        // small.toml: 345 x 690 um (rounded) for 300 particles.
-        assert!((d.sample.box_width_m - 345.0e-6).abs() < 0.1e-6, "{}", d.sample.box_width_m);
-        assert!((d.sample.box_height_m - 690.0e-6).abs() < 0.2e-6, "{}", d.sample.box_height_m);
-    }
-
-    #[test]
-    fn unknown_keys_and_bad_values_name_the_key() {
-        let text = embedded("paper").unwrap();
-        let bad = text.replacen("realizations = 5", "realizations = 5\nrealisations = 3", 1);
-        let e = StudySpec::from_toml(&bad, "t", None).unwrap_err().to_string();
-        assert!(e.contains("unknown field `realisations`"), "{e}");
-        let bad = text.replacen("realizations = 5", "realizations = 0", 1);
-        let e = StudySpec::from_toml(&bad, "t", None).unwrap_err().to_string();
-        assert!(e.contains("`realizations` = 0") && e.contains("1..=10000"), "{e}");
-        let bad = text.replacen("key = \"contact.mu\"", "key = \"contact.muu\"", 1);
-        let e = StudySpec::from_toml(&bad, "t", None).unwrap_err().to_string();
-        assert!(e.contains("`axis[2].key` = contact.muu"), "{e}");
-        let bad = text.replacen("values = [0.0, 0.1, 0.3, 0.5]", "values = [0.0, -0.1]", 1);
-        let e = StudySpec::from_toml(&bad, "t", None).unwrap_err().to_string();
-        assert!(e.contains("contact.mu") && e.contains("-0.1"), "{e}");
-        let bad = text.replacen("vary = \"d_crit\"", "vary = \"dcrit\"", 1);
-        let e = StudySpec::from_toml(&bad, "t", None).unwrap_err().to_string();
-        assert!(e.contains("`figure3[0].vary` = dcrit") && e.contains("d_crit, k_t, mu"), "{e}");
-    }
-
-    /// The resolved study (base deck inlined) expands to the same decks.
-    #[test]
-    fn resolved_study_round_trips() {
-        let mut s = paper();
-        s.apply_subset("d_crit=0.01").unwrap();
-        s.set_particles(200).unwrap();
-        let r = s.resolved().unwrap();
-        let back = StudySpec::from_toml(&r.to_toml(), "t", None).unwrap();
-        assert_eq!(back, r);
-        let a = s.expand().unwrap();
-        let b = back.expand().unwrap();
-        assert_eq!(a.len(), b.len());
-        for (x, y) in a.iter().zip(&b) {
-            assert_eq!(x.id, y.id);
-            assert_eq!(x.deck.hash(), y.deck.hash());
-        }
-    }
-}
+mod tests;

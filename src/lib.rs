@@ -6,6 +6,7 @@
 //! modules and the data flow of one step.
 #![deny(missing_docs)] // every public item carries its `///` doc (equation, units, default)
 
+pub mod args;
 pub mod backend;
 pub mod bench;
 pub mod bond;

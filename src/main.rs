@@ -52,10 +52,10 @@ enum Command {
         /// Strain eps_yy of the frame to draw: the closest recorded frame is drawn, and
         /// the files are named after its strain (beyond the last frame: the last one,
         /// with a note). Negative values are accepted: --strain -0.001, --strain -1e-4.
-        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        #[arg(value_parser = bdem::args::number, long, default_value_t = 0.0, allow_hyphen_values = true)]
         strain: f64,
         /// Picture width in pixels.
-        #[arg(long, default_value_t = 900)]
+        #[arg(value_parser = bdem::args::integer::<u32>, long, default_value_t = 900)]
         width: u32,
     },
     /// Compare bdem with peer codes on the validation cases; without a peer, every peer
@@ -153,7 +153,7 @@ struct DeckArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
     /// Seed of radii and positions (overrides sample.seed).
-    #[arg(long)]
+    #[arg(value_parser = bdem::args::integer::<u64>, long)]
     seed: Option<u64>,
 }
 
@@ -165,7 +165,7 @@ struct RunArgs {
     #[arg(long, default_value = "out/run")]
     out: PathBuf,
     /// Worker threads (default: all cores).
-    #[arg(long)]
+    #[arg(value_parser = bdem::args::integer::<usize>, long)]
     threads: Option<usize>,
     /// Run even with a time step above the stability bound.
     #[arg(long)]
@@ -177,14 +177,14 @@ struct RunArgs {
     /// killed run can be resumed with --resume; it is removed once the run has finished.
     /// On CUDA the compression then runs in segments of about N steps (each pays the
     /// device's setup, about a second), with the same result as without them.
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    #[arg(value_parser = bdem::args::integer::<u64>, long, value_name = "N", default_value_t = 0)]
     checkpoint_every: u64,
     /// Print the summary as JSON on stdout instead of the one-line result (for scripts).
     #[arg(long)]
     json: bool,
     /// Write a ParaView frame (OUT/vtk/frame_STEP.vtu, listed in OUT/vtk/series.pvd) at
     /// the start of compression, then at least every N compression steps, and at the end.
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    #[arg(value_parser = bdem::args::integer::<u64>, long, value_name = "N", default_value_t = 0)]
     vtk_every: u64,
     /// Engine of the compression phase: cpu, cuda, or auto (CUDA when a device is
     /// usable, else the CPU, saying which). Preparation always runs on the CPU.
@@ -201,10 +201,10 @@ struct BenchArgs {
     #[command(flatten)]
     deck: DeckArgs,
     /// Steps timed per thread count.
-    #[arg(long, default_value_t = 20000)]
+    #[arg(value_parser = bdem::args::integer::<u64>, long, default_value_t = 20000)]
     steps: u64,
     /// Thread counts to time (default: 1 and all cores).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(value_parser = bdem::args::integer::<usize>, long, value_delimiter = ',')]
     threads: Vec<usize>,
     /// Print the table as JSON.
     #[arg(long)]
@@ -214,17 +214,17 @@ struct BenchArgs {
     #[arg(long, value_name = "DIR")]
     peer_inputs: Option<PathBuf>,
     /// Steps the LIGGGHTS deck times (with --peer-inputs).
-    #[arg(long, value_name = "N", default_value_t = 20000)]
+    #[arg(value_parser = bdem::args::integer::<u64>, long, value_name = "N", default_value_t = 20000)]
     liggghts_steps: u64,
     /// Steps the YADE script times (with --peer-inputs).
-    #[arg(long, value_name = "N", default_value_t = 3000)]
+    #[arg(value_parser = bdem::args::integer::<u64>, long, value_name = "N", default_value_t = 3000)]
     yade_steps: u64,
     /// Also time the CUDA backend on batches of this many copies of the sample
     /// (e.g. --gpu-batch 1,400), after the CPU rows.
-    #[arg(long, value_delimiter = ',', value_name = "B")]
+    #[arg(value_parser = bdem::args::integer::<usize>, long, value_delimiter = ',', value_name = "B")]
     gpu_batch: Vec<usize>,
     /// Steps timed per GPU batch.
-    #[arg(long, value_name = "N", default_value_t = 20000)]
+    #[arg(value_parser = bdem::args::integer::<u64>, long, value_name = "N", default_value_t = 20000)]
     gpu_steps: u64,
 }
 

@@ -133,6 +133,25 @@ fn zero_threads_is_refused() {
     assert!(text(&o.stderr).contains("--threads 0 is out of range"));
 }
 
+/// Numeric options that are not numbers are refused in words ("an integer", "a number"),
+/// naming the option and the value, with a non-zero exit and nothing run.
+#[test]
+fn numeric_options_are_refused_in_words() {
+    for (args, words) in [
+        (&["run", "--preset", "small", "--threads", "abc"][..], "\"abc\" is not an integer"),
+        (&["run", "--preset", "small", "--checkpoint-every", "1.5"][..], "\"1.5\" is not an integer"),
+        (&["bench", "--threads", "1,x"][..], "\"x\" is not an integer"),
+        (&["study", "show", "--realizations", "two"][..], "\"two\" is not an integer"),
+        (&["render", "out/none", "--strain", "x"][..], "\"x\" is not a number"),
+    ] {
+        let o = bdem(args);
+        let e = text(&o.stderr);
+        assert!(!o.status.success(), "{args:?} must fail");
+        assert!(e.contains(words) && e.contains("--"), "{args:?}: {e}");
+        assert!(!e.contains("invalid digit") && !e.contains("usize") && !e.contains("f64"), "{args:?}: {e}");
+    }
+}
+
 #[test]
 fn json_prints_the_summary() {
     let d = tempfile::tempdir().unwrap();

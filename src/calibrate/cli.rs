@@ -32,7 +32,7 @@ pub struct CalibrateArgs {
     #[arg(long, value_enum)]
     pub backend: Option<BackendChoice>,
     /// CPU threads in all (default: the file's `threads`, else every core).
-    #[arg(long)]
+    #[arg(value_parser = crate::args::integer::<usize>, long)]
     pub threads: Option<usize>,
     /// The GPUs: `all` or ordinals "0,1" (implies CUDA; default device 0).
     #[arg(long, value_name = "all|0,1,...")]

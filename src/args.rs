@@ -1,0 +1,44 @@
+//! Parsers of command-line values (clap's `value_parser`) whose refusals speak of "an
+//! integer" and "a number", the words of the deck's errors, not of Rust's types: `--threads
+//! abc` says `"abc" is not an integer (a whole number such as 4)` where the default parser
+//! says "invalid digit found in string".
+
+use std::str::FromStr;
+
+/// An integer option's value (`usize`, `u64`, `u32`: non-negative): surrounding spaces
+/// allowed.
+pub fn integer<T: FromStr>(s: &str) -> Result<T, String> {
+    s.trim().parse().map_err(|_| {
+        if s.trim().starts_with('-') {
+            format!("{s:?} is not allowed: a whole number >= 0")
+        } else {
+            format!("{s:?} is not an integer (a whole number such as 4)")
+        }
+    })
+}
+
+/// A real option's value (`f64`): a number such as 0.05, -1e-4 or 2.
+pub fn number(s: &str) -> Result<f64, String> {
+    s.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| format!("{s:?} is not a number (such as 0.05, -1e-4 or 2)"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The refusals name the value and say what is allowed in words.
+    #[test]
+    fn refusals_speak_of_integers_and_numbers() {
+        assert_eq!(integer::<usize>(" 4 "), Ok(4));
+        assert_eq!(integer::<usize>("abc").unwrap_err(), "\"abc\" is not an integer (a whole number such as 4)");
+        assert_eq!(integer::<u64>("-3").unwrap_err(), "\"-3\" is not allowed: a whole number >= 0");
+        assert_eq!(integer::<u32>("1.5").unwrap_err(), "\"1.5\" is not an integer (a whole number such as 4)");
+        assert_eq!(number("-1e-4"), Ok(-1e-4));
+        assert_eq!(number("x").unwrap_err(), "\"x\" is not a number (such as 0.05, -1e-4 or 2)");
+        assert!(number("inf").is_err());
+    }
+}

@@ -17,13 +17,11 @@ pub fn integer<T: FromStr>(s: &str) -> Result<T, String> {
     })
 }
 
-/// A real option's value (`f64`): a number such as 0.05, -1e-4 or 2.
+/// A real option's value (`f64`): a number such as 0.05, -1e-4 or 2. `nan` and `inf` parse
+/// (as Rust reads them): whether a value is in range is the command's to say, with the
+/// option's own range ("--strain NaN is out of range: allowed a finite number").
 pub fn number(s: &str) -> Result<f64, String> {
-    s.trim()
-        .parse::<f64>()
-        .ok()
-        .filter(|v| v.is_finite())
-        .ok_or_else(|| format!("{s:?} is not a number (such as 0.05, -1e-4 or 2)"))
+    s.trim().parse::<f64>().map_err(|_| format!("{s:?} is not a number (such as 0.05, -1e-4 or 2)"))
 }
 
 #[cfg(test)]
@@ -39,6 +37,6 @@ mod tests {
         assert_eq!(integer::<u32>("1.5").unwrap_err(), "\"1.5\" is not an integer (a whole number such as 4)");
         assert_eq!(number("-1e-4"), Ok(-1e-4));
         assert_eq!(number("x").unwrap_err(), "\"x\" is not a number (such as 0.05, -1e-4 or 2)");
-        assert!(number("inf").is_err());
+        assert!(number("nan").unwrap().is_nan(), "the range is the command's to check");
     }
 }

@@ -289,13 +289,44 @@ enum Outcome {
     Failed(String),
 }
 
-fn choice(name: &str) -> PyResult<BackendChoice> {
+/// The backend named by a `backend=` argument: "auto", "cpu" or "cuda".
+pub(crate) fn choice(name: &str) -> PyResult<BackendChoice> {
     match name {
         "cpu" => Ok(BackendChoice::Cpu),
         "cuda" => Ok(BackendChoice::Cuda),
         "auto" => Ok(BackendChoice::Auto),
         _ => Err(BackendError::new_err(format!("backend = {name:?}: allowed \"auto\", \"cpu\" or \"cuda\""))),
     }
+}
+
+/// Runs `work` on a thread of its own while this (the calling, usually the main) thread
+/// waits with the GIL released and looks for signals every 50 ms (Python delivers Ctrl-C
+/// to the main thread only): at the first one `stop` is set, for `work` to see, and the
+/// signal's exception is kept. Returns what `work` returned (None if it panicked) and that
+/// exception.
+pub(crate) fn watching_signals<R: Send>(
+    py: Python<'_>,
+    stop: &AtomicBool,
+    work: impl FnOnce() -> R + Send,
+) -> (Option<R>, Option<PyErr>) {
+    let mut interrupt: Option<PyErr> = None;
+    let joined = std::thread::scope(|s| {
+        let worker = s.spawn(work);
+        loop {
+            py.allow_threads(|| std::thread::sleep(Duration::from_millis(50)));
+            if worker.is_finished() {
+                break;
+            }
+            if interrupt.is_none() {
+                if let Err(e) = py.check_signals() {
+                    interrupt = Some(e);
+                    stop.store(true, Ordering::Relaxed);
+                }
+            }
+        }
+        worker.join().ok()
+    });
+    (joined, interrupt)
 }
 
 /// Runs `deck` (protocol steps 1-5) and returns `(stress_strain.csv, breaks.csv,
@@ -320,44 +351,20 @@ fn run(
     deck.deck.check_time_step(allow_unstable_dt).map_err(deck_error)?;
     let d = deck.deck.clone();
     let stop = AtomicBool::new(false);
-    let mut raised: Option<PyErr> = None;
-    let mut interrupt: Option<PyErr> = None;
-    // The run goes on a thread of its own; this (the calling, usually the main) thread
-    // waits with the GIL released and looks for signals every 50 ms: Python delivers
-    // Ctrl-C to the main thread only.
-    let outcome = std::thread::scope(|s| {
-        let worker = s.spawn(|| {
-            let mut obs = PyObserver {
-                callback: progress,
-                phase: String::new(),
-                total: 0,
-                last: Instant::now(),
-                raised: None,
-                stop: &stop,
-            };
-            let outcome = run_on_backend(&d, choice, threads, &mut obs, out.as_deref());
-            (outcome, obs.raised.take())
-        });
-        loop {
-            py.allow_threads(|| std::thread::sleep(Duration::from_millis(50)));
-            if worker.is_finished() {
-                break;
-            }
-            if interrupt.is_none() {
-                if let Err(e) = py.check_signals() {
-                    interrupt = Some(e);
-                    stop.store(true, Ordering::Relaxed);
-                }
-            }
-        }
-        match worker.join() {
-            Ok((o, r)) => {
-                raised = r;
-                o
-            }
-            Err(_) => Outcome::Failed("the run panicked (a bug: please report it with the deck)".into()),
-        }
+    let (joined, interrupt) = watching_signals(py, &stop, || {
+        let mut obs = PyObserver {
+            callback: progress,
+            phase: String::new(),
+            total: 0,
+            last: Instant::now(),
+            raised: None,
+            stop: &stop,
+        };
+        let outcome = run_on_backend(&d, choice, threads, &mut obs, out.as_deref());
+        (outcome, obs.raised.take())
     });
+    let (outcome, raised) = joined
+        .unwrap_or_else(|| (Outcome::Failed("the run panicked (a bug: please report it with the deck)".into()), None));
     let outcome = match interrupt.or(raised) {
         Some(e) => Outcome::Interrupted(e),
         None => outcome,

@@ -10,7 +10,6 @@
 //! --out`).
 
 use crate::{BackendError, RunFailed};
-use bdem::backend::BackendChoice;
 use bdem::study::driver::{self, DriverError, Event, RunOptions, SpecChoice, StudyStatus};
 use bdem::study::spec::{Shard, StudyError as SpecError};
 use pyo3::create_exception;
@@ -20,7 +19,6 @@ use pyo3::types::PyDict;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
-use std::time::Duration;
 
 create_exception!(
     _bdem,
@@ -61,15 +59,6 @@ pub(crate) fn chain(e: &dyn std::error::Error) -> String {
     msg
 }
 
-fn backend_choice(name: &str) -> PyResult<BackendChoice> {
-    match name {
-        "cpu" => Ok(BackendChoice::Cpu),
-        "cuda" => Ok(BackendChoice::Cuda),
-        "auto" => Ok(BackendChoice::Auto),
-        _ => Err(BackendError::new_err(format!("backend = {name:?}: allowed \"auto\", \"cpu\" or \"cuda\""))),
-    }
-}
-
 /// Runs or resumes a study (the loop of `bdem study run`), returning what was done as a
 /// dict. `progress`: a callable `(event, text, ended, of)` called as the study goes
 /// (`event` one of "fallback", "plan", "run", "segment", "finished"; `text` the line
@@ -94,7 +83,7 @@ pub fn study<'py>(
     retry_failed: bool,
     progress: Option<PyObject>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let choice = backend_choice(backend)?;
+    let choice = crate::choice(backend)?;
     if threads == Some(0) {
         return Err(StudyError::new_err("threads = 0 is out of range: allowed an integer >= 1, or None for all cores"));
     }
@@ -123,26 +112,10 @@ pub fn study<'py>(
             stop.store(true, Ordering::Relaxed);
         }
     };
-    let mut interrupt: Option<PyErr> = None;
-    let result = std::thread::scope(|s| {
-        let worker = s.spawn(|| driver::run(&spec, out.as_deref(), &opts, &on_event));
-        loop {
-            py.allow_threads(|| std::thread::sleep(Duration::from_millis(50)));
-            if worker.is_finished() {
-                break;
-            }
-            if interrupt.is_none() {
-                if let Err(e) = py.check_signals() {
-                    interrupt = Some(e);
-                    stop.store(true, Ordering::Relaxed);
-                }
-            }
-        }
-        worker.join()
-    });
-    let outcome = match result {
-        Ok(r) => r,
-        Err(_) => return Err(RunFailed::new_err("the study panicked (a bug: please report it with the study)")),
+    let (result, interrupt) =
+        crate::watching_signals(py, &stop, || driver::run(&spec, out.as_deref(), &opts, &on_event));
+    let Some(outcome) = result else {
+        return Err(RunFailed::new_err("the study panicked (a bug: please report it with the study)"));
     };
     if let Some(e) = interrupt.or(raised.into_inner().expect("lock")) {
         return Err(e);

@@ -284,11 +284,8 @@ impl CalibSpec {
     pub fn from_toml(text: &str, origin: &str, dir: Option<&Path>) -> Result<CalibSpec, CalibError> {
         let value: toml::Value = toml::from_str(text)
             .map_err(|e| CalibError::Syntax { origin: origin.to_string(), message: e.to_string() })?;
-        let mut spec: CalibSpec = serde_path_to_error::deserialize(value).map_err(|e| {
-            let path = e.path().to_string();
+        let mut spec: CalibSpec = crate::deck::deserialize_keyed(value).map_err(|(path, message)| {
             let key = if path == "." { "(top level)".to_string() } else { path };
-            let message = e.into_inner().to_string();
-            let message = message.split("\nin `").next().unwrap_or_default().trim().to_string();
             CalibError::Schema { key, message }
         })?;
         if let (Some(f), Some(d)) = (&spec.base.file, dir) {

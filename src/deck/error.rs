@@ -69,3 +69,15 @@ pub enum DeckError {
     #[error("{}", .0.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("\n"))]
     Many(Vec<DeckError>),
 }
+
+/// Deserializes `value` into `T` (a deck, a study file, a calibration file, a validation
+/// case: every TOML file bdem reads), and on a refusal gives the dotted path of the key at
+/// fault (`.` for the top level) and serde's message without the line toml appends ("in
+/// `section`": the key already says where).
+pub fn deserialize_keyed<T: serde::de::DeserializeOwned>(value: toml::Value) -> Result<T, (String, String)> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let message = e.into_inner().to_string();
+        (path, message.split("\nin `").next().unwrap_or_default().trim().to_string())
+    })
+}

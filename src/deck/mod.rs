@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::fmt;
 
-pub use error::DeckError;
+pub use error::{deserialize_keyed, DeckError};
 
 /// The deck format version this build reads.
 pub const DECK_VERSION: u32 = 1;
@@ -425,13 +425,7 @@ impl Deck {
         for o in overrides {
             apply_override(&mut value, o)?;
         }
-        let deck: Deck = serde_path_to_error::deserialize(value).map_err(|e| {
-            let path = e.path().to_string();
-            // toml appends "in `section`" on a new line; the key already says where.
-            let message = e.into_inner().to_string();
-            let message = message.split("\nin `").next().unwrap_or_default().trim();
-            schema_error(&path, message)
-        })?;
+        let deck: Deck = error::deserialize_keyed(value).map_err(|(path, message)| schema_error(&path, &message))?;
         deck.validate()?;
         Ok(deck)
     }

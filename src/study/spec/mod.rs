@@ -485,11 +485,8 @@ impl StudySpec {
     pub fn from_toml(text: &str, origin: &str, dir: Option<&Path>) -> Result<StudySpec, StudyError> {
         let value: toml::Value = toml::from_str(text)
             .map_err(|e| StudyError::Syntax { origin: origin.to_string(), message: e.to_string() })?;
-        let mut spec: StudySpec = serde_path_to_error::deserialize(value).map_err(|e| {
-            let path = e.path().to_string();
+        let mut spec: StudySpec = crate::deck::deserialize_keyed(value).map_err(|(path, message)| {
             let key = if path == "." { "(top level)".to_string() } else { path };
-            let message = e.into_inner().to_string();
-            let message = message.split("\nin `").next().unwrap_or_default().trim().to_string();
             StudyError::Schema { key, message }
         })?;
         if let (Some(f), Some(d)) = (&spec.base.file, dir) {

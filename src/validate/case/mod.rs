@@ -243,12 +243,8 @@ impl Case {
     /// particles are built by [`crate::validate::setup::prepare`]).
     pub fn from_toml(name: &str, text: &str) -> Result<Case, String> {
         let value: toml::Value = toml::from_str(text).map_err(|e| format!("TOML syntax: {e}"))?;
-        let mut case: Case = serde_path_to_error::deserialize(value).map_err(|e| {
-            let path = e.path().to_string();
-            let message = e.into_inner().to_string();
-            let message = message.split("\nin `").next().unwrap_or_default().trim().to_string();
-            format!("key `{path}`: {message}")
-        })?;
+        let mut case: Case =
+            crate::deck::deserialize_keyed(value).map_err(|(path, message)| format!("key `{path}`: {message}"))?;
         case.name = name.to_string();
         if let Some(def) = &case.sample {
             if case.bonded_sample.is_some() {

@@ -29,8 +29,8 @@ use bdem::deck::Deck;
 use bdem::protocol::engine::{CompressionEngine, Segment, SegmentError, SegmentTiming, Until};
 use bdem::protocol::uniaxial::{Compression, Observer, Quiet, RunError};
 use parity::{
-    assert_same_record_series, assert_same_records, assert_same_state, batch_decks, cpu_records, deck,
-    rebuild_heavy_deck, started, stopped_at_validity_limit, validity_limit_case,
+    assert_same_record_series, assert_same_records, assert_same_state, batch_decks, check_run_folder_in_segments,
+    cpu_records, deck, rebuild_heavy_deck, started, stopped_at_validity_limit, validity_limit_case,
 };
 use std::path::PathBuf;
 use std::sync::{Mutex, OnceLock};
@@ -617,53 +617,8 @@ fn emulated_batch_with_breaks_in_every_sample_follows_each_cpu_run() {
 /// CPU wrote writes the same rows from there on and the same breaks.
 #[test]
 fn run_folder_in_device_segments_is_byte_identical() {
-    use bdem::protocol::engine::CpuEngine;
-    use bdem::run::{compress_to_folder, RunPlan};
     let Some(k) = skip::or_skip(kernels()) else { return };
-    let emu = Emulated { k, label: "emu".into() };
-    let d = deck(&["loading.eps_max=0.02"]);
-    let c0 = started(&d);
-    let i = c0.interval;
-    let t = tempfile::tempdir().unwrap();
-    let run = |name: &str, c: Compression, ck: u64, vtk: u64, resumed: bool, engine: &dyn CompressionEngine| {
-        let plan = RunPlan { out: Some(t.path().join(name)), checkpoint_every: ck, vtk_every: vtk, resumed };
-        compress_to_folder(&d, c, &plan, engine, &mut Quiet).unwrap()
-    };
-    let whole = run("whole", c0.clone(), 0, 0, false, &emu);
-    assert!(!whole.breaks.is_empty(), "the run must break bonds");
-    run("segments", c0.clone(), 7 * i, 11 * i, false, &emu);
-    run("cpu-frames", c0.clone(), 0, 11 * i, false, &CpuEngine);
-    let mut half = c0.clone();
-    half.run(&mut Quiet, &mut |c| Ok(c.records.len() < 20)).unwrap();
-    let bytes = bdem::checkpoint::to_bytes(&d, &half);
-    let (_, half) = bdem::checkpoint::from_bytes(&bytes, "memory").unwrap();
-    run("resumed", half, 0, 0, true, &emu);
-    let read = |dir: &str, f: &str| std::fs::read(t.path().join(dir).join(f)).unwrap();
-    for f in ["stress_strain.csv", "breaks.csv", "summary.json"] {
-        assert!(read("whole", f) == read("segments", f), "{f}: segments vs one segment");
-    }
-    // Resumed: the first 20 records are the CPU's (its own summation order of the record
-    // sums, equal to rounding), every later row and every break the device's, exactly.
-    assert!(read("whole", "breaks.csv") == read("resumed", "breaks.csv"), "breaks: resumed vs one segment");
-    let rows = |dir: &str| String::from_utf8(read(dir, "stress_strain.csv")).unwrap();
-    let (w, r) = (rows("whole"), rows("resumed"));
-    let (w, r): (Vec<&str>, Vec<&str>) = (w.lines().collect(), r.lines().collect());
-    assert_eq!(w.len(), r.len(), "rows: resumed vs one segment");
-    assert!(w[0] == r[0] && w[21..] == r[21..], "rows after the resume: resumed vs one segment");
-    let frames = |dir: &str| {
-        let mut v: Vec<String> = std::fs::read_dir(t.path().join(dir).join("vtk"))
-            .unwrap()
-            .map(|e| e.unwrap().file_name().into_string().unwrap())
-            .filter(|n| n.ends_with(".vtu"))
-            .collect();
-        v.sort();
-        v
-    };
-    let (dev, cpu) = (frames("segments"), frames("cpu-frames"));
-    assert!(dev.len() >= 3 && dev == cpu, "frames: {dev:?} vs {cpu:?}");
-    for f in &dev {
-        assert!(read("segments", &format!("vtk/{f}")) == read("cpu-frames", &format!("vtk/{f}")), "{f}: device vs cpu");
-    }
+    check_run_folder_in_segments(&Emulated { k, label: "emu".into() });
 }
 
 /// The device queue stopped (`runner::run_jobs_until`, Ctrl-C in Python) after its first

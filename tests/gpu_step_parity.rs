@@ -36,11 +36,10 @@ use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
 use bdem::math::Real;
-use bdem::protocol::engine::CompressionEngine;
 use bdem::protocol::uniaxial::{Compression, Quiet};
 use parity::{
-    assert_same_record_series, assert_same_records, assert_same_state, batch_decks, cpu_records, deck,
-    rebuild_heavy_deck, started, stopped_at_validity_limit, validity_limit_case,
+    assert_same_record_series, assert_same_records, assert_same_state, batch_decks, check_run_folder_in_segments,
+    cpu_records, deck, rebuild_heavy_deck, started, stopped_at_validity_limit, validity_limit_case,
 };
 
 fn gpu_or_skip() -> bool {
@@ -324,8 +323,6 @@ fn every_device_gives_the_same_results_alone_and_at_once() {
 #[test]
 fn run_folder_in_device_segments_is_byte_identical() {
     use bdem::backend::{select, BackendChoice, Requested};
-    use bdem::protocol::engine::CpuEngine;
-    use bdem::run::{compress_to_folder, RunPlan};
     if !gpu_or_skip() {
         return;
     }
@@ -333,45 +330,6 @@ fn run_folder_in_device_segments_is_byte_identical() {
     let selected = select(Requested::Backend(BackendChoice::Cuda), None).unwrap().for_deck(&d).unwrap();
     let engine = selected.engine();
     assert!(engine.name().starts_with("cuda (") && engine.name().ends_with(", device 0)"), "{}", engine.name());
-    let c0 = started(&d);
-    let i = c0.interval;
-    let t = tempfile::tempdir().unwrap();
-    let run = |name: &str, c: Compression, ck: u64, vtk: u64, resumed: bool, engine: &dyn CompressionEngine| {
-        let plan = RunPlan { out: Some(t.path().join(name)), checkpoint_every: ck, vtk_every: vtk, resumed };
-        compress_to_folder(&d, c, &plan, engine, &mut Quiet).unwrap()
-    };
-    let whole = run("whole", c0.clone(), 0, 0, false, &*engine);
-    assert!(!whole.breaks.is_empty(), "the run must break bonds");
+    let whole = check_run_folder_in_segments(&*engine);
     assert_eq!(whole.summary.backend, engine.name());
-    run("segments", c0.clone(), 7 * i, 11 * i, false, &*engine);
-    run("cpu-frames", c0.clone(), 0, 11 * i, false, &CpuEngine);
-    let mut half = c0.clone();
-    half.run(&mut Quiet, &mut |c| Ok(c.records.len() < 20)).unwrap();
-    let bytes = bdem::checkpoint::to_bytes(&d, &half);
-    let (_, half) = bdem::checkpoint::from_bytes(&bytes, "memory").unwrap();
-    run("resumed", half, 0, 0, true, &*engine);
-    let read = |dir: &str, f: &str| std::fs::read(t.path().join(dir).join(f)).unwrap();
-    for f in ["stress_strain.csv", "breaks.csv", "summary.json"] {
-        assert!(read("whole", f) == read("segments", f), "{f}: segments vs one segment");
-    }
-    assert!(read("whole", "breaks.csv") == read("resumed", "breaks.csv"), "breaks: resumed vs one segment");
-    let rows = |dir: &str| String::from_utf8(read(dir, "stress_strain.csv")).unwrap();
-    let (w, r) = (rows("whole"), rows("resumed"));
-    let (w, r): (Vec<&str>, Vec<&str>) = (w.lines().collect(), r.lines().collect());
-    assert_eq!(w.len(), r.len(), "rows: resumed vs one segment");
-    assert!(w[0] == r[0] && w[21..] == r[21..], "rows after the resume: resumed vs one segment");
-    let frames = |dir: &str| {
-        let mut v: Vec<String> = std::fs::read_dir(t.path().join(dir).join("vtk"))
-            .unwrap()
-            .map(|e| e.unwrap().file_name().into_string().unwrap())
-            .filter(|n| n.ends_with(".vtu"))
-            .collect();
-        v.sort();
-        v
-    };
-    let (dev, cpu) = (frames("segments"), frames("cpu-frames"));
-    assert!(dev.len() >= 3 && dev == cpu, "frames: {dev:?} vs {cpu:?}");
-    for f in &dev {
-        assert!(read("segments", &format!("vtk/{f}")) == read("cpu-frames", &format!("vtk/{f}")), "{f}: device vs cpu");
-    }
 }

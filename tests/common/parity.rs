@@ -8,7 +8,9 @@ use crate::tol::rel_to_larger;
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
 use bdem::math::{Real, Vec2};
-use bdem::protocol::uniaxial::{prepare, Compression, Quiet, Record, RunError, RunOptions};
+use bdem::protocol::engine::{CompressionEngine, CpuEngine};
+use bdem::protocol::uniaxial::{prepare, Compression, Quiet, Record, RunError, RunOptions, RunResult};
+use bdem::run::{compress_to_folder, RunPlan};
 use bdem::watchdog::Instability;
 
 pub fn deck(overrides: &[&str]) -> Deck {
@@ -154,4 +156,58 @@ pub fn stopped_at_validity_limit<T>(r: Result<T, RunError>, who: &str) -> (Insta
         }
         other => panic!("{who} must stop at the validity limit: {:?}", other.err().map(|e| e.to_string())),
     }
+}
+
+/// The run folder's loop (`run::compress_to_folder`) on a device `engine` (the CUDA
+/// engine, or its host emulation), on the small preset to eps 0.02: checkpoints every 7
+/// records and frames every 11 between device segments give the curve, breaks and summary
+/// of the run in one segment byte for byte; each frame is the CPU's frame at that step
+/// byte for byte (the trajectory is the CPU's bit for bit); a run resumed on `engine` from
+/// a checkpoint the CPU wrote gives the same breaks and, after the resume, the same rows.
+/// Returns the result of the run in one segment.
+pub fn check_run_folder_in_segments(engine: &dyn CompressionEngine) -> RunResult {
+    let d = deck(&["loading.eps_max=0.02"]);
+    let c0 = started(&d);
+    let i = c0.interval;
+    let t = tempfile::tempdir().unwrap();
+    let run = |name: &str, c: Compression, ck: u64, vtk: u64, resumed: bool, engine: &dyn CompressionEngine| {
+        let plan = RunPlan { out: Some(t.path().join(name)), checkpoint_every: ck, vtk_every: vtk, resumed };
+        compress_to_folder(&d, c, &plan, engine, &mut Quiet).unwrap()
+    };
+    let whole = run("whole", c0.clone(), 0, 0, false, engine);
+    assert!(!whole.breaks.is_empty(), "the run must break bonds");
+    run("segments", c0.clone(), 7 * i, 11 * i, false, engine);
+    run("cpu-frames", c0.clone(), 0, 11 * i, false, &CpuEngine);
+    let mut half = c0.clone();
+    half.run(&mut Quiet, &mut |c| Ok(c.records.len() < 20)).unwrap();
+    let bytes = bdem::checkpoint::to_bytes(&d, &half);
+    let (_, half) = bdem::checkpoint::from_bytes(&bytes, "memory").unwrap();
+    run("resumed", half, 0, 0, true, engine);
+    let read = |dir: &str, f: &str| std::fs::read(t.path().join(dir).join(f)).unwrap();
+    for f in ["stress_strain.csv", "breaks.csv", "summary.json"] {
+        assert!(read("whole", f) == read("segments", f), "{f}: segments vs one segment");
+    }
+    // Resumed: the first 20 records are the CPU's (its own summation order of the record
+    // sums, equal to rounding), every later row and every break the device's, exactly.
+    assert!(read("whole", "breaks.csv") == read("resumed", "breaks.csv"), "breaks: resumed vs one segment");
+    let rows = |dir: &str| String::from_utf8(read(dir, "stress_strain.csv")).unwrap();
+    let (w, r) = (rows("whole"), rows("resumed"));
+    let (w, r): (Vec<&str>, Vec<&str>) = (w.lines().collect(), r.lines().collect());
+    assert_eq!(w.len(), r.len(), "rows: resumed vs one segment");
+    assert!(w[0] == r[0] && w[21..] == r[21..], "rows after the resume: resumed vs one segment");
+    let frames = |dir: &str| {
+        let mut v: Vec<String> = std::fs::read_dir(t.path().join(dir).join("vtk"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .filter(|n| n.ends_with(".vtu"))
+            .collect();
+        v.sort();
+        v
+    };
+    let (dev, cpu) = (frames("segments"), frames("cpu-frames"));
+    assert!(dev.len() >= 3 && dev == cpu, "frames: {dev:?} vs {cpu:?}");
+    for f in &dev {
+        assert!(read("segments", &format!("vtk/{f}")) == read("cpu-frames", &format!("vtk/{f}")), "{f}: device vs cpu");
+    }
+    whole
 }

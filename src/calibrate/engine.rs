@@ -64,7 +64,7 @@ pub struct StudyEvaluator {
 /// (deck.toml, summary.json, stress_strain.csv, breaks.csv).
 pub fn outcome_of(r: &RunResult, wall: Duration) -> Outcome {
     let s = &r.summary;
-    let values = QUANTITIES.iter().filter_map(|q| q.of(s).map(|v| (q.key().to_string(), v))).collect();
+    let values = QUANTITIES.iter().filter_map(|q| q.of(r).map(|v| (q.key().to_string(), v))).collect();
     let mut summary = serde_json::to_string_pretty(s).expect("a summary serialises");
     summary.push('\n');
     Outcome {

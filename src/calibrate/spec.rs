@@ -21,10 +21,10 @@
 //! [fixed]                   # a partial deck merged over the base: the micro-parameters held
 //! contact.mu = 0.1
 //!
-//! [[target]]                # a quantity of summary.json, its value, unit and tolerance
-//! quantity = "sigma_c_pa"   # sigma_c_pa | youngs_modulus_pa | eps_at_peak
-//! value = 200.0
-//! unit = "MPa"              # Pa kPa MPa GPa for stresses; "-" or "%" for eps_at_peak
+//! [[target]]                # a quantity of the run, its value, unit and tolerance
+//! quantity = "sigma_c_pa"   # sigma_c_pa | youngs_modulus_pa | youngs_modulus_initial_pa
+//! value = 200.0             #   | eps_at_peak | broken_bond_fraction_at_peak
+//! unit = "MPa"              # Pa kPa MPa GPa for stresses; "-" or "%" for the others
 //! tolerance = 0.05          # relative: |mean - value| <= tolerance * value
 //!
 //! [[parameter]]             # a free micro-parameter: a real deck key and its bounds
@@ -42,7 +42,8 @@
 use super::error::CalibError;
 use crate::backend::BackendChoice;
 use crate::deck::{apply_override, Deck};
-use crate::protocol::uniaxial::Summary;
+use crate::deck::StressSource;
+use crate::protocol::uniaxial::RunResult;
 use crate::study::spec::{merge, table_get, Base};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -66,29 +67,49 @@ pub const MAX_BUDGET: usize = 100_000;
 /// Largest relative tolerance of a target (a tolerance of 50 % is no target).
 pub const MAX_TOLERANCE: f64 = 0.5;
 
-/// A quantity of `summary.json` a target may name.
+/// A quantity of a run a target may name: a key of `summary.json`, or (the broken-bond
+/// fraction) one read from the run's records at the peak.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Quantity {
     /// Compressive strength sigma_c (Pa): the peak of the stress-strain curve.
     SigmaCPa,
-    /// Young's modulus E (Pa): the least-squares slope in the band before the peak
-    /// (docs/model.md); a run without it (too few points in the band) does not count.
+    /// Young's modulus E (Pa): the least-squares slope in the band sigma_c/4 < sigma <
+    /// 3 sigma_c/4 before the peak (docs/model.md); a run without it (too few points in
+    /// the band) does not count.
     YoungsModulusPa,
+    /// The initial tangent modulus E_0 (Pa): the least-squares slope over the strain
+    /// window [`crate::measure::INITIAL_WINDOW_STRAIN`] from the seating record
+    /// (`summary.json` `e_forms.initial`); unlike E it does not depend on where the band
+    /// before the peak falls, so a late second peak does not move it.
+    YoungsModulusInitialPa,
     /// Strain at the peak eps_peak (-).
     EpsAtPeak,
+    /// Fraction of the bonds formed that broke during loading up to the peak (-):
+    /// (broken at the peak record - broken before loading) / bonds formed. A run with no
+    /// bond broken by its peak does not count (the surrogate fits ln of it).
+    BrokenBondFractionAtPeak,
 }
 
 /// Every quantity, in the order of the error messages.
-pub const QUANTITIES: &[Quantity] = &[Quantity::SigmaCPa, Quantity::YoungsModulusPa, Quantity::EpsAtPeak];
+pub const QUANTITIES: &[Quantity] = &[
+    Quantity::SigmaCPa,
+    Quantity::YoungsModulusPa,
+    Quantity::YoungsModulusInitialPa,
+    Quantity::EpsAtPeak,
+    Quantity::BrokenBondFractionAtPeak,
+];
 
 impl Quantity {
-    /// Its key in `summary.json` (and in the calibration file).
+    /// Its key in the calibration file (for all but the broken-bond fraction, also its key
+    /// in `summary.json`).
     pub fn key(self) -> &'static str {
         match self {
             Quantity::SigmaCPa => "sigma_c_pa",
             Quantity::YoungsModulusPa => "youngs_modulus_pa",
+            Quantity::YoungsModulusInitialPa => "youngs_modulus_initial_pa",
             Quantity::EpsAtPeak => "eps_at_peak",
+            Quantity::BrokenBondFractionAtPeak => "broken_bond_fraction_at_peak",
         }
     }
 
@@ -97,28 +118,60 @@ impl Quantity {
         match self {
             Quantity::SigmaCPa => "sigma_c",
             Quantity::YoungsModulusPa => "E",
+            Quantity::YoungsModulusInitialPa => "E_0",
             Quantity::EpsAtPeak => "eps_peak",
+            Quantity::BrokenBondFractionAtPeak => "broken_at_peak",
         }
     }
 
     /// The units a target may be given in, with their factor to SI (Pa or -).
     pub fn units(self) -> &'static [(&'static str, f64)] {
         match self {
-            Quantity::SigmaCPa | Quantity::YoungsModulusPa => &[("Pa", 1.0), ("kPa", 1e3), ("MPa", 1e6), ("GPa", 1e9)],
-            Quantity::EpsAtPeak => &[("-", 1.0), ("%", 1e-2)],
+            Quantity::SigmaCPa | Quantity::YoungsModulusPa | Quantity::YoungsModulusInitialPa => {
+                &[("Pa", 1.0), ("kPa", 1e3), ("MPa", 1e6), ("GPa", 1e9)]
+            }
+            Quantity::EpsAtPeak | Quantity::BrokenBondFractionAtPeak => &[("-", 1.0), ("%", 1e-2)],
         }
     }
 
-    /// Its value in a run's summary (SI units); None where the run has none (E without
-    /// a fit band) or a value that is not positive (the surrogate fits ln of it).
-    pub fn of(self, s: &Summary) -> Option<f64> {
+    /// Its value in a finished run (SI units); None where the run has none (E without a
+    /// fit band, no bond broken by the peak) or a value that is not positive (the
+    /// surrogate fits ln of it).
+    pub fn of(self, r: &RunResult) -> Option<f64> {
+        let s = &r.summary;
         let v = match self {
             Quantity::SigmaCPa => Some(s.sigma_c_pa),
             Quantity::YoungsModulusPa => s.youngs_modulus_pa,
+            Quantity::YoungsModulusInitialPa => s.e_forms.initial.slope_pa,
             Quantity::EpsAtPeak => Some(s.eps_at_peak),
+            Quantity::BrokenBondFractionAtPeak => broken_fraction_at_peak(r),
         };
         v.filter(|v| v.is_finite() && *v > 0.0)
     }
+}
+
+/// (broken at the peak record - broken before loading) / bonds formed, the peak being
+/// that of the summary's stress source (the record [`crate::measure::curve_properties`]
+/// finds, as for sigma_c). None without bonds or records.
+fn broken_fraction_at_peak(r: &RunResult) -> Option<f64> {
+    let s = &r.summary;
+    if s.n_bonds_formed == 0 {
+        return None;
+    }
+    let eps: Vec<f64> = r.records.iter().map(|x| x.eps_yy).collect();
+    let sigma: Vec<f64> = r
+        .records
+        .iter()
+        .map(|x| match s.stress_source {
+            StressSource::Contacts => x.sigma_yy_contacts_pa,
+            StressSource::Wall => x.sigma_yy_wall_pa,
+        })
+        .collect();
+    let peak = crate::measure::curve_properties(&eps, &sigma)?.peak_index;
+    let at = &r.records[peak];
+    let before = s.broken_before_loading_tension + s.broken_before_loading_shear;
+    let broken = (at.broken_tension + at.broken_shear).saturating_sub(before);
+    Some(broken as f64 / s.n_bonds_formed as f64)
 }
 
 /// One target: a quantity, its measured value and unit, and the relative tolerance.
@@ -434,6 +487,13 @@ impl CalibSpec {
                     format!("a relative tolerance in (0, {MAX_TOLERANCE}]"),
                 ));
             }
+            if t.quantity == Quantity::BrokenBondFractionAtPeak && t.si_value() * (1.0 - t.tolerance) >= 1.0 {
+                return Err(v(
+                    key("value"),
+                    format!("{} {}", t.value, t.unit),
+                    "a fraction of the bonds below 1 (100 %)".to_string(),
+                ));
+            }
             if t.quantity == Quantity::EpsAtPeak && t.si_value() * (1.0 - t.tolerance) >= eps_max {
                 return Err(v(
                     key("value"),
@@ -581,12 +641,13 @@ max = 0.07
             (b.replace("budget_runs = 40", "budget_runs = 40\nbudget = 3"), "calibration key `budget`: unknown field `budget`, expected one of `version`, `name`"),
             (b.replace("unit = \"MPa\"", "unit = \"psi\""), "calibration key `target[0].unit` = \"psi\" is not allowed: a unit of sigma_c_pa: \"Pa\", \"kPa\", \"MPa\", \"GPa\""),
             (b.replace("value = 100.0", "value = -5.0"), "calibration key `target[0].value` = -5 is not allowed: a number > 0 (sigma_c_pa is positive)"),
-            (b.replace("quantity = \"sigma_c_pa\"", "quantity = \"strength\""), "calibration key `target[0].quantity`: unknown variant `strength`, expected one of `sigma_c_pa`, `youngs_modulus_pa`, `eps_at_peak`"),
+            (b.replace("quantity = \"sigma_c_pa\"", "quantity = \"strength\""), "calibration key `target[0].quantity`: unknown variant `strength`, expected one of `sigma_c_pa`, `youngs_modulus_pa`, `youngs_modulus_initial_pa`, `eps_at_peak`, `broken_bond_fraction_at_peak`"),
             (b.replace("max = 0.07", "max = 0.005"), "calibration key `parameter[0].max` = 0.005 is not allowed: a finite number above min = 0.01"),
             (b.replace("min = 0.01", "min = 0.0\nscale = \"log\""), "calibration key `parameter[0].min` = 0 is not allowed: a number > 0 with scale = \"log\""),
             (b.replace("contact.d_crit_over_r_max", "contact.d_crit"), "calibration key `parameter[0].key` = contact.d_crit is not allowed: a deck key holding a real number"),
             (b.replace("budget_runs = 40", "budget_runs = 4"), "calibration key `budget_runs` = 4 is not allowed: 10..=100000 (at least the first batch: 5 points x 2 realizations)"),
             (b.replace("value = 100.0\nunit = \"MPa\"", "value = 12.0\nunit = \"%\"").replace("sigma_c_pa", "eps_at_peak"), "calibration key `target[0].value` = 12 % is not allowed: a strain at the peak below the compression's end, loading.eps_max = 0.1"),
+            (b.replace("value = 100.0\nunit = \"MPa\"", "value = 120.0\nunit = \"%\"").replace("sigma_c_pa", "broken_bond_fraction_at_peak"), "calibration key `target[0].value` = 120 % is not allowed: a fraction of the bonds below 1 (100 %)"),
             (b.replace("min = 0.01", "min = -0.5"), "the deck at d_crit = -0.5: deck key `contact.d_crit_over_r_max` = -0.5 is out of range"),
             (b.replace("[[parameter]]", "[fixed]\ncontact.d_crit_over_r_max = 0.02\n[[parameter]]"), "calibration key `parameter[0].key` = contact.d_crit_over_r_max is not allowed: a key that [fixed] does not also set"),
         ];

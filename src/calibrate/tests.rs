@@ -170,3 +170,29 @@ fn a_killed_calibration_resumes_to_the_same_answer() {
     assert_eq!(resumed.batches, full.batches);
     assert_eq!(resumed.answer, full.answer);
 }
+
+/// The quantities of a real run (the `small` preset to eps = 0.02): each is the summary's
+/// value it names, and the broken-bond fraction at the peak equals the count of breaks.csv
+/// up to the peak's step over the bonds formed (an independent count: the break log,
+/// not the records' counters).
+#[test]
+fn quantities_of_a_run_are_its_summary_and_its_break_log() {
+    use super::spec::{Quantity, QUANTITIES};
+    use crate::protocol::uniaxial::{run, Quiet, RunOptions};
+    let small = crate::deck::presets::preset("small").expect("the small preset");
+    let deck = crate::deck::Deck::from_toml_with_overrides(small, &["loading.eps_max=0.02".into()]).unwrap();
+    let r = run(&deck, &RunOptions::default(), &mut Quiet).expect("the small preset runs");
+    let s = &r.summary;
+    assert_eq!(Quantity::SigmaCPa.of(&r), Some(s.sigma_c_pa));
+    assert_eq!(Quantity::YoungsModulusPa.of(&r), s.youngs_modulus_pa);
+    assert_eq!(Quantity::YoungsModulusInitialPa.of(&r), s.e_forms.initial.slope_pa);
+    assert_eq!(Quantity::EpsAtPeak.of(&r), Some(s.eps_at_peak));
+    let peak = r.records.iter().position(|x| x.eps_yy == s.eps_at_peak).expect("the peak record");
+    let step = r.records[peak].step;
+    let start = r.records[0].step;
+    let broken = r.breaks.iter().filter(|b| b.step > start && b.step <= step).count();
+    assert!(broken > 0, "the small preset breaks bonds by its peak");
+    let f = Quantity::BrokenBondFractionAtPeak.of(&r).expect("bonds broke by the peak");
+    assert_eq!(f, broken as f64 / s.n_bonds_formed as f64);
+    assert_eq!(QUANTITIES.len(), 5);
+}

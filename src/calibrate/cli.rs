@@ -22,7 +22,7 @@ pub const EXIT_NOT_MET: i32 = 4;
 #[derive(Args, Debug)]
 pub struct CalibrateArgs {
     /// A calibration file (docs/calibrate/README.md), or `example`: the embedded example
-    /// (sigma_c = 250 MPa and E = 13 GPa on 1000-particle samples, d_crit and k_t free).
+    /// (sigma_c = 200 MPa and E = 13 GPa on 1000-particle samples, d_crit and k_t free).
     pub calib: String,
     /// Output folder (default out/calibrate/NAME). A folder holding the same calibration
     /// is resumed: its finished runs are read back, not run again.

@@ -9,9 +9,14 @@
 //! * m - 2 points (m - 1 when m = 2 and c is measured already) drawn uniformly in the cube
 //!   c +- r_k, clamped to the box, r_k = max(0.25 * 0.5^(k - 1), 0.02): the neighbourhood
 //!   shrinks as the batches close in;
-//! * for m >= 2, the candidate of [`UNCERTAIN_CANDIDATES`] (a Latin hypercube) where the
-//!   surrogates' summed standard error of the fitted ln y is largest: the point that
-//!   teaches the surrogate most.
+//! * for m >= 2, the candidate where the surrogates' summed standard error of the fitted
+//!   ln y is largest: the point that teaches the surrogate most where it matters. The
+//!   candidates are the predicted family (the grid points whose predictions meet every
+//!   target, thinned to at most [`UNCERTAIN_CANDIDATES`] evenly), so the batch learns
+//!   along the answer; where the family is empty, a Latin hypercube of
+//!   [`UNCERTAIN_CANDIDATES`] points over the whole box. (Over the whole box the largest
+//!   error of a quadratic is at a corner, far from any answer: in the first example run,
+//!   2026-12-23, one run in four went there.)
 //!
 //! ChaCha8 seeded with seed + k: the same batch for the same history.
 
@@ -34,12 +39,14 @@ pub fn radius(k: usize) -> f64 {
 }
 
 /// Batch `k` (>= 1) of `m` points around `center`; `measured` are the points run so far;
-/// `uncertainty(u)` is the surrogates' summed standard error at u.
+/// `family` the predicted family (may be empty); `uncertainty(u)` is the surrogates'
+/// summed standard error at u.
 pub fn next_batch(
     k: usize,
     m: usize,
     center: &[f64],
     measured: &[Vec<f64>],
+    family: &[Vec<f64>],
     uncertainty: &dyn Fn(&[f64]) -> f64,
     seed: u64,
 ) -> Vec<Vec<f64>> {
@@ -52,9 +59,15 @@ pub fn next_batch(
         out.push(center.to_vec());
     }
     let uncertain = if m >= 2 {
-        latin_hypercube(UNCERTAIN_CANDIDATES, d, seed.wrapping_add(1000 + k as u64))
+        let candidates = if family.is_empty() {
+            latin_hypercube(UNCERTAIN_CANDIDATES, d, seed.wrapping_add(1000 + k as u64))
+        } else {
+            let step = family.len().div_ceil(UNCERTAIN_CANDIDATES);
+            family.iter().step_by(step).cloned().collect()
+        };
+        candidates
             .into_iter()
-            .filter(|u| is_new(u, &[]))
+            .filter(|u| is_new(u, &out))
             .max_by(|a, b| uncertainty(a).total_cmp(&uncertainty(b)))
     } else {
         None
@@ -80,14 +93,14 @@ mod tests {
     #[test]
     fn batch_around_the_prediction_and_where_uncertain() {
         let c = [0.4, 0.6];
-        let b = next_batch(2, 5, &c, &[], &|u| u[0] + u[1], 1);
+        let b = next_batch(2, 5, &c, &[], &[], &|u| u[0] + u[1], 1);
         assert_eq!(b.len(), 5);
         assert_eq!(b[0], c.to_vec());
         for p in &b[1..4] {
             assert!(p.iter().zip(&c).all(|(x, y)| (x - y).abs() <= radius(2) + 1e-15), "{p:?}");
         }
         assert!(b[4][0] + b[4][1] > 1.8, "{:?}", b[4]);
-        assert_eq!(b, next_batch(2, 5, &c, &[], &|u| u[0] + u[1], 1));
+        assert_eq!(b, next_batch(2, 5, &c, &[], &[], &|u| u[0] + u[1], 1));
         assert_eq!((radius(1), radius(3), radius(9)), (0.25, 0.0625, MIN_RADIUS));
     }
 
@@ -95,8 +108,25 @@ mod tests {
     #[test]
     fn a_measured_centre_is_not_repeated() {
         let c = [0.5, 0.5];
-        let b = next_batch(1, 3, &c, &[c.to_vec()], &|_| 0.0, 1);
+        let b = next_batch(1, 3, &c, &[c.to_vec()], &[], &|_| 0.0, 1);
         assert_eq!(b.len(), 3);
         assert!(b.iter().all(|p| dist2(p, &c).sqrt() > SAME_POINT), "{b:?}");
+    }
+
+    /// With a predicted family, the uncertain point is the family's most uncertain member
+    /// (here the family is the diagonal u0 = u1 and uncertainty grows with u0: the point
+    /// is the diagonal's far end, not the box's corner (1, 0)).
+    #[test]
+    fn the_uncertain_point_lies_on_the_family() {
+        let family: Vec<Vec<f64>> = (0..=1000).map(|i| vec![i as f64 / 1000.0; 2]).collect();
+        let unc = |u: &[f64]| u[0] + 2.0 * (u[0] - u[1]).abs();
+        let b = next_batch(1, 3, &[0.5, 0.5], &[], &family, &unc, 1);
+        let last = b.last().unwrap();
+        assert_eq!(last[0], last[1], "{b:?}");
+        assert!(last[0] > 0.99, "{b:?}");
+        // Without a family: the box's most uncertain corner region.
+        let b = next_batch(1, 3, &[0.5, 0.5], &[], &[], &unc, 1);
+        let last = b.last().unwrap();
+        assert!(last[0] - last[1] > 0.8, "{b:?}");
     }
 }

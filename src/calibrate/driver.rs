@@ -277,10 +277,11 @@ pub fn calibrate(
                 let measured: Vec<Vec<f64>> = all.iter().map(|p| p.u.clone()).collect();
                 let unc = |u: &[f64]| surrogates.iter().flatten().map(|s| s.predict(u).ln_se_mean).sum::<f64>();
                 (
-                    next_batch(k, spec.batch_points(), &inv.recommended_u, &measured, &unc, spec.seed),
+                    next_batch(k, spec.batch_points(), &inv.recommended_u, &measured, &inv.family, &unc, spec.seed),
                     format!(
-                        "around the recommended point (half-width {}) and where least certain",
-                        super::design::radius(k)
+                        "around the recommended point (half-width {}) and where least certain {}",
+                        super::design::radius(k),
+                        if inv.family.is_empty() { "in the box" } else { "on the predicted family" }
                     ),
                 )
             }

@@ -64,7 +64,7 @@ pub fn report_md(cal: &Calibration) -> String {
     let _ = writeln!(s, "## The answer\n");
     let _ = writeln!(s, "| parameter | value | bounds | scale |\n|---|---|---|---|");
     for (p, x) in cal.parameters.iter().zip(&a.point.x) {
-        let _ = writeln!(s, "| {} (`{}`) | {:.5} | [{}, {}] | {:?} |", p.name, p.key, x, p.min, p.max, p.scale);
+        let _ = writeln!(s, "| {} (`{}`) | {:.5} | [{}, {}] | {} |", p.name, p.key, x, p.min, p.max, p.scale.name());
     }
     let _ = writeln!(
         s,
@@ -121,11 +121,19 @@ pub fn report_md(cal: &Calibration) -> String {
             }
         }
         if let Some(inv) = &last.inversion {
+            let x = last.recommended_x.clone().unwrap_or_default();
+            let at: Vec<String> = cal.parameters.iter().zip(&x).map(|(p, v)| format!("{} = {v:.5}", p.name)).collect();
+            let misfits: Vec<String> = cal
+                .targets
+                .iter()
+                .zip(&inv.recommended_misfits)
+                .map(|(t, m)| format!("{} {:+.2} %", t.quantity.symbol(), 100.0 * m))
+                .collect();
             let _ = writeln!(
                 s,
-                "\nThe last inversion: recommended point {:?} (deck values), predicted misfits {:?}; rule: {}.",
-                last.recommended_x.clone().unwrap_or_default(),
-                inv.recommended_misfits.iter().map(|m| format!("{:+.2} %", 100.0 * m)).collect::<Vec<_>>(),
+                "\nThe last inversion: recommended point {}, predicted misfits {}; rule: {}.",
+                at.join(", "),
+                misfits.join(", "),
                 inv.rule
             );
         }

@@ -218,6 +218,16 @@ pub enum Scale {
     Log,
 }
 
+impl Scale {
+    /// Its name in the calibration file ("linear", "log").
+    pub fn name(self) -> &'static str {
+        match self {
+            Scale::Linear => "linear",
+            Scale::Log => "log",
+        }
+    }
+}
+
 /// One free parameter: a real deck key and its bounds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

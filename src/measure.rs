@@ -183,6 +183,29 @@ pub fn curve_properties(eps: &[Real], sigma: &[Real]) -> Option<CurveProperties>
     })
 }
 
+/// The stress of a curve at strain `at` (Pa): linear interpolation between the two
+/// records that bracket it, sigma = sigma_i + (sigma_{i+1} - sigma_i) (at - eps_i) /
+/// (eps_{i+1} - eps_i), over strains that do not decrease; at or beyond the last record,
+/// the last record's stress (a curve that ended before `at`: its sample failed and the
+/// test stopped, or it reached its end). None for an empty curve, a non-finite `at`, or
+/// `at` before the first record.
+pub fn stress_at_strain(eps: &[Real], sigma: &[Real], at: Real) -> Option<Real> {
+    let n = eps.len().min(sigma.len());
+    if n == 0 || !at.is_finite() || at < eps[0] {
+        return None;
+    }
+    if at >= eps[n - 1] {
+        return Some(sigma[n - 1]);
+    }
+    // The first record at or past `at` (strains do not decrease, so this is the bracket).
+    let j = eps[..n].partition_point(|&e| e < at);
+    if eps[j] == at || j == 0 {
+        return Some(sigma[j]);
+    }
+    let (e0, e1, s0, s1) = (eps[j - 1], eps[j], sigma[j - 1], sigma[j]);
+    Some(s0 + (s1 - s0) * (at - e0) / (e1 - e0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -270,5 +293,20 @@ mod tests {
         let p = curve_properties(&[0.0, 1e-3], &[0.0, 1.0]).unwrap();
         assert_eq!(p.youngs_modulus_pa, None);
         assert!(least_squares(&[1.0, 1.0], &[1.0, 2.0]).is_none());
+    }
+
+    /// Interpolation on a known line, the ends, a repeated strain and refusals.
+    #[test]
+    fn stress_at_strain_interpolates_and_holds_the_last_value() {
+        let eps = [0.0, 0.001, 0.002, 0.002, 0.004];
+        let sigma = [0.0, 10.0, 20.0, 25.0, 5.0];
+        assert_eq!(stress_at_strain(&eps, &sigma, 0.0005), Some(5.0));
+        assert_eq!(stress_at_strain(&eps, &sigma, 0.001), Some(10.0));
+        assert_eq!(stress_at_strain(&eps, &sigma, 0.002), Some(20.0));
+        assert_eq!(stress_at_strain(&eps, &sigma, 0.003), Some(15.0));
+        assert_eq!(stress_at_strain(&eps, &sigma, 0.01), Some(5.0));
+        assert_eq!(stress_at_strain(&eps, &sigma, -0.001), None);
+        assert_eq!(stress_at_strain(&[], &[], 0.001), None);
+        assert_eq!(stress_at_strain(&eps, &sigma, f64::NAN), None);
     }
 }

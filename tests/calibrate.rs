@@ -71,7 +71,7 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 
 #[test]
 fn twin_experiment_recovers_parameters_meeting_the_targets() {
-    let eval = StudyEvaluator { backend: StudyBackend::Cpu { threads: 2 } };
+    let eval = StudyEvaluator { backend: StudyBackend::Cpu { threads: 2 }, strains: Vec::new() };
     // The truth: its runs through the same evaluator.
     let probe = CalibSpec::from_toml(&spec_text(1e8, 1e10), "twin", None).unwrap();
     let fixed = probe.fixed_table().unwrap();

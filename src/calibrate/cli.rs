@@ -70,7 +70,7 @@ pub fn evaluator_for(
     } else {
         StudyBackend::Cpu { threads }
     };
-    Ok(StudyEvaluator { backend })
+    Ok(StudyEvaluator { backend, strains: spec.strains() })
 }
 
 /// Runs (or resumes) `spec` into `dir` on `eval`: the folder, the loop, calibration.json,

@@ -51,6 +51,8 @@ pub enum Status {
 pub struct TargetStat {
     /// The quantity.
     pub quantity: Quantity,
+    /// The target's key among the runs' values ([`Target::key`]).
+    pub key: String,
     /// Mean over the realizations that have it (SI units).
     pub mean: f64,
     /// Sample standard deviation over them (SI units; 0 with one).
@@ -181,13 +183,13 @@ fn stats_of(targets: &[Target], recs: &[&RunRecord]) -> Vec<TargetStat> {
     targets
         .iter()
         .map(|t| {
-            let key = t.quantity.key();
-            let v: Vec<f64> = recs.iter().filter_map(|r| r.values.get(key).copied()).collect();
+            let key = t.key();
+            let v: Vec<f64> = recs.iter().filter_map(|r| r.values.get(&key).copied()).collect();
             let n = v.len();
             let mean = if n == 0 { f64::NAN } else { v.iter().sum::<f64>() / n as f64 };
             let sd =
                 if n < 2 { 0.0 } else { (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt() };
-            TargetStat { quantity: t.quantity, mean, sd, n, misfit: t.misfit(mean) }
+            TargetStat { quantity: t.quantity, key, mean, sd, n, misfit: t.misfit(mean) }
         })
         .collect()
 }
@@ -220,7 +222,8 @@ fn pct(x: f64) -> String {
 
 fn describe(spec: &CalibSpec, p: &PointResult) -> String {
     let at: Vec<String> = spec.parameters.iter().zip(&p.x).map(|(q, x)| format!("{} = {:.4}", q.name, x)).collect();
-    let mis: Vec<String> = p.stats.iter().map(|s| format!("{} {}", s.quantity.symbol(), pct(s.misfit))).collect();
+    let mis: Vec<String> =
+        spec.targets.iter().zip(&p.stats).map(|(t, s)| format!("{} {}", t.label(), pct(s.misfit))).collect();
     format!("{} (batch {}, point {}; misfits {})", at.join(", "), p.batch, p.point, mis.join(", "))
 }
 
@@ -339,8 +342,8 @@ pub fn calibrate(
                                 .targets
                                 .iter()
                                 .map(|t| {
-                                    let val = rec.values.get(t.quantity.key()).copied().unwrap_or(f64::NAN);
-                                    format!("{} = {:.4e}", t.quantity.symbol(), val)
+                                    let val = rec.values.get(&t.key()).copied().unwrap_or(f64::NAN);
+                                    format!("{} = {:.4e}", t.label(), val)
                                 })
                                 .collect();
                             format!("{}: {}, {:.1} s", run.id, v.join(", "), wall)
@@ -430,7 +433,10 @@ pub fn calibrate(
                 inv.recommended_misfits.iter().map(|m| pct(*m)).collect::<Vec<_>>().join(", ")
             ));
         }
-        let out_of_reach = inversion.as_ref().is_some_and(|i| !i.reachable && i.outside_interval.iter().any(|o| *o));
+        // A measured curve is minimised, not reached: its points rarely all fit, and the
+        // batches go on closing in on the surrogates' best point until the budget is spent.
+        let out_of_reach = !spec.has_curve()
+            && inversion.as_ref().is_some_and(|i| !i.reachable && i.outside_interval.iter().any(|o| *o));
         streak = if out_of_reach { streak + 1 } else { 0 };
         cal.batches.push(BatchRecord {
             index: k,
@@ -480,7 +486,7 @@ pub fn calibrate(
                 .zip(&inv.best_misfits)
                 .zip(&inv.outside_interval)
                 .filter(|((t, m), o)| **o && m.abs() > t.tolerance)
-                .map(|((t, m), _)| format!("{} ({} at best)", t.quantity.symbol(), pct(*m)))
+                .map(|((t, m), _)| format!("{} ({} at best)", t.label(), pct(*m)))
                 .collect();
             format!(
                 "NOT met: the targets are out of reach within the bounds: the surrogates' best point misses {} beyond \

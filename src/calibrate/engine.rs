@@ -5,7 +5,7 @@
 //! CUDA runner); the tests also use synthetic evaluators (a known law, no engine).
 
 use super::error::CalibError;
-use super::spec::QUANTITIES;
+use super::spec::{scalar_quantities, Quantity, Target};
 use crate::deck::Deck;
 use crate::output::csv::{breaks_csv, stress_strain_csv};
 use crate::protocol::uniaxial::{RunError, RunResult};
@@ -58,13 +58,24 @@ pub trait Evaluator: Sync {
 pub struct StudyEvaluator {
     /// CPU (threads) or CUDA (devices).
     pub backend: StudyBackend,
+    /// The strains at which each run reports its stress (the calibration's
+    /// `stress_at_strain_pa` targets; empty without them).
+    pub strains: Vec<f64>,
 }
 
-/// The outcome of a finished run: its quantities and the files `bdem run` writes
-/// (deck.toml, summary.json, stress_strain.csv, breaks.csv).
-pub fn outcome_of(r: &RunResult, wall: Duration) -> Outcome {
+/// The outcome of a finished run: its quantities (every scalar one, and the stress at
+/// each of `strains`) and the files `bdem run` writes (deck.toml, summary.json,
+/// stress_strain.csv, breaks.csv).
+pub fn outcome_of(r: &RunResult, wall: Duration, strains: &[f64]) -> Outcome {
     let s = &r.summary;
-    let values = QUANTITIES.iter().filter_map(|q| q.of(r).map(|v| (q.key().to_string(), v))).collect();
+    let mut values: BTreeMap<String, f64> =
+        scalar_quantities().filter_map(|q| q.of(r, None).map(|v| (q.key().to_string(), v))).collect();
+    for &e in strains {
+        let t = Target { strain: Some(e), ..Target::scalar(Quantity::StressAtStrainPa, 1.0, "Pa", 0.05) };
+        if let Some(v) = Quantity::StressAtStrainPa.of(r, Some(e)) {
+            values.insert(t.key(), v);
+        }
+    }
     let mut summary = serde_json::to_string_pretty(s).expect("a summary serialises");
     summary.push('\n');
     Outcome {
@@ -110,7 +121,7 @@ impl Evaluator for StudyEvaluator {
                 }
                 other => other,
             };
-            on_done(&runs[job.index], res.map(|r| outcome_of(&r, wall)).map_err(|e| e.to_string()));
+            on_done(&runs[job.index], res.map(|r| outcome_of(&r, wall, &self.strains)).map_err(|e| e.to_string()));
         };
         run_jobs(&jobs, &self.backend, &done, &|_| {})?;
         Ok(())

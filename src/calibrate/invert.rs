@@ -168,7 +168,7 @@ mod tests {
     use crate::calibrate::spec::Quantity;
 
     fn target(q: Quantity, v: f64, tol: f64) -> Target {
-        Target { quantity: q, value: v, unit: q.units()[0].0.into(), tolerance: tol }
+        Target::scalar(q, v, q.units()[0].0, tol)
     }
 
     fn exact(v: f64) -> Predicted {

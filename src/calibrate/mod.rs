@@ -3,6 +3,9 @@
 //!
 //! * [`spec`]: the calibration file (targets, free parameters, fixed keys, realizations,
 //!   budget, backend), the embedded example, the deck of a point;
+//! * [`quantity`]: what a target may name (summary.json's scalars, the broken-bond
+//!   fraction at the peak, the stress at a strain);
+//! * [`curve`]: a measured curve as the target, reduced to stresses at strains;
 //! * [`lhs`]: the first batch, a seeded maximin Latin hypercube;
 //! * [`surrogate`]: per target, least squares of ln(quantity) in the unit coordinates
 //!   (the study's OLS), with residual standard error and prediction interval;
@@ -18,12 +21,14 @@
 //! docs/calibrate/README.md explains the method and its limits.
 
 pub mod cli;
+pub mod curve;
 pub mod design;
 pub mod driver;
 pub mod engine;
 pub mod error;
 pub mod invert;
 pub mod lhs;
+pub mod quantity;
 pub mod report;
 pub mod spec;
 pub mod store;

@@ -5,12 +5,22 @@
 //! `figures/family.png` (the family of the last inversion in the first two free
 //! parameters, the measured points and the answer).
 
-use super::driver::{Calibration, PointResult, Status};
+use super::driver::{Answer, Calibration, PointResult, Status, TargetStat};
 use super::error::CalibError;
+use super::spec::Target;
 use super::store::CalibStore;
 use crate::output::plot::{render, Figure, Line, Marker, Series};
 use crate::study::regression::realizations_for_precision;
 use std::fmt::Write;
+
+/// A target's name in the tables: its key, or for a stress at a strain its label.
+fn name_of(t: &Target) -> String {
+    if t.strain.is_some() {
+        t.label()
+    } else {
+        t.key()
+    }
+}
 
 /// Size of the figures (px).
 pub const FIGURE_SIZE: (u32, u32) = (900, 640);
@@ -76,7 +86,7 @@ pub fn report_md(cal: &Calibration) -> String {
         let _ = writeln!(
             s,
             "| {} | {} {} | {:.1} % | {} | {} | {} | {:+.2} % | {} | {} |",
-            t.quantity.key(),
+            name_of(t),
             t.value,
             t.unit,
             100.0 * t.tolerance,
@@ -86,6 +96,15 @@ pub fn report_md(cal: &Calibration) -> String {
             100.0 * st.misfit,
             if st.misfit.abs() <= t.tolerance { "yes" } else { "no" },
             needed(st.sd / st.mean, t.tolerance)
+        );
+    }
+    if let Some(file) = cal.targets.iter().find_map(|t| t.curve.as_ref()) {
+        let k = cal.targets.iter().filter(|t| t.curve.is_some()).count();
+        let _ = writeln!(
+            s,
+            "\nThe sigma(eps) rows are the measured curve `{file}` read at {k} points (where it first reaches 1/{k}, \
+             2/{k}, ... of its peak; the last is the peak): the point meets the curve when its mean stress at each \
+             of them is within the tolerance. `figures/curve.png` draws them with the answer's runs."
         );
     }
     let _ = writeln!(s, "\nRuns of the point: {}.\n", a.point.runs.join(", "));
@@ -107,7 +126,7 @@ pub fn report_md(cal: &Calibration) -> String {
                     let _ = writeln!(
                         s,
                         "| {} | {err} | {:?} | {} | {:.4} | {:.4} |",
-                        t.quantity.key(),
+                        name_of(t),
                         sg.form,
                         sg.fit.n,
                         sg.residual_se_ln,
@@ -116,7 +135,7 @@ pub fn report_md(cal: &Calibration) -> String {
                 }
                 None => {
                     let why = last.fit_errors[k].clone().unwrap_or_default();
-                    let _ = writeln!(s, "| {} | {err} | not fitted: {why} | | | |", t.quantity.key());
+                    let _ = writeln!(s, "| {} | {err} | not fitted: {why} | | | |", name_of(t));
                 }
             }
         }
@@ -127,7 +146,7 @@ pub fn report_md(cal: &Calibration) -> String {
                 .targets
                 .iter()
                 .zip(&inv.recommended_misfits)
-                .map(|(t, m)| format!("{} {:+.2} %", t.quantity.symbol(), 100.0 * m))
+                .map(|(t, m)| format!("{} {:+.2} %", t.label(), 100.0 * m))
                 .collect();
             let _ = writeln!(
                 s,
@@ -275,6 +294,72 @@ pub fn write_report(store: &CalibStore, cal: &Calibration) -> Result<Vec<String>
         if let Err(e) = render(&fig, &dir.join("family.png"), FIGURE_SIZE.0, FIGURE_SIZE.1) {
             notes.push(format!("figures/family.png: {e}"));
         }
+        if cal.targets.iter().any(|t| t.strain.is_some()) {
+            if let Err(e) = curve_figure(store, cal, a, &dir.join("curve.png")) {
+                notes.push(format!("figures/curve.png: {e}"));
+            }
+        }
     }
     Ok(notes)
+}
+
+/// `figures/curve.png`: the stress-at-strain targets (the measured curve's points) and
+/// the answer's runs: each realization's curve (the stress source the runs read sigma_c
+/// from) and their mean at the targets' strains.
+fn curve_figure(store: &CalibStore, cal: &Calibration, a: &Answer, path: &std::path::Path) -> Result<(), String> {
+    let points: Vec<(&Target, &TargetStat)> =
+        cal.targets.iter().zip(&a.point.stats).filter(|(t, _)| t.strain.is_some()).collect();
+    let unit = points[0].0.unit.clone();
+    let f = points[0].0.si_value() / points[0].0.value;
+    let eps_max = points.iter().map(|(t, _)| t.strain.unwrap_or(0.0)).fold(0.0, f64::max);
+    let mut curves: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
+    for id in &a.point.runs {
+        let rows = crate::output::csv::read_stress_strain(&store.run_dir(id)).map_err(|e| e.to_string())?;
+        let summary = std::fs::read_to_string(store.run_dir(id).join("summary.json")).map_err(|e| e.to_string())?;
+        let wall = serde_json::from_str::<serde_json::Value>(&summary)
+            .map_err(|e| e.to_string())?
+            .get("stress_source")
+            .is_some_and(|v| v == "wall");
+        let keep: Vec<_> = rows.iter().filter(|r| r.eps_yy <= 1.5 * eps_max).collect();
+        curves.push((
+            keep.iter().map(|r| 100.0 * r.eps_yy).collect(),
+            keep.iter().map(|r| if wall { r.sigma_yy_wall_pa } else { r.sigma_yy_contacts_pa } / f).collect(),
+        ));
+    }
+    let series: Vec<Series> = curves
+        .iter()
+        .enumerate()
+        .map(|(k, (x, y))| Series {
+            label: if k == 0 { "the answer's realizations".into() } else { String::new() },
+            x,
+            y,
+            width: 1,
+            color: (150, 150, 150),
+        })
+        .collect();
+    let mut markers: Vec<Marker> = Vec::new();
+    for (k, (t, st)) in points.iter().enumerate() {
+        let x = 100.0 * t.strain.unwrap_or(f64::NAN);
+        markers.push(Marker {
+            label: if k == 0 { "measured curve (target points)".into() } else { String::new() },
+            x,
+            y: t.value,
+            color: (40, 40, 200),
+        });
+        markers.push(Marker {
+            label: if k == 0 { "mean of the answer's runs".into() } else { String::new() },
+            x,
+            y: st.mean / f,
+            color: (220, 40, 40),
+        });
+    }
+    let fig = Figure {
+        title: format!("{}: the measured curve and the answer", cal.name),
+        x_label: "strain (%)".into(),
+        y_label: format!("stress ({unit})"),
+        series,
+        markers,
+        ..Figure::default()
+    };
+    render(&fig, path, FIGURE_SIZE.0, FIGURE_SIZE.1).map_err(|e| e.to_string())
 }

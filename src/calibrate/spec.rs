@@ -42,8 +42,8 @@
 use super::error::CalibError;
 use crate::backend::BackendChoice;
 use crate::deck::{apply_override, Deck};
-use crate::deck::StressSource;
-use crate::protocol::uniaxial::RunResult;
+pub use super::quantity::{scalar_quantities, Quantity, QUANTITIES};
+use super::curve::TargetCurve;
 use crate::study::spec::{merge, table_get, Base};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -67,113 +67,6 @@ pub const MAX_BUDGET: usize = 100_000;
 /// Largest relative tolerance of a target (a tolerance of 50 % is no target).
 pub const MAX_TOLERANCE: f64 = 0.5;
 
-/// A quantity of a run a target may name: a key of `summary.json`, or (the broken-bond
-/// fraction) one read from the run's records at the peak.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Quantity {
-    /// Compressive strength sigma_c (Pa): the peak of the stress-strain curve.
-    SigmaCPa,
-    /// Young's modulus E (Pa): the least-squares slope in the band sigma_c/4 < sigma <
-    /// 3 sigma_c/4 before the peak (docs/model.md); a run without it (too few points in
-    /// the band) does not count.
-    YoungsModulusPa,
-    /// The initial tangent modulus E_0 (Pa): the least-squares slope over the strain
-    /// window [`crate::measure::INITIAL_WINDOW_STRAIN`] from the seating record
-    /// (`summary.json` `e_forms.initial`); unlike E it does not depend on where the band
-    /// before the peak falls, so a late second peak does not move it.
-    YoungsModulusInitialPa,
-    /// Strain at the peak eps_peak (-).
-    EpsAtPeak,
-    /// Fraction of the bonds formed that broke during loading up to the peak (-):
-    /// (broken at the peak record - broken before loading) / bonds formed. A run with no
-    /// bond broken by its peak does not count (the surrogate fits ln of it).
-    BrokenBondFractionAtPeak,
-}
-
-/// Every quantity, in the order of the error messages.
-pub const QUANTITIES: &[Quantity] = &[
-    Quantity::SigmaCPa,
-    Quantity::YoungsModulusPa,
-    Quantity::YoungsModulusInitialPa,
-    Quantity::EpsAtPeak,
-    Quantity::BrokenBondFractionAtPeak,
-];
-
-impl Quantity {
-    /// Its key in the calibration file (for all but the broken-bond fraction, also its key
-    /// in `summary.json`).
-    pub fn key(self) -> &'static str {
-        match self {
-            Quantity::SigmaCPa => "sigma_c_pa",
-            Quantity::YoungsModulusPa => "youngs_modulus_pa",
-            Quantity::YoungsModulusInitialPa => "youngs_modulus_initial_pa",
-            Quantity::EpsAtPeak => "eps_at_peak",
-            Quantity::BrokenBondFractionAtPeak => "broken_bond_fraction_at_peak",
-        }
-    }
-
-    /// Short symbol for tables and figures.
-    pub fn symbol(self) -> &'static str {
-        match self {
-            Quantity::SigmaCPa => "sigma_c",
-            Quantity::YoungsModulusPa => "E",
-            Quantity::YoungsModulusInitialPa => "E_0",
-            Quantity::EpsAtPeak => "eps_peak",
-            Quantity::BrokenBondFractionAtPeak => "broken_at_peak",
-        }
-    }
-
-    /// The units a target may be given in, with their factor to SI (Pa or -).
-    pub fn units(self) -> &'static [(&'static str, f64)] {
-        match self {
-            Quantity::SigmaCPa | Quantity::YoungsModulusPa | Quantity::YoungsModulusInitialPa => {
-                &[("Pa", 1.0), ("kPa", 1e3), ("MPa", 1e6), ("GPa", 1e9)]
-            }
-            Quantity::EpsAtPeak | Quantity::BrokenBondFractionAtPeak => &[("-", 1.0), ("%", 1e-2)],
-        }
-    }
-
-    /// Its value in a finished run (SI units); None where the run has none (E without a
-    /// fit band, no bond broken by the peak) or a value that is not positive (the
-    /// surrogate fits ln of it).
-    pub fn of(self, r: &RunResult) -> Option<f64> {
-        let s = &r.summary;
-        let v = match self {
-            Quantity::SigmaCPa => Some(s.sigma_c_pa),
-            Quantity::YoungsModulusPa => s.youngs_modulus_pa,
-            Quantity::YoungsModulusInitialPa => s.e_forms.initial.slope_pa,
-            Quantity::EpsAtPeak => Some(s.eps_at_peak),
-            Quantity::BrokenBondFractionAtPeak => broken_fraction_at_peak(r),
-        };
-        v.filter(|v| v.is_finite() && *v > 0.0)
-    }
-}
-
-/// (broken at the peak record - broken before loading) / bonds formed, the peak being
-/// that of the summary's stress source (the record [`crate::measure::curve_properties`]
-/// finds, as for sigma_c). None without bonds or records.
-fn broken_fraction_at_peak(r: &RunResult) -> Option<f64> {
-    let s = &r.summary;
-    if s.n_bonds_formed == 0 {
-        return None;
-    }
-    let eps: Vec<f64> = r.records.iter().map(|x| x.eps_yy).collect();
-    let sigma: Vec<f64> = r
-        .records
-        .iter()
-        .map(|x| match s.stress_source {
-            StressSource::Contacts => x.sigma_yy_contacts_pa,
-            StressSource::Wall => x.sigma_yy_wall_pa,
-        })
-        .collect();
-    let peak = crate::measure::curve_properties(&eps, &sigma)?.peak_index;
-    let at = &r.records[peak];
-    let before = s.broken_before_loading_tension + s.broken_before_loading_shear;
-    let broken = (at.broken_tension + at.broken_shear).saturating_sub(before);
-    Some(broken as f64 / s.n_bonds_formed as f64)
-}
-
 /// One target: a quantity, its measured value and unit, and the relative tolerance.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -188,6 +81,13 @@ pub struct Target {
     /// the mean over its realizations m has |m - value| <= tolerance * value.
     #[serde(default = "default_tolerance")]
     pub tolerance: f64,
+    /// The strain (-) of a `stress_at_strain_pa` target (required there, refused for the
+    /// other quantities).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain: Option<f64>,
+    /// The measured curve a target was read from (`[target_curve]`'s file), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curve: Option<String>,
 }
 
 fn default_tolerance() -> f64 {
@@ -195,6 +95,28 @@ fn default_tolerance() -> f64 {
 }
 
 impl Target {
+    /// A target on a scalar quantity (no strain, no curve).
+    pub fn scalar(quantity: Quantity, value: f64, unit: &str, tolerance: f64) -> Target {
+        Target { quantity, value, unit: unit.to_string(), tolerance, strain: None, curve: None }
+    }
+
+    /// Its key among a run's values: the quantity's key, with `@strain` for the stress at
+    /// a strain ("stress_at_strain_pa@0.0125").
+    pub fn key(&self) -> String {
+        match (self.quantity, self.strain) {
+            (Quantity::StressAtStrainPa, Some(e)) => format!("{}@{e:?}", self.quantity.key()),
+            (q, _) => q.key().to_string(),
+        }
+    }
+
+    /// Short label for tables and log lines ("sigma_c", "sigma(eps = 1.25 %)").
+    pub fn label(&self) -> String {
+        match (self.quantity, self.strain) {
+            (Quantity::StressAtStrainPa, Some(e)) => format!("sigma(eps = {:.4} %)", 100.0 * e),
+            (q, _) => q.symbol().to_string(),
+        }
+    }
+
     /// The value in SI units (Pa or -).
     pub fn si_value(&self) -> f64 {
         let f = self.quantity.units().iter().find(|u| u.0 == self.unit).map(|u| u.1).unwrap_or(f64::NAN);
@@ -316,9 +238,14 @@ pub struct CalibSpec {
     /// A partial deck merged over the base: the parameters held fixed.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub fixed: toml::Table,
-    /// The targets (at least one).
+    /// The targets (at least one, or a `[target_curve]`).
     #[serde(default, rename = "target")]
     pub targets: Vec<Target>,
+    /// A measured curve as the target ([`super::curve`]): read when the file is loaded
+    /// and appended to `targets` as stresses at strains; the resolved file holds those
+    /// targets and no longer the table.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_curve: Option<TargetCurve>,
     /// The free parameters (1 ..= 6).
     #[serde(default, rename = "parameter")]
     pub parameters: Vec<Parameter>,
@@ -356,6 +283,22 @@ impl CalibSpec {
                 spec.base.file = Some(d.join(f));
             }
         }
+        if let Some(c) = &mut spec.target_curve {
+            super::curve::resolve_file(c, dir);
+        }
+        if let Some(c) = &spec.target_curve {
+            if spec.targets.iter().any(|t| t.curve.is_some()) {
+                return Err(CalibError::value(
+                    "target_curve",
+                    "(a table)",
+                    "no [target_curve] beside targets read from a curve (a resolved calibration.toml holds the curve's \
+                     targets already)",
+                ));
+            }
+            let eps_max = spec.eps_max()?;
+            let from_curve = c.targets(eps_max)?;
+            spec.targets.extend(from_curve);
+        }
         spec.validate()?;
         Ok(spec)
     }
@@ -371,6 +314,22 @@ impl CalibSpec {
         }
         let text = std::fs::read_to_string(p).map_err(|e| CalibError::io(p, e))?;
         CalibSpec::from_toml(&text, &p.display().to_string(), p.parent())
+    }
+
+    /// The base deck's end of compression, loading.eps_max (with `[fixed]`).
+    pub fn eps_max(&self) -> Result<f64, CalibError> {
+        Ok(table_get(&self.fixed_table()?, "loading.eps_max").and_then(|x| x.as_float()).unwrap_or(f64::NAN))
+    }
+
+    /// Whether a target comes from a measured curve (the calibration then minimises the
+    /// misfit and never stops as "unreachable").
+    pub fn has_curve(&self) -> bool {
+        self.targets.iter().any(|t| t.curve.is_some())
+    }
+
+    /// The strains of the stress-at-strain targets (the values the runs must report).
+    pub fn strains(&self) -> Vec<f64> {
+        self.targets.iter().filter_map(|t| (t.quantity == Quantity::StressAtStrainPa).then_some(t.strain).flatten()).collect()
     }
 
     /// Free parameters d.
@@ -427,6 +386,7 @@ impl CalibSpec {
         let mut s = self.clone();
         s.base = Base { preset: None, file: None, set: Vec::new(), deck: Some(self.fixed_table()?) };
         s.fixed = toml::Table::new();
+        s.target_curve = None;
         Ok(s)
     }
 
@@ -467,12 +427,28 @@ impl CalibSpec {
         let fixed = self.fixed_table()?;
         let eps_max = table_get(&fixed, "loading.eps_max").and_then(|x| x.as_float()).unwrap_or(f64::NAN);
         if self.targets.is_empty() {
-            return Err(v("target", "(none)", "at least one [[target]]"));
+            return Err(v("target", "(none)", "at least one [[target]] or a [target_curve]"));
         }
         for (k, t) in self.targets.iter().enumerate() {
             let key = |f: &str| format!("target[{k}].{f}");
-            if self.targets[..k].iter().any(|o| o.quantity == t.quantity) {
-                return Err(v(key("quantity"), t.quantity.key(), "each quantity in one [[target]] only"));
+            if self.targets[..k].iter().any(|o| o.key() == t.key()) {
+                return Err(v(key("quantity"), t.key(), "each quantity in one [[target]] only (a strain once)"));
+            }
+            match (t.quantity, t.strain) {
+                (Quantity::StressAtStrainPa, None) => {
+                    return Err(v(key("strain"), "(none)", "the strain of the stress, a number in (0, loading.eps_max)"))
+                }
+                (Quantity::StressAtStrainPa, Some(e)) if !(e.is_finite() && e > 0.0 && e < eps_max) => {
+                    return Err(v(
+                        key("strain"),
+                        e.to_string(),
+                        format!("a strain in (0, {eps_max}), loading.eps_max of the base deck"),
+                    ))
+                }
+                (Quantity::StressAtStrainPa, Some(_)) | (_, None) => {}
+                (q, Some(e)) => {
+                    return Err(v(key("strain"), e.to_string(), format!("no strain for {} (only for stress_at_strain_pa)", q.key())))
+                }
             }
             let units = t.quantity.units();
             if !units.iter().any(|u| u.0 == t.unit) {
@@ -651,13 +627,17 @@ max = 0.07
             (b.replace("budget_runs = 40", "budget_runs = 40\nbudget = 3"), "calibration key `budget`: unknown field `budget`, expected one of `version`, `name`"),
             (b.replace("unit = \"MPa\"", "unit = \"psi\""), "calibration key `target[0].unit` = \"psi\" is not allowed: a unit of sigma_c_pa: \"Pa\", \"kPa\", \"MPa\", \"GPa\""),
             (b.replace("value = 100.0", "value = -5.0"), "calibration key `target[0].value` = -5 is not allowed: a number > 0 (sigma_c_pa is positive)"),
-            (b.replace("quantity = \"sigma_c_pa\"", "quantity = \"strength\""), "calibration key `target[0].quantity`: unknown variant `strength`, expected one of `sigma_c_pa`, `youngs_modulus_pa`, `youngs_modulus_initial_pa`, `eps_at_peak`, `broken_bond_fraction_at_peak`"),
+            (b.replace("quantity = \"sigma_c_pa\"", "quantity = \"strength\""), "calibration key `target[0].quantity`: unknown variant `strength`, expected one of `sigma_c_pa`, `youngs_modulus_pa`, `youngs_modulus_initial_pa`, `eps_at_peak`, `broken_bond_fraction_at_peak`, `stress_at_strain_pa`"),
             (b.replace("max = 0.07", "max = 0.005"), "calibration key `parameter[0].max` = 0.005 is not allowed: a finite number above min = 0.01"),
             (b.replace("min = 0.01", "min = 0.0\nscale = \"log\""), "calibration key `parameter[0].min` = 0 is not allowed: a number > 0 with scale = \"log\""),
             (b.replace("contact.d_crit_over_r_max", "contact.d_crit"), "calibration key `parameter[0].key` = contact.d_crit is not allowed: a deck key holding a real number"),
             (b.replace("budget_runs = 40", "budget_runs = 4"), "calibration key `budget_runs` = 4 is not allowed: 10..=100000 (at least the first batch: 5 points x 2 realizations)"),
             (b.replace("value = 100.0\nunit = \"MPa\"", "value = 12.0\nunit = \"%\"").replace("sigma_c_pa", "eps_at_peak"), "calibration key `target[0].value` = 12 % is not allowed: a strain at the peak below the compression's end, loading.eps_max = 0.1"),
             (b.replace("value = 100.0\nunit = \"MPa\"", "value = 120.0\nunit = \"%\"").replace("sigma_c_pa", "broken_bond_fraction_at_peak"), "calibration key `target[0].value` = 120 % is not allowed: a fraction of the bonds below 1 (100 %)"),
+            (b.replace("quantity = \"sigma_c_pa\"", "quantity = \"stress_at_strain_pa\""), "calibration key `target[0].strain` = (none) is not allowed: the strain of the stress"),
+            (b.replace("quantity = \"sigma_c_pa\"", "quantity = \"stress_at_strain_pa\"\nstrain = 0.2"), "calibration key `target[0].strain` = 0.2 is not allowed: a strain in (0, 0.1), loading.eps_max of the base deck"),
+            (b.replace("quantity = \"sigma_c_pa\"", "quantity = \"sigma_c_pa\"\nstrain = 0.01"), "calibration key `target[0].strain` = 0.01 is not allowed: no strain for sigma_c_pa"),
+            (b.replace("[base]", "[target_curve]\nfile = \"/nonexistent/lab.csv\"\n[base]"), "calibration key `target_curve.file` = /nonexistent/lab.csv is not allowed: a readable CSV file"),
             (b.replace("min = 0.01", "min = -0.5"), "the deck at d_crit = -0.5: deck key `contact.d_crit_over_r_max` = -0.5 is out of range"),
             (b.replace("[[parameter]]", "[fixed]\ncontact.d_crit_over_r_max = 0.02\n[[parameter]]"), "calibration key `parameter[0].key` = contact.d_crit_over_r_max is not allowed: a key that [fixed] does not also set"),
         ];

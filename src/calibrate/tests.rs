@@ -28,12 +28,22 @@ fn mean_law(d: f64, k: f64) -> (f64, f64) {
 struct Synthetic {
     calls: AtomicUsize,
     stop_after: Option<usize>,
+    /// Strains at which to report the stress of [`curve_law`].
+    strains: Vec<f64>,
 }
 
 impl Synthetic {
     fn new(stop_after: Option<usize>) -> Synthetic {
-        Synthetic { calls: AtomicUsize::new(0), stop_after }
+        Synthetic { calls: AtomicUsize::new(0), stop_after, strains: Vec::new() }
     }
+}
+
+/// A curve from the law's sigma_c and E: the parabola sigma = sigma_c (2 x - x^2),
+/// x = eps / eps_p, eps_p = 2 sigma_c / E (initial slope E, peak sigma_c at eps_p), then
+/// sigma_c held.
+fn curve_law(sigma_c: f64, e: f64, eps: f64) -> f64 {
+    let x = (eps / (2.0 * sigma_c / e)).min(1.0);
+    sigma_c * (2.0 * x - x * x)
 }
 
 impl Evaluator for Synthetic {
@@ -51,7 +61,11 @@ impl Evaluator for Synthetic {
             self.calls.fetch_add(1, Ordering::SeqCst);
             let c = &r.deck.contact;
             let (s, e) = law(c.d_crit_over_r_max, c.k_t_over_k_r, r.deck.sample.seed);
-            let values = [("sigma_c_pa".to_string(), s), ("youngs_modulus_pa".to_string(), e)].into_iter().collect();
+            let mut values: std::collections::BTreeMap<String, f64> =
+                [("sigma_c_pa".to_string(), s), ("youngs_modulus_pa".to_string(), e)].into_iter().collect();
+            for &at in &self.strains {
+                values.insert(format!("stress_at_strain_pa@{at:?}"), curve_law(s, e, at));
+            }
             on_done(r, Ok(Outcome { values, peak_at_end_of_curve: false, wall_s: 0.0, files: Vec::new() }));
         }
         Ok(())
@@ -183,16 +197,75 @@ fn quantities_of_a_run_are_its_summary_and_its_break_log() {
     let deck = crate::deck::Deck::from_toml_with_overrides(small, &["loading.eps_max=0.02".into()]).unwrap();
     let r = run(&deck, &RunOptions::default(), &mut Quiet).expect("the small preset runs");
     let s = &r.summary;
-    assert_eq!(Quantity::SigmaCPa.of(&r), Some(s.sigma_c_pa));
-    assert_eq!(Quantity::YoungsModulusPa.of(&r), s.youngs_modulus_pa);
-    assert_eq!(Quantity::YoungsModulusInitialPa.of(&r), s.e_forms.initial.slope_pa);
-    assert_eq!(Quantity::EpsAtPeak.of(&r), Some(s.eps_at_peak));
+    assert_eq!(Quantity::SigmaCPa.of(&r, None), Some(s.sigma_c_pa));
+    assert_eq!(Quantity::YoungsModulusPa.of(&r, None), s.youngs_modulus_pa);
+    assert_eq!(Quantity::YoungsModulusInitialPa.of(&r, None), s.e_forms.initial.slope_pa);
+    assert_eq!(Quantity::EpsAtPeak.of(&r, None), Some(s.eps_at_peak));
     let peak = r.records.iter().position(|x| x.eps_yy == s.eps_at_peak).expect("the peak record");
     let step = r.records[peak].step;
     let start = r.records[0].step;
     let broken = r.breaks.iter().filter(|b| b.step > start && b.step <= step).count();
     assert!(broken > 0, "the small preset breaks bonds by its peak");
-    let f = Quantity::BrokenBondFractionAtPeak.of(&r).expect("bonds broke by the peak");
+    let f = Quantity::BrokenBondFractionAtPeak.of(&r, None).expect("bonds broke by the peak");
     assert_eq!(f, broken as f64 / s.n_bonds_formed as f64);
-    assert_eq!(QUANTITIES.len(), 5);
+    // The stress at a strain: at a record's strain, that record's stress; none without a
+    // strain.
+    let at = &r.records[peak / 2];
+    assert_eq!(Quantity::StressAtStrainPa.of(&r, Some(at.eps_yy)), Some(at.sigma_yy_contacts_pa));
+    assert_eq!(Quantity::StressAtStrainPa.of(&r, None), None);
+    assert_eq!(QUANTITIES.len(), 6);
+}
+
+/// A measured curve as the target: the mean curve of the law at (0.04, 0.5) over the 3
+/// seeds, written as a lab CSV (strain in %, stress in MPa), calibrated with
+/// `[target_curve]` (6 points, 3 %): met, the parameters back within 10 %, each point's
+/// misfit within 3 %; the resolved file holds the curve's 6 targets (with their file)
+/// and no `[target_curve]`, and opening the folder again with the same file is allowed
+/// (the same calibration), with a changed curve refused.
+#[test]
+fn a_measured_curve_is_met() {
+    let tmp = tempfile::tempdir().unwrap();
+    let lab = tmp.path().join("lab.csv");
+    let mean_curve = |eps: f64| -> f64 {
+        (1..=3).map(|seed| {
+            let (s, e) = law(0.04, 0.5, seed);
+            curve_law(s, e, eps)
+        }).sum::<f64>() / 3.0
+    };
+    let write_lab = |scale: f64| {
+        let mut csv = String::from("strain_percent,stress_mpa\n");
+        for i in 0..=60 {
+            let eps = 0.0005 * i as f64;
+            csv.push_str(&format!("{},{}\n", 100.0 * eps, scale * mean_curve(eps) / 1e6));
+        }
+        std::fs::write(&lab, csv).unwrap();
+    };
+    write_lab(1.0);
+    let text = spec(100.0, 10.0, 90).to_toml();
+    // The same file with the two scalar targets replaced by the curve.
+    let cut = text.find("[[target]]").unwrap();
+    let params = text.find("[[parameter]]").unwrap();
+    let curve_text = format!(
+        "{}[target_curve]\nfile = \"lab.csv\"\nstrain_unit = \"%\"\nstress_unit = \"MPa\"\npoints = 6\ntolerance = 0.03\n\n{}",
+        &text[..cut],
+        &text[params..]
+    );
+    let c = CalibSpec::from_toml(&curve_text, "curve", Some(tmp.path())).unwrap();
+    assert_eq!(c.targets.len(), 6);
+    assert!(c.has_curve() && c.targets.iter().all(|t| t.curve.as_deref() == Some(lab.to_str().unwrap())));
+    let mut eval = Synthetic::new(None);
+    eval.strains = c.strains();
+    let out = tmp.path().join("out");
+    let cal = run(&c, &out, &eval).unwrap();
+    let a = cal.answer.as_ref().unwrap();
+    assert_eq!(a.status, Status::Met, "{}", a.statement);
+    assert!(a.point.stats.iter().all(|st| st.misfit.abs() <= 0.03 && st.n == 3), "{:?}", a.point.stats);
+    assert!((a.point.x[0] / 0.04 - 1.0).abs() < 0.1 && (a.point.x[1] / 0.5 - 1.0).abs() < 0.1, "{:?}", a.point.x);
+    let stored = std::fs::read_to_string(out.join("calibration.toml")).unwrap();
+    assert!(!stored.contains("[target_curve]") && stored.matches("stress_at_strain_pa").count() == 6, "{stored}");
+    assert!(CalibStore::create_or_open(&out, &c).is_ok());
+    write_lab(1.2);
+    let changed = CalibSpec::from_toml(&curve_text, "curve", Some(tmp.path())).unwrap();
+    let e = CalibStore::create_or_open(&out, &changed).unwrap_err().to_string();
+    assert!(e.contains("holds another calibration"), "{e}");
 }

@@ -1,0 +1,141 @@
+//! The quantities of a run that a calibration target may name: the scalars of
+//! `summary.json` (sigma_c, E, E_0, eps at the peak), the broken-bond fraction at the
+//! peak and the stress at a given strain (read from the run's records).
+
+use crate::deck::StressSource;
+use crate::protocol::uniaxial::RunResult;
+use serde::{Deserialize, Serialize};
+
+/// A quantity of a run a target may name: a key of `summary.json`, or (the broken-bond
+/// fraction) one read from the run's records at the peak.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Quantity {
+    /// Compressive strength sigma_c (Pa): the peak of the stress-strain curve.
+    SigmaCPa,
+    /// Young's modulus E (Pa): the least-squares slope in the band sigma_c/4 < sigma <
+    /// 3 sigma_c/4 before the peak (docs/model.md); a run without it (too few points in
+    /// the band) does not count.
+    YoungsModulusPa,
+    /// The initial tangent modulus E_0 (Pa): the least-squares slope over the strain
+    /// window [`crate::measure::INITIAL_WINDOW_STRAIN`] from the seating record
+    /// (`summary.json` `e_forms.initial`); unlike E it does not depend on where the band
+    /// before the peak falls, so a late second peak does not move it.
+    YoungsModulusInitialPa,
+    /// Strain at the peak eps_peak (-).
+    EpsAtPeak,
+    /// Fraction of the bonds formed that broke during loading up to the peak (-):
+    /// (broken at the peak record - broken before loading) / bonds formed. A run with no
+    /// bond broken by its peak does not count (the surrogate fits ln of it).
+    BrokenBondFractionAtPeak,
+    /// The stress at a given strain (Pa), the target's `strain`
+    /// ([`crate::measure::stress_at_strain`] on the curve of the stress source): the
+    /// points of a measured curve (`[target_curve]`, [`super::curve`]).
+    StressAtStrainPa,
+}
+
+/// Every quantity, in the order of the error messages.
+pub const QUANTITIES: &[Quantity] = &[
+    Quantity::SigmaCPa,
+    Quantity::YoungsModulusPa,
+    Quantity::YoungsModulusInitialPa,
+    Quantity::EpsAtPeak,
+    Quantity::BrokenBondFractionAtPeak,
+    Quantity::StressAtStrainPa,
+];
+
+/// The quantities that are one number per run (all but the stress at a strain).
+pub fn scalar_quantities() -> impl Iterator<Item = Quantity> {
+    QUANTITIES.iter().copied().filter(|q| *q != Quantity::StressAtStrainPa)
+}
+
+impl Quantity {
+    /// Its key in the calibration file (for all but the broken-bond fraction, also its key
+    /// in `summary.json`).
+    pub fn key(self) -> &'static str {
+        match self {
+            Quantity::SigmaCPa => "sigma_c_pa",
+            Quantity::YoungsModulusPa => "youngs_modulus_pa",
+            Quantity::YoungsModulusInitialPa => "youngs_modulus_initial_pa",
+            Quantity::EpsAtPeak => "eps_at_peak",
+            Quantity::BrokenBondFractionAtPeak => "broken_bond_fraction_at_peak",
+            Quantity::StressAtStrainPa => "stress_at_strain_pa",
+        }
+    }
+
+    /// Short symbol for tables and figures.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Quantity::SigmaCPa => "sigma_c",
+            Quantity::YoungsModulusPa => "E",
+            Quantity::YoungsModulusInitialPa => "E_0",
+            Quantity::EpsAtPeak => "eps_peak",
+            Quantity::BrokenBondFractionAtPeak => "broken_at_peak",
+            Quantity::StressAtStrainPa => "sigma",
+        }
+    }
+
+    /// The units a target may be given in, with their factor to SI (Pa or -).
+    pub fn units(self) -> &'static [(&'static str, f64)] {
+        match self {
+            Quantity::SigmaCPa
+            | Quantity::YoungsModulusPa
+            | Quantity::YoungsModulusInitialPa
+            | Quantity::StressAtStrainPa => {
+                &[("Pa", 1.0), ("kPa", 1e3), ("MPa", 1e6), ("GPa", 1e9)]
+            }
+            Quantity::EpsAtPeak | Quantity::BrokenBondFractionAtPeak => &[("-", 1.0), ("%", 1e-2)],
+        }
+    }
+
+    /// Its value in a finished run (SI units), at `strain` for the stress at a strain
+    /// (ignored by the others); None where the run has none (E without a fit band, no
+    /// bond broken by the peak, no strain given) or a value that is not positive (the
+    /// surrogate fits ln of it).
+    pub fn of(self, r: &RunResult, strain: Option<f64>) -> Option<f64> {
+        let s = &r.summary;
+        let v = match self {
+            Quantity::SigmaCPa => Some(s.sigma_c_pa),
+            Quantity::YoungsModulusPa => s.youngs_modulus_pa,
+            Quantity::YoungsModulusInitialPa => s.e_forms.initial.slope_pa,
+            Quantity::EpsAtPeak => Some(s.eps_at_peak),
+            Quantity::BrokenBondFractionAtPeak => broken_fraction_at_peak(r),
+            Quantity::StressAtStrainPa => {
+                let (eps, sigma) = main_curve(r);
+                strain.and_then(|at| crate::measure::stress_at_strain(&eps, &sigma, at))
+            }
+        };
+        v.filter(|v| v.is_finite() && *v > 0.0)
+    }
+}
+
+/// The run's curve (strain, stress of the summary's stress source), the one sigma_c is
+/// read from.
+fn main_curve(r: &RunResult) -> (Vec<f64>, Vec<f64>) {
+    let eps = r.records.iter().map(|x| x.eps_yy).collect();
+    let sigma = r
+        .records
+        .iter()
+        .map(|x| match r.summary.stress_source {
+            StressSource::Contacts => x.sigma_yy_contacts_pa,
+            StressSource::Wall => x.sigma_yy_wall_pa,
+        })
+        .collect();
+    (eps, sigma)
+}
+
+/// (broken at the peak record - broken before loading) / bonds formed, the peak being
+/// that of the summary's stress source (the record [`crate::measure::curve_properties`]
+/// finds, as for sigma_c). None without bonds or records.
+fn broken_fraction_at_peak(r: &RunResult) -> Option<f64> {
+    let s = &r.summary;
+    if s.n_bonds_formed == 0 {
+        return None;
+    }
+    let (eps, sigma) = main_curve(r);
+    let peak = crate::measure::curve_properties(&eps, &sigma)?.peak_index;
+    let at = &r.records[peak];
+    let before = s.broken_before_loading_tension + s.broken_before_loading_shear;
+    let broken = (at.broken_tension + at.broken_shear).saturating_sub(before);
+    Some(broken as f64 / s.n_bonds_formed as f64)
+}

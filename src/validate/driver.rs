@@ -112,7 +112,7 @@ pub fn validate_live(
                     peer_seconds: Some(seconds),
                 }
             }
-            Err(e @ (ValidateError::PeerFailed { .. } | ValidateError::Parse { .. })) => {
+            Err(e @ (ValidateError::PeerFailed { .. } | ValidateError::Parse { .. } | ValidateError::PeerOutput { .. })) => {
                 failed_result(case, bdem.run, bdem.seconds, e.to_string())
             }
             Err(e) => return Err(e),

@@ -1,6 +1,7 @@
 //! The errors of a validation run, one type for every module of `validate/`.
 
 use super::case::CaseError;
+use super::peer::PeerParseError;
 use std::path::Path;
 
 /// Errors of a validation run.
@@ -17,13 +18,21 @@ pub enum ValidateError {
         /// The error.
         message: String,
     },
-    /// A peer output could not be parsed.
+    /// A table bdem wrote (the closed-form checks) could not be parsed.
     #[error("cannot parse {path}: {message}")]
     Parse {
         /// The file.
         path: String,
         /// What is wrong.
         message: String,
+    },
+    /// A peer's output file could not be parsed.
+    #[error("cannot parse {path}: {source}")]
+    PeerOutput {
+        /// The file.
+        path: String,
+        /// What is wrong in it.
+        source: PeerParseError,
     },
     /// The peer's binary is not installed.
     #[error("{peer} binary `{binary}` not found: {hint}")]

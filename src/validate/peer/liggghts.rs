@@ -30,7 +30,7 @@
 //! data file, and their parsers the dump reader, so they stay in one file with the
 //! [`Peer`] implementation that uses them.)
 
-use super::{debian_package_version, find_on_path, find_peer, Peer, PeerOutput};
+use super::{debian_package_version, find_on_path, find_peer, Peer, PeerOutput, PeerParseError};
 use crate::math::{Real, Vec2};
 use crate::particles::Group;
 use crate::validate::bdem::BdemSide;
@@ -277,7 +277,7 @@ pub fn deck(case: &Case, bonds: &[(usize, usize)]) -> String {
 /// Parses a LIGGGHTS `dump custom` (frames of `ITEM: TIMESTEP`, `ITEM: NUMBER OF
 /// ATOMS`, `ITEM: BOX BOUNDS`, `ITEM: ATOMS id x y vx vy fx fy`) into frames indexed by
 /// particle (id - 1). Columns are found by name; every atom 1..=n must appear once.
-pub fn parse_dump(text: &str, n: usize) -> Result<Trajectory, String> {
+pub fn parse_dump(text: &str, n: usize) -> Result<Trajectory, PeerParseError> {
     let mut frames = Vec::new();
     let mut lines = text.lines().enumerate().peekable();
     while let Some((ln, line)) = lines.next() {
@@ -285,28 +285,25 @@ pub fn parse_dump(text: &str, n: usize) -> Result<Trajectory, String> {
             continue;
         }
         if line.trim() != "ITEM: TIMESTEP" {
-            return Err(format!("line {}: expected `ITEM: TIMESTEP`, found `{line}`", ln + 1));
+            return Err(PeerParseError::NoTimestep { line: ln + 1, text: line.to_string() });
         }
-        let mut next = |what: &str| {
-            lines
-                .next()
-                .map(|(k, l)| (k, l.to_string()))
-                .ok_or_else(|| format!("dump ends inside a frame (expected {what})"))
+        let mut next = |expected: &'static str| {
+            lines.next().map(|(k, l)| (k, l.to_string())).ok_or(PeerParseError::DumpEnds { expected })
         };
         let (k, t) = next("the step")?;
-        let step: u64 = t.trim().parse().map_err(|_| format!("line {}: bad step `{t}`", k + 1))?;
+        let step: u64 = t.trim().parse().map_err(|_| PeerParseError::BadStep { line: k + 1, text: t.clone() })?;
         let (k, h) = next("ITEM: NUMBER OF ATOMS")?;
         if h.trim() != "ITEM: NUMBER OF ATOMS" {
-            return Err(format!("line {}: expected `ITEM: NUMBER OF ATOMS`", k + 1));
+            return Err(PeerParseError::NoItem { line: k + 1, item: "ITEM: NUMBER OF ATOMS" });
         }
         let (k, c) = next("the atom count")?;
-        let count: usize = c.trim().parse().map_err(|_| format!("line {}: bad atom count `{c}`", k + 1))?;
+        let count: usize = c.trim().parse().map_err(|_| PeerParseError::BadAtomCount { line: k + 1, text: c.clone() })?;
         if count != n {
-            return Err(format!("line {}: {count} atoms, the case has {n}", k + 1));
+            return Err(PeerParseError::AtomCount { line: k + 1, found: count, expected: n });
         }
         let (k, b) = next("ITEM: BOX BOUNDS")?;
         if !b.starts_with("ITEM: BOX BOUNDS") {
-            return Err(format!("line {}: expected `ITEM: BOX BOUNDS`", k + 1));
+            return Err(PeerParseError::NoItem { line: k + 1, item: "ITEM: BOX BOUNDS" });
         }
         for _ in 0..3 {
             next("box bounds")?;
@@ -314,11 +311,10 @@ pub fn parse_dump(text: &str, n: usize) -> Result<Trajectory, String> {
         let (k, a) = next("ITEM: ATOMS")?;
         let cols: Vec<&str> = a
             .strip_prefix("ITEM: ATOMS")
-            .ok_or_else(|| format!("line {}: expected `ITEM: ATOMS`", k + 1))?
+            .ok_or(PeerParseError::NoItem { line: k + 1, item: "ITEM: ATOMS" })?
             .split_whitespace()
             .collect();
-        let col =
-            |name: &str| cols.iter().position(|c| *c == name).ok_or_else(|| format!("dump has no column `{name}`"));
+        let col = |name: &'static str| cols.iter().position(|c| *c == name).ok_or(PeerParseError::NoColumn { name });
         let ci = [col("id")?, col("x")?, col("y")?, col("vx")?, col("vy")?, col("fx")?, col("fy")?];
         let mut f = Frame {
             step,
@@ -331,15 +327,15 @@ pub fn parse_dump(text: &str, n: usize) -> Result<Trajectory, String> {
         for _ in 0..count {
             let (k, row) = next("an atom row")?;
             let v: Vec<&str> = row.split_whitespace().collect();
-            let get = |c: usize| -> Result<Real, String> {
+            let get = |c: usize| -> Result<Real, PeerParseError> {
                 v.get(c)
-                    .ok_or_else(|| format!("line {}: short row", k + 1))?
+                    .ok_or(PeerParseError::ShortRow { line: k + 1 })?
                     .parse::<Real>()
-                    .map_err(|_| format!("line {}: bad number in `{row}`", k + 1))
+                    .map_err(|_| PeerParseError::BadRow { line: k + 1, text: row.clone() })
             };
             let id = get(ci[0])? as usize;
             if id == 0 || id > n || seen[id - 1] {
-                return Err(format!("line {}: atom id {id} out of range or repeated", k + 1));
+                return Err(PeerParseError::AtomId { line: k + 1, id });
             }
             seen[id - 1] = true;
             let a = id - 1;
@@ -354,7 +350,7 @@ pub fn parse_dump(text: &str, n: usize) -> Result<Trajectory, String> {
 
 /// The frames of a case from LIGGGHTS' dump and, for a sample case, its log (the
 /// thermo series, [`parse_sample_outputs`]).
-pub fn parse_outputs(case: &Case, dump: &str, log: &str) -> Result<Trajectory, String> {
+pub fn parse_outputs(case: &Case, dump: &str, log: &str) -> Result<Trajectory, PeerParseError> {
     let atoms = parse_dump(dump, case.particles.len());
     if case.sample.is_some() {
         // A diverging run may stop before its last dump: keep what the log has.
@@ -479,7 +475,7 @@ pub fn sample_deck(case: &Case) -> String {
 /// Parses the thermo block of a LIGGGHTS log (header `Step c_ftop[1] ...`, rows until
 /// `Loop time`) into frames with [`Frame::series`], and puts the dump's atoms into the
 /// frames of the same step.
-pub fn parse_sample_outputs(log: &str, dump: &Trajectory) -> Result<Trajectory, String> {
+pub fn parse_sample_outputs(log: &str, dump: &Trajectory) -> Result<Trajectory, PeerParseError> {
     let mut frames: Vec<Frame> = Vec::new();
     let mut in_block = false;
     for (ln, line) in log.lines().enumerate() {
@@ -499,18 +495,23 @@ pub fn parse_sample_outputs(log: &str, dump: &Trajectory) -> Result<Trajectory, 
         }
         let v: Vec<&str> = t.split_whitespace().collect();
         if v.len() != SERIES.len() + 1 {
-            return Err(format!("log line {}: {} columns, expected {}: `{t}`", ln + 1, v.len(), SERIES.len() + 1));
+            return Err(PeerParseError::LogColumns {
+                line: ln + 1,
+                found: v.len(),
+                expected: SERIES.len() + 1,
+                text: t.to_string(),
+            });
         }
-        let step: u64 = v[0].parse().map_err(|_| format!("log line {}: bad step `{}`", ln + 1, v[0]))?;
+        let step: u64 = v[0].parse().map_err(|_| PeerParseError::LogBadStep { line: ln + 1, text: v[0].to_string() })?;
         let mut vals = Vec::with_capacity(SERIES.len());
         for x in &v[1..] {
             // LIGGGHTS prints an overflowed value as nan/inf.
-            vals.push(x.parse::<Real>().map_err(|_| format!("log line {}: bad number `{x}`", ln + 1))?);
+            vals.push(x.parse::<Real>().map_err(|_| PeerParseError::LogBadNumber { line: ln + 1, text: x.to_string() })?);
         }
         frames.push(Frame { step, pos: vec![], vel: vec![], force: vec![], series: vals });
     }
     if frames.is_empty() {
-        return Err("no thermo rows in the log".into());
+        return Err(PeerParseError::NoThermoRows);
     }
     for d in &dump.frames {
         if let Some(f) = frames.iter_mut().find(|f| f.step == d.step) {
@@ -652,9 +653,9 @@ impl Peer for Liggghts {
                 message: format!("liggghts exited with {} in {}: {}", out.status, dir.display(), errors.join(" | ")),
             });
         }
-        let mut trajectory = parse_outputs(case, &dump, &log).map_err(|message| ValidateError::Parse {
+        let mut trajectory = parse_outputs(case, &dump, &log).map_err(|source| ValidateError::PeerOutput {
             path: dir.join(if case.sample.is_some() { LOG_FILE } else { DUMP_FILE }).display().to_string(),
-            message,
+            source,
         })?;
         if failed {
             trajectory.stopped = Some(format!("LIGGGHTS stopped: {}", errors.join(" | ")));
@@ -668,7 +669,7 @@ impl Peer for Liggghts {
         let dump = std::fs::read_to_string(&dump_path).map_err(|e| io_err(&dump_path, e))?;
         let log = std::fs::read_to_string(dir.join(LOG_FILE)).unwrap_or_default();
         let mut trajectory = parse_outputs(case, &dump, &log)
-            .map_err(|message| ValidateError::Parse { path: dump_path.display().to_string(), message })?;
+            .map_err(|source| ValidateError::PeerOutput { path: dump_path.display().to_string(), source })?;
         if let Some(l) = log.lines().find(|l| l.contains("ERROR")) {
             trajectory.stopped = Some(format!("LIGGGHTS stopped: {l}"));
         }

@@ -5,8 +5,11 @@
 //! it reports). The driver ([`crate::validate::driver`]) does the rest the same for every
 //! peer; adding a peer is one new module here (ARCHITECTURE.md, "Adding a peer").
 
+mod error;
 pub mod liggghts;
 pub mod yade;
+
+pub use error::PeerParseError;
 
 use super::bdem::BdemSide;
 use super::case::Case;
@@ -59,7 +62,7 @@ pub trait Peer {
     fn inputs(&self, case: &Case, bdem: &BdemSide) -> Vec<(&'static str, String)>;
     /// Runs `binary` in `dir`, where [`Peer::inputs`] are written, and parses its
     /// outputs; returns them and the wall time (s). A run that fails is
-    /// [`ValidateError::PeerFailed`] (or [`ValidateError::Parse`]).
+    /// [`ValidateError::PeerFailed`] (or [`ValidateError::PeerOutput`]).
     fn run(&self, binary: &Path, case: &Case, dir: &Path) -> Result<(PeerOutput, f64), ValidateError>;
     /// Parses the outputs stored in a reference folder of a case.
     fn parse_stored(&self, case: &Case, dir: &Path) -> Result<PeerOutput, ValidateError>;

@@ -53,7 +53,7 @@
 //!   (normalForce + shearForce) on the body, i.e. the contact and bond force without the
 //!   damping, as bdem's `contact_force`; one line `break step i j mode` per broken bond.
 
-use super::{debian_package_version, find_peer, Peer, PeerOutput};
+use super::{debian_package_version, find_peer, Peer, PeerOutput, PeerParseError};
 use crate::damping::DampingModel;
 use crate::law::BreakMode;
 use crate::law::ContactParams;
@@ -174,12 +174,12 @@ const PAIR_SCRIPT_BODY: &str = include_str!("yade_pair.py");
 
 /// Parses the output file of the script: `step id x y vx vy fx fy` rows, `break step i j
 /// mode` rows and a final `end` (a file without it is an unfinished run).
-pub fn parse_output(text: &str, n: usize) -> Result<PeerOutput, String> {
+pub fn parse_output(text: &str, n: usize) -> Result<PeerOutput, PeerParseError> {
     let mut out = PeerOutput::default();
     let mut ended = false;
     for (ln, line) in text.lines().enumerate() {
         let v: Vec<&str> = line.split_whitespace().collect();
-        let bad = || format!("line {}: cannot read `{line}`", ln + 1);
+        let bad = || PeerParseError::Unreadable { line: ln + 1, text: line.to_string() };
         match v.first().copied() {
             None => continue,
             Some("end") => {
@@ -223,7 +223,7 @@ pub fn parse_output(text: &str, n: usize) -> Result<PeerOutput, String> {
         f.force[id] = Vec2::new(x[4], x[5]);
     }
     if !ended {
-        return Err("no `end` line: the script did not finish".into());
+        return Err(PeerParseError::Unfinished);
     }
     Ok(out)
 }
@@ -378,7 +378,7 @@ const BONDED_SCRIPT_BODY: &str = include_str!("yade_bonded.py");
 
 /// Parses the script's output (`step` and the [`SERIES`] values per row, optional `stop`
 /// line, final `end`).
-pub fn parse_bonded_output(text: &str) -> Result<Trajectory, String> {
+pub fn parse_bonded_output(text: &str) -> Result<Trajectory, PeerParseError> {
     let mut t = Trajectory::default();
     let mut ended = false;
     for (ln, line) in text.lines().enumerate() {
@@ -399,17 +399,17 @@ pub fn parse_bonded_output(text: &str) -> Result<Trajectory, String> {
             Some(_) => {}
         }
         if v.len() != SERIES.len() + 1 {
-            return Err(format!("line {}: {} columns, expected {}", ln + 1, v.len(), SERIES.len() + 1));
+            return Err(PeerParseError::Columns { line: ln + 1, found: v.len(), expected: SERIES.len() + 1 });
         }
-        let step: u64 = v[0].parse().map_err(|_| format!("line {}: bad step `{}`", ln + 1, v[0]))?;
+        let step: u64 = v[0].parse().map_err(|_| PeerParseError::BadStep { line: ln + 1, text: v[0].to_string() })?;
         let series: Vec<Real> = v[1..]
             .iter()
-            .map(|x| x.parse::<Real>().map_err(|_| format!("line {}: bad number `{x}`", ln + 1)))
+            .map(|x| x.parse::<Real>().map_err(|_| PeerParseError::BadNumber { line: ln + 1, text: x.to_string() }))
             .collect::<Result<_, _>>()?;
         t.frames.push(Frame { step, pos: vec![], vel: vec![], force: vec![], series });
     }
     if !ended {
-        return Err("no `end` line: the script did not finish".into());
+        return Err(PeerParseError::Unfinished);
     }
     Ok(t)
 }
@@ -580,7 +580,7 @@ impl Peer for Yade {
 
 /// The output file `text` (read from `path`) of a case's script.
 fn parse(case: &Case, text: &str, path: &Path) -> Result<PeerOutput, ValidateError> {
-    let parse_error = |message| ValidateError::Parse { path: path.display().to_string(), message };
+    let parse_error = |source| ValidateError::PeerOutput { path: path.display().to_string(), source };
     match case.kind() {
         CaseKind::BondedSample => parse_bonded_output(text)
             .map(|trajectory| PeerOutput { trajectory, breaks: Vec::new() })
@@ -659,7 +659,7 @@ break 1 0 1 tension\n1 0 0.0 0.0 0.0 0.0 0.0 0.0\n1 1 2.48005e-05 0.0 5.0 0.0 0.
         assert_eq!(o.trajectory.frames[0].force[0].x, -0.12800000000000003);
         assert_eq!(o.trajectory.frames[1].pos[1].x, 2.48005e-05);
         assert_eq!(o.breaks, vec![BreakEvent { step: 1, i: 0, j: 1, mode: BreakMode::Tension }]);
-        assert!(parse_output(&text.replace("end\n", ""), 2).unwrap_err().contains("did not finish"));
+        assert!(parse_output(&text.replace("end\n", ""), 2).unwrap_err().to_string().contains("did not finish"));
         assert!(parse_output(&text.replace("\n1 1 ", "\n1 2 "), 2).is_err());
     }
 
@@ -685,7 +685,7 @@ break 1 0 1 tension\n1 0 0.0 0.0 0.0 0.0 0.0 0.0\n1 1 2.48005e-05 0.0 5.0 0.0 0.
         assert_eq!(t.frames.len(), 2);
         assert_eq!(t.frames[1].series[3], 1.0000000000000002);
         assert!(t.stopped.unwrap().contains("YADE stopped at step 1"));
-        assert!(parse_bonded_output(&text.replace("end\n", "")).unwrap_err().contains("did not finish"));
+        assert!(parse_bonded_output(&text.replace("end\n", "")).unwrap_err().to_string().contains("did not finish"));
         assert!(parse_bonded_output("0 1.0 2.0\nend\n").is_err());
     }
 }

@@ -68,7 +68,7 @@ pub enum Fallback {
     /// Device 0 is not usable.
     NoDevice(CudaError),
     /// The kernels cannot run the deck ([`cuda_supports`]'s reason).
-    Deck(String),
+    Deck(CudaUnsupported),
 }
 
 /// The option that asked for CUDA, as the messages name it.
@@ -227,7 +227,7 @@ pub enum BackendError {
         /// The option that asked for CUDA.
         option: AskedBy,
         /// What the kernels lack.
-        why: String,
+        why: CudaUnsupported,
     },
     /// A CUDA runner was handed no device.
     #[error("no CUDA device given")]
@@ -282,12 +282,29 @@ pub fn select(requested: Requested, gpus: Option<&str>) -> Result<Selected, Back
     Ok(Selected { devices, fallback: None, asked_by: Some(asked_by) })
 }
 
+/// A form of the model the CUDA kernels do not have, which a deck selects
+/// ([`cuda_supports`]). No deck selects one today; the variant is the shape of the
+/// refusal the kernels last needed (`damping.model = "local"`, before 2026-12-21).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum CudaUnsupported {
+    /// A deck key whose value selects a form only the CPU engine has.
+    #[error("{key} = {value} runs on the CPU backend only for now (the CUDA kernels have {kernels_have}): use --backend cpu")]
+    Form {
+        /// The deck key, e.g. `damping.model`.
+        key: &'static str,
+        /// Its value as the deck writes it, e.g. `"local"`.
+        value: String,
+        /// What the kernels have instead, e.g. "the viscous forms".
+        kernels_have: &'static str,
+    },
+}
+
 /// Whether the CUDA kernels can run this deck. Today every deck the CPU engine runs:
 /// the last form they lacked, Cundall's local damping (`damping.model = "local"`), joined
 /// them on 2026-12-21 (kernels/integrate.cuh `bdem_acceleration_local`). The one place a
 /// form the kernels do not have must be refused: `Err` says why, in words for the user, and
 /// [`Selected::for_deck`] then falls back to the CPU under `--backend auto`.
-pub fn cuda_supports(_deck: &crate::deck::Deck) -> Result<(), String> {
+pub fn cuda_supports(_deck: &crate::deck::Deck) -> Result<(), CudaUnsupported> {
     Ok(())
 }
 
@@ -423,9 +440,12 @@ mod tests {
         let auto = Selected { devices: dev.clone(), fallback: None, asked_by: None };
         assert_eq!(auto.clone().for_deck(&deck).unwrap(), auto, "every deck runs on the kernels today");
         assert_eq!(Selected::cpu().for_deck(&deck).unwrap(), Selected::cpu());
-        let e = BackendError::DeckUnsupported { option: AskedBy::Backend(BackendChoice::Cuda), why: "x".into() };
-        assert_eq!(e.to_string(), "--backend cuda: x");
-        let s = Selected { devices: Vec::new(), fallback: Some(Fallback::Deck("x".into())), asked_by: None };
-        assert_eq!(s.fallback_note().unwrap(), "--backend auto: using the CPU (x)");
+        let why = CudaUnsupported::Form { key: "damping.model", value: "\"x\"".into(), kernels_have: "y" };
+        let text =
+            "damping.model = \"x\" runs on the CPU backend only for now (the CUDA kernels have y): use --backend cpu";
+        let e = BackendError::DeckUnsupported { option: AskedBy::Backend(BackendChoice::Cuda), why: why.clone() };
+        assert_eq!(e.to_string(), format!("--backend cuda: {text}"));
+        let s = Selected { devices: Vec::new(), fallback: Some(Fallback::Deck(why)), asked_by: None };
+        assert_eq!(s.fallback_note().unwrap(), format!("--backend auto: using the CPU ({text})"));
     }
 }

@@ -25,7 +25,7 @@ pub mod layout;
 pub mod readback;
 
 pub use choice::{
-    cuda_supports, parse_gpus, probe_device, select, AskedBy, BackendChoice, BackendError, Device, Fallback, Requested,
-    Selected,
+    cuda_supports, parse_gpus, probe_device, select, AskedBy, BackendChoice, BackendError, CudaUnsupported, Device,
+    Fallback, Requested, Selected,
 };
 pub use layout::{KernelPairOutcome, PairInput, BROKE_NONE, BROKE_SHEAR, BROKE_TENSION};

@@ -403,7 +403,7 @@ pub fn calibrate(
                 }
                 Err(e) => {
                     *s = None;
-                    fit_errors.push(Some(e));
+                    fit_errors.push(Some(e.to_string()));
                 }
             }
         }

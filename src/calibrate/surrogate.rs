@@ -13,7 +13,7 @@
 //! (of ln y, so about a relative error) and the 95 % prediction interval
 //! ln y0 +- t(0.975, df) s sqrt(1 + x0^T (X^T X)^-1 x0) come with every prediction.
 
-use crate::study::regression::{ols, Fit};
+use crate::study::regression::{ols, Fit, RegressionError};
 use serde::Serialize;
 
 /// The form of a surrogate.
@@ -87,16 +87,32 @@ pub struct Surrogate {
     pub residual_se_ln: f64,
 }
 
+/// Why no surrogate could be fitted ([`fit`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SurrogateError {
+    /// Fewer usable points than the linear form needs (d + 2).
+    #[error("{points} points with a positive value, the linear surrogate needs {needed}")]
+    TooFewPoints {
+        /// Points with a finite value > 0.
+        points: usize,
+        /// Points the linear form needs.
+        needed: usize,
+    },
+    /// The least squares of the last form tried failed (collinear points, ...).
+    #[error(transparent)]
+    Fit(#[from] RegressionError),
+}
+
 /// Fits ln y on the points `(u, y)` (y > 0, SI units; others are skipped), the quadratic
 /// when there are enough points for it (and it is not collinear), else the linear form.
 /// `names` are the parameters' names; `realizations` those behind each mean (for the
 /// fit's bookkeeping). Err when there are fewer than d + 2 usable points.
-pub fn fit(names: &[String], points: &[(Vec<f64>, f64)], realizations: u32) -> Result<Surrogate, String> {
+pub fn fit(names: &[String], points: &[(Vec<f64>, f64)], realizations: u32) -> Result<Surrogate, SurrogateError> {
     let d = names.len();
     let pts: Vec<&(Vec<f64>, f64)> = points.iter().filter(|p| p.1.is_finite() && p.1 > 0.0).collect();
     let n = pts.len();
     let y: Vec<f64> = pts.iter().map(|p| p.1.ln()).collect();
-    let mut last_err = format!("{n} points with a positive value, the linear surrogate needs {}", d + 2);
+    let mut last_err = SurrogateError::TooFewPoints { points: n, needed: d + 2 };
     for form in [Form::Quadratic, Form::Linear] {
         if n < form.coefficients(d) + if form == Form::Quadratic { 2 } else { 1 } {
             continue;
@@ -109,7 +125,7 @@ pub fn fit(names: &[String], points: &[(Vec<f64>, f64)], realizations: u32) -> R
                 let residual_se_ln = f.residual_se();
                 return Ok(Surrogate { form, fit: f, residual_se_ln });
             }
-            Err(e) => last_err = e,
+            Err(e) => last_err = SurrogateError::Fit(e),
         }
     }
     Err(last_err)
@@ -186,7 +202,7 @@ mod tests {
     #[test]
     fn too_few_points_is_an_error() {
         let pts = vec![(vec![0.1, 0.2], 1.0), (vec![0.5, 0.5], 2.0), (vec![0.9, 0.1], 0.0)];
-        let e = fit(&names(), &pts, 1).unwrap_err();
+        let e = fit(&names(), &pts, 1).unwrap_err().to_string();
         assert!(e.contains("2 points with a positive value, the linear surrogate needs 4"), "{e}");
     }
 }

@@ -205,21 +205,48 @@ pub struct Frame {
     pub bonds: Vec<(usize, usize, u8)>,
 }
 
-fn data_array<'a>(text: &'a str, open: &str) -> Result<&'a str, String> {
-    let start = text.find(open).ok_or_else(|| format!("no {open}"))?;
-    let body = start + text[start..].find('>').ok_or("unterminated tag")? + 1;
-    let end = body + text[body..].find("</DataArray>").ok_or("unterminated DataArray")?;
+/// Why a `.vtu` frame could not be read back ([`Frame::parse`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum VtkParseError {
+    /// A section or array the frame must have is absent.
+    #[error("no {0}")]
+    Missing(&'static str),
+    /// An array's opening tag has no `>`.
+    #[error("unterminated tag")]
+    UnterminatedTag,
+    /// An array without its `</DataArray>`.
+    #[error("unterminated DataArray")]
+    UnterminatedDataArray,
+    /// A value of an array that is no number of its type.
+    #[error("bad number `{text}` in {array}")]
+    BadNumber {
+        /// The value as written.
+        text: String,
+        /// The array (`Points`, `radius`, ...).
+        array: &'static str,
+    },
+    /// The arrays' lengths do not fit one set of points and bonds.
+    #[error("array sizes do not agree")]
+    SizeMismatch,
+}
+
+fn data_array<'a>(text: &'a str, open: &'static str) -> Result<&'a str, VtkParseError> {
+    let start = text.find(open).ok_or(VtkParseError::Missing(open))?;
+    let body = start + text[start..].find('>').ok_or(VtkParseError::UnterminatedTag)? + 1;
+    let end = body + text[body..].find("</DataArray>").ok_or(VtkParseError::UnterminatedDataArray)?;
     Ok(&text[body..end])
 }
 
-fn numbers<T: std::str::FromStr>(s: &str, what: &str) -> Result<Vec<T>, String> {
-    s.split_whitespace().map(|t| t.parse::<T>().map_err(|_| format!("bad number `{t}` in {what}"))).collect()
+fn numbers<T: std::str::FromStr>(s: &str, array: &'static str) -> Result<Vec<T>, VtkParseError> {
+    s.split_whitespace()
+        .map(|t| t.parse::<T>().map_err(|_| VtkParseError::BadNumber { text: t.to_string(), array }))
+        .collect()
 }
 
 impl Frame {
     /// Parses a frame written by [`frame_vtu`].
-    pub fn parse(text: &str) -> Result<Frame, String> {
-        let pts_at = text.find("<Points>").ok_or("no <Points>")?;
+    pub fn parse(text: &str) -> Result<Frame, VtkParseError> {
+        let pts_at = text.find("<Points>").ok_or(VtkParseError::Missing("<Points>"))?;
         let coords: Vec<f64> = numbers(data_array(&text[pts_at..], "<DataArray")?, "Points")?;
         let points: Vec<(f64, f64)> = coords.chunks_exact(3).map(|c| (c[0], c[1])).collect();
         let radius: Vec<f64> = numbers(data_array(text, "Name=\"radius\"")?, "radius")?;
@@ -228,7 +255,7 @@ impl Frame {
         let kind: Vec<u8> = numbers(data_array(text, "Name=\"kind\"")?, "kind")?;
         let np = points.len();
         if radius.len() != np || wall.len() != np || kind.len() < np || conn.len() != np + 2 * (kind.len() - np) {
-            return Err("array sizes do not agree".into());
+            return Err(VtkParseError::SizeMismatch);
         }
         let bonds = (0..kind.len() - np)
             .map(|k| (conn[np + 2 * k], conn[np + 2 * k + 1], kind[np + k]))

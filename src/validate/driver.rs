@@ -57,7 +57,7 @@ pub fn load_cases(dir: &Path, names: &[String]) -> Result<Vec<Case>, ValidateErr
         .iter()
         .map(|p| {
             let case = Case::load(p)?;
-            setup::prepare(case).map_err(|e| CaseError { file: p.display().to_string(), message: e.to_string() }.into())
+            setup::prepare(case).map_err(|source| CaseError::Setup { file: p.display().to_string(), source }.into())
         })
         .collect()
 }
@@ -112,9 +112,9 @@ pub fn validate_live(
                     peer_seconds: Some(seconds),
                 }
             }
-            Err(e @ (ValidateError::PeerFailed { .. } | ValidateError::Parse { .. } | ValidateError::PeerOutput { .. })) => {
-                failed_result(case, bdem.run, bdem.seconds, e.to_string())
-            }
+            Err(
+                e @ (ValidateError::PeerFailed { .. } | ValidateError::Parse { .. } | ValidateError::PeerOutput { .. }),
+            ) => failed_result(case, bdem.run, bdem.seconds, e.to_string()),
             Err(e) => return Err(e),
         };
         report::write_case(&dir, &r, peer.name())?;

@@ -15,15 +15,15 @@ use super::case::{BondedSampleDef, Case, CaseKind, ParticleDef, SampleDef};
 use crate::bond::{BondList, BondState};
 use crate::boundary::WallLayout;
 use crate::damping::DampingModel;
-use crate::deck::Deck;
+use crate::deck::{Deck, DeckError};
 use crate::law::{ContactParams, RotationRule};
 use crate::math::{Real, Vec2};
 use crate::neighbor::NeighborList;
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
-use crate::protocol::deposition::{deposit, DepositionBox, Disc};
+use crate::protocol::deposition::{deposit, DepositionBox, DepositionError, Disc};
 use crate::protocol::generate::{draw_radii, sample_rng};
 use crate::protocol::uniaxial::{prepare as prepare_deck, Compression, Quiet, RunOptions};
-use crate::system::{SimParams, System};
+use crate::system::{EngineError, SimParams, System};
 use crate::timestep::{TimeStepBound, DEFAULT_FRACTION_OF_BOUND};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -34,8 +34,52 @@ pub const SKIN_M: Real = 2e-6;
 
 /// A case's state could not be built (deposition, settling or preparation failed).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct SetupError(pub String);
+pub enum SetupError {
+    /// The deposition of a `[sample]` failed.
+    #[error("sample deposition: {0:?}")]
+    Deposition(DepositionError),
+    /// The engine refused the settling of a `[sample]`, or stopped in it.
+    #[error("settling: {0}")]
+    Settling(EngineError),
+    /// No sample particle lies under the top row of a `[sample]`.
+    #[error("sample: no particle under the top row")]
+    NoParticleUnderTop,
+    /// A bonded state was asked of a case without `[bonded_sample]`.
+    #[error("case {case} has no `[bonded_sample]`")]
+    NotBonded {
+        /// The case.
+        case: String,
+    },
+    /// The paper preset, the base of a bonded sample's deck, was refused.
+    #[error("{0}")]
+    Preset(DeckError),
+    /// The deck of a bonded sample's preparation was refused.
+    #[error("bonded_sample: {0}")]
+    BondedDeck(DeckError),
+    /// The preparation of a bonded sample failed (the run's message: its error is not
+    /// [`Clone`]).
+    #[error("bonded_sample: {0}")]
+    Preparation(String),
+    /// The engine refused the system of a bonded state.
+    #[error("{0}")]
+    Engine(EngineError),
+    /// Tangential springs of the state outside the neighbour list of its system.
+    #[error("{listed} of {total} tangential springs are within the neighbour list's reach")]
+    SpringsOutOfReach {
+        /// Springs found in the list.
+        listed: usize,
+        /// Springs of the state.
+        total: usize,
+    },
+    /// Bonds of the state outside the neighbour list of its system.
+    #[error("{listed} of {total} bonds are within the neighbour list's reach")]
+    BondsOutOfReach {
+        /// Bonds found in the list.
+        listed: usize,
+        /// Bonds of the state.
+        total: usize,
+    },
+}
 
 /// Fills in the particles and groups of a generated sample (`[sample]`,
 /// `[bonded_sample]`); a case of particles is returned as parsed. The bonded state
@@ -45,8 +89,7 @@ pub fn prepare(mut case: Case) -> Result<Case, SetupError> {
         CaseKind::Pair => {}
         CaseKind::Sample => {
             let def = case.sample.as_ref().expect("a sample case");
-            let st = build_sample(def, case.density_kg_per_m3, &case.contact_params(RotationRule::Project))
-                .map_err(SetupError)?;
+            let st = build_sample(def, case.density_kg_per_m3, &case.contact_params(RotationRule::Project))?;
             case.particles = st.particles;
             case.groups = st.groups;
         }
@@ -70,11 +113,8 @@ pub fn prepare(mut case: Case) -> Result<Case, SetupError> {
 /// The prepared state of a `[bonded_sample]` case (built once per preparation deck, then
 /// shared by every case of that sample within the process).
 pub fn bonded_state(case: &Case) -> Result<Arc<BondedState>, SetupError> {
-    let def = case
-        .bonded_sample
-        .as_ref()
-        .ok_or_else(|| SetupError(format!("case {} has no `[bonded_sample]`", case.name)))?;
-    build_bonded(def, case).map_err(SetupError)
+    let def = case.bonded_sample.as_ref().ok_or_else(|| SetupError::NotBonded { case: case.name.clone() })?;
+    build_bonded(def, case)
 }
 
 /// The generated sample: particles in bdem's order (sample, then bottom, top, left,
@@ -92,7 +132,7 @@ pub struct SampleState {
 /// Builds a `[sample]` (see [`crate::validate::sample`]): deposition, `settle_steps` of
 /// bdem dynamics with `law`, then the top row lowered onto the sample (its first
 /// contact at gap 0, as `seat_on_bottom` does for the bottom).
-pub fn build_sample(def: &SampleDef, density: Real, law: &ContactParams) -> Result<SampleState, String> {
+pub fn build_sample(def: &SampleDef, density: Real, law: &ContactParams) -> Result<SampleState, SetupError> {
     let rw = def.r_min_m;
     let walls =
         WallLayout { width: def.box_width_m, height: def.box_height_m, radius: rw, spacing: 2.0 * rw, margin: 0.0 };
@@ -102,7 +142,7 @@ pub fn build_sample(def: &SampleDef, density: Real, law: &ContactParams) -> Resu
     let obstacles: Vec<Disc> =
         wall_specs.iter().filter(|w| w.group != Group::Top).map(|w| Disc { centre: w.pos, radius: w.radius }).collect();
     let bx = DepositionBox { x_min: 0.0, x_max: def.box_width_m, y_floor: -rw, y_ceiling: def.box_height_m };
-    let centres = deposit(&radii, &obstacles, &bx, &mut rng).map_err(|e| format!("sample deposition: {e:?}"))?;
+    let centres = deposit(&radii, &obstacles, &bx, &mut rng).map_err(SetupError::Deposition)?;
     // Settle without the top row (bdem's own walls and dynamics).
     let mut specs: Vec<ParticleSpec> =
         centres.iter().zip(&radii).map(|(&c, &r)| ParticleSpec::material(c, r, density)).collect();
@@ -110,9 +150,9 @@ pub fn build_sample(def: &SampleDef, density: Real, law: &ContactParams) -> Resu
     let dt = DEFAULT_FRACTION_OF_BOUND * TimeStepBound::new(def.r_min_m, density, law.k_r.max(law.k_t)).tau_max_s;
     let params =
         SimParams { material: *law, wall: *law, gravity: Vec2::new(0.0, -def.gravity_m_per_s2), dt, skin: SKIN_M };
-    let mut sys = System::new(Particles::from_specs(&specs), params).map_err(|e| format!("settling: {e}"))?;
+    let mut sys = System::new(Particles::from_specs(&specs), params).map_err(SetupError::Settling)?;
     sys.set_damping(&def.damping());
-    sys.run(def.settle_steps).map_err(|e| format!("settling: {e}"))?;
+    sys.run(def.settle_steps).map_err(SetupError::Settling)?;
     let n = def.n_particles;
     let (pos, vel) = (&sys.particles.pos[..n], &sys.particles.vel[..n]);
     // The top row comes down from above: it first touches where a sample particle's
@@ -128,7 +168,7 @@ pub fn build_sample(def: &SampleDef, density: Real, law: &ContactParams) -> Resu
         }
     }
     if !y_row.is_finite() {
-        return Err("sample: no particle under the top row".into());
+        return Err(SetupError::NoParticleUnderTop);
     }
     let y_top = y_row - rw;
     let mut particles: Vec<ParticleDef> = (0..n)
@@ -293,7 +333,7 @@ impl BondedState {
     /// bdem's system of this state with the given laws and time step: the sample dynamic,
     /// walls prescribed, the damping coefficients of the state, the bond list and
     /// the springs of the state set, and the forces of step 0 evaluated.
-    pub fn to_system(&self, material: ContactParams, wall: ContactParams, dt: Real) -> Result<System, String> {
+    pub fn to_system(&self, material: ContactParams, wall: ContactParams, dt: Real) -> Result<System, SetupError> {
         let specs: Vec<ParticleSpec> = (0..self.len())
             .map(|k| ParticleSpec {
                 pos: self.pos[k],
@@ -306,13 +346,13 @@ impl BondedState {
             })
             .collect();
         let params = SimParams { material, wall, gravity: Vec2::new(0.0, -self.gravity), dt, skin: self.skin };
-        let mut s = System::new(Particles::from_specs(&specs), params).map_err(|e| e.to_string())?;
+        let mut s = System::new(Particles::from_specs(&specs), params).map_err(SetupError::Engine)?;
         s.particles.damping.clone_from(&self.damping);
         let ij: Vec<(u32, u32)> = self.bonds.iter().map(|&(i, j)| (i as u32, j as u32)).collect();
         s.bonds = BondList::from_pairs(self.len(), &ij);
         // A fresh list: every pair is new, so the rebuild looks its bond up (bonded, xi = 0).
         s.neighbors = NeighborList::new(params.skin, material.d_crit.max(wall.d_crit));
-        s.rebuild().map_err(|e| e.to_string())?;
+        s.rebuild().map_err(SetupError::Engine)?;
         let xi: HashMap<(u32, u32), Vec2> = self.springs.iter().map(|&((i, j), x)| ((i as u32, j as u32), x)).collect();
         let mut set = 0;
         for pr in s.neighbors.pairs.iter_mut() {
@@ -322,12 +362,12 @@ impl BondedState {
             }
         }
         if set != xi.len() {
-            return Err(format!("{} of {} tangential springs are within the neighbour list's reach", set, xi.len()));
+            return Err(SetupError::SpringsOutOfReach { listed: set, total: xi.len() });
         }
         s.refresh_forces();
         let listed = s.neighbors.pairs.iter().filter(|p| p.state.bonded == 1).count();
         if listed != self.bonds.len() {
-            return Err(format!("{} of {} bonds are within the neighbour list's reach", listed, self.bonds.len()));
+            return Err(SetupError::BondsOutOfReach { listed, total: self.bonds.len() });
         }
         Ok(s)
     }
@@ -335,9 +375,9 @@ impl BondedState {
 
 /// The deck of the preparation: the paper preset with this sample, the case's law
 /// (k_r = k_a = k_n, k_t, mu, the bonding d_crit, keep-norm) and damping.
-pub fn bonded_deck(def: &BondedSampleDef, case: &Case) -> Result<Deck, String> {
+pub fn bonded_deck(def: &BondedSampleDef, case: &Case) -> Result<Deck, SetupError> {
     let text = crate::deck::presets::preset("paper").expect("the paper preset");
-    let mut d = Deck::from_toml(text).map_err(|e| e.to_string())?;
+    let mut d = Deck::from_toml(text).map_err(SetupError::Preset)?;
     let l = &case.law;
     d.sample.n_particles = def.n_particles;
     d.sample.r_min_m = def.r_min_m;
@@ -358,13 +398,13 @@ pub fn bonded_deck(def: &BondedSampleDef, case: &Case) -> Result<Deck, String> {
     d.gravity.g_m_per_s2 = def.gravity_m_per_s2;
     d.loading.confinement = def.confinement;
     d.loading.wall_speed_m_per_s = def.wall_speed_m_per_s;
-    d.validate().map_err(|e| format!("bonded_sample: {e}"))?;
+    d.validate().map_err(SetupError::BondedDeck)?;
     Ok(d)
 }
 
 /// Prepares the sample (cached per definition and law: every case of a sample shares
 /// one preparation within a process).
-fn build_bonded(def: &BondedSampleDef, case: &Case) -> Result<Arc<BondedState>, String> {
+fn build_bonded(def: &BondedSampleDef, case: &Case) -> Result<Arc<BondedState>, SetupError> {
     static CACHE: OnceLock<Mutex<HashMap<String, Arc<BondedState>>>> = OnceLock::new();
     let deck = bonded_deck(def, case)?;
     let key = deck.hash();
@@ -372,8 +412,9 @@ fn build_bonded(def: &BondedSampleDef, case: &Case) -> Result<Arc<BondedState>, 
     if let Some(s) = cache.lock().expect("cache").get(&key) {
         return Ok(s.clone());
     }
-    let prep = prepare_deck(&deck, &RunOptions::default(), &mut Quiet).map_err(|e| format!("bonded_sample: {e}"))?;
-    let c = Compression::start(prep, &deck).map_err(|e| format!("bonded_sample: {e}"))?;
+    let prep =
+        prepare_deck(&deck, &RunOptions::default(), &mut Quiet).map_err(|e| SetupError::Preparation(e.to_string()))?;
+    let c = Compression::start(prep, &deck).map_err(|e| SetupError::Preparation(e.to_string()))?;
     let st = Arc::new(BondedState::from_compression(&c, &deck));
     cache.lock().expect("cache").insert(key, st.clone());
     Ok(st)

@@ -208,8 +208,9 @@ pub(crate) fn stop_ratio(case: &Case) -> Option<Real> {
 pub fn run_bdem_bonded(case: &Case) -> Result<(BdemRun, Real), ValidateError> {
     let st = state_of(case);
     let (m, w) = case_laws(case);
-    let mut s =
-        st.to_system(m, w, case.dt()).map_err(|message| ValidateError::Engine { case: case.name.clone(), message })?;
+    let mut s = st
+        .to_system(m, w, case.dt())
+        .map_err(|e| ValidateError::Engine { case: case.name.clone(), message: e.to_string() })?;
     let e0 = initial_elastic_energy(&s);
     let bonds = st.bonds.clone();
     let mut traj = Trajectory {

@@ -12,12 +12,14 @@
 //! it (the mean absolute percentage error on the runs, on the combination means, the rms
 //! residual over the mean, ...).
 
+mod error;
 pub mod ols;
 pub mod panel;
 pub mod terms;
 
+pub use error::RegressionError;
 pub use ols::{ols, poly_fit, t_quantile, Coefficient, Fit, Prediction, CONFIDENCE};
-pub use terms::Term;
+pub use terms::{Term, TermError};
 
 use super::spec::{same_value, Quantity, StudySpec};
 use super::store::RunRow;
@@ -53,7 +55,7 @@ pub fn distinct_of(rows: &[&RunRow], axis: &str) -> Vec<f64> {
 /// it, one observation per run. A linear or log factor needs 2 distinct values of its axis
 /// in the data and a square 3; terms with a factor short of that are dropped and listed in
 /// [`Fit::dropped`].
-pub fn fit_terms(spec: &StudySpec, rows: &[RunRow], q: Quantity, terms: &[String]) -> Result<Fit, String> {
+pub fn fit_terms(spec: &StudySpec, rows: &[RunRow], q: Quantity, terms: &[String]) -> Result<Fit, RegressionError> {
     let use_rows: Vec<&RunRow> = rows.iter().filter(|r| response(r, q).is_some_and(f64::is_finite)).collect();
     let y: Vec<f64> = use_rows.iter().map(|r| response(r, q).expect("filtered")).collect();
     let parsed = parse_terms(terms)?;
@@ -65,11 +67,8 @@ pub fn fit_terms(spec: &StudySpec, rows: &[RunRow], q: Quantity, terms: &[String
 }
 
 /// Parses every term (the error names the term and what a term may be).
-pub fn parse_terms(terms: &[String]) -> Result<Vec<Term>, String> {
-    terms
-        .iter()
-        .map(|t| Term::parse(t).map_err(|e| format!("term `{t}`: {e}; a term is {}", terms::TERM_GRAMMAR)))
-        .collect()
+pub fn parse_terms(terms: &[String]) -> Result<Vec<Term>, RegressionError> {
+    terms.iter().map(|t| Term::parse(t).map_err(|source| RegressionError::Term { term: t.clone(), source })).collect()
 }
 
 /// The terms estimable on these rows, and the dropped ones with the reason: each factor's

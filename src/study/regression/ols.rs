@@ -2,6 +2,7 @@
 //! Student's t (statrs), R^2, the mean relative error, and the diagonal of the hat matrix
 //! (for leave-one-out cross-validation in closed form).
 
+use super::RegressionError;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, StudentsT};
@@ -129,20 +130,25 @@ pub fn ols(
     columns: &[Vec<f64>],
     y: &[f64],
     realizations: u32,
-) -> Result<Fit, String> {
+) -> Result<Fit, RegressionError> {
     let n = y.len();
     let p = names.len() + 1;
     if n <= p {
-        return Err(format!("{response}: {n} observations cannot fit {p} coefficients (need more than {p})"));
+        return Err(RegressionError::TooFewObservations {
+            response: response.to_string(),
+            observations: n,
+            coefficients: p,
+        });
     }
     let x = DMatrix::from_fn(n, p, |i, j| if j == 0 { 1.0 } else { columns[j - 1][i] });
     let yv = DVector::from_column_slice(y);
     let svd = x.clone().svd(true, true);
     let smax = svd.singular_values.max();
     if svd.rank(1e-10 * smax.max(f64::MIN_POSITIVE)) < p {
-        return Err(format!("{response}: the terms {} are collinear in this data", names.join(", ")));
+        return Err(RegressionError::Collinear { response: response.to_string(), terms: names.to_vec() });
     }
-    let beta = svd.solve(&yv, 0.0).map_err(|e| format!("{response}: {e}"))?;
+    let beta =
+        svd.solve(&yv, 0.0).map_err(|message| RegressionError::Solve { response: response.to_string(), message })?;
     let fitted = &x * &beta;
     let resid = &yv - &fitted;
     let rss = resid.norm_squared();
@@ -266,9 +272,11 @@ mod tests {
     #[test]
     fn collinear_and_too_small_designs_are_refused() {
         let x = vec![1.0, 2.0, 3.0, 4.0];
-        let e = ols("y", &["a".into(), "b".into()], &[x.clone(), x.clone()], &[1.0, 2.0, 3.0, 5.0], 1).unwrap_err();
+        let e = ols("y", &["a".into(), "b".into()], &[x.clone(), x.clone()], &[1.0, 2.0, 3.0, 5.0], 1)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("collinear"), "{e}");
-        let e = ols("y", &["a".into()], &[vec![1.0, 2.0]], &[1.0, 2.0], 1).unwrap_err();
+        let e = ols("y", &["a".into()], &[vec![1.0, 2.0]], &[1.0, 2.0], 1).unwrap_err().to_string();
         assert!(e.contains("cannot fit"), "{e}");
     }
 }

@@ -29,7 +29,7 @@
 //!   on the runs without the censored ones (cross-validated, so extra terms are not
 //!   rewarded for fitting noise).
 
-use super::{design, estimable, ols, parse_terms, response, Fit};
+use super::{design, estimable, ols, parse_terms, response, Fit, RegressionError};
 use crate::study::spec::{ModelSpec, Quantity, ResponseScale, StudySpec};
 use crate::study::store::{RunRow, STOP_VALIDITY_LIMIT};
 use serde::Serialize;
@@ -255,7 +255,7 @@ pub fn fit_model(spec: &StudySpec, sel: &Selection, model: &ModelSpec, data: Dat
             out.fit = Some(f);
             out.measures = Some(m);
         }
-        Err(e) => out.error = Some(e),
+        Err(e) => out.error = Some(e.to_string()),
     }
     out
 }
@@ -265,7 +265,7 @@ fn fit_and_measure(
     sel: &Selection,
     model: &ModelSpec,
     data: DataSet,
-) -> Result<(Fit, Measures), String> {
+) -> Result<(Fit, Measures), RegressionError> {
     let log = model.response == ResponseScale::Log;
     let to_z = |y: f64| if log { y.ln() } else { y };
     let back = |z: f64| if log { z.exp() } else { z };

@@ -7,6 +7,17 @@
 pub const TERM_GRAMMAR: &str =
     "an axis name, `name^2`, `ln(name)`, or a product of those joined by `*` (e.g. `d_crit*k_t`, `k_t*mu^2`)";
 
+/// Why a term does not parse ([`Term::parse`]).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum TermError {
+    /// The term is empty (or only whitespace).
+    #[error("an empty term")]
+    Empty,
+    /// A factor that is no axis name, square or logarithm of one.
+    #[error("`{0}` is not a factor")]
+    NotAFactor(String),
+}
+
 /// One factor of a term.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Factor {
@@ -62,10 +73,10 @@ fn is_axis_name(s: &str) -> bool {
 impl Term {
     /// Parses a term; the error says what is wrong (the caller adds the key and
     /// [`TERM_GRAMMAR`]).
-    pub fn parse(text: &str) -> Result<Term, String> {
+    pub fn parse(text: &str) -> Result<Term, TermError> {
         let text = text.trim();
         if text.is_empty() {
-            return Err("an empty term".into());
+            return Err(TermError::Empty);
         }
         let mut factors = Vec::new();
         for raw in text.split('*') {
@@ -78,7 +89,7 @@ impl Term {
                 Factor::Linear(f.to_string())
             };
             if !is_axis_name(factor.axis()) {
-                return Err(format!("`{f}` is not a factor"));
+                return Err(TermError::NotAFactor(f.to_string()));
             }
             factors.push(factor);
         }

@@ -32,9 +32,11 @@
 //! ```
 
 mod compares;
+mod error;
 mod samples;
 
 pub use compares::{CompareDef, Expect, Quantity, StabilityDef};
+pub use error::{CaseCheckError, CaseError};
 pub use samples::{BondedSampleDef, SampleDef};
 
 use crate::law::{ContactParams, RotationRule};
@@ -219,56 +221,47 @@ pub struct OrbitDef {
     pub rad_per_step: Real,
 }
 
-/// Errors of reading or checking a case, with the file and the key.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("case {file}: {message}")]
-pub struct CaseError {
-    /// The case file.
-    pub file: String,
-    /// What is wrong (names the key).
-    pub message: String,
-}
-
 impl Case {
     /// Reads and checks a case file; the name is the file stem.
     pub fn load(path: &Path) -> Result<Case, CaseError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path)
-            .map_err(|e| CaseError { file: file.clone(), message: format!("cannot read: {e}") })?;
+            .map_err(|e| CaseError::Read { file: file.clone(), message: e.to_string() })?;
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        Case::from_toml(&name, &text).map_err(|message| CaseError { file, message })
+        Case::from_toml(&name, &text).map_err(|source| CaseError::Invalid { file, source })
     }
 
     /// Parses and checks a case from TOML text; runs nothing (a generated sample's
     /// particles are built by [`crate::validate::setup::prepare`]).
-    pub fn from_toml(name: &str, text: &str) -> Result<Case, String> {
-        let value: toml::Value = toml::from_str(text).map_err(|e| format!("TOML syntax: {e}"))?;
+    pub fn from_toml(name: &str, text: &str) -> Result<Case, CaseCheckError> {
+        let value: toml::Value = toml::from_str(text).map_err(CaseCheckError::Syntax)?;
         let mut case: Case =
-            crate::deck::deserialize_keyed(value).map_err(|(path, message)| format!("key `{path}`: {message}"))?;
+            crate::deck::deserialize_keyed(value).map_err(|(path, message)| CaseCheckError::Key { path, message })?;
         case.name = name.to_string();
         if let Some(def) = &case.sample {
             if case.bonded_sample.is_some() {
-                return Err("give `[sample]` or `[bonded_sample]`, not both".into());
+                return Err(CaseCheckError::Rule("give `[sample]` or `[bonded_sample]`, not both"));
             }
             if !case.particles.is_empty() {
-                return Err("a case with `[sample]` gives no `[[particle]]`: they are generated".into());
+                return Err(CaseCheckError::Rule("a case with `[sample]` gives no `[[particle]]`: they are generated"));
             }
             def.check()?;
             if case.law.bonded {
-                return Err("a `[sample]` case is unbonded (d_crit = 0)".into());
+                return Err(CaseCheckError::Rule("a `[sample]` case is unbonded (d_crit = 0)"));
             }
             if case.output_every == 0 || case.steps % case.output_every != 0 {
-                return Err(
-                    "a `[sample]` case needs `steps` to be a multiple of `output_every` (the last record closes an interval of the mean top-row force)"
-                        .into(),
-                );
+                return Err(CaseCheckError::Rule(
+                    "a `[sample]` case needs `steps` to be a multiple of `output_every` (the last record closes an interval of the mean top-row force)",
+                ));
             }
         } else if let Some(def) = &case.bonded_sample {
             if !case.particles.is_empty() {
-                return Err("a case with `[bonded_sample]` gives no `[[particle]]`: they are generated".into());
+                return Err(CaseCheckError::Rule(
+                    "a case with `[bonded_sample]` gives no `[[particle]]`: they are generated",
+                ));
             }
             if case.peer != PeerName::Yade || !case.law.bonded {
-                return Err("`[bonded_sample]` is for YADE cases with `law.bonded = true`".into());
+                return Err(CaseCheckError::Rule("`[bonded_sample]` is for YADE cases with `law.bonded = true`"));
             }
             def.check()?;
         } else {
@@ -278,34 +271,31 @@ impl Case {
         Ok(case)
     }
 
-    fn check(&self) -> Result<(), String> {
+    fn check(&self) -> Result<(), CaseCheckError> {
         let pos = |key: &str, v: Real| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(format!("`{key}` = {v} must be finite and > 0"))
+                Err(CaseCheckError::NotPositive { key: key.to_string(), value: v })
             }
         };
         let nonneg = |key: &str, v: Real| {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err(format!("`{key}` = {v} must be finite and >= 0"))
+                Err(CaseCheckError::Negative { key: key.to_string(), value: v })
             }
         };
         if !valid_name(&self.name) {
-            return Err(format!("case name `{}` must be letters, digits, `_` or `-`", self.name));
+            return Err(CaseCheckError::Name(self.name.clone()));
         }
         match (self.dt_s, self.dt_over_bound) {
             (Some(dt), None) => pos("dt_s", dt)?,
             (None, Some(f)) => pos("dt_over_bound", f)?,
-            _ => return Err("give exactly one of `dt_s` and `dt_over_bound`".into()),
+            _ => return Err(CaseCheckError::Rule("give exactly one of `dt_s` and `dt_over_bound`")),
         }
         if self.steps == 0 || self.output_every == 0 || self.steps % self.output_every != 0 {
-            return Err(format!(
-                "`steps` = {} must be > 0 and a multiple of `output_every` = {}",
-                self.steps, self.output_every
-            ));
+            return Err(CaseCheckError::Steps { steps: self.steps, output_every: self.output_every });
         }
         pos("density_kg_per_m3", self.density_kg_per_m3)?;
         let l = &self.law;
@@ -317,50 +307,48 @@ impl Case {
         if yade {
             self.check_yade()?;
         } else if self.damping.is_some() {
-            return Err("`[damping]` is only for YADE cases (`peer = \"yade\"`)".into());
+            return Err(CaseCheckError::Rule("`[damping]` is only for YADE cases (`peer = \"yade\"`)"));
         }
         if !yade && l.tangential_rotation != RotationRule::Project {
-            return Err("`law.tangential_rotation` must be \"project\": it is the only rule LIGGGHTS has \
-                 (compare the keep-norm rule with quantity = \"rotation_rule_difference\")"
-                .into());
+            return Err(CaseCheckError::Rule(
+                "`law.tangential_rotation` must be \"project\": it is the only rule LIGGGHTS has \
+                 (compare the keep-norm rule with quantity = \"rotation_rule_difference\")",
+            ));
         }
         if l.bonded {
             pos("law.d_crit_m", l.d_crit_m)?;
             if !yade && l.k_t_n_per_m != 0.0 {
-                return Err(
-                    "a bonded case needs `law.k_t_n_per_m` = 0: LIGGGHTS' harmonic bond has no tangential stiffness"
-                        .into(),
-                );
+                return Err(CaseCheckError::Rule(
+                    "a bonded case needs `law.k_t_n_per_m` = 0: LIGGGHTS' harmonic bond has no tangential stiffness",
+                ));
             }
         } else if l.d_crit_m != 0.0 {
-            return Err("`law.d_crit_m` is only for bonded cases (`law.bonded = true`)".into());
+            return Err(CaseCheckError::Rule("`law.d_crit_m` is only for bonded cases (`law.bonded = true`)"));
         }
         // The particles of a generated sample are checked by their generator.
         let pair = self.kind() == CaseKind::Pair;
         if pair && self.particles.len() < 2 {
-            return Err("a case needs at least two `[[particle]]`".into());
+            return Err(CaseCheckError::Rule("a case needs at least two `[[particle]]`"));
         }
         for (k, p) in self.particles.iter().enumerate() {
             pos(&format!("particle[{k}].radius_m"), p.radius_m)?;
             for (c, v) in p.position_m.iter().chain(p.velocity_m_per_s.iter()).enumerate() {
                 if !v.is_finite() {
-                    return Err(format!("particle[{k}]: component {c} of position/velocity is not finite"));
+                    return Err(CaseCheckError::NotFinite { particle: k, component: c });
                 }
             }
             if let Some(o) = &p.orbit {
                 if !p.driven {
-                    return Err(format!("particle[{k}].orbit needs `driven = true`"));
+                    return Err(CaseCheckError::OrbitNotDriven { particle: k });
                 }
                 if !(o.rad_per_step.is_finite() && o.rad_per_step != 0.0 && o.center_m.iter().all(|v| v.is_finite())) {
-                    return Err(format!(
-                        "particle[{k}].orbit: centre and rad_per_step must be finite, rad_per_step != 0"
-                    ));
+                    return Err(CaseCheckError::BadOrbit { particle: k });
                 }
                 if p.velocity_m_per_s != [0.0, 0.0] {
-                    return Err(format!("particle[{k}]: an orbiting particle starts with `velocity_m_per_s` = [0, 0]"));
+                    return Err(CaseCheckError::OrbitVelocity { particle: k });
                 }
                 if self.orbit_radius_phase(k).0 <= 0.0 {
-                    return Err(format!("particle[{k}].orbit: the particle sits on the centre"));
+                    return Err(CaseCheckError::OrbitOnCentre { particle: k });
                 }
             }
         }
@@ -371,29 +359,25 @@ impl Case {
                 .iter()
                 .any(|c| matches!(c.quantity, Quantity::Velocity | Quantity::Displacement | Quantity::ExitVelocity))
         {
-            return Err("velocity/displacement comparisons need a free particle".into());
+            return Err(CaseCheckError::Rule("velocity/displacement comparisons need a free particle"));
         }
         if self.compares.is_empty() && self.stability.is_none() {
-            return Err("a case needs at least one `[[compare]]` or a `[stability]`".into());
+            return Err(CaseCheckError::Rule("a case needs at least one `[[compare]]` or a `[stability]`"));
         }
         for (k, c) in self.compares.iter().enumerate() {
             pos(&format!("compare[{k}].tolerance"), c.tolerance)?;
             if c.why.trim().is_empty() {
-                return Err(format!("compare[{k}].why must say why the tolerance is what it is"));
+                return Err(CaseCheckError::NoWhy { compare: k });
             }
             let sampled = self.sample.is_some() || self.bonded_sample.is_some();
             if c.quantity.is_sample_quantity() != sampled {
-                return Err(format!(
-                    "compare[{k}]: `{}` is {} sample cases",
-                    c.quantity.name(),
-                    if sampled { "not for" } else { "only for" }
-                ));
+                return Err(CaseCheckError::SampleQuantity { compare: k, quantity: c.quantity.name(), sampled });
             }
             if c.quantity.is_pair_quantity() && self.particles.len() != 2 {
-                return Err(format!("compare[{k}]: `{}` is defined for two-particle cases only", c.quantity.name()));
+                return Err(CaseCheckError::PairQuantity { compare: k, quantity: c.quantity.name() });
             }
             if c.quantity == Quantity::FrictionRatio && l.mu == 0.0 {
-                return Err(format!("compare[{k}]: `friction_ratio` needs mu > 0"));
+                return Err(CaseCheckError::Compare { compare: k, rule: "`friction_ratio` needs mu > 0" });
             }
             if c.quantity == Quantity::RotationRuleDifference {
                 let ok = self.particles[0].driven
@@ -401,34 +385,37 @@ impl Case {
                     && self.particles[0].orbit.is_none()
                     && self.particles[1].orbit.as_ref().is_some_and(|o| o.center_m == self.particles[0].position_m);
                 if !ok || l.bonded {
-                    return Err(format!(
-                        "compare[{k}]: `rotation_rule_difference` needs an unbonded pair where particle 1 orbits the fixed particle 0"
-                    ));
+                    return Err(CaseCheckError::Compare {
+                        compare: k,
+                        rule: "`rotation_rule_difference` needs an unbonded pair where particle 1 orbits the fixed particle 0",
+                    });
                 }
             }
             if c.quantity == Quantity::BreakStep && !yade {
-                return Err(format!("compare[{k}]: `break_step` is for YADE cases"));
+                return Err(CaseCheckError::Compare { compare: k, rule: "`break_step` is for YADE cases" });
             }
             if c.quantity == Quantity::Energy && self.stability.is_none() {
-                return Err(format!("compare[{k}]: `energy` needs a `[stability]` section"));
+                return Err(CaseCheckError::Compare { compare: k, rule: "`energy` needs a `[stability]` section" });
             }
         }
         if let Some(s) = &self.stability {
             if (self.sample.is_some() || self.bonded_sample.is_some()) && self.output_every != 1 {
-                return Err("`[stability]` of a sample case needs `output_every` = 1 (the work of the top row is summed step by step)".into());
+                return Err(CaseCheckError::Rule("`[stability]` of a sample case needs `output_every` = 1 (the work of the top row is summed step by step)"));
             }
             if self.sample.is_none() && self.bonded_sample.is_none() && l.k_t_n_per_m != 0.0 && l.mu != 0.0 {
-                return Err("`[stability]` needs k_t = 0 or mu = 0: the energy has no tangential part".into());
+                return Err(CaseCheckError::Rule(
+                    "`[stability]` needs k_t = 0 or mu = 0: the energy has no tangential part",
+                ));
             }
             nonneg("stability.bound_slack", s.bound_slack)?;
             if !(s.diverge_ratio.is_finite() && s.diverge_ratio > 1.0) {
-                return Err("`stability.diverge_ratio` must be finite and > 1".into());
+                return Err(CaseCheckError::Rule("`stability.diverge_ratio` must be finite and > 1"));
             }
             if s.why.trim().is_empty() {
-                return Err("`stability.why` must say why the bound holds".into());
+                return Err(CaseCheckError::Rule("`stability.why` must say why the bound holds"));
             }
             if pair && self.particles.iter().all(|p| p.driven) {
-                return Err("`[stability]` needs a free particle".into());
+                return Err(CaseCheckError::Rule("`[stability]` needs a free particle"));
             }
         }
         Ok(())
@@ -438,37 +425,40 @@ impl Case {
     /// YADE's first-order rotation), no orbit, no sample, no `[stability]`, damping
     /// `constant` or `radius-proportional` with a coefficient > 0, `break_step` only
     /// when bonded.
-    fn check_yade(&self) -> Result<(), String> {
+    fn check_yade(&self) -> Result<(), CaseCheckError> {
         use crate::damping::DampingModel;
         if self.law.tangential_rotation != RotationRule::KeepNorm {
-            return Err("a YADE case uses `law.tangential_rotation` = \"keep-norm\": YADE's first-order rotation \
-                 of the shear force keeps its norm to O(theta^2) per step, the projection does not"
-                .into());
+            return Err(CaseCheckError::Rule(
+                "a YADE case uses `law.tangential_rotation` = \"keep-norm\": YADE's first-order rotation \
+                 of the shear force keeps its norm to O(theta^2) per step, the projection does not",
+            ));
         }
         if self.sample.is_some() || (self.stability.is_some() && self.bonded_sample.is_none()) {
-            return Err(
-                "`[sample]`, and `[stability]` without `[bonded_sample]`, are not supported in YADE cases".into()
-            );
+            return Err(CaseCheckError::Rule(
+                "`[sample]`, and `[stability]` without `[bonded_sample]`, are not supported in YADE cases",
+            ));
         }
         if self.particles.iter().any(|p| p.orbit.is_some()) {
-            return Err("`orbit` is not supported in YADE cases".into());
+            return Err(CaseCheckError::Rule("`orbit` is not supported in YADE cases"));
         }
         if let Some(d) = &self.damping {
             let c = match d.model {
                 DampingModel::Constant => d.c_kg_per_s,
                 DampingModel::RadiusProportional => d.c_per_radius_kg_per_s_m,
-                _ => return Err("`damping.model` must be \"constant\" or \"radius-proportional\"".into()),
+                _ => {
+                    return Err(CaseCheckError::Rule("`damping.model` must be \"constant\" or \"radius-proportional\""))
+                }
             };
             if !(c.is_finite() && c > 0.0) {
-                return Err("the coefficient of `damping.model` must be given, finite and > 0".into());
+                return Err(CaseCheckError::Rule("the coefficient of `damping.model` must be given, finite and > 0"));
             }
         }
         for c in &self.compares {
             if matches!(c.quantity, Quantity::Energy | Quantity::RotationRuleDifference) {
-                return Err(format!("`{}` is not supported in YADE cases", c.quantity.name()));
+                return Err(CaseCheckError::NotForYade { quantity: c.quantity.name() });
             }
             if c.quantity == Quantity::BreakStep && !self.law.bonded {
-                return Err("`break_step` needs `law.bonded = true`".into());
+                return Err(CaseCheckError::Rule("`break_step` needs `law.bonded = true`"));
             }
         }
         Ok(())
@@ -586,7 +576,7 @@ why = "rounding"
     /// An unknown key is refused with its path.
     #[test]
     fn unknown_key_is_refused() {
-        let e = Case::from_toml("t", &GOOD.replace("mu = 0.5", "mu = 0.5\nmuu = 1")).unwrap_err();
+        let e = Case::from_toml("t", &GOOD.replace("mu = 0.5", "mu = 0.5\nmuu = 1")).unwrap_err().to_string();
         assert!(e.contains("key `law.muu`") && e.contains("unknown field `muu`"), "{e}");
     }
 
@@ -594,19 +584,22 @@ why = "rounding"
     /// case with a tangential stiffness.
     #[test]
     fn cases_liggghts_cannot_express_are_refused() {
-        let e = Case::from_toml("t", &GOOD.replace("\"project\"", "\"keep-norm\"")).unwrap_err();
+        let e = Case::from_toml("t", &GOOD.replace("\"project\"", "\"keep-norm\"")).unwrap_err().to_string();
         assert!(e.contains("must be \"project\""), "{e}");
-        let e =
-            Case::from_toml("t", &GOOD.replace("mu = 0.5", "mu = 0.5\nbonded = true\nd_crit_m = 1e-6")).unwrap_err();
+        let e = Case::from_toml("t", &GOOD.replace("mu = 0.5", "mu = 0.5\nbonded = true\nd_crit_m = 1e-6"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("k_t_n_per_m` = 0"), "{e}");
     }
 
     /// Both time-step keys, or none, are refused.
     #[test]
     fn exactly_one_time_step_key() {
-        let e = Case::from_toml("t", &GOOD.replace("dt_s = 5e-10", "dt_s = 5e-10\ndt_over_bound = 1.0")).unwrap_err();
+        let e = Case::from_toml("t", &GOOD.replace("dt_s = 5e-10", "dt_s = 5e-10\ndt_over_bound = 1.0"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("exactly one"), "{e}");
-        let e = Case::from_toml("t", &GOOD.replace("dt_s = 5e-10", "")).unwrap_err();
+        let e = Case::from_toml("t", &GOOD.replace("dt_s = 5e-10", "")).unwrap_err().to_string();
         assert!(e.contains("exactly one"), "{e}");
     }
 

@@ -3,6 +3,7 @@
 //! cases). Definitions and their checks only: the particles are built from them by
 //! [`crate::validate::setup`], never while a case is parsed.
 
+use super::CaseCheckError;
 use crate::damping::{Damping, DampingModel};
 use crate::deck::Confinement;
 use crate::math::Real;
@@ -59,7 +60,7 @@ impl SampleDef {
     }
 
     /// Checks the numbers.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), CaseCheckError> {
         for (k, v) in [
             ("r_min_m", self.r_min_m),
             ("r_max_m", self.r_max_m),
@@ -68,16 +69,16 @@ impl SampleDef {
             ("wall_speed_m_per_s", self.wall_speed_m_per_s),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("`sample.{k}` = {v} must be finite and > 0"));
+                return Err(CaseCheckError::NotPositive { key: format!("sample.{k}"), value: v });
             }
         }
         for (k, v) in [("gravity_m_per_s2", self.gravity_m_per_s2), ("damping_c_kg_per_s", self.damping_c_kg_per_s)] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("`sample.{k}` = {v} must be finite and >= 0"));
+                return Err(CaseCheckError::Negative { key: format!("sample.{k}"), value: v });
             }
         }
         if self.r_max_m < self.r_min_m || self.n_particles < 2 {
-            return Err("`sample`: needs r_max_m >= r_min_m and n_particles >= 2".into());
+            return Err(CaseCheckError::Rule("`sample`: needs r_max_m >= r_min_m and n_particles >= 2"));
         }
         Ok(())
     }
@@ -118,7 +119,7 @@ pub struct BondedSampleDef {
 
 impl BondedSampleDef {
     /// Checks the numbers.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), CaseCheckError> {
         for (k, v) in [
             ("r_min_m", self.r_min_m),
             ("r_max_m", self.r_max_m),
@@ -128,19 +129,19 @@ impl BondedSampleDef {
             ("damping_c_per_radius_kg_per_s_m", self.damping_c_per_radius_kg_per_s_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("`bonded_sample.{k}` = {v} must be finite and > 0"));
+                return Err(CaseCheckError::NotPositive { key: format!("bonded_sample.{k}"), value: v });
             }
         }
         if !(self.gravity_m_per_s2.is_finite() && self.gravity_m_per_s2 >= 0.0) {
-            return Err("`bonded_sample.gravity_m_per_s2` must be finite and >= 0".into());
+            return Err(CaseCheckError::Rule("`bonded_sample.gravity_m_per_s2` must be finite and >= 0"));
         }
         if let Some(d) = self.bonding_d_crit_m {
             if !(d.is_finite() && d > 0.0) {
-                return Err("`bonded_sample.bonding_d_crit_m` must be finite and > 0".into());
+                return Err(CaseCheckError::Rule("`bonded_sample.bonding_d_crit_m` must be finite and > 0"));
             }
         }
         if self.r_max_m < self.r_min_m || self.n_particles < 2 {
-            return Err("`bonded_sample`: needs r_max_m >= r_min_m and n_particles >= 2".into());
+            return Err(CaseCheckError::Rule("`bonded_sample`: needs r_max_m >= r_min_m and n_particles >= 2"));
         }
         Ok(())
     }

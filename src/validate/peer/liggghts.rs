@@ -297,7 +297,8 @@ pub fn parse_dump(text: &str, n: usize) -> Result<Trajectory, PeerParseError> {
             return Err(PeerParseError::NoItem { line: k + 1, item: "ITEM: NUMBER OF ATOMS" });
         }
         let (k, c) = next("the atom count")?;
-        let count: usize = c.trim().parse().map_err(|_| PeerParseError::BadAtomCount { line: k + 1, text: c.clone() })?;
+        let count: usize =
+            c.trim().parse().map_err(|_| PeerParseError::BadAtomCount { line: k + 1, text: c.clone() })?;
         if count != n {
             return Err(PeerParseError::AtomCount { line: k + 1, found: count, expected: n });
         }
@@ -502,11 +503,14 @@ pub fn parse_sample_outputs(log: &str, dump: &Trajectory) -> Result<Trajectory, 
                 text: t.to_string(),
             });
         }
-        let step: u64 = v[0].parse().map_err(|_| PeerParseError::LogBadStep { line: ln + 1, text: v[0].to_string() })?;
+        let step: u64 =
+            v[0].parse().map_err(|_| PeerParseError::LogBadStep { line: ln + 1, text: v[0].to_string() })?;
         let mut vals = Vec::with_capacity(SERIES.len());
         for x in &v[1..] {
             // LIGGGHTS prints an overflowed value as nan/inf.
-            vals.push(x.parse::<Real>().map_err(|_| PeerParseError::LogBadNumber { line: ln + 1, text: x.to_string() })?);
+            vals.push(
+                x.parse::<Real>().map_err(|_| PeerParseError::LogBadNumber { line: ln + 1, text: x.to_string() })?,
+            );
         }
         frames.push(Frame { step, pos: vec![], vel: vec![], force: vec![], series: vals });
     }

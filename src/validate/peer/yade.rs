@@ -60,7 +60,7 @@ use crate::law::ContactParams;
 use crate::math::{Real, Vec2};
 use crate::particles::Group;
 use crate::validate::bdem::BdemSide;
-use crate::validate::case::{Case, CaseError, CaseKind, PeerName};
+use crate::validate::case::{Case, CaseCheckError, CaseError, CaseKind, PeerName};
 use crate::validate::compare::CaseComparison;
 use crate::validate::engine::BreakEvent;
 use crate::validate::error::{io_err, ValidateError};
@@ -499,9 +499,9 @@ impl Peer for Yade {
     /// A case run against YADE needs `peer = "yade"`.
     fn accepts(&self, case: &Case) -> Result<(), ValidateError> {
         if case.peer != PeerName::Yade {
-            return Err(ValidateError::Case(CaseError {
+            return Err(ValidateError::Case(CaseError::Invalid {
                 file: case.name.clone(),
-                message: "a case run against YADE needs `peer = \"yade\"`".into(),
+                source: CaseCheckError::Rule("a case run against YADE needs `peer = \"yade\"`"),
             }));
         }
         Ok(())
@@ -635,16 +635,16 @@ why = "test"
     #[test]
     fn yade_case_rules() {
         assert!(Case::from_toml("t", PAIR).is_ok());
-        let e = Case::from_toml("t", &PAIR.replace("\"keep-norm\"", "\"project\"")).unwrap_err();
+        let e = Case::from_toml("t", &PAIR.replace("\"keep-norm\"", "\"project\"")).unwrap_err().to_string();
         assert!(e.contains("keep-norm"), "{e}");
         let lig = PAIR.replace("peer = \"yade\"\n", "").replace("\"keep-norm\"", "\"project\"");
-        let e = Case::from_toml("t", &lig).unwrap_err();
+        let e = Case::from_toml("t", &lig).unwrap_err().to_string();
         assert!(e.contains("k_t_n_per_m` = 0"), "{e}");
         let lig = lig.replace("k_t_n_per_m = 0.64e6", "k_t_n_per_m = 0.0");
-        let e = Case::from_toml("t", &lig).unwrap_err();
+        let e = Case::from_toml("t", &lig).unwrap_err().to_string();
         assert!(e.contains("`break_step` is for YADE cases"), "{e}");
         let damped = format!("{PAIR}\n[damping]\nmodel = \"dimensionless\"\n");
-        let e = Case::from_toml("t", &damped).unwrap_err();
+        let e = Case::from_toml("t", &damped).unwrap_err().to_string();
         assert!(e.contains("\"constant\" or \"radius-proportional\""), "{e}");
     }
 

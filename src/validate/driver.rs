@@ -57,7 +57,7 @@ pub fn load_cases(dir: &Path, names: &[String]) -> Result<Vec<Case>, ValidateErr
         .iter()
         .map(|p| {
             let case = Case::load(p)?;
-            setup::prepare(case).map_err(|source| CaseError::Setup { file: p.display().to_string(), source }.into())
+            setup::prepare(case).map_err(|error| CaseError::Setup { file: p.display().to_string(), error }.into())
         })
         .collect()
 }

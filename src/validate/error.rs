@@ -27,12 +27,13 @@ pub enum ValidateError {
         message: String,
     },
     /// A peer's output file could not be parsed.
-    #[error("cannot parse {path}: {source}")]
+    #[error("cannot parse {path}: {error}")]
     PeerOutput {
         /// The file.
         path: String,
-        /// What is wrong in it.
-        source: PeerParseError,
+        /// What is wrong in it (in the message, so not also a `source`: `{:#}` would
+        /// print it twice).
+        error: PeerParseError,
     },
     /// The peer's binary is not installed.
     #[error("{peer} binary `{binary}` not found: {hint}")]
@@ -67,4 +68,23 @@ pub enum ValidateError {
 
 pub(crate) fn io_err(p: &Path, e: impl std::fmt::Display) -> ValidateError {
     ValidateError::Io { path: p.display().to_string(), message: e.to_string() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::validate::case::CaseCheckError;
+    use std::error::Error as _;
+
+    /// The inner errors are in the message and are no `source`: the command line prints
+    /// the chain (`{:#}`), which would repeat them.
+    #[test]
+    fn inner_errors_are_in_the_message_once() {
+        let e = ValidateError::PeerOutput { path: "p".into(), error: PeerParseError::Unfinished };
+        assert_eq!(e.to_string(), "cannot parse p: no `end` line: the script did not finish");
+        assert!(e.source().is_none());
+        let e = ValidateError::Case(CaseError::Invalid { file: "f".into(), error: CaseCheckError::Rule("r") });
+        assert_eq!(e.to_string(), "case f: r");
+        assert!(e.source().is_none());
+    }
 }

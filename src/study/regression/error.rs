@@ -8,12 +8,12 @@ use super::terms::{TermError, TERM_GRAMMAR};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RegressionError {
     /// A term of the model does not parse.
-    #[error("term `{term}`: {source}; a term is {TERM_GRAMMAR}")]
+    #[error("term `{term}`: {error}; a term is {TERM_GRAMMAR}")]
     Term {
         /// The term as written.
         term: String,
-        /// What is wrong with it.
-        source: TermError,
+        /// What is wrong with it (in the message, not a `source`).
+        error: TermError,
     },
     /// No more observations than coefficients.
     #[error("{response}: {observations} observations cannot fit {coefficients} coefficients (need more than {coefficients})")]

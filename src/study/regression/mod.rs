@@ -68,7 +68,7 @@ pub fn fit_terms(spec: &StudySpec, rows: &[RunRow], q: Quantity, terms: &[String
 
 /// Parses every term (the error names the term and what a term may be).
 pub fn parse_terms(terms: &[String]) -> Result<Vec<Term>, RegressionError> {
-    terms.iter().map(|t| Term::parse(t).map_err(|source| RegressionError::Term { term: t.clone(), source })).collect()
+    terms.iter().map(|t| Term::parse(t).map_err(|error| RegressionError::Term { term: t.clone(), error })).collect()
 }
 
 /// The terms estimable on these rows, and the dropped ones with the reason: each factor's

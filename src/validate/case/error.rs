@@ -5,7 +5,8 @@
 use crate::math::Real;
 use crate::validate::setup::SetupError;
 
-/// Errors of reading or checking a case, with the file.
+/// Errors of reading or checking a case, with the file. The inner errors are part of
+/// the message, not a `source` (the command line prints the chain with `{:#}`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CaseError {
     /// The file could not be read.
@@ -17,20 +18,20 @@ pub enum CaseError {
         message: String,
     },
     /// The text is no valid case (names the key).
-    #[error("case {file}: {source}")]
+    #[error("case {file}: {error}")]
     Invalid {
         /// The case file (or the case name).
         file: String,
         /// What is wrong.
-        source: CaseCheckError,
+        error: CaseCheckError,
     },
     /// The case's generated sample could not be built.
-    #[error("case {file}: {source}")]
+    #[error("case {file}: {error}")]
     Setup {
         /// The case file.
         file: String,
         /// Why the sample could not be built.
-        source: SetupError,
+        error: SetupError,
     },
 }
 

@@ -228,7 +228,7 @@ impl Case {
         let text = std::fs::read_to_string(path)
             .map_err(|e| CaseError::Read { file: file.clone(), message: e.to_string() })?;
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        Case::from_toml(&name, &text).map_err(|source| CaseError::Invalid { file, source })
+        Case::from_toml(&name, &text).map_err(|error| CaseError::Invalid { file, error })
     }
 
     /// Parses and checks a case from TOML text; runs nothing (a generated sample's

@@ -657,9 +657,9 @@ impl Peer for Liggghts {
                 message: format!("liggghts exited with {} in {}: {}", out.status, dir.display(), errors.join(" | ")),
             });
         }
-        let mut trajectory = parse_outputs(case, &dump, &log).map_err(|source| ValidateError::PeerOutput {
+        let mut trajectory = parse_outputs(case, &dump, &log).map_err(|error| ValidateError::PeerOutput {
             path: dir.join(if case.sample.is_some() { LOG_FILE } else { DUMP_FILE }).display().to_string(),
-            source,
+            error,
         })?;
         if failed {
             trajectory.stopped = Some(format!("LIGGGHTS stopped: {}", errors.join(" | ")));
@@ -673,7 +673,7 @@ impl Peer for Liggghts {
         let dump = std::fs::read_to_string(&dump_path).map_err(|e| io_err(&dump_path, e))?;
         let log = std::fs::read_to_string(dir.join(LOG_FILE)).unwrap_or_default();
         let mut trajectory = parse_outputs(case, &dump, &log)
-            .map_err(|source| ValidateError::PeerOutput { path: dump_path.display().to_string(), source })?;
+            .map_err(|error| ValidateError::PeerOutput { path: dump_path.display().to_string(), error })?;
         if let Some(l) = log.lines().find(|l| l.contains("ERROR")) {
             trajectory.stopped = Some(format!("LIGGGHTS stopped: {l}"));
         }

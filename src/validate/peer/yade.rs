@@ -501,7 +501,7 @@ impl Peer for Yade {
         if case.peer != PeerName::Yade {
             return Err(ValidateError::Case(CaseError::Invalid {
                 file: case.name.clone(),
-                source: CaseCheckError::Rule("a case run against YADE needs `peer = \"yade\"`"),
+                error: CaseCheckError::Rule("a case run against YADE needs `peer = \"yade\"`"),
             }));
         }
         Ok(())
@@ -580,7 +580,7 @@ impl Peer for Yade {
 
 /// The output file `text` (read from `path`) of a case's script.
 fn parse(case: &Case, text: &str, path: &Path) -> Result<PeerOutput, ValidateError> {
-    let parse_error = |source| ValidateError::PeerOutput { path: path.display().to_string(), source };
+    let parse_error = |error| ValidateError::PeerOutput { path: path.display().to_string(), error };
     match case.kind() {
         CaseKind::BondedSample => parse_bonded_output(text)
             .map(|trajectory| PeerOutput { trajectory, breaks: Vec::new() })

@@ -7,7 +7,7 @@
 //! reference folder.
 
 use super::bdem;
-use super::case::{Case, CaseError};
+use super::case::Case;
 use super::error::{io_err, ValidateError};
 use super::peer::Peer;
 use super::references::{check_stored_input, write_peer_references, PeerInfo};
@@ -57,7 +57,7 @@ pub fn load_cases(dir: &Path, names: &[String]) -> Result<Vec<Case>, ValidateErr
         .iter()
         .map(|p| {
             let case = Case::load(p)?;
-            setup::prepare(case).map_err(|error| CaseError::Setup { file: p.display().to_string(), error }.into())
+            setup::prepare(case).map_err(|error| ValidateError::Setup { file: p.display().to_string(), error })
         })
         .collect()
 }

@@ -1,7 +1,8 @@
 //! The errors of a validation run, one type for every module of `validate/`.
 
 use super::case::CaseError;
-use super::peer::PeerParseError;
+use super::peer::error::PeerParseError;
+use super::setup::SetupError;
 use std::path::Path;
 
 /// Errors of a validation run.
@@ -10,6 +11,14 @@ pub enum ValidateError {
     /// A case file is unreadable or wrong.
     #[error(transparent)]
     Case(#[from] CaseError),
+    /// The generated sample of a case could not be built.
+    #[error("case {file}: {error}")]
+    Setup {
+        /// The case file.
+        file: String,
+        /// Why the sample could not be built (in the message, not a `source`).
+        error: SetupError,
+    },
     /// A file could not be read or written.
     #[error("{path}: {message}")]
     Io {

@@ -2,7 +2,7 @@
 //! Student's t (statrs), R^2, the mean relative error, and the diagonal of the hat matrix
 //! (for leave-one-out cross-validation in closed form).
 
-use super::RegressionError;
+use super::error::RegressionError;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, StudentsT};

@@ -1,9 +1,8 @@
 //! Why a case was refused: [`CaseCheckError`], what is wrong in the text of a case (its
 //! TOML, a key, a number out of range, a rule of the case kinds), and [`CaseError`], the
-//! same with the case file, or why the file could not be read or its sample built.
+//! same with the case file, or why the file could not be read.
 
 use crate::math::Real;
-use crate::validate::setup::SetupError;
 
 /// Errors of reading or checking a case, with the file. The inner errors are part of
 /// the message, not a `source` (the command line prints the chain with `{:#}`).
@@ -24,14 +23,6 @@ pub enum CaseError {
         file: String,
         /// What is wrong.
         error: CaseCheckError,
-    },
-    /// The case's generated sample could not be built.
-    #[error("case {file}: {error}")]
-    Setup {
-        /// The case file.
-        file: String,
-        /// Why the sample could not be built.
-        error: SetupError,
     },
 }
 

@@ -3,7 +3,7 @@
 //! cases). Definitions and their checks only: the particles are built from them by
 //! [`crate::validate::setup`], never while a case is parsed.
 
-use super::CaseCheckError;
+use super::error::CaseCheckError;
 use crate::damping::{Damping, DampingModel};
 use crate::deck::Confinement;
 use crate::math::Real;

@@ -5,7 +5,7 @@
 //! it reports). The driver ([`crate::validate::driver`]) does the rest the same for every
 //! peer; adding a peer is one new module here (ARCHITECTURE.md, "Adding a peer").
 
-mod error;
+pub mod error;
 pub mod liggghts;
 pub mod yade;
 

@@ -1,6 +1,8 @@
 //! The errors of a validation run, one type for every module of `validate/`.
 
 use super::case::CaseError;
+use super::peer::error::PeerParseError;
+use super::setup::SetupError;
 use std::path::Path;
 
 /// Errors of a validation run.
@@ -9,6 +11,14 @@ pub enum ValidateError {
     /// A case file is unreadable or wrong.
     #[error(transparent)]
     Case(#[from] CaseError),
+    /// The generated sample of a case could not be built.
+    #[error("case {file}: {error}")]
+    Setup {
+        /// The case file.
+        file: String,
+        /// Why the sample could not be built (in the message, not a `source`).
+        error: SetupError,
+    },
     /// A file could not be read or written.
     #[error("{path}: {message}")]
     Io {
@@ -17,13 +27,22 @@ pub enum ValidateError {
         /// The error.
         message: String,
     },
-    /// A peer output could not be parsed.
+    /// A table bdem wrote (the closed-form checks) could not be parsed.
     #[error("cannot parse {path}: {message}")]
     Parse {
         /// The file.
         path: String,
         /// What is wrong.
         message: String,
+    },
+    /// A peer's output file could not be parsed.
+    #[error("cannot parse {path}: {error}")]
+    PeerOutput {
+        /// The file.
+        path: String,
+        /// What is wrong in it (in the message, so not also a `source`: `{:#}` would
+        /// print it twice).
+        error: PeerParseError,
     },
     /// The peer's binary is not installed.
     #[error("{peer} binary `{binary}` not found: {hint}")]
@@ -58,4 +77,23 @@ pub enum ValidateError {
 
 pub(crate) fn io_err(p: &Path, e: impl std::fmt::Display) -> ValidateError {
     ValidateError::Io { path: p.display().to_string(), message: e.to_string() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::validate::case::CaseCheckError;
+    use std::error::Error as _;
+
+    /// The inner errors are in the message and are no `source`: the command line prints
+    /// the chain (`{:#}`), which would repeat them.
+    #[test]
+    fn inner_errors_are_in_the_message_once() {
+        let e = ValidateError::PeerOutput { path: "p".into(), error: PeerParseError::Unfinished };
+        assert_eq!(e.to_string(), "cannot parse p: no `end` line: the script did not finish");
+        assert!(e.source().is_none());
+        let e = ValidateError::Case(CaseError::Invalid { file: "f".into(), error: CaseCheckError::Rule("r") });
+        assert_eq!(e.to_string(), "case f: r");
+        assert!(e.source().is_none());
+    }
 }

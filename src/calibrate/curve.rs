@@ -144,7 +144,10 @@ impl TargetCurve {
                 return Err(bad(
                     "file",
                     file(),
-                    format!("a curve at positive strain where it reaches {:.0} % of its peak (it is at {at})", 100.0 * f),
+                    format!(
+                        "a curve at positive strain where it reaches {:.0} % of its peak (it is at {at})",
+                        100.0 * f
+                    ),
                 ));
             }
             out.push(Target {
@@ -163,17 +166,21 @@ impl TargetCurve {
     /// then rows of numbers; `#` lines and blank lines are skipped.
     fn columns(&self, text: &str) -> Result<(Vec<f64>, Vec<f64>), CalibError> {
         let file = self.file.display().to_string();
-        let mut lines =
-            text.lines().enumerate().map(|(i, l)| (i + 1, l.trim())).filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| (i + 1, l.trim()))
+            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
         let (_, header) = lines.next().ok_or_else(|| bad("file", &file, "a CSV file with a header line and rows"))?;
         let names: Vec<&str> = header.split(',').map(|h| h.trim().trim_matches('"')).collect();
         let pick = |name: &Option<String>, key: &str, default: usize| -> Result<usize, CalibError> {
             match name {
                 None if names.len() > default => Ok(default),
                 None => Err(bad("file", &file, "a CSV file with at least two columns")),
-                Some(n) => names.iter().position(|h| h == n).ok_or_else(|| {
-                    bad(key, format!("{n:?}"), format!("a column of {file}: {}", names.join(", ")))
-                }),
+                Some(n) => names
+                    .iter()
+                    .position(|h| h == n)
+                    .ok_or_else(|| bad(key, format!("{n:?}"), format!("a column of {file}: {}", names.join(", ")))),
             }
         };
         let (ie, is) = (pick(&self.strain_column, "strain_column", 0)?, pick(&self.stress_column, "stress_column", 1)?);
@@ -182,13 +189,18 @@ impl TargetCurve {
             let cells: Vec<&str> = line.split(',').map(str::trim).collect();
             let num = |i: usize| -> Result<f64, CalibError> {
                 let c = cells.get(i).copied().unwrap_or("");
-                c.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
-                    bad("file", &file, format!("rows of numbers: line {n}, column {}, is `{c}`", i + 1))
-                })
+                c.parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| bad("file", &file, format!("rows of numbers: line {n}, column {}, is `{c}`", i + 1)))
             };
             let (e, s) = (num(ie)?, num(is)?);
             if eps.last().is_some_and(|&last| e < last) {
-                return Err(bad("file", &file, format!("strains that do not decrease: line {n} has {e} after {}", eps[eps.len() - 1])));
+                return Err(bad(
+                    "file",
+                    &file,
+                    format!("strains that do not decrease: line {n} has {e} after {}", eps[eps.len() - 1]),
+                ));
             }
             eps.push(e);
             sigma.push(s);
@@ -260,7 +272,10 @@ mod tests {
             (err("strain,stress\n0,0\n20,100\n", &|_| {}), "a curve peaking before the compression's end"),
             (err(ok, &|c| c.points = 2), "target_curve.points` = 2 is not allowed: an integer in 3..=32"),
             (err(ok, &|c| c.strain_unit = "mm".into()), "target_curve.strain_unit` = \"mm\" is not allowed"),
-            (err(ok, &|c| c.stress_column = Some("load".into())), "target_curve.stress_column` = \"load\" is not allowed: a column of"),
+            (
+                err(ok, &|c| c.stress_column = Some("load".into())),
+                "target_curve.stress_column` = \"load\" is not allowed: a column of",
+            ),
         ];
         for (got, want) in cases {
             assert!(got.contains(want), "got: {got}\nwant: {want}");

@@ -65,10 +65,7 @@ pub fn next_batch(
             let step = family.len().div_ceil(UNCERTAIN_CANDIDATES);
             family.iter().step_by(step).cloned().collect()
         };
-        candidates
-            .into_iter()
-            .filter(|u| is_new(u, &out))
-            .max_by(|a, b| uncertainty(a).total_cmp(&uncertainty(b)))
+        candidates.into_iter().filter(|u| is_new(u, &out)).max_by(|a, b| uncertainty(a).total_cmp(&uncertainty(b)))
     } else {
         None
     };

@@ -81,9 +81,7 @@ impl Quantity {
             Quantity::SigmaCPa
             | Quantity::YoungsModulusPa
             | Quantity::YoungsModulusInitialPa
-            | Quantity::StressAtStrainPa => {
-                &[("Pa", 1.0), ("kPa", 1e3), ("MPa", 1e6), ("GPa", 1e9)]
-            }
+            | Quantity::StressAtStrainPa => &[("Pa", 1.0), ("kPa", 1e3), ("MPa", 1e6), ("GPa", 1e9)],
             Quantity::EpsAtPeak | Quantity::BrokenBondFractionAtPeak => &[("-", 1.0), ("%", 1e-2)],
         }
     }

@@ -39,11 +39,11 @@
 //! Each parameter is mapped to the unit interval, u = (x - min) / (max - min) (linear) or
 //! u = ln(x / min) / ln(max / min) (log); the design and the surrogate work in u.
 
+use super::curve::TargetCurve;
 use super::error::CalibError;
+pub use super::quantity::{scalar_quantities, Quantity, QUANTITIES};
 use crate::backend::BackendChoice;
 use crate::deck::{apply_override, Deck};
-pub use super::quantity::{scalar_quantities, Quantity, QUANTITIES};
-use super::curve::TargetCurve;
 use crate::study::spec::{merge, table_get, Base};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -329,7 +329,10 @@ impl CalibSpec {
 
     /// The strains of the stress-at-strain targets (the values the runs must report).
     pub fn strains(&self) -> Vec<f64> {
-        self.targets.iter().filter_map(|t| (t.quantity == Quantity::StressAtStrainPa).then_some(t.strain).flatten()).collect()
+        self.targets
+            .iter()
+            .filter_map(|t| (t.quantity == Quantity::StressAtStrainPa).then_some(t.strain).flatten())
+            .collect()
     }
 
     /// Free parameters d.
@@ -436,7 +439,11 @@ impl CalibSpec {
             }
             match (t.quantity, t.strain) {
                 (Quantity::StressAtStrainPa, None) => {
-                    return Err(v(key("strain"), "(none)", "the strain of the stress, a number in (0, loading.eps_max)"))
+                    return Err(v(
+                        key("strain"),
+                        "(none)",
+                        "the strain of the stress, a number in (0, loading.eps_max)",
+                    ))
                 }
                 (Quantity::StressAtStrainPa, Some(e)) if !(e.is_finite() && e > 0.0 && e < eps_max) => {
                     return Err(v(
@@ -447,7 +454,11 @@ impl CalibSpec {
                 }
                 (Quantity::StressAtStrainPa, Some(_)) | (_, None) => {}
                 (q, Some(e)) => {
-                    return Err(v(key("strain"), e.to_string(), format!("no strain for {} (only for stress_at_strain_pa)", q.key())))
+                    return Err(v(
+                        key("strain"),
+                        e.to_string(),
+                        format!("no strain for {} (only for stress_at_strain_pa)", q.key()),
+                    ))
                 }
             }
             let units = t.quantity.units();

@@ -227,10 +227,13 @@ fn a_measured_curve_is_met() {
     let tmp = tempfile::tempdir().unwrap();
     let lab = tmp.path().join("lab.csv");
     let mean_curve = |eps: f64| -> f64 {
-        (1..=3).map(|seed| {
-            let (s, e) = law(0.04, 0.5, seed);
-            curve_law(s, e, eps)
-        }).sum::<f64>() / 3.0
+        (1..=3)
+            .map(|seed| {
+                let (s, e) = law(0.04, 0.5, seed);
+                curve_law(s, e, eps)
+            })
+            .sum::<f64>()
+            / 3.0
     };
     let write_lab = |scale: f64| {
         let mut csv = String::from("strain_percent,stress_mpa\n");

@@ -15,6 +15,7 @@ pub mod calibrate;
 pub mod checkpoint;
 pub mod damping;
 pub mod deck;
+pub mod error_chain;
 pub mod integrate;
 pub mod law;
 pub mod math;

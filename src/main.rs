@@ -742,7 +742,7 @@ fn main() {
         Command::Calibrate(a) => bdem::calibrate::cli::run(a),
     };
     if let Err(e) = r {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", bdem::error_chain::one_line(e.chain()));
         // 3: the run became unstable (watchdog); 2: anything else (bad input, I/O).
         let unstable = e.chain().any(|c| {
             matches!(

@@ -46,17 +46,11 @@ fn py_err(e: DriverError) -> PyErr {
     }
 }
 
-/// The error and its sources joined by ": ", as the command line prints an error (anyhow's
-/// `{:#}`), so a refusal reads the same from Python.
-pub(crate) fn chain(e: &dyn std::error::Error) -> String {
-    let mut msg = e.to_string();
-    let mut source = e.source();
-    while let Some(s) = source {
-        msg.push_str(": ");
-        msg.push_str(&s.to_string());
-        source = s.source();
-    }
-    msg
+/// The error and its sources as one line, as the command line prints an error
+/// ([`bdem::error_chain::one_line`]: a cause the message already says is not repeated),
+/// so a refusal reads the same from Python.
+pub(crate) fn chain(e: &(dyn std::error::Error + 'static)) -> String {
+    bdem::error_chain::one_line(std::iter::successors(Some(e), |e| e.source()))
 }
 
 /// Runs or resumes a study (the loop of `bdem study run`), returning what was done as a

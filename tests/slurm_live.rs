@@ -13,16 +13,16 @@
 //!    one run; the complete shard is not run again.
 //! 3. A shard killed at its time limit (`-t 1` on a shard of about 150 s of work):
 //!    TIMEOUT, the merge says incomplete; resubmitting the same command until the merge
-//!    says complete (each task goes on from the stored runs and checkpoints) gives the
-//!    tables of one run.
+//!    says complete (each task goes on from the stored runs and checkpoints; a task killed
+//!    after its last run leaves the merge alone to submit) gives the tables of one run.
 //! 4. `-g`: the job file asks for `--gres=gpu:1` and `--backend cuda`, Slurm records
 //!    `TresPerNode=gres:gpu:1` (a stand-in GPU, gres.conf `File=/dev/null`), and on this
 //!    CUDA-less node the task fails at once with bdem's CUDA error, exit code 2.
 //!
 //! Without Slurm installed: with env CI set the test fails (`.ci/run` installs it);
-//! otherwise it records a skip (tests/common/skip.rs) and passes. About 45 s on 2 cores;
-//! with BDEM_SLURM_TIME_LIMIT=1 (the time-limit phase, flaky for now: see phase 3) about 3
-//! minutes, most of it the one-minute limit (slurmctld checks limits every 30 s).
+//! otherwise it records a skip (tests/common/skip.rs) and passes. About 3 to 4 minutes on
+//! 2 cores, most of it the one-minute limits of phase 3 (slurmctld checks limits every
+//! 30 s).
 
 #[path = "common/skip.rs"]
 mod skip;
@@ -221,6 +221,19 @@ fn ids(o: &Output) -> (String, String) {
     }
 }
 
+/// (Some(array job), merge job) from a submission of shards, or (None, merge job) from
+/// "every shard is complete: submitted the merge job M alone; ..."; it must have succeeded.
+fn ids_or_merge_alone(o: &Output) -> (Option<String>, String) {
+    let so = text(&o.stdout);
+    if let Some(rest) = so.split("submitted the merge job ").nth(1) {
+        assert!(o.status.success(), "slurm-study.sh: {so}{}", text(&o.stderr));
+        let m = rest.split_whitespace().next().unwrap_or_else(|| panic!("no merge job id in: {so}"));
+        return (None, m.to_string());
+    }
+    let (a, m) = ids(o);
+    (Some(a), m)
+}
+
 fn tail(p: &Path, n: usize) -> String {
     let s = std::fs::read_to_string(p).unwrap_or_default();
     let lines: Vec<&str> = s.lines().collect();
@@ -398,18 +411,12 @@ fn slurm_study_on_a_local_cluster() {
     // 3. A shard killed at its time limit: about 150 s of work (sized by the run time just
     //    measured) against -t 1, which slurmctld enforces 60 to 90 s after the start;
     //    the reference of the same study beside it on the other core. And 4., the GPU job.
-    //    Phase 3 runs only with BDEM_SLURM_TIME_LIMIT=1: on 2026-12-21 it failed in 2 of
-    //    5 runs on the 2-core machine (the resubmission after the TIMEOUT found every run
-    //    of the shard complete, no run failed: the killed task's runs went on being
-    //    stored after Slurm had ended it), cause not yet found; until it is, the suite
-    //    says that it did not check the time limit.
-    let time_limit = std::env::var("BDEM_SLURM_TIME_LIMIT").is_ok_and(|v| v == "1");
-    if !time_limit {
-        eprintln!(
-            "3. NOT CHECKED: the shard killed at its time limit (set BDEM_SLURM_TIME_LIMIT=1 to run it; \
-             it is flaky, see the comment in tests/slurm_live.rs)"
-        );
-    }
+    //    A resubmission may find every run stored: the last task stored its last run and
+    //    was killed at its limit while writing the shard's tables (TIMEOUT with nothing
+    //    left to run). slurm-study.sh then submits the merge job alone, and the test takes
+    //    that as the end (on 2026-12-21 it did not: it failed 2 times in 5 on "no job ids",
+    //    which was read then as runs stored after the kill; a timeline of the kill on
+    //    2026-12-24, bdem gone before slurmctld recorded TIMEOUT, showed none).
     let t0 = Instant::now();
     let r = ((75.0 / t_run).ceil() as usize).clamp(8, 500);
     let big = study(r);
@@ -417,7 +424,7 @@ fn slurm_study_on_a_local_cluster() {
     let opts_c = ["-n", "1", "-c", "1", "-t", "1"];
     let env_c = [("BDEM_STUDY_CHECKPOINT_S", "1")];
     let ref_big = w.join("ref-big");
-    let phase3 = time_limit.then(|| (c.submit_ok(&opts_c, &c_dir, &big, &env_c), reference(&big, &ref_big, 1)));
+    let phase3 = (c.submit_ok(&opts_c, &c_dir, &big, &env_c), reference(&big, &ref_big, 1));
 
     let d_dir = w.join("d");
     let (garr, gmerge) = c.submit_ok(&["-g", "-n", "1", "-c", "1", "-t", "1"], &d_dir, &study(1), &[]);
@@ -442,10 +449,7 @@ fn slurm_study_on_a_local_cluster() {
         eprintln!("4. -g on a node without CUDA: failed with the CUDA error in {:.1} s", t_gpu.elapsed().as_secs_f64());
     }
 
-    let Some(((arr, merge), child)) = phase3 else {
-        eprintln!("the whole test: {:.1} s", t_all.elapsed().as_secs_f64());
-        return;
-    };
+    let ((arr, merge), child) = phase3;
     c.wait_gone(&[&arr, &merge], long);
     let killed_after = t0.elapsed().as_secs_f64();
     let st = c.states(&arr);
@@ -482,10 +486,18 @@ fn slurm_study_on_a_local_cluster() {
     );
     let mut submissions = 1;
     loop {
-        let (arr, merge) = c.submit_ok(&opts_c, &c_dir, &big, &env_c);
+        let o = c.submit(&opts_c, &c_dir, &big, &env_c);
         submissions += 1;
-        c.wait_gone(&[&arr, &merge], long);
-        let (st, ms) = (c.states(&arr), c.states(&merge));
+        let (arr, merge) = ids_or_merge_alone(&o);
+        let jobs: Vec<&str> = arr.iter().map(String::as_str).chain([merge.as_str()]).collect();
+        c.wait_gone(&jobs, long);
+        let ms = c.states(&merge);
+        let Some(arr) = arr else {
+            assert!(ok(&ms[0]), "merge alone: {ms:?}");
+            eprintln!("   submission {submissions}: every run was stored already (the last task was killed after its last run): the merge alone");
+            break;
+        };
+        let st = c.states(&arr);
         if ok(&st[0]) {
             assert!(ok(&ms[0]), "merge: {ms:?}");
             break;
@@ -493,6 +505,8 @@ fn slurm_study_on_a_local_cluster() {
         assert_eq!(st[0].1, "TIMEOUT", "{st:?}: {}", tail(&c_dir.join("slurm/shard-1.log"), 10));
         assert!(submissions < 6, "{submissions} submissions and the shard is not done");
     }
+    let mlog = read(&c_dir.join("slurm/merge.log"));
+    assert!(mlog.contains("COMPLETE: all 1 shards merged"), "{mlog}");
     finish(child, "the reference of the long study");
     assert_same_tables(&c_dir.join("merged"), &ref_big, "a shard killed at its time limit, resubmitted");
     for id in &with_ck {

@@ -24,7 +24,7 @@
 //! curve (where relative errors are large and meaningless) out of all but the first point.
 
 use super::error::CalibError;
-use super::spec::{Quantity, Target};
+use super::quantity::{Quantity, Target, MAX_TOLERANCE};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -95,11 +95,11 @@ impl TargetCurve {
         if !(lo..=hi).contains(&self.points) {
             return Err(bad("points", self.points.to_string(), format!("an integer in {lo}..={hi}")));
         }
-        if !(self.tolerance.is_finite() && self.tolerance > 0.0 && self.tolerance <= super::spec::MAX_TOLERANCE) {
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0 && self.tolerance <= MAX_TOLERANCE) {
             return Err(bad(
                 "tolerance",
                 self.tolerance.to_string(),
-                format!("a relative tolerance in (0, {}]", super::spec::MAX_TOLERANCE),
+                format!("a relative tolerance in (0, {}]", MAX_TOLERANCE),
             ));
         }
         let text = std::fs::read_to_string(&self.file).map_err(|e| {

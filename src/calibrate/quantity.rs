@@ -1,6 +1,7 @@
-//! The quantities of a run that a calibration target may name: the scalars of
-//! `summary.json` (sigma_c, E, E_0, eps at the peak), the broken-bond fraction at the
-//! peak and the stress at a given strain (read from the run's records).
+//! The quantities of a run that a calibration target may name (the scalars of
+//! `summary.json`: sigma_c, E, E_0, eps at the peak; the broken-bond fraction at the peak
+//! and the stress at a given strain, read from the run's records), and the target: a
+//! quantity with its measured value, unit and tolerance.
 
 use crate::deck::StressSource;
 use crate::protocol::uniaxial::RunResult;
@@ -136,4 +137,69 @@ fn broken_fraction_at_peak(r: &RunResult) -> Option<f64> {
     let before = s.broken_before_loading_tension + s.broken_before_loading_shear;
     let broken = (at.broken_tension + at.broken_shear).saturating_sub(before);
     Some(broken as f64 / s.n_bonds_formed as f64)
+}
+
+/// Largest relative tolerance of a target (a tolerance of 50 % is no target).
+pub const MAX_TOLERANCE: f64 = 0.5;
+
+/// One target: a quantity, its measured value and unit, and the relative tolerance.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Target {
+    /// The quantity of summary.json.
+    pub quantity: Quantity,
+    /// The value, in `unit` (> 0).
+    pub value: f64,
+    /// The unit of `value` ([`Quantity::units`]).
+    pub unit: String,
+    /// Relative tolerance (0 < tol <= 0.5, default 0.05): a point meets the target when
+    /// the mean over its realizations m has |m - value| <= tolerance * value.
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+    /// The strain (-) of a `stress_at_strain_pa` target (required there, refused for the
+    /// other quantities).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain: Option<f64>,
+    /// The measured curve a target was read from (`[target_curve]`'s file), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curve: Option<String>,
+}
+
+fn default_tolerance() -> f64 {
+    0.05
+}
+
+impl Target {
+    /// A target on a scalar quantity (no strain, no curve).
+    pub fn scalar(quantity: Quantity, value: f64, unit: &str, tolerance: f64) -> Target {
+        Target { quantity, value, unit: unit.to_string(), tolerance, strain: None, curve: None }
+    }
+
+    /// Its key among a run's values: the quantity's key, with `@strain` for the stress at
+    /// a strain ("stress_at_strain_pa@0.0125").
+    pub fn key(&self) -> String {
+        match (self.quantity, self.strain) {
+            (Quantity::StressAtStrainPa, Some(e)) => format!("{}@{e:?}", self.quantity.key()),
+            (q, _) => q.key().to_string(),
+        }
+    }
+
+    /// Short label for tables and log lines ("sigma_c", "sigma(eps = 1.25 %)").
+    pub fn label(&self) -> String {
+        match (self.quantity, self.strain) {
+            (Quantity::StressAtStrainPa, Some(e)) => format!("sigma(eps = {:.4} %)", 100.0 * e),
+            (q, _) => q.symbol().to_string(),
+        }
+    }
+
+    /// The value in SI units (Pa or -).
+    pub fn si_value(&self) -> f64 {
+        let f = self.quantity.units().iter().find(|u| u.0 == self.unit).map(|u| u.1).unwrap_or(f64::NAN);
+        self.value * f
+    }
+
+    /// Relative misfit (m - value) / value of an SI value m.
+    pub fn misfit(&self, m: f64) -> f64 {
+        (m - self.si_value()) / self.si_value()
+    }
 }

@@ -4,7 +4,7 @@
 
 use super::terms::{TermError, TERM_GRAMMAR};
 
-/// Why a model could not be fitted ([`super::ols`], [`super::fit_terms`]).
+/// Why a model could not be fitted ([`super::ols()`], [`super::fit_terms`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RegressionError {
     /// A term of the model does not parse.

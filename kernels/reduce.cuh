@@ -10,6 +10,10 @@
 #include "batch.cuh"
 
 // Threads per block of bdem_maintain (the host emulation of tests/emu/ builds with 1).
+// The largest platen imbalance of a record that counts toward the early stop's peak
+// (src/measure.rs SEATED_IMBALANCE; tests/kernel_layout.rs checks).
+#define BDEM_SEATED_IMBALANCE 0.5
+
 #ifndef BDEM_MAINT_THREADS
 #define BDEM_MAINT_THREADS 256
 #endif
@@ -96,7 +100,9 @@ __device__ void bdem_take_record(const Batch& b, const SampleParams* sp, SampleS
         return;
     }
     const double s_now = sp->stress_wall ? r.sigma_wall : r.sigma_yy;
-    if (r.sigma_wall > 0.0) { // the peak counts only records with the top row in contact
+    // The peak counts only records at which both platens carry the sample (measure::seated):
+    // the top row in contact and the bottom's load within BDEM_SEATED_IMBALANCE of it.
+    if (r.sigma_wall > 0.0 && fabs(r.sigma_wall - r.sigma_bottom) <= BDEM_SEATED_IMBALANCE * r.sigma_wall) {
         st->peak = fmax(st->peak, s_now);
     }
     if (r.eps_yy >= sp->eps_max) {

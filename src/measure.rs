@@ -37,6 +37,22 @@ pub const SEATED_FRACTION: Real = 0.01;
 /// the paper preset, whose band starts near eps = 0.01).
 pub const INITIAL_WINDOW_STRAIN: Real = 0.005;
 
+/// The largest platen imbalance of a record that counts toward the early stop's peak (-,
+/// 0.5): |sigma_top - sigma_bottom| <= 0.5 sigma_top (written so, a product and no
+/// quotient, on both backends), i.e. [`wall_imbalance`] <= 0.5. Beyond it the top platen
+/// is knocking a sample that is not seated on the bottom one, or the sample has bounced
+/// off the top and rests on the bottom alone: a transient of a few MPa that then decays
+/// (seed 2 of the paper preset at 4000 particles, d_crit 0.0513, k_t 0.344: imbalance
+/// 0.90 at 9 MPa, then the top out of contact). kernels/reduce.cuh has the same number
+/// (`BDEM_SEATED_IMBALANCE`).
+pub const SEATED_IMBALANCE: Real = 0.5;
+
+/// Whether a record's platens carry the sample together: sigma_top > 0 and
+/// |sigma_top - sigma_bottom| <= [`SEATED_IMBALANCE`] sigma_top.
+pub fn seated(sigma_top_pa: Real, sigma_bottom_pa: Real) -> bool {
+    sigma_top_pa > 0.0 && (sigma_top_pa - sigma_bottom_pa).abs() <= SEATED_IMBALANCE * sigma_top_pa
+}
+
 /// The quasi-static limit of [`wall_imbalance`] at the peak (-, 0.05): a run above it is
 /// flagged as not quasi-static (the 5 % of the faithful-reproduction issue, a stress
 /// difference across the sample of the order of the scatter of sigma_c between

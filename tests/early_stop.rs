@@ -37,3 +37,39 @@ fn early_stop_waits_for_the_top_row_to_touch() {
     assert!(last >= 0.01, "the run reaches eps_max instead of stopping at eps {last}");
     assert!(r.summary.sigma_c_pa > 1e7, "a loaded sample, not the residual stress");
 }
+
+/// Nor may it fire while the top row knocks a sample that is not yet seated on the bottom
+/// one. Reproduction from the paper-size calibration of 2026-12-24 (docs/calibrate/README.md,
+/// "The paper's size"): at 4000 particles, seed 2, d_crit 0.0513 R_max, k_t 0.344 k_r,
+/// mu 0.1, the top platen's stress rises to 9 MPa by eps = 0.12 % with the bottom one
+/// carrying almost nothing, then the sample leaves the top platen and the stress decays;
+/// with that transient as the peak, the stop at 80 % ended the test at eps = 0.37 % with
+/// sigma_c = 5.4 MPa and one bond broken. Expected now: the transient does not count
+/// (the platens' loads differ by more than half the top's), the test goes on to real loading, seated from eps of about
+/// 0.6 %, and reaches eps_max = 0.8 % on the rising branch.
+#[test]
+fn early_stop_waits_for_the_bottom_to_carry_the_load() {
+    let o: Vec<String> = [
+        "sample.seed=2",
+        "contact.d_crit_over_r_max=0.0513",
+        "contact.k_t_over_k_r=0.344",
+        "contact.mu=0.1",
+        "loading.stop_below_peak_fraction=0.8",
+        "loading.eps_max=0.008",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let d = Deck::from_toml_with_overrides(preset("paper").unwrap(), &o).unwrap();
+    let r = run(&d, &RunOptions::default(), &mut Quiet).unwrap();
+    let unseated = r
+        .records
+        .iter()
+        .filter(|x| x.eps_yy < 0.003 && x.sigma_yy_wall_pa > 1e6)
+        .any(|x| !bdem::measure::seated(x.sigma_yy_wall_pa, x.sigma_yy_bottom_wall_pa));
+    let last = r.records.last().unwrap().eps_yy;
+    println!("unseated transient: {unseated}, run ended at eps {last:.5}, sigma_c {:.4e} Pa", r.summary.sigma_c_pa);
+    assert!(unseated, "the reproduction has its unseated transient (else it proves nothing)");
+    assert!(last >= 0.008, "the run reaches eps_max instead of stopping at eps {last}");
+    assert!(r.summary.sigma_c_pa > 2e7, "sigma_c of the loaded sample, not of the transient");
+}

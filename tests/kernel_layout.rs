@@ -204,3 +204,13 @@ fn kernel_block_sizes_match_the_launches() {
     assert_eq!(define_value(STEP_SOURCE, "BDEM_STEP_BLOCK"), STEP_BLOCK, "kernels/step.cu BDEM_STEP_BLOCK");
     assert_eq!(define_value(REDUCE_HEADER, "BDEM_MAINT_THREADS"), MAINT_BLOCK, "kernels/reduce.cuh BDEM_MAINT_THREADS");
 }
+
+/// The early stop's seating limit is the same number on both sides.
+#[test]
+fn seated_imbalance_matches_the_cpu() {
+    use bdem::backend::cuda::REDUCE_HEADER;
+    let key = "#define BDEM_SEATED_IMBALANCE ";
+    let line = REDUCE_HEADER.lines().find(|l| l.starts_with(key)).expect("the define in kernels/reduce.cuh");
+    let v: f64 = line[key.len()..].split_whitespace().next().unwrap().parse().unwrap();
+    assert_eq!(v, bdem::measure::SEATED_IMBALANCE);
+}

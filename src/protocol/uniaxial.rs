@@ -456,14 +456,17 @@ impl Compression {
     /// `stop_window_strain` of strain). The GPU backend applies the same comparisons on
     /// the device (kernels/reduce.cuh).
     ///
-    /// The peak counts only records at which the top row pushes on the sample
-    /// (sigma_yy_wall > 0): before the wall has touched, the stress is the sample's
-    /// residual stress from bonding, which decays and would otherwise trigger the stop
-    /// before any loading.
+    /// The peak counts only records at which both platens carry the sample
+    /// ([`crate::measure::seated`]: the top row pushes, sigma_yy_wall > 0, and the bottom
+    /// row's load is within [`crate::measure::SEATED_IMBALANCE`] of it): before the wall
+    /// has touched, the stress is the sample's residual stress from bonding, which decays
+    /// and would otherwise trigger the stop before any loading; while one platen carries
+    /// much more than the other, the top is knocking a sample not yet seated (or it has
+    /// bounced off the top), a transient that decays as well.
     pub fn should_stop(&mut self) -> bool {
         let last = *self.records.last().expect("start takes the first record");
         let s_now = self.stress_of(&last);
-        if last.sigma_yy_wall_pa > 0.0 {
+        if crate::measure::seated(last.sigma_yy_wall_pa, last.sigma_yy_bottom_wall_pa) {
             self.peak = self.peak.max(s_now);
         }
         if last.eps_yy >= self.plan.eps_max {

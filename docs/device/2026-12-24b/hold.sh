@@ -10,14 +10,15 @@
 #   (`--set damping.model=local`): first the mu = 0.1 slice (100 runs, Fig. 3a/3b), then
 #   the whole study in the same folder (the store resumes: run ids do not depend on the
 #   subset), BDEM_GPU_BATCH=100 so that runs finish all along the hold.
-# (Stage 1', the calibration example at the paper's size on the CPU cores beside it, is
-# left out until the early stop waits for the seating: docs/calibrate/README.md, "The
-# paper's size".)
+# Stage 1' (CPU, beside it): the calibration example at the paper's size
+#   (docs/calibrate/paper-size.toml, 4000 particles) on 12 of the 16 cores (issue 30;
+#   needs the early stop's seating guard, measure::seated, in the binary carried).
 set -u
 R="$1"
 W=/tmp/hold
 mkdir -p "$W"
 cp "$R/.devbin/bdem" "$W/bdem"
+cp "$R/docs/calibrate/paper-size.toml" "$W/paper-size.toml"
 cd "$W"
 B="$W/bdem"
 log() { echo "$(date -u +%H:%M:%S) $(date +%s) $*" >>"$W/log"; }
@@ -29,6 +30,8 @@ log "stage0 start (gpu-check)"
     bash scripts/gpu-check.sh .devbin) >"$W/gpu-check.txt" 2>&1
 log "stage0 gpu-check rc=$?"
 touch "$W/stage0.done"
+( s=$(date +%s); "$B" calibrate paper-size.toml --threads 12 --out cal-paper >cal-paper.out 2>cal-paper.err
+  log "calibrate paper-size rc=$? wall $(( $(date +%s) - s )) s" ) &
 log "stage1 start (local damping, mu = 0.1 slice, then the whole study)"
 BDEM_GPU_BATCH=100 "$B" study run paper --backend cuda --quiet --set damping.model=local --subset mu=0.1 --out local >"$W/local-slice.log" 2>&1
 log "stage1 slice end rc=$? $("$B" study status local --counts)"

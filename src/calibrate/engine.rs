@@ -5,7 +5,7 @@
 //! CUDA runner); the tests also use synthetic evaluators (a known law, no engine).
 
 use super::error::CalibError;
-use super::spec::{scalar_quantities, Quantity, Target};
+use super::quantity::{scalar_quantities, stress_key, Quantity};
 use crate::deck::Deck;
 use crate::output::csv::{breaks_csv, stress_strain_csv};
 use crate::protocol::uniaxial::{RunError, RunResult};
@@ -71,9 +71,8 @@ pub fn outcome_of(r: &RunResult, wall: Duration, strains: &[f64]) -> Outcome {
     let mut values: BTreeMap<String, f64> =
         scalar_quantities().filter_map(|q| q.of(r, None).map(|v| (q.key().to_string(), v))).collect();
     for &e in strains {
-        let t = Target { strain: Some(e), ..Target::scalar(Quantity::StressAtStrainPa, 1.0, "Pa", 0.05) };
         if let Some(v) = Quantity::StressAtStrainPa.of(r, Some(e)) {
-            values.insert(t.key(), v);
+            values.insert(stress_key(e), v);
         }
     }
     let mut summary = serde_json::to_string_pretty(s).expect("a summary serialises");

@@ -108,6 +108,12 @@ impl Quantity {
     }
 }
 
+/// The key among a run's values of the stress at `strain`: "stress_at_strain_pa@" and the
+/// strain's shortest round-trip form ("stress_at_strain_pa@0.0125").
+pub fn stress_key(strain: f64) -> String {
+    format!("{}@{strain:?}", Quantity::StressAtStrainPa.key())
+}
+
 /// The run's curve (strain, stress of the summary's stress source), the one sigma_c is
 /// read from.
 fn main_curve(r: &RunResult) -> (Vec<f64>, Vec<f64>) {
@@ -179,7 +185,7 @@ impl Target {
     /// a strain ("stress_at_strain_pa@0.0125").
     pub fn key(&self) -> String {
         match (self.quantity, self.strain) {
-            (Quantity::StressAtStrainPa, Some(e)) => format!("{}@{e:?}", self.quantity.key()),
+            (Quantity::StressAtStrainPa, Some(e)) => stress_key(e),
             (q, _) => q.key().to_string(),
         }
     }

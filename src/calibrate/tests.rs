@@ -64,7 +64,7 @@ impl Evaluator for Synthetic {
             let mut values: std::collections::BTreeMap<String, f64> =
                 [("sigma_c_pa".to_string(), s), ("youngs_modulus_pa".to_string(), e)].into_iter().collect();
             for &at in &self.strains {
-                values.insert(format!("stress_at_strain_pa@{at:?}"), curve_law(s, e, at));
+                values.insert(super::quantity::stress_key(at), curve_law(s, e, at));
             }
             on_done(r, Ok(Outcome { values, peak_at_end_of_curve: false, wall_s: 0.0, files: Vec::new() }));
         }

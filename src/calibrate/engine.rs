@@ -7,7 +7,7 @@
 use super::error::CalibError;
 use super::quantity::{scalar_quantities, stress_key, Quantity};
 use crate::deck::Deck;
-use crate::output::csv::{breaks_csv, stress_strain_csv};
+use crate::output::run_dir::run_files;
 use crate::protocol::uniaxial::{RunError, RunResult};
 use crate::study::runner::{run_jobs, Job, StudyBackend};
 use std::collections::BTreeMap;
@@ -64,8 +64,7 @@ pub struct StudyEvaluator {
 }
 
 /// The outcome of a finished run: its quantities (every scalar one, and the stress at
-/// each of `strains`) and the files `bdem run` writes (deck.toml, summary.json,
-/// stress_strain.csv, breaks.csv).
+/// each of `strains`) and the data files `bdem run` writes ([`run_files`]).
 pub fn outcome_of(r: &RunResult, wall: Duration, strains: &[f64]) -> Outcome {
     let s = &r.summary;
     let mut values: BTreeMap<String, f64> =
@@ -75,19 +74,7 @@ pub fn outcome_of(r: &RunResult, wall: Duration, strains: &[f64]) -> Outcome {
             values.insert(stress_key(e), v);
         }
     }
-    let mut summary = serde_json::to_string_pretty(s).expect("a summary serialises");
-    summary.push('\n');
-    Outcome {
-        values,
-        peak_at_end_of_curve: s.peak_at_end_of_curve,
-        wall_s: wall.as_secs_f64(),
-        files: vec![
-            ("deck.toml".into(), s.deck.to_toml().into_bytes()),
-            ("stress_strain.csv".into(), stress_strain_csv(&r.records).into_bytes()),
-            ("breaks.csv".into(), breaks_csv(&r.breaks).into_bytes()),
-            ("summary.json".into(), summary.into_bytes()),
-        ],
-    }
+    Outcome { values, peak_at_end_of_curve: s.peak_at_end_of_curve, wall_s: wall.as_secs_f64(), files: run_files(r) }
 }
 
 impl Evaluator for StudyEvaluator {

@@ -10,27 +10,23 @@
 //! DIR/calibration.json, report.md, figures/   rewritten after every batch / at the end
 //! ```
 //!
-//! Run ids are `bKK-pJJ-rR`: batch K, point J of the batch, realization R. Every file goes
-//! through the crate's one atomic writer ([`crate::output::write_atomic`]), so a killed
-//! calibration leaves whole files; on resume the batches are designed again from the
-//! stored runs (the design is a deterministic function of them) and the complete runs are
-//! read back, not run.
+//! Run ids are `bKK-pJJ-rR`: batch K, point J of the batch, realization R. The runs are
+//! kept as a study keeps them ([`crate::study::run_folder`]: the same files, `result.json`
+//! last, the same rule for a complete run), and every file goes through the crate's one
+//! atomic writer ([`crate::output::write_atomic`]), so a killed calibration leaves whole
+//! files; on resume the batches are designed again from the stored runs (the design is a
+//! deterministic function of them) and the complete runs are read back, not run.
 
 use super::error::CalibError;
 use super::spec::CalibSpec;
-use crate::output::write_atomic;
+use crate::output::{pretty_json, write_atomic};
+use crate::study::run_folder::{self, first_difference, RunFolder, WriteError};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// The resolved calibration of a folder.
 pub const CALIB_FILE: &str = "calibration.toml";
-/// Folder of the runs.
-pub const RUNS_DIR: &str = "runs";
-/// A run's completion marker and record.
-pub const RESULT_FILE: &str = "result.json";
-/// A run's checkpoint while it runs.
-pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 
 /// One run's record (`result.json`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -64,10 +60,19 @@ pub struct RunRecord {
     pub backend: String,
 }
 
-fn json<T: Serialize>(v: &T) -> Vec<u8> {
-    let mut s = serde_json::to_string_pretty(v).expect("serialises");
-    s.push('\n');
-    s.into_bytes()
+impl run_folder::RunRecord for RunRecord {
+    fn id(&self) -> &str {
+        &self.id
+    }
+    fn deck_hash(&self) -> &str {
+        &self.deck_hash
+    }
+}
+
+impl From<WriteError> for CalibError {
+    fn from(e: WriteError) -> Self {
+        CalibError::io(&e.path, e.source)
+    }
 }
 
 /// A calibration's folder.
@@ -88,20 +93,14 @@ impl CalibStore {
             let text = std::fs::read_to_string(&p).map_err(|e| CalibError::io(&p, e))?;
             let stored = CalibSpec::from_toml(&text, &p.display().to_string(), None)?;
             if !stored.same_calibration(&resolved) {
-                let (a, b) = (stored.to_toml(), resolved.to_toml());
-                let diff = a
-                    .lines()
-                    .zip(b.lines())
-                    .find(|(x, y)| x != y)
-                    .map(|(x, y)| format!("stored `{x}`, asked `{y}`"))
-                    .unwrap_or_else(|| "the number of lines differs".into());
+                let diff = first_difference(&stored.to_toml(), &resolved.to_toml());
                 return Err(CalibError::Store(format!(
                     "{} holds another calibration ({diff}); give another --out, or the same file to resume it",
                     dir.display()
                 )));
             }
         } else {
-            std::fs::create_dir_all(dir.join(RUNS_DIR)).map_err(|e| CalibError::io(dir, e))?;
+            RunFolder::new(dir).create()?;
             write_atomic(&p, resolved.to_toml().as_bytes()).map_err(|e| CalibError::io(&p, e))?;
         }
         Ok((CalibStore { dir: dir.to_path_buf() }, resolved))
@@ -109,33 +108,26 @@ impl CalibStore {
 
     /// The folder of a run.
     pub fn run_dir(&self, id: &str) -> PathBuf {
-        self.dir.join(RUNS_DIR).join(id)
+        self.runs().dir(id)
     }
 
     /// The checkpoint of a run while it runs.
     pub fn checkpoint_path(&self, id: &str) -> PathBuf {
-        self.run_dir(id).join(CHECKPOINT_FILE)
+        self.runs().checkpoint_path(id)
     }
 
     /// The stored record of run `id` with this deck hash, if complete.
     pub fn load(&self, id: &str, deck_hash: &str) -> Option<RunRecord> {
-        let text = std::fs::read_to_string(self.run_dir(id).join(RESULT_FILE)).ok()?;
-        let r: RunRecord = serde_json::from_str(&text).ok()?;
-        (r.id == id && r.deck_hash == deck_hash).then_some(r)
+        self.runs().load(id, deck_hash)
     }
 
     /// Stores a finished run: its `files` (name, bytes) first, then `result.json`.
     pub fn write_run(&self, record: &RunRecord, files: &[(String, Vec<u8>)]) -> Result<(), CalibError> {
-        let d = self.run_dir(&record.id);
-        std::fs::create_dir_all(&d).map_err(|e| CalibError::io(&d, e))?;
-        for (name, bytes) in files {
-            let p = d.join(name);
-            write_atomic(&p, bytes).map_err(|e| CalibError::io(&p, e))?;
-        }
-        let p = d.join(RESULT_FILE);
-        write_atomic(&p, &json(record)).map_err(|e| CalibError::io(&p, e))?;
-        let _ = std::fs::remove_file(d.join(CHECKPOINT_FILE));
-        Ok(())
+        Ok(self.runs().store(record, files)?)
+    }
+
+    fn runs(&self) -> RunFolder {
+        RunFolder::new(&self.dir)
     }
 
     /// Writes a file of the folder (relative path; its parent folder is created).
@@ -150,7 +142,7 @@ impl CalibStore {
 
     /// Writes a value as pretty JSON.
     pub fn write_json<T: Serialize>(&self, rel: &str, v: &T) -> Result<PathBuf, CalibError> {
-        self.write_file(rel, &json(v))
+        self.write_file(rel, &pretty_json(v))
     }
 }
 

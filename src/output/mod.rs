@@ -56,6 +56,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     commit_temp(&tmp, path)
 }
 
+/// `v` as pretty JSON with a final newline: the bytes of every JSON file bdem writes
+/// (`summary.json`, a run's `result.json`, `calibration.json`, ...).
+pub fn pretty_json<T: serde::Serialize + ?Sized>(v: &T) -> Vec<u8> {
+    let mut s = serde_json::to_string_pretty(v).expect("bdem's records serialise");
+    s.push('\n');
+    s.into_bytes()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

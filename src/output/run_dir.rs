@@ -39,19 +39,26 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
     move |source| OutputError::Io { path: path.display().to_string(), source }
 }
 
-/// Writes every output file of a run into `dir` (created if missing).
+/// A run's data files, as `bdem run`, a study and a calibration store them (name, bytes),
+/// in the order written: `stress_strain.csv`, `breaks.csv`, `deck.toml`, `summary.json`.
+/// The one place that decides what a run folder holds (the figure aside).
+pub fn run_files(r: &RunResult) -> Vec<(String, Vec<u8>)> {
+    vec![
+        ("stress_strain.csv".into(), stress_strain_csv(&r.records).into_bytes()),
+        ("breaks.csv".into(), breaks_csv(&r.breaks).into_bytes()),
+        ("deck.toml".into(), r.summary.deck.to_toml().into_bytes()),
+        ("summary.json".into(), super::pretty_json(&r.summary)),
+    ]
+}
+
+/// Writes every output file of a run into `dir` (created if missing): [`run_files`] and
+/// `stress_strain.png`.
 pub fn write_run(dir: &Path, r: &RunResult) -> Result<(), OutputError> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let p = dir.join("stress_strain.csv");
-    write_atomic(&p, stress_strain_csv(&r.records).as_bytes()).map_err(io(&p))?;
-    let p = dir.join("breaks.csv");
-    write_atomic(&p, breaks_csv(&r.breaks).as_bytes()).map_err(io(&p))?;
-    let p = dir.join("deck.toml");
-    write_atomic(&p, r.summary.deck.to_toml().as_bytes()).map_err(io(&p))?;
-    let p = dir.join("summary.json");
-    let mut json = serde_json::to_string_pretty(&r.summary).expect("summary serialises");
-    json.push('\n');
-    write_atomic(&p, json.as_bytes()).map_err(io(&p))?;
+    for (name, bytes) in run_files(r) {
+        let p = dir.join(name);
+        write_atomic(&p, &bytes).map_err(io(&p))?;
+    }
     let p = dir.join("stress_strain.png");
     plot_run(&p, r).map_err(|e| OutputError::Plot { path: p.display().to_string(), message: e.to_string() })?;
     Ok(())

@@ -5,8 +5,9 @@
 //!   embedded `paper` study, the options that shrink a study (`--realizations`,
 //!   `--subset`, `--particles`, `--set`), and the expansion into runs with deterministic
 //!   ids and seeds; `--shard i/n`.
-//! * [`store`]: the study folder: one folder per run written atomically (`result.json`
-//!   last marks it complete), resume, status, merge of shard folders, session records.
+//! * [`store`]: the study folder: resume, status, merge of shard folders, session
+//!   records, over [`run_folder`] (one folder per run written atomically, `result.json`
+//!   last marks it complete; the calibration's folder uses it too).
 //! * [`runner`]: the seam to the engines: [`runner::run_jobs`] runs jobs on a
 //!   [`runner::StudyBackend`] and calls back as each finishes (CPU: parallel over cores;
 //!   CUDA: the device queue, [`runner::run_jobs_cuda`]).
@@ -41,6 +42,7 @@ pub mod quasistatic;
 pub mod regression;
 pub mod report;
 pub mod results;
+pub mod run_folder;
 pub mod runner;
 pub mod spec;
 pub mod store;

@@ -23,9 +23,11 @@
 //! `result.json` and is run again from its start (runs are deterministic, so it gives the
 //! same numbers).
 
+use super::run_folder::{first_difference, RunFolder, RunRecord, WriteError};
+pub use super::run_folder::{CHECKPOINT_FILE, RESULT_FILE, RUNS_DIR};
 use super::spec::{RunSpec, Shard, StudyError, StudySpec};
-use crate::output::csv::{breaks_csv, stress_strain_csv};
-use crate::output::write_atomic;
+use crate::output::run_dir::run_files;
+use crate::output::{pretty_json, write_atomic};
 use crate::protocol::uniaxial::RunResult;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -34,18 +36,12 @@ use std::time::Duration;
 
 /// The resolved study of an output folder.
 pub const STUDY_FILE: &str = "study.toml";
-/// Folder of the runs.
-pub const RUNS_DIR: &str = "runs";
-/// A run's completion marker and row.
-pub const RESULT_FILE: &str = "result.json";
 /// [`RunRow::stop`] of a run that reached the contact law's validity limit.
 pub const STOP_VALIDITY_LIMIT: &str = "validity_limit";
 
 /// A failed run's error.
 pub const FAILED_FILE: &str = "failed.json";
 
-/// File name of a run's checkpoint while it runs (`study::runner::Job::checkpoint`).
-pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Folder of the session records.
 pub const SESSIONS_DIR: &str = "sessions";
 
@@ -175,6 +171,15 @@ impl RunRow {
     }
 }
 
+impl RunRecord for RunRow {
+    fn id(&self) -> &str {
+        &self.id
+    }
+    fn deck_hash(&self) -> &str {
+        &self.deck_hash
+    }
+}
+
 /// The record of a failed run (`failed.json`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FailedRun {
@@ -255,10 +260,10 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), StudyError> {
     write_atomic(path, bytes).map_err(io_err(path))
 }
 
-fn json<T: Serialize>(v: &T) -> Vec<u8> {
-    let mut s = serde_json::to_string_pretty(v).expect("serialises");
-    s.push('\n');
-    s.into_bytes()
+impl From<WriteError> for StudyError {
+    fn from(e: WriteError) -> Self {
+        StudyError::Io { path: e.path.display().to_string(), message: e.source.to_string() }
+    }
 }
 
 /// A study's output folder.
@@ -280,14 +285,7 @@ impl Store {
         if p.exists() {
             let stored = Store::open(dir)?;
             if !stored.spec.same_experiment(&resolved) {
-                let a = stored.spec.to_toml();
-                let b = resolved.to_toml();
-                let diff = a
-                    .lines()
-                    .zip(b.lines())
-                    .find(|(x, y)| x != y)
-                    .map(|(x, y)| format!("stored `{x}`, asked `{y}`"))
-                    .unwrap_or_else(|| "the number of lines differs".into());
+                let diff = first_difference(&stored.spec.to_toml(), &resolved.to_toml());
                 return Err(StudyError::Other(format!(
                     "{} holds another study ({diff}); resume it with `bdem study run --out {}` and no study \
                      options, or give another --out",
@@ -297,7 +295,7 @@ impl Store {
             }
             return Ok(stored);
         }
-        std::fs::create_dir_all(dir.join(RUNS_DIR)).map_err(io_err(dir))?;
+        RunFolder::new(dir).create()?;
         write(&p, resolved.to_toml().as_bytes())?;
         Ok(Store { dir: dir.to_path_buf(), spec: resolved })
     }
@@ -317,21 +315,36 @@ impl Store {
     /// its result is stored, kept with a failure: a device error mid-batch then costs
     /// nothing, and `--retry-failed` goes on from it).
     pub fn checkpoint_path(&self, id: &str) -> PathBuf {
-        self.run_dir(id).join(CHECKPOINT_FILE)
+        self.runs().checkpoint_path(id)
     }
 
     /// The folder of a run.
     pub fn run_dir(&self, id: &str) -> PathBuf {
-        self.dir.join(RUNS_DIR).join(id)
+        self.runs().dir(id)
+    }
+
+    fn runs(&self) -> RunFolder {
+        RunFolder::new(&self.dir)
     }
 
     /// Where a run stands (a `result.json` whose id or deck hash is not the run's is
     /// treated as absent).
     pub fn state(&self, run: &RunSpec) -> RunState {
-        state_in(&self.run_dir(&run.id), &run.id, &run.deck.hash())
+        let hash = run.deck.hash();
+        if let Some(row) = self.runs().load::<RunRow>(&run.id, &hash) {
+            return RunState::Done(Box::new(row));
+        }
+        let failed = std::fs::read_to_string(self.run_dir(&run.id).join(FAILED_FILE))
+            .ok()
+            .and_then(|text| serde_json::from_str::<FailedRun>(&text).ok());
+        match failed {
+            Some(f) if f.id == run.id && f.deck_hash == hash => RunState::Failed(f),
+            _ => RunState::Pending,
+        }
     }
 
-    /// Stores a finished run: deck, curve, breaks, summary, then `result.json` last.
+    /// Stores a finished run: [`run_files`], then `result.json` last (through
+    /// [`RunFolder::store`]); a `failed.json` of an earlier try is removed.
     pub fn write_result(
         &self,
         run: &RunSpec,
@@ -339,16 +352,9 @@ impl Store {
         wall: Duration,
         backend: &str,
     ) -> Result<RunRow, StudyError> {
-        let d = self.run_dir(&run.id);
-        std::fs::create_dir_all(&d).map_err(io_err(&d))?;
-        write(&d.join("deck.toml"), r.summary.deck.to_toml().as_bytes())?;
-        write(&d.join("stress_strain.csv"), stress_strain_csv(&r.records).as_bytes())?;
-        write(&d.join("breaks.csv"), breaks_csv(&r.breaks).as_bytes())?;
-        write(&d.join("summary.json"), &json(&r.summary))?;
         let row = RunRow::new(run, r, wall, backend);
-        write(&d.join(RESULT_FILE), &json(&row))?;
-        let _ = std::fs::remove_file(d.join(FAILED_FILE));
-        let _ = std::fs::remove_file(d.join(CHECKPOINT_FILE));
+        self.runs().store(&row, &run_files(r))?;
+        let _ = std::fs::remove_file(self.run_dir(&run.id).join(FAILED_FILE));
         Ok(row)
     }
 
@@ -363,7 +369,7 @@ impl Store {
             backend: backend.to_string(),
             deck_hash: run.deck.hash(),
         };
-        write(&d.join(FAILED_FILE), &json(&f))
+        write(&d.join(FAILED_FILE), &pretty_json(&f))
     }
 
     /// What is done among `runs`.
@@ -396,7 +402,7 @@ impl Store {
     pub fn write_session(&self, s: &Session) -> Result<(), StudyError> {
         let d = self.dir.join(SESSIONS_DIR);
         std::fs::create_dir_all(&d).map_err(io_err(&d))?;
-        write(&d.join(format!("{}.json", s.id)), &json(s))
+        write(&d.join(format!("{}.json", s.id)), &pretty_json(s))
     }
 
     /// Every session record, oldest first.
@@ -447,24 +453,6 @@ impl Store {
         }
         Ok((copied, here))
     }
-}
-
-fn state_in(d: &Path, id: &str, hash: &str) -> RunState {
-    if let Ok(text) = std::fs::read_to_string(d.join(RESULT_FILE)) {
-        if let Ok(row) = serde_json::from_str::<RunRow>(&text) {
-            if row.id == id && row.deck_hash == hash {
-                return RunState::Done(Box::new(row));
-            }
-        }
-    }
-    if let Ok(text) = std::fs::read_to_string(d.join(FAILED_FILE)) {
-        if let Ok(f) = serde_json::from_str::<FailedRun>(&text) {
-            if f.id == id && f.deck_hash == hash {
-                return RunState::Failed(f);
-            }
-        }
-    }
-    RunState::Pending
 }
 
 fn copy_dir(from: &Path, to: &Path) -> Result<(), StudyError> {

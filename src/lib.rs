@@ -16,6 +16,8 @@ pub mod checkpoint;
 pub mod damping;
 pub mod deck;
 pub mod error_chain;
+pub mod exit;
+pub mod file_error;
 pub mod integrate;
 pub mod law;
 pub mod math;

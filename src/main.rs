@@ -10,11 +10,13 @@ use anyhow::{bail, Context, Result};
 use bdem::bench::{engine_bytes_per_particle, peak_rss_bytes, time_steps};
 use bdem::deck::presets::{preset, PRESETS};
 use bdem::deck::Deck;
+use bdem::exit::{Ending, EXIT_ERROR, EXIT_UNSTABLE};
 use bdem::protocol::uniaxial::{Observer, RunOptions};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::process::ExitCode;
 use std::time::Instant;
 
 /// bdem: bonded discrete-element simulation of uniaxial compression.
@@ -365,7 +367,7 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     Ok(b.build()?)
 }
 
-fn cmd_run(a: RunArgs) -> Result<()> {
+fn cmd_run(a: RunArgs) -> Result<Ending> {
     use bdem::checkpoint;
     use bdem::run::{compress_to_folder, RunFailure, RunPlan};
     let opts = RunOptions { allow_unstable_dt: a.allow_unstable_dt };
@@ -421,14 +423,14 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         Ok(r) => r,
         Err(RunFailure::Unstable { message }) => {
             eprintln!("error: {message}");
-            std::process::exit(3);
+            return Ok(Ending::Unstable);
         }
         Err(e) => return Err(e.into()),
     };
     let s = &result.summary;
     if a.json {
         println!("{}", serde_json::to_string(s).expect("summary serialises"));
-        return Ok(());
+        return Ok(Ending::Done);
     }
     let e = s.youngs_modulus_pa.map(|e| format!("{:.4} GPa", e / 1e9)).unwrap_or_else(|| "n/a".into());
     println!(
@@ -452,7 +454,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             s.final_eps_yy
         );
     }
-    Ok(())
+    Ok(Ending::Done)
 }
 
 fn cmd_check(deck: String, set: Vec<String>) -> Result<()> {
@@ -661,7 +663,7 @@ fn cmd_validate_peer(
     Ok((results.iter().all(|r| r.passed()), record))
 }
 
-fn cmd_validate(a: ValidateArgs) -> Result<()> {
+fn cmd_validate(a: ValidateArgs) -> Result<Ending> {
     use bdem::validate::peer::{
         liggghts::{self, Liggghts},
         yade::Yade,
@@ -687,10 +689,7 @@ fn cmd_validate(a: ValidateArgs) -> Result<()> {
     let records: Vec<_> = parts.into_iter().map(|(_, r)| r).collect();
     bdem::validate::write_verification(&a.report, &records, &closed)?;
     eprintln!("verification record: {}", a.report.join(bdem::validate::VERIFICATION_FILE).display());
-    if !ok {
-        std::process::exit(1);
-    }
-    Ok(())
+    Ok(if ok { Ending::Done } else { Ending::Failed })
 }
 
 /// A closed stdout (`bdem study status DIR | head`) ends the process quietly, as it does
@@ -704,12 +703,13 @@ fn restore_sigpipe() {
     }
 }
 
-fn main() {
+fn main() -> ExitCode {
     restore_sigpipe();
     let cli = Cli::parse();
+    let done = |r: Result<()>| r.map(|()| Ending::Done);
     let r = match cli.command {
         Command::Run(a) => cmd_run(a),
-        Command::Presets { name } => match name {
+        Command::Presets { name } => done(match name {
             None => {
                 for (n, d, _) in PRESETS {
                     println!("{n:<8} {d}");
@@ -726,31 +726,36 @@ fn main() {
                     PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
                 )),
             },
-        },
-        Command::Check { deck, set } => cmd_check(deck, set),
-        Command::Bench(a) => cmd_bench(a),
-        Command::Render { run, strain, width } => bdem::output::render::render_at_strain(&run, strain, width)
-            .map(|r| {
-                if let Some(note) = r.outside() {
-                    eprintln!("note: {note}");
-                }
-                println!("frame at eps = {:.4} -> {} and {}", r.frame_strain, r.png.display(), r.svg.display())
-            })
-            .map_err(anyhow::Error::from),
+        }),
+        Command::Check { deck, set } => done(cmd_check(deck, set)),
+        Command::Bench(a) => done(cmd_bench(a)),
+        Command::Render { run, strain, width } => done(
+            bdem::output::render::render_at_strain(&run, strain, width)
+                .map(|r| {
+                    if let Some(note) = r.outside() {
+                        eprintln!("note: {note}");
+                    }
+                    println!("frame at eps = {:.4} -> {} and {}", r.frame_strain, r.png.display(), r.svg.display())
+                })
+                .map_err(anyhow::Error::from),
+        ),
         Command::Validate(a) => cmd_validate(a),
         Command::Study(a) => bdem::study::cli::run(a),
         Command::Calibrate(a) => bdem::calibrate::cli::run(a),
     };
-    if let Err(e) = r {
-        eprintln!("error: {}", bdem::error_chain::one_line(e.chain()));
-        // 3: the run became unstable (watchdog); 2: anything else (bad input, I/O).
-        let unstable = e.chain().any(|c| {
-            matches!(
-                c.downcast_ref::<bdem::protocol::uniaxial::RunError>(),
-                Some(bdem::protocol::uniaxial::RunError::Unstable { .. })
-            )
-        });
-        std::process::exit(if unstable { 3 } else { 2 });
+    match r {
+        Ok(ending) => ExitCode::from(ending.code()),
+        Err(e) => {
+            eprintln!("error: {}", bdem::error_chain::one_line(e.chain()));
+            // The watchdog's error: 3; anything else (bad input, I/O): 2 (bdem::exit).
+            let unstable = e.chain().any(|c| {
+                matches!(
+                    c.downcast_ref::<bdem::protocol::uniaxial::RunError>(),
+                    Some(bdem::protocol::uniaxial::RunError::Unstable { .. })
+                )
+            });
+            ExitCode::from(if unstable { EXIT_UNSTABLE } else { EXIT_ERROR })
+        }
     }
 }
 

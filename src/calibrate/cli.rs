@@ -10,13 +10,11 @@ use super::report::write_report;
 use super::spec::CalibSpec;
 use super::store::CalibStore;
 use crate::backend::{select, BackendChoice, Requested};
+use crate::exit::Ending;
 use crate::study::runner::StudyBackend;
 use anyhow::Result;
 use clap::Args;
 use std::path::{Path, PathBuf};
-
-/// Exit status of a calibration that ended without meeting its targets.
-pub const EXIT_NOT_MET: i32 = 4;
 
 /// `bdem calibrate`: find the free micro-parameters whose runs meet measured targets.
 #[derive(Args, Debug)]
@@ -89,12 +87,13 @@ pub fn calibrate_into(
     Ok(cal)
 }
 
-/// Runs `bdem calibrate ...`.
-pub fn run(a: CalibrateArgs) -> Result<()> {
+/// Runs `bdem calibrate ...`: [`Ending::NotMet`] when the calibration ended without
+/// meeting its targets (exit status 4).
+pub fn run(a: CalibrateArgs) -> Result<Ending> {
     let spec = CalibSpec::load(&a.calib)?;
     if a.show {
         print!("{}", spec.resolved()?.to_toml());
-        return Ok(());
+        return Ok(Ending::Done);
     }
     let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("out/calibrate").join(&spec.name));
     let eval = evaluator_for(&spec, a.backend, a.threads, a.gpus.as_deref())?;
@@ -118,8 +117,5 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
     let cal = calibrate_into(&spec, &dir, &eval, &log)?;
     println!("{}", cal.answer.as_ref().map(|a| a.statement.as_str()).unwrap_or(""));
     println!("-> {}/calibration.json, report.md, figures/", dir.display());
-    if cal.answer.as_ref().is_some_and(|a| a.status != Status::Met) {
-        std::process::exit(EXIT_NOT_MET);
-    }
-    Ok(())
+    Ok(if cal.answer.as_ref().is_some_and(|a| a.status != Status::Met) { Ending::NotMet } else { Ending::Done })
 }

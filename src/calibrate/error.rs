@@ -3,38 +3,17 @@
 
 use crate::backend::BackendError;
 use crate::deck::DeckError;
+use crate::file_error::FileError;
 use crate::study::StudyError;
 
 /// Why a calibration was refused, or could not go on.
 #[derive(Debug, thiserror::Error)]
 pub enum CalibError {
-    /// Not valid TOML.
-    #[error("calibration {origin} is not valid TOML: {message}")]
-    Syntax {
-        /// Where the file came from.
-        origin: String,
-        /// The parser's message.
-        message: String,
-    },
-    /// Valid TOML with an unknown key or a value of the wrong type.
-    #[error("calibration key `{key}`: {message}")]
-    Schema {
-        /// Dotted path of the offending key.
-        key: String,
-        /// What is wrong.
-        message: String,
-    },
-    /// A value out of its range, inconsistent with the rest of the file, or a target the
-    /// model cannot reach by construction.
-    #[error("calibration key `{key}` = {value} is not allowed: {allowed}")]
-    Value {
-        /// Dotted key (`target[1].value`) or command-line option.
-        key: String,
-        /// The value as given.
-        value: String,
-        /// What is allowed, in plain words.
-        allowed: String,
-    },
+    /// The file refused at a key: invalid TOML, an unknown or mistyped key, a value out
+    /// of its range or a target the model cannot reach by construction (`calibration key
+    /// ...`).
+    #[error(transparent)]
+    File(#[from] FileError),
     /// The base deck, or the deck of one point, was refused.
     #[error("{context}: {source}")]
     Deck {
@@ -63,9 +42,14 @@ pub enum CalibError {
 }
 
 impl CalibError {
-    /// A [`CalibError::Value`].
+    /// A [`FileError::Value`] of a calibration file.
     pub fn value(key: impl Into<String>, value: impl Into<String>, allowed: impl Into<String>) -> Self {
-        CalibError::Value { key: key.into(), value: value.into(), allowed: allowed.into() }
+        CalibError::File(FileError::Value {
+            kind: "calibration",
+            key: key.into(),
+            value: value.into(),
+            allowed: allowed.into(),
+        })
     }
 
     /// A [`CalibError::Io`] on `path`.

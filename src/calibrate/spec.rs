@@ -207,12 +207,7 @@ fn toml_real(x: f64) -> String {
 impl CalibSpec {
     /// Parses and validates a calibration; `dir` is where a `base.file` is looked up.
     pub fn from_toml(text: &str, origin: &str, dir: Option<&Path>) -> Result<CalibSpec, CalibError> {
-        let value: toml::Value = toml::from_str(text)
-            .map_err(|e| CalibError::Syntax { origin: origin.to_string(), message: e.to_string() })?;
-        let mut spec: CalibSpec = crate::deck::deserialize_keyed(value).map_err(|(path, message)| {
-            let key = if path == "." { "(top level)".to_string() } else { path };
-            CalibError::Schema { key, message }
-        })?;
+        let mut spec: CalibSpec = crate::file_error::parse_keyed(text, origin, "calibration")?;
         if let (Some(f), Some(d)) = (&spec.base.file, dir) {
             if f.is_relative() {
                 spec.base.file = Some(d.join(f));

@@ -5,6 +5,7 @@ use super::driver::{self, Event, RunOptions, SpecChoice};
 use super::report;
 use super::spec::{Shard, StudySpec, STUDIES};
 use super::store::Store;
+use crate::exit::Ending;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
@@ -166,18 +167,19 @@ pub struct RunArgs {
 }
 
 /// Runs `bdem study ...`.
-pub fn run(a: StudyArgs) -> Result<()> {
+pub fn run(a: StudyArgs) -> Result<Ending> {
+    let done = |r: Result<()>| r.map(|()| Ending::Done);
     match a.command {
         StudyCommand::Run(r) => cmd_run(r),
-        StudyCommand::Status { dir, shard, counts } => cmd_status(&dir, shard.as_deref(), counts),
-        StudyCommand::Merge { dir, shards } => cmd_merge(&dir, &shards),
-        StudyCommand::Report { dir } => cmd_report(&dir),
-        StudyCommand::Show(s) => cmd_show(&s),
-        StudyCommand::Compare { readings, out } => cmd_compare(&readings, out.as_deref()),
+        StudyCommand::Status { dir, shard, counts } => done(cmd_status(&dir, shard.as_deref(), counts)),
+        StudyCommand::Merge { dir, shards } => done(cmd_merge(&dir, &shards)),
+        StudyCommand::Report { dir } => done(cmd_report(&dir)),
+        StudyCommand::Show(s) => done(cmd_show(&s)),
+        StudyCommand::Compare { readings, out } => done(cmd_compare(&readings, out.as_deref())),
     }
 }
 
-fn cmd_run(a: RunArgs) -> Result<()> {
+fn cmd_run(a: RunArgs) -> Result<Ending> {
     let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
     if a.threads == Some(0) {
         bail!("--threads 0 is out of range: allowed 1 or more");
@@ -220,9 +222,9 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             o.failed_total(),
             o.store.dir.display()
         );
-        std::process::exit(1);
+        return Ok(Ending::Failed);
     }
-    Ok(())
+    Ok(Ending::Done)
 }
 
 fn cmd_status(dir: &Path, shard: Option<&str>, counts: bool) -> Result<()> {

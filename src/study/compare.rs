@@ -101,11 +101,11 @@ pub fn open_reading(arg: &str) -> Result<Reading, StudyError> {
     };
     let dirs: Vec<PathBuf> = list.split(',').filter(|s| !s.is_empty()).map(PathBuf::from).collect();
     if dirs.is_empty() {
-        return Err(StudyError::Value {
-            key: "study compare".into(),
-            value: arg.into(),
-            allowed: "LABEL=DIR[,DIR...] or DIR[,DIR...]: one or more study folders".into(),
-        });
+        return Err(StudyError::value(
+            "study compare",
+            arg,
+            "LABEL=DIR[,DIR...] or DIR[,DIR...]: one or more study folders",
+        ));
     }
     let mut runs = Vec::new();
     let mut axes: Option<Vec<String>> = None;
@@ -116,11 +116,11 @@ pub fn open_reading(arg: &str) -> Result<Reading, StudyError> {
         match &axes {
             None => axes = Some(names),
             Some(a) if *a != names => {
-                return Err(StudyError::Value {
-                    key: "study compare".into(),
-                    value: d.display().to_string(),
-                    allowed: format!("folders of one reading must have the same axes ({})", a.join(", ")),
-                })
+                return Err(StudyError::value(
+                    "study compare",
+                    d.display().to_string(),
+                    format!("folders of one reading must have the same axes ({})", a.join(", ")),
+                ))
             }
             Some(_) => {}
         }

@@ -2,36 +2,15 @@
 //! allowed.
 
 use crate::deck::DeckError;
+use crate::file_error::FileError;
 
 /// Why a study was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum StudyError {
-    /// Not valid TOML.
-    #[error("study {origin} is not valid TOML: {message}")]
-    Syntax {
-        /// Where the study came from.
-        origin: String,
-        /// The parser's message.
-        message: String,
-    },
-    /// Valid TOML with an unknown key or a value of the wrong type.
-    #[error("study key `{key}`: {message}")]
-    Schema {
-        /// Dotted path of the offending key.
-        key: String,
-        /// What is wrong.
-        message: String,
-    },
-    /// A value out of its range or inconsistent with the rest of the study.
-    #[error("study key `{key}` = {value} is not allowed: {allowed}")]
-    Value {
-        /// Dotted key (or the command-line option).
-        key: String,
-        /// The value as given.
-        value: String,
-        /// What is allowed.
-        allowed: String,
-    },
+    /// The file refused at a key: invalid TOML, an unknown or mistyped key, a value out
+    /// of its range (`study key ...`).
+    #[error(transparent)]
+    File(#[from] FileError),
     /// The base deck, or the deck of one run, was refused.
     #[error("{context}: {source}")]
     Deck {
@@ -54,7 +33,13 @@ pub enum StudyError {
 }
 
 impl StudyError {
+    /// A [`FileError::Value`] of a study file.
     pub(crate) fn value(key: impl Into<String>, value: impl Into<String>, allowed: impl Into<String>) -> Self {
-        StudyError::Value { key: key.into(), value: value.into(), allowed: allowed.into() }
+        StudyError::File(FileError::Value {
+            kind: "study",
+            key: key.into(),
+            value: value.into(),
+            allowed: allowed.into(),
+        })
     }
 }

@@ -483,12 +483,7 @@ impl StudySpec {
 
     /// Parses and validates a study; `dir` is where a `base.file` is looked up.
     pub fn from_toml(text: &str, origin: &str, dir: Option<&Path>) -> Result<StudySpec, StudyError> {
-        let value: toml::Value = toml::from_str(text)
-            .map_err(|e| StudyError::Syntax { origin: origin.to_string(), message: e.to_string() })?;
-        let mut spec: StudySpec = crate::deck::deserialize_keyed(value).map_err(|(path, message)| {
-            let key = if path == "." { "(top level)".to_string() } else { path };
-            StudyError::Schema { key, message }
-        })?;
+        let mut spec: StudySpec = crate::file_error::parse_keyed(text, origin, "study")?;
         if let (Some(f), Some(d)) = (&spec.base.file, dir) {
             if f.is_relative() {
                 spec.base.file = Some(d.join(f));

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite (unit, analytic, determinism, decks, CLI). Used by .ci/run.
 # First the API documentation, with every rustdoc warning an error (broken intra-doc
-# links, stray HTML in doc comments); src/lib.rs denies public items without a doc.
+# links, stray HTML in doc comments); src/lib.rs denies public items without a doc. Then
+# clippy on every target with its warnings errors (clean since 2026-12-24); where the
+# toolchain has no clippy the script says so in one line and the lint is not counted.
 #
 # Then the tests. The checks against closed forms are kept in target/closed-forms.csv.
 # A test that finds no CUDA device, no NVRTC or no peer code passes
@@ -19,6 +21,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export INSTA_UPDATE="${INSTA_UPDATE:-no}"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --locked --quiet
+if cargo clippy --version >/dev/null 2>&1; then
+    cargo clippy --release --locked --all-targets --quiet -- -D warnings
+else
+    echo "clippy is not installed with this toolchain: the lint did not run (rustup component add clippy)"
+fi
 
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT

@@ -15,7 +15,7 @@ fn the_crate_has_no_module_cycle() {
         .output()
         .expect("python3 runs scripts/module-cycles.py");
     let out = String::from_utf8_lossy(&o.stdout);
-    let last = out.lines().filter(|l| l.contains("cycle(s)")).last().unwrap_or("");
+    let last = out.lines().rfind(|l| l.contains("cycle(s)")).unwrap_or("");
     let cycles: Vec<&str> = out.lines().filter(|l| l.starts_with("cycle:")).collect();
     assert!(o.status.success() && last.ends_with(" 0 cycle(s)"), "{last}\n{}", cycles.join("\n"));
     // The graph is the crate's, not an empty one.

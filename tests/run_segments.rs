@@ -8,7 +8,6 @@
 #[path = "common/parity.rs"]
 mod parity;
 #[path = "common/tol.rs"]
-#[allow(dead_code)]
 mod tol;
 
 use bdem::protocol::engine::{CompressionEngine, CpuEngine, Until};

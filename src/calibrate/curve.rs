@@ -111,7 +111,7 @@ impl TargetCurve {
         let file = || self.file.display().to_string();
         let peak = (0..sigma.len()).fold(0, |b, i| if sigma[i] > sigma[b] { i } else { b });
         let sigma_p = sigma[peak];
-        if !(sigma_p > 0.0) {
+        if sigma_p.is_nan() || sigma_p <= 0.0 {
             return Err(bad("file", file(), "a curve whose largest stress is positive"));
         }
         if eps[peak] * (1.0 - self.tolerance) >= eps_max {
@@ -140,7 +140,7 @@ impl TargetCurve {
                     e0 + (e1 - e0) * (level - s0) / (s1 - s0)
                 }
             };
-            if !(at > 0.0) {
+            if at.is_nan() || at <= 0.0 {
                 return Err(bad(
                     "file",
                     file(),

@@ -134,7 +134,7 @@ pub fn section(spec: &super::spec::StudySpec, rows: &[RunRow]) -> String {
                 .collect();
             let x: Vec<f64> = pts.iter().map(|p| p.0).collect();
             let y: Vec<f64> = pts.iter().map(|p| p.1).collect();
-            let (slope, verdict) = match ols("E (GPa)", &[a.name.clone()], &[x], &y, spec.realizations) {
+            let (slope, verdict) = match ols("E (GPa)", std::slice::from_ref(&a.name), &[x], &y, spec.realizations) {
                 Ok(f) => {
                     let c = &f.coefficients[1];
                     let v = if c.ci95.0 > 0.0 {

@@ -51,6 +51,9 @@ struct Window<'a> {
     peer: &'a str,
 }
 
+/// The energy ratios E/E0 of bdem and of the peer, frame by frame.
+type EnergyRatios = (Vec<Real>, Vec<Real>);
+
 /// How many leading frames are compared: all that both codes share, but for a diverging
 /// case only up to the first frame where either code's energy has grown by the
 /// divergence ratio, and only before bdem's model leaves the peer's (a bond broke); with
@@ -61,7 +64,7 @@ fn compared_frames(
     bdem: &BdemRun,
     peer_traj: &Trajectory,
     mut common: usize,
-) -> (usize, Option<(Vec<Real>, Vec<Real>)>) {
+) -> (usize, Option<EnergyRatios>) {
     let (a_all, b_all) = (&bdem.trajectory.frames, &peer_traj.frames);
     let mut energies = None;
     if let Some(st) = &case.stability {
@@ -103,12 +106,12 @@ fn particle_vector_checks(out: &mut CaseComparison, w: &Window, quantity: Quanti
             for p in 0..case.particles.len() {
                 let (va, vb): (Vec<Vec2>, Vec<Vec2>) =
                     (a.iter().map(|f| f.force[p]).collect(), b.iter().map(|f| f.force[p]).collect());
-                out.checks.push(vector_series_check(name, &format!("force p{p}"), &steps, &va, &vb, tol));
+                out.checks.push(vector_series_check(name, &format!("force p{p}"), steps, &va, &vb, tol));
                 out.plots.push(vector_plot(
                     format!("force_p{p}.png"),
                     format!("{name}: force on particle {p}"),
                     "force (N)",
-                    &steps,
+                    steps,
                     &va,
                     &vb,
                     peer,
@@ -124,12 +127,12 @@ fn particle_vector_checks(out: &mut CaseComparison, w: &Window, quantity: Quanti
                 let (va, vb) = (pick(a), pick(b));
                 let (what, unit) =
                     if vel { ("velocity", "velocity (m/s)") } else { ("displacement", "displacement (m)") };
-                out.checks.push(vector_series_check(name, &format!("{what} p{p}"), &steps, &va, &vb, tol));
+                out.checks.push(vector_series_check(name, &format!("{what} p{p}"), steps, &va, &vb, tol));
                 out.plots.push(vector_plot(
                     format!("{what}_p{p}.png"),
                     format!("{name}: {what} of particle {p}"),
                     unit,
-                    &steps,
+                    steps,
                     &va,
                     &vb,
                     peer,
@@ -173,7 +176,7 @@ fn pair_series_checks(out: &mut CaseComparison, w: &Window, quantity: Quantity, 
     };
     let (va, vb) = (pick(a), pick(b));
     let (label, unit) = [("overlap", "overlap (m)"), ("normal force", "f_n (N)"), ("tangential force", "f_t (N)")][idx];
-    out.checks.push(scalar_series_check(name, &format!("{label} p0-p1"), &steps, &va, &vb, tol));
+    out.checks.push(scalar_series_check(name, &format!("{label} p0-p1"), steps, &va, &vb, tol));
     if idx == 1 {
         let (da, db): (Vec<Real>, Vec<Real>) =
             (a.iter().map(|f| pair_forces(case, f).0).collect(), b.iter().map(|f| pair_forces(case, f).0).collect());
@@ -192,7 +195,7 @@ fn pair_series_checks(out: &mut CaseComparison, w: &Window, quantity: Quantity, 
         format!("{}.png", label.replace(' ', "_")),
         format!("{name}: {label} of the pair"),
         unit,
-        &steps,
+        steps,
         va,
         vb,
         peer,
@@ -205,7 +208,7 @@ fn friction_checks(out: &mut CaseComparison, w: &Window, tol: Real) {
     let (case, name, a, b, steps, peer) = (w.case, w.name, w.a, w.b, &w.steps[..], w.peer);
     let (va, vb): (Vec<Real>, Vec<Real>) =
         (a.iter().map(|f| friction_ratio(case, f)).collect(), b.iter().map(|f| friction_ratio(case, f)).collect());
-    out.checks.push(scalar_series_check(name, "|f_t|/(mu f_n) p0-p1", &steps, &va, &vb, tol));
+    out.checks.push(scalar_series_check(name, "|f_t|/(mu f_n) p0-p1", steps, &va, &vb, tol));
     let sliding = |v: &[Real]| v.iter().filter(|&&r| r >= 1.0 - 1e-9).count();
     let sticking = |v: &[Real]| v.iter().filter(|&&r| r > 0.0 && r < 1.0 - 1e-9).count();
     out.checks.push(Check::info(
@@ -226,7 +229,7 @@ fn friction_checks(out: &mut CaseComparison, w: &Window, tol: Real) {
         "friction_ratio.png".into(),
         format!("{name}: |f_t| / (mu f_n)"),
         "|f_t| / (mu f_n)",
-        &steps,
+        steps,
         va,
         vb,
         peer,

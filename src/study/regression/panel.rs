@@ -457,10 +457,13 @@ pub fn build_panel(spec: &StudySpec, rows: &[RunRow]) -> Panel {
         let mut pick: Option<(usize, f64)> = None;
         for (i, f) in fits.iter().enumerate() {
             let Some(m) = &f.measures else { continue };
-            if f.quantity == q && f.data == DataSet::Runs && !f.censored_included && m.loo_mape.is_finite() {
-                if pick.is_none_or(|(_, l)| m.loo_mape < l) {
-                    pick = Some((i, m.loo_mape));
-                }
+            if f.quantity == q
+                && f.data == DataSet::Runs
+                && !f.censored_included
+                && m.loo_mape.is_finite()
+                && pick.is_none_or(|(_, l)| m.loo_mape < l)
+            {
+                pick = Some((i, m.loo_mape));
             }
         }
         if let Some((i, l)) = pick {

@@ -199,7 +199,6 @@ fn curvature(store: &Store, rows: &[RunRow], q: Quantity, base: &[String], axis:
 }
 
 #[allow(clippy::too_many_arguments)]
-#[allow(clippy::too_many_arguments)]
 fn report_md(
     store: &Store,
     rows: &[RunRow],

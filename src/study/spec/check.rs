@@ -124,7 +124,7 @@ impl StudySpec {
                 self.axis(p, &format!("figure4[{k}].per"))?;
                 if *p == f.x {
                     return Err(StudyError::value(
-                        &format!("figure4[{k}].per"),
+                        format!("figure4[{k}].per"),
                         p,
                         "an axis other than the figure's `x` (one panel per value of it)",
                     ));
@@ -167,7 +167,7 @@ impl StudySpec {
             for f in &term.factors {
                 let axis = self.axis(f.axis(), &key)?;
                 if let Factor::Ln(name) = f {
-                    if let Some(&v) = axis.values.iter().find(|&&v| !(v > 0.0)) {
+                    if let Some(&v) = axis.values.iter().find(|&&v| v.is_nan() || v <= 0.0) {
                         return Err(StudyError::value(
                             &key,
                             t,

@@ -3,11 +3,11 @@
 //! family; `figures/convergence.png` (the largest target misfit of each batch's best
 //! point and of the best so far, against the runs spent, with the tolerance) and
 //! `figures/family.png` (the family of the last inversion in the first two free
-//! parameters, the measured points and the answer).
+//! parameters, log10 of a parameter on a log scale; the measured points and the answer).
 
 use super::driver::{Answer, Calibration, PointResult, Status, TargetStat};
 use super::error::CalibError;
-use super::spec::Target;
+use super::spec::{Parameter, Scale, Target};
 use super::store::CalibStore;
 use crate::output::plot::{render, Figure, Line, Marker, Series};
 use crate::study::regression::realizations_for_precision;
@@ -125,9 +125,9 @@ pub fn report_md(cal: &Calibration) -> String {
                 Some(sg) => {
                     let _ = writeln!(
                         s,
-                        "| {} | {err} | {:?} | {} | {:.4} | {:.4} |",
+                        "| {} | {err} | {} | {} | {:.4} | {:.4} |",
                         name_of(t),
-                        sg.form,
+                        sg.form.words(),
                         sg.fit.n,
                         sg.residual_se_ln,
                         sg.fit.r2
@@ -256,15 +256,23 @@ pub fn write_report(store: &CalibStore, cal: &Calibration) -> Result<Vec<String>
         let p = &cal.parameters;
         let mut markers: Vec<Marker> = Vec::new();
         let two = p.len() >= 2;
-        let y_of = |x: &[f64], m: f64| if two { x[1] } else { m };
+        // A parameter on a log scale is drawn as log10 of its value, so the figure's
+        // spacing is the design's (its unit coordinates are linear in ln x).
+        let axis = |q: &Parameter, x: f64| if q.scale == Scale::Log { x.log10() } else { x };
+        let label = |q: &Parameter| match q.scale {
+            Scale::Log => format!("log10 {} ({})", q.name, q.key),
+            Scale::Linear => format!("{} ({})", q.name, q.key),
+        };
+        let x_of = |x: &[f64]| axis(&p[0], x[0]);
+        let y_of = |x: &[f64], m: f64| if two { axis(&p[1], x[1]) } else { m };
         for f in &a.family {
-            markers.push(Marker { label: String::new(), x: f[0], y: y_of(f, 0.0), color: (170, 200, 240) });
+            markers.push(Marker { label: String::new(), x: x_of(f), y: y_of(f, 0.0), color: (170, 200, 240) });
         }
         for b in &cal.batches {
             for pt in &b.points {
                 markers.push(Marker {
                     label: String::new(),
-                    x: pt.x[0],
+                    x: x_of(&pt.x),
                     y: y_of(&pt.x, 100.0 * max_abs_misfit(pt)),
                     color: (120, 120, 120),
                 });
@@ -278,17 +286,17 @@ pub fn write_report(store: &CalibStore, cal: &Calibration) -> Result<Vec<String>
         }
         markers.push(Marker {
             label: if a.status == Status::Met { "answer".into() } else { "closest point (targets not met)".into() },
-            x: a.point.x[0],
+            x: x_of(&a.point.x),
             y: y_of(&a.point.x, 100.0 * max_abs_misfit(&a.point)),
             color: (220, 40, 40),
         });
         let fig = Figure {
             title: format!("{}: the family and the answer", cal.name),
-            x_label: format!("{} ({})", p[0].name, p[0].key),
-            y_label: if two { format!("{} ({})", p[1].name, p[1].key) } else { "largest misfit (%)".into() },
+            x_label: label(&p[0]),
+            y_label: if two { label(&p[1]) } else { "largest misfit (%)".into() },
             markers,
-            x_range: Some((p[0].min, p[0].max)),
-            y_range: two.then(|| (p[1].min, p[1].max)),
+            x_range: Some((axis(&p[0], p[0].min), axis(&p[0], p[0].max))),
+            y_range: two.then(|| (axis(&p[1], p[1].min), axis(&p[1], p[1].max))),
             ..Figure::default()
         };
         if let Err(e) = render(&fig, &dir.join("family.png"), FIGURE_SIZE.0, FIGURE_SIZE.1) {

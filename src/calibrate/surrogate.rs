@@ -27,6 +27,15 @@ pub enum Form {
 }
 
 impl Form {
+    /// The form in words, as the report names it: "ln y linear in u" or "ln y quadratic
+    /// in u".
+    pub fn words(self) -> &'static str {
+        match self {
+            Form::Linear => "ln y linear in u",
+            Form::Quadratic => "ln y quadratic in u",
+        }
+    }
+
     /// Coefficients of the form in d dimensions, intercept included.
     pub fn coefficients(self, d: usize) -> usize {
         match self {

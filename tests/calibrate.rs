@@ -17,6 +17,7 @@
 use bdem::calibrate::cli::calibrate_into;
 use bdem::calibrate::driver::Status;
 use bdem::calibrate::engine::{Evaluator, PlannedRun, StudyEvaluator};
+use bdem::calibrate::quantity::{Quantity, Target};
 use bdem::calibrate::spec::CalibSpec;
 use bdem::study::runner::StudyBackend;
 use std::process::Command;
@@ -25,43 +26,27 @@ use std::sync::Mutex;
 const TRUTH: [f64; 2] = [0.04, 0.5];
 const TOLERANCE: f64 = 0.02;
 
-fn spec_text(sigma_pa: f64, e_pa: f64) -> String {
-    format!(
-        r#"version = 1
-name = "twin"
-realizations = 2
-budget_runs = 48
-first_batch = 8
-batch = 4
-seed = 11
-[base]
-preset = "paper"
-set = ["sample.n_particles=200", "sample.box_width_m=281.7e-6", "sample.box_height_m=563.5e-6"]
-[fixed]
-contact.mu = 0.1
-[[target]]
-quantity = "sigma_c_pa"
-value = {sigma_pa:?}
-unit = "Pa"
-tolerance = {TOLERANCE}
-[[target]]
-quantity = "youngs_modulus_pa"
-value = {e_pa:?}
-unit = "Pa"
-tolerance = {TOLERANCE}
-[[parameter]]
-name = "d_crit"
-key = "contact.d_crit_over_r_max"
-min = 0.01
-max = 0.07
-[[parameter]]
-name = "k_t"
-key = "contact.k_t_over_k_r"
-min = 0.1
-max = 1.0
-scale = "log"
-"#
-    )
+/// The embedded example (`bdem calibrate example`: its free parameters, bounds, design
+/// and seeds) at this test's size, realizations, budget and design seed, with the
+/// preset's early stop, and targets in Pa: the calibration file is written once, in the
+/// library.
+fn twin_spec(sigma_pa: f64, e_pa: f64) -> CalibSpec {
+    let mut s = CalibSpec::load("example").unwrap();
+    s.name = "twin".into();
+    s.description = "the twin experiment of tests/calibrate.rs".into();
+    s.realizations = 2;
+    s.budget_runs = 48;
+    s.seed = 11;
+    s.base.set = ["sample.n_particles=200", "sample.box_width_m=281.7e-6", "sample.box_height_m=563.5e-6"]
+        .map(String::from)
+        .into();
+    s.fixed = toml::from_str("contact.mu = 0.1").unwrap();
+    s.targets = vec![
+        Target::scalar(Quantity::SigmaCPa, sigma_pa, "Pa", TOLERANCE),
+        Target::scalar(Quantity::YoungsModulusPa, e_pa, "Pa", TOLERANCE),
+    ];
+    s.validate().unwrap();
+    s
 }
 
 fn mean_sd(v: &[f64]) -> (f64, f64) {
@@ -73,7 +58,7 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 fn twin_experiment_recovers_parameters_meeting_the_targets() {
     let eval = StudyEvaluator { backend: StudyBackend::Cpu { threads: 2 }, strains: Vec::new() };
     // The truth: its runs through the same evaluator.
-    let probe = CalibSpec::from_toml(&spec_text(1e8, 1e10), "twin", None).unwrap();
+    let probe = twin_spec(1e8, 1e10);
     let fixed = probe.fixed_table().unwrap();
     let runs: Vec<PlannedRun> = (1..=2)
         .map(|r| PlannedRun {
@@ -100,7 +85,7 @@ fn twin_experiment_recovers_parameters_meeting_the_targets() {
         100.0 * e_sd / e
     );
 
-    let spec = CalibSpec::from_toml(&spec_text(s, e), "twin", None).unwrap();
+    let spec = twin_spec(s, e);
     let tmp = tempfile::tempdir().unwrap();
     let t0 = std::time::Instant::now();
     let cal = calibrate_into(&spec, tmp.path(), &eval, &|l| eprintln!("{l}")).unwrap();
@@ -154,8 +139,11 @@ fn command_line_shows_the_example_and_refuses_a_bad_file() {
     assert!(o.status.success() && text.contains("name = \"example\"") && text.contains("[base.deck.sample]"), "{text}");
     let tmp = tempfile::tempdir().unwrap();
     let bad = tmp.path().join("bad.toml");
-    std::fs::write(&bad, spec_text(1e8, 1e10).replacen(&format!("tolerance = {TOLERANCE}"), "tolerance = 2.0", 1))
-        .unwrap();
+    std::fs::write(
+        &bad,
+        twin_spec(1e8, 1e10).to_toml().replacen(&format!("tolerance = {TOLERANCE}"), "tolerance = 2.0", 1),
+    )
+    .unwrap();
     let o = Command::new(bin)
         .args(["calibrate", bad.to_str().unwrap(), "--out"])
         .arg(tmp.path().join("o"))
@@ -168,4 +156,31 @@ fn command_line_shows_the_example_and_refuses_a_bad_file() {
         "{err}"
     );
     assert!(!tmp.path().join("o").exists());
+}
+
+/// A calibration that ends without meeting its targets exits with status 4 (bdem::exit),
+/// after writing its answer (the closest point, never called a success) and its report.
+#[test]
+fn command_line_exits_4_when_the_targets_are_not_met() {
+    let bin = env!("CARGO_BIN_EXE_bdem");
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("far.toml");
+    // 5 GPa: above every corner of the box at this size (the strongest gives < 1 GPa);
+    // the budget is the first batch alone.
+    let mut far = twin_spec(5e9, 1e10);
+    far.budget_runs = 16;
+    std::fs::write(&file, far.to_toml()).unwrap();
+    let out = tmp.path().join("o");
+    let o = Command::new(bin)
+        .args(["calibrate", file.to_str().unwrap(), "--threads", "2", "--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert_eq!(o.status.code(), Some(4), "{stdout}{stderr}");
+    assert!(stdout.starts_with("NOT met: the budget of 16 runs is spent"), "{stdout}");
+    assert!(stdout.contains("the closest point measured is d_crit = "), "{stdout}");
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(!report.contains("**met: "), "{report}");
+    assert!(out.join("calibration.json").is_file());
 }

@@ -11,22 +11,27 @@ use bdem::deck::presets::preset;
 use bdem::deck::Deck;
 use bdem::protocol::uniaxial::{run, Quiet, RunOptions};
 
+/// The whole run of an embedded preset with `--set` overrides.
+fn run_preset(name: &str, overrides: &[&str]) -> bdem::protocol::uniaxial::RunResult {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let d = Deck::from_toml_with_overrides(preset(name).unwrap(), &o).unwrap();
+    run(&d, &RunOptions::default(), &mut Quiet).unwrap()
+}
+
 #[test]
 fn early_stop_waits_for_the_top_row_to_touch() {
-    let o: Vec<String> = [
-        "sample.seed=1",
-        "loading.confinement=unconfined",
-        "contact.d_crit_over_r_max=0.07",
-        "contact.k_t_over_k_r=1",
-        "contact.mu=0.1",
-        "loading.wall_speed_m_per_s=0.1",
-        "loading.eps_max=0.01",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let d = Deck::from_toml_with_overrides(preset("small").unwrap(), &o).unwrap();
-    let r = run(&d, &RunOptions::default(), &mut Quiet).unwrap();
+    let r = run_preset(
+        "small",
+        &[
+            "sample.seed=1",
+            "loading.confinement=unconfined",
+            "contact.d_crit_over_r_max=0.07",
+            "contact.k_t_over_k_r=1",
+            "contact.mu=0.1",
+            "loading.wall_speed_m_per_s=0.1",
+            "loading.eps_max=0.01",
+        ],
+    );
     let first_touch = r.records.iter().find(|x| x.sigma_yy_wall_pa > 0.0).map(|x| x.eps_yy);
     let last = r.records.last().unwrap().eps_yy;
     println!(
@@ -45,23 +50,22 @@ fn early_stop_waits_for_the_top_row_to_touch() {
 /// carrying almost nothing, then the sample leaves the top platen and the stress decays;
 /// with that transient as the peak, the stop at 80 % ended the test at eps = 0.37 % with
 /// sigma_c = 5.4 MPa and one bond broken. Expected now: the transient does not count
-/// (the platens' loads differ by more than half the top's), the test goes on to real loading, seated from eps of about
-/// 0.6 %, and reaches eps_max = 0.8 % on the rising branch.
+/// (the platens' loads differ by more than half the top's), the test goes on to real
+/// loading, seated from eps of about 0.6 %, and reaches eps_max = 0.8 % on the rising
+/// branch.
 #[test]
 fn early_stop_waits_for_the_bottom_to_carry_the_load() {
-    let o: Vec<String> = [
-        "sample.seed=2",
-        "contact.d_crit_over_r_max=0.0513",
-        "contact.k_t_over_k_r=0.344",
-        "contact.mu=0.1",
-        "loading.stop_below_peak_fraction=0.8",
-        "loading.eps_max=0.008",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let d = Deck::from_toml_with_overrides(preset("paper").unwrap(), &o).unwrap();
-    let r = run(&d, &RunOptions::default(), &mut Quiet).unwrap();
+    let r = run_preset(
+        "paper",
+        &[
+            "sample.seed=2",
+            "contact.d_crit_over_r_max=0.0513",
+            "contact.k_t_over_k_r=0.344",
+            "contact.mu=0.1",
+            "loading.stop_below_peak_fraction=0.8",
+            "loading.eps_max=0.008",
+        ],
+    );
     let unseated = r
         .records
         .iter()

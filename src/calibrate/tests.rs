@@ -4,6 +4,7 @@
 use super::driver::{calibrate, Calibration, Status};
 use super::engine::{Evaluator, OnRun, Outcome, PlannedRun};
 use super::error::CalibError;
+use super::quantity::{Quantity, Target};
 use super::spec::CalibSpec;
 use super::store::CalibStore;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -72,40 +73,23 @@ impl Evaluator for Synthetic {
     }
 }
 
+/// The embedded example (its free parameters, bounds, design and seeds) on the `small`
+/// preset with this budget and targets within 3 %: the calibration file is written once,
+/// in `examples/example.toml`. The synthetic evaluator reads only d_crit, k_t and the
+/// seed of each deck.
 fn spec(sigma_mpa: f64, e_gpa: f64, budget: usize) -> CalibSpec {
-    let text = format!(
-        r#"version = 1
-name = "synthetic"
-realizations = 3
-budget_runs = {budget}
-first_batch = 8
-batch = 4
-[base]
-preset = "small"
-[[target]]
-quantity = "sigma_c_pa"
-value = {sigma_mpa}
-unit = "MPa"
-tolerance = 0.03
-[[target]]
-quantity = "youngs_modulus_pa"
-value = {e_gpa}
-unit = "GPa"
-tolerance = 0.03
-[[parameter]]
-name = "d_crit"
-key = "contact.d_crit_over_r_max"
-min = 0.01
-max = 0.07
-[[parameter]]
-name = "k_t"
-key = "contact.k_t_over_k_r"
-min = 0.1
-max = 1.0
-scale = "log"
-"#
-    );
-    CalibSpec::from_toml(&text, "synthetic", None).unwrap()
+    let mut s = CalibSpec::load("example").unwrap();
+    s.name = "synthetic".into();
+    s.description = String::new();
+    s.budget_runs = budget;
+    s.base = crate::study::spec::Base { preset: Some("small".into()), ..Default::default() };
+    s.fixed = toml::Table::new();
+    s.targets = vec![
+        Target::scalar(Quantity::SigmaCPa, sigma_mpa, "MPa", 0.03),
+        Target::scalar(Quantity::YoungsModulusPa, e_gpa, "GPa", 0.03),
+    ];
+    s.validate().unwrap();
+    s
 }
 
 fn run(spec: &CalibSpec, dir: &std::path::Path, eval: &Synthetic) -> Result<Calibration, CalibError> {

@@ -9,11 +9,11 @@
 #pragma once
 #include "batch.cuh"
 
-// Threads per block of bdem_maintain (the host emulation of tests/emu/ builds with 1).
 // The largest platen imbalance of a record that counts toward the early stop's peak
 // (src/measure.rs SEATED_IMBALANCE; tests/kernel_layout.rs checks).
 #define BDEM_SEATED_IMBALANCE 0.5
 
+// Threads per block of bdem_maintain (the host emulation of tests/emu/ builds with 1).
 #ifndef BDEM_MAINT_THREADS
 #define BDEM_MAINT_THREADS 256
 #endif

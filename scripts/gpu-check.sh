@@ -214,6 +214,55 @@ if [[ -x "$BDEM" ]]; then
         row "gpu repeat" FAIL "$secs" "runs failed or differ (see $LOGDIR/det*.log)"
         FAILED=1
     fi
+    # bdem calibrate through the device queue: a small calibration (the small preset, 2
+    # realizations, 16 runs) on the CPU and on CUDA must end with the same statement (the
+    # point, its misfits, the runs spent); the rows also count the runs whose
+    # stress_strain.csv are the same bytes on both.
+    echo "== calibrate: --backend cpu and --backend cuda"
+    cat >"$BINDIR/cal-small.toml" <<'TOML'
+version = 1
+name = "gpu_check"
+realizations = 2
+budget_runs = 16
+first_batch = 6
+batch = 2
+[base]
+preset = "small"
+[[target]]
+quantity = "sigma_c_pa"
+value = 150.0
+unit = "MPa"
+tolerance = 0.05
+[[parameter]]
+name = "d_crit"
+key = "contact.d_crit_over_r_max"
+min = 0.01
+max = 0.07
+TOML
+    t0=$(date +%s.%N)
+    ok=1
+    for b in cpu cuda; do
+        timeout "${GPU_CHECK_TIMEOUT:-300}" "$BDEM" calibrate "$BINDIR/cal-small.toml" --backend "$b" --quiet \
+            --out "$BINDIR/cal-$b" >"$LOGDIR/cal-$b.out" 2>"$LOGDIR/cal-$b.err"
+        rc=$?
+        [[ $rc -eq 0 || $rc -eq 4 ]] || ok=0
+    done
+    t1=$(date +%s.%N)
+    secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
+    same=0
+    total=0
+    for f in "$BINDIR"/cal-cpu/runs/*/stress_strain.csv; do
+        [[ -f "$f" ]] || continue
+        total=$((total + 1))
+        g="$BINDIR/cal-cuda/runs/$(basename "$(dirname "$f")")/stress_strain.csv"
+        cmp -s "$f" "$g" && same=$((same + 1))
+    done
+    if [[ $ok -eq 1 && -s "$LOGDIR/cal-cpu.out" ]] && cmp -s <(head -1 "$LOGDIR/cal-cpu.out") <(head -1 "$LOGDIR/cal-cuda.out"); then
+        row "calibrate cuda = cpu" PASS "$secs" "same statement; $same of $total runs' curves identical bytes; $(head -1 "$LOGDIR/cal-cpu.out" | cut -c1-60)"
+    else
+        row "calibrate cuda = cpu" FAIL "$secs" "statements differ or a run failed ($same of $total curves identical; see $LOGDIR/cal-*.out, .err)"
+        FAILED=1
+    fi
     echo "== bench: ${GPU_BENCH_ARGS:=--threads 1,4,16 --steps 20000 --gpu-batch 1,50,100,400 --gpu-steps 20000}"
     t0=$(date +%s.%N)
     # shellcheck disable=SC2086

@@ -55,20 +55,27 @@ pub fn report_md(cal: &Calibration) -> String {
         return s;
     };
     let _ = writeln!(s, "**{}**\n", a.statement);
+    // A folder rebuilt from its stored runs (a resume that had nothing left to run) says
+    // so, rather than a wall time of 0 s for the calibration.
+    let made = if cal.runs_made_now == 0 {
+        "none made by this invocation: the folder rebuilt from its stored runs".to_string()
+    } else {
+        format!(
+            "{} made by this invocation, the rest read back from the folder; wall time of this invocation {:.0} s",
+            cal.runs_made_now, cal.wall_s
+        )
+    };
     let _ = writeln!(
         s,
-        "Runs: {} of the budget of {} ({} made by this invocation, the rest read back from the folder); {} batches; \
-         {} realizations per point (seeds {:?} at every point); backend {} ({}); wall time of this invocation \
-         {:.0} s, of the runs {:.0} s (summed over the runs).\n",
+        "Runs: {} of the budget of {} ({made}); {} batches; {} realizations per point (seeds {:?} at every \
+         point); backend {} ({}); wall time of the runs {:.0} s (summed over the runs).\n",
         cal.runs_spent,
         cal.budget_runs,
-        cal.runs_made_now,
         cal.batches.len(),
         cal.realizations,
         cal.seeds,
         cal.backend,
         cal.device,
-        cal.wall_s,
         cal.run_wall_s
     );
     let _ = writeln!(s, "## The answer\n");

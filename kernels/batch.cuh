@@ -30,7 +30,7 @@
 // SampleState::error codes (Rust: backend::batch::ERR_*).
 #define BDEM_ERR_NONE 0u
 #define BDEM_ERR_NEIGHBOR_CAPACITY 1u // a particle has more than M neighbours
-#define BDEM_ERR_CELL_CAPACITY 2u     // the sample's bounding box needs more cells than reserved
+#define BDEM_ERR_NONFINITE 2u         // a particle's position is not finite (found by the grid)
 #define BDEM_ERR_RECORD_CAPACITY 3u   // more records than reserved
 #define BDEM_ERR_UNSTABLE 4u          // a record failed the watchdog thresholds
 #define BDEM_ERR_EVENT_CAPACITY 5u    // more break events than bonds (cannot happen)

@@ -257,8 +257,25 @@ TOML
         g="$BINDIR/cal-cuda/runs/$(basename "$(dirname "$f")")/stress_strain.csv"
         cmp -s "$f" "$g" && same=$((same + 1))
     done
+    # The device's record sums take another order than the CPU's (2026-12-24 on an H200:
+    # 0 of 16 curves identical bytes, every column within 2.4e-15 of its largest value,
+    # the counts equal): the largest difference of a curve column over its largest value.
+    worst=$(python3 - "$BINDIR" <<'PY' 2>/dev/null || echo "?"
+import csv, glob, sys
+w = 0.0
+for f in glob.glob(sys.argv[1] + "/cal-cpu/runs/*/stress_strain.csv"):
+    a = list(csv.reader(open(f)))[1:]
+    b = list(csv.reader(open(f.replace("/cal-cpu/", "/cal-cuda/"))))[1:]
+    if len(a) != len(b):
+        print("lengths differ"); sys.exit()
+    for j in range(len(a[0]) if a else 0):
+        x = [float(r[j]) for r in a]; y = [float(r[j]) for r in b]
+        w = max(w, max(abs(u - v) for u, v in zip(x, y)) / (max(abs(u) for u in x) or 1.0))
+print("%.1e" % w)
+PY
+)
     if [[ $ok -eq 1 && -s "$LOGDIR/cal-cpu.out" ]] && cmp -s <(head -1 "$LOGDIR/cal-cpu.out") <(head -1 "$LOGDIR/cal-cuda.out"); then
-        row "calibrate cuda = cpu" PASS "$secs" "same statement; $same of $total runs' curves identical bytes; $(head -1 "$LOGDIR/cal-cpu.out" | cut -c1-60)"
+        row "calibrate cuda = cpu" PASS "$secs" "same statement; $same of $total curves identical bytes, all within $worst of a column's largest value; $(head -1 "$LOGDIR/cal-cpu.out" | cut -c1-40)"
     else
         row "calibrate cuda = cpu" FAIL "$secs" "statements differ or a run failed ($same of $total curves identical; see $LOGDIR/cal-*.out, .err)"
         FAILED=1

@@ -56,8 +56,10 @@ pub const STOP_ERROR: u32 = 4;
 pub const ERR_NONE: u32 = 0;
 /// `SampleState::error`: a particle has more neighbours than the M slots.
 pub const ERR_NEIGHBOR_CAPACITY: u32 = 1;
-/// `SampleState::error`: the bounding box needs more cells than reserved.
-pub const ERR_CELL_CAPACITY: u32 = 2;
+/// `SampleState::error`: a particle's position is not finite (found by the grid's
+/// bounding box, kernels/grid_sort.cuh; a box too large for the cells reserved is binned
+/// into a window instead).
+pub const ERR_NONFINITE: u32 = 2;
 /// `SampleState::error`: more records than reserved.
 pub const ERR_RECORD_CAPACITY: u32 = 3;
 /// `SampleState::error`: a record failed the watchdog thresholds.
@@ -419,7 +421,10 @@ fn flags_of(c: &Compression, k: usize) -> u32 {
 }
 
 /// Cells reserved for a sample: its box of active particles, four times as wide and twice
-/// as high plus a margin (an unconfined sample spreads sideways after failure).
+/// as high plus a margin (an unconfined sample spreads sideways after failure). Particles
+/// thrown farther (free flight under local damping) do not stop the run: the grid then
+/// covers a window of this size over the sample's box and bins them into its border
+/// cells (kernels/grid_sort.cuh `bdem_grid_window`), which finds the same pairs.
 fn cell_capacity(c: &Compression, side: Real) -> usize {
     let p = &c.system.particles;
     let (mut x0, mut y0, mut x1, mut y1) = (Real::INFINITY, Real::INFINITY, Real::NEG_INFINITY, Real::NEG_INFINITY);

@@ -256,12 +256,11 @@ pub enum CudaError {
         /// The slots per particle.
         slots: u32,
     },
-    /// The sample spread over more grid cells than reserved.
-    #[error("the sample spread over more than the {cells} cells reserved (particles far outside the box)")]
-    CellCapacity {
-        /// The cells reserved.
-        cells: u32,
-    },
+    /// A particle's position is not finite (the grid's bounding box is not). A sample
+    /// spread over more cells than reserved is not an error: kernels/grid_sort.cuh bins
+    /// it into a window of the reserve's size.
+    #[error("a particle has a non-finite position: the run has become unstable (time step above the bound, or stiffness too high)")]
+    NonFinitePosition,
     /// The sample wrote more records than reserved.
     #[error("more than the {records} records reserved")]
     RecordCapacity {

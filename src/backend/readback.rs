@@ -6,8 +6,8 @@
 //! the stop and, for a sample the watchdog stopped, its last good curve).
 
 use super::batch::{
-    self, BreakEvent, DeviceRecord, HostBatch, SampleState, ERR_CELL_CAPACITY, ERR_EVENT_CAPACITY,
-    ERR_NEIGHBOR_CAPACITY, ERR_RECORD_CAPACITY, ERR_UNSTABLE, STOP_EPS_MAX, STOP_ERROR, STOP_MAX_STEPS, STOP_SOFTENED,
+    self, BreakEvent, DeviceRecord, HostBatch, SampleState, ERR_EVENT_CAPACITY, ERR_NEIGHBOR_CAPACITY, ERR_NONFINITE,
+    ERR_RECORD_CAPACITY, ERR_UNSTABLE, STOP_EPS_MAX, STOP_ERROR, STOP_MAX_STEPS, STOP_SOFTENED,
 };
 use super::error::CudaError;
 use crate::law::{BreakMode, PairState};
@@ -220,7 +220,7 @@ fn assemble(
         }
         STOP_ERROR => Err(RunError::Gpu(match st.error {
             ERR_NEIGHBOR_CAPACITY => CudaError::NeighbourCapacity { neighbours: st.error_detail, slots: hb.m },
-            ERR_CELL_CAPACITY => CudaError::CellCapacity { cells: sp.cell_capacity },
+            ERR_NONFINITE => CudaError::NonFinitePosition,
             ERR_RECORD_CAPACITY => CudaError::RecordCapacity { records: sp.rec_capacity },
             ERR_EVENT_CAPACITY => CudaError::EventCapacity,
             e => CudaError::DeviceCode(e),

@@ -30,7 +30,8 @@ use bdem::protocol::engine::{CompressionEngine, Segment, SegmentError, SegmentTi
 use bdem::protocol::uniaxial::{Compression, Observer, Quiet, RunError};
 use parity::{
     assert_same_record_series, assert_same_records, assert_same_state, batch_decks, check_run_folder_in_segments,
-    cpu_records, deck, rebuild_heavy_deck, started, stopped_at_validity_limit, validity_limit_case,
+    cpu_records, deck, rebuild_heavy_deck, started, stopped_at_validity_limit, thrown_particle_case,
+    validity_limit_case,
 };
 use std::path::PathBuf;
 use std::sync::{Mutex, OnceLock};
@@ -249,55 +250,21 @@ fn emulated_local_damping_follows_the_cpu_bit_for_bit() {
     }
 }
 
-/// A particle thrown far out of an unconfined sample under local damping (nothing slows
-/// it in free flight; the `paper` study's mu = 0.1 slice lost 29 of 100 device runs to it
-/// on 2026-12-24, docs/device/2026-12-24d/) no longer stops the device run: its bounding
-/// box needs more cells than the sample's reserve (backend::batch::cell_capacity), so
-/// kernels/grid_sort.cuh bins it into the border cells of a window over the box, and the
-/// run follows the CPU's bit for bit (the CPU's grid covers any box up to 2^28 cells).
-/// With the kernels of before (an error at a box beyond the reserve) this run stopped
-/// with `CellCapacity { cells: 3312 }`.
+/// A particle thrown far out of the grid (`thrown_particle_case`: about 30 box widths,
+/// beyond the sample's cell reserve) no longer stops the device run: kernels/grid_sort.cuh
+/// bins it into the border cells of a window over the box, and the run follows the CPU's
+/// bit for bit (the CPU's grid covers any box up to 2^28 cells). With the kernels of
+/// before (an error at a box beyond the reserve) this run stopped with `CellCapacity {
+/// cells: 3312 }`.
 #[test]
 fn emulated_particle_thrown_far_out_of_the_grid_follows_the_cpu_bit_for_bit() {
     let Some(k) = skip::or_skip(kernels()) else { return };
-    let d = deck(&[
-        "loading.confinement=unconfined",
-        "damping.model=local",
-        "damping.gamma=0.7",
-        "contact.d_crit_over_r_max=0.001",
-        "loading.stop_below_peak_fraction=0",
-    ]);
-    let mut c0 = started(&d);
-    let n = 150;
-    let steps = n as u64 * c0.interval;
-    // The right-most material particle, sent to the right fast enough to fly 20 widths
-    // of the box past its left edge in two thirds of the run: its bonds (d_crit cut to 0.001 R_max, so they break at a small stretch)
-    // break in tension at once; then nothing is in its way, and local damping acts only
-    // while a force does.
-    let p = &c0.system.particles;
-    let far = (0..p.len())
-        .filter(|&i| p.active[i] && p.group[i] == bdem::particles::Group::Material)
-        .max_by(|&a, &b| p.pos[a].x.total_cmp(&p.pos[b].x))
-        .unwrap();
-    // The box of the active particles (the platens overhang the sample when unconfined):
-    // the reserve is four of its widths and 8 cells by twice its height and 8 cells
-    // (backend::batch::cell_capacity), so a box under about 8 widths still fits it.
-    let xs = (0..p.len()).filter(|&i| p.active[i]).map(|i| p.pos[i].x);
-    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
-    let reach = 20.0 * (x1 - x0);
-    let v = 1.5 * (x0 + reach - p.pos[far].x) / (steps as f64 * c0.system.params.dt);
-    c0.system.particles.vel[far].x = v;
-    let cpu = cpu_records(c0.clone(), 1 + n);
-    let x = cpu.system.particles.pos[far].x;
-    println!(
-        "particle {far} at {v:.1} m/s: {:.1} box widths from the box's left edge after {} steps",
-        (x - x0) / (x1 - x0),
-        cpu.steps.compression
-    );
-    assert!(x > x0 + reach, "the particle must leave the reserved cells: {:.1} box widths", (x - x0) / (x1 - x0));
-    let e = emulate_results(k, vec![c0], Some(steps)).remove(0).expect("the emulated run ends without an error");
-    assert_same_state(&cpu, &e, "cpu vs emulated kernels, a particle far outside the grid");
-    assert_same_records(&cpu, &e, 1e-12, "cpu vs emulated kernels, a particle far outside the grid");
+    let case = thrown_particle_case();
+    let e = emulate_results(k, vec![case.start], Some(case.steps))
+        .remove(0)
+        .expect("the emulated run ends without an error");
+    assert_same_state(&case.cpu, &e, "cpu vs emulated kernels, a particle far outside the grid");
+    assert_same_records(&case.cpu, &e, 1e-12, "cpu vs emulated kernels, a particle far outside the grid");
 }
 
 /// The neighbour loops of bdem_step without the prefetch of the next slot

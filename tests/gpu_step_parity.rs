@@ -39,7 +39,8 @@ use bdem::math::Real;
 use bdem::protocol::uniaxial::{Compression, Quiet};
 use parity::{
     assert_same_record_series, assert_same_records, assert_same_state, batch_decks, check_run_folder_in_segments,
-    cpu_records, deck, rebuild_heavy_deck, started, stopped_at_validity_limit, validity_limit_case,
+    cpu_records, deck, rebuild_heavy_deck, started, stopped_at_validity_limit, thrown_particle_case,
+    validity_limit_case,
 };
 
 fn gpu_or_skip() -> bool {
@@ -118,6 +119,22 @@ fn local_damping_matches_the_cpu_bit_for_bit() {
     assert_same_records(&cpu, &g, 1e-12, "cpu vs gpu, local damping");
     assert_same_state(&cpu, &two, "cpu vs gpu pair pass, local damping");
     assert_same_records(&g, &two, 0.0, "gpu fused vs pair pass, local damping");
+}
+
+/// A particle thrown far out of the grid on the device (`thrown_particle_case`: about 30
+/// box widths, beyond the sample's cell reserve, which stopped such runs before
+/// kernels/grid_sort.cuh's window): both step forms bit for bit the CPU's trajectory.
+#[test]
+fn particle_thrown_far_out_of_the_grid_matches_the_cpu() {
+    if !gpu_or_skip() {
+        return;
+    }
+    let case = thrown_particle_case();
+    let [g, two] = both_step_forms(&case.start, case.steps);
+    assert_same_state(&case.cpu, &g, "cpu vs gpu, a particle far outside the grid");
+    assert_same_records(&case.cpu, &g, 1e-12, "cpu vs gpu, a particle far outside the grid");
+    assert_same_state(&case.cpu, &two, "cpu vs gpu pair pass, a particle far outside the grid");
+    assert_same_records(&g, &two, 0.0, "gpu fused vs pair pass, a particle far outside the grid");
 }
 
 /// A short run with many rebuilds (`rebuild_heavy_deck`: 200 record intervals, 8800 steps,

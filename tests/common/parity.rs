@@ -146,6 +146,56 @@ pub fn validity_limit_case() -> ValidityLimitCase {
     ValidityLimitCase { deck, start, cpu_what, cpu_good }
 }
 
+/// A particle thrown far out of an unconfined small sample under local damping (nothing
+/// slows it in free flight): the started compression with the particle's velocity set,
+/// the steps to run, and the CPU's run over them. The particle ends about 30 widths of
+/// the active particles' box from its left edge, beyond the cells a device sample
+/// reserves (backend::batch::cell_capacity: four of the box's widths and 8 cells by twice
+/// its height and 8 cells, so a box under about 8 widths still fits): the device bins it
+/// into its grid's window (kernels/grid_sort.cuh `bdem_grid_window`). The `paper`
+/// study's mu = 0.1 slice lost 29 of 100 device runs to such particles before the window
+/// (docs/device/2026-12-24d/).
+pub struct ThrownParticleCase {
+    pub start: Compression,
+    pub steps: u64,
+    pub cpu: Compression,
+}
+
+pub fn thrown_particle_case() -> ThrownParticleCase {
+    let d = deck(&[
+        "loading.confinement=unconfined",
+        "damping.model=local",
+        "damping.gamma=0.7",
+        "contact.d_crit_over_r_max=0.001",
+        "loading.stop_below_peak_fraction=0",
+    ]);
+    let mut start = started(&d);
+    let steps = 150 * start.interval;
+    // The right-most material particle, sent to the right fast enough to fly 20 widths of
+    // the box past its left edge in two thirds of the run: its bonds (d_crit cut to 0.001
+    // R_max, so they break at a small stretch) break in tension at once; then nothing is
+    // in its way, and local damping acts only while a force does.
+    let p = &start.system.particles;
+    let far = (0..p.len())
+        .filter(|&i| p.active[i] && p.group[i] == bdem::particles::Group::Material)
+        .max_by(|&a, &b| p.pos[a].x.total_cmp(&p.pos[b].x))
+        .unwrap();
+    let xs = (0..p.len()).filter(|&i| p.active[i]).map(|i| p.pos[i].x);
+    let (x0, x1) = xs.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let reach = 20.0 * (x1 - x0);
+    let v = 1.5 * (x0 + reach - p.pos[far].x) / (steps as Real * start.system.params.dt);
+    start.system.particles.vel[far].x = v;
+    let cpu = cpu_records(start.clone(), 151);
+    let x = cpu.system.particles.pos[far].x;
+    println!(
+        "particle {far} at {v:.1} m/s: {:.1} box widths from the box's left edge after {} steps",
+        (x - x0) / (x1 - x0),
+        cpu.steps.compression
+    );
+    assert!(x > x0 + reach, "the particle must leave the reserved cells: {:.1} box widths", (x - x0) / (x1 - x0));
+    ThrownParticleCase { start, steps, cpu }
+}
+
 /// The verdict and the last good state of a run (`who`) that must have stopped at the
 /// contact law's validity limit; panics otherwise.
 pub fn stopped_at_validity_limit<T>(r: Result<T, RunError>, who: &str) -> (Instability, Box<Compression>) {

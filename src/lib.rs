@@ -19,6 +19,7 @@ pub mod error_chain;
 pub mod exit;
 pub mod file_error;
 pub mod integrate;
+pub mod io_error;
 pub mod law;
 pub mod math;
 pub mod measure;

@@ -33,7 +33,7 @@ create_exception!(
 fn py_err(e: DriverError) -> PyErr {
     let msg = chain(&e);
     match e {
-        DriverError::Study(SpecError::Io { path, .. }) => {
+        DriverError::Study(SpecError::Io(bdem::io_error::IoError { path, .. })) => {
             if std::path::Path::new(&path).exists() {
                 PyOSError::new_err(msg)
             } else {

@@ -4,6 +4,7 @@
 use crate::backend::BackendError;
 use crate::deck::DeckError;
 use crate::file_error::FileError;
+use crate::io_error::IoError;
 use crate::study::StudyError;
 
 /// Why a calibration was refused, or could not go on.
@@ -29,13 +30,8 @@ pub enum CalibError {
     #[error(transparent)]
     Backend(#[from] BackendError),
     /// A file could not be read or written.
-    #[error("{path}: {message}")]
-    Io {
-        /// The file.
-        path: String,
-        /// What happened.
-        message: String,
-    },
+    #[error(transparent)]
+    Io(#[from] IoError),
     /// The folder holds another calibration, or a run could not be stored.
     #[error("{0}")]
     Store(String),
@@ -54,6 +50,6 @@ impl CalibError {
 
     /// A [`CalibError::Io`] on `path`.
     pub fn io(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
-        CalibError::Io { path: path.display().to_string(), message: e.to_string() }
+        CalibError::Io(IoError::at(path, e))
     }
 }

@@ -24,6 +24,7 @@ use super::figures::read_curve;
 use super::regression::{design, estimable, ols, parse_terms, response, Coefficient};
 use super::spec::{same_value, Quantity, StudyError};
 use super::store::{RunRow, Store};
+use crate::io_error::IoError;
 use serde::Serialize;
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
@@ -370,8 +371,8 @@ pub fn markdown(c: &Comparison) -> String {
 /// Writes `compare.md` and `compare.json` into `dir` (created if needed).
 pub fn write(c: &Comparison, dir: &Path) -> Result<(), StudyError> {
     let io = |p: &Path| {
-        let p = p.display().to_string();
-        move |e: std::io::Error| StudyError::Io { path: p.clone(), message: e.to_string() }
+        let p = p.to_path_buf();
+        move |e: std::io::Error| StudyError::Io(IoError::at(&p, e))
     };
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let json = serde_json::to_string_pretty(c).expect("plain data") + "\n";

@@ -26,6 +26,7 @@
 use super::run_folder::{first_difference, RunFolder, RunRecord, WriteError};
 pub use super::run_folder::{CHECKPOINT_FILE, RESULT_FILE, RUNS_DIR};
 use super::spec::{RunSpec, Shard, StudyError, StudySpec};
+use crate::io_error::IoError;
 use crate::output::run_dir::run_files;
 use crate::output::{pretty_json, write_atomic};
 use crate::protocol::uniaxial::RunResult;
@@ -253,7 +254,7 @@ pub struct Status {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> StudyError + '_ {
-    move |e| StudyError::Io { path: path.display().to_string(), message: e.to_string() }
+    move |e| StudyError::Io(IoError::at(path, e))
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), StudyError> {
@@ -262,7 +263,7 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), StudyError> {
 
 impl From<WriteError> for StudyError {
     fn from(e: WriteError) -> Self {
-        StudyError::Io { path: e.path.display().to_string(), message: e.source.to_string() }
+        StudyError::Io(IoError::at(&e.path, e.source))
     }
 }
 
@@ -303,9 +304,11 @@ impl Store {
     /// Opens an existing study folder.
     pub fn open(dir: &Path) -> Result<Store, StudyError> {
         let p = dir.join(STUDY_FILE);
-        let text = std::fs::read_to_string(&p).map_err(|e| StudyError::Io {
-            path: p.display().to_string(),
-            message: format!("{e} (is {} a study folder made by `bdem study run`?)", dir.display()),
+        let text = std::fs::read_to_string(&p).map_err(|e| {
+            StudyError::Io(IoError::at(
+                &p,
+                format!("{e} (is {} a study folder made by `bdem study run`?)", dir.display()),
+            ))
         })?;
         let spec = StudySpec::from_toml(&text, &p.display().to_string(), None)?;
         Ok(Store { dir: dir.to_path_buf(), spec })

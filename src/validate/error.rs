@@ -3,6 +3,7 @@
 use super::case::CaseError;
 use super::peer::error::PeerParseError;
 use super::setup::SetupError;
+use crate::io_error::IoError;
 use std::path::Path;
 
 /// Errors of a validation run.
@@ -20,13 +21,8 @@ pub enum ValidateError {
         error: SetupError,
     },
     /// A file could not be read or written.
-    #[error("{path}: {message}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The error.
-        message: String,
-    },
+    #[error(transparent)]
+    Io(#[from] IoError),
     /// A table bdem wrote (the closed-form checks) could not be parsed.
     #[error("cannot parse {path}: {message}")]
     Parse {
@@ -76,7 +72,7 @@ pub enum ValidateError {
 }
 
 pub(crate) fn io_err(p: &Path, e: impl std::fmt::Display) -> ValidateError {
-    ValidateError::Io { path: p.display().to_string(), message: e.to_string() }
+    ValidateError::Io(IoError::at(p, e))
 }
 
 #[cfg(test)]

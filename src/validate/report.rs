@@ -17,6 +17,7 @@ use super::error::ValidateError;
 use super::references::utc_now;
 use super::result::CaseResult;
 use super::trajectory::Trajectory;
+use crate::io_error::IoError;
 use crate::math::Real;
 use crate::output::csv::{columns, sci, write_table};
 use crate::output::plot::{render, Figure, Series};
@@ -147,13 +148,11 @@ pub fn render_plot(p: &PlotData, path: &Path) -> Result<(), ValidateError> {
         series,
         ..Default::default()
     };
-    render(&fig, path, 1000, 640)
-        .map_err(|e| ValidateError::Io { path: path.display().to_string(), message: e.to_string() })
+    render(&fig, path, 1000, 640).map_err(|e| ValidateError::Io(IoError::at(path, e)))
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), ValidateError> {
-    write_atomic(path, bytes)
-        .map_err(|e| ValidateError::Io { path: path.display().to_string(), message: e.to_string() })
+    write_atomic(path, bytes).map_err(|e| ValidateError::Io(IoError::at(path, e)))
 }
 
 /// [`write_case`] for a case compared against stored references: copies the reference
@@ -166,7 +165,7 @@ pub fn write_stored_case(
     r: &CaseResult,
     peer: &str,
 ) -> Result<PathBuf, ValidateError> {
-    let io = |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
+    let io = |p: &Path, e: std::io::Error| ValidateError::Io(IoError::at(p, e));
     std::fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;
     for f in files {
         if stored.join(f).is_file() {
@@ -180,8 +179,7 @@ pub fn write_stored_case(
 /// Writes a case's files into `dir` (the deck, data, dump and log are already there,
 /// written by the run): both codes' frames, its checks and its plots.
 pub fn write_case(dir: &Path, r: &CaseResult, peer: &str) -> Result<(), ValidateError> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| ValidateError::Io { path: dir.display().to_string(), message: e.to_string() })?;
+    std::fs::create_dir_all(dir).map_err(|e| ValidateError::Io(IoError::at(dir, e)))?;
     write(&dir.join("bdem.csv"), frames_csv(&r.bdem.trajectory).as_bytes())?;
     write(&dir.join(format!("{}.csv", peer.to_lowercase())), frames_csv(&r.peer).as_bytes())?;
     let mut text = table(&r.comparison.checks, peer);
@@ -199,8 +197,7 @@ pub fn write_case(dir: &Path, r: &CaseResult, peer: &str) -> Result<(), Validate
 /// `report.txt`: `header` (peer version, date), the table, the notes, and a last line with
 /// the counts, the failed cases, the run times and the folder.
 pub fn write_summary(dir: &Path, results: &[CaseResult], peer: &str, header: &str) -> Result<String, ValidateError> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| ValidateError::Io { path: dir.display().to_string(), message: e.to_string() })?;
+    std::fs::create_dir_all(dir).map_err(|e| ValidateError::Io(IoError::at(dir, e)))?;
     let checks: Vec<Check> = results.iter().flat_map(|r| r.comparison.checks.iter().cloned()).collect();
     let mut text = String::from(header);
     text.push_str(&table(&checks, peer));

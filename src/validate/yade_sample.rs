@@ -50,6 +50,7 @@ use super::result::CaseResult;
 use super::setup::{self, BondedState};
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
 use super::trajectory::{Frame, Trajectory};
+use crate::io_error::IoError;
 use crate::law::{ContactParams, RotationRule};
 use crate::math::Real;
 use crate::measure::curve_properties;
@@ -441,7 +442,7 @@ pub fn series_csv(t: &Trajectory) -> String {
 pub fn write_series(dir: &Path, r: &CaseResult) -> Result<(), ValidateError> {
     for (file, t) in [("bdem_series.csv", &r.bdem.trajectory), ("yade_series.csv", &r.peer)] {
         crate::output::write_atomic(&dir.join(file), series_csv(t).as_bytes())
-            .map_err(|e| ValidateError::Io { path: dir.join(file).display().to_string(), message: e.to_string() })?;
+            .map_err(|e| ValidateError::Io(IoError::at(&dir.join(file), e)))?;
     }
     Ok(())
 }

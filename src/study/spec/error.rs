@@ -3,6 +3,7 @@
 
 use crate::deck::DeckError;
 use crate::file_error::FileError;
+use crate::io_error::IoError;
 
 /// Why a study was refused.
 #[derive(Debug, thiserror::Error)]
@@ -20,13 +21,8 @@ pub enum StudyError {
         source: DeckError,
     },
     /// A file could not be read or written.
-    #[error("{path}: {message}")]
-    Io {
-        /// The file.
-        path: String,
-        /// What happened.
-        message: String,
-    },
+    #[error(transparent)]
+    Io(#[from] IoError),
     /// Anything else (a store or a merge that does not fit), with the full message.
     #[error("{0}")]
     Other(String),

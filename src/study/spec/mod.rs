@@ -79,6 +79,7 @@ pub use run::{RunSpec, Shard};
 
 use crate::deck::presets::{preset, PRESETS};
 use crate::deck::{apply_override, Deck, DeckError};
+use crate::io_error::IoError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -399,11 +400,9 @@ impl Base {
                     .to_string(),
                 format!("preset:{p}"),
             ),
-            (None, Some(f)) => (
-                std::fs::read_to_string(f)
-                    .map_err(|e| StudyError::Io { path: f.display().to_string(), message: e.to_string() })?,
-                f.display().to_string(),
-            ),
+            (None, Some(f)) => {
+                (std::fs::read_to_string(f).map_err(|e| StudyError::Io(IoError::at(f, e)))?, f.display().to_string())
+            }
             (None, None) if b.deck.is_some() => ("version = 1".to_string(), "inline deck".to_string()),
             (None, None) => (preset("paper").expect("paper preset").to_string(), "preset:paper".to_string()),
         };
@@ -509,8 +508,7 @@ impl StudySpec {
                 ),
             ));
         }
-        let text = std::fs::read_to_string(p)
-            .map_err(|e| StudyError::Io { path: p.display().to_string(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(p).map_err(|e| StudyError::Io(IoError::at(p, e)))?;
         StudySpec::from_toml(&text, &p.display().to_string(), p.parent())
     }
 

@@ -31,6 +31,7 @@
 //! [`Peer`] implementation that uses them.)
 
 use super::{debian_package_version, find_on_path, find_peer, Peer, PeerOutput, PeerParseError};
+use crate::io_error::IoError;
 use crate::math::{Real, Vec2};
 use crate::particles::Group;
 use crate::validate::bdem::BdemSide;
@@ -605,7 +606,7 @@ impl Peer for Liggghts {
             .args(["-log", "none", "-h"])
             .stdin(std::process::Stdio::null())
             .output()
-            .map_err(|e| ValidateError::Io { path: binary.display().to_string(), message: e.to_string() })?;
+            .map_err(|e| ValidateError::Io(IoError::at(binary, e)))?;
         let text = String::from_utf8_lossy(&o.stdout);
         text.lines().find(|l| l.starts_with("LIGGGHTS")).map(|l| l.trim().to_string()).ok_or_else(|| {
             ValidateError::PeerFailed {
@@ -624,8 +625,7 @@ impl Peer for Liggghts {
     /// unless the case expects its energy to diverge (then the frames it wrote are
     /// returned, `stopped` saying why).
     fn run(&self, binary: &Path, case: &Case, dir: &Path) -> Result<(PeerOutput, f64), ValidateError> {
-        let io =
-            |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
+        let io = |p: &Path, e: std::io::Error| ValidateError::Io(IoError::at(p, e));
         for f in [DUMP_FILE, LOG_FILE] {
             let _ = std::fs::remove_file(dir.join(f));
         }

@@ -55,6 +55,7 @@
 
 use super::{debian_package_version, find_peer, Peer, PeerOutput, PeerParseError};
 use crate::damping::DampingModel;
+use crate::io_error::IoError;
 use crate::law::BreakMode;
 use crate::law::ContactParams;
 use crate::math::{Real, Vec2};
@@ -486,7 +487,7 @@ impl Peer for Yade {
             .arg("--version")
             .stdin(std::process::Stdio::null())
             .output()
-            .map_err(|e| ValidateError::Io { path: binary.display().to_string(), message: e.to_string() })?;
+            .map_err(|e| ValidateError::Io(IoError::at(binary, e)))?;
         let text = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
         text.lines().find(|l| l.contains("Yade version")).map(|l| l.trim().to_string()).ok_or_else(|| {
             ValidateError::PeerFailed {
@@ -521,8 +522,7 @@ impl Peer for Yade {
     /// run that exits with an error or without finishing the output file is
     /// [`ValidateError::PeerFailed`].
     fn run(&self, binary: &Path, case: &Case, dir: &Path) -> Result<(PeerOutput, f64), ValidateError> {
-        let io =
-            |p: &Path, e: std::io::Error| ValidateError::Io { path: p.display().to_string(), message: e.to_string() };
+        let io = |p: &Path, e: std::io::Error| ValidateError::Io(IoError::at(p, e));
         for f in [OUTPUT_FILE, LOG_FILE] {
             let _ = std::fs::remove_file(dir.join(f));
         }

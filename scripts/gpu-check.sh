@@ -219,6 +219,11 @@ if [[ -x "$BDEM" ]]; then
     # point, its misfits, the runs spent); the rows also count the runs whose
     # stress_strain.csv are the same bytes on both.
     echo "== calibrate: --backend cpu and --backend cuda"
+    # The two calibration folders stay in LOGDIR where that is a folder of the machine
+    # (OUT unset), for a hold to look at; under OUT they would crowd out the logs (at most
+    # 8 files come back), so there they go with the binaries.
+    CALDIR="$LOGDIR"
+    [[ -n "${OUT:-}" ]] && CALDIR="$BINDIR"
     cat >"$BINDIR/cal-small.toml" <<'TOML'
 version = 1
 name = "gpu_check"
@@ -243,7 +248,7 @@ TOML
     ok=1
     for b in cpu cuda; do
         timeout "${GPU_CHECK_TIMEOUT:-300}" "$BDEM" calibrate "$BINDIR/cal-small.toml" --backend "$b" --quiet \
-            --out "$BINDIR/cal-$b" >"$LOGDIR/cal-$b.out" 2>"$LOGDIR/cal-$b.err"
+            --out "$CALDIR/cal-$b" >"$LOGDIR/cal-$b.out" 2>"$LOGDIR/cal-$b.err"
         rc=$?
         [[ $rc -eq 0 || $rc -eq 4 ]] || ok=0
     done
@@ -251,16 +256,16 @@ TOML
     secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b-a}')
     same=0
     total=0
-    for f in "$BINDIR"/cal-cpu/runs/*/stress_strain.csv; do
+    for f in "$CALDIR"/cal-cpu/runs/*/stress_strain.csv; do
         [[ -f "$f" ]] || continue
         total=$((total + 1))
-        g="$BINDIR/cal-cuda/runs/$(basename "$(dirname "$f")")/stress_strain.csv"
+        g="$CALDIR/cal-cuda/runs/$(basename "$(dirname "$f")")/stress_strain.csv"
         cmp -s "$f" "$g" && same=$((same + 1))
     done
     # The device's record sums take another order than the CPU's (2026-12-24 on an H200:
     # 0 of 16 curves identical bytes, every column within 2.4e-15 of its largest value,
     # the counts equal): the largest difference of a curve column over its largest value.
-    worst=$(python3 - "$BINDIR" <<'PY' 2>/dev/null || echo "?"
+    worst=$(python3 - "$CALDIR" <<'PY' 2>/dev/null || echo "?"
 import csv, glob, sys
 w = 0.0
 for f in glob.glob(sys.argv[1] + "/cal-cpu/runs/*/stress_strain.csv"):

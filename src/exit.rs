@@ -29,6 +29,11 @@ pub const EXIT_ERROR: u8 = 2;
 pub const EXIT_UNSTABLE: u8 = 3;
 
 impl Ending {
+    /// [`Ending::Done`] for a subcommand that ends with `()` or an error.
+    pub fn after<E>(r: Result<(), E>) -> Result<Ending, E> {
+        r.map(|()| Ending::Done)
+    }
+
     /// The process's exit status.
     pub fn code(self) -> u8 {
         match self {

@@ -706,7 +706,7 @@ fn restore_sigpipe() {
 fn main() -> ExitCode {
     restore_sigpipe();
     let cli = Cli::parse();
-    let done = |r: Result<()>| r.map(|()| Ending::Done);
+    let done = Ending::after::<anyhow::Error>;
     let r = match cli.command {
         Command::Run(a) => cmd_run(a),
         Command::Presets { name } => done(match name {

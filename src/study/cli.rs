@@ -168,7 +168,7 @@ pub struct RunArgs {
 
 /// Runs `bdem study ...`.
 pub fn run(a: StudyArgs) -> Result<Ending> {
-    let done = |r: Result<()>| r.map(|()| Ending::Done);
+    let done = Ending::after::<anyhow::Error>;
     match a.command {
         StudyCommand::Run(r) => cmd_run(r),
         StudyCommand::Status { dir, shard, counts } => done(cmd_status(&dir, shard.as_deref(), counts)),

@@ -59,7 +59,8 @@ struct SampleParams {
     double h0;                // inner height at eps = 0 (m)
     double wall_radius;       // r_w (m)
     double y_bottom;          // y of the bottom row's centres (m), fixed
-    double width;             // inner width w (m)
+    double width;             // inner width w (m): centres the cell grid's window
+    double span;              // length the platen forces are spread over, F / (span t) (m)
     double thickness;         // out-of-plane thickness t (m)
     double eps_max;           // stop at eps_yy >= eps_max
     double stop_fraction;     // early stop below this fraction of the peak (0: never)
@@ -183,7 +184,7 @@ __device__ __forceinline__ unsigned bdem_slot_first(const SampleParams* sp, unsi
 }
 __device__ __forceinline__ unsigned bdem_slot_stride(const SampleParams* sp) { return sp->p1 - sp->p0; }
 
-static_assert(sizeof(SampleParams) == 296, "SampleParams layout");
+static_assert(sizeof(SampleParams) == 304, "SampleParams layout");
 static_assert(sizeof(SampleState) == 96, "SampleState layout");
 static_assert(sizeof(DeviceRecord) == 88, "DeviceRecord layout");
 static_assert(sizeof(BreakEvent) == 48, "BreakEvent layout");

@@ -71,18 +71,18 @@ __device__ void bdem_take_record(const Batch& b, const SampleParams* sp, SampleS
                                  unsigned long long step) {
     const double rw = sp->wall_radius;
     const double h = (b.snap_pos[sp->top].y - rw) - (sp->y_bottom + rw);
-    const double volume = sp->width * h * sp->thickness;
+    const double volume = sp->span * h * sp->thickness;
     const double inv_v = 1.0 / volume;
     DeviceRecord r;
     r.eps_yy = (sp->h0 - h) / sp->h0;
     r.sigma_xx = sum[0] * inv_v;
     r.sigma_xy = (0.5 * (sum[1] + sum[2])) * inv_v;
     r.sigma_yy = sum[3] * inv_v;
-    r.sigma_wall = sum[4] / (sp->width * sp->thickness);
+    r.sigma_wall = sum[4] / (sp->span * sp->thickness);
     r.kinetic_energy = sum[5];
     r.rms_speed = sp->n_dynamic > 0 ? sqrt(sum[6] / (double)sp->n_dynamic) : 0.0;
     r.max_overlap = sum[7];
-    r.sigma_bottom = sum[BDEM_CONTRIB] / (sp->width * sp->thickness);
+    r.sigma_bottom = sum[BDEM_CONTRIB] / (sp->span * sp->thickness);
     r.step = step;
     r.broken_tension = st->broken_tension;
     r.broken_shear = st->broken_shear;

@@ -8,7 +8,7 @@
 
 use crate::deck::Deck;
 use crate::particles::Group;
-use crate::protocol::uniaxial::{Observer, RunError, RunOptions};
+use crate::protocol::{Observer, RunError, RunOptions};
 use crate::system::System;
 use serde::Serialize;
 use std::time::Instant;
@@ -57,7 +57,7 @@ pub fn peak_rss_bytes() -> Option<u64> {
 
 /// Prepares the deck's sample with the top wall on the packing and moving.
 pub fn prepared_system(deck: &Deck, obs: &mut dyn Observer) -> Result<System, RunError> {
-    Ok(crate::protocol::uniaxial::start(deck, &RunOptions::default(), obs)?.system)
+    Ok(crate::protocol::start(deck, &RunOptions::default(), obs)?.system)
 }
 
 /// Times `steps` steps of `base` (cloned) on a pool of `threads` threads.

@@ -22,7 +22,7 @@ use crate::law::{BreakMode, ContactParams, PairState};
 use crate::math::{Real, Vec2};
 use crate::neighbor::{NeighborList, Pair};
 use crate::particles::{Group, Motion, Particles};
-use crate::protocol::uniaxial::{Compression, PhaseSteps, Record};
+use crate::protocol::{LoadingPhase, PhaseSteps, Record};
 use crate::system::{PhaseTimes, SimParams, System};
 use sha2::{Digest, Sha256};
 use std::path::Path;
@@ -205,7 +205,7 @@ fn mode_from(c: u8) -> DResult<BreakMode> {
     }
 }
 
-fn encode(deck: &Deck, c: &Compression) -> Vec<u8> {
+fn encode(deck: &Deck, c: &LoadingPhase) -> Vec<u8> {
     let mut e = Enc(Vec::with_capacity(1 << 16));
     e.bytes(deck.to_toml().as_bytes());
     let s = &c.system;
@@ -323,7 +323,7 @@ fn encode(deck: &Deck, c: &Compression) -> Vec<u8> {
     e.0
 }
 
-fn decode(payload: &[u8], version: u32) -> DResult<(Deck, Compression)> {
+fn decode(payload: &[u8], version: u32) -> DResult<(Deck, LoadingPhase)> {
     let mut d = Dec { b: payload, at: 0 };
     let text = String::from_utf8(d.bytes()?).map_err(|_| "deck is not UTF-8")?;
     let deck = Deck::from_toml(&text).map_err(|e| format!("stored deck: {e}"))?;
@@ -434,8 +434,8 @@ fn decode(payload: &[u8], version: u32) -> DResult<(Deck, Compression)> {
     if records.is_empty() || top >= n || bottom >= n {
         return Err("inconsistent loop state".into());
     }
-    let plan = crate::protocol::uniaxial::LoadingPlan::of(&deck);
-    let mut c = Compression {
+    let plan = crate::protocol::LoadingPlan::of(&deck);
+    let mut c = LoadingPhase {
         watchdog: plan.watchdog.clone(),
         plan,
         system,
@@ -458,7 +458,7 @@ fn decode(payload: &[u8], version: u32) -> DResult<(Deck, Compression)> {
 }
 
 /// The bytes of a checkpoint of `c` (header, payload, checksum).
-pub fn to_bytes(deck: &Deck, c: &Compression) -> Vec<u8> {
+pub fn to_bytes(deck: &Deck, c: &LoadingPhase) -> Vec<u8> {
     let payload = encode(deck, c);
     let mut out = Vec::with_capacity(payload.len() + 52);
     out.extend_from_slice(MAGIC);
@@ -471,7 +471,7 @@ pub fn to_bytes(deck: &Deck, c: &Compression) -> Vec<u8> {
 }
 
 /// Reads a checkpoint from bytes (`name` is used in messages).
-pub fn from_bytes(bytes: &[u8], name: &str) -> Result<(Deck, Compression), CheckpointError> {
+pub fn from_bytes(bytes: &[u8], name: &str) -> Result<(Deck, LoadingPhase), CheckpointError> {
     if bytes.len() < 8 || &bytes[..8] != MAGIC {
         return Err(CheckpointError::Foreign(name.to_string()));
     }
@@ -495,12 +495,12 @@ pub fn from_bytes(bytes: &[u8], name: &str) -> Result<(Deck, Compression), Check
 }
 
 /// Writes a checkpoint atomically to `path`.
-pub fn write(path: &Path, deck: &Deck, c: &Compression) -> std::io::Result<()> {
+pub fn write(path: &Path, deck: &Deck, c: &LoadingPhase) -> std::io::Result<()> {
     crate::output::write_atomic(path, &to_bytes(deck, c))
 }
 
 /// Reads the checkpoint at `path`.
-pub fn read(path: &Path) -> Result<(Deck, Compression), CheckpointError> {
+pub fn read(path: &Path) -> Result<(Deck, LoadingPhase), CheckpointError> {
     let name = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io { path: name.clone(), source })?;
     from_bytes(&bytes, &name)

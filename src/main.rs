@@ -11,7 +11,7 @@ use bdem::bench::{engine_bytes_per_particle, peak_rss_bytes, time_steps};
 use bdem::deck::presets::{preset, PRESETS};
 use bdem::deck::Deck;
 use bdem::exit::{Ending, EXIT_ERROR, EXIT_UNSTABLE};
-use bdem::protocol::uniaxial::{Observer, RunOptions};
+use bdem::protocol::{Observer, RunOptions};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -29,7 +29,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run the uniaxial compression test of a deck (default: the embedded `paper` preset).
+    /// Run the laboratory test of a deck (`loading.test`: uniaxial compression or the diametral test; default: the embedded `paper` preset).
     Run(RunArgs),
     /// List the embedded presets, or print one.
     Presets {
@@ -369,7 +369,7 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 
 fn cmd_run(a: RunArgs) -> Result<Ending> {
     use bdem::checkpoint;
-    use bdem::run::{compress_to_folder, RunFailure, RunPlan};
+    use bdem::run::{run_to_folder, RunFailure, RunPlan};
     let opts = RunOptions { allow_unstable_dt: a.allow_unstable_dt };
     let pool = pool(a.threads)?;
     let selected = bdem::backend::select(bdem::backend::Requested::Backend(a.backend), None)?;
@@ -411,20 +411,22 @@ fn cmd_run(a: RunArgs) -> Result<Ending> {
                     c.records.last().map(|r| r.eps_yy).unwrap_or(0.0)
                 );
             }
-            (deck, c)
+            (deck, Some(c))
         }
         _ => {
             deck.check_time_step(opts.allow_unstable_dt)?;
-            let c = pool.install(|| bdem::protocol::uniaxial::start(&deck, &opts, &mut obs))?;
-            (deck, c)
+            (deck, None)
         }
     };
-    let result = match pool.install(|| compress_to_folder(&deck, comp, &plan, &*engine, &mut obs)) {
+    let result = match pool.install(|| run_to_folder(&deck, comp, &opts, &plan, &*engine, &mut obs)) {
         Ok(r) => r,
         Err(RunFailure::Unstable { message }) => {
             eprintln!("error: {message}");
             return Ok(Ending::Unstable);
         }
+        // The run's own error as it is, so that the exit status sees a watchdog stop in
+        // the preparation (3) as before.
+        Err(RunFailure::Run(e)) => return Err(e.into()),
         Err(e) => return Err(e.into()),
     };
     let s = &result.summary;
@@ -432,27 +434,12 @@ fn cmd_run(a: RunArgs) -> Result<Ending> {
         println!("{}", serde_json::to_string(s).expect("summary serialises"));
         return Ok(Ending::Done);
     }
-    let e = s.youngs_modulus_pa.map(|e| format!("{:.4} GPa", e / 1e9)).unwrap_or_else(|| "n/a".into());
-    println!(
-        "bdem run: sigma_c = {:.4} MPa at eps = {:.4}, E = {e}, bonds {} formed, {} broken (tension {}, shear {}), \
-         v = {} m/s, dt = {:.4e} s ({:.2} of bound), {:.1} s wall -> {}",
-        s.sigma_c_pa / 1e6,
-        s.eps_at_peak,
-        s.n_bonds_formed,
-        s.broken_tension + s.broken_shear,
-        s.broken_tension,
-        s.broken_shear,
-        s.wall_speed_m_per_s,
-        s.dt_s,
-        s.dt_fraction_of_bound,
-        t0.elapsed().as_secs_f64(),
-        out.display()
-    );
-    if s.peak_at_end_of_curve {
-        println!(
-            "note: the stress was still rising at eps = {:.4} (the end of the run): sigma_c is a lower bound, not a peak",
-            s.final_eps_yy
-        );
+    let mut lines = s.describe().into_iter();
+    if let Some(first) = lines.next() {
+        println!("bdem run: {first}, {:.1} s wall -> {}", t0.elapsed().as_secs_f64(), out.display());
+    }
+    for l in lines {
+        println!("{l}");
     }
     Ok(Ending::Done)
 }
@@ -508,7 +495,7 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
         a.threads.clone()
     };
     let mut obs = Progress::new(a.json);
-    let base_c = pool(None)?.install(|| bdem::protocol::uniaxial::start(&deck, &RunOptions::default(), &mut obs))?;
+    let base_c = pool(None)?.install(|| bdem::protocol::start(&deck, &RunOptions::default(), &mut obs))?;
     let base = base_c.system.clone();
     if let Some(dir) = &a.peer_inputs {
         let files = bdem::validate::peer_bench::write_peer_inputs(&base, &deck, dir, a.liggghts_steps, a.yade_steps)?;
@@ -711,8 +698,9 @@ fn main() -> ExitCode {
         Command::Run(a) => cmd_run(a),
         Command::Presets { name } => done(match name {
             None => {
+                let w = PRESETS.iter().map(|p| p.0.len()).max().unwrap_or(0);
                 for (n, d, _) in PRESETS {
-                    println!("{n:<8} {d}");
+                    println!("{n:<w$} {d}");
                 }
                 Ok(())
             }
@@ -749,10 +737,7 @@ fn main() -> ExitCode {
             eprintln!("error: {}", bdem::error_chain::one_line(e.chain()));
             // The watchdog's error: 3; anything else (bad input, I/O): 2 (bdem::exit).
             let unstable = e.chain().any(|c| {
-                matches!(
-                    c.downcast_ref::<bdem::protocol::uniaxial::RunError>(),
-                    Some(bdem::protocol::uniaxial::RunError::Unstable { .. })
-                )
+                matches!(c.downcast_ref::<bdem::protocol::RunError>(), Some(bdem::protocol::RunError::Unstable { .. }))
             });
             ExitCode::from(if unstable { EXIT_UNSTABLE } else { EXIT_ERROR })
         }

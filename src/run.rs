@@ -1,5 +1,5 @@
 //! One compression run to its run folder, as `bdem run` (and `bdem.run` in Python) does
-//! it, on any engine ([`crate::protocol::engine::CompressionEngine`]: the CPU's or a CUDA
+//! it, on any engine ([`crate::protocol::loading::engine::LoadingEngine`]: the CPU's or a CUDA
 //! device's): the compression advanced segment by segment ([`compress_to_folder`]), with a
 //! checkpoint (`checkpoint.bin`, written atomically) at least every `checkpoint_every`
 //! compression steps and a ParaView frame at least every `vtk_every` between segments;
@@ -18,8 +18,8 @@ use crate::deck::Deck;
 use crate::output::run_dir::write_run;
 use crate::output::run_dir::OutputError;
 use crate::output::vtk::VtkSeries;
-use crate::protocol::engine::{CompressionEngine, Until};
-use crate::protocol::uniaxial::{Compression, Observer, RunError, RunResult};
+use crate::protocol::loading::engine::{LoadingEngine, Until};
+use crate::protocol::{LoadingPhase, Observer, RunError, RunOptions, RunResult};
 use crate::watchdog::Instability;
 use std::path::{Path, PathBuf};
 
@@ -108,6 +108,26 @@ fn due_in(every: u64, last: u64, now: u64) -> Until {
     Until::Steps((last + every).saturating_sub(now).max(1))
 }
 
+/// The whole run as `bdem run` and Python's `bdem.run` do it, the one run sequence of
+/// both: protocol steps (1)-(4) ([`crate::protocol::start`]), or the loading phase read
+/// from a checkpoint (`resumed`), then [`compress_to_folder`] on `engine`. Call it inside
+/// the rayon pool the run should use.
+pub fn run_to_folder(
+    deck: &Deck,
+    resumed: Option<LoadingPhase>,
+    opts: &RunOptions,
+    plan: &RunPlan,
+    engine: &dyn LoadingEngine,
+    obs: &mut dyn Observer,
+) -> Result<RunResult, RunFailure> {
+    check_plan(plan)?;
+    let comp = match resumed {
+        Some(c) => c,
+        None => crate::protocol::start(deck, opts, obs)?,
+    };
+    compress_to_folder(deck, comp, plan, engine, obs)
+}
+
 /// Runs compression `comp` of `deck` to its end on `engine`, segment by segment, writing
 /// the checkpoints and frames of `plan` between them and the run folder at the end;
 /// returns the result (its `summary.backend` is the engine's name). `obs` gets the
@@ -116,9 +136,9 @@ fn due_in(every: u64, last: u64, now: u64) -> Until {
 /// inside the rayon pool the run should use.
 pub fn compress_to_folder(
     deck: &Deck,
-    mut comp: Compression,
+    mut comp: LoadingPhase,
     plan: &RunPlan,
-    engine: &dyn CompressionEngine,
+    engine: &dyn LoadingEngine,
     obs: &mut dyn Observer,
 ) -> Result<RunResult, RunFailure> {
     check_plan(plan)?;
@@ -131,7 +151,7 @@ pub fn compress_to_folder(
     }
     let vtk_dir = out.map(|o| o.join("vtk"));
     let mut vtk = vtk_dir.as_deref().map(VtkSeries::existing);
-    let frame = |vtk: &mut Option<VtkSeries>, c: &Compression| -> Result<(), RunError> {
+    let frame = |vtk: &mut Option<VtkSeries>, c: &LoadingPhase| -> Result<(), RunError> {
         if let (Some(series), Some(dir)) = (vtk.as_mut(), &vtk_dir) {
             series.write_frame(dir, &c.system).map_err(io_at(dir))?;
         }
@@ -197,8 +217,8 @@ fn unstable(
     deck: &Deck,
     out: Option<&Path>,
     what: &Instability,
-    last_good: Option<Box<Compression>>,
-    engine: &dyn CompressionEngine,
+    last_good: Option<Box<LoadingPhase>>,
+    engine: &dyn LoadingEngine,
 ) -> RunFailure {
     let mut message = what.to_string();
     let (Some(good), Some(out)) = (last_good, out) else {
@@ -231,7 +251,7 @@ fn unstable(
 /// (`summary.json` names the cause in `stopped_by`) into `out`, its `summary.backend` set
 /// to `backend`; returns the sentence for the message. Also what the Python package
 /// writes for a stopped run (python/src/lib.rs).
-pub fn write_partial(out: &Path, what: &Instability, good: Compression, backend: &str) -> Result<String, RunFailure> {
+pub fn write_partial(out: &Path, what: &Instability, good: LoadingPhase, backend: &str) -> Result<String, RunFailure> {
     std::fs::create_dir_all(out).map_err(io_at(out))?;
     let mut partial = good.finish_stopped(what);
     partial.summary.backend = backend.to_string();

@@ -5,7 +5,7 @@
 use bdem::checkpoint::{self, CheckpointError};
 use bdem::deck::{presets::preset, Deck};
 use bdem::output::run_dir::write_run;
-use bdem::protocol::uniaxial::{prepare, Compression, Quiet, RunOptions};
+use bdem::protocol::{prepare, LoadingPhase, Quiet, RunOptions};
 use std::path::Path;
 use std::process::Command;
 
@@ -31,13 +31,13 @@ fn resumed_run_is_byte_identical() {
     let whole = tempfile::tempdir().unwrap();
     let resumed = tempfile::tempdir().unwrap();
 
-    let mut c = Compression::start(prepare(&d, &RunOptions::default(), &mut Quiet).unwrap(), &d).unwrap();
+    let mut c = LoadingPhase::start(prepare(&d, &RunOptions::default(), &mut Quiet).unwrap(), &d).unwrap();
     c.run(&mut Quiet, &mut |_| Ok(true)).unwrap();
     let r = c.finish();
     assert!(r.summary.broken_shear + r.summary.broken_tension > 0);
     write_run(whole.path(), &r).unwrap();
 
-    let mut c = Compression::start(prepare(&d, &RunOptions::default(), &mut Quiet).unwrap(), &d).unwrap();
+    let mut c = LoadingPhase::start(prepare(&d, &RunOptions::default(), &mut Quiet).unwrap(), &d).unwrap();
     c.run(&mut Quiet, &mut |c| Ok(c.records.len() < 20)).unwrap();
     assert!(!c.done);
     let bytes = checkpoint::to_bytes(&d, &c);
@@ -92,7 +92,7 @@ fn killed_command_resumes_to_the_same_bytes() {
 #[test]
 fn bad_checkpoints_are_refused() {
     let d = deck();
-    let c = Compression::start(prepare(&d, &RunOptions::default(), &mut Quiet).unwrap(), &d).unwrap();
+    let c = LoadingPhase::start(prepare(&d, &RunOptions::default(), &mut Quiet).unwrap(), &d).unwrap();
     let good = checkpoint::to_bytes(&d, &c);
     let err = |b: &[u8]| checkpoint::from_bytes(b, "ck").expect_err("must be refused");
 

@@ -257,3 +257,86 @@ fn a_closed_stdout_ends_bdem_without_a_panic() {
     assert!(!err.contains("panicked"), "{err}");
     assert!(out.status.success() || out.status.signal() == Some(13), "{:?}: {err}", out.status);
 }
+
+/// `bdem run --preset diametral` end to end: the results summary.json and the screen
+/// promise, the force-displacement curve, the disc figure and its VTK frame; and the place
+/// of the first breaks. The first ten bonds to break in loading lie near the loaded
+/// diameter: their median distance from it is within the band the summary states,
+/// R/2 (`FIRST_BREAK_BAND_OVER_RADIUS`, where the elastic disc's tension has fallen to
+/// 0.36 of its centre value). Measured: a median of 0.071 R (seed 1); they are shear
+/// breaks under the platens (0.8-0.96 R from the centre), not a split starting at the
+/// centre: the model's disc has no tension across the loaded diameter (docs/model.md §9).
+#[test]
+fn diametral_preset_writes_its_results_and_breaks_near_the_loaded_diameter() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("disc");
+    let o = bdem(&["run", "--preset", "diametral", "--quiet", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let screen = text(&o.stdout);
+    assert!(screen.contains("diametral: F_peak =") && screen.contains("sigma_t = 2F/(pi D t)"), "{screen}");
+    for f in [
+        "summary.json",
+        "stress_strain.csv",
+        "breaks.csv",
+        "force_displacement.csv",
+        "force_displacement.png",
+        "disc_broken_bonds.png",
+        "disc_final.vtu",
+    ] {
+        assert!(out.join(f).is_file(), "{f} written");
+    }
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["test"], "diametral");
+    let r = &s["diametral"];
+    let (f, dm, t) =
+        (r["peak_force_n"].as_f64().unwrap(), r["diameter_m"].as_f64().unwrap(), r["thickness_m"].as_f64().unwrap());
+    assert!(f > 0.0 && (dm - 1e-3).abs() < 1e-15);
+    assert!(
+        (r["tensile_strength_pa"].as_f64().unwrap() - 2.0 * f / (std::f64::consts::PI * dm * t)).abs()
+            <= 1e-9 * f / (dm * t)
+    );
+    assert!((r["line_load_n_per_mm"].as_f64().unwrap() - f / (t * 1e3)).abs() <= 1e-12 * f / t);
+    assert!(r["displacement_at_peak_m"].as_f64().unwrap() > 0.0);
+    assert_eq!(r["peak_at_end_of_curve"], false, "the force falls after its peak and the stop rule ends the test");
+    let n_in_disc = r["n_particles_in_disc"].as_u64().unwrap();
+    assert!((1000..1500).contains(&n_in_disc), "about 1300 particles in the disc: {n_in_disc}");
+    let first = r["first_breaks"].as_array().unwrap();
+    assert_eq!(first.len(), 10);
+    let median = r["first_breaks_median_distance_over_radius"].as_f64().unwrap();
+    let band = r["first_break_band_over_radius"].as_f64().unwrap();
+    assert_eq!(band, 0.5);
+    assert!(median <= band, "the first breaks lie near the loaded diameter: median {median} R, band {band} R");
+    let broken = &r["broken_in_loading"];
+    assert!(broken["tension"].as_u64().unwrap() + broken["shear"].as_u64().unwrap() >= 10);
+    let csv = std::fs::read_to_string(out.join("force_displacement.csv")).unwrap();
+    assert!(
+        csv.starts_with("displacement_m,force_top_n,force_bottom_n,line_load_n_per_mm,tensile_stress_pa,"),
+        "{csv:.200}"
+    );
+    let vtu = std::fs::read_to_string(out.join("disc_final.vtu")).unwrap();
+    assert!(vtu.contains("Name=\"kind\""));
+}
+
+/// The diametral test's bad input, refused before anything runs (exit 2, nothing
+/// written), each message naming the key, the value and what is allowed.
+#[test]
+fn diametral_bad_input_is_refused_naming_the_key() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run");
+    let cases: [(&[&str], &str); 4] = [
+        (&["--preset", "diametral", "--set", "loading.diameter_m=2e-3"], "`loading.diameter_m` = 0.002 is out of range: allowed a disc diameter from 1.5000e-4 m (10 R_max) to 1.0000e-3 m"),
+        (&["--preset", "diametral", "--set", "loading.wall_speed_m_per_s=500"], "`loading.wall_speed_m_per_s` = 500 is out of range: allowed at most 2.4665e2 m/s"),
+        (&["--preset", "diametral", "--set", "loading.test=brazil"], "`loading.test`: unknown value `brazil`, expected `uniaxial` or `diametral`"),
+        (&["--preset", "small", "--set", "loading.diameter_m=1e-4"], "`loading.diameter_m` = 0.0001 is out of range: allowed no value with loading.test = \"uniaxial\""),
+    ];
+    for (args, message) in cases {
+        let mut a = vec!["run"];
+        a.extend_from_slice(args);
+        a.extend_from_slice(&["--out", out.to_str().unwrap()]);
+        let o = bdem(&a);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(text(&o.stderr).contains(message), "{args:?}: {}", text(&o.stderr));
+        assert!(!out.exists(), "nothing written for {args:?}");
+    }
+}

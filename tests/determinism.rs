@@ -3,7 +3,7 @@
 
 use bdem::deck::{presets::preset, Deck};
 use bdem::output::run_dir::write_run;
-use bdem::protocol::uniaxial::{run, Quiet, RunOptions};
+use bdem::protocol::{run, Quiet, RunOptions};
 
 fn run_with_threads(threads: usize, dir: &std::path::Path) {
     let deck = Deck::from_toml_with_overrides(

@@ -9,10 +9,10 @@
 
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
-use bdem::protocol::uniaxial::{run, Quiet, RunOptions};
+use bdem::protocol::{run, Quiet, RunOptions};
 
 /// The whole run of an embedded preset with `--set` overrides.
-fn run_preset(name: &str, overrides: &[&str]) -> bdem::protocol::uniaxial::RunResult {
+fn run_preset(name: &str, overrides: &[&str]) -> bdem::protocol::RunResult {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     let d = Deck::from_toml_with_overrides(preset(name).unwrap(), &o).unwrap();
     run(&d, &RunOptions::default(), &mut Quiet).unwrap()

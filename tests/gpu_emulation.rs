@@ -26,8 +26,8 @@ mod tol;
 
 use bdem::backend::gpu_batch::{finish, plan, run_on_host, GpuOptions, HostKernels};
 use bdem::deck::Deck;
-use bdem::protocol::engine::{CompressionEngine, Segment, SegmentError, SegmentTiming, Until};
-use bdem::protocol::uniaxial::{Compression, Observer, Quiet, RunError};
+use bdem::protocol::loading::engine::{LoadingEngine, Segment, SegmentError, SegmentTiming, Until};
+use bdem::protocol::{LoadingPhase, Observer, Quiet, RunError};
 use parity::{
     assert_same_record_series, assert_same_records, assert_same_state, batch_decks, check_run_folder_in_segments,
     cpu_records, deck, rebuild_heavy_deck, started, stopped_at_validity_limit, thrown_particle_case,
@@ -135,26 +135,30 @@ fn block_kernels() -> Result<Emu, String> {
 /// Threads per bdem_maintain block on the device (kernels/reduce.cuh).
 const DEVICE_MAINT_THREADS: u32 = 256;
 
-fn emulate(k: HostKernels, cs: Vec<Compression>, max_steps: Option<u64>) -> Vec<Compression> {
+fn emulate(k: HostKernels, cs: Vec<LoadingPhase>, max_steps: Option<u64>) -> Vec<LoadingPhase> {
     emulate_results(k, cs, max_steps).into_iter().map(|r| r.unwrap()).collect()
 }
 
-fn emulate_results(k: HostKernels, cs: Vec<Compression>, max_steps: Option<u64>) -> Vec<Result<Compression, RunError>> {
+fn emulate_results(
+    k: HostKernels,
+    cs: Vec<LoadingPhase>,
+    max_steps: Option<u64>,
+) -> Vec<Result<LoadingPhase, RunError>> {
     emulate_paused(k, cs, max_steps, None)
 }
 
 /// [`emulate_results`] with `GpuOptions::pause_after`.
 fn emulate_paused(
     k: HostKernels,
-    cs: Vec<Compression>,
+    cs: Vec<LoadingPhase>,
     max_steps: Option<u64>,
     pause_after: Option<u64>,
-) -> Vec<Result<Compression, RunError>> {
+) -> Vec<Result<LoadingPhase, RunError>> {
     emulate_with(k, cs, GpuOptions { max_steps, pause_after, pair_pass: Some(false), ..GpuOptions::default() })
 }
 
 /// The emulated device run with options `opts` (fused or the pair pass, pauses, limits).
-fn emulate_with(k: HostKernels, cs: Vec<Compression>, opts: GpuOptions) -> Vec<Result<Compression, RunError>> {
+fn emulate_with(k: HostKernels, cs: Vec<LoadingPhase>, opts: GpuOptions) -> Vec<Result<LoadingPhase, RunError>> {
     let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let max_steps = opts.max_steps;
     let p = plan(cs, &opts).unwrap();
@@ -170,7 +174,7 @@ struct Emulated {
     label: String,
 }
 
-impl CompressionEngine for Emulated {
+impl LoadingEngine for Emulated {
     fn name(&self) -> String {
         self.label.clone()
     }
@@ -180,7 +184,7 @@ impl CompressionEngine for Emulated {
     fn last_good_is_whole(&self) -> bool {
         false
     }
-    fn advance(&self, cs: Vec<Compression>, until: Until, _obs: &mut dyn Observer) -> Result<Segment, SegmentError> {
+    fn advance(&self, cs: Vec<LoadingPhase>, until: Until, _obs: &mut dyn Observer) -> Result<Segment, SegmentError> {
         let t0 = std::time::Instant::now();
         let pause = match until {
             Until::End => None,
@@ -215,7 +219,7 @@ fn emulated_kernels_follow_the_cpu_bit_for_bit() {
 
 /// `rebuild_heavy_deck`, its started compression and the CPU's run over `n` record
 /// intervals, which must include rebuilds and bond breaks for the comparisons to test them.
-fn rebuild_heavy_cpu_run(n: usize) -> (Deck, Compression, Compression) {
+fn rebuild_heavy_cpu_run(n: usize) -> (Deck, LoadingPhase, LoadingPhase) {
     let d = rebuild_heavy_deck();
     let c0 = started(&d);
     let cpu = cpu_records(c0.clone(), 1 + n);
@@ -343,11 +347,43 @@ fn emulated_full_run_stops_where_the_cpu_stops() {
     assert_eq!(cpu.peak.to_bits(), e.peak.to_bits(), "peak");
 }
 
+/// The diametral test (a disc of about 130 particles cut from the small preset's packing,
+/// D = the box width) runs on the emulated kernels exactly as on the CPU, to its stop
+/// after the peak: the kernels read the plan's span D for the platen stress
+/// (`SampleParams::span`) and nothing else of the test. The results made of the records
+/// (`summary.json`'s `diametral` section) are then equal too.
+#[test]
+fn emulated_diametral_test_follows_the_cpu_bit_for_bit() {
+    let Some(k) = skip::or_skip(kernels()) else { return };
+    let d = deck(&["loading.test=diametral"]);
+    let c0 = started(&d);
+    let mut cpu = c0.clone();
+    cpu.run(&mut Quiet, &mut |_| Ok(true)).unwrap();
+    let e = emulate(k, vec![c0], None).remove(0);
+    assert!(cpu.done && e.done);
+    assert!(cpu.system.bonds.breaks.len() > 5, "the run includes bond breaks");
+    assert_same_state(&cpu, &e, "diametral test");
+    assert_same_records(&cpu, &e, 1e-12, "diametral test");
+    let (rc, re) = (cpu.finish(), e.finish());
+    let (dc, de) = (rc.summary.diametral.unwrap(), re.summary.diametral.unwrap());
+    println!(
+        "F_peak cpu {:e} N emulated {:e} N, {} particles in the disc, first breaks {} / {}",
+        dc.peak_force_n,
+        de.peak_force_n,
+        dc.n_particles_in_disc,
+        dc.first_breaks.len(),
+        de.first_breaks.len()
+    );
+    assert_eq!(dc.first_breaks, de.first_breaks, "first breaks");
+    assert_eq!(dc.broken_in_loading, de.broken_in_loading, "breaks by mode");
+    assert!(tol::rel_to_larger(dc.peak_force_n, de.peak_force_n) <= 1e-12, "peak force");
+}
+
 #[test]
 fn emulated_batch_equals_each_sample_alone() {
     let Some(k) = skip::or_skip(kernels()) else { return };
     let decks = batch_decks();
-    let starts: Vec<Compression> = decks.iter().map(started).collect();
+    let starts: Vec<LoadingPhase> = decks.iter().map(started).collect();
     let steps = 6 * starts.iter().map(|c| c.interval).max().unwrap();
     let batch = emulate(k, starts.clone(), Some(steps));
     for (s, c) in starts.iter().enumerate() {
@@ -422,7 +458,7 @@ fn study_queue_over_two_emulated_workers_matches_the_cpu() {
     let timings = std::sync::Mutex::new(Vec::new());
     let shape = QueueShape { capacity: 2, chunk: 1, every: std::time::Duration::ZERO };
     let engines: Vec<Emulated> = workers.iter().map(|w| Emulated { k, label: w.clone() }).collect();
-    let engines: Vec<&dyn CompressionEngine> = engines.iter().map(|e| e as &dyn CompressionEngine).collect();
+    let engines: Vec<&dyn LoadingEngine> = engines.iter().map(|e| e as &dyn LoadingEngine).collect();
     run_jobs_queued(
         &jobs,
         &engines,
@@ -552,11 +588,11 @@ fn emulated_batch_of_unequal_samples_equals_each_alone_fused_and_paired() {
         deck(&["sample.seed=22", "contact.d_crit_over_r_max=0.03", "contact.mu=0.3"]),
         deck(&["sample.seed=23", "sample.n_particles=350", "contact.k_t_over_k_r=0.1", "contact.mu=0.0"]),
     ];
-    let starts: Vec<Compression> = decks.iter().map(started).collect();
+    let starts: Vec<LoadingPhase> = decks.iter().map(started).collect();
     let sizes: Vec<usize> = starts.iter().map(|c| c.system.particles.len()).collect();
     assert!(sizes[0] < sizes[1] && sizes[1] < sizes[2], "sizes {sizes:?}");
     let steps = 20 * starts.iter().map(|c| c.interval).max().unwrap();
-    let alone: Vec<Compression> = starts.iter().map(|c| emulate(k, vec![c.clone()], Some(steps)).remove(0)).collect();
+    let alone: Vec<LoadingPhase> = starts.iter().map(|c| emulate(k, vec![c.clone()], Some(steps)).remove(0)).collect();
     // The twin-store macro changes the pair pass only: the fused step is run once.
     let twin_on = build_with(1, &["BDEM_PAIRS_TWIN=1"]).expect("the emulation builds");
     let k_twin_on = entry_points(&twin_on).kernels;
@@ -600,18 +636,18 @@ fn emulated_batch_with_breaks_in_every_sample_follows_each_cpu_run() {
             ])
         })
         .collect();
-    let starts: Vec<Compression> = decks.iter().map(started).collect();
+    let starts: Vec<LoadingPhase> = decks.iter().map(started).collect();
     let interval = starts[0].interval;
     println!("intervals {:?}", starts.iter().map(|c| c.interval).collect::<Vec<_>>());
     assert!(starts.iter().all(|c| c.interval == interval), "one record interval for all three");
     let n = 120;
-    let cpus: Vec<Compression> = starts.iter().map(|c| cpu_records(c.clone(), 1 + n)).collect();
+    let cpus: Vec<LoadingPhase> = starts.iter().map(|c| cpu_records(c.clone(), 1 + n)).collect();
     for (s, (c0, cpu)) in starts.iter().zip(&cpus).enumerate() {
         let broken = cpu.system.bonds.breaks.len() - c0.system.bonds.breaks.len();
         println!("sample {s}: {broken} bonds broken, {} rebuilds (cpu)", cpu.system.neighbors.builds);
         assert!(broken >= 2, "sample {s}: the interval must include bond breaks, {broken} broke");
     }
-    let first_break = |c: &Compression| c.system.bonds.breaks.iter().map(|b| b.step).find(|&t| t > 0);
+    let first_break = |c: &LoadingPhase| c.system.bonds.breaks.iter().map(|b| b.step).find(|&t| t > 0);
     let firsts: Vec<Option<u64>> = cpus.iter().map(first_break).collect();
     assert!(firsts[0] != firsts[1] || firsts[1] != firsts[2], "the samples' first breaks all at one step: {firsts:?}");
     for pair_pass in [false, true] {
@@ -663,7 +699,7 @@ fn stopped_study_queue_resumes_from_its_checkpoints() {
         })
         .collect();
     let emu = Emulated { k, label: "emu".into() };
-    let engines: Vec<&dyn CompressionEngine> = vec![&emu];
+    let engines: Vec<&dyn LoadingEngine> = vec![&emu];
     let shape = QueueShape { capacity: 2, chunk: 1, every: std::time::Duration::ZERO };
     let run = |jobs: &[Job], stop_after: Option<usize>| {
         let got = Mutex::new(Vec::new());

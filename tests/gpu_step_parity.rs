@@ -36,7 +36,7 @@ use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
 use bdem::math::Real;
-use bdem::protocol::uniaxial::{Compression, Quiet};
+use bdem::protocol::{LoadingPhase, Quiet};
 use parity::{
     assert_same_record_series, assert_same_records, assert_same_state, batch_decks, check_run_folder_in_segments,
     cpu_records, deck, rebuild_heavy_deck, started, stopped_at_validity_limit, thrown_particle_case,
@@ -60,18 +60,18 @@ fn gpu_or_skip() -> bool {
     }
 }
 
-fn gpu(cs: Vec<Compression>, max_steps: Option<u64>) -> Vec<Compression> {
+fn gpu(cs: Vec<LoadingPhase>, max_steps: Option<u64>) -> Vec<LoadingPhase> {
     gpu_with(cs, GpuOptions { max_steps, ..GpuOptions::default() })
 }
 
-fn gpu_with(cs: Vec<Compression>, opts: GpuOptions) -> Vec<Compression> {
+fn gpu_with(cs: Vec<LoadingPhase>, opts: GpuOptions) -> Vec<LoadingPhase> {
     let out = compress_batch(cs, &opts, &mut Quiet).unwrap();
     out.results.into_iter().map(|r| r.unwrap()).collect()
 }
 
 /// The same run fused and with the pair pass (`GpuOptions::pair_pass`): each must be the
 /// CPU's trajectory bit for bit, and their records identical (the same operations).
-fn both_step_forms(c0: &Compression, max_steps: u64) -> [Compression; 2] {
+fn both_step_forms(c0: &LoadingPhase, max_steps: u64) -> [LoadingPhase; 2] {
     [false, true].map(|pair_pass| {
         let opts = GpuOptions { max_steps: Some(max_steps), pair_pass: Some(pair_pass), ..GpuOptions::default() };
         gpu_with(vec![c0.clone()], opts).remove(0)
@@ -204,13 +204,36 @@ fn full_run_matches_the_cpu() {
     assert!(worst <= 0.01);
 }
 
+/// The diametral test on the device (the small preset's packing, a disc of about 130
+/// particles): the same state bit for bit as the CPU at its stop, the same first breaks,
+/// the record sums within 1e-12 (their order of addition differs).
+#[test]
+fn diametral_test_matches_the_cpu_bit_for_bit() {
+    if !gpu_or_skip() {
+        return;
+    }
+    let d = deck(&["loading.test=diametral"]);
+    let c0 = started(&d);
+    let mut cpu = c0.clone();
+    cpu.run(&mut Quiet, &mut |_| Ok(true)).unwrap();
+    let g = gpu(vec![c0], None).remove(0);
+    assert!(cpu.done && g.done);
+    assert_same_state(&cpu, &g, "cpu vs gpu, diametral test");
+    assert_same_records(&cpu, &g, 1e-12, "cpu vs gpu, diametral test");
+    let (rc, rg) = (cpu.finish(), g.finish());
+    let (dc, dg) = (rc.summary.diametral.unwrap(), rg.summary.diametral.unwrap());
+    println!("F_peak cpu {:e} N gpu {:e} N", dc.peak_force_n, dg.peak_force_n);
+    assert_eq!(dc.first_breaks, dg.first_breaks, "first breaks");
+    assert_eq!(dc.broken_in_loading, dg.broken_in_loading, "breaks by mode");
+}
+
 #[test]
 fn batch_is_deterministic_and_each_sample_runs_as_alone() {
     if !gpu_or_skip() {
         return;
     }
     let decks = batch_decks();
-    let starts: Vec<Compression> = decks.iter().map(started).collect();
+    let starts: Vec<LoadingPhase> = decks.iter().map(started).collect();
     let steps = 12 * starts.iter().map(|c| c.interval).max().unwrap();
     let first = gpu(starts.clone(), Some(steps));
     let again = gpu(starts.clone(), Some(steps));
@@ -305,15 +328,15 @@ fn every_device_gives_the_same_results_alone_and_at_once() {
     }
     println!("{n} CUDA devices");
     let decks = batch_decks();
-    let starts: Vec<Compression> = decks.iter().map(started).collect();
+    let starts: Vec<LoadingPhase> = decks.iter().map(started).collect();
     let steps = 6 * starts.iter().map(|c| c.interval).max().unwrap();
-    let on = |device: usize| -> Vec<Compression> {
+    let on = |device: usize| -> Vec<LoadingPhase> {
         let opts = GpuOptions { max_steps: Some(steps), device, ..GpuOptions::default() };
         let out = compress_batch(starts.clone(), &opts, &mut Quiet).unwrap();
         out.results.into_iter().map(|r| r.unwrap()).collect()
     };
     let base = on(0);
-    let check = |got: &[Compression], what: &str| {
+    let check = |got: &[LoadingPhase], what: &str| {
         for (s, (a, b)) in base.iter().zip(got).enumerate() {
             assert_same_state(a, b, &format!("sample {s}: device 0 vs {what}"));
             assert_same_records(a, b, 0.0, &format!("sample {s}: device 0 vs {what}"));
@@ -322,7 +345,7 @@ fn every_device_gives_the_same_results_alone_and_at_once() {
     for d in 1..n {
         check(&on(d), &format!("device {d} alone"));
     }
-    let at_once: Vec<Vec<Compression>> = std::thread::scope(|s| {
+    let at_once: Vec<Vec<LoadingPhase>> = std::thread::scope(|s| {
         (0..n).map(|d| s.spawn(move || on(d))).collect::<Vec<_>>().into_iter().map(|h| h.join().unwrap()).collect()
     });
     for (d, got) in at_once.iter().enumerate() {

@@ -4,7 +4,7 @@
 
 use bdem::deck::{presets::preset, Deck};
 use bdem::output::csv::read_stress_strain;
-use bdem::protocol::uniaxial::{prepare, Compression, Quiet, RunError, RunOptions};
+use bdem::protocol::{prepare, LoadingPhase, Quiet, RunError, RunOptions};
 use bdem::study::results::ResultsTable;
 use bdem::watchdog::Symptom;
 use std::process::Command;
@@ -42,7 +42,7 @@ fn command_stops_a_diverging_run_naming_the_time_step() {
 #[test]
 fn compression_instability_keeps_the_last_good_state() {
     let deck = Deck::from_toml(preset("small").unwrap()).unwrap();
-    let mut c = Compression::start(prepare(&deck, &RunOptions::default(), &mut Quiet).unwrap(), &deck).unwrap();
+    let mut c = LoadingPhase::start(prepare(&deck, &RunOptions::default(), &mut Quiet).unwrap(), &deck).unwrap();
     let good_step = c.system.step;
     c.system.params.dt *= 10.0;
     let err = c.run(&mut Quiet, &mut |_| Ok(true)).unwrap_err();

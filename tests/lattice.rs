@@ -93,7 +93,7 @@ fn lattice_constants(kt_ratio: Real) -> (Real, Real, Real, Real) {
     let cell = (3.0f64).sqrt() / 2.0 * d * d * (1.0 + eps);
     let sum = stress::pc_stress_sum(&s, interior);
     let v = n_int as Real * cell * t;
-    // Compression positive: eps < 0 gives sigma > 0.
+    // LoadingPhase positive: eps < 0 gives sigma > 0.
     let c11 = sum.yy / v / -eps;
     let c12 = sum.xx / v / -eps;
     let e = (c11 * c11 - c12 * c12) / c11;

@@ -19,7 +19,7 @@ mod common;
 
 use bdem::deck::{presets::preset, Deck, ParticleOrder};
 use bdem::particles::Group;
-use bdem::protocol::uniaxial::{compress, prepare, Quiet, RunOptions};
+use bdem::protocol::{compress, prepare, Quiet, RunOptions};
 use common::tol::{assert_rel, rel_to_expected};
 
 fn deck(order: &str) -> Deck {
@@ -79,7 +79,7 @@ fn morton_order_is_a_relabelling_of_the_same_run() {
             (y.step, y.bonds_intact, y.broken_tension, y.broken_shear)
         );
     }
-    type Column = fn(&bdem::protocol::uniaxial::Record) -> f64;
+    type Column = fn(&bdem::protocol::Record) -> f64;
     let columns: [(&str, Column); 5] = [
         ("eps_yy", |r| r.eps_yy),
         ("sigma_yy_contacts", |r| r.sigma_yy_contacts_pa),

@@ -10,8 +10,8 @@ mod parity;
 #[path = "common/tol.rs"]
 mod tol;
 
-use bdem::protocol::engine::{CompressionEngine, CpuEngine, Until};
-use bdem::protocol::uniaxial::{Compression, Observer, Quiet, RunError, RunOptions};
+use bdem::protocol::loading::engine::{CpuEngine, LoadingEngine, Until};
+use bdem::protocol::{LoadingPhase, Observer, Quiet, RunError, RunOptions};
 use bdem::run::{compress_to_folder, RunFailure, RunPlan};
 use parity::{assert_same_state, deck, started};
 use std::path::Path;
@@ -22,7 +22,7 @@ fn short_deck() -> bdem::deck::Deck {
 }
 
 /// `c` advanced by the CPU engine in segments of `until` until it is done.
-fn in_segments(mut c: Compression, until: Until) -> (Compression, usize) {
+fn in_segments(mut c: LoadingPhase, until: Until) -> (LoadingPhase, usize) {
     let mut segments = 0;
     while !c.done {
         let mut seg = CpuEngine.advance(vec![c], until, &mut Quiet).unwrap();
@@ -33,7 +33,7 @@ fn in_segments(mut c: Compression, until: Until) -> (Compression, usize) {
     (c, segments)
 }
 
-fn same_records(a: &Compression, b: &Compression, what: &str) {
+fn same_records(a: &LoadingPhase, b: &LoadingPhase, what: &str) {
     assert_eq!(a.records.len(), b.records.len(), "{what}: records");
     for (x, y) in a.records.iter().zip(&b.records) {
         // Exactly: the same engine, the same order of every sum.
@@ -44,7 +44,7 @@ fn same_records(a: &Compression, b: &Compression, what: &str) {
 }
 
 /// Segments of one record, of seven records and one to the end: the same records, breaks,
-/// step counts and final state bit for bit as `Compression::run` in one call.
+/// step counts and final state bit for bit as `LoadingPhase::run` in one call.
 #[test]
 fn segments_of_any_length_end_where_one_run_ends() {
     let d = short_deck();
@@ -78,7 +78,7 @@ fn a_segment_pauses_at_its_first_record_past_its_steps() {
     }
 }
 
-fn run_folder(out: &Path, checkpoint_every: u64, vtk_every: u64) -> bdem::protocol::uniaxial::RunResult {
+fn run_folder(out: &Path, checkpoint_every: u64, vtk_every: u64) -> bdem::protocol::RunResult {
     let d = short_deck();
     let plan = RunPlan { out: Some(out.to_path_buf()), checkpoint_every, vtk_every, resumed: false };
     compress_to_folder(&d, started(&d), &plan, &CpuEngine, &mut Quiet).unwrap()
@@ -151,7 +151,7 @@ fn a_stop_request_interrupts_and_writes_nothing() {
     }
     assert!(!out.exists(), "nothing is written");
     let mut obs = StopAfter { reports: 0, after: 1 };
-    match bdem::protocol::uniaxial::prepare(&d, &RunOptions::default(), &mut obs) {
+    match bdem::protocol::prepare(&d, &RunOptions::default(), &mut obs) {
         Err(RunError::Interrupted { phase, .. }) => assert_eq!(phase, "settle"),
         Err(e) => panic!("expected an interruption, got {e}"),
         Ok(_) => panic!("expected an interruption, got a prepared sample"),

@@ -16,7 +16,7 @@ use bdem::deck::{presets::preset, Deck};
 use bdem::math::Vec2;
 use bdem::measure::stress;
 use bdem::particles::Group;
-use bdem::protocol::uniaxial::{prepare, relax, Quiet, RunOptions};
+use bdem::protocol::{prepare, relax, Quiet, RunOptions};
 
 /// Presses the top wall 0.3 % into the prepared sample, holds it, lets it come to rest;
 /// returns (sigma_yy contacts, sigma_yy wall, sigma_yy bottom wall, sigma_xx contacts).

@@ -5,7 +5,7 @@
 use bdem::bond::BondState;
 use bdem::deck::{presets::preset, Deck};
 use bdem::output::vtk::VtkSeries;
-use bdem::protocol::uniaxial::{prepare, Compression, Quiet, RunOptions};
+use bdem::protocol::{prepare, LoadingPhase, Quiet, RunOptions};
 
 fn array<'a>(doc: &'a roxmltree::Document, name: &str) -> Vec<&'a str> {
     let node = doc
@@ -29,7 +29,7 @@ fn frames_parse_back_with_the_right_counts() {
     .unwrap();
     let dir = tempfile::tempdir().unwrap();
     let mut series = VtkSeries::new();
-    let mut c = Compression::start(prepare(&deck, &RunOptions::default(), &mut Quiet).unwrap(), &deck).unwrap();
+    let mut c = LoadingPhase::start(prepare(&deck, &RunOptions::default(), &mut Quiet).unwrap(), &deck).unwrap();
     series.write_frame(dir.path(), &c.system).unwrap();
     c.run(&mut Quiet, &mut |_| Ok(true)).unwrap();
     series.write_frame(dir.path(), &c.system).unwrap();

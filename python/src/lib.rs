@@ -19,8 +19,8 @@ use bdem::backend::{self, BackendChoice};
 use bdem::deck::presets::{preset, PRESETS};
 use bdem::deck::Deck;
 use bdem::output::csv::{breaks_csv, stress_strain_csv};
-use bdem::protocol::uniaxial::{self, Observer, RunError, RunOptions, RunResult};
-use bdem::run::{compress_to_folder, RunFailure, RunPlan};
+use bdem::protocol::{self, Observer, RunError, RunOptions, RunResult};
+use bdem::run::{run_to_folder, RunFailure, RunPlan};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -405,7 +405,7 @@ fn run_on_backend(
 }
 
 /// The run on the resolved backend, in the current rayon pool: preparation, then the
-/// compression through the CLI's own loop ([`bdem::run::compress_to_folder`]) on the
+/// compression through the CLI's own run sequence ([`bdem::run::run_to_folder`]) on the
 /// backend's engine, writing `out` at the end (nothing when stopped before; a run the
 /// watchdog stops leaves its partial curve and, on the CPU, `last_good_checkpoint.bin`).
 fn run_resolved(
@@ -415,13 +415,8 @@ fn run_resolved(
     out: Option<&std::path::Path>,
 ) -> Outcome {
     let opts = RunOptions { allow_unstable_dt: true };
-    let comp = match uniaxial::start(d, &opts, obs) {
-        Ok(c) => c,
-        Err(RunError::Interrupted { .. }) => return Outcome::Failed("interrupted".into()),
-        Err(e) => return Outcome::Failed(e.to_string()),
-    };
     let plan = RunPlan { out: out.map(|o| o.to_path_buf()), checkpoint_every: 0, vtk_every: 0, resumed: false };
-    match compress_to_folder(d, comp, &plan, &*selected.engine(), obs) {
+    match run_to_folder(d, None, &opts, &plan, &*selected.engine(), obs) {
         Ok(result) => Outcome::Done(Box::new(result)),
         Err(RunFailure::Unstable { message }) => Outcome::Unstable(message),
         Err(RunFailure::Run(RunError::Interrupted { .. })) => Outcome::Failed("interrupted".into()),

@@ -1,6 +1,6 @@
 //! The host side of the GPU step pipeline: the `#[repr(C)]` twins of the structs of
 //! `kernels/batch.cuh`, and the conversion of compressions in progress
-//! ([`Compression`]) into one batch of flat arrays and back.
+//! ([`LoadingPhase`]) into one batch of flat arrays and back.
 //!
 //! Nothing here calls CUDA, so the conversions are tested on any machine: a batch built
 //! from a system and read back without stepping gives the system again
@@ -26,7 +26,7 @@ use crate::law::{ContactParams, PairState};
 use crate::math::{Real, Vec2};
 use crate::neighbor::{Pair, PairClass, NO_BOND};
 use crate::particles::{Group, Motion};
-use crate::protocol::uniaxial::Compression;
+use crate::protocol::LoadingPhase;
 
 /// Particle flag: integrated with eq. (2) (else prescribed: a wall).
 pub const FLAG_DYNAMIC: u32 = 1;
@@ -96,8 +96,12 @@ pub struct SampleParams {
     pub wall_radius: Real,
     /// y of the bottom row (m).
     pub y_bottom: Real,
-    /// Inner width w (m).
+    /// Inner width w (m): centres the cell grid's window.
     pub width: Real,
+    /// The length the platen forces are spread over in the records' stresses, F / (L t)
+    /// (m): the loading plan's span ([`crate::protocol::LoadingPlan::span_m`], w for the
+    /// uniaxial test, D for the diametral test).
+    pub span: Real,
     /// Thickness t (m).
     pub thickness: Real,
     /// eps_max (-).
@@ -147,7 +151,7 @@ pub struct SampleParams {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SampleState {
-    /// Compression steps done on the device.
+    /// LoadingPhase steps done on the device.
     pub step: u64,
     /// Largest squared displacement since the build after the last drift, as f64 bits.
     pub disp2_bits: u64,
@@ -396,7 +400,7 @@ pub fn slots_for(max_count: usize) -> usize {
 }
 
 /// Particle flags of particle k of a system.
-fn flags_of(c: &Compression, k: usize) -> u32 {
+fn flags_of(c: &LoadingPhase, k: usize) -> u32 {
     let p = &c.system.particles;
     let mut f = 0;
     if p.motion[k] == Motion::Dynamic {
@@ -425,7 +429,7 @@ fn flags_of(c: &Compression, k: usize) -> u32 {
 /// thrown farther (free flight under local damping) do not stop the run: the grid then
 /// covers a window of this size over the sample's box and bins them into its border
 /// cells (kernels/grid_sort.cuh `bdem_grid_window`), which finds the same pairs.
-fn cell_capacity(c: &Compression, side: Real) -> usize {
+fn cell_capacity(c: &LoadingPhase, side: Real) -> usize {
     let p = &c.system.particles;
     let (mut x0, mut y0, mut x1, mut y1) = (Real::INFINITY, Real::INFINITY, Real::NEG_INFINITY, Real::NEG_INFINITY);
     for k in 0..p.len() {
@@ -476,7 +480,7 @@ pub fn slot_index(p0: usize, p1: usize, m: usize, i: usize, k: usize) -> usize {
 /// Builds one batch from compressions whose first step has begun on the host
 /// ([`crate::system::System::begin_step`]: drifted, list rebuilt if due, force evaluation
 /// pending).
-pub fn build(comps: &[&Compression], setups: &[SampleSetup]) -> Result<HostBatch, BatchError> {
+pub fn build(comps: &[&LoadingPhase], setups: &[SampleSetup]) -> Result<HostBatch, BatchError> {
     assert_eq!(comps.len(), setups.len());
     let lists: Vec<Vec<Vec<(u32, usize)>>> = comps.iter().map(|c| c.system.neighbors.full_lists()).collect();
     let max_count = lists.iter().flat_map(|l| l.iter().map(Vec::len)).max().unwrap_or(0);
@@ -547,6 +551,7 @@ pub fn build(comps: &[&Compression], setups: &[SampleSetup]) -> Result<HostBatch
             wall_radius: c.walls.radius,
             y_bottom: p.pos[c.bottom].y,
             width: c.walls.width,
+            span: c.plan.span_m,
             thickness: setup.thickness,
             eps_max: setup.eps_max,
             stop_fraction: setup.stop_fraction,

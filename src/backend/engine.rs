@@ -1,12 +1,13 @@
 //! The CUDA engine of the compression phase ([`CudaEngine`]): the
-//! [`CompressionEngine`] that runs a segment of a batch of compressions on one device
+//! [`LoadingEngine`] that runs a segment of a batch of compressions on one device
 //! ([`super::gpu_batch::compress_batch`]), and [`Selected::engine`], the engine a
 //! command's backend choice gives.
 
 use super::choice::{Device, Selected};
 use super::gpu_batch::{compress_batch, GpuOptions};
-use crate::protocol::engine::{CompressionEngine, CpuEngine, Segment, SegmentError, SegmentTiming, Until};
-use crate::protocol::uniaxial::{Compression, Observer};
+use crate::protocol::loading::engine::{CpuEngine, LoadingEngine, Segment, SegmentError, SegmentTiming, Until};
+use crate::protocol::EngineFailure;
+use crate::protocol::{LoadingPhase, Observer};
 
 /// The CUDA engine on one device: every segment one device run of the compressions
 /// given (a batch, each sample as alone: tests/gpu_step_parity.rs), paused at their first
@@ -45,7 +46,7 @@ impl Observer for SegmentProgress<'_> {
     }
 }
 
-impl CompressionEngine for CudaEngine {
+impl LoadingEngine for CudaEngine {
     fn name(&self) -> String {
         format!("cuda ({}, device {})", self.device.name, self.device.ordinal)
     }
@@ -58,7 +59,7 @@ impl CompressionEngine for CudaEngine {
         false
     }
 
-    fn advance(&self, comps: Vec<Compression>, until: Until, obs: &mut dyn Observer) -> Result<Segment, SegmentError> {
+    fn advance(&self, comps: Vec<LoadingPhase>, until: Until, obs: &mut dyn Observer) -> Result<Segment, SegmentError> {
         let pause_after = match until {
             Until::End => None,
             Until::Steps(n) => Some(n.max(1)),
@@ -67,7 +68,7 @@ impl CompressionEngine for CudaEngine {
         let offset = if comps.len() == 1 { comps[0].steps.compression } else { 0 };
         let mut progress = SegmentProgress { inner: obs, offset };
         let out = compress_batch(comps, &opts, &mut progress)
-            .map_err(|e| SegmentError::Gpu(e.on_device(self.device.ordinal)))?;
+            .map_err(|e| SegmentError::Gpu(EngineFailure::new(e.on_device(self.device.ordinal))))?;
         let st = &out.stats;
         let timing = SegmentTiming {
             particles: st.particles,
@@ -83,7 +84,7 @@ impl CompressionEngine for CudaEngine {
 
 impl Selected {
     /// The engine of this choice: the CUDA engine on the first device, or the CPU's.
-    pub fn engine(&self) -> Box<dyn CompressionEngine> {
+    pub fn engine(&self) -> Box<dyn LoadingEngine> {
         match self.devices.first() {
             Some(d) => Box::new(CudaEngine::on(d.clone())),
             None => Box::new(CpuEngine),
@@ -91,10 +92,10 @@ impl Selected {
     }
 
     /// One engine per device (a study's workers), or the CPU's alone.
-    pub fn engines(&self) -> Vec<Box<dyn CompressionEngine>> {
+    pub fn engines(&self) -> Vec<Box<dyn LoadingEngine>> {
         if self.devices.is_empty() {
             return vec![Box::new(CpuEngine)];
         }
-        self.devices.iter().map(|d| Box::new(CudaEngine::on(d.clone())) as Box<dyn CompressionEngine>).collect()
+        self.devices.iter().map(|d| Box::new(CudaEngine::on(d.clone())) as Box<dyn LoadingEngine>).collect()
     }
 }

@@ -2,9 +2,8 @@
 //! kernels, the devices and their calls, and a device run (the batch that cannot be built,
 //! the reserve a sample outgrew, the segment that made no progress).
 //!
-//! A leaf module (it names no other module of the crate), so that
-//! [`crate::protocol::uniaxial::RunError::Gpu`] can carry a [`CudaError`] without a module
-//! cycle. Every message is the one the CLI printed when these errors were strings; a
+//! A leaf module (it names no other module of the crate); [`crate::protocol::RunError::Gpu`]
+//! carries a [`CudaError`] boxed, so that the protocol names no backend type. Every message is the one the CLI printed when these errors were strings; a
 //! variant's cause (a [`DriverError`], a nested [`CudaError`]) is part of its message, not
 //! a [`std::error::Error::source`], so that `anyhow`'s `{:#}` prints it once.
 

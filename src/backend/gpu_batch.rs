@@ -1,10 +1,10 @@
 //! The compression phase of many samples at once on CUDA device 0.
 //!
 //! [`compress_batch`] takes compressions that have started on the host
-//! ([`Compression::start`], after the CPU's preparation), runs each until its own stop
+//! ([`LoadingPhase::start`], after the CPU's preparation), runs each until its own stop
 //! (eps_max, or the early stop after the peak) with the kernels `bdem_step` and
 //! `bdem_maintain` (`kernels/step.cu`, `kernels/maintain.cu`), and hands back each
-//! compression finished, as [`Compression::run`] would have left it: the same records, the
+//! compression finished, as [`LoadingPhase::run`] would have left it: the same records, the
 //! same breaks, the same final state, the same step count.
 //!
 //! # How the device runs a batch
@@ -37,8 +37,9 @@ use super::error::CudaError;
 pub use super::readback::{finish, BatchPlan, Readback};
 use crate::deck::StressSource;
 use crate::math::Real;
-pub use crate::protocol::engine::SetupSplit;
-use crate::protocol::uniaxial::{Compression, Observer, RunError};
+pub use crate::protocol::loading::engine::SetupSplit;
+use crate::protocol::EngineFailure;
+use crate::protocol::{LoadingPhase, Observer, RunError};
 use cudarc::driver::{DriverError, LaunchConfig, PushKernelArg};
 use std::time::{Duration, Instant};
 
@@ -59,7 +60,7 @@ pub struct GpuOptions {
     /// runs each to its own stop.
     pub max_steps: Option<u64>,
     /// Pause every sample at its first record at least this many steps on (a multiple of
-    /// its record interval, at least one interval; `protocol::engine::Until::Steps`), so
+    /// its record interval, at least one interval; `protocol::loading::engine::Until::Steps`), so
     /// that the compression handed back can go on from there exactly as if it had not
     /// stopped: on the device again or on the CPU, after a checkpoint (`study::device_queue`,
     /// `run::drive`). `None`: no pause.
@@ -143,7 +144,7 @@ pub struct GpuRunStats {
 /// run's statistics.
 pub struct BatchOutcome {
     /// Each compression finished (or paused at `max_steps`), or why it failed.
-    pub results: Vec<Result<Compression, RunError>>,
+    pub results: Vec<Result<LoadingPhase, RunError>>,
     /// Statistics.
     pub stats: GpuRunStats,
 }
@@ -153,7 +154,7 @@ fn derr(call: &'static str) -> impl Fn(DriverError) -> CudaError {
 }
 
 /// The setup of one compression for the device (its loading plan and watchdog limits).
-fn setup_of(c: &Compression, opts: &GpuOptions) -> SampleSetup {
+fn setup_of(c: &LoadingPhase, opts: &GpuOptions) -> SampleSetup {
     let est = c.total_estimate();
     let plan = &c.plan;
     SampleSetup {
@@ -178,11 +179,11 @@ fn setup_of(c: &Compression, opts: &GpuOptions) -> SampleSetup {
 ///
 /// Whether the kernels can run a compression's deck is decided where the backend is
 /// chosen ([`super::Selected::for_deck`], [`super::cuda_supports`]), not here: this code reads only
-/// each compression's [`crate::protocol::uniaxial::LoadingPlan`].
-pub fn plan(comps: Vec<Compression>, opts: &GpuOptions) -> Result<BatchPlan, CudaError> {
+/// each compression's [`crate::protocol::LoadingPlan`].
+pub fn plan(comps: Vec<LoadingPhase>, opts: &GpuOptions) -> Result<BatchPlan, CudaError> {
     let pair_pass = pair_pass(opts)?;
-    let mut results: Vec<Option<Result<Compression, RunError>>> = Vec::with_capacity(comps.len());
-    let mut running: Vec<(usize, Compression, u64, Real)> = Vec::new();
+    let mut results: Vec<Option<Result<LoadingPhase, RunError>>> = Vec::with_capacity(comps.len());
+    let mut running: Vec<(usize, LoadingPhase, u64, Real)> = Vec::new();
     let mut setups = Vec::new();
     for (k, mut c) in comps.into_iter().enumerate() {
         if c.done || c.should_stop() {
@@ -194,10 +195,10 @@ pub fn plan(comps: Vec<Compression>, opts: &GpuOptions) -> Result<BatchPlan, Cud
         // them: the CPU's record steps only if the run starts at one (a fresh compression,
         // or one paused at a record, as `pause_after` and the CPU's checkpoints do).
         if c.steps.compression % c.interval.max(1) != 0 {
-            results.push(Some(Err(RunError::Gpu(CudaError::NotAtRecordStep {
+            results.push(Some(Err(RunError::Gpu(EngineFailure::new(CudaError::NotAtRecordStep {
                 step: c.steps.compression,
                 interval: c.interval,
-            }))));
+            })))));
             continue;
         }
         let setup = setup_of(&c, opts);
@@ -214,7 +215,7 @@ pub fn plan(comps: Vec<Compression>, opts: &GpuOptions) -> Result<BatchPlan, Cud
     let batch = if running.is_empty() {
         None
     } else {
-        let refs: Vec<&Compression> = running.iter().map(|r| &r.1).collect();
+        let refs: Vec<&LoadingPhase> = running.iter().map(|r| &r.1).collect();
         Some(batch::build(&refs, &setups)?)
     };
     Ok(BatchPlan { results, running, batch, pair_pass })
@@ -226,7 +227,7 @@ pub fn plan(comps: Vec<Compression>, opts: &GpuOptions) -> Result<BatchPlan, Cud
 /// kernel that does not compile, a failed launch); a problem of one sample (an
 /// instability, a capacity exceeded) is that sample's `Err` in the outcome.
 pub fn compress_batch(
-    comps: Vec<Compression>,
+    comps: Vec<LoadingPhase>,
     opts: &GpuOptions,
     obs: &mut dyn Observer,
 ) -> Result<BatchOutcome, CudaError> {

@@ -20,7 +20,7 @@
 use super::error::CudaError;
 use super::gpu_batch::{compress_batch, GpuOptions};
 use crate::particles::Group;
-use crate::protocol::uniaxial::{Compression, Quiet, RunError};
+use crate::protocol::{LoadingPhase, Quiet, RunError};
 use serde::Serialize;
 
 /// Bytes moved per particle-step by `bdem_step` (see the module docs).
@@ -75,8 +75,8 @@ pub enum GpuBenchError {
 }
 
 /// Times `steps` GPU steps of `samples` copies of the started compression `base`.
-pub fn time_batch(base: &Compression, samples: usize, steps: u64) -> Result<GpuBenchRow, GpuBenchError> {
-    let comps: Vec<Compression> = (0..samples).map(|_| base.clone()).collect();
+pub fn time_batch(base: &LoadingPhase, samples: usize, steps: u64) -> Result<GpuBenchRow, GpuBenchError> {
+    let comps: Vec<LoadingPhase> = (0..samples).map(|_| base.clone()).collect();
     let opts = GpuOptions { max_steps: Some(steps), ..GpuOptions::default() };
     let out = compress_batch(comps, &opts, &mut Quiet)?;
     if let Some(Err(e)) = out.results.into_iter().find(|r| r.is_err()) {

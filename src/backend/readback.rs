@@ -1,7 +1,7 @@
 //! The host's side of a device run around the device's part: the batch as planned on the
 //! host ([`BatchPlan`], made by `gpu_batch::plan`), what comes back from the device or its
 //! host emulation ([`Readback`]), and each sample written back into its compression as
-//! `Compression::run` would have left it ([`finish`]: the particles, the pair histories,
+//! `LoadingPhase::run` would have left it ([`finish`]: the particles, the pair histories,
 //! the records, the breaks in the CPU's order, the clock re-accumulated as the CPU does,
 //! the stop and, for a sample the watchdog stopped, its last good curve).
 
@@ -12,15 +12,16 @@ use super::batch::{
 use super::error::CudaError;
 use crate::law::{BreakMode, PairState};
 use crate::math::{Real, Vec2};
-use crate::protocol::uniaxial::{Compression, Record, RunError};
+use crate::protocol::EngineFailure;
+use crate::protocol::{LoadingPhase, Record, RunError};
 
 /// The host side of a batch run before the device takes over: every compression's
 /// loop-top test and first half step done (the CPU's own code), the batch built.
 pub struct BatchPlan {
     /// Per compression handed to `plan`: its result when it did not go to the device.
-    pub(crate) results: Vec<Option<Result<Compression, RunError>>>,
+    pub(crate) results: Vec<Option<Result<LoadingPhase, RunError>>>,
     /// Those that went: index, compression, and its step and time at the start.
-    pub(crate) running: Vec<(usize, Compression, u64, Real)>,
+    pub(crate) running: Vec<(usize, LoadingPhase, u64, Real)>,
     /// The batch's arrays (None when no compression is left to run).
     pub batch: Option<HostBatch>,
     /// Each step runs as the pair pass ([`super::gpu_batch::GpuOptions::pair_pass`], resolved).
@@ -61,9 +62,9 @@ impl Readback {
 }
 
 /// The last part of a run on the host: each sample's readback written into its
-/// compression ([`Compression`] as `Compression::run` leaves it), one result per
+/// compression ([`LoadingPhase`] as `LoadingPhase::run` leaves it), one result per
 /// compression handed to [`super::gpu_batch::plan`], in order.
-pub fn finish(plan: BatchPlan, rb: Readback) -> Vec<Result<Compression, RunError>> {
+pub fn finish(plan: BatchPlan, rb: Readback) -> Vec<Result<LoadingPhase, RunError>> {
     let BatchPlan { mut results, running, batch, .. } = plan;
     if let Some(mut hb) = batch {
         hb.state = rb.state;
@@ -89,7 +90,7 @@ pub fn finish(plan: BatchPlan, rb: Readback) -> Vec<Result<Compression, RunError
 fn assemble(
     hb: &HostBatch,
     s: usize,
-    mut c: Compression,
+    mut c: LoadingPhase,
     step0: u64,
     time0: Real,
     hist: &[Vec<PairState>; 2],
@@ -97,7 +98,7 @@ fn assemble(
     force: &[Vec2],
     records: &[DeviceRecord],
     events: &[BreakEvent],
-) -> Result<Compression, RunError> {
+) -> Result<LoadingPhase, RunError> {
     let sp = &hb.params[s];
     let st = &hb.state[s];
     let (p0, p1) = (sp.p0 as usize, sp.p1 as usize);
@@ -218,13 +219,13 @@ fn assemble(
             c.done = false;
             Err(RunError::Unstable { what, last_good: Some(Box::new(c)) })
         }
-        STOP_ERROR => Err(RunError::Gpu(match st.error {
+        STOP_ERROR => Err(RunError::Gpu(EngineFailure::new(match st.error {
             ERR_NEIGHBOR_CAPACITY => CudaError::NeighbourCapacity { neighbours: st.error_detail, slots: hb.m },
             ERR_NONFINITE => CudaError::NonFinitePosition,
             ERR_RECORD_CAPACITY => CudaError::RecordCapacity { records: sp.rec_capacity },
             ERR_EVENT_CAPACITY => CudaError::EventCapacity,
             e => CudaError::DeviceCode(e),
-        })),
-        _ => Err(RunError::Gpu(CudaError::LaunchBudget { steps: st.step })),
+        }))),
+        _ => Err(RunError::Gpu(EngineFailure::new(CudaError::LaunchBudget { steps: st.step }))),
     }
 }

@@ -8,7 +8,7 @@ use super::error::CalibError;
 use super::quantity::{scalar_quantities, stress_key, Quantity};
 use crate::deck::Deck;
 use crate::output::run_dir::run_files;
-use crate::protocol::uniaxial::{RunError, RunResult};
+use crate::protocol::{RunError, RunResult};
 use crate::study::runner::{run_jobs, Job, StudyBackend};
 use std::collections::BTreeMap;
 use std::path::PathBuf;

@@ -4,7 +4,7 @@
 //! quantity with its measured value, unit and tolerance.
 
 use crate::deck::StressSource;
-use crate::protocol::uniaxial::RunResult;
+use crate::protocol::RunResult;
 use serde::{Deserialize, Serialize};
 
 /// A quantity of a run a target may name: a key of `summary.json`, or (the broken-bond

@@ -176,7 +176,7 @@ fn a_killed_calibration_resumes_to_the_same_answer() {
 #[test]
 fn quantities_of_a_run_are_its_summary_and_its_break_log() {
     use super::spec::{Quantity, QUANTITIES};
-    use crate::protocol::uniaxial::{run, Quiet, RunOptions};
+    use crate::protocol::{run, Quiet, RunOptions};
     let small = crate::deck::presets::preset("small").expect("the small preset");
     let deck = crate::deck::Deck::from_toml_with_overrides(small, &["loading.eps_max=0.02".into()]).unwrap();
     let r = run(&deck, &RunOptions::default(), &mut Quiet).expect("the small preset runs");

@@ -53,7 +53,7 @@ pub struct Deck {
     /// Packing protocol.
     #[serde(default)]
     pub packing: Packing,
-    /// Compression.
+    /// LoadingPhase.
     #[serde(default)]
     pub loading: Loading,
     /// Derived values.
@@ -324,17 +324,58 @@ pub enum Confinement {
     Unconfined,
 }
 
-/// `[loading]`: compression, protocol steps (4)-(5).
+/// The laboratory test the loading phase runs (`loading.test`): how the specimen is cut
+/// and loaded, what is recorded and what the results are (`crate::protocol::loading`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LoadingTest {
+    /// Uniaxial compression of the packed rectangle between the bottom row and the top
+    /// platen (docs/model.md §8; the default): sigma_c, E.
+    #[default]
+    Uniaxial,
+    /// Diametral compression (Brazilian test; ASTM D4179 / D6175 side crushing) of a disc
+    /// cut from the packed assembly before bonding, between two flat platens: the peak
+    /// force, the line load F/t and the tensile strength 2F/(pi D t) (docs/model.md §9).
+    Diametral,
+}
+
+impl LoadingTest {
+    /// The deck's word for the test (`"uniaxial"`, `"diametral"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            LoadingTest::Uniaxial => "uniaxial",
+            LoadingTest::Diametral => "diametral",
+        }
+    }
+
+    /// True for the default test, uniaxial compression (which decks and summaries leave
+    /// unwritten, so that theirs stay as they were before the other tests).
+    pub fn is_uniaxial(&self) -> bool {
+        *self == LoadingTest::Uniaxial
+    }
+}
+
+/// `[loading]`: the loading phase, protocol steps (4)-(5).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Loading {
+    /// The test: "uniaxial" (default) or "diametral". Left out of the resolved deck while
+    /// it is the default, so a uniaxial deck and its hash read as before the key existed.
+    #[serde(skip_serializing_if = "LoadingTest::is_uniaxial")]
+    pub test: LoadingTest,
+    /// Diametral test: the disc's diameter D (m); default the sample width
+    /// `sample.box_width_m`. Refused for the uniaxial test.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diameter_m: Option<Real>,
     /// "confined" (the built-in default) or "unconfined" (the `paper` preset's: the reading
     /// of the boundary conditions that the paper's figures favour, docs/study/README.md).
+    /// The uniaxial test's only: the diametral test's disc always stands free (its side
+    /// walls are removed after bonding, whatever this says).
     pub confinement: Confinement,
     /// Top-wall speed |v_top| (m/s, default 0.2: halving it changes sigma_c and E of the
     /// paper preset by about 1 %, docs/rate-study.md).
     pub wall_speed_m_per_s: Real,
-    /// Compression stops at this strain eps_yy (-, default 0.1).
+    /// LoadingPhase stops at this strain eps_yy (-, default 0.1).
     pub eps_max: Real,
     /// If > 0, compression also stops once the stress has fallen below this fraction of
     /// the highest stress so far: "until the stress has dropped well past the peak"
@@ -351,6 +392,8 @@ pub struct Loading {
 impl Default for Loading {
     fn default() -> Self {
         Loading {
+            test: LoadingTest::Uniaxial,
+            diameter_m: None,
             confinement: Confinement::Confined,
             wall_speed_m_per_s: 0.2,
             eps_max: 0.1,
@@ -444,6 +487,12 @@ impl Deck {
     pub fn hash(&self) -> String {
         let d = Sha256::digest(self.to_toml().as_bytes());
         d.iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    /// The diametral test's disc diameter D (m): `loading.diameter_m`, default the sample
+    /// width `sample.box_width_m`.
+    pub fn disc_diameter(&self) -> Real {
+        self.loading.diameter_m.unwrap_or(self.sample.box_width_m)
     }
 
     /// Wall particle radius (m): configured or R_min.

@@ -8,6 +8,11 @@ pub const PRESETS: &[(&str, &str, &str)] = &[
         include_str!("presets/paper.toml"),
     ),
     ("small", "a 300-particle version of `paper` for laptops, tests and CI", include_str!("presets/small.toml")),
+    (
+        "diametral",
+        "the diametral (Brazilian) test of a 1000 um disc of the paper's material (about 1300 particles)",
+        include_str!("presets/diametral.toml"),
+    ),
 ];
 
 /// The TOML text of a preset, by name.

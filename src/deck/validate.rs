@@ -103,6 +103,9 @@ impl Deck {
         c.non_negative("packing.settle_rms_speed_m_per_s", p.settle_rms_speed_m_per_s);
         let l = &self.loading;
         c.positive("loading.wall_speed_m_per_s", l.wall_speed_m_per_s);
+        if let Some(d) = l.diameter_m {
+            c.positive("loading.diameter_m", d);
+        }
         c.range("loading.eps_max", l.eps_max, l.eps_max > 0.0 && l.eps_max <= 0.5, "0 < eps_max <= 0.5");
         c.range(
             "loading.stop_below_peak_fraction",
@@ -147,10 +150,75 @@ impl Deck {
                 });
             }
         }
+        if c.errors.is_empty() {
+            self.check_loading(&mut c.errors);
+        }
         match c.errors.len() {
             0 => Ok(()),
             1 => Err(c.errors.pop().unwrap()),
             _ => Err(DeckError::Many(c.errors)),
+        }
+    }
+}
+
+/// Smallest disc diameter of the diametral test, in R_max: a disc fewer than about five
+/// particles across has no interior whose stress the test could mean.
+pub const MIN_DISC_DIAMETER_OVER_R_MAX: Real = 10.0;
+
+impl Deck {
+    /// The loading phase's checks that need sane numbers first: the platen speed against the
+    /// watchdog's speed limit (a platen faster than `watchdog.max_rms_speed_over_p_wave` x
+    /// V_p drives the material faster than the watchdog lets it move: the run would stop as
+    /// unstable), and the diametral disc against the packed assembly it is cut from.
+    fn check_loading(&self, errors: &mut Vec<DeckError>) {
+        let l = &self.loading;
+        let v_max = self.watchdog.max_rms_speed_over_p_wave * self.time_step_bound().p_wave_speed_m_per_s;
+        if l.wall_speed_m_per_s > v_max {
+            errors.push(DeckError::Range {
+                key: "loading.wall_speed_m_per_s".into(),
+                value: format!("{}", l.wall_speed_m_per_s),
+                allowed: format!(
+                    "at most {v_max:.4e} m/s: watchdog.max_rms_speed_over_p_wave ({}) times the P-wave speed \
+                     {:.4e} m/s, the fastest the watchdog lets the material move",
+                    self.watchdog.max_rms_speed_over_p_wave,
+                    self.time_step_bound().p_wave_speed_m_per_s
+                ),
+            });
+        }
+        match l.test {
+            super::LoadingTest::Uniaxial => {
+                if let Some(d) = l.diameter_m {
+                    errors.push(DeckError::Range {
+                        key: "loading.diameter_m".into(),
+                        value: format!("{d}"),
+                        allowed: "no value with loading.test = \"uniaxial\" (the disc diameter is the diametral \
+                                  test's; leave the key out)"
+                            .into(),
+                    });
+                }
+            }
+            super::LoadingTest::Diametral => {
+                let s = &self.sample;
+                let d = self.disc_diameter();
+                // The thinnest the packing can be: its particles' area at the densest fraction.
+                let (a, b) = (s.r_min_m, s.r_max_m);
+                let area = s.n_particles as Real * PI * (a * a + a * b + b * b) / 3.0;
+                let packed_h = area / (MAX_PACKING_FRACTION * s.box_width_m);
+                let d_max = s.box_width_m.min(packed_h);
+                let d_min = MIN_DISC_DIAMETER_OVER_R_MAX * s.r_max_m;
+                if d > d_max || d < d_min {
+                    errors.push(DeckError::Range {
+                        key: if l.diameter_m.is_some() { "loading.diameter_m" } else { "sample.box_width_m" }.into(),
+                        value: format!("{d}"),
+                        allowed: format!(
+                            "a disc diameter from {d_min:.4e} m ({MIN_DISC_DIAMETER_OVER_R_MAX} R_max) to {d_max:.4e} m: \
+                             the disc is cut from the packed assembly, {:.4e} m wide and at most {packed_h:.4e} m high \
+                             ({} particles at packing fraction {MAX_PACKING_FRACTION})",
+                            s.box_width_m, s.n_particles
+                        ),
+                    });
+                }
+            }
         }
     }
 }

@@ -3,7 +3,7 @@
 //! the curve), the Potyondy & Cundall average stress of the material ([`pc_stress_sum`],
 //! [`material_stress`]) and the raw pair virial the YADE comparison reads
 //! ([`pair_virial`]). Pure functions of the state: the compression's records
-//! (`protocol::uniaxial::Compression::record`), the validation and the tests call them;
+//! (`protocol::LoadingPhase::record`), the validation and the tests call them;
 //! the GPU computes the same sums on the device (kernels/reduce.cuh, another order of
 //! addition: equal to rounding).
 
@@ -25,7 +25,7 @@ pub fn group_force(sys: &System, g: Group) -> Vec2 {
 
 /// The Potyondy & Cundall sum S = -sum_p sum_c sym[(x^c - x^p) (x) f^c] over the
 /// particles p selected by `include` (docs/model.md §7), in N m; the average stress is
-/// S / V. Compression is positive. The contact point x^c is the middle of the overlap
+/// S / V. LoadingPhase is positive. The contact point x^c is the middle of the overlap
 /// (or gap) on the line of centres: x^c = r_i - (R_i - delta/2) n_ij.
 pub fn pc_stress_sum(sys: &System, include: impl Fn(usize) -> bool) -> Tensor2 {
     let p = &sys.particles;

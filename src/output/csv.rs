@@ -15,7 +15,7 @@
 
 use crate::bond::BreakRecord;
 use crate::law::BreakMode;
-use crate::protocol::uniaxial::Record;
+use crate::protocol::Record;
 use serde::de::{DeserializeOwned, Visitor};
 use serde::{Deserialize, Serialize, Serializer};
 use std::path::Path;

@@ -3,6 +3,7 @@
 //! half-written file behind.
 
 pub mod csv;
+pub mod diametral;
 pub mod plot;
 pub mod render;
 pub mod run_dir;
@@ -11,6 +12,27 @@ pub mod vtk;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Errors writing a run folder.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// File system error, with the path.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The plot could not be drawn.
+    #[error("cannot draw {path}: {message}")]
+    Plot {
+        /// The file.
+        path: String,
+        /// The cause.
+        message: String,
+    },
+}
 
 /// A unique temporary name for `path` while it is written: `.NAME.PID-N.tmp` beside it
 /// (N counts this process's calls), so concurrent writers of one path (Slurm tasks filling

@@ -10,7 +10,7 @@
 //! [`Rendered::outside`] says so; `bdem render` prints it as a note.
 
 use super::csv::{read_table, StressStrainRow};
-use super::plot::{render_discs, Disc, Segment};
+use super::plot::{render_discs, Disc, PlotError, Segment};
 use super::vtk::{Frame, VtkSeries, KIND_BOND_SHEAR, KIND_BOND_TENSION};
 use std::path::{Path, PathBuf};
 
@@ -138,6 +138,22 @@ pub fn render_at_strain(run: &Path, strain: f64, width: u32) -> Result<Rendered,
     let read = |message: String| RenderError::Read { path: path.clone(), message };
     let text = std::fs::read_to_string(&path).map_err(|e| read(format!("cannot read: {e}")))?;
     let frame = Frame::parse(&text).map_err(|e| read(e.to_string()))?;
+    let broken = frame.bonds.iter().filter(|b| b.2 == KIND_BOND_TENSION || b.2 == KIND_BOND_SHEAR).count();
+    let title = format!("eps_yy = {eps:.4}: {broken} broken bonds (red: tension, blue: shear)");
+    let stem = file_stem(eps);
+    let png = run.join(format!("{stem}.png"));
+    let svg = run.join(format!("{stem}.svg"));
+    for p in [&png, &svg] {
+        draw_frame(&frame, &title, p, width)
+            .map_err(|e| RenderError::Draw { path: p.clone(), message: e.to_string() })?;
+    }
+    Ok(Rendered { png, svg, requested: strain, frame_strain: eps, frames_range: (first, last), frame_spacing })
+}
+
+/// Draws `frame` into `path` (PNG or SVG by the extension), `width` px wide: material
+/// particles light grey, wall particles dark grey, bonds broken in tension red and in
+/// shear blue, intact bonds not drawn.
+pub fn draw_frame(frame: &Frame, title: &str, path: &Path, width: u32) -> Result<(), PlotError> {
     let discs: Vec<Disc> = (0..frame.points.len())
         .map(|k| Disc {
             x: frame.points[k].0,
@@ -159,14 +175,5 @@ pub fn render_at_strain(run: &Path, strain: f64, width: u32) -> Result<Rendered,
             width: 2,
         })
         .collect();
-    let broken = segments.len();
-    let title = format!("eps_yy = {eps:.4}: {broken} broken bonds (red: tension, blue: shear)");
-    let stem = file_stem(eps);
-    let png = run.join(format!("{stem}.png"));
-    let svg = run.join(format!("{stem}.svg"));
-    for p in [&png, &svg] {
-        render_discs(&title, &discs, &segments, p, width)
-            .map_err(|e| RenderError::Draw { path: p.clone(), message: e.to_string() })?;
-    }
-    Ok(Rendered { png, svg, requested: strain, frame_strain: eps, frames_range: (first, last), frame_spacing })
+    render_discs(title, &discs, &segments, path, width)
 }

@@ -5,54 +5,42 @@
 //! * `summary.json`: E, sigma_c, the time step and its bound, counts, the resolved deck,
 //!   seed, versions, deck hash;
 //! * `deck.toml`: the resolved deck (runs again as is);
-//! * `stress_strain.png`: the curve with the peak and the fitted E line (paper Fig. 3).
+//! * `stress_strain.png`: the curve with the peak and the fitted E line (paper Fig. 3);
+//! * the diametral test's force-displacement curve and its disc with the broken bonds
+//!   ([`super::diametral`]).
 
 use super::csv::{breaks_csv, stress_strain_csv};
 use super::plot::{render, Figure, Line, Marker, Series};
 use super::write_atomic;
 use crate::deck::StressSource;
-use crate::protocol::uniaxial::RunResult;
+use crate::protocol::RunResult;
 use std::path::Path;
 
-/// Errors writing a run folder.
-#[derive(Debug, thiserror::Error)]
-pub enum OutputError {
-    /// File system error, with the path.
-    #[error("cannot write {path}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The cause.
-        source: std::io::Error,
-    },
-    /// The plot could not be drawn.
-    #[error("cannot draw {path}: {message}")]
-    Plot {
-        /// The file.
-        path: String,
-        /// The cause.
-        message: String,
-    },
-}
+pub use super::OutputError;
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
     move |source| OutputError::Io { path: path.display().to_string(), source }
 }
 
 /// A run's data files, as `bdem run`, a study and a calibration store them (name, bytes),
-/// in the order written: `stress_strain.csv`, `breaks.csv`, `deck.toml`, `summary.json`.
+/// in the order written: `stress_strain.csv`, `breaks.csv`, (the diametral test's
+/// `force_displacement.csv`), `deck.toml`, `summary.json`.
 /// The one place that decides what a run folder holds (the figure aside).
 pub fn run_files(r: &RunResult) -> Vec<(String, Vec<u8>)> {
-    vec![
+    let mut files = vec![
         ("stress_strain.csv".into(), stress_strain_csv(&r.records).into_bytes()),
         ("breaks.csv".into(), breaks_csv(&r.breaks).into_bytes()),
-        ("deck.toml".into(), r.summary.deck.to_toml().into_bytes()),
-        ("summary.json".into(), super::pretty_json(&r.summary)),
-    ]
+    ];
+    if let Some(d) = &r.summary.diametral {
+        files.push(("force_displacement.csv".into(), super::diametral::force_displacement_csv(r, d).into_bytes()));
+    }
+    files.push(("deck.toml".into(), r.summary.deck.to_toml().into_bytes()));
+    files.push(("summary.json".into(), super::pretty_json(&r.summary)));
+    files
 }
 
 /// Writes every output file of a run into `dir` (created if missing): [`run_files`] and
-/// `stress_strain.png`.
+/// `stress_strain.png` (and the diametral test's figures and final VTK frame).
 pub fn write_run(dir: &Path, r: &RunResult) -> Result<(), OutputError> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     for (name, bytes) in run_files(r) {
@@ -61,6 +49,9 @@ pub fn write_run(dir: &Path, r: &RunResult) -> Result<(), OutputError> {
     }
     let p = dir.join("stress_strain.png");
     plot_run(&p, r).map_err(|e| OutputError::Plot { path: p.display().to_string(), message: e.to_string() })?;
+    if let Some(d) = &r.summary.diametral {
+        super::diametral::write_figures(dir, r, d)?;
+    }
     Ok(())
 }
 

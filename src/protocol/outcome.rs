@@ -1,10 +1,11 @@
 //! What a compression produces: the rows of `stress_strain.csv` ([`Record`]), the steps of
 //! each phase ([`PhaseSteps`]), `summary.json` ([`Summary`]) and the whole result
-//! ([`RunResult`]). Plain data, written by [`super::uniaxial::Compression`] and read by
+//! ([`RunResult`]). Plain data, written by [`super::loading::LoadingPhase`] and read by
 //! the output writers, the study and the Python package.
 
 use crate::bond::BreakRecord;
-use crate::deck::{Deck, StressSource};
+use crate::deck::{Deck, LoadingTest, StressSource};
+use crate::law::BreakMode;
 use crate::math::Real;
 use crate::measure::CurveProperties;
 use crate::system::System;
@@ -49,7 +50,7 @@ pub struct PhaseSteps {
     pub settle: u64,
     /// Relaxation after bonding.
     pub post_bond: u64,
-    /// Compression.
+    /// LoadingPhase.
     pub compression: u64,
 }
 
@@ -64,6 +65,13 @@ pub struct Summary {
     pub deck_hash: String,
     /// Seed of radii and positions.
     pub seed: u64,
+    /// The laboratory test (`loading.test`); not written for the uniaxial test, so its
+    /// summary.json is what it was before the diametral test existed.
+    #[serde(skip_serializing_if = "LoadingTest::is_uniaxial")]
+    pub test: LoadingTest,
+    /// The diametral test's results ([`DiametralResults`]); absent for the uniaxial test.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diametral: Option<Box<DiametralResults>>,
     /// Young's modulus E (Pa), None when the band had too few points.
     pub youngs_modulus_pa: Option<Real>,
     /// Compressive strength sigma_c (Pa).
@@ -143,6 +151,136 @@ pub struct Summary {
     pub resumed_from_step: Option<u64>,
     /// The full resolved deck.
     pub deck: Deck,
+}
+
+impl Summary {
+    /// The lines `bdem run` prints at the end (and the Python package's `str`): the test's
+    /// results, the bond counts, the time step, and a note when the peak was the end of the
+    /// curve (a lower bound, not a strength).
+    pub fn describe(&self) -> Vec<String> {
+        let mut lines = Vec::new();
+        let bonds = format!(
+            "bonds {} formed, {} broken (tension {}, shear {})",
+            self.n_bonds_formed,
+            self.broken_tension + self.broken_shear,
+            self.broken_tension,
+            self.broken_shear
+        );
+        let step = format!(
+            "v = {} m/s, dt = {:.4e} s ({:.2} of bound)",
+            self.wall_speed_m_per_s, self.dt_s, self.dt_fraction_of_bound
+        );
+        match &self.diametral {
+            None => {
+                let e = self.youngs_modulus_pa.map(|e| format!("{:.4} GPa", e / 1e9)).unwrap_or_else(|| "n/a".into());
+                lines.push(format!(
+                    "sigma_c = {:.4} MPa at eps = {:.4}, E = {e}, {bonds}, {step}",
+                    self.sigma_c_pa / 1e6,
+                    self.eps_at_peak
+                ));
+                if self.peak_at_end_of_curve {
+                    lines.push(format!(
+                        "note: the stress was still rising at eps = {:.4} (the end of the run): sigma_c is a lower \
+                         bound, not a peak",
+                        self.final_eps_yy
+                    ));
+                }
+            }
+            Some(d) => {
+                let b = &d.broken_in_loading;
+                lines.push(format!(
+                    "diametral: F_peak = {:.4e} N ({:.4} N/mm), sigma_t = 2F/(pi D t) = {:.4} MPa at {:.3} um, \
+                     D = {:.4e} m, {} particles; {} bonds broken in loading (tension {}, shear {}); {step}",
+                    d.peak_force_n,
+                    d.line_load_n_per_mm,
+                    d.tensile_strength_pa / 1e6,
+                    d.displacement_at_peak_m * 1e6,
+                    d.diameter_m,
+                    d.n_particles_in_disc,
+                    b.tension + b.shear,
+                    b.tension,
+                    b.shear
+                ));
+                if let Some(m) = d.first_breaks_median_distance_over_radius {
+                    lines.push(format!(
+                        "first {} breaks: median distance from the loaded diameter {:.3} R",
+                        d.first_breaks.len(),
+                        m
+                    ));
+                }
+                if d.peak_at_end_of_curve {
+                    lines.push(
+                        "note: the force was still rising at the end of the run: F_peak and sigma_t are lower bounds"
+                            .to_string(),
+                    );
+                }
+            }
+        }
+        lines
+    }
+}
+
+/// One of the first bonds to break while loading.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FirstBreak {
+    /// Step of the break.
+    pub step: u64,
+    /// Platen displacement at the break (m).
+    pub displacement_m: Real,
+    /// "tension" or "shear".
+    pub mode: BreakMode,
+    /// Distance of the bond's midpoint from the loaded diameter, |x - x_c| (m).
+    pub distance_from_loaded_diameter_m: Real,
+    /// The same over the disc's radius D/2 (-).
+    pub distance_over_radius: Real,
+    /// Height of the midpoint above the disc's centre, y - y_c (m).
+    pub height_above_centre_m: Real,
+}
+
+/// Bonds broken by mode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Breaks {
+    /// In tension.
+    pub tension: usize,
+    /// In shear.
+    pub shear: usize,
+}
+
+/// The diametral test's results: `summary.json`'s `diametral` section.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DiametralResults {
+    /// Disc diameter D (m; `loading.diameter_m`, default the box width).
+    pub diameter_m: Real,
+    /// Out-of-plane thickness t (m).
+    pub thickness_m: Real,
+    /// Material particles in the disc.
+    pub n_particles_in_disc: usize,
+    /// Packing fraction of the disc: sum pi R^2 / (pi D^2 / 4) (-).
+    pub disc_packing_fraction: Real,
+    /// The largest top-platen force F_peak (N; per the slice's thickness t).
+    pub peak_force_n: Real,
+    /// F_peak / t in N per millimetre of length (ASTM D6175's radial crush strength).
+    pub line_load_n_per_mm: Real,
+    /// sigma_t = 2 F_peak / (pi D t) (Pa).
+    pub tensile_strength_pa: Real,
+    /// Platen displacement at the peak (m).
+    pub displacement_at_peak_m: Real,
+    /// True when the peak is the last record: the force was still rising when the test
+    /// ended, so the numbers above are lower bounds.
+    pub peak_at_end_of_curve: bool,
+    /// The bottom row's force at the peak record (N): equal to F_peak in a quasi-static test.
+    pub bottom_force_at_peak_n: Real,
+    /// Bonds broken during loading up to the peak record.
+    pub broken_at_peak: Breaks,
+    /// Bonds broken during loading in all.
+    pub broken_in_loading: Breaks,
+    /// The first breaks of the loading phase ([`super::loading::diametral::FIRST_BREAKS`] at most), in order.
+    pub first_breaks: Vec<FirstBreak>,
+    /// Median of their distance from the loaded diameter over the radius (-), None without
+    /// breaks.
+    pub first_breaks_median_distance_over_radius: Option<Real>,
+    /// The band [`super::loading::diametral::FIRST_BREAK_BAND_OVER_RADIUS`] the first breaks are compared with.
+    pub first_break_band_over_radius: Real,
 }
 
 /// Everything a finished run produced.

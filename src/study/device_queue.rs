@@ -28,8 +28,9 @@
 
 use super::job::{write_checkpoint, BatchTiming, Job, OnBatch, OnDone};
 use crate::backend::error::CudaError;
-use crate::protocol::engine::{CompressionEngine, Until};
-use crate::protocol::uniaxial::{Compression, Quiet, RunError};
+use crate::protocol::loading::engine::{LoadingEngine, Until};
+use crate::protocol::EngineFailure;
+use crate::protocol::{LoadingPhase, Quiet, RunError};
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Condvar, Mutex};
@@ -84,7 +85,7 @@ pub struct QueueShape {
 /// step it resumed from), and how long the preparation took.
 struct Chunk<'j> {
     jobs: Vec<&'j Job>,
-    comps: Vec<(Compression, Option<u64>)>,
+    comps: Vec<(LoadingPhase, Option<u64>)>,
     prep: Duration,
 }
 
@@ -137,14 +138,14 @@ impl<'j> Queue<'j> {
 /// preparation ended and how long it took.
 struct Held<'j> {
     job: &'j Job,
-    comp: Compression,
+    comp: LoadingPhase,
     resumed: Option<u64>,
     since: Instant,
     prep: Duration,
 }
 
 /// Runs `jobs` through one worker per engine of `engines` (one per device; each segment
-/// an [`CompressionEngine::advance`] of the compressions it holds, paused at their first
+/// an [`LoadingEngine::advance`] of the compressions it holds, paused at their first
 /// record `segment` steps on; the engine's name labels the results and the timings) as
 /// described in the module docs; the job
 /// with `frames` (the Fig. 2 run) runs on the CPU beside them (on cores / 4 threads, 1 to
@@ -153,7 +154,7 @@ struct Held<'j> {
 /// up, the device's setup, run and finish, the checkpoints' writing).
 pub fn run_jobs_queued(
     jobs: &[Job],
-    engines: &[&dyn CompressionEngine],
+    engines: &[&dyn LoadingEngine],
     shape: QueueShape,
     on_done: &OnDone,
     on_batch: &OnBatch,
@@ -208,7 +209,7 @@ pub fn run_jobs_queued(
 
 /// One device's worker: segments until the queue is closed and nothing is held.
 fn work<'j>(
-    engine: &dyn CompressionEngine,
+    engine: &dyn LoadingEngine,
     capacity: usize,
     every: Duration,
     queue: &Queue<'j>,
@@ -288,7 +289,7 @@ fn work<'j>(
                 Err(_) => step0,
             };
             timing.material_particle_steps += reached.saturating_sub(step0) * material;
-            let done = |r: Result<Compression, RunError>| {
+            let done = |r: Result<LoadingPhase, RunError>| {
                 let r = r.map(|c| {
                     let mut rr = c.finish();
                     rr.summary.backend = label.clone();
@@ -299,7 +300,7 @@ fn work<'j>(
             };
             match r {
                 Ok(c) if !c.done && c.steps.compression <= step0 => {
-                    done(Err(RunError::Gpu(CudaError::NoProgress { step: c.steps.compression })))
+                    done(Err(RunError::Gpu(EngineFailure::new(CudaError::NoProgress { step: c.steps.compression }))))
                 }
                 Ok(c) if !c.done => match write_checkpoint(job, &c) {
                     Ok(()) => held.push(Held { job, comp: c, resumed, since, prep: p }),
@@ -317,7 +318,7 @@ fn work<'j>(
 }
 
 /// Material particles of a compression (the count of particle-steps excludes the walls).
-fn material_particles(c: &Compression) -> u64 {
+fn material_particles(c: &LoadingPhase) -> u64 {
     c.system.particles.group.iter().filter(|&&g| g == crate::particles::Group::Material).count() as u64
 }
 

@@ -17,7 +17,7 @@ use super::runner::{run_jobs_until, BatchTiming, FrameRequest, Job, StudyBackend
 use super::spec::{RunSpec, Shard, StudyError, StudySpec};
 use super::store::{FailedRun, RunRow, RunState, Session, Store, STOP_VALIDITY_LIMIT, STUDY_FILE};
 use crate::backend::{BackendChoice, BackendError};
-use crate::protocol::uniaxial::{RunError, RunResult};
+use crate::protocol::{RunError, RunResult};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -502,7 +502,7 @@ pub fn run(
 /// Where a pending run's checkpoint is: it goes on from there when run again.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CheckpointAt {
-    /// Compression steps done.
+    /// LoadingPhase steps done.
     pub compression_step: u64,
     /// Strain eps_yy of its last record (-).
     pub eps_yy: f64,

@@ -6,7 +6,8 @@
 
 use crate::deck::Deck;
 use crate::output::vtk::VtkSeries;
-use crate::protocol::uniaxial::{prepare, Compression, Quiet, RunError, RunOptions, RunResult};
+use crate::protocol::loading::engine::{CpuEngine, LoadingEngine};
+use crate::protocol::{LoadingPhase, Quiet, RunError, RunOptions, RunResult};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -54,7 +55,7 @@ pub fn checkpoint_every() -> Duration {
 /// unreadable checkpoint, or one of another deck, is set aside (renamed `.stale`) and the
 /// run starts again: a checkpoint only ever saves time, it never decides a result.
 /// Returns the compression and, when it came from the checkpoint, its compression step.
-pub fn start_or_resume(job: &Job) -> Result<(Compression, Option<u64>), RunError> {
+pub fn start_or_resume(job: &Job) -> Result<(LoadingPhase, Option<u64>), RunError> {
     if let Some(path) = job.checkpoint.as_deref().filter(|p| p.is_file()) {
         match crate::checkpoint::read(path) {
             Ok((deck, c)) if deck.hash() == job.deck.hash() => {
@@ -66,11 +67,11 @@ pub fn start_or_resume(job: &Job) -> Result<(Compression, Option<u64>), RunError
             }
         }
     }
-    Ok((crate::protocol::uniaxial::start(&job.deck, &RunOptions::default(), &mut Quiet)?, None))
+    Ok((crate::protocol::start(&job.deck, &RunOptions::default(), &mut Quiet)?, None))
 }
 
 /// Writes `c` as the job's checkpoint (when it has a path).
-pub(crate) fn write_checkpoint(job: &Job, c: &Compression) -> Result<(), RunError> {
+pub(crate) fn write_checkpoint(job: &Job, c: &LoadingPhase) -> Result<(), RunError> {
     let Some(p) = &job.checkpoint else { return Ok(()) };
     let err = |source| RunError::Checkpoint { path: p.display().to_string(), source };
     if let Some(dir) = p.parent() {
@@ -101,7 +102,7 @@ pub struct BatchTiming {
     pub setup_s: f64,
     /// The setup's parts (s; absent in sessions written before 2026-12-23).
     #[serde(default)]
-    pub setup_split: crate::protocol::engine::SetupSplit,
+    pub setup_split: crate::protocol::loading::engine::SetupSplit,
     /// Device run (s): from the first graph launch to the last sample's stop.
     pub run_s: f64,
     /// Download and assembly of the results (s).
@@ -117,51 +118,89 @@ pub struct BatchTiming {
 /// Called once per finished batch with its timing.
 pub type OnBatch<'a> = dyn Fn(BatchTiming) + Sync + 'a;
 
-/// Runs one job on the CPU (in the current rayon pool): [`crate::protocol::uniaxial::run`],
-/// plus the frames of `job.frames`.
+/// Runs one job on the CPU (in the current rayon pool) through the loading interface,
+/// as the device queue does on a device ([`LoadingEngine::advance`] of [`CpuEngine`], a
+/// segment per record): from its checkpoint or from the deck ([`start_or_resume`]), a
+/// checkpoint every [`checkpoint_every`] of wall time, the frames of `job.frames` (a job
+/// with frames has no checkpoint and starts from the deck).
 pub fn run_job_cpu(job: &Job) -> Result<RunResult, RunError> {
-    let opts = RunOptions::default();
-    let deck = &job.deck;
-    let Some(fr) = &job.frames else {
-        let (mut comp, resumed) = start_or_resume(job)?;
-        let every = checkpoint_every();
-        let mut last = Instant::now();
-        comp.run(&mut Quiet, &mut |c| {
-            if last.elapsed() >= every {
-                write_checkpoint(job, c)?;
-                last = Instant::now();
-            }
-            Ok(true)
-        })?;
-        let mut r = comp.finish();
-        r.summary.resumed_from_step = resumed;
-        return Ok(r);
+    let engine = CpuEngine;
+    let (mut comp, resumed) = match &job.frames {
+        None => start_or_resume(job)?,
+        Some(_) => (crate::protocol::start(&job.deck, &RunOptions::default(), &mut Quiet)?, None),
     };
-    let prep = prepare(deck, &opts, &mut Quiet)?;
-    let mut comp = Compression::start(prep, deck)?;
-    let werr = |source: std::io::Error| RunError::Checkpoint { path: fr.dir.display().to_string(), source };
-    let _ = std::fs::remove_dir_all(&fr.dir);
-    let mut series = VtkSeries::new();
-    let mut pending: Vec<f64> = fr.strains.clone();
-    pending.sort_by(f64::total_cmp);
-    let mut written_at = None;
-    let eps0 = comp.records.last().map(|r| r.eps_yy).unwrap_or(0.0);
-    if pending.first().is_some_and(|&e| e <= eps0) {
-        series.write_frame(&fr.dir, &comp.system).map_err(werr)?;
-        written_at = Some(comp.system.step);
-        pending.retain(|&e| e > eps0);
-    }
-    comp.run(&mut Quiet, &mut |c| {
-        let eps = c.records.last().map(|r| r.eps_yy).unwrap_or(0.0);
-        if pending.first().is_some_and(|&e| e <= eps) {
-            series.write_frame(&fr.dir, &c.system).map_err(werr)?;
-            written_at = Some(c.system.step);
-            pending.retain(|&e| e > eps);
+    let mut frames = match &job.frames {
+        Some(fr) => Some(Frames::start(fr, &comp)?),
+        None => None,
+    };
+    let every = checkpoint_every();
+    let mut last = Instant::now();
+    loop {
+        let mut seg = engine.advance(vec![comp], engine.natural_segment(), &mut Quiet)?;
+        comp = seg.results.pop().expect("one result per loading phase given")?;
+        if let Some(f) = frames.as_mut() {
+            f.after_record(&comp)?;
         }
-        Ok(true)
-    })?;
-    if !pending.is_empty() && written_at != Some(comp.system.step) {
-        series.write_frame(&fr.dir, &comp.system).map_err(werr)?;
+        if comp.done {
+            break;
+        }
+        if last.elapsed() >= every {
+            write_checkpoint(job, &comp)?;
+            last = Instant::now();
+        }
     }
-    Ok(comp.finish())
+    if let Some(f) = frames {
+        f.finish(&comp)?;
+    }
+    let mut r = comp.finish();
+    r.summary.resumed_from_step = resumed;
+    Ok(r)
+}
+
+/// The VTK frames of a [`FrameRequest`] as its run goes: one at the first record at or
+/// past each strain asked for, and one at the end for any strain not reached.
+struct Frames<'a> {
+    request: &'a FrameRequest,
+    series: VtkSeries,
+    pending: Vec<f64>,
+    written_at: Option<u64>,
+}
+
+impl<'a> Frames<'a> {
+    /// Empties the folder and writes the frames already due at the phase's first record.
+    fn start(request: &'a FrameRequest, c: &LoadingPhase) -> Result<Frames<'a>, RunError> {
+        let _ = std::fs::remove_dir_all(&request.dir);
+        let mut pending = request.strains.clone();
+        pending.sort_by(f64::total_cmp);
+        let mut f = Frames { request, series: VtkSeries::new(), pending, written_at: None };
+        f.after_record(c)?;
+        Ok(f)
+    }
+
+    fn write(&mut self, c: &LoadingPhase) -> Result<(), RunError> {
+        let dir = &self.request.dir;
+        self.series
+            .write_frame(dir, &c.system)
+            .map_err(|source| RunError::Checkpoint { path: dir.display().to_string(), source })?;
+        self.written_at = Some(c.system.step);
+        Ok(())
+    }
+
+    /// A frame when the last record reached the next strain asked for.
+    fn after_record(&mut self, c: &LoadingPhase) -> Result<(), RunError> {
+        let eps = c.records.last().map(|r| r.eps_yy).unwrap_or(0.0);
+        if self.pending.first().is_some_and(|&e| e <= eps) {
+            self.write(c)?;
+            self.pending.retain(|&e| e > eps);
+        }
+        Ok(())
+    }
+
+    /// The last frame, for strains the run did not reach (unless written at this step).
+    fn finish(mut self, c: &LoadingPhase) -> Result<(), RunError> {
+        if !self.pending.is_empty() && self.written_at != Some(c.system.step) {
+            self.write(c)?;
+        }
+        Ok(())
+    }
 }

@@ -155,7 +155,7 @@ fn run_jobs_cuda_until(
 ) -> Result<(), BackendError> {
     use super::device_queue::{run_jobs_queued, QueueShape, DEFAULT_GPU_CAPACITY, DEFAULT_GPU_CHUNK};
     use crate::backend::engine::CudaEngine;
-    use crate::protocol::engine::CompressionEngine;
+    use crate::protocol::loading::engine::LoadingEngine;
     if devices.is_empty() {
         return Err(BackendError::NoDeviceGiven);
     }
@@ -165,7 +165,7 @@ fn run_jobs_cuda_until(
         .filter(|&b| b > 0)
         .unwrap_or(DEFAULT_GPU_CAPACITY);
     let engines: Vec<CudaEngine> = devices.iter().map(|d| CudaEngine::on(d.clone())).collect();
-    let engines: Vec<&dyn CompressionEngine> = engines.iter().map(|e| e as &dyn CompressionEngine).collect();
+    let engines: Vec<&dyn LoadingEngine> = engines.iter().map(|e| e as &dyn LoadingEngine).collect();
     let shape = QueueShape { capacity, chunk: DEFAULT_GPU_CHUNK, every: checkpoint_every() };
     run_jobs_queued(jobs, &engines, shape, on_done, on_batch, stop);
     Ok(())

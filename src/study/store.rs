@@ -29,7 +29,7 @@ use super::spec::{RunSpec, Shard, StudyError, StudySpec};
 use crate::io_error::IoError;
 use crate::output::run_dir::run_files;
 use crate::output::{pretty_json, write_atomic};
-use crate::protocol::uniaxial::RunResult;
+use crate::protocol::RunResult;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -8,7 +8,7 @@
 //! walls of [`crate::boundary::WallLayout`] (touching wall particles of radius R_min), the
 //! geometric "drop and roll" [`crate::protocol::deposition::deposit`] (a mechanically stable packing with
 //! every contact at delta = 0 to rounding, so no settling is needed) and the top row put
-//! on the highest particle, as `protocol::uniaxial::compress` does. The positions and radii
+//! on the highest particle, as `protocol::compress` does. The positions and radii
 //! are written to the LIGGGHTS data file with the shortest round-trip decimal, so both codes
 //! start from the same doubles.
 //!

@@ -5,7 +5,7 @@
 //! * `[sample]` ([`build_sample`]): deposition ([`crate::protocol::deposition`]), settling
 //!   in bdem's dynamics, the top row seated on the sample;
 //! * `[bonded_sample]` ([`bonded_state`]): the paper preset's preparation
-//!   ([`crate::protocol::uniaxial::prepare`]: deposition, settling, bonding, relaxation,
+//!   ([`crate::protocol::prepare`]: deposition, settling, bonding, relaxation,
 //!   seating) with the case's values, and the state of its compression at the start
 //!   ([`BondedState`]), cached per preparation deck within a process.
 //!
@@ -22,7 +22,7 @@ use crate::neighbor::NeighborList;
 use crate::particles::{Group, Motion, ParticleSpec, Particles};
 use crate::protocol::deposition::{deposit, DepositionBox, DepositionError, Disc};
 use crate::protocol::generate::{draw_radii, sample_rng};
-use crate::protocol::uniaxial::{prepare as prepare_deck, Compression, Quiet, RunOptions};
+use crate::protocol::{prepare as prepare_deck, LoadingPhase, Quiet, RunOptions};
 use crate::system::{EngineError, SimParams, System};
 use crate::timestep::{TimeStepBound, DEFAULT_FRACTION_OF_BOUND};
 use std::collections::HashMap;
@@ -244,7 +244,7 @@ impl BondedState {
     /// The state of a compression that has just started: the active particles of its
     /// system (renumbered in order), the intact bonds, the sample at rest and the top row
     /// moving; the tangential springs are not carried (both codes start them at 0).
-    pub fn from_compression(c: &Compression, deck: &Deck) -> BondedState {
+    pub fn from_compression(c: &LoadingPhase, deck: &Deck) -> BondedState {
         BondedState::from_system(&c.system, deck)
     }
 
@@ -414,7 +414,7 @@ fn build_bonded(def: &BondedSampleDef, case: &Case) -> Result<Arc<BondedState>, 
     }
     let prep =
         prepare_deck(&deck, &RunOptions::default(), &mut Quiet).map_err(|e| SetupError::Preparation(e.to_string()))?;
-    let c = Compression::start(prep, &deck).map_err(|e| SetupError::Preparation(e.to_string()))?;
+    let c = LoadingPhase::start(prep, &deck).map_err(|e| SetupError::Preparation(e.to_string()))?;
     let st = Arc::new(BondedState::from_compression(&c, &deck));
     cache.lock().expect("cache").insert(key, st.clone());
     Ok(st)

@@ -6,7 +6,7 @@
 //! ([`compare_bonded`]); the script and its parser are YADE's side.
 //!
 //! The state ([`BondedState`], built by [`setup::bonded_state`]) is taken from bdem's
-//! [`crate::protocol::uniaxial::Compression::start`] system; both
+//! [`crate::protocol::LoadingPhase::start`] system; both
 //! codes then start from it (bdem: a fresh
 //! [`System`] with the bond list and the tangential springs xi set,
 //! [`BondedState::to_system`]; YADE: the bonding evaluation of `yade.rs` with the bond list,

@@ -8,8 +8,8 @@ use crate::tol::rel_to_larger;
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
 use bdem::math::{Real, Vec2};
-use bdem::protocol::engine::{CompressionEngine, CpuEngine};
-use bdem::protocol::uniaxial::{prepare, Compression, Quiet, Record, RunError, RunOptions, RunResult};
+use bdem::protocol::loading::engine::{CpuEngine, LoadingEngine};
+use bdem::protocol::{prepare, LoadingPhase, Quiet, Record, RunError, RunOptions, RunResult};
 use bdem::run::{compress_to_folder, RunPlan};
 use bdem::watchdog::Instability;
 
@@ -25,13 +25,13 @@ pub fn rebuild_heavy_deck() -> Deck {
     deck(&["neighbor.skin_over_r_min=0.05", "loading.wall_speed_m_per_s=2"])
 }
 
-pub fn started(d: &Deck) -> Compression {
+pub fn started(d: &Deck) -> LoadingPhase {
     let prep = prepare(d, &RunOptions::default(), &mut Quiet).unwrap();
-    Compression::start(prep, d).unwrap()
+    LoadingPhase::start(prep, d).unwrap()
 }
 
 /// Runs `c` on the CPU until it has `records` records (or its stop).
-pub fn cpu_records(mut c: Compression, records: usize) -> Compression {
+pub fn cpu_records(mut c: LoadingPhase, records: usize) -> LoadingPhase {
     c.run(&mut Quiet, &mut |c| Ok(c.records.len() < records)).unwrap();
     c
 }
@@ -41,7 +41,7 @@ pub fn bits(v: &[Vec2]) -> Vec<(u64, u64)> {
 }
 
 /// Asserts two compressions carry the same state bit for bit.
-pub fn assert_same_state(a: &Compression, b: &Compression, what: &str) {
+pub fn assert_same_state(a: &LoadingPhase, b: &LoadingPhase, what: &str) {
     let (pa, pb) = (&a.system.particles, &b.system.particles);
     for (name, x, y) in [
         ("positions", &pa.pos, &pb.pos),
@@ -70,7 +70,7 @@ pub fn assert_same_state(a: &Compression, b: &Compression, what: &str) {
 
 /// Asserts two record lists agree: strains, counts, steps, times exactly, stresses and
 /// kinetic energies to `tol` relative (0: exactly).
-pub fn assert_same_records(a: &Compression, b: &Compression, tol: Real, what: &str) {
+pub fn assert_same_records(a: &LoadingPhase, b: &LoadingPhase, tol: Real, what: &str) {
     assert_same_record_series(&a.records, &b.records, tol, what);
 }
 
@@ -132,9 +132,9 @@ pub fn batch_decks() -> [Deck; 3] {
 /// started compression, and the CPU run's verdict and last good state.
 pub struct ValidityLimitCase {
     pub deck: Deck,
-    pub start: Compression,
+    pub start: LoadingPhase,
     pub cpu_what: Instability,
-    pub cpu_good: Box<Compression>,
+    pub cpu_good: Box<LoadingPhase>,
 }
 
 pub fn validity_limit_case() -> ValidityLimitCase {
@@ -156,9 +156,9 @@ pub fn validity_limit_case() -> ValidityLimitCase {
 /// study's mu = 0.1 slice lost 29 of 100 device runs to such particles before the window
 /// (docs/device/2026-12-24d/).
 pub struct ThrownParticleCase {
-    pub start: Compression,
+    pub start: LoadingPhase,
     pub steps: u64,
-    pub cpu: Compression,
+    pub cpu: LoadingPhase,
 }
 
 pub fn thrown_particle_case() -> ThrownParticleCase {
@@ -198,7 +198,7 @@ pub fn thrown_particle_case() -> ThrownParticleCase {
 
 /// The verdict and the last good state of a run (`who`) that must have stopped at the
 /// contact law's validity limit; panics otherwise.
-pub fn stopped_at_validity_limit<T>(r: Result<T, RunError>, who: &str) -> (Instability, Box<Compression>) {
+pub fn stopped_at_validity_limit<T>(r: Result<T, RunError>, who: &str) -> (Instability, Box<LoadingPhase>) {
     match r {
         Err(RunError::Unstable { what, last_good: Some(g) }) => {
             assert!(what.validity_limit, "{who}: {what}");
@@ -215,12 +215,12 @@ pub fn stopped_at_validity_limit<T>(r: Result<T, RunError>, who: &str) -> (Insta
 /// byte for byte (the trajectory is the CPU's bit for bit); a run resumed on `engine` from
 /// a checkpoint the CPU wrote gives the same breaks and, after the resume, the same rows.
 /// Returns the result of the run in one segment.
-pub fn check_run_folder_in_segments(engine: &dyn CompressionEngine) -> RunResult {
+pub fn check_run_folder_in_segments(engine: &dyn LoadingEngine) -> RunResult {
     let d = deck(&["loading.eps_max=0.02"]);
     let c0 = started(&d);
     let i = c0.interval;
     let t = tempfile::tempdir().unwrap();
-    let run = |name: &str, c: Compression, ck: u64, vtk: u64, resumed: bool, engine: &dyn CompressionEngine| {
+    let run = |name: &str, c: LoadingPhase, ck: u64, vtk: u64, resumed: bool, engine: &dyn LoadingEngine| {
         let plan = RunPlan { out: Some(t.path().join(name)), checkpoint_every: ck, vtk_every: vtk, resumed };
         compress_to_folder(&d, c, &plan, engine, &mut Quiet).unwrap()
     };

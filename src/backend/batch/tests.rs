@@ -3,20 +3,20 @@
 use super::*;
 use crate::deck::presets::preset;
 use crate::deck::Deck;
-use crate::protocol::uniaxial::{prepare, Compression, Quiet, RunOptions};
+use crate::protocol::{prepare, LoadingPhase, Quiet, RunOptions};
 
-fn small() -> (Deck, Compression) {
+fn small() -> (Deck, LoadingPhase) {
     let deck = Deck::from_toml_with_overrides(
         preset("small").unwrap(),
         &["sample.n_particles=60".into(), "packing.settle_max_steps=200".into()],
     )
     .unwrap();
     let prep = prepare(&deck, &RunOptions::default(), &mut Quiet).unwrap();
-    let c = Compression::start(prep, &deck).unwrap();
+    let c = LoadingPhase::start(prep, &deck).unwrap();
     (deck, c)
 }
 
-fn setup(c: &Compression) -> SampleSetup {
+fn setup(c: &LoadingPhase) -> SampleSetup {
     SampleSetup {
         eps_max: 0.1,
         stop_fraction: 0.6,

@@ -1,10 +1,12 @@
-//! One interface for the compression phase on any backend: a [`CompressionEngine`]
-//! advances compressions ([`Compression`], protocol step 5) by a segment, and hands each
+//! One interface for the compression phase on any backend: a [`LoadingEngine`]
+//! advances compressions ([`LoadingPhase`], protocol step 5) by a segment, and hands each
 //! back paused at a record, finished, or failed. The CPU engine ([`CpuEngine`]) is
-//! [`Compression::run_records`]; the CUDA engine (`backend::engine::CudaEngine`) runs a
+//! [`LoadingPhase::run_records`]; the CUDA engine (`backend::engine::CudaEngine`) runs a
 //! batch of compressions on one device. The callers never ask which one they hold: the
-//! run folder's loop (`run::drive`), the study's device queue and the Python package all
-//! go through this trait, and a third backend is one new implementation.
+//! run folder's loop (`run::compress_to_folder`, which `bdem run` and the Python package
+//! call through `run::run_to_folder`), the study's CPU runner (`study::job::run_job_cpu`)
+//! and its device queue all go through this trait, and a third backend is one new
+//! implementation.
 //!
 //! What every engine guarantees, and what the tests check (tests/gpu_step_parity.rs,
 //! tests/gpu_emulation.rs, tests/run_segments.rs): a compression advanced in any number of
@@ -12,15 +14,17 @@
 //! its end in one call; the pause falls at a record, so the compression can be
 //! checkpointed there ([`crate::checkpoint`]) and taken on by any engine.
 
-use super::uniaxial::{Compression, Observer, RunError};
-use crate::backend::error::CudaError;
+use super::super::error::EngineFailure;
+use super::state::LoadingPhase;
+use crate::protocol::error::RunError;
+use crate::protocol::observer::Observer;
 use serde::{Deserialize, Serialize};
 
-/// Where [`CompressionEngine::advance`] pauses a compression.
+/// Where [`LoadingEngine::advance`] pauses a compression.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Until {
     /// Not before its end (eps_max or the early stop of
-    /// [`Compression::should_stop`]).
+    /// [`LoadingPhase::should_stop`]).
     End,
     /// At its first record at least this many compression steps (>= 1) after where the
     /// segment started, or at its end if that comes first.
@@ -93,12 +97,12 @@ pub struct SegmentTiming {
     pub device_bytes: usize,
 }
 
-/// What [`CompressionEngine::advance`] hands back.
+/// What [`LoadingEngine::advance`] hands back.
 pub struct Segment {
     /// One result per compression given, in order: the compression paused at a record
     /// (`done` unset) or finished (`done` set), or why it failed
     /// ([`RunError::Unstable`] with its last good state, a device reserve exceeded, ...).
-    pub results: Vec<Result<Compression, RunError>>,
+    pub results: Vec<Result<LoadingPhase, RunError>>,
     /// Where the time went.
     pub timing: SegmentTiming,
 }
@@ -108,7 +112,7 @@ pub struct Segment {
 pub enum SegmentError {
     /// The CUDA backend: no usable device, a kernel that does not load, a failed launch.
     #[error("GPU backend: {0}")]
-    Gpu(CudaError),
+    Gpu(EngineFailure),
 }
 
 impl From<SegmentError> for RunError {
@@ -120,7 +124,7 @@ impl From<SegmentError> for RunError {
 }
 
 /// An engine for the compression phase; see the module docs.
-pub trait CompressionEngine: Sync {
+pub trait LoadingEngine: Sync {
     /// The name recorded as `summary.backend` and in a study's `results.csv`: `"cpu"`,
     /// `"cuda (NVIDIA H100 80GB HBM3, device 0)"`.
     fn name(&self) -> String;
@@ -143,7 +147,7 @@ pub trait CompressionEngine: Sync {
     /// reports the phase once, however many segments it takes. `Err` when the engine
     /// could not run at all (no device, a kernel that does not load): then no
     /// compression was advanced.
-    fn advance(&self, comps: Vec<Compression>, until: Until, obs: &mut dyn Observer) -> Result<Segment, SegmentError>;
+    fn advance(&self, comps: Vec<LoadingPhase>, until: Until, obs: &mut dyn Observer) -> Result<Segment, SegmentError>;
 }
 
 /// The CPU engine: each compression advanced in turn, in the caller's rayon pool (the
@@ -152,7 +156,7 @@ pub trait CompressionEngine: Sync {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CpuEngine;
 
-impl CompressionEngine for CpuEngine {
+impl LoadingEngine for CpuEngine {
     fn name(&self) -> String {
         "cpu".to_string()
     }
@@ -165,7 +169,7 @@ impl CompressionEngine for CpuEngine {
         true
     }
 
-    fn advance(&self, comps: Vec<Compression>, until: Until, obs: &mut dyn Observer) -> Result<Segment, SegmentError> {
+    fn advance(&self, comps: Vec<LoadingPhase>, until: Until, obs: &mut dyn Observer) -> Result<Segment, SegmentError> {
         let t0 = std::time::Instant::now();
         let results = comps
             .into_iter()

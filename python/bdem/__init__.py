@@ -120,15 +120,29 @@ class Run:
             ``j``, ``mode`` (``tension`` or ``shear``), ``x_m``, ``y_m``.
         summary: ``summary.json`` as a dict (``sigma_c_pa``, ``youngs_modulus_pa``,
             ``eps_at_peak``, the time step and its bound, counts, the resolved deck, ...).
+        diametral: the diametral test's results, ``summary["diametral"]`` (``peak_force_n``
+            (N, per the 2D slice's thickness), ``line_load_n_per_mm``,
+            ``tensile_strength_pa`` = 2F/(pi D t), ``displacement_at_peak_m``, breaks by mode,
+            ``first_breaks`` with their distance from the loaded diameter); None for the
+            uniaxial test.
+        force_displacement: the diametral test's ``force_displacement.csv`` as numpy arrays
+            (``displacement_m``, ``force_top_n``, ``force_bottom_n``, ``line_load_n_per_mm``,
+            ``tensile_stress_pa``, ``broken_tension``, ``broken_shear``, ``step``,
+            ``time_s``); None for the uniaxial test.
         out: the run folder when one was written, else None.
-        texts: the three files' exact text, as ``bdem run`` writes them.
+        texts: the run folder's data files' exact text (``stress_strain.csv``,
+            ``breaks.csv``, ``deck.toml``, ``summary.json``, and the diametral test's
+            ``force_displacement.csv``), as ``bdem run`` writes them.
     """
 
-    def __init__(self, curve_csv: str, breaks_csv: str, summary_json: str, out: Optional[Path]):
-        self.texts = {"stress_strain.csv": curve_csv, "breaks.csv": breaks_csv, "summary.json": summary_json}
-        self.curve = read_table(curve_csv)
-        self.breaks = read_table(breaks_csv)
-        self.summary = json.loads(summary_json)
+    def __init__(self, files: Dict[str, str], out: Optional[Path]):
+        self.texts = dict(files)
+        self.curve = read_table(files["stress_strain.csv"])
+        self.breaks = read_table(files["breaks.csv"])
+        self.summary = json.loads(files["summary.json"])
+        self.diametral = self.summary.get("diametral")
+        fd = files.get("force_displacement.csv")
+        self.force_displacement = read_table(fd) if fd is not None else None
         self.out = out
 
     def curve_frame(self):
@@ -139,6 +153,14 @@ class Run:
 
     def __repr__(self) -> str:
         s = self.summary
+        d = self.diametral
+        if d is not None:
+            return (
+                f"<bdem.Run diametral: F_peak = {d['peak_force_n']:.4e} N ({d['line_load_n_per_mm']:.4f} N/mm), "
+                f"sigma_t = {d['tensile_strength_pa'] / 1e6:.4f} MPa, "
+                f"{len(self.curve.get('eps_yy', []))} records, {len(self.breaks.get('step', []))} breaks"
+                + (f", in {self.out}>" if self.out else ">")
+            )
         return (
             f"<bdem.Run sigma_c = {s['sigma_c_pa'] / 1e6:.4f} MPa at eps = {s['eps_at_peak']:.4f}, "
             f"{len(self.curve.get('eps_yy', []))} records, {len(self.breaks.get('step', []))} breaks"
@@ -224,11 +246,11 @@ def run(
     out_path = Path(out) if out is not None else None
     report = _Progress() if progress else None
     try:
-        curve, breaks, summary = _run(deck, out_path, backend, threads, report, allow_unstable_dt)
+        files = dict(_run(deck, out_path, backend, threads, report, allow_unstable_dt))
     finally:
         if report is not None:
             report.close()
-    return Run(curve, breaks, summary, out_path)
+    return Run(files, out_path)
 
 
 def study_results(out: Union[str, os.PathLike], frame: bool = False):

@@ -18,7 +18,7 @@
 use bdem::backend::{self, BackendChoice};
 use bdem::deck::presets::{preset, PRESETS};
 use bdem::deck::Deck;
-use bdem::output::csv::{breaks_csv, stress_strain_csv};
+use bdem::output::run_dir::run_files;
 use bdem::protocol::{self, Observer, RunError, RunOptions, RunResult};
 use bdem::run::{run_to_folder, RunFailure, RunPlan};
 use pyo3::create_exception;
@@ -343,7 +343,7 @@ fn run(
     threads: Option<usize>,
     progress: Option<PyObject>,
     allow_unstable_dt: bool,
-) -> PyResult<(String, String, String)> {
+) -> PyResult<Vec<(String, String)>> {
     let choice = choice(backend)?;
     if threads == Some(0) {
         return Err(PyValueError::new_err("threads = 0: allowed an integer >= 1, or None for all cores"));
@@ -370,11 +370,11 @@ fn run(
         None => outcome,
     };
     match outcome {
-        Outcome::Done(r) => {
-            let mut json = serde_json::to_string_pretty(&r.summary).expect("summary serialises");
-            json.push('\n');
-            Ok((stress_strain_csv(&r.records), breaks_csv(&r.breaks), json))
-        }
+        // The run folder's files as `bdem run` writes them (`output::run_dir::run_files`).
+        Outcome::Done(r) => Ok(run_files(&r)
+            .into_iter()
+            .map(|(name, bytes)| (name, String::from_utf8(bytes).expect("bdem's run files are UTF-8")))
+            .collect()),
         Outcome::Interrupted(e) => Err(e),
         Outcome::Unstable(m) => Err(InstabilityError::new_err(m)),
         Outcome::Backend(m) => Err(BackendError::new_err(m)),

@@ -7,6 +7,7 @@
 //! so a deck only needs the keys it changes. [`Deck::validate`] refuses bad values before
 //! any work, naming the key, the value and the allowed range.
 
+pub mod args;
 pub mod error;
 pub mod presets;
 pub mod validate;

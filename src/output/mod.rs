@@ -5,6 +5,7 @@
 pub mod csv;
 pub mod diametral;
 pub mod plot;
+pub mod progress;
 pub mod render;
 pub mod run_dir;
 pub mod vtk;

@@ -17,6 +17,7 @@
 
 pub mod bdem;
 pub mod case;
+pub mod cli;
 pub mod compare;
 pub mod driver;
 pub mod engine;

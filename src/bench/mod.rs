@@ -6,6 +6,8 @@
 //! the time spent in neighbour rebuilds, and memory (the engine's arrays per particle and
 //! the process's peak resident set).
 
+pub mod cli;
+
 use crate::deck::Deck;
 use crate::particles::Group;
 use crate::protocol::{Observer, RunError, RunOptions};

@@ -1,0 +1,50 @@
+//! The deck options of the command line ([`DeckArgs`]) and the deck they name
+//! ([`load_deck`]), for every subcommand that runs a deck.
+
+use super::presets::{preset, PRESETS};
+use super::Deck;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args)]
+/// The deck options every subcommand that runs a deck takes (`--deck`, `--preset`,
+/// `--set`, `--seed`).
+pub struct DeckArgs {
+    /// Deck file (TOML, version = 1). Without it the `--preset` is used.
+    #[arg(long, value_name = "FILE")]
+    pub deck: Option<PathBuf>,
+    /// Embedded preset to start from when no --deck is given.
+    #[arg(long, default_value = "paper")]
+    pub preset: String,
+    /// Override a key: --set contact.mu=0.3 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Seed of radii and positions (overrides sample.seed).
+    #[arg(value_parser = crate::args::integer::<u64>, long)]
+    pub seed: Option<u64>,
+}
+
+/// The deck of `a`: the file or the preset, the `--set` overrides and `--seed`; refused
+/// with the file's or preset's name and the key at fault.
+pub fn load_deck(a: &DeckArgs) -> Result<Deck> {
+    let (text, origin) = match &a.deck {
+        Some(p) => (
+            std::fs::read_to_string(p).with_context(|| format!("cannot read deck {}", p.display()))?,
+            p.display().to_string(),
+        ),
+        None => match preset(&a.preset) {
+            Some(t) => (t.to_string(), format!("preset:{}", a.preset)),
+            None => bail!(
+                "unknown preset `{}`; known: {}",
+                a.preset,
+                PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+            ),
+        },
+    };
+    let mut set = a.set.clone();
+    if let Some(s) = a.seed {
+        set.push(format!("sample.seed={s}"));
+    }
+    Deck::from_toml_with_overrides(&text, &set).with_context(|| format!("deck {origin} refused"))
+}

@@ -63,7 +63,7 @@ pub struct GpuOptions {
     /// its record interval, at least one interval; `protocol::loading::engine::Until::Steps`), so
     /// that the compression handed back can go on from there exactly as if it had not
     /// stopped: on the device again or on the CPU, after a checkpoint (`study::device_queue`,
-    /// `run::drive`). `None`: no pause.
+    /// `run::compress_to_folder`). `None`: no pause.
     pub pause_after: Option<u64>,
     /// CUDA device ordinal (default 0); a study on several GPUs runs one batch per device
     /// at a time.

@@ -163,16 +163,30 @@ impl TargetCurve {
     }
 
     /// The strain and stress columns of the file (in the file's units): a header line,
-    /// then rows of numbers; `#` lines and blank lines are skipped.
+    /// then rows of numbers, read by the csv crate (fields trimmed, quoted fields and
+    /// headers as CSV quotes them, rows of any length); `#` lines and blank lines are
+    /// skipped.
     fn columns(&self, text: &str) -> Result<(Vec<f64>, Vec<f64>), CalibError> {
         let file = self.file.display().to_string();
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+        let mut reader = ::csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(::csv::Trim::All)
+            .comment(Some(b'#'))
+            .from_reader(text.as_bytes());
+        let mut records = Vec::new();
+        for r in reader.records() {
+            let r = r.map_err(|e| bad("file", &file, format!("a CSV file of strain and stress ({e})")))?;
+            // A line of blanks, or a comment after blanks (the reader skips `#` in column 1 only).
+            if r.iter().all(str::is_empty) || r.get(0).is_some_and(|c| c.starts_with('#')) {
+                continue;
+            }
+            let line = r.position().map_or(0, |p| p.line());
+            records.push((line, r));
+        }
+        let mut lines = records.into_iter();
         let (_, header) = lines.next().ok_or_else(|| bad("file", &file, "a CSV file with a header line and rows"))?;
-        let names: Vec<&str> = header.split(',').map(|h| h.trim().trim_matches('"')).collect();
+        let names: Vec<&str> = header.iter().collect();
         let pick = |name: &Option<String>, key: &str, default: usize| -> Result<usize, CalibError> {
             match name {
                 None if names.len() > default => Ok(default),
@@ -185,10 +199,9 @@ impl TargetCurve {
         };
         let (ie, is) = (pick(&self.strain_column, "strain_column", 0)?, pick(&self.stress_column, "stress_column", 1)?);
         let (mut eps, mut sigma) = (Vec::new(), Vec::new());
-        for (n, line) in lines {
-            let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        for (n, cells) in lines {
             let num = |i: usize| -> Result<f64, CalibError> {
-                let c = cells.get(i).copied().unwrap_or("");
+                let c = cells.get(i).unwrap_or("");
                 c.parse::<f64>()
                     .ok()
                     .filter(|x| x.is_finite())
@@ -252,6 +265,38 @@ mod tests {
             assert!((g.0 - w.0).abs() < 1e-15 && (g.1 - w.1).abs() < 1e-12, "{got:?}");
         }
         assert!(t.iter().all(|t| t.quantity == Quantity::StressAtStrainPa && t.unit == "MPa" && t.tolerance == 0.1));
+    }
+
+    /// A header whose names CSV quotes (as spreadsheets write them) names the columns
+    /// without its quotes: `strain_column = "eps_yy"` finds `"eps_yy"`, and the points are
+    /// those of the same curve unquoted.
+    #[test]
+    fn a_quoted_header_names_its_columns() {
+        let d = tempfile::tempdir().unwrap();
+        let plain = curve(d.path(), "eps_yy,sigma_pa\n0,0\n1,50\n2,100\n").targets(0.1).unwrap();
+        let mut c = curve(d.path(), "\"eps_yy\",\"sigma_pa\"\n0,0\n1,50\n2,100\n");
+        c.strain_column = Some("eps_yy".into());
+        c.stress_column = Some("sigma_pa".into());
+        assert_eq!(c.targets(0.1).unwrap(), plain);
+    }
+
+    /// A quoted field may hold the separator: the column `"stress, MPa"` is one column
+    /// (a split on ',' by hand made it two), and quoted numbers read as numbers; a bad row
+    /// after a comment line and a blank line is named by its line in the file.
+    #[test]
+    fn a_quoted_field_may_hold_a_comma() {
+        let d = tempfile::tempdir().unwrap();
+        let mut c = curve(d.path(), "strain,\"stress, MPa\",note\n0,0,\"seated, then\"\n\"1\",\"50\",x\n2,100,\n");
+        c.stress_column = Some("stress, MPa".into());
+        let t = c.targets(0.1).unwrap();
+        assert_eq!(t.last().map(|t| (t.strain.unwrap(), t.value)), Some((0.02, 100.0)));
+        assert_eq!(
+            c.columns(&std::fs::read_to_string(&c.file).unwrap()).unwrap(),
+            (vec![0.0, 1.0, 2.0], vec![0.0, 50.0, 100.0])
+        );
+        let c = curve(d.path(), "strain,stress\n  # seating\n\n0,0\n1,x\n");
+        let e = c.targets(0.1).unwrap_err().to_string();
+        assert!(e.contains("rows of numbers: line 5, column 2, is `x`"), "{e}");
     }
 
     /// Bad curves are refused with the key, the value and what is allowed.

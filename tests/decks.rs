@@ -97,7 +97,7 @@ fn bad_deck_errors_speak_of_keys_and_values_not_rust_types() {
         }
     }
     for (spec, says) in [
-        ("sample.n_particles=-1", "expected a non-negative integer"),
+        ("sample.n_particles=-1", "expected an integer from 1 to 50,000,000"),
         ("sample.seed=1.5", "expected a non-negative integer"),
         ("contact.mu=lots", "expected a number"),
         ("loading.confinement=3", "one of the names this key allows"),
@@ -122,4 +122,21 @@ fn overrides_set_keys_and_refuse_unknown_ones() {
     assert!(e.contains("--set contact.mu: expected key=value"), "{e}");
     let e = Deck::from_toml_with_overrides(base, &["version.x=1".into()]).unwrap_err().to_string();
     assert!(e.contains("`version` is not a section"), "{e}");
+}
+
+/// A count out of its range is refused in the same words whatever the fault: -5 (read as
+/// no `usize`), 0 and 50,000,001 (out of range), 1.5 and "many" (not integers) all say
+/// "an integer from 1 to 50,000,000", so a user who fixes the sign is not refused again
+/// for the value the first message allowed.
+#[test]
+fn particle_count_refusals_say_one_range() {
+    for v in ["-5", "0", "50000001", "1.5", "\"many\""] {
+        let e = Deck::from_toml(&format!("version = 1\n[sample]\nn_particles = {v}\n")).unwrap_err().to_string();
+        assert!(e.starts_with("deck key `sample.n_particles`"), "{v}: {e}");
+        assert!(e.ends_with("an integer from 1 to 50,000,000"), "{v}: {e}");
+        assert!(!e.contains("non-negative"), "{v}: {e}");
+    }
+    let e = Deck::from_toml_with_overrides("version = 1\n", &["sample.n_particles=-1".into()]).unwrap_err();
+    assert!(e.to_string().ends_with("expected an integer from 1 to 50,000,000"), "{e}");
+    assert!(Deck::from_toml("version = 1\n[sample]\nn_particles = 50000000\nbox_height_m = 1e3\n").is_ok());
 }

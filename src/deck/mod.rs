@@ -639,10 +639,15 @@ fn schema_error(path: &str, message: &str) -> DeckError {
         m => in_deck_words(m),
     };
     if top {
-        DeckError::TopLevel { message }
-    } else {
-        DeckError::Schema { key: path.to_string(), message }
+        return DeckError::TopLevel { message };
     }
+    // An integer key with a range says the range, as its range check does, not only
+    // "a non-negative integer" (which would let -5 be refused for its sign, then 0).
+    let message = match (message.strip_suffix("expected a non-negative integer"), validate::integer_allowed(path)) {
+        (Some(head), Some(allowed)) => format!("{head}expected {allowed}"),
+        _ => message,
+    };
+    DeckError::Schema { key: path.to_string(), message }
 }
 
 /// serde's words for types and fields, in the words of a deck: `expected u64` becomes

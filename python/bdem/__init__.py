@@ -70,6 +70,25 @@ __all__ = [
 ]
 
 
+def __dir__() -> List[str]:
+    """The package's names for ``dir(bdem)`` and completion: the public API (``__all__``)
+    and the module's own dunders, not the modules and typing names it imports for its
+    own use (``np``, ``os``, ``Dict``, ...; PEP 562)."""
+    return sorted(set(__all__) | {k for k in globals() if k.startswith("__") and k.endswith("__")})
+
+
+def _pandas():
+    """pandas, for the ``frame`` forms; an ``ImportError`` that says how to install it
+    when it is missing (it is an optional dependency: ``pip install pandas``)."""
+    try:
+        import pandas
+    except ImportError as e:
+        raise ImportError(
+            "this needs pandas, an optional dependency of bdem: pip install pandas (or pip install 'bdem[pandas]')"
+        ) from e
+    return pandas
+
+
 def presets() -> Dict[str, str]:
     """The embedded presets, name -> description (``paper``: the paper's 4000 particles;
     ``small``: 300 particles for laptops and tests)."""
@@ -146,10 +165,9 @@ class Run:
         self.out = out
 
     def curve_frame(self):
-        """The curve as a pandas DataFrame (needs pandas)."""
-        import pandas as pd
-
-        return pd.DataFrame(self.curve)
+        """The curve as a pandas DataFrame (needs pandas: ``pip install pandas``; an
+        ``ImportError`` saying so without it)."""
+        return _pandas().DataFrame(self.curve)
 
     def __repr__(self) -> str:
         s = self.summary
@@ -264,9 +282,7 @@ def study_results(out: Union[str, os.PathLike], frame: bool = False):
     path = Path(out) / "results.csv"
     table = read_table(path.read_text())
     if frame:
-        import pandas as pd
-
-        return pd.DataFrame(table)
+        return _pandas().DataFrame(table)
     return table
 
 
@@ -411,7 +427,8 @@ def study(
         StudyError: a study, option or folder refused (naming the key or option, the
             value and what is allowed), e.g. a study name that is neither embedded nor a
             file, or ``out`` holding another study; the message is the one ``bdem study
-            run`` prints.
+            run`` prints, with the options named as this function's arguments
+            (``subset={"mu": 0.7}`` where the command line says ``--subset mu``).
         BackendError: ``backend="cuda"`` (or ``gpus``) without a usable device.
         RunFailed: finished runs that could not be stored, or tables not built.
         KeyboardInterrupt: Ctrl-C: no run is started after it, the runs under way finish
@@ -535,7 +552,5 @@ def validate(
         Path(report) if report is not None else None,
     )
     if frame:
-        import pandas as pd
-
-        return pd.DataFrame(rows, columns=["case", "quantity", "bdem", "peer", "error", "criterion", "limit", "pass"])
+        return _pandas().DataFrame(rows, columns=["case", "quantity", "bdem", "peer", "error", "criterion", "limit", "pass"])
     return rows

@@ -13,13 +13,15 @@
 //!
 //! The Python side (bdem/__init__.py) turns the texts returned here into numpy arrays and
 //! dicts; the CSV and JSON writers stay the engine's own (src/output/csv.rs), so there is
-//! one writer of each file.
+//! one writer of each file. The library's messages name the command line's options; the
+//! exceptions raised here name the Python arguments instead (`words.rs`). The exception
+//! classes belong to the module `bdem` (`bdem.DeckError`, ...), where users import them.
 
 use bdem::backend::{self, BackendChoice};
 use bdem::deck::presets::{preset, PRESETS};
 use bdem::deck::Deck;
 use bdem::output::run_dir::run_files;
-use bdem::protocol::{self, Observer, RunError, RunOptions, RunResult};
+use bdem::protocol::{Observer, RunError, RunOptions, RunResult};
 use bdem::run::{run_to_folder, RunFailure, RunPlan};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -31,29 +33,32 @@ use std::time::{Duration, Instant};
 
 mod study;
 mod validate;
+mod words;
+
+use words::python_words;
 
 create_exception!(
-    _bdem,
+    bdem,
     DeckError,
     PyValueError,
     "A deck was refused: the message names the key, the value and what is allowed."
 );
 create_exception!(
-    _bdem,
+    bdem,
     InstabilityError,
     PyRuntimeError,
     "The watchdog stopped a run: the message says what was detected and its likely cause."
 );
 create_exception!(
-    _bdem,
+    bdem,
     BackendError,
     PyRuntimeError,
     "The backend asked for cannot run (no CUDA device, an option it lacks)."
 );
-create_exception!(_bdem, RunFailed, PyRuntimeError, "A run failed for another reason (packing, a file not written).");
+create_exception!(bdem, RunFailed, PyRuntimeError, "A run failed for another reason (packing, a file not written).");
 
 fn deck_error(e: impl std::fmt::Display) -> PyErr {
-    DeckError::new_err(e.to_string())
+    DeckError::new_err(python_words(&e.to_string()))
 }
 
 /// A deck: the TOML text it came from, the overrides applied in order, and the resolved,
@@ -157,8 +162,16 @@ impl PyDeck {
         let spec = format!("{key}={}", override_value(value)?);
         let mut overrides = slf.overrides.clone();
         overrides.push(spec);
-        let deck = Deck::from_toml_with_overrides(&slf.text, &overrides)
-            .map_err(|e| deck_error(format!("deck {} refused: {e}", slf.origin)))?;
+        let deck = Deck::from_toml_with_overrides(&slf.text, &overrides).map_err(|e| match e {
+            // A malformed override in the call's words (`--set` is the command line's).
+            bdem::deck::DeckError::Override { message, .. } => {
+                match (PyString::new(value.py(), key).repr(), value.repr()) {
+                    (Ok(k), Ok(v)) => deck_error(format!("deck {} refused: set({k}, {v}): {message}", slf.origin)),
+                    (Err(e), _) | (_, Err(e)) => e,
+                }
+            }
+            e => deck_error(format!("deck {} refused: {e}", slf.origin)),
+        })?;
         slf.overrides = overrides;
         slf.deck = deck;
         Ok(slf)
@@ -376,9 +389,9 @@ fn run(
             .map(|(name, bytes)| (name, String::from_utf8(bytes).expect("bdem's run files are UTF-8")))
             .collect()),
         Outcome::Interrupted(e) => Err(e),
-        Outcome::Unstable(m) => Err(InstabilityError::new_err(m)),
-        Outcome::Backend(m) => Err(BackendError::new_err(m)),
-        Outcome::Failed(m) => Err(RunFailed::new_err(m)),
+        Outcome::Unstable(m) => Err(InstabilityError::new_err(python_words(&m))),
+        Outcome::Backend(m) => Err(BackendError::new_err(python_words(&m))),
+        Outcome::Failed(m) => Err(RunFailed::new_err(python_words(&m))),
     }
 }
 

@@ -9,6 +9,7 @@
 //! raised; the folder is then resumable (by `bdem.study(out=...)` or `bdem study run
 //! --out`).
 
+use crate::words::python_words;
 use crate::{BackendError, RunFailed};
 use bdem::study::driver::{self, DriverError, Event, RunOptions, SpecChoice, StudyStatus};
 use bdem::study::spec::{Shard, StudyError as SpecError};
@@ -21,7 +22,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
 create_exception!(
-    _bdem,
+    bdem,
     StudyError,
     PyValueError,
     "A study or a study option was refused: the message names the key or option, the value and what is allowed."
@@ -31,7 +32,10 @@ create_exception!(
 /// `FileNotFoundError` for a folder that is no study folder, `OSError` for other files,
 /// `BackendError`, `RunFailed` for runs not stored or tables not built.
 fn py_err(e: DriverError) -> PyErr {
-    let msg = chain(&e);
+    let msg = match &e {
+        DriverError::Study(s) => spec_message(s),
+        e => python_words(&chain(e)),
+    };
     match e {
         DriverError::Study(SpecError::Io(bdem::io_error::IoError { path, .. })) => {
             if std::path::Path::new(&path).exists() {
@@ -43,6 +47,16 @@ fn py_err(e: DriverError) -> PyErr {
         DriverError::Study(_) | DriverError::Option { .. } => StudyError::new_err(msg),
         DriverError::Backend(_) => BackendError::new_err(msg),
         DriverError::NotStored(_) | DriverError::Report(_) => RunFailed::new_err(msg),
+    }
+}
+
+/// A refused study or study option as one line, in Python's words: an option as the
+/// argument of `bdem.study` that gave it ([`crate::words::study_option`]), anything else
+/// as the command line says it, its options put as arguments ([`python_words`]).
+fn spec_message(e: &SpecError) -> String {
+    match e {
+        SpecError::File(f) => crate::words::study_option(f).unwrap_or_else(|| python_words(&chain(e))),
+        e => python_words(&chain(e)),
     }
 }
 
@@ -81,7 +95,7 @@ pub fn study<'py>(
     if threads == Some(0) {
         return Err(StudyError::new_err("threads = 0 is out of range: allowed an integer >= 1, or None for all cores"));
     }
-    let shard = shard.as_deref().map(Shard::parse).transpose().map_err(|e| StudyError::new_err(chain(&e)))?;
+    let shard = shard.as_deref().map(Shard::parse).transpose().map_err(|e| StudyError::new_err(spec_message(&e)))?;
     let spec = SpecChoice { study, realizations, subset, particles, set };
     let stop = AtomicBool::new(false);
     let opts = RunOptions { shard, backend: choice, threads, gpus, retry_failed, stop: Some(&stop) };
@@ -89,8 +103,8 @@ pub fn study<'py>(
     let on_event = |e: Event<'_>| {
         let Some(cb) = &progress else { return };
         let (kind, text, ended, of) = match e {
-            Event::Fallback(note) => ("fallback", note.to_string(), 0, 0),
-            Event::Plan(p) => ("plan", p.to_string(), 0, p.to_run),
+            Event::Fallback(note) => ("fallback", python_words(note), 0, 0),
+            Event::Plan(p) => ("plan", python_words(&p.to_string()), 0, p.to_run),
             Event::Run(r) => ("run", r.to_string(), r.ended, r.of),
             Event::Segment(t) => ("segment", driver::segment_line(t), 0, 0),
             Event::Finished { done, failed, wall_s } => {
@@ -213,7 +227,7 @@ fn status_dict<'py>(py: Python<'py>, st: &StudyStatus) -> PyResult<Bound<'py, Py
 #[pyfunction]
 #[pyo3(signature = (out, shard=None))]
 pub fn study_status<'py>(py: Python<'py>, out: PathBuf, shard: Option<String>) -> PyResult<Bound<'py, PyDict>> {
-    let shard = shard.as_deref().map(Shard::parse).transpose().map_err(|e| StudyError::new_err(chain(&e)))?;
+    let shard = shard.as_deref().map(Shard::parse).transpose().map_err(|e| StudyError::new_err(spec_message(&e)))?;
     let st = py.allow_threads(|| driver::status(&out, shard)).map_err(py_err)?;
     status_dict(py, &st)
 }

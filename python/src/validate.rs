@@ -13,7 +13,7 @@ use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
 
 create_exception!(
-    _bdem,
+    bdem,
     ValidationError,
     PyRuntimeError,
     "A validation could not be made: a case file refused, the peer's binary missing or failed, stored references \
@@ -105,7 +105,7 @@ pub fn validate<'py>(
     let cases_dir = cases_dir.unwrap_or_else(|| PathBuf::from(p.cases_dir()));
     let (results, line) = py
         .allow_threads(|| compare(p, &cases, &cases_dir, references.as_deref(), binary.as_deref(), report.as_deref()))
-        .map_err(|e| ValidationError::new_err(crate::study::chain(&e)))?;
+        .map_err(|e| ValidationError::new_err(crate::words::python_words(&crate::study::chain(&e))))?;
     let mut rows = Vec::new();
     for c in results.iter().flat_map(|r| r.comparison.checks.iter()) {
         let c = CheckRow::from(c);

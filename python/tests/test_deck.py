@@ -71,8 +71,10 @@ def test_every_bad_deck_of_the_cli_tests_raises_the_clis_message(root, cli, tmp_
             d = bdem.Deck.from_toml(rel)
             assert not d.check()["stable"], rel
             bdem.run(d, progress=False)
-        # the CLI prints `error: <message>`; the exception is the message
-        assert str(e.value) in p.stderr, (rel, str(e.value), p.stderr)
+        # the CLI prints `error: <message>`; the exception is the message, with the
+        # option that runs an unstable time step named as run()'s argument
+        cli_words = str(e.value).replace("allow_unstable_dt=True", "--allow-unstable-dt")
+        assert cli_words in p.stderr, (rel, str(e.value), p.stderr)
 
 
 def test_check_gives_the_bound_and_the_estimate(cli):

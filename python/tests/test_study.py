@@ -2,7 +2,8 @@
 driver (what `bdem study run` calls), so a study killed in the command line and resumed
 from Python gives the table and curves of one uninterrupted `bdem study run`; Ctrl-C
 stops it between runs with the folder resumable; `bdem.study_status` gives what `bdem
-study status` counts; refusals carry the command line's messages.
+study status` counts; refusals carry the command line's messages, the options named as
+Python arguments.
 
 The tiny study (as tests/study_store.rs's, halved): the paper study at 200 particles,
 d_crit in {0.03, 0.07}, k_t = k_r, mu = 0, 2 realizations, compression to eps = 0.05: 4
@@ -169,25 +170,27 @@ def test_progress_gives_the_clis_lines(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    "options, cli_args",
+    "options, cli_args, cli_words, py_words",
     [
-        (dict(shard="3/2"), ["--shard", "3/2"]),
-        (dict(subset={"mu": [0.7]}), ["--subset", "mu=0.7"]),
-        (dict(set={"contact.mu": -1}), ["--set", "contact.mu=-1"]),
-        (dict(realizations=20000), ["--realizations", "20000"]),
+        (dict(shard="3/2"), ["--shard", "3/2"], "study key `--shard` = 3/2", '`shard="3/2"`'),
+        (dict(subset={"mu": [0.7]}), ["--subset", "mu=0.7"], "study key `--subset mu` = 0.7", '`subset={"mu": 0.7}`'),
+        (dict(set={"contact.mu": -1}), ["--set", "contact.mu=-1"], "", ""),
+        (dict(realizations=20000), ["--realizations", "20000"], "study key `--realizations` = 20000",
+         "`realizations=20000`"),
     ],
 )
-def test_refusals_carry_the_clis_message(cli, tmp_path, options, cli_args):
+def test_refusals_carry_the_clis_message(cli, tmp_path, options, cli_args, cli_words, py_words):
     """A refused option raises `bdem.StudyError` (a ValueError) with the message `bdem
-    study run` prints after `error: `, and nothing is written."""
+    study run` prints after `error: `, the option named as the argument that gave it
+    (test_words.py), and nothing is written."""
     p = cli("study", "run", "paper", *cli_args, "--out", tmp_path / "cli", check=False)
     assert p.returncode == 2, p.stderr
     want = p.stderr.strip().splitlines()[-1]
-    assert want.startswith("error: ")
+    assert want.startswith("error: ") and cli_words in want
     with pytest.raises(bdem.StudyError) as e:
         bdem.study("paper", tmp_path / "py", progress=False, **options)
     assert isinstance(e.value, ValueError)
-    assert str(e.value) == want[len("error: "):]
+    assert str(e.value) == want[len("error: "):].replace(cli_words, py_words)
     assert not (tmp_path / "py").exists()
 
 

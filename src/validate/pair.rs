@@ -340,7 +340,8 @@ pub fn compare_case(
             | Quantity::PeakStress
             | Quantity::PlateauStress
             | Quantity::YoungsModulus
-            | Quantity::BrokenBonds => {
+            | Quantity::BrokenBonds
+            | Quantity::FirstBreaks => {
                 // Refused at load for particle cases.
                 out.checks.push(Check::failed(name, format!("`{}` is for sample cases", c.quantity.name())));
             }

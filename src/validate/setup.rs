@@ -228,7 +228,8 @@ pub struct BondedState {
     pub dt: Real,
     /// Verlet skin (m).
     pub skin: Real,
-    /// Inner width w of the box (m), for sigma_yy = F_top,y / (w t).
+    /// The span of the platen stress (m), for sigma_yy = F_top,y / (w t): the box's inner
+    /// width w, or the diametral test's disc diameter D.
     pub width: Real,
     /// Out-of-plane thickness t (m).
     pub thickness: Real,
@@ -292,7 +293,8 @@ impl BondedState {
             gravity: -s.params.gravity.y,
             dt: s.params.dt,
             skin: s.params.skin,
-            width: deck.sample.box_width_m,
+            // The span the top platen's force is spread over: w, or the disc's D.
+            width: crate::protocol::LoadingPlan::of(deck).span_m,
             thickness: deck.sample.thickness(),
             h0: {
                 let y = |g: Group| (0..p.len()).find(|&i| p.group[i] == g).map(|i| (p.pos[i].y, p.radius[i]));
@@ -398,6 +400,8 @@ pub fn bonded_deck(def: &BondedSampleDef, case: &Case) -> Result<Deck, SetupErro
     d.gravity.g_m_per_s2 = def.gravity_m_per_s2;
     d.loading.confinement = def.confinement;
     d.loading.wall_speed_m_per_s = def.wall_speed_m_per_s;
+    d.loading.test = def.test;
+    d.loading.diameter_m = def.diameter_m;
     d.validate().map_err(SetupError::BondedDeck)?;
     Ok(d)
 }

@@ -39,7 +39,7 @@
 //! The same generator writes the benchmark script of `scripts/bench-vs-peers.sh`
 //! ([`crate::validate::peer::yade::Mode::Bench`]): the prepared paper sample, timed over a number of steps.
 
-use super::case::{BondedSampleDef, Case, Expect, Quantity};
+use super::case::{BondedSampleDef, Case, Expect, Quantity, FIRST_BREAKS_COMPARED};
 use super::compare::{
     common_frames, component_info, norm_check, relative_error, two_code_plot, wall_row_check, CaseComparison, Check,
 };
@@ -399,6 +399,23 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer_traj: &Trajectory, e0
                     peer,
                     (&eb, fb.iter().map(broken).collect()),
                 ));
+            }
+            Quantity::FirstBreaks => {
+                // The k-th break: the first output step with at least k bonds broken.
+                let step_of = |fr: &[Frame], k: usize| {
+                    fr.iter().find(|f| n_bonds - f.series[INTACT] >= k as Real).map_or(Real::NAN, |f| f.step as Real)
+                };
+                for k in 1..=FIRST_BREAKS_COMPARED {
+                    let (x, y) = (step_of(a, k), step_of(b, k));
+                    out.checks.push(Check::relative(
+                        name,
+                        format!("step of break {k} (error in steps)"),
+                        x,
+                        y,
+                        1.0,
+                        tol,
+                    ));
+                }
             }
             _ => out
                 .checks

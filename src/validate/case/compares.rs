@@ -51,7 +51,15 @@ pub enum Quantity {
     /// Bonded-sample cases: the number of broken bonds at the peer's peak and at the end,
     /// pointwise relative.
     BrokenBonds,
+    /// Bonded-sample cases: the step of each of the first bond breaks (the k-th break at
+    /// the first output step with k bonds broken, k = 1 ..= [`FIRST_BREAKS_COMPARED`]),
+    /// the error the difference in steps (with `output_every = 1` and tolerance 0.5: the
+    /// same steps).
+    FirstBreaks,
 }
+
+/// How many of the first bond breaks `first_breaks` compares.
+pub const FIRST_BREAKS_COMPARED: usize = 5;
 
 impl Quantity {
     /// The name used in case files and reports.
@@ -75,6 +83,7 @@ impl Quantity {
             Quantity::BreakStep => "break_step",
             Quantity::YoungsModulus => "youngs_modulus",
             Quantity::BrokenBonds => "broken_bonds",
+            Quantity::FirstBreaks => "first_breaks",
         }
     }
 
@@ -89,6 +98,7 @@ impl Quantity {
                 | Quantity::PlateauStress
                 | Quantity::YoungsModulus
                 | Quantity::BrokenBonds
+                | Quantity::FirstBreaks
         )
     }
 

@@ -35,7 +35,7 @@ mod compares;
 mod error;
 mod samples;
 
-pub use compares::{CompareDef, Expect, Quantity, StabilityDef};
+pub use compares::{CompareDef, Expect, Quantity, StabilityDef, FIRST_BREAKS_COMPARED};
 pub use error::{CaseCheckError, CaseError};
 pub use samples::{BondedSampleDef, SampleDef};
 

@@ -5,7 +5,7 @@
 
 use super::error::CaseCheckError;
 use crate::damping::{Damping, DampingModel};
-use crate::deck::Confinement;
+use crate::deck::{Confinement, LoadingTest};
 use crate::math::Real;
 use serde::{Deserialize, Serialize};
 
@@ -115,6 +115,14 @@ pub struct BondedSampleDef {
     /// the break threshold of the run (a large value: no breakage).
     #[serde(default)]
     pub bonding_d_crit_m: Option<Real>,
+    /// The laboratory test (`uniaxial`, the default, or `diametral`: a disc cut from the
+    /// packing before bonding, docs/model.md §9); the deck's `loading.test`.
+    #[serde(default, skip_serializing_if = "LoadingTest::is_uniaxial")]
+    pub test: LoadingTest,
+    /// The diametral test's disc diameter D (m; default the box width); the deck's
+    /// `loading.diameter_m`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diameter_m: Option<Real>,
 }
 
 impl BondedSampleDef {
@@ -134,6 +142,11 @@ impl BondedSampleDef {
         }
         if !(self.gravity_m_per_s2.is_finite() && self.gravity_m_per_s2 >= 0.0) {
             return Err(CaseCheckError::Rule("`bonded_sample.gravity_m_per_s2` must be finite and >= 0"));
+        }
+        if let Some(d) = self.diameter_m {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(CaseCheckError::NotPositive { key: "bonded_sample.diameter_m".into(), value: d });
+            }
         }
         if let Some(d) = self.bonding_d_crit_m {
             if !(d.is_finite() && d > 0.0) {

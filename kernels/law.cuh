@@ -1,14 +1,14 @@
 // bdem: the contact and bond law of docs/model.md §3 as a CUDA device function.
 //
-// This is a line-by-line transcription of `evaluate_pair` in src/law/pair.rs, with
-// `rotate_spring` and `coulomb_limit` of src/law/tangential.rs and the checks of
-// src/law/normal.rs. Every expression keeps the Rust order of operations, so that with
+// This is a line-by-line transcription of `evaluate_pair` in src/physics/law/pair.rs, with
+// `rotate_spring` and `coulomb_limit` of src/physics/law/tangential.rs and the checks of
+// src/physics/law/normal.rs. Every expression keeps the Rust order of operations, so that with
 // `--fmad=false` (no fused multiply-add contraction) each double operation rounds exactly
 // as on the CPU: + - * / and sqrt are correctly rounded IEEE operations on both sides,
 // negation and copysign are exact. tests/gpu_parity.rs checks the result bit by bit.
 //
 // The structs match the `#[repr(C)]` Rust structs: `ContactParams`, `PairState`
-// (src/law/pair.rs), `Vec2` (src/math.rs), `PairInput` and `KernelPairOutcome`
+// (src/physics/law/pair.rs), `Vec2` (src/physics/math.rs), `PairInput` and `KernelPairOutcome`
 // (src/backend/mod.rs). The static_asserts at the end state their sizes and offsets;
 // tests/kernel_layout.rs reads these same lines and checks them against the Rust side.
 //
@@ -108,7 +108,7 @@ static_assert(BDEM_OFFSETOF(PairOutcome, broke) == 48, "PairOutcome layout");
 static_assert(BDEM_OFFSETOF(PairOutcome, _pad) == 52, "PairOutcome layout");
 #endif
 
-// ---- vector helpers: the operators of src/math.rs, component by component ----
+// ---- vector helpers: the operators of src/physics/math.rs, component by component ----
 
 __device__ __forceinline__ vec2 bdem_vec2(double x, double y) {
     vec2 r;
@@ -134,7 +134,7 @@ __device__ __forceinline__ double bdem_norm(vec2 a) { return sqrt(bdem_norm2(a))
 // a turned by +90 degrees: (-y, x)
 __device__ __forceinline__ vec2 bdem_perp(vec2 a) { return bdem_vec2(-a.y, a.x); }
 
-// ---- src/law/tangential.rs ----
+// ---- src/physics/law/tangential.rs ----
 
 // rotate_spring: turns xi into the plane normal to the unit vector n. keep_norm: the
 // paper's rule, sign(xi . t) |xi| t (computed with copysign); otherwise plain projection
@@ -173,7 +173,7 @@ __device__ __forceinline__ bool bdem_breaks_in_shear(vec2 xi, double d_crit) {
     return bdem_norm2(xi) >= d_crit * d_crit;
 }
 
-// ---- src/law/normal.rs ----
+// ---- src/physics/law/normal.rs ----
 
 __device__ __forceinline__ double bdem_unbonded_normal_force(double delta, double k_r) {
     return delta > 0.0 ? k_r * delta : 0.0;
@@ -195,7 +195,7 @@ __device__ __forceinline__ void bdem_set_outcome(PairOutcome* out, vec2 force, d
     out->_pad = 0;
 }
 
-// ---- src/law/pair.rs: evaluate_pair ----
+// ---- src/physics/law/pair.rs: evaluate_pair ----
 
 // Evaluates the law of docs/model.md §3 for one pair in one step and updates its history `st`.
 // d = r_i - r_j (m), radius_sum = R_i + R_j (m), v_rel = v_i - v_j (m/s), tau the time

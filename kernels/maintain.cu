@@ -2,7 +2,7 @@
 // (kernels/reduce.cuh) at record steps with the watchdog thresholds and the early stop,
 // the step counter, and the neighbour-list rebuild (kernels/neighbor_list.cuh, with the
 // binning of kernels/grid_sort.cuh) when some particle has moved more than skin/2 since
-// the last build, the CPU's criterion (src/system.rs `step`).
+// the last build, the CPU's criterion (src/physics/system.rs `step`).
 //
 // Launched after each bdem_step with the same `par`: the next step reads buffer par ^ 1.
 // A block whose sample has stopped returns at once, so a batch keeps going while some of

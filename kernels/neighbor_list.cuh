@@ -1,5 +1,5 @@
 // bdem: the Verlet list of one sample rebuilt by one thread block, history carried
-// (src/neighbor/verlet.rs on the CPU).
+// (src/physics/neighbor/verlet.rs on the CPU).
 //
 // Each particle i gets the sorted list of every j != i with |r_i - r_j| < R_i + R_j +
 // d_crit + skin (pairs of two wall particles excepted), in M fixed slots; the first

@@ -1,6 +1,6 @@
 // bdem: the record of one sample, reduced by one thread block: the P&C stress of the
 // material, the top-row force, the kinetic energy, the rms speed and the largest overlap
-// (src/protocol/uniaxial.rs `Compression::record`, src/system.rs `material_stress`), then
+// (src/protocol/uniaxial.rs `Compression::record`, src/physics/system.rs `material_stress`), then
 // the watchdog thresholds and the early stop of `Compression::run`.
 //
 // Deterministic: thread t sums the particles p0 + t, p0 + t + T, ... in that order, then a
@@ -10,7 +10,7 @@
 #include "batch.cuh"
 
 // The largest platen imbalance of a record that counts toward the early stop's peak
-// (src/measure.rs SEATED_IMBALANCE; tests/kernel_layout.rs checks).
+// (src/physics/measure.rs SEATED_IMBALANCE; tests/kernel_layout.rs checks).
 #define BDEM_SEATED_IMBALANCE 0.5
 
 // Threads per block of bdem_maintain (the host emulation of tests/emu/ builds with 1).

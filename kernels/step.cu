@@ -2,7 +2,7 @@
 // the final kick of this step, the record contributions, and the half kick and drift of
 // the next step. One thread per particle; no atomics on any floating-point value.
 //
-// What a step does, for particle i of sample s (the CPU's System::step, src/system.rs):
+// What a step does, for particle i of sample s (the CPU's System::step, src/physics/system.rs):
 //
 // 1. the law (kernels/law.cuh, bonded and unbonded pairs alike) on each listed pair of i,
 //    at the positions r^{n+1} and half-step velocities v^{n+1/2} of buffer `par`. Every pair
@@ -36,7 +36,7 @@
 
 // Adds the P&C term of one pair to particle `me`'s stress sum s[0..4] = (xx, xy, yx, yy):
 // (n (R_me - delta/2)) (x) f, with n and f the canonical normal and force of the pair
-// (src/system.rs `pc_stress_sum`: the branch of either end, paired with the force on the
+// (src/physics/system.rs `pc_stress_sum`: the branch of either end, paired with the force on the
 // lower end).
 __device__ __forceinline__ void bdem_stress_term(double* s, vec2 n, double r_me, double delta, vec2 f) {
     const vec2 b = bdem_scale(n, r_me - 0.5 * delta);

@@ -15,15 +15,15 @@
 //! written atomically (temporary name, fsync, rename), so a kill during the write leaves
 //! the previous checkpoint intact.
 
-use crate::bond::{Bond, BondList, BondState, BreakRecord};
-use crate::boundary::WallLayout;
 use crate::deck::Deck;
-use crate::law::{BreakMode, ContactParams, PairState};
-use crate::math::{Real, Vec2};
-use crate::neighbor::{NeighborList, Pair};
-use crate::particles::{Group, Motion, Particles};
+use crate::physics::bond::{Bond, BondList, BondState, BreakRecord};
+use crate::physics::boundary::WallLayout;
+use crate::physics::law::{BreakMode, ContactParams, PairState};
+use crate::physics::math::{Real, Vec2};
+use crate::physics::neighbor::{NeighborList, Pair};
+use crate::physics::particles::{Group, Motion, Particles};
+use crate::physics::system::{PhaseTimes, SimParams, System};
 use crate::protocol::{LoadingPhase, PhaseSteps, Record};
-use crate::system::{PhaseTimes, SimParams, System};
 use sha2::{Digest, Sha256};
 use std::path::Path;
 

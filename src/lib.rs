@@ -1,35 +1,34 @@
 //! # bdem: a verification-first bonded discrete-element engine
 //!
-//! bdem simulates the uniaxial compression of porous granular materials represented as
-//! bonded spherical particles moving in a plane, as specified in `docs/model.md` (the
-//! project's restatement of Chepelenkova & Lisitsa 2024). See ARCHITECTURE.md for the
-//! modules and the data flow of one step.
+//! bdem simulates laboratory tests (uniaxial compression, the diametral test) of porous
+//! granular materials represented as bonded spherical particles moving in a plane, as
+//! specified in `docs/model.md` (the project's restatement of Chepelenkova & Lisitsa
+//! 2024). See ARCHITECTURE.md for the layers and the flow of one run.
+//!
+//! The crate root, by layer, each depending only on those below it:
+//!
+//! * the command line's helpers: [`cli`] (and each subcommand's `cli.rs` beside its code);
+//! * the applications: [`study`], [`calibrate`], [`validate`], [`mod@bench`];
+//! * a run to its folder: [`run`];
+//! * the engines: [`backend`] (CUDA), implementing the loading engine of [`protocol`];
+//! * output: [`output`] (files, figures, progress), [`checkpoint`];
+//! * the numerical experiment: [`protocol`] (the specimen, the loading phase, its outcome);
+//! * input: [`deck`], and the typed errors of files ([`file_error`], [`io_error`]);
+//! * the physics core: [`physics`] (particles, the force law, bonds, neighbours, the
+//!   system and its step, measures).
 #![deny(missing_docs)] // every public item carries its `///` doc (equation, units, default)
 
-pub mod args;
 pub mod backend;
 pub mod bench;
-pub mod bond;
-pub mod boundary;
 pub mod calibrate;
 pub mod checkpoint;
-pub mod damping;
+pub mod cli;
 pub mod deck;
-pub mod error_chain;
-pub mod exit;
 pub mod file_error;
-pub mod integrate;
 pub mod io_error;
-pub mod law;
-pub mod math;
-pub mod measure;
-pub mod neighbor;
 pub mod output;
-pub mod particles;
+pub mod physics;
 pub mod protocol;
 pub mod run;
 pub mod study;
-pub mod system;
-pub mod timestep;
 pub mod validate;
-pub mod watchdog;

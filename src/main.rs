@@ -7,9 +7,9 @@
 //! exit status.
 
 use anyhow::{bail, Result};
+use bdem::cli::exit::{Ending, EXIT_ERROR, EXIT_UNSTABLE};
 use bdem::deck::args::{load_deck, DeckArgs};
 use bdem::deck::presets::{preset, PRESETS};
-use bdem::exit::{Ending, EXIT_ERROR, EXIT_UNSTABLE};
 use bdem::output::progress::Progress;
 use bdem::protocol::RunOptions;
 use clap::{Args, Parser, Subcommand};
@@ -52,10 +52,10 @@ enum Command {
         /// Strain eps_yy of the frame to draw: the closest recorded frame is drawn, and
         /// the files are named after its strain (beyond the last frame: the last one,
         /// with a note). Negative values are accepted: --strain -0.001, --strain -1e-4.
-        #[arg(value_parser = bdem::args::number, long, default_value_t = 0.0, allow_hyphen_values = true)]
+        #[arg(value_parser = bdem::cli::args::number, long, default_value_t = 0.0, allow_hyphen_values = true)]
         strain: f64,
         /// Picture width in pixels.
-        #[arg(value_parser = bdem::args::integer::<u32>, long, default_value_t = 900)]
+        #[arg(value_parser = bdem::cli::args::integer::<u32>, long, default_value_t = 900)]
         width: u32,
     },
     /// Compare bdem with peer codes on the validation cases; without a peer, every peer
@@ -77,7 +77,7 @@ struct RunArgs {
     #[arg(long, default_value = "out/run")]
     out: PathBuf,
     /// Worker threads (default: all cores).
-    #[arg(value_parser = bdem::args::integer::<usize>, long)]
+    #[arg(value_parser = bdem::cli::args::integer::<usize>, long)]
     threads: Option<usize>,
     /// Run even with a time step above the stability bound.
     #[arg(long)]
@@ -89,14 +89,14 @@ struct RunArgs {
     /// killed run can be resumed with --resume; it is removed once the run has finished.
     /// On CUDA the compression then runs in segments of about N steps (each pays the
     /// device's setup, about a second), with the same result as without them.
-    #[arg(value_parser = bdem::args::integer::<u64>, long, value_name = "N", default_value_t = 0)]
+    #[arg(value_parser = bdem::cli::args::integer::<u64>, long, value_name = "N", default_value_t = 0)]
     checkpoint_every: u64,
     /// Print the summary as JSON on stdout instead of the one-line result (for scripts).
     #[arg(long)]
     json: bool,
     /// Write a ParaView frame (OUT/vtk/frame_STEP.vtu, listed in OUT/vtk/series.pvd) at
     /// the start of compression, then at least every N compression steps, and at the end.
-    #[arg(value_parser = bdem::args::integer::<u64>, long, value_name = "N", default_value_t = 0)]
+    #[arg(value_parser = bdem::cli::args::integer::<u64>, long, value_name = "N", default_value_t = 0)]
     vtk_every: u64,
     /// Engine of the compression phase: cpu, cuda, or auto (CUDA when a device is
     /// usable, else the CPU, saying which). Preparation always runs on the CPU.
@@ -282,8 +282,8 @@ fn main() -> ExitCode {
     match r {
         Ok(ending) => ExitCode::from(ending.code()),
         Err(e) => {
-            eprintln!("error: {}", bdem::error_chain::one_line(e.chain()));
-            // The watchdog's error: 3; anything else (bad input, I/O): 2 (bdem::exit).
+            eprintln!("error: {}", bdem::cli::error_chain::one_line(e.chain()));
+            // The watchdog's error: 3; anything else (bad input, I/O): 2 (bdem::cli::exit).
             let unstable = e.chain().any(|c| {
                 matches!(c.downcast_ref::<bdem::protocol::RunError>(), Some(bdem::protocol::RunError::Unstable { .. }))
             });

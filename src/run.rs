@@ -8,7 +8,7 @@
 //! records and change no result (tests/run_segments.rs): a run checkpointed, killed and
 //! resumed, on the CPU or on CUDA, writes the bytes of one that never stopped.
 //!
-//! A run that the watchdog stops ([`crate::watchdog`]) loses nothing it had: the curve up to
+//! A run that the watchdog stops ([`crate::physics::watchdog`]) loses nothing it had: the curve up to
 //! the last good record is written to the folder (`summary.json` says `stopped_by`), and on
 //! the CPU the last good state is kept in `last_good_checkpoint.bin`, which `--resume`
 //! takes once copied to `checkpoint.bin`.
@@ -18,9 +18,9 @@ use crate::deck::Deck;
 use crate::output::run_dir::write_run;
 use crate::output::run_dir::OutputError;
 use crate::output::vtk::VtkSeries;
+use crate::physics::watchdog::Instability;
 use crate::protocol::loading::engine::{LoadingEngine, Until};
 use crate::protocol::{LoadingPhase, Observer, RunError, RunOptions, RunResult};
-use crate::watchdog::Instability;
 use std::path::{Path, PathBuf};
 
 /// The file that keeps the last good state of a run the watchdog stopped on the CPU.

@@ -2,19 +2,19 @@
 
 mod common;
 
-use bdem::bond::BondState;
-use bdem::damping::{Damping, DampingModel};
-use bdem::law::{evaluate_pair, BreakMode, PairState, RotationRule};
-use bdem::math::{Real, Vec2};
-use bdem::particles::{sphere_mass, Motion};
-use bdem::timestep::{TimeStepBound, PAIR_STABILITY_MULTIPLE};
+use bdem::physics::bond::BondState;
+use bdem::physics::damping::{Damping, DampingModel};
+use bdem::physics::law::{evaluate_pair, BreakMode, PairState, RotationRule};
+use bdem::physics::math::{Real, Vec2};
+use bdem::physics::particles::{sphere_mass, Motion};
+use bdem::physics::timestep::{TimeStepBound, PAIR_STABILITY_MULTIPLE};
 use common::tol::{assert_rel, closed_form, rel_to_expected};
 use common::*;
 use std::f64::consts::PI;
 
 /// Total energy of a two-particle bonded oscillator with k_a = k_r = K:
 /// E = 1/2 m1 v1^2 + 1/2 m2 v2^2 + 1/2 K delta^2 (J).
-fn pair_energy(s: &bdem::system::System) -> Real {
+fn pair_energy(s: &bdem::physics::system::System) -> Real {
     let p = &s.particles;
     let d = delta01(s);
     0.5 * p.mass[0] * p.vel[0].norm2() + 0.5 * p.mass[1] * p.vel[1].norm2() + 0.5 * K * d * d
@@ -22,7 +22,7 @@ fn pair_energy(s: &bdem::system::System) -> Real {
 
 /// A bonded pair with k_a = k_r (a linear spring through delta = 0), released from an
 /// overlap of 0.1 um, both free, no damping.
-fn oscillator(r1: Real, r2: Real, dt: Real) -> bdem::system::System {
+fn oscillator(r1: Real, r2: Real, dt: Real) -> bdem::physics::system::System {
     let d0 = 0.1e-6;
     let specs = [free(Vec2::new(0.0, 0.0), r1), free(Vec2::new(r1 + r2 - d0, 0.0), r2)];
     let mut s = system(&specs, params(law(0.5 * K, 1e-5, 0.5), dt));
@@ -76,7 +76,7 @@ fn normal_oscillation_period_and_bounded_energy() {
 
 /// CFL: on two smallest particles, velocity Verlet is stable below
 /// tau_crit = sqrt(2 m / k) = PAIR_STABILITY_MULTIPLE x tau_max (5.117, see
-/// `bdem::timestep`). At the bound the energy stays within 5 % of its start over 1e4
+/// `bdem::physics::timestep`). At the bound the energy stays within 5 % of its start over 1e4
 /// steps (the shadow-energy amplitude at omega tau = 0.39 is ~2 %); at 0.95 of the
 /// multiple it is still bounded (within a factor 20); at 1.05 of the multiple it grows
 /// by more than 1e6 within 2000 steps.

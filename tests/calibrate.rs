@@ -158,7 +158,7 @@ fn command_line_shows_the_example_and_refuses_a_bad_file() {
     assert!(!tmp.path().join("o").exists());
 }
 
-/// A calibration that ends without meeting its targets exits with status 4 (bdem::exit),
+/// A calibration that ends without meeting its targets exits with status 4 (bdem::cli::exit),
 /// after writing its answer (the closest point, never called a success) and its report.
 #[test]
 fn command_line_exits_4_when_the_targets_are_not_met() {

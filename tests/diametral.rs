@@ -5,9 +5,9 @@ mod common;
 
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
-use bdem::math::{Real, Tensor2};
-use bdem::measure::stress::pc_stress_sum;
-use bdem::particles::Group;
+use bdem::physics::math::{Real, Tensor2};
+use bdem::physics::measure::stress::pc_stress_sum;
+use bdem::physics::particles::Group;
 use bdem::protocol::loading::diametral::{disc_stress, isotropic_spring_disc_stress, tensile_strength};
 use bdem::protocol::{start, LoadingPhase, Quiet, RunOptions};
 use common::tol::closed_form;

@@ -70,7 +70,7 @@ fn early_stop_waits_for_the_bottom_to_carry_the_load() {
         .records
         .iter()
         .filter(|x| x.eps_yy < 0.003 && x.sigma_yy_wall_pa > 1e6)
-        .any(|x| !bdem::measure::seated(x.sigma_yy_wall_pa, x.sigma_yy_bottom_wall_pa));
+        .any(|x| !bdem::physics::measure::seated(x.sigma_yy_wall_pa, x.sigma_yy_bottom_wall_pa));
     let last = r.records.last().unwrap().eps_yy;
     println!("unseated transient: {unseated}, run ended at eps {last:.5}, sigma_c {:.4e} Pa", r.summary.sigma_c_pa);
     assert!(unseated, "the reproduction has its unseated transient (else it proves nothing)");

@@ -229,8 +229,8 @@ fn rebuild_heavy_cpu_run(n: usize) -> (Deck, LoadingPhase, LoadingPhase) {
 }
 
 /// Cundall's local damping (`damping.model = "local"`, alpha = 0.7: kernels/integrate.cuh
-/// `bdem_acceleration_local`, the transcription of src/damping.rs `local_force` and
-/// src/system.rs `evaluate`) follows the CPU bit for bit, fused and with the pair pass,
+/// `bdem_acceleration_local`, the transcription of src/physics/damping.rs `local_force` and
+/// src/physics/system.rs `evaluate`) follows the CPU bit for bit, fused and with the pair pass,
 /// over 200 record intervals of the small preset (bond breaks included).
 #[test]
 fn emulated_local_damping_follows_the_cpu_bit_for_bit() {

@@ -1,4 +1,4 @@
-//! Parity of the two implementations of the law: `bdem::law::evaluate_pair` (Rust, CPU)
+//! Parity of the two implementations of the law: `bdem::physics::law::evaluate_pair` (Rust, CPU)
 //! and `bdem_evaluate_pair` of `kernels/law.cuh` (CUDA, through `law_eval_f64`).
 //!
 //! 10^5 random pair states cover bonded and unbonded pairs, overlap and gap, sticking and
@@ -25,9 +25,9 @@ mod tol;
 
 use bdem::backend::cuda;
 use bdem::backend::{KernelPairOutcome, PairInput};
-use bdem::law::tangential::rotate_spring;
-use bdem::law::{evaluate_pair, BreakMode, ContactParams, PairState, RotationRule};
-use bdem::math::{Real, Vec2};
+use bdem::physics::law::tangential::rotate_spring;
+use bdem::physics::law::{evaluate_pair, BreakMode, ContactParams, PairState, RotationRule};
+use bdem::physics::math::{Real, Vec2};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

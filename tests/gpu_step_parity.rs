@@ -35,7 +35,7 @@ use approx::assert_relative_eq;
 use bdem::backend::gpu_batch::{compress_batch, GpuOptions};
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
-use bdem::math::Real;
+use bdem::physics::math::Real;
 use bdem::protocol::{LoadingPhase, Quiet};
 use parity::{
     assert_same_record_series, assert_same_records, assert_same_state, batch_decks, check_run_folder_in_segments,

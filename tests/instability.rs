@@ -4,9 +4,9 @@
 
 use bdem::deck::{presets::preset, Deck};
 use bdem::output::csv::read_stress_strain;
+use bdem::physics::watchdog::Symptom;
 use bdem::protocol::{prepare, LoadingPhase, Quiet, RunError, RunOptions};
 use bdem::study::results::ResultsTable;
-use bdem::watchdog::Symptom;
 use std::process::Command;
 
 /// 8 x the bound (bonded pairs diverge above 5.1 x): the command stops at the first

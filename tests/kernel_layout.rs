@@ -12,8 +12,8 @@
 use bdem::backend::cuda::LAW_HEADER;
 use bdem::backend::layout::{self, StructLayout};
 use bdem::backend::{KernelPairOutcome, PairInput, BROKE_NONE, BROKE_SHEAR, BROKE_TENSION};
-use bdem::law::{BreakMode, ContactParams, PairOutcome, PairState};
-use bdem::math::Vec2;
+use bdem::physics::law::{BreakMode, ContactParams, PairOutcome, PairState};
+use bdem::physics::math::Vec2;
 use std::collections::{BTreeMap, BTreeSet};
 use std::mem::{align_of, offset_of, size_of};
 
@@ -212,5 +212,5 @@ fn seated_imbalance_matches_the_cpu() {
     let key = "#define BDEM_SEATED_IMBALANCE ";
     let line = REDUCE_HEADER.lines().find(|l| l.starts_with(key)).expect("the define in kernels/reduce.cuh");
     let v: f64 = line[key.len()..].split_whitespace().next().unwrap().parse().unwrap();
-    assert_eq!(v, bdem::measure::SEATED_IMBALANCE);
+    assert_eq!(v, bdem::physics::measure::SEATED_IMBALANCE);
 }

@@ -16,10 +16,10 @@
 
 mod common;
 
-use bdem::damping::{Damping, DampingModel};
-use bdem::math::{Real, Vec2};
-use bdem::measure::stress;
-use bdem::particles::ParticleSpec;
+use bdem::physics::damping::{Damping, DampingModel};
+use bdem::physics::math::{Real, Vec2};
+use bdem::physics::measure::stress;
+use bdem::physics::particles::ParticleSpec;
 use common::tol::{closed_form, rel_to_expected};
 use common::*;
 
@@ -61,7 +61,7 @@ fn lattice_constants(kt_ratio: Real) -> (Real, Real, Real, Real) {
     let yc = (ny - 1) as Real * h / 2.0;
     let xc = (nx - 1) as Real * d / 2.0 + 0.25 * d;
     let eps = -1e-4;
-    let tau = 0.5 * bdem::timestep::TimeStepBound::new(r, RHO, K).tau_max_s;
+    let tau = 0.5 * bdem::physics::timestep::TimeStepBound::new(r, RHO, K).tau_max_s;
     let ramp = 4000u64;
     let rate = eps / (ramp as Real * tau); // d eps / dt
     let ring = |i: usize, j: usize| i == 0 || j == 0 || i == nx - 1 || j == ny - 1;
@@ -81,7 +81,7 @@ fn lattice_constants(kt_ratio: Real) -> (Real, Real, Real, Real) {
     assert!(nb > 3 * (nx - 2) * (ny - 2), "bonds {nb}");
     s.run(ramp).unwrap();
     for k in 0..s.particles.len() {
-        if s.particles.motion[k] == bdem::particles::Motion::Prescribed {
+        if s.particles.motion[k] == bdem::physics::particles::Motion::Prescribed {
             s.particles.vel[k] = Vec2::ZERO;
         }
     }

@@ -1,10 +1,10 @@
-//! Cundall's local damping (`damping.model = "local"`, src/damping.rs): closed forms.
+//! Cundall's local damping (`damping.model = "local"`, src/physics/damping.rs): closed forms.
 
 mod common;
 
-use bdem::damping::{Damping, DampingModel};
-use bdem::math::{Real, Vec2};
-use bdem::timestep::TimeStepBound;
+use bdem::physics::damping::{Damping, DampingModel};
+use bdem::physics::math::{Real, Vec2};
+use bdem::physics::timestep::TimeStepBound;
 use common::tol::{assert_rel, closed_form, rel_to_expected};
 use common::*;
 

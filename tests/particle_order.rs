@@ -18,7 +18,7 @@
 mod common;
 
 use bdem::deck::{presets::preset, Deck, ParticleOrder};
-use bdem::particles::Group;
+use bdem::physics::particles::Group;
 use bdem::protocol::{compress, prepare, Quiet, RunOptions};
 use common::tol::{assert_rel, rel_to_expected};
 
@@ -55,7 +55,7 @@ fn morton_order_is_a_relabelling_of_the_same_run() {
     let opts = RunOptions::default();
     let pa = prepare(&dep, &opts, &mut Quiet).unwrap();
     let pb = prepare(&mor, &opts, &mut Quiet).unwrap();
-    let radii = |s: &bdem::system::System| -> Vec<f64> {
+    let radii = |s: &bdem::physics::system::System| -> Vec<f64> {
         let p = &s.particles;
         (0..p.len()).filter(|&i| p.group[i] == Group::Material).map(|i| p.radius[i]).collect()
     };
@@ -93,7 +93,7 @@ fn morton_order_is_a_relabelling_of_the_same_run() {
         assert!(d <= 1e-9, "{name}: deposition and Morton order differ by {d:e} of the largest value");
     }
     // The same bonds break at the same steps and places (the indices are relabelled).
-    let key = |r: &bdem::bond::BreakRecord| (r.step, r.mode as u8, r.x_m, r.y_m);
+    let key = |r: &bdem::physics::bond::BreakRecord| (r.step, r.mode as u8, r.x_m, r.y_m);
     let mut ba: Vec<_> = a.breaks.iter().map(key).collect();
     let mut bb: Vec<_> = b.breaks.iter().map(key).collect();
     ba.sort_by(|p, q| (p.0, p.1, p.2).partial_cmp(&(q.0, q.1, q.2)).unwrap());

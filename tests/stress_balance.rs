@@ -13,9 +13,9 @@
 mod tol;
 
 use bdem::deck::{presets::preset, Deck};
-use bdem::math::Vec2;
-use bdem::measure::stress;
-use bdem::particles::Group;
+use bdem::physics::math::Vec2;
+use bdem::physics::measure::stress;
+use bdem::physics::particles::Group;
 use bdem::protocol::{prepare, relax, Quiet, RunOptions};
 
 /// Presses the top wall 0.3 % into the prepared sample, holds it, lets it come to rest;

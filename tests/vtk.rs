@@ -2,9 +2,9 @@
 //! particle, one vertex cell per particle plus one line cell per bond, bond kinds and
 //! break steps equal to the bond list's.
 
-use bdem::bond::BondState;
 use bdem::deck::{presets::preset, Deck};
 use bdem::output::vtk::VtkSeries;
+use bdem::physics::bond::BondState;
 use bdem::protocol::{prepare, LoadingPhase, Quiet, RunOptions};
 
 fn array<'a>(doc: &'a roxmltree::Document, name: &str) -> Vec<&'a str> {

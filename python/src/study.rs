@@ -61,10 +61,10 @@ fn spec_message(e: &SpecError) -> String {
 }
 
 /// The error and its sources as one line, as the command line prints an error
-/// ([`bdem::error_chain::one_line`]: a cause the message already says is not repeated),
+/// ([`bdem::cli::error_chain::one_line`]: a cause the message already says is not repeated),
 /// so a refusal reads the same from Python.
 pub(crate) fn chain(e: &(dyn std::error::Error + 'static)) -> String {
-    bdem::error_chain::one_line(std::iter::successors(Some(e), |e| e.source()))
+    bdem::cli::error_chain::one_line(std::iter::successors(Some(e), |e| e.source()))
 }
 
 /// Runs or resumes a study (the loop of `bdem study run`), returning what was done as a

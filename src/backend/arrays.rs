@@ -7,8 +7,8 @@
 
 use super::batch::{self, BatchPointers, BreakEvent, DeviceRecord, HostBatch, PairGeom, SampleState, CONTRIB};
 use super::error::CudaError;
-use crate::law::PairState;
-use crate::math::{Real, Vec2};
+use crate::physics::law::PairState;
+use crate::physics::math::{Real, Vec2};
 use cudarc::driver::{CudaSlice, CudaStream, DevicePtr, DeviceRepr, DriverError, ValidAsZeroBits};
 use std::sync::Arc;
 

@@ -22,10 +22,10 @@
 //! pass's `bdem_pairs` stores the pair's force a second time, so that `bdem_gather` reads
 //! only i's own slots).
 
-use crate::law::{ContactParams, PairState};
-use crate::math::{Real, Vec2};
-use crate::neighbor::{Pair, PairClass, NO_BOND};
-use crate::particles::{Group, Motion};
+use crate::physics::law::{ContactParams, PairState};
+use crate::physics::math::{Real, Vec2};
+use crate::physics::neighbor::{Pair, PairClass, NO_BOND};
+use crate::physics::particles::{Group, Motion};
 use crate::protocol::LoadingPhase;
 
 /// Particle flag: integrated with eq. (2) (else prescribed: a wall).
@@ -478,7 +478,7 @@ pub fn slot_index(p0: usize, p1: usize, m: usize, i: usize, k: usize) -> usize {
 }
 
 /// Builds one batch from compressions whose first step has begun on the host
-/// ([`crate::system::System::begin_step`]: drifted, list rebuilt if due, force evaluation
+/// ([`crate::physics::system::System::begin_step`]: drifted, list rebuilt if due, force evaluation
 /// pending).
 pub fn build(comps: &[&LoadingPhase], setups: &[SampleSetup]) -> Result<HostBatch, BatchError> {
     assert_eq!(comps.len(), setups.len());

@@ -36,7 +36,7 @@ use super::cuda;
 use super::error::CudaError;
 pub use super::readback::{finish, BatchPlan, Readback};
 use crate::deck::StressSource;
-use crate::math::Real;
+use crate::physics::math::Real;
 pub use crate::protocol::loading::engine::SetupSplit;
 use crate::protocol::EngineFailure;
 use crate::protocol::{LoadingPhase, Observer, RunError};
@@ -175,7 +175,7 @@ fn setup_of(c: &LoadingPhase, opts: &GpuOptions) -> SampleSetup {
 
 /// Steps 1 of the device run on the host: for each compression the CPU loop's top (the
 /// stop test, the strain of the break records) and the first half kick, drift and rebuild
-/// ([`crate::system::System::begin_step`]); then the batch of those still going.
+/// ([`crate::physics::system::System::begin_step`]); then the batch of those still going.
 ///
 /// Whether the kernels can run a compression's deck is decided where the backend is
 /// chosen ([`super::Selected::for_deck`], [`super::cuda_supports`]), not here: this code reads only

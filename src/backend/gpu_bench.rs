@@ -19,7 +19,7 @@
 
 use super::error::CudaError;
 use super::gpu_batch::{compress_batch, GpuOptions};
-use crate::particles::Group;
+use crate::physics::particles::Group;
 use crate::protocol::{LoadingPhase, Quiet, RunError};
 use serde::Serialize;
 

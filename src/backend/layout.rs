@@ -1,13 +1,13 @@
 //! The plain `#[repr(C)]` structs that cross the host/device boundary besides
-//! [`ContactParams`] and [`PairState`] (declared in [`crate::law`]), and the layout
+//! [`ContactParams`] and [`PairState`] (declared in [`crate::physics::law`]), and the layout
 //! contract both sides check: [`ALL`] lists sizes and field offsets in bytes, and `kernels/law.cuh` states the same numbers as `static_assert`s (compared
 //! line by line by `tests/kernel_layout.rs`).
 //!
 //! A module of its own, below both [`super`] and [`super::cuda`], so that the CUDA code
 //! names these structs without depending on the module that chooses the backend.
 
-use crate::law::{BreakMode, ContactParams, PairOutcome, PairState};
-use crate::math::{Real, Vec2};
+use crate::physics::law::{BreakMode, ContactParams, PairOutcome, PairState};
+use crate::physics::math::{Real, Vec2};
 
 /// The inputs of one pair evaluation, as the kernel reads them (`PairInput` in
 /// `kernels/law.cuh`; 56 bytes).
@@ -114,10 +114,10 @@ pub struct StructLayout {
     pub fields: &'static [(&'static str, usize)],
 }
 
-/// `vec2` / [`crate::math::Vec2`].
+/// `vec2` / [`crate::physics::math::Vec2`].
 pub const VEC2: StructLayout = StructLayout { name: "vec2", size: 16, align: 8, fields: &[("x", 0), ("y", 8)] };
 
-/// `ContactParams` / [`crate::law::ContactParams`].
+/// `ContactParams` / [`crate::physics::law::ContactParams`].
 pub const CONTACT_PARAMS: StructLayout = StructLayout {
     name: "ContactParams",
     size: 48,
@@ -125,7 +125,7 @@ pub const CONTACT_PARAMS: StructLayout = StructLayout {
     fields: &[("k_r", 0), ("k_a", 8), ("k_t", 16), ("d_crit", 24), ("mu", 32), ("rotation", 40), ("_pad", 44)],
 };
 
-/// `PairState` / [`crate::law::PairState`].
+/// `PairState` / [`crate::physics::law::PairState`].
 pub const PAIR_STATE: StructLayout =
     StructLayout { name: "PairState", size: 24, align: 8, fields: &[("xi", 0), ("bonded", 16), ("_pad", 20)] };
 

@@ -1,6 +1,6 @@
 //! Compute backends of the pair law.
 //!
-//! The CPU backend is [`crate::law::evaluate_pair`] itself. [`cuda`] is its CUDA twin:
+//! The CPU backend is [`crate::physics::law::evaluate_pair`] itself. [`cuda`] is its CUDA twin:
 //! `kernels/law.cuh` transcribes the same law operation by operation, `kernels/*.cu` are
 //! the kernels, compiled at run time by NVRTC and launched through the CUDA driver API,
 //! both loaded with `dlopen`, so bdem builds and runs where CUDA is absent (every CUDA
@@ -10,7 +10,7 @@
 //! errors of the CUDA backend ([`error::CudaError`]).
 //!
 //! [`layout`] holds the plain `#[repr(C)]` structs that cross the host/device boundary
-//! besides [`crate::law::ContactParams`] and [`crate::law::PairState`], and the layout
+//! besides [`crate::physics::law::ContactParams`] and [`crate::physics::law::PairState`], and the layout
 //! contract both sides check (re-exported here: [`PairInput`], [`KernelPairOutcome`]).
 
 pub(crate) mod arrays;

@@ -10,8 +10,8 @@ use super::batch::{
     ERR_RECORD_CAPACITY, ERR_UNSTABLE, STOP_EPS_MAX, STOP_ERROR, STOP_MAX_STEPS, STOP_SOFTENED,
 };
 use super::error::CudaError;
-use crate::law::{BreakMode, PairState};
-use crate::math::{Real, Vec2};
+use crate::physics::law::{BreakMode, PairState};
+use crate::physics::math::{Real, Vec2};
 use crate::protocol::EngineFailure;
 use crate::protocol::{LoadingPhase, Record, RunError};
 
@@ -196,8 +196,8 @@ fn assemble(
             dog.mark_checked();
             let what = match dog.check(&c.system) {
                 Err(what) => what,
-                Ok(()) => crate::watchdog::Instability {
-                    symptom: crate::watchdog::Symptom::Runaway {
+                Ok(()) => crate::physics::watchdog::Instability {
+                    symptom: crate::physics::watchdog::Symptom::Runaway {
                         rms_speed: records[sp.rec_offset as usize..][..st.n_records as usize]
                             .last()
                             .map_or(0.0, |r| r.rms_speed),

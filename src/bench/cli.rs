@@ -16,10 +16,10 @@ pub struct BenchArgs {
     #[command(flatten)]
     pub deck: DeckArgs,
     /// Steps timed per thread count.
-    #[arg(value_parser = crate::args::integer::<u64>, long, default_value_t = 20000)]
+    #[arg(value_parser = crate::cli::args::integer::<u64>, long, default_value_t = 20000)]
     pub steps: u64,
     /// Thread counts to time (default: 1 and all cores).
-    #[arg(value_parser = crate::args::integer::<usize>, long, value_delimiter = ',')]
+    #[arg(value_parser = crate::cli::args::integer::<usize>, long, value_delimiter = ',')]
     pub threads: Vec<usize>,
     /// Print the table as JSON.
     #[arg(long)]
@@ -29,17 +29,17 @@ pub struct BenchArgs {
     #[arg(long, value_name = "DIR")]
     pub peer_inputs: Option<PathBuf>,
     /// Steps the LIGGGHTS deck times (with --peer-inputs).
-    #[arg(value_parser = crate::args::integer::<u64>, long, value_name = "N", default_value_t = 20000)]
+    #[arg(value_parser = crate::cli::args::integer::<u64>, long, value_name = "N", default_value_t = 20000)]
     pub liggghts_steps: u64,
     /// Steps the YADE script times (with --peer-inputs).
-    #[arg(value_parser = crate::args::integer::<u64>, long, value_name = "N", default_value_t = 3000)]
+    #[arg(value_parser = crate::cli::args::integer::<u64>, long, value_name = "N", default_value_t = 3000)]
     pub yade_steps: u64,
     /// Also time the CUDA backend on batches of this many copies of the sample
     /// (e.g. --gpu-batch 1,400), after the CPU rows.
-    #[arg(value_parser = crate::args::integer::<usize>, long, value_delimiter = ',', value_name = "B")]
+    #[arg(value_parser = crate::cli::args::integer::<usize>, long, value_delimiter = ',', value_name = "B")]
     pub gpu_batch: Vec<usize>,
     /// Steps timed per GPU batch.
-    #[arg(value_parser = crate::args::integer::<u64>, long, value_name = "N", default_value_t = 20000)]
+    #[arg(value_parser = crate::cli::args::integer::<u64>, long, value_name = "N", default_value_t = 20000)]
     pub gpu_steps: u64,
 }
 

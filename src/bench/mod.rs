@@ -9,9 +9,9 @@
 pub mod cli;
 
 use crate::deck::Deck;
-use crate::particles::Group;
+use crate::physics::particles::Group;
+use crate::physics::system::System;
 use crate::protocol::{Observer, RunError, RunOptions};
-use crate::system::System;
 use serde::Serialize;
 use std::time::Instant;
 

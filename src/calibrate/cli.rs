@@ -10,7 +10,7 @@ use super::report::write_report;
 use super::spec::CalibSpec;
 use super::store::CalibStore;
 use crate::backend::{select, BackendChoice, Requested};
-use crate::exit::Ending;
+use crate::cli::exit::Ending;
 use crate::study::runner::StudyBackend;
 use anyhow::Result;
 use clap::Args;
@@ -30,7 +30,7 @@ pub struct CalibrateArgs {
     #[arg(long, value_enum)]
     pub backend: Option<BackendChoice>,
     /// CPU threads in all (default: the file's `threads`, else every core).
-    #[arg(value_parser = crate::args::integer::<usize>, long)]
+    #[arg(value_parser = crate::cli::args::integer::<usize>, long)]
     pub threads: Option<usize>,
     /// The GPUs: `all` or ordinals "0,1" (implies CUDA; default device 0).
     #[arg(long, value_name = "all|0,1,...")]

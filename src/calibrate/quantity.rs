@@ -19,7 +19,7 @@ pub enum Quantity {
     /// the band) does not count.
     YoungsModulusPa,
     /// The initial tangent modulus E_0 (Pa): the least-squares slope over the strain
-    /// window [`crate::measure::INITIAL_WINDOW_STRAIN`] from the seating record
+    /// window [`crate::physics::measure::INITIAL_WINDOW_STRAIN`] from the seating record
     /// (`summary.json` `e_forms.initial`); unlike E it does not depend on where the band
     /// before the peak falls, so a late second peak does not move it.
     YoungsModulusInitialPa,
@@ -30,7 +30,7 @@ pub enum Quantity {
     /// bond broken by its peak does not count (the surrogate fits ln of it).
     BrokenBondFractionAtPeak,
     /// The stress at a given strain (Pa), the target's `strain`
-    /// ([`crate::measure::stress_at_strain`] on the curve of the stress source): the
+    /// ([`crate::physics::measure::stress_at_strain`] on the curve of the stress source): the
     /// points of a measured curve (`[target_curve]`, [`super::curve`]).
     StressAtStrainPa,
 }
@@ -101,7 +101,7 @@ impl Quantity {
             Quantity::BrokenBondFractionAtPeak => broken_fraction_at_peak(r),
             Quantity::StressAtStrainPa => {
                 let (eps, sigma) = main_curve(r);
-                strain.and_then(|at| crate::measure::stress_at_strain(&eps, &sigma, at))
+                strain.and_then(|at| crate::physics::measure::stress_at_strain(&eps, &sigma, at))
             }
         };
         v.filter(|v| v.is_finite() && *v > 0.0)
@@ -130,7 +130,7 @@ fn main_curve(r: &RunResult) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// (broken at the peak record - broken before loading) / bonds formed, the peak being
-/// that of the summary's stress source (the record [`crate::measure::curve_properties`]
+/// that of the summary's stress source (the record [`crate::physics::measure::curve_properties`]
 /// finds, as for sigma_c). None without bonds or records.
 fn broken_fraction_at_peak(r: &RunResult) -> Option<f64> {
     let s = &r.summary;
@@ -138,7 +138,7 @@ fn broken_fraction_at_peak(r: &RunResult) -> Option<f64> {
         return None;
     }
     let (eps, sigma) = main_curve(r);
-    let peak = crate::measure::curve_properties(&eps, &sigma)?.peak_index;
+    let peak = crate::physics::measure::curve_properties(&eps, &sigma)?.peak_index;
     let at = &r.records[peak];
     let before = s.broken_before_loading_tension + s.broken_before_loading_shear;
     let broken = (at.broken_tension + at.broken_shear).saturating_sub(before);

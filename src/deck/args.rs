@@ -21,7 +21,7 @@ pub struct DeckArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Seed of radii and positions (overrides sample.seed).
-    #[arg(value_parser = crate::args::integer::<u64>, long)]
+    #[arg(value_parser = crate::cli::args::integer::<u64>, long)]
     pub seed: Option<u64>,
 }
 

@@ -1,7 +1,34 @@
 //! Why a deck was refused: one error type for parsing, overrides and validation, each
 //! naming the key, the value and what is allowed.
 
-use crate::math::Real;
+use crate::physics::math::Real;
+
+/// Most material particles a deck may ask for (`sample.n_particles`, at least 1).
+pub const MAX_PARTICLES: usize = 50_000_000;
+
+/// What an integer key allows, in the words of both its refusals (a value of the wrong
+/// type or sign, refused when the deck is read, and one out of range, refused when it is
+/// validated): `sample.n_particles` "an integer from 1 to 50,000,000". None for a key
+/// that takes any non-negative integer.
+pub fn integer_allowed(key: &str) -> Option<String> {
+    match key {
+        "sample.n_particles" => Some(format!("an integer from 1 to {}", thousands(MAX_PARTICLES))),
+        _ => None,
+    }
+}
+
+/// `n` with its digits in groups of three, as a reader writes a large count: 50,000,000.
+fn thousands(n: usize) -> String {
+    let digits = n.to_string();
+    let mut out = String::with_capacity(digits.len() + digits.len() / 3);
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
 
 /// Why a deck was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -80,4 +107,16 @@ pub fn deserialize_keyed<T: serde::de::DeserializeOwned>(value: toml::Value) -> 
         let message = e.into_inner().to_string();
         (path, message.split("\nin `").next().unwrap_or_default().trim().to_string())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Counts are grouped by three digits from the right, and only there.
+    #[test]
+    fn thousands_groups_digits_by_three() {
+        let got: Vec<String> = [0, 7, 999, 1000, 12_345, 999_999, 1_000_000, MAX_PARTICLES].map(thousands).into();
+        assert_eq!(got, ["0", "7", "999", "1,000", "12,345", "999,999", "1,000,000", "50,000,000"]);
+    }
 }

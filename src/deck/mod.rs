@@ -12,9 +12,9 @@ pub mod error;
 pub mod presets;
 pub mod validate;
 
-use crate::damping::{Damping, DampingModel};
-use crate::law::{ContactParams, RotationRule};
-use crate::math::Real;
+use crate::physics::damping::{Damping, DampingModel};
+use crate::physics::law::{ContactParams, RotationRule};
+use crate::physics::math::Real;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::fmt;
@@ -170,7 +170,7 @@ impl Default for Contact {
 #[serde(deny_unknown_fields, default)]
 pub struct DampingSection {
     /// "dimensionless" (default: c_i = gamma sqrt(k_r m_i)), "constant" (c), "radius-proportional" (c_per_radius R_i),
-    /// "local" (Cundall's local damping, F_d = -gamma |F| sign(v) per component, [`crate::damping::local_force`]) or "none".
+    /// "local" (Cundall's local damping, F_d = -gamma |F| sign(v) per component, [`crate::physics::damping::local_force`]) or "none".
     pub model: DampingModel,
     /// gamma (-, default 0.7), used by "dimensionless" and, as alpha in [0, 1), by "local".
     pub gamma: Real,
@@ -213,7 +213,7 @@ pub struct Time {
 
 impl Default for Time {
     fn default() -> Self {
-        Time { dt_s: None, fraction_of_bound: crate::timestep::DEFAULT_FRACTION_OF_BOUND }
+        Time { dt_s: None, fraction_of_bound: crate::physics::timestep::DEFAULT_FRACTION_OF_BOUND }
     }
 }
 
@@ -429,7 +429,7 @@ impl Default for Measure {
     }
 }
 
-/// `[watchdog]`: instability detection (`crate::watchdog`).
+/// `[watchdog]`: instability detection (`crate::physics::watchdog`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WatchdogSection {
@@ -450,10 +450,10 @@ impl Default for WatchdogSection {
 
 impl Deck {
     /// The instability watchdog of this deck.
-    pub fn watchdog(&self) -> crate::watchdog::Watchdog {
+    pub fn watchdog(&self) -> crate::physics::watchdog::Watchdog {
         let w = &self.watchdog;
-        crate::watchdog::Watchdog::new(
-            crate::watchdog::WatchdogParams {
+        crate::physics::watchdog::Watchdog::new(
+            crate::physics::watchdog::WatchdogParams {
                 check_every: w.check_every_steps,
                 max_overlap_over_r_min: w.max_overlap_over_r_min,
                 max_rms_speed_over_p_wave: w.max_rms_speed_over_p_wave,
@@ -541,10 +541,10 @@ impl Deck {
 
     /// The time-step bound for this deck (smallest radius over particles and walls,
     /// largest of k_r, k_a, k_t).
-    pub fn time_step_bound(&self) -> crate::timestep::TimeStepBound {
+    pub fn time_step_bound(&self) -> crate::physics::timestep::TimeStepBound {
         let r_min = self.sample.r_min_m.min(self.wall_radius());
         let k_max = self.contact.k_r_n_per_m.max(self.contact.k_a_n_per_m).max(self.k_t());
-        crate::timestep::TimeStepBound::new(r_min, self.sample.density_kg_per_m3, k_max)
+        crate::physics::timestep::TimeStepBound::new(r_min, self.sample.density_kg_per_m3, k_max)
     }
 
     /// The time step to use (s): `dt_s`, or `fraction_of_bound` x the bound.
@@ -643,7 +643,7 @@ fn schema_error(path: &str, message: &str) -> DeckError {
     }
     // An integer key with a range says the range, as its range check does, not only
     // "a non-negative integer" (which would let -5 be refused for its sign, then 0).
-    let message = match (message.strip_suffix("expected a non-negative integer"), validate::integer_allowed(path)) {
+    let message = match (message.strip_suffix("expected a non-negative integer"), error::integer_allowed(path)) {
         (Some(head), Some(allowed)) => format!("{head}expected {allowed}"),
         _ => message,
     };

@@ -1,40 +1,13 @@
 //! Deck validation: every refusal names the key, the value and the allowed range.
 
-use super::error::DeckError;
+use super::error::{integer_allowed, DeckError, MAX_PARTICLES};
 use super::Deck;
-use crate::math::Real;
+use crate::physics::math::Real;
 use std::f64::consts::PI;
 
 /// Densest packing fraction assumed when checking that N particles fit in the box
 /// (hexagonal packing of equal discs is 0.907; a random polydisperse packing is lower).
 pub const MAX_PACKING_FRACTION: Real = 0.9;
-
-/// Most material particles a deck may ask for (`sample.n_particles`, at least 1).
-pub const MAX_PARTICLES: usize = 50_000_000;
-
-/// What an integer key allows, in the words of both its refusals (a value of the wrong
-/// type or sign, refused when the deck is read, and one out of range, refused when it is
-/// validated): `sample.n_particles` "an integer from 1 to 50,000,000". None for a key
-/// that takes any non-negative integer.
-pub fn integer_allowed(key: &str) -> Option<String> {
-    match key {
-        "sample.n_particles" => Some(format!("an integer from 1 to {}", thousands(MAX_PARTICLES))),
-        _ => None,
-    }
-}
-
-/// `n` with its digits in groups of three, as a reader writes a large count: 50,000,000.
-fn thousands(n: usize) -> String {
-    let digits = n.to_string();
-    let mut out = String::with_capacity(digits.len() + digits.len() / 3);
-    for (i, c) in digits.chars().enumerate() {
-        if i > 0 && (digits.len() - i) % 3 == 0 {
-            out.push(',');
-        }
-        out.push(c);
-    }
-    out
-}
 
 struct Checker {
     errors: Vec<DeckError>,
@@ -98,7 +71,7 @@ impl Deck {
         }
         let d = &self.damping;
         c.non_negative("damping.gamma", d.gamma);
-        if d.model == crate::damping::DampingModel::Local {
+        if d.model == crate::physics::damping::DampingModel::Local {
             c.range(
                 "damping.gamma",
                 d.gamma,
@@ -251,14 +224,3 @@ impl Deck {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Counts are grouped by three digits from the right, and only there.
-    #[test]
-    fn thousands_groups_digits_by_three() {
-        let got: Vec<String> = [0, 7, 999, 1000, 12_345, 999_999, 1_000_000, MAX_PARTICLES].map(thousands).into();
-        assert_eq!(got, ["0", "7", "999", "1,000", "12,345", "999,999", "1,000,000", "50,000,000"]);
-    }
-}

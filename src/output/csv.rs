@@ -13,8 +13,8 @@
 //! run gives the same bytes. A reader takes the columns by header name (unknown columns
 //! are ignored; a column added later is an `Option`, None in older files).
 
-use crate::bond::BreakRecord;
-use crate::law::BreakMode;
+use crate::physics::bond::BreakRecord;
+use crate::physics::law::BreakMode;
 use crate::protocol::Record;
 use serde::de::{DeserializeOwned, Visitor};
 use serde::{Deserialize, Serialize, Serializer};

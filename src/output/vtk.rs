@@ -10,9 +10,9 @@
 //! to show particles (with a Glyph of scale `radius`) or bonds.
 
 use super::write_atomic;
-use crate::bond::BondState;
-use crate::particles::Group;
-use crate::system::System;
+use crate::physics::bond::BondState;
+use crate::physics::particles::Group;
+use crate::physics::system::System;
 use std::fmt::Write;
 use std::path::Path;
 

@@ -29,8 +29,8 @@
 //!
 //! All lengths are in metres.
 
-use crate::math::{Real, Vec2};
-use crate::neighbor::BucketGrid;
+use crate::physics::math::{Real, Vec2};
+use crate::physics::neighbor::BucketGrid;
 use rand::Rng;
 use std::f64::consts::{FRAC_PI_2, PI};
 

@@ -4,7 +4,7 @@
 use super::deposition::DepositionError;
 use super::loading::state::LoadingPhase;
 use crate::deck::DeckError;
-use crate::system::EngineError;
+use crate::physics::system::EngineError;
 
 /// A device engine's own error (`backend::error::CudaError` for CUDA), held behind a
 /// shared pointer so that the protocol names no backend type and a batch's one failure can
@@ -53,7 +53,7 @@ pub enum RunError {
     #[error("{what}")]
     Unstable {
         /// What was detected and the likely cause.
-        what: crate::watchdog::Instability,
+        what: crate::physics::watchdog::Instability,
         /// The last good state of the compression, if the instability happened there.
         last_good: Option<Box<LoadingPhase>>,
     },

@@ -3,7 +3,7 @@
 //! The random stream is ChaCha8 seeded with the deck's seed (rand_chacha's stream is
 //! fixed across platforms and versions of the crate), so a seed names one sample.
 
-use crate::math::Real;
+use crate::physics::math::Real;
 use rand::Rng;
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;

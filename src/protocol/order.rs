@@ -21,7 +21,7 @@
 //! whole run). The default stays [`ParticleOrder::Deposition`], so every deck keeps the
 //! results it had before the key existed.
 
-use crate::math::{Real, Vec2};
+use crate::physics::math::{Real, Vec2};
 
 use crate::deck::ParticleOrder;
 

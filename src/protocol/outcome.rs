@@ -3,13 +3,13 @@
 //! ([`RunResult`]). Plain data, written by [`super::loading::LoadingPhase`] and read by
 //! the output writers, the study and the Python package.
 
-use crate::bond::BreakRecord;
 use crate::deck::{Deck, LoadingTest, StressSource};
-use crate::law::BreakMode;
-use crate::math::Real;
-use crate::measure::CurveProperties;
-use crate::system::System;
-use crate::timestep::TimeStepBound;
+use crate::physics::bond::BreakRecord;
+use crate::physics::law::BreakMode;
+use crate::physics::math::Real;
+use crate::physics::measure::CurveProperties;
+use crate::physics::system::System;
+use crate::physics::timestep::TimeStepBound;
 use serde::Serialize;
 
 /// One row of `stress_strain.csv`.
@@ -22,7 +22,7 @@ pub struct Record {
     /// sigma_yy from the top wall's reaction, F_y / (w t) (Pa).
     pub sigma_yy_wall_pa: Real,
     /// sigma_yy from the bottom wall's reaction, -F_y / (w t) (Pa, compression > 0): with
-    /// the top wall's, the quasi-static indicator [`crate::measure::wall_imbalance`].
+    /// the top wall's, the quasi-static indicator [`crate::physics::measure::wall_imbalance`].
     /// NaN in records read from a checkpoint of format 1, which did not keep it.
     pub sigma_yy_bottom_wall_pa: Real,
     /// sigma_xx from contacts (Pa).
@@ -89,13 +89,13 @@ pub struct Summary {
     /// Intercept of the E line (Pa).
     pub e_fit_intercept_pa: Option<Real>,
     /// E three ways (the band above, the paper's set S over the whole curve, the initial
-    /// tangent after seating; [`crate::measure::EForms`]), each with why it is not a
+    /// tangent after seating; [`crate::physics::measure::EForms`]), each with why it is not a
     /// modulus when it is not.
-    pub e_forms: crate::measure::EForms,
+    pub e_forms: crate::physics::measure::EForms,
     /// The quasi-static indicator at the peak, |F_top - F_bottom| / F_top of the walls'
-    /// reactions at the record of sigma_c ([`crate::measure::wall_imbalance`], -); None
+    /// reactions at the record of sigma_c ([`crate::physics::measure::wall_imbalance`], -); None
     /// when the top wall carries no load there. Above
-    /// [`crate::measure::QUASI_STATIC_LIMIT`] (0.05) the study report flags the run.
+    /// [`crate::physics::measure::QUASI_STATIC_LIMIT`] (0.05) the study report flags the run.
     pub wall_imbalance_at_peak: Option<Real>,
     /// The same from the other stress measure, as a cross-check.
     pub cross_check: CurveProperties,

@@ -9,12 +9,12 @@ use super::generate::{draw_radii, sample_rng};
 use super::observer::Observer;
 use super::order;
 use super::outcome::PhaseSteps;
-use crate::boundary::WallLayout;
 use crate::deck::{Confinement, Deck, DeckError, LoadingTest};
-use crate::math::{Real, Vec2};
-use crate::particles::{Group, Motion, ParticleSpec, Particles};
-use crate::system::{EngineError, SimParams, System};
-use crate::watchdog::Watchdog;
+use crate::physics::boundary::WallLayout;
+use crate::physics::math::{Real, Vec2};
+use crate::physics::particles::{Group, Motion, ParticleSpec, Particles};
+use crate::physics::system::{EngineError, SimParams, System};
+use crate::physics::watchdog::Watchdog;
 
 /// Options of a run that are not part of the deck.
 #[derive(Clone, Copy, Debug, Default)]

@@ -5,7 +5,7 @@ use super::driver::{self, Event, RunOptions, SpecChoice};
 use super::report;
 use super::spec::{Shard, StudySpec, STUDIES};
 use super::store::Store;
-use crate::exit::Ending;
+use crate::cli::exit::Ending;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
@@ -76,14 +76,14 @@ pub struct SpecArgs {
     /// else `paper`.
     pub study: Option<String>,
     /// Realizations per combination (overrides the study's).
-    #[arg(value_parser = crate::args::integer::<u32>, long, value_name = "R")]
+    #[arg(value_parser = crate::cli::args::integer::<u32>, long, value_name = "R")]
     pub realizations: Option<u32>,
     /// Keep only these values of an axis: --subset mu=0,0.5 (axis name or deck key;
     /// repeatable, one axis each).
     #[arg(long = "subset", value_name = "AXIS=V1,V2")]
     pub subset: Vec<String>,
     /// N particles per sample, in a box scaled by sqrt(N / N_base) each way.
-    #[arg(value_parser = crate::args::integer::<usize>, long, value_name = "N")]
+    #[arg(value_parser = crate::cli::args::integer::<usize>, long, value_name = "N")]
     pub particles: Option<usize>,
     /// Override a key of the base deck: --set loading.eps_max=0.05 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -148,7 +148,7 @@ pub struct RunArgs {
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,
     /// CPU threads in all (default: all cores).
-    #[arg(value_parser = crate::args::integer::<usize>, long)]
+    #[arg(value_parser = crate::cli::args::integer::<usize>, long)]
     pub threads: Option<usize>,
     /// The GPUs that run the batches, one worker each: `all` or ordinals "0,1,3" (implies
     /// the CUDA backend; default: device 0).

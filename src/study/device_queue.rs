@@ -319,7 +319,7 @@ fn work<'j>(
 
 /// Material particles of a compression (the count of particle-steps excludes the walls).
 fn material_particles(c: &LoadingPhase) -> u64 {
-    c.system.particles.group.iter().filter(|&&g| g == crate::particles::Group::Material).count() as u64
+    c.system.particles.group.iter().filter(|&&g| g == crate::physics::particles::Group::Material).count() as u64
 }
 
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! E three ways in a study (src/measure.rs, [`crate::measure::EForms`]): the band before
+//! E three ways in a study (src/physics/measure.rs, [`crate::physics::measure::EForms`]): the band before
 //! the peak (`youngs_modulus_pa`, bdem's reading), the paper's set S over the whole curve,
 //! and the initial tangent after seating; each run's forms from its stored curve, and the
 //! report's section: how many runs each form gives a modulus for, why the others do not,
@@ -8,7 +8,7 @@ use super::figures::read_run_curve;
 use super::regression::{distinct, ols};
 use super::spec::same_value;
 use super::store::{RunRow, Store};
-use crate::measure::{curve_properties, Slope, INITIAL_WINDOW_STRAIN, SEATED_FRACTION};
+use crate::physics::measure::{curve_properties, Slope, INITIAL_WINDOW_STRAIN, SEATED_FRACTION};
 use std::fmt::Write as _;
 
 /// The three forms, in the order of the report.

@@ -1,5 +1,5 @@
 //! The quasi-static indicator in a study: |F_top - F_bottom| / F_top of the walls'
-//! reactions at each run's peak ([`crate::measure::wall_imbalance`]), read from the runs'
+//! reactions at each run's peak ([`crate::physics::measure::wall_imbalance`]), read from the runs'
 //! curves, and the report's section flagging the runs above
 //! [`QUASI_STATIC_LIMIT`] (5 %).
 //!
@@ -11,11 +11,11 @@
 
 use super::figures::RunCurve;
 use super::store::RunRow;
-use crate::measure::{wall_imbalance, QUASI_STATIC_LIMIT};
+use crate::physics::measure::{wall_imbalance, QUASI_STATIC_LIMIT};
 use std::fmt::Write as _;
 
 /// The indicator at record `peak` of a curve (the study stress's maximum,
-/// [`crate::measure::CurveProperties::peak_index`]), None when undefined. Each row's is set
+/// [`crate::physics::measure::CurveProperties::peak_index`]), None when undefined. Each row's is set
 /// by [`super::eforms::fill`], which reads every curve once for both.
 pub fn at(c: &RunCurve, peak: usize) -> Option<f64> {
     let bottom = c.bottom_wall_pa.as_ref()?;
@@ -103,7 +103,7 @@ mod tests {
     fn at_the_peak_record() {
         let c = curve(Some(vec![0.0, 5e6, 1.8e7, 0.0]));
         let pa: Vec<f64> = c.stress_mpa.iter().map(|s| s * 1e6).collect();
-        let pk = crate::measure::curve_properties(&c.eps, &pa).unwrap().peak_index;
+        let pk = crate::physics::measure::curve_properties(&c.eps, &pa).unwrap().peak_index;
         assert_eq!(pk, 2);
         assert_eq!(at(&c, pk), Some(0.2e7 / 2e7));
         assert_eq!(at(&curve(None), pk), None);

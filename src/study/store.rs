@@ -85,7 +85,7 @@ pub struct RunRow {
     pub final_eps_yy: f64,
     /// Why the run ended: "eps_max" (the strain limit `loading.eps_max`), "softened" (the
     /// early stop `loading.stop_below_peak_fraction`) or "validity_limit" (the watchdog
-    /// found the contact law's validity limit, [`crate::watchdog::Instability::validity_limit`]:
+    /// found the contact law's validity limit, [`crate::physics::watchdog::Instability::validity_limit`]:
     /// the curve up to the last good record is kept; if the maximum is its last point,
     /// sigma_c is a lower bound). Empty in rows of studies stored before this column.
     #[serde(default)]
@@ -106,12 +106,12 @@ pub struct RunRow {
     pub bdem_version: String,
     /// git commit of the binary, if known.
     pub git_commit: Option<String>,
-    /// E three ways ([`crate::measure::EForms`]), not stored in `result.json` (whose bytes
+    /// E three ways ([`crate::physics::measure::EForms`]), not stored in `result.json` (whose bytes
     /// stay as they were): `bdem study report` computes them from each run's curve
     /// ([`super::eforms::fill`]), for runs stored before too.
     #[serde(skip)]
-    pub e_forms: Option<crate::measure::EForms>,
-    /// The quasi-static indicator at the peak ([`crate::measure::wall_imbalance`], -), not
+    pub e_forms: Option<crate::physics::measure::EForms>,
+    /// The quasi-static indicator at the peak ([`crate::physics::measure::wall_imbalance`], -), not
     /// stored in `result.json` either: from the run's summary, or from its curve at report
     /// time ([`super::eforms::fill`]); None when undefined or not recorded.
     #[serde(skip)]

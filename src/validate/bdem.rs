@@ -8,8 +8,8 @@ use super::case::{Case, CaseKind, PeerName, Quantity};
 use super::engine::{self, BdemRun, BreakEvent};
 use super::error::ValidateError;
 use super::{sample, yade_sample};
-use crate::law::RotationRule;
-use crate::math::Real;
+use crate::physics::law::RotationRule;
+use crate::physics::math::Real;
 
 /// bdem's runs of one case.
 #[derive(Clone, Debug)]

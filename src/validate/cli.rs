@@ -2,7 +2,7 @@
 //! driver's ([`super::driver`]: the cases, the live runs or the stored outputs, the
 //! report) and the verification record's ([`super::verification`]).
 
-use crate::exit::Ending;
+use crate::cli::exit::Ending;
 use anyhow::Result;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;

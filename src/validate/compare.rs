@@ -12,7 +12,7 @@
 
 use super::case::{Case, Expect};
 use super::trajectory::Trajectory;
-use crate::math::{Real, Vec2};
+use crate::physics::math::{Real, Vec2};
 
 /// What a check asserts.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -6,12 +6,12 @@ use super::case::Case;
 use super::error::ValidateError;
 use super::setup::SKIN_M;
 use super::trajectory::{Frame, Trajectory};
-use crate::damping::Damping;
-use crate::law::BreakMode;
-use crate::law::RotationRule;
-use crate::math::{Real, Vec2};
-use crate::particles::{Group, Motion, ParticleSpec, Particles};
-use crate::system::{SimParams, System};
+use crate::physics::damping::Damping;
+use crate::physics::law::BreakMode;
+use crate::physics::law::RotationRule;
+use crate::physics::math::{Real, Vec2};
+use crate::physics::particles::{Group, Motion, ParticleSpec, Particles};
+use crate::physics::system::{SimParams, System};
 
 /// What bdem produced for a case.
 #[derive(Clone, Debug)]
@@ -48,8 +48,10 @@ pub fn build_system(case: &Case, rule: RotationRule) -> Result<(System, Vec<(usi
         .collect();
     let law = case.contact_params(rule);
     let params = SimParams { material: law, wall: law, gravity: Vec2::ZERO, dt: case.dt(), skin: SKIN_M };
-    let engine =
-        |e: crate::system::EngineError| ValidateError::Engine { case: case.name.clone(), message: e.to_string() };
+    let engine = |e: crate::physics::system::EngineError| ValidateError::Engine {
+        case: case.name.clone(),
+        message: e.to_string(),
+    };
     let mut s = System::new(Particles::from_specs(&specs), params).map_err(engine)?;
     s.set_damping(&Damping::NONE);
     let mut bonds = Vec::new();
@@ -307,7 +309,7 @@ pub fn run_bdem_yade(case: &Case) -> Result<(BdemRun, Vec<BreakEvent>), Validate
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::timestep::PAIR_STABILITY_MULTIPLE;
+    use crate::physics::timestep::PAIR_STABILITY_MULTIPLE;
 
     /// Jacobi on a known symmetric matrix: eigenvalues of [[2, 1], [1, 2]] are 1 and 3.
     #[test]

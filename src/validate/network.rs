@@ -3,8 +3,8 @@
 //! the network by power iteration (the dense form for a few particles is
 //! `engine::max_angular_frequency`).
 
-use crate::math::{Real, Vec2};
-use crate::neighbor::grid::{Anchor, CellGrid, GridError, Stencil};
+use crate::physics::math::{Real, Vec2};
+use crate::physics::neighbor::grid::{Anchor, CellGrid, GridError, Stencil};
 
 /// A spring between particles i < j: the symmetric 2 x 2 stiffness block [xx, xy, yy]
 /// (N/m, or a unit block times the `k` of [`max_angular_frequency`]).
@@ -20,7 +20,7 @@ pub type Spring = (usize, usize, [Real; 3]);
 ///
 /// # Errors
 /// A non-finite position, or particles spread over more than
-/// [`crate::neighbor::grid::MAX_CELLS`] cells.
+/// [`crate::physics::neighbor::grid::MAX_CELLS`] cells.
 pub fn for_each_near_pair(
     pos: &[Vec2],
     r_max: Real,

@@ -9,8 +9,8 @@ use super::compare::*;
 use super::engine::{energy, max_angular_frequency, overlap, BdemRun, BreakEvent};
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
 use super::trajectory::{Frame, Trajectory};
-use crate::law::BreakMode;
-use crate::math::{Real, Vec2};
+use crate::physics::law::BreakMode;
+use crate::physics::math::{Real, Vec2};
 
 /// Pair quantities of particle 0 against particle 1 in a frame: (overlap, f_n, f_t) with
 /// n = (r_0 - r_1)/|r_0 - r_1|, f_n = f_0 . n (> 0 repulsive), f_t = f_0 . t, t = n turned

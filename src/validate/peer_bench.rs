@@ -23,9 +23,9 @@ use super::peer::yade::{bonded_script, Mode};
 use super::setup::BondedState;
 use super::trajectory::num;
 use crate::deck::Deck;
-use crate::math::Real;
-use crate::particles::Group;
-use crate::system::System;
+use crate::physics::math::Real;
+use crate::physics::particles::Group;
+use crate::physics::system::System;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 

@@ -5,7 +5,7 @@
 //!
 //! The state is built by bdem's own protocol pieces ([`crate::validate::setup::build_sample`]),
 //! never read from a peer: radii drawn with [`crate::protocol::generate::draw_radii`], the
-//! walls of [`crate::boundary::WallLayout`] (touching wall particles of radius R_min), the
+//! walls of [`crate::physics::boundary::WallLayout`] (touching wall particles of radius R_min), the
 //! geometric "drop and roll" [`crate::protocol::deposition::deposit`] (a mechanically stable packing with
 //! every contact at delta = 0 to rounding, so no settling is needed) and the top row put
 //! on the highest particle, as `protocol::compress` does. The positions and radii
@@ -43,12 +43,12 @@ use super::network::{for_each_near_pair, max_angular_frequency, Spring};
 use super::setup::SKIN_M;
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
 use super::trajectory::{Frame, Trajectory};
-use crate::law::RotationRule;
-use crate::math::{Real, Vec2};
-use crate::measure::stress;
-use crate::neighbor::grid::GridError;
-use crate::particles::{Group, Motion, ParticleSpec, Particles};
-use crate::system::{SimParams, System};
+use crate::physics::law::RotationRule;
+use crate::physics::math::{Real, Vec2};
+use crate::physics::measure::stress;
+use crate::physics::neighbor::grid::GridError;
+use crate::physics::particles::{Group, Motion, ParticleSpec, Particles};
+use crate::physics::system::{SimParams, System};
 
 /// Names of the per-step outputs of a sample case, in [`Frame::series`] order.
 pub const SERIES: [&str; 14] = [

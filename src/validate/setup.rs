@@ -12,19 +12,19 @@
 //! Every other module of `validate/` reads a prepared case; none builds a state itself.
 
 use super::case::{BondedSampleDef, Case, CaseKind, ParticleDef, SampleDef};
-use crate::bond::{BondList, BondState};
-use crate::boundary::WallLayout;
-use crate::damping::DampingModel;
 use crate::deck::{Deck, DeckError};
-use crate::law::{ContactParams, RotationRule};
-use crate::math::{Real, Vec2};
-use crate::neighbor::NeighborList;
-use crate::particles::{Group, Motion, ParticleSpec, Particles};
+use crate::physics::bond::{BondList, BondState};
+use crate::physics::boundary::WallLayout;
+use crate::physics::damping::DampingModel;
+use crate::physics::law::{ContactParams, RotationRule};
+use crate::physics::math::{Real, Vec2};
+use crate::physics::neighbor::NeighborList;
+use crate::physics::particles::{Group, Motion, ParticleSpec, Particles};
+use crate::physics::system::{EngineError, SimParams, System};
+use crate::physics::timestep::{TimeStepBound, DEFAULT_FRACTION_OF_BOUND};
 use crate::protocol::deposition::{deposit, DepositionBox, DepositionError, Disc};
 use crate::protocol::generate::{draw_radii, sample_rng};
 use crate::protocol::{prepare as prepare_deck, LoadingPhase, Quiet, RunOptions};
-use crate::system::{EngineError, SimParams, System};
-use crate::timestep::{TimeStepBound, DEFAULT_FRACTION_OF_BOUND};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 

@@ -18,7 +18,7 @@
 use super::case::{Case, Expect, StabilityDef};
 use super::compare::{two_code_plot, CaseComparison, Check};
 use super::trajectory::Trajectory;
-use crate::math::Real;
+use crate::physics::math::Real;
 
 /// The case's network and step, and how its energy ratio is named in the report.
 #[derive(Clone, Copy, Debug)]

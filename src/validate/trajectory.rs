@@ -1,7 +1,7 @@
 //! What both codes give for a case: the frames of a run ([`Frame`], [`Trajectory`]), and
 //! the number format of every generated peer input ([`num`]).
 
-use crate::math::{Real, Vec2};
+use crate::physics::math::{Real, Vec2};
 
 /// The state of every particle at one output step.
 #[derive(Clone, Debug, PartialEq)]

@@ -32,7 +32,7 @@
 //!   (`O.forces.f` of the wall bodies: walls get no drag and gravity is not a force in
 //!   YADE), `utils.getStress(1.0)` (sum over real interactions of
 //!   (F_n + F_s) (x) (x_1 - x_2), F on body 2, the negative of bdem's
-//!   [`crate::measure::stress::pair_virial`]: the parser negates it), the kinetic energy and the centre of
+//!   [`crate::physics::measure::stress::pair_virial`]: the parser negates it), the kinetic energy and the centre of
 //!   mass height of the sample at the full step (velocities (v_{n-1/2} + v_{n+1/2}) / 2),
 //!   and the number of intact bonds (real interactions with `cohesionBroken == False`).
 //!
@@ -51,19 +51,19 @@ use super::setup::{self, BondedState};
 use super::stability::{push_energy_checks, EnergyCheck, EnergyTrace};
 use super::trajectory::{Frame, Trajectory};
 use crate::io_error::IoError;
-use crate::law::{ContactParams, RotationRule};
-use crate::math::Real;
-use crate::measure::curve_properties;
-use crate::measure::stress;
-use crate::neighbor::grid::GridError;
 use crate::output::csv::{sci_seq, write_table};
-use crate::particles::Group;
-use crate::system::System;
+use crate::physics::law::{ContactParams, RotationRule};
+use crate::physics::math::Real;
+use crate::physics::measure::curve_properties;
+use crate::physics::measure::stress;
+use crate::physics::neighbor::grid::GridError;
+use crate::physics::particles::Group;
+use crate::physics::system::System;
 use serde::Serialize;
 use std::path::Path;
 
 /// Names of the per-step outputs of a bonded-sample case, in [`Frame::series`] order.
-/// The virial is bdem's [`crate::measure::stress::pair_virial`] (YADE: minus `getStress(1.0)`).
+/// The virial is bdem's [`crate::physics::measure::stress::pair_virial`] (YADE: minus `getStress(1.0)`).
 pub const SERIES: [&str; 16] = [
     "top_fx",
     "top_fy",
@@ -363,7 +363,7 @@ pub fn compare_bonded(case: &Case, bdem: &Trajectory, peer_traj: &Trajectory, e0
                 ));
             }
             Quantity::YoungsModulus => {
-                let e = |p: Option<crate::measure::CurveProperties>| {
+                let e = |p: Option<crate::physics::measure::CurveProperties>| {
                     p.and_then(|p| p.youngs_modulus_pa).unwrap_or(Real::NAN)
                 };
                 let (va, vb) = (e(pa), e(pb));

@@ -4,11 +4,11 @@
 
 pub mod tol;
 
-use bdem::damping::Damping;
-use bdem::law::{ContactParams, RotationRule};
-use bdem::math::{Real, Vec2};
-use bdem::particles::{sphere_mass, Group, Motion, ParticleSpec, Particles};
-use bdem::system::{SimParams, System};
+use bdem::physics::damping::Damping;
+use bdem::physics::law::{ContactParams, RotationRule};
+use bdem::physics::math::{Real, Vec2};
+use bdem::physics::particles::{sphere_mass, Group, Motion, ParticleSpec, Particles};
+use bdem::physics::system::{SimParams, System};
 
 pub const RHO: Real = 2630.0;
 pub const K: Real = 1.28e6;

@@ -7,11 +7,11 @@
 use crate::tol::rel_to_larger;
 use bdem::deck::presets::preset;
 use bdem::deck::Deck;
-use bdem::math::{Real, Vec2};
+use bdem::physics::math::{Real, Vec2};
+use bdem::physics::watchdog::Instability;
 use bdem::protocol::loading::engine::{CpuEngine, LoadingEngine};
 use bdem::protocol::{prepare, LoadingPhase, Quiet, Record, RunError, RunOptions, RunResult};
 use bdem::run::{compress_to_folder, RunPlan};
-use bdem::watchdog::Instability;
 
 pub fn deck(overrides: &[&str]) -> Deck {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -177,7 +177,7 @@ pub fn thrown_particle_case() -> ThrownParticleCase {
     // in its way, and local damping acts only while a force does.
     let p = &start.system.particles;
     let far = (0..p.len())
-        .filter(|&i| p.active[i] && p.group[i] == bdem::particles::Group::Material)
+        .filter(|&i| p.active[i] && p.group[i] == bdem::physics::particles::Group::Material)
         .max_by(|&a, &b| p.pos[a].x.total_cmp(&p.pos[b].x))
         .unwrap();
     let xs = (0..p.len()).filter(|&i| p.active[i]).map(|i| p.pos[i].x);

@@ -163,7 +163,7 @@ pub(crate) fn load_functions_on(ordinal: usize, src: &str, names: &[&str]) -> Re
 }
 
 /// Evaluates the law for every pair on CUDA device 0 with the kernel `law_eval_f64`:
-/// the GPU twin of calling [`crate::law::evaluate_pair`] on each pair.
+/// the GPU twin of calling [`crate::physics::law::evaluate_pair`] on each pair.
 ///
 /// `inputs[k].param` indexes `params`; `states[k]` is the history of pair k, updated in
 /// place (same length as `inputs`). Returns one [`KernelPairOutcome`] per pair. The first

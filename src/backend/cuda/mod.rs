@@ -48,7 +48,7 @@
 
 pub use super::error::{CudaError, Library, Tried, NVRTC_INSTALL_HINT};
 use super::layout::{KernelPairOutcome, PairInput};
-use crate::law::{ContactParams, PairState};
+use crate::physics::law::{ContactParams, PairState};
 use cudarc::driver::{CudaContext, CudaFunction, CudaStream, DeviceRepr, LaunchConfig, PushKernelArg, ValidAsZeroBits};
 use sha2::{Digest, Sha256};
 use std::ffi::{c_char, c_int, CStr, CString};

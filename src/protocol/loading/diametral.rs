@@ -11,8 +11,8 @@
 //! The records are the uniaxial test's, read with D for the width: `sigma_yy_wall_pa` is
 //! F_top / (D t), `eps_yy` the platen displacement over the initial gap h0 (about D).
 
-use crate::bond::BreakRecord;
-use crate::math::Real;
+use crate::physics::bond::BreakRecord;
+use crate::physics::math::Real;
 use crate::protocol::outcome::Record;
 pub use crate::protocol::outcome::{Breaks, DiametralResults, FirstBreak};
 use std::f64::consts::PI;

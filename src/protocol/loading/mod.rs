@@ -4,7 +4,7 @@
 //! reads, resolved from the deck once. The tests differ only in data: which length the
 //! platen force is spread over (the width w of the uniaxial test, the diameter D of the
 //! diametral test), which stress the stop rule follows, and which results are made of the
-//! records at the end (the uniaxial test's sigma_c and E, [`crate::measure::curve_properties`];
+//! records at the end (the uniaxial test's sigma_c and E, [`crate::physics::measure::curve_properties`];
 //! the diametral test's [`diametral::results`]). The CUDA kernels read the same plan
 //! (`backend::batch`), so a test that is a platen motion and a force sum runs on every
 //! engine unchanged ([`engine::LoadingEngine`]).
@@ -18,10 +18,10 @@ use super::observer::Observer;
 pub use super::outcome::{PhaseSteps, Record, RunResult, Summary};
 use super::specimen::Prepared;
 use crate::deck::{Deck, LoadingTest, StressSource};
-use crate::math::{Real, Vec2};
-use crate::measure::{curve_properties, stress};
-use crate::particles::Group;
-use crate::system::System;
+use crate::physics::math::{Real, Vec2};
+use crate::physics::measure::{curve_properties, stress};
+use crate::physics::particles::Group;
+use crate::physics::system::System;
 pub use state::{LoadingPhase, LoadingPlan};
 use std::f64::consts::PI;
 
@@ -123,8 +123,8 @@ impl LoadingPhase {
     /// the device (kernels/reduce.cuh).
     ///
     /// The peak counts only records at which both platens carry the sample
-    /// ([`crate::measure::seated`]: the top row pushes, sigma_yy_wall > 0, and the bottom
-    /// row's load is within [`crate::measure::SEATED_IMBALANCE`] of it): before the wall
+    /// ([`crate::physics::measure::seated`]: the top row pushes, sigma_yy_wall > 0, and the bottom
+    /// row's load is within [`crate::physics::measure::SEATED_IMBALANCE`] of it): before the wall
     /// has touched, the stress is the sample's residual stress from bonding, which decays
     /// and would otherwise trigger the stop before any loading; while one platen carries
     /// much more than the other, the top is knocking a sample not yet seated (or it has
@@ -132,7 +132,7 @@ impl LoadingPhase {
     pub fn should_stop(&mut self) -> bool {
         let last = *self.records.last().expect("start takes the first record");
         let s_now = self.stress_of(&last);
-        if crate::measure::seated(last.sigma_yy_wall_pa, last.sigma_yy_bottom_wall_pa) {
+        if crate::physics::measure::seated(last.sigma_yy_wall_pa, last.sigma_yy_bottom_wall_pa) {
             self.peak = self.peak.max(s_now);
         }
         if last.eps_yy >= self.plan.eps_max {
@@ -221,7 +221,7 @@ impl LoadingPhase {
 
     /// The outputs of a compression the watchdog stopped (`self` its last good state):
     /// [`LoadingPhase::finish`] with `summary.stopped_by` naming `what`.
-    pub fn finish_stopped(self, what: &crate::watchdog::Instability) -> RunResult {
+    pub fn finish_stopped(self, what: &crate::physics::watchdog::Instability) -> RunResult {
         let mut r = self.finish();
         r.summary.stopped_by = Some(what.to_string());
         r
@@ -283,7 +283,7 @@ impl LoadingPhase {
             e_forms: props.e_forms,
             wall_imbalance_at_peak: records
                 .get(props.peak_index)
-                .and_then(|r| crate::measure::wall_imbalance(r.sigma_yy_wall_pa, r.sigma_yy_bottom_wall_pa)),
+                .and_then(|r| crate::physics::measure::wall_imbalance(r.sigma_yy_wall_pa, r.sigma_yy_bottom_wall_pa)),
             cross_check: cross,
             dt_s: dt,
             dt_bound: bound,

@@ -3,12 +3,12 @@
 //! the protocol, so that [`crate::protocol::RunError`] can carry a phase's last good state
 //! and the phase's methods return that error without a module cycle.
 
-use crate::boundary::WallLayout;
 use crate::deck::{Deck, LoadingTest, StressSource};
-use crate::math::Real;
+use crate::physics::boundary::WallLayout;
+use crate::physics::math::Real;
+use crate::physics::system::System;
+use crate::physics::watchdog::Watchdog;
 use crate::protocol::outcome::{PhaseSteps, Record};
-use crate::system::System;
-use crate::watchdog::Watchdog;
 
 /// The loading phase's settings, resolved once from the deck ([`LoadingPlan::of`], at
 /// [`LoadingPhase::start`] and when a checkpoint is read): what the loop, its records, its

@@ -2,7 +2,7 @@
 //! (kept below as the reference), reads back, and reads every table committed under docs/.
 
 use super::*;
-use crate::measure::{EForms, Slope};
+use crate::physics::measure::{EForms, Slope};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 

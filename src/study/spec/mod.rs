@@ -106,7 +106,7 @@ pub fn embedded(name: &str) -> Option<&'static str> {
     STUDIES.iter().find(|s| s.0 == name).map(|s| s.2)
 }
 
-/// Which of the three E of each run ([`crate::measure::EForms`]) a study analyses.
+/// Which of the three E of each run ([`crate::physics::measure::EForms`]) a study analyses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum EForm {

@@ -1,7 +1,7 @@
 //! What a case compares: the quantities (`[[compare]]`, each with its tolerance and the
 //! reason for it) and the energy check of the time-step cases (`[stability]`).
 
-use crate::math::Real;
+use crate::physics::math::Real;
 use serde::{Deserialize, Serialize};
 
 /// A quantity compared between the codes.
@@ -46,7 +46,7 @@ pub enum Quantity {
     /// error is the difference in steps (tolerance 0.5: the same step).
     BreakStep,
     /// Bonded-sample cases: Young's modulus E of the sigma_yy(eps) curve
-    /// ([`crate::measure::curve_properties`]), pointwise relative.
+    /// ([`crate::physics::measure::curve_properties`]), pointwise relative.
     YoungsModulus,
     /// Bonded-sample cases: the number of broken bonds at the peer's peak and at the end,
     /// pointwise relative.

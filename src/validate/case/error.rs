@@ -2,7 +2,7 @@
 //! TOML, a key, a number out of range, a rule of the case kinds), and [`CaseError`], the
 //! same with the case file, or why the file could not be read.
 
-use crate::math::Real;
+use crate::physics::math::Real;
 
 /// Errors of reading or checking a case, with the file. The inner errors are part of
 /// the message, not a `source` (the command line prints the chain with `{:#}`).

@@ -39,10 +39,10 @@ pub use compares::{CompareDef, Expect, Quantity, StabilityDef, FIRST_BREAKS_COMP
 pub use error::{CaseCheckError, CaseError};
 pub use samples::{BondedSampleDef, SampleDef};
 
-use crate::law::{ContactParams, RotationRule};
-use crate::math::{Real, Vec2};
-use crate::particles::{sphere_mass, Group};
-use crate::timestep::TimeStepBound;
+use crate::physics::law::{ContactParams, RotationRule};
+use crate::physics::math::{Real, Vec2};
+use crate::physics::particles::{sphere_mass, Group};
+use crate::physics::timestep::TimeStepBound;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -137,7 +137,7 @@ pub enum PeerName {
 #[serde(deny_unknown_fields)]
 pub struct DampingDef {
     /// `constant` or `radius-proportional` (bdem `damping.model`).
-    pub model: crate::damping::DampingModel,
+    pub model: crate::physics::damping::DampingModel,
     /// c (kg/s) of `constant`.
     #[serde(default)]
     pub c_kg_per_s: Real,
@@ -148,8 +148,8 @@ pub struct DampingDef {
 
 impl DampingDef {
     /// bdem's damping of the case.
-    pub fn damping(&self) -> crate::damping::Damping {
-        crate::damping::Damping {
+    pub fn damping(&self) -> crate::physics::damping::Damping {
+        crate::physics::damping::Damping {
             model: self.model,
             gamma: 0.0,
             c_kg_per_s: self.c_kg_per_s,
@@ -426,7 +426,7 @@ impl Case {
     /// `constant` or `radius-proportional` with a coefficient > 0, `break_step` only
     /// when bonded.
     fn check_yade(&self) -> Result<(), CaseCheckError> {
-        use crate::damping::DampingModel;
+        use crate::physics::damping::DampingModel;
         if self.law.tangential_rotation != RotationRule::KeepNorm {
             return Err(CaseCheckError::Rule(
                 "a YADE case uses `law.tangential_rotation` = \"keep-norm\": YADE's first-order rotation \

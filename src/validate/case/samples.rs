@@ -4,9 +4,9 @@
 //! [`crate::validate::setup`], never while a case is parsed.
 
 use super::error::CaseCheckError;
-use crate::damping::{Damping, DampingModel};
 use crate::deck::{Confinement, LoadingTest};
-use crate::math::Real;
+use crate::physics::damping::{Damping, DampingModel};
+use crate::physics::math::Real;
 use serde::{Deserialize, Serialize};
 
 /// `[sample]` of a case file: the sample built by bdem (its particles replace the

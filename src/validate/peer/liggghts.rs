@@ -32,8 +32,8 @@
 
 use super::{debian_package_version, find_on_path, find_peer, Peer, PeerOutput, PeerParseError};
 use crate::io_error::IoError;
-use crate::math::{Real, Vec2};
-use crate::particles::Group;
+use crate::physics::math::{Real, Vec2};
+use crate::physics::particles::Group;
 use crate::validate::bdem::BdemSide;
 use crate::validate::case::{Case, CaseKind, Expect};
 use crate::validate::compare::CaseComparison;

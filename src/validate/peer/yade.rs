@@ -54,12 +54,12 @@
 //!   damping, as bdem's `contact_force`; one line `break step i j mode` per broken bond.
 
 use super::{debian_package_version, find_peer, Peer, PeerOutput, PeerParseError};
-use crate::damping::DampingModel;
 use crate::io_error::IoError;
-use crate::law::BreakMode;
-use crate::law::ContactParams;
-use crate::math::{Real, Vec2};
-use crate::particles::Group;
+use crate::physics::damping::DampingModel;
+use crate::physics::law::BreakMode;
+use crate::physics::law::ContactParams;
+use crate::physics::math::{Real, Vec2};
+use crate::physics::particles::Group;
 use crate::validate::bdem::BdemSide;
 use crate::validate::case::{Case, CaseCheckError, CaseError, CaseKind, PeerName};
 use crate::validate::compare::CaseComparison;

@@ -4,7 +4,7 @@
 use super::super::compare::Criterion;
 use super::super::trajectory::Frame;
 use super::*;
-use crate::math::Vec2;
+use crate::physics::math::Vec2;
 use std::fmt::Write;
 
 /// The frame table as bdem wrote it before the `csv` crate (commit fb742aa).

@@ -7,8 +7,8 @@
 //! keeps its particles, its state and, once broken, the step and mode of the break; the
 //! pair list stores the bond's id, so the bond of a pair is found in O(1).
 
-use crate::law::BreakMode;
-use crate::math::{Real, Vec2};
+use crate::physics::law::BreakMode;
+use crate::physics::math::{Real, Vec2};
 use serde::Serialize;
 
 /// State of one bond.

@@ -10,7 +10,7 @@
 //! outside the region goes into a border cell and every rectangle query stays exact.
 
 use super::grid::clamp_cell;
-use crate::math::{Real, Vec2};
+use crate::physics::math::{Real, Vec2};
 use std::ops::RangeInclusive;
 
 /// Uniform bucket grid of point indices over a fixed region.

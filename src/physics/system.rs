@@ -4,7 +4,7 @@
 //! 1. half kick and drift of every dynamic particle, drift of prescribed ones (eq. 2);
 //! 2. rebuild the Verlet list if some particle moved more than skin/2 (history carried);
 //! 3. evaluate the law on every listed pair in parallel, each pair writing only its own
-//!    force slot and history ([`crate::law::evaluate_pair`], half-step velocities);
+//!    force slot and history ([`crate::physics::law::evaluate_pair`], half-step velocities);
 //! 4. record bond breaks in pair order (serial, only in steps where some bond broke);
 //! 5. gather the pair forces per particle in a fixed order, add gravity and damping,
 //!    new acceleration, final kick.
@@ -12,14 +12,14 @@
 //! No floating-point atomics and no order that depends on the thread count: the same
 //! input gives the same bytes with 1 thread or 16.
 
-use crate::bond::BondList;
-use crate::damping::{local_force, Damping};
-use crate::integrate::{final_kick, half_kick_drift, prescribed_drift};
-use crate::law::{evaluate_pair, BreakMode, ContactParams};
-use crate::math::{Real, Vec2};
-use crate::neighbor::grid::GridError;
-use crate::neighbor::{NeighborList, PairClass, NO_BOND};
-use crate::particles::{Motion, Particles};
+use crate::physics::bond::BondList;
+use crate::physics::damping::{local_force, Damping};
+use crate::physics::integrate::{final_kick, half_kick_drift, prescribed_drift};
+use crate::physics::law::{evaluate_pair, BreakMode, ContactParams};
+use crate::physics::math::{Real, Vec2};
+use crate::physics::neighbor::grid::GridError;
+use crate::physics::neighbor::{NeighborList, PairClass, NO_BOND};
+use crate::physics::particles::{Motion, Particles};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
@@ -79,7 +79,7 @@ pub struct System {
     /// Time spent per phase.
     pub times: PhaseTimes,
     /// alpha of the local damping (-, 0: the viscous forms through `Particles::damping`);
-    /// set by [`System::set_damping`] ([`crate::damping::local_force`]).
+    /// set by [`System::set_damping`] ([`crate::physics::damping::local_force`]).
     pub local_damping: Real,
 }
 

@@ -15,8 +15,8 @@
 //! Wall particles are prescribed (infinite mass), never bonded, and interact with
 //! material particles through the unbonded law.
 
-use crate::math::{Real, Vec2};
-use crate::particles::{Group, ParticleSpec};
+use crate::physics::math::{Real, Vec2};
+use crate::physics::particles::{Group, ParticleSpec};
 
 /// The layout of the walls.
 #[derive(Clone, Copy, Debug, PartialEq)]

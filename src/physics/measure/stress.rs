@@ -7,9 +7,9 @@
 //! the GPU computes the same sums on the device (kernels/reduce.cuh, another order of
 //! addition: equal to rounding).
 
-use crate::math::{Real, Tensor2, Vec2};
-use crate::particles::Group;
-use crate::system::System;
+use crate::physics::math::{Real, Tensor2, Vec2};
+use crate::physics::particles::Group;
+use crate::physics::system::System;
 
 /// Sum of the contact and bond forces on the active particles of a group (N).
 pub fn group_force(sys: &System, g: Group) -> Vec2 {

@@ -10,7 +10,7 @@
 //! ```
 //! f_n > 0 pushes i away from j (N).
 
-use crate::math::Real;
+use crate::physics::math::Real;
 
 /// Normal force (N) of an unbonded pair: `k_r * delta` in overlap, 0 otherwise.
 #[inline(always)]

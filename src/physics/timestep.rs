@@ -10,7 +10,7 @@
 //! = 5.117 tau_max: on a single pair the bound is conservative by that factor
 //! ([`PAIR_STABILITY_MULTIPLE`]).
 
-use crate::math::Real;
+use crate::physics::math::Real;
 use serde::Serialize;
 
 /// tau_crit / tau_max for two smallest particles on one spring: sqrt(pi/3) / 0.2.

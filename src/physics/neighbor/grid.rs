@@ -11,7 +11,7 @@
 //! engine's Verlet list), or on the lattice of multiples of the cell side through the
 //! coordinate origin (the validation network, whose pair order follows that lattice).
 
-use crate::math::{Real, Vec2};
+use crate::physics::math::{Real, Vec2};
 use rayon::prelude::*;
 
 /// Largest number of cells a grid may have; more means the particles have spread over an

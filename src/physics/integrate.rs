@@ -13,7 +13,7 @@
 //!
 //! Prescribed particles (walls) move as r += tau v with their velocity held fixed.
 
-use crate::math::{Real, Vec2};
+use crate::physics::math::{Real, Vec2};
 
 /// First half of a step for a dynamic particle: v <- v + tau/2 a, then r <- r + tau v.
 #[inline(always)]

@@ -5,7 +5,7 @@
 
 use super::normal::{bond_breaks_in_tension, bonded_normal_force, unbonded_normal_force};
 use super::tangential::{bond_breaks_in_shear, coulomb_limit, rotate_spring};
-use crate::math::{Real, Vec2};
+use crate::physics::math::{Real, Vec2};
 use serde::{Deserialize, Serialize};
 
 /// How the tangential spring is turned into the new contact plane each step.

@@ -23,7 +23,7 @@
 
 pub mod stress;
 
-use crate::math::Real;
+use crate::physics::math::Real;
 use serde::Serialize;
 
 /// The E band as fractions of sigma_c: sigma_c/4 < sigma < 3 sigma_c/4 (docs/model.md,

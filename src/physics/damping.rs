@@ -17,7 +17,7 @@
 //! accelerates a particle and adds it to the one that decelerates it, whatever the
 //! particle's mass or the speed of the wall, and vanishes at equilibrium.
 
-use crate::math::{Real, Vec2};
+use crate::physics::math::{Real, Vec2};
 use serde::{Deserialize, Serialize};
 
 /// Damping model of the deck (`[damping] model = ...`).

@@ -13,12 +13,12 @@
 //! per particle in a fixed order without atomics.
 
 use super::grid::{CellGrid, GridError, Stencil};
-use crate::law::PairState;
-use crate::math::{Real, Vec2};
-use crate::particles::{Motion, Particles};
+use crate::physics::law::PairState;
+use crate::physics::math::{Real, Vec2};
+use crate::physics::particles::{Motion, Particles};
 use rayon::prelude::*;
 
-/// Marks a pair that has no bond in [`crate::bond::BondList`].
+/// Marks a pair that has no bond in [`crate::physics::bond::BondList`].
 pub const NO_BOND: u32 = u32::MAX;
 
 /// Which parameter set a pair uses.

@@ -12,7 +12,7 @@
 //! f_t = f0 if |f0| <= mu f_n, else f_t = mu f_n f0/|f0| and the spring is reset to
 //! xi = -f_t / k_t (so it does not keep growing while sliding).
 
-use crate::math::{Real, Vec2};
+use crate::physics::math::{Real, Vec2};
 
 /// Turns the spring `xi` into the plane normal to the unit vector `n`.
 ///

@@ -5,7 +5,7 @@
 //! integrated: their velocity is prescribed (zero for fixed walls, (0, -v_top) for the
 //! top wall) and they are never bonded.
 
-use crate::math::{Real, Vec2};
+use crate::physics::math::{Real, Vec2};
 use std::f64::consts::PI;
 
 /// Which group a particle belongs to. Material particles are [`Group::Material`]; the

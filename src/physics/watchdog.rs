@@ -18,10 +18,10 @@
 //! first check of a phase (particles created overlapping, or a state changed from outside);
 //! otherwise a stiffness too high for the time step.
 
-use crate::math::Real;
-use crate::particles::{Group, Motion};
-use crate::system::System;
-use crate::timestep::TimeStepBound;
+use crate::physics::math::Real;
+use crate::physics::particles::{Group, Motion};
+use crate::physics::system::System;
+use crate::physics::timestep::TimeStepBound;
 
 /// Thresholds of the checks (from the deck's `[watchdog]`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -223,10 +223,10 @@ impl Watchdog {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::law::{ContactParams, RotationRule};
-    use crate::math::Vec2;
-    use crate::particles::{ParticleSpec, Particles};
-    use crate::system::SimParams;
+    use crate::physics::law::{ContactParams, RotationRule};
+    use crate::physics::math::Vec2;
+    use crate::physics::particles::{ParticleSpec, Particles};
+    use crate::physics::system::SimParams;
 
     fn two(overlap: Real, dt: Real) -> System {
         two_with(overlap, dt, 0.0)

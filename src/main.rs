@@ -198,8 +198,8 @@ fn cmd_run(a: RunArgs) -> Result<Ending> {
 
 fn cmd_check(deck: String, set: Vec<String>) -> Result<()> {
     let a = match deck.strip_prefix("preset:") {
-        Some(name) => DeckArgs { deck: None, preset: name.to_string(), set, seed: None },
-        None => DeckArgs { deck: Some(PathBuf::from(deck)), preset: "paper".into(), set, seed: None },
+        Some(name) => DeckArgs { deck: None, preset: Some(name.to_string()), set, seed: None },
+        None => DeckArgs { deck: Some(PathBuf::from(deck)), preset: None, set, seed: None },
     };
     let d = load_deck(&a)?;
     let b = d.time_step_bound();

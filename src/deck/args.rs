@@ -7,16 +7,20 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 
+/// The preset run when neither `--deck` nor `--preset` is given.
+pub const DEFAULT_PRESET: &str = "paper";
+
 #[derive(Args)]
 /// The deck options every subcommand that runs a deck takes (`--deck`, `--preset`,
 /// `--set`, `--seed`).
 pub struct DeckArgs {
     /// Deck file (TOML, version = 1). Without it the `--preset` is used.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     pub deck: Option<PathBuf>,
-    /// Embedded preset to start from when no --deck is given.
-    #[arg(long, default_value = "paper")]
-    pub preset: String,
+    /// Embedded preset to run (default: paper); not with --deck, which names the whole
+    /// deck (a deck file starts from the paper preset and names what it changes).
+    #[arg(long, value_name = "NAME")]
+    pub preset: Option<String>,
     /// Override a key: --set contact.mu=0.3 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -33,14 +37,16 @@ pub fn load_deck(a: &DeckArgs) -> Result<Deck> {
             std::fs::read_to_string(p).with_context(|| format!("cannot read deck {}", p.display()))?,
             p.display().to_string(),
         ),
-        None => match preset(&a.preset) {
-            Some(t) => (t.to_string(), format!("preset:{}", a.preset)),
-            None => bail!(
-                "unknown preset `{}`; known: {}",
-                a.preset,
-                PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
-            ),
-        },
+        None => {
+            let name = a.preset.as_deref().unwrap_or(DEFAULT_PRESET);
+            match preset(name) {
+                Some(t) => (t.to_string(), format!("preset:{name}")),
+                None => bail!(
+                    "unknown preset `{name}`; known: {}",
+                    PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+                ),
+            }
+        }
     };
     let mut set = a.set.clone();
     if let Some(s) = a.seed {

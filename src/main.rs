@@ -122,6 +122,9 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 fn cmd_run(a: RunArgs) -> Result<Ending> {
     use bdem::checkpoint;
     use bdem::run::{run_to_folder, RunFailure, RunPlan};
+    if a.resume.is_none() {
+        bdem::cli::args::out_folder("--out", &a.out).map_err(anyhow::Error::msg)?;
+    }
     let opts = RunOptions { allow_unstable_dt: a.allow_unstable_dt };
     let pool = pool(a.threads)?;
     let selected = bdem::backend::select(bdem::backend::Requested::Backend(a.backend), None)?;

@@ -26,3 +26,32 @@ fn preset_and_deck_together_are_refused() {
     let o = bdem_in(d.path(), &["check", "preset:small"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
 }
+
+/// `--out FILE` (a regular file, or a path under one) is refused at once with exit 2,
+/// naming `--out`, the path and what is allowed, by `bdem run`, `bdem study run` and
+/// `bdem calibrate`: `bdem run` used to compute the whole run and then fail with "File
+/// exists". Each refusal must come in well under the run's time (a second here).
+#[test]
+fn out_that_is_a_file_is_refused_before_anything_runs() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("f"), "mine\n").unwrap();
+    let cases: [&[&str]; 4] = [
+        &["run", "--preset", "small", "--out", "f"],
+        &["run", "--preset", "small", "--out", "f/sub"],
+        &["study", "run", "paper", "--particles", "100", "--realizations", "1", "--out", "f"],
+        &["calibrate", "example", "--out", "f"],
+    ];
+    for args in cases {
+        let t0 = std::time::Instant::now();
+        let o = bdem_in(d.path(), args);
+        let e = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        let out = args.last().unwrap();
+        assert!(
+            e.contains(&format!("--out {out} ")) && e.contains("allowed a folder, or a path that does not exist"),
+            "{args:?}: {e}"
+        );
+        assert!(t0.elapsed().as_secs_f64() < 1.0, "{args:?} took {:?}", t0.elapsed());
+    }
+    assert_eq!(std::fs::read_to_string(d.path().join("f")).unwrap(), "mine\n", "the file is left alone");
+}

@@ -96,6 +96,7 @@ pub fn run(a: CalibrateArgs) -> Result<Ending> {
         return Ok(Ending::Done);
     }
     let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("out/calibrate").join(&spec.name));
+    crate::cli::args::out_folder("--out", &dir).map_err(anyhow::Error::msg)?;
     let eval = evaluator_for(&spec, a.backend, a.threads, a.gpus.as_deref())?;
     eprintln!(
         "calibration {} in {}: {} targets, {} free parameters, {} realizations per point, budget {} runs, on {} ({})",

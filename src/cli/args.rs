@@ -24,6 +24,22 @@ pub fn number(s: &str) -> Result<f64, String> {
     s.trim().parse::<f64>().map_err(|_| format!("{s:?} is not a number (such as 0.05, -1e-4 or 2)"))
 }
 
+/// Refuses, before any work, an output folder option (`--out`) whose path is a file or
+/// lies under one: a run would otherwise compute to its end and only then fail to write.
+/// Allowed: an existing folder, or a path that does not exist (it is created); the message
+/// names the option, the path and the file in the way.
+pub fn out_folder(option: &str, path: &std::path::Path) -> Result<(), String> {
+    let Some(blocking) = path.ancestors().filter(|a| !a.as_os_str().is_empty()).find(|a| a.exists()) else {
+        return Ok(());
+    };
+    if blocking.is_dir() {
+        return Ok(());
+    }
+    let what =
+        if blocking == path { "is a file".to_string() } else { format!("lies under {}, a file", blocking.display()) };
+    Err(format!("{option} {} {what}: allowed a folder, or a path that does not exist", path.display()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -180,6 +180,9 @@ pub fn run(a: StudyArgs) -> Result<Ending> {
 }
 
 fn cmd_run(a: RunArgs) -> Result<Ending> {
+    if let Some(out) = &a.out {
+        crate::cli::args::out_folder("--out", out).map_err(anyhow::Error::msg)?;
+    }
     let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
     if a.threads == Some(0) {
         bail!("--threads 0 is out of range: allowed 1 or more");

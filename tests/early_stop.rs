@@ -77,3 +77,25 @@ fn early_stop_waits_for_the_bottom_to_carry_the_load() {
     assert!(last >= 0.008, "the run reaches eps_max instead of stopping at eps {last}");
     assert!(r.summary.sigma_c_pa > 2e7, "sigma_c of the loaded sample, not of the transient");
 }
+
+/// Why a run ended is said every time (issue 46): summary.json's `stop` and the screen's
+/// last line. The unconfined small sample softens after its peak and the peak rule ends
+/// it before eps_max; with the rule off it runs to eps_max.
+#[test]
+fn the_stop_reason_is_always_said() {
+    let soft = run_preset("small", &["loading.confinement=unconfined"]);
+    let s = &soft.summary;
+    assert_eq!(s.stop, "softened", "final eps {}", s.final_eps_yy);
+    assert!(s.final_eps_yy < s.deck.loading.eps_max);
+    assert!(s.stopped_by.is_none());
+    let line = s.describe().pop().unwrap();
+    assert!(
+        line.starts_with("stopped by the peak rule at eps_yy =") && line.contains("below 0.6 of its peak"),
+        "{line}"
+    );
+    let full = run_preset("small", &["loading.stop_below_peak_fraction=0", "loading.eps_max=0.005"]);
+    assert_eq!(full.summary.stop, "eps_max");
+    assert!(full.summary.describe().pop().unwrap().contains("(loading.eps_max = 0.005)"));
+    let json = serde_json::to_value(&full.summary).unwrap();
+    assert_eq!(json["stop"], "eps_max");
+}

@@ -141,6 +141,10 @@ pub struct Summary {
     pub lost_bonds: u64,
     /// The engine that ran the compression: `"cpu"` or `"cuda (<device>)"`.
     pub backend: String,
+    /// Why the loading phase ended, every time ([`STOP_EPS_MAX`], [`STOP_SOFTENED`],
+    /// [`STOP_VALIDITY_LIMIT`], [`STOP_UNSTABLE`], [`STOP_PAUSED`]); [`Summary::stop_sentence`] says it in
+    /// words, with the deck key of the rule.
+    pub stop: &'static str,
     /// Set when the run was stopped by the instability watchdog: what it found. The curve
     /// and the numbers are then those of the last state that passed its checks.
     pub stopped_by: Option<String>,
@@ -153,7 +157,43 @@ pub struct Summary {
     pub deck: Deck,
 }
 
+/// `stop`: the strain reached `loading.eps_max`.
+pub const STOP_EPS_MAX: &str = "eps_max";
+/// `stop`: the peak rule, the stress below `loading.stop_below_peak_fraction` of its peak
+/// for `loading.stop_window_strain` of strain.
+pub const STOP_SOFTENED: &str = "softened";
+/// `stop`: the watchdog found the contact law's validity limit (the curve up to the last
+/// good record is kept).
+pub const STOP_VALIDITY_LIMIT: &str = "validity_limit";
+/// `stop`: the watchdog found an instability (the curve up to the last good record kept).
+pub const STOP_UNSTABLE: &str = "unstable";
+/// `stop`: the outputs of a phase paused before its stop rule ended it (a caller that
+/// finishes a phase it advanced only part of the way).
+pub const STOP_PAUSED: &str = "paused";
+
 impl Summary {
+    /// Why the run stopped, in words with the rule's deck key: "stopped at eps_yy = 0.1000
+    /// (loading.eps_max)", "stopped by the peak rule: the stress below 0.6 of its peak for
+    /// 0.002 of strain (loading.stop_below_peak_fraction, loading.stop_window_strain)",
+    /// "stopped by the watchdog at the contact law's validity limit: ...".
+    pub fn stop_sentence(&self) -> String {
+        let l = &self.deck.loading;
+        match self.stop {
+            STOP_EPS_MAX => format!("stopped at eps_yy = {:.4} (loading.eps_max = {})", self.final_eps_yy, l.eps_max),
+            STOP_SOFTENED => format!(
+                "stopped by the peak rule at eps_yy = {:.4}: the stress stayed below {} of its peak for {} of \
+                 strain (loading.stop_below_peak_fraction, loading.stop_window_strain)",
+                self.final_eps_yy, l.stop_below_peak_fraction, l.stop_window_strain
+            ),
+            STOP_VALIDITY_LIMIT => format!(
+                "stopped by the watchdog at the contact law's validity limit: {}",
+                self.stopped_by.as_deref().unwrap_or("")
+            ),
+            STOP_PAUSED => format!("paused at eps_yy = {:.4}, before the stop rule ended the test", self.final_eps_yy),
+            _ => format!("stopped by the watchdog: {}", self.stopped_by.as_deref().unwrap_or("")),
+        }
+    }
+
     /// The lines `bdem run` prints at the end (and the Python package's `str`): the test's
     /// results, the bond counts, the time step, and a note when the peak was the end of the
     /// curve (a lower bound, not a strength).
@@ -216,6 +256,7 @@ impl Summary {
                 }
             }
         }
+        lines.push(self.stop_sentence());
         lines
     }
 }

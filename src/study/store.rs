@@ -126,13 +126,9 @@ impl RunRow {
     /// The row of a finished run.
     pub fn new(run: &RunSpec, r: &RunResult, wall: Duration, backend: &str) -> RunRow {
         let s = &r.summary;
-        let stop = if s.stopped_by.is_some() {
-            STOP_VALIDITY_LIMIT
-        } else if s.final_eps_yy >= s.deck.loading.eps_max {
-            "eps_max"
-        } else {
-            "softened"
-        };
+        // The study counts every watchdog stop it stores as the validity limit (the others
+        // are failures and never reach a row).
+        let stop = if s.stopped_by.is_some() { STOP_VALIDITY_LIMIT } else { s.stop };
         RunRow {
             id: run.id.clone(),
             index: run.index,

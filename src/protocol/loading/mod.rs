@@ -16,6 +16,7 @@ pub mod state;
 use super::error::RunError;
 use super::observer::Observer;
 pub use super::outcome::{PhaseSteps, Record, RunResult, Summary};
+use super::outcome::{STOP_EPS_MAX, STOP_PAUSED, STOP_SOFTENED, STOP_UNSTABLE, STOP_VALIDITY_LIMIT};
 use super::specimen::Prepared;
 use crate::deck::{Deck, LoadingTest, StressSource};
 use crate::physics::math::{Real, Vec2};
@@ -224,13 +225,26 @@ impl LoadingPhase {
     pub fn finish_stopped(self, what: &crate::physics::watchdog::Instability) -> RunResult {
         let mut r = self.finish();
         r.summary.stopped_by = Some(what.to_string());
+        r.summary.stop = if what.validity_limit { STOP_VALIDITY_LIMIT } else { STOP_UNSTABLE };
         r
     }
 
     /// The outputs of the finished test.
     pub fn finish(self) -> RunResult {
-        let LoadingPhase { plan, system: sys, walls, steps, n_bonds, broken_before, area, h0, records, bottom, .. } =
-            self;
+        let LoadingPhase {
+            plan,
+            system: sys,
+            walls,
+            steps,
+            n_bonds,
+            broken_before,
+            area,
+            h0,
+            records,
+            bottom,
+            done,
+            ..
+        } = self;
         let deck = &plan.deck;
         let use_wall = plan.stress_source == StressSource::Wall;
         let eps: Vec<Real> = records.iter().map(|r| r.eps_yy).collect();
@@ -306,6 +320,11 @@ impl LoadingPhase {
             neighbor_builds: sys.neighbors.builds,
             lost_bonds: sys.neighbors.lost_bonds,
             backend: "cpu".to_string(),
+            stop: match (records.last().is_some_and(|r| r.eps_yy >= plan.eps_max), done) {
+                (true, _) => STOP_EPS_MAX,
+                (false, true) => STOP_SOFTENED,
+                (false, false) => STOP_PAUSED,
+            },
             stopped_by: None,
             resumed_from_step: None,
             deck: plan.deck.clone(),

@@ -55,3 +55,25 @@ fn out_that_is_a_file_is_refused_before_anything_runs() {
     }
     assert_eq!(std::fs::read_to_string(d.path().join("f")).unwrap(), "mine\n", "the file is left alone");
 }
+
+/// From a folder outside the repository, `bdem validate PEER` finds its cases under the
+/// repository the binary was built in (`ROOT/target/release/bdem`), and a cases folder
+/// that does not exist is refused with a way that works: the `--cases-dir` option the
+/// peer subcommands have (there is no `--cases`).
+#[test]
+fn validate_runs_from_another_folder_and_names_the_option_that_exists() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let d = tempfile::tempdir().unwrap();
+    let refs = root.join("reference_inputs/liggghts");
+    let o = bdem_in(
+        d.path(),
+        &["validate", "liggghts", "head_on", "--references", refs.to_str().unwrap(), "--report", "rep"],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert!(d.path().join("rep/VERIFICATION.md").is_file());
+    let o = bdem_in(d.path(), &["validate", "yade", "--cases-dir", "nowhere"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = text(&o.stderr);
+    assert!(e.contains("nowhere: ") && e.contains("bdem validate liggghts|yade --cases-dir DIR"), "{e}");
+    assert!(!e.contains("--cases DIR"), "{e}");
+}

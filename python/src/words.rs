@@ -33,7 +33,10 @@ const PHRASES: &[(&str, &str)] = &[
     ("(kept; --retry-failed runs them again)", "(kept; retry_failed=True runs them again)"),
     ("or give another --out", "or give another out="),
     // bdem::validate: the case folder, the peer's binary.
-    ("(run from the repository root or give --cases DIR)", "(run from the repository root or give cases_dir=)"),
+    (
+        "(run from the repository root, or name the peer and its folder: bdem validate liggghts|yade --cases-dir DIR)",
+        "(run from the repository root or give cases_dir=)",
+    ),
     ("give its path with --yade PATH or env BDEM_YADE", "give its path with binary= or env BDEM_YADE"),
     ("give its path with --liggghts PATH or env BDEM_LIGGGHTS", "give its path with binary= or env BDEM_LIGGGHTS"),
 ];

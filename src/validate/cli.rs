@@ -117,6 +117,21 @@ impl<'a> From<&'a YadeArgs> for PeerArgs<'a> {
     }
 }
 
+/// The cases folder to read: `dir` as given when it exists, or is not the peer's default;
+/// else the default under the repository the running binary was built in
+/// (`ROOT/target/PROFILE/bdem`), so that `bdem validate` works from any folder. Where
+/// neither exists, `dir` as given (its refusal says what to do).
+fn cases_dir(dir: &std::path::Path, default: &str) -> PathBuf {
+    if dir.exists() || dir != std::path::Path::new(default) {
+        return dir.to_path_buf();
+    }
+    let root = std::env::current_exe().ok().and_then(|exe| exe.ancestors().nth(3).map(|r| r.to_path_buf()));
+    match root.map(|r| r.join(default)) {
+        Some(d) if d.is_dir() => d,
+        _ => dir.to_path_buf(),
+    }
+}
+
 /// `bdem validate <peer>`: Ok(true) when every check passed.
 /// One peer's validation: the report folder DIR/<peer>/, the table on stdout; whether
 /// every check held, and the peer's part of VERIFICATION.md.
@@ -126,6 +141,8 @@ fn cmd_validate_peer(
     report: &std::path::Path,
 ) -> Result<(bool, crate::validate::PeerRecord)> {
     use crate::validate as v;
+    let cases_dir = cases_dir(a.cases_dir, peer.cases_dir());
+    let a = PeerArgs { cases_dir: &cases_dir, ..a };
     let cases = v::load_cases(a.cases_dir, a.cases)?;
     let dir = report.join(peer.subcommand());
     let (results, peer_line) = match a.references {

@@ -16,14 +16,18 @@ use super::result::{empty_run, failed_result, CaseResult};
 use super::setup;
 use std::path::{Path, PathBuf};
 
+/// What to do when the cases folder is missing, in the command line's words (Python's
+/// package words it as its own argument, `cases_dir=`).
+pub const CASES_HINT: &str =
+    "run from the repository root, or name the peer and its folder: bdem validate liggghts|yade --cases-dir DIR";
+
 /// Loads the cases: with no names every `*.toml` of `dir` (sorted by name), otherwise
 /// each name as `dir/NAME.toml`, or as a path when it ends in `.toml`; each case is
 /// parsed, then its state built ([`setup::prepare`]).
 pub fn load_cases(dir: &Path, names: &[String]) -> Result<Vec<Case>, ValidateError> {
     let mut paths: Vec<PathBuf> = Vec::new();
     if names.is_empty() {
-        let rd = std::fs::read_dir(dir)
-            .map_err(|e| io_err(dir, format!("{e} (run from the repository root or give --cases DIR)")))?;
+        let rd = std::fs::read_dir(dir).map_err(|e| io_err(dir, format!("{e} ({CASES_HINT})")))?;
         for e in rd {
             let p = e.map_err(|e| io_err(dir, e))?.path();
             if p.extension().is_some_and(|x| x == "toml") {

@@ -99,9 +99,10 @@ struct RunArgs {
     #[arg(value_parser = bdem::cli::args::integer::<u64>, long, value_name = "N", default_value_t = 0)]
     vtk_every: u64,
     /// Engine of the compression phase: cpu, cuda, or auto (CUDA when a device is
-    /// usable, else the CPU, saying which). Preparation always runs on the CPU.
-    #[arg(long, value_enum, default_value_t = bdem::backend::BackendChoice::Cpu)]
-    backend: bdem::backend::BackendChoice,
+    /// usable, else the CPU; saying why when auto is given). Default: auto. Preparation
+    /// always runs on the CPU.
+    #[arg(long, value_enum)]
+    backend: Option<bdem::backend::BackendChoice>,
     /// Resume the run whose checkpoint is DIR/checkpoint.bin (its deck is in it; --deck,
     /// --preset, --set and --seed are ignored) and write its outputs into DIR.
     #[arg(long, value_name = "DIR")]
@@ -127,7 +128,8 @@ fn cmd_run(a: RunArgs) -> Result<Ending> {
     }
     let opts = RunOptions { allow_unstable_dt: a.allow_unstable_dt };
     let pool = pool(a.threads)?;
-    let selected = bdem::backend::select(bdem::backend::Requested::Backend(a.backend), None)?;
+    let choice = a.backend.unwrap_or(bdem::backend::BackendChoice::Auto);
+    let selected = bdem::backend::select(bdem::backend::Requested::Backend(choice), None)?;
     // the deck first (a resumed run's from its checkpoint), to know whether CUDA can run it
     let resumed = match &a.resume {
         Some(dir) => Some(checkpoint::read(&dir.join(checkpoint::FILE_NAME))?),
@@ -138,8 +140,10 @@ fn cmd_run(a: RunArgs) -> Result<Ending> {
         None => load_deck(&a.deck)?,
     };
     let backend = selected.for_deck(&deck)?;
+    // The default falls back to the CPU without a word (summary.json's `backend` says
+    // what ran); `--backend auto` given says why it is not CUDA.
     if let Some(note) = backend.fallback_note() {
-        if !a.quiet {
+        if !a.quiet && a.backend.is_some() {
             eprintln!("{note}");
         }
     }

@@ -77,3 +77,29 @@ fn validate_runs_from_another_folder_and_names_the_option_that_exists() {
     assert!(e.contains("nowhere: ") && e.contains("bdem validate liggghts|yade --cases-dir DIR"), "{e}");
     assert!(!e.contains("--cases DIR"), "{e}");
 }
+
+/// `bdem run` defaults to `--backend auto`, as `bdem study run`, `bdem calibrate` and
+/// Python's `bdem.run` do: where no CUDA device is usable it runs on the CPU without a
+/// note (stderr as with `--backend cpu`), and the run folder is byte for byte that of
+/// `--backend cpu`, `summary.json`'s `backend` included. On a machine with a GPU the
+/// default runs on it (the parity tests compare that), and only the quiet default is
+/// checked here.
+#[test]
+fn run_defaults_to_auto_and_falls_back_to_the_cpu_quietly() {
+    let d = tempfile::tempdir().unwrap();
+    let o = bdem_in(d.path(), &["run", "--preset", "small", "--out", "auto", "--json"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let e = text(&o.stderr);
+    assert!(!e.contains("--backend auto"), "the default falls back without a note: {e}");
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    if summary["backend"] != "cpu" {
+        return;
+    }
+    let o = bdem_in(d.path(), &["run", "--preset", "small", "--out", "cpu", "--json", "--backend", "cpu"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    for f in ["stress_strain.csv", "breaks.csv", "summary.json"] {
+        let a = std::fs::read(d.path().join("auto").join(f)).unwrap();
+        let b = std::fs::read(d.path().join("cpu").join(f)).unwrap();
+        assert!(a == b, "{f} differs between the default and --backend cpu");
+    }
+}

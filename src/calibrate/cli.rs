@@ -26,7 +26,8 @@ pub struct CalibrateArgs {
     /// is resumed: its finished runs are read back, not run again.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// cpu, cuda or auto (default: the file's `backend`, else cpu).
+    /// cpu, cuda or auto (default: the file's `backend`, else auto: CUDA when a device is
+    /// usable, else the CPU).
     #[arg(long, value_enum)]
     pub backend: Option<BackendChoice>,
     /// CPU threads in all (default: the file's `threads`, else every core).
@@ -57,10 +58,13 @@ pub fn evaluator_for(
         Some(n) => n,
         None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     };
-    let selected = select(Requested::Backend(backend.unwrap_or(spec.backend)), gpus)?;
+    let asked = backend.or(spec.backend);
+    let selected = select(Requested::Backend(asked.unwrap_or(BackendChoice::Auto)), gpus)?;
     let deck = spec.deck_at(&spec.fixed_table()?, &spec.parameters.iter().map(|p| p.min).collect::<Vec<_>>(), 1)?;
     let selected = selected.for_deck(&deck)?;
-    if let Some(note) = selected.fallback_note() {
+    // The default falls back to the CPU without a word (the start line names the engine);
+    // an `auto` asked for says why it is not CUDA.
+    if let (Some(note), Some(_)) = (selected.fallback_note(), asked) {
         eprintln!("{note}");
     }
     let backend = if selected.is_cuda() {

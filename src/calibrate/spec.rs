@@ -11,7 +11,7 @@
 //! budget_runs = 60          # runs in all (points x realizations), first batch included
 //! first_batch = 8           # points of the Latin hypercube (default (d + 1)(d + 2) / 2 + 2)
 //! batch = 4                 # points of each later batch (default d + 2)
-//! backend = "cpu"           # cpu | cuda | auto
+//! backend = "cpu"           # cpu | cuda | auto (default auto)
 //! threads = 2               # CPU threads in all (default: every core)
 //!
 //! [base]                    # as in a study file: preset or file, inline deck, sets
@@ -160,9 +160,10 @@ pub struct CalibSpec {
     /// Points of each later batch (default d + 2).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub batch: Option<usize>,
-    /// Which engine runs the compressions (default cpu).
-    #[serde(default)]
-    pub backend: BackendChoice,
+    /// Which engine runs the compressions (default auto: CUDA when a device is usable,
+    /// else the CPU, quietly; `--backend` overrides).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backend: Option<BackendChoice>,
     /// CPU threads in all (default: every core); each run single-threaded when there are
     /// as many runs as threads.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -331,12 +332,7 @@ impl CalibSpec {
     /// Whether `other` is the same calibration: every key equal but `description`,
     /// `backend` and `threads` (where the runs are made does not change them).
     pub fn same_calibration(&self, other: &CalibSpec) -> bool {
-        let strip = |s: &CalibSpec| CalibSpec {
-            description: String::new(),
-            backend: BackendChoice::Cpu,
-            threads: None,
-            ..s.clone()
-        };
+        let strip = |s: &CalibSpec| CalibSpec { description: String::new(), backend: None, threads: None, ..s.clone() };
         strip(self) == strip(other)
     }
 

@@ -65,11 +65,14 @@ impl ForceDisplacementRow {
     }
 }
 
+/// The rows of `force_displacement.csv`, one per record of the run.
+fn rows(r: &RunResult, d: &DiametralResults) -> Vec<ForceDisplacementRow> {
+    r.records.iter().map(|x| ForceDisplacementRow::of(x, d.diameter_m, d.thickness_m, r.summary.h0_m)).collect()
+}
+
 /// The text of `force_displacement.csv`.
 pub fn force_displacement_csv(r: &RunResult, d: &DiametralResults) -> String {
-    let h0 = r.summary.h0_m;
-    let rows = r.records.iter().map(|x| ForceDisplacementRow::of(x, d.diameter_m, d.thickness_m, h0));
-    write_table(columns::<ForceDisplacementRow>(), rows)
+    write_table(columns::<ForceDisplacementRow>(), rows(r, d))
 }
 
 /// Draws `force_displacement.png` (displacement in um, force per millimetre of length in
@@ -78,9 +81,7 @@ pub fn force_displacement_csv(r: &RunResult, d: &DiametralResults) -> String {
 pub fn write_figures(dir: &Path, r: &RunResult, d: &DiametralResults) -> Result<(), super::OutputError> {
     use super::OutputError;
     let plot_err = |p: &Path, e: String| OutputError::Plot { path: p.display().to_string(), message: e };
-    let h0 = r.summary.h0_m;
-    let rows: Vec<ForceDisplacementRow> =
-        r.records.iter().map(|x| ForceDisplacementRow::of(x, d.diameter_m, d.thickness_m, h0)).collect();
+    let rows = rows(r, d);
     let u: Vec<f64> = rows.iter().map(|x| x.displacement_m * 1e6).collect();
     let top: Vec<f64> = rows.iter().map(|x| x.line_load_n_per_mm).collect();
     let bottom: Vec<f64> = rows.iter().map(|x| x.force_bottom_n / (d.thickness_m * 1e3)).collect();
